@@ -1,0 +1,108 @@
+/* ----------------------------------------------------------------------
+   The ONE place that registers this package's styles into libliggghts.
+
+   Debian ships LIGGGHTS 3.8.0 prebuilt; a style compiled outside its source
+   tree is normally added by regenerating style_fix.h and relinking. 3.8 has
+   no plugin command, and the maps that Modify::add_fix() / add_compute()
+   search are private members:
+       std::map<std::string,FixCreator>     *Modify::fix_map;
+       std::map<std::string,ComputeCreator> *Modify::compute_map;
+   C++ waives access checking for names used in the template arguments of an
+   explicit instantiation ([temp.spec.general]/6 in C++20, [temp.explicit]/12
+   in C++17). The instantiation below stores &Modify::fix_map in a friend
+   function, which is the only route by which this file (and nothing else)
+   reads the maps. Every other access goes through public LIGGGHTS API.
+
+   If a future libliggghts-dev renames these members or changes their type,
+   the explicit instantiations stop compiling: a build error, never a silent
+   runtime failure.
+------------------------------------------------------------------------- */
+
+#include "style_registry.h"
+
+#include <map>
+#include <string>
+
+#include "error.h"
+#include "lammps.h"
+#include "modify.h"
+
+#include "fix_virtual_spring.h"
+
+using LAMMPS_NS::Compute;
+using LAMMPS_NS::Fix;
+using LAMMPS_NS::LAMMPS;
+using LAMMPS_NS::Modify;
+
+namespace {
+
+// The creator signatures spelled out as in modify.h (its typedefs are private).
+using FixCreatorFn = Fix *(*)(LAMMPS *, int, char **);
+using ComputeCreatorFn = Compute *(*)(LAMMPS *, int, int, char **);
+using FixMap = std::map<std::string, FixCreatorFn>;
+using ComputeMap = std::map<std::string, ComputeCreatorFn>;
+
+struct FixMapTag {
+  using type = FixMap *Modify::*;
+  friend type member_pointer(FixMapTag);
+};
+struct ComputeMapTag {
+  using type = ComputeMap *Modify::*;
+  friend type member_pointer(ComputeMapTag);
+};
+
+template <typename Tag, typename Tag::type Member>
+struct PrivateMember {
+  friend typename Tag::type member_pointer(Tag) { return Member; }
+};
+
+template struct PrivateMember<FixMapTag, &Modify::fix_map>;
+template struct PrivateMember<ComputeMapTag, &Modify::compute_map>;
+
+template <typename T>
+Fix *create_fix(LAMMPS *lmp, int narg, char **arg) {
+  return new T(lmp, narg, arg);
+}
+
+template <typename T>
+Compute *create_compute(LAMMPS *lmp, int iarg, int narg, char **arg) {
+  return new T(lmp, iarg, narg, arg);
+}
+
+struct FixEntry {
+  const char *name;
+  FixCreatorFn create;
+};
+
+const FixEntry kFixes[] = {
+    {"virtual/spring", &create_fix<LAMMPS_NS::FixVirtualSpring>},
+};
+
+const char *const kFixNames[] = {"virtual/spring", nullptr};
+
+template <typename Map, typename Fn>
+void insert_style(LAMMPS *lmp, Map &map, const char *kind, const char *name, Fn fn) {
+  if (map.count(name) != 0) {
+    const std::string msg = std::string("liggghts-intruder: a ") + kind + " style named '" +
+                            name + "' already exists in this LIGGGHTS build";
+    lmp->error->all(FLERR, msg.c_str());
+  }
+  map[name] = fn;
+}
+
+}  // namespace
+
+namespace intruder {
+
+void register_styles(LAMMPS *lmp) {
+  FixMap &fixes = *(lmp->modify->*member_pointer(FixMapTag{}));
+  for (const FixEntry &e : kFixes) insert_style(lmp, fixes, "fix", e.name, e.create);
+}
+
+const char *const *registered_fix_styles() { return kFixNames; }
+
+}  // namespace intruder
+
+extern "C" void intruder_register_styles(void *lmp) {
+  intruder::register_styles(static_cast<LAMMPS *>(lmp));
+}

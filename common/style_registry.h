@@ -1,0 +1,23 @@
+// Registration of this package's styles into a running LIGGGHTS instance.
+#ifndef INTRUDER_STYLE_REGISTRY_H
+#define INTRUDER_STYLE_REGISTRY_H
+
+namespace LAMMPS_NS { class LAMMPS; }
+
+namespace intruder {
+
+// Adds every style of this package to lmp's fix and compute maps. Call it
+// after the LAMMPS instance is constructed and before any input is read; it
+// must be called again after the `clear` command (which rebuilds Modify).
+// Aborts through LIGGGHTS' error handler if a name is already taken.
+void register_styles(LAMMPS_NS::LAMMPS *lmp);
+
+// Names of the registered fix styles, NULL-terminated (for tests and docs).
+const char *const *registered_fix_styles();
+
+}  // namespace intruder
+
+// The same for callers of the C library interface (lammps_open()).
+extern "C" void intruder_register_styles(void *lmp);
+
+#endif

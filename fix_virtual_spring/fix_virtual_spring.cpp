@@ -1,0 +1,328 @@
+/* ----------------------------------------------------------------------
+   fix virtual/spring
+
+   The group (the grain intruder) is pulled along one axis by a linear spring
+   whose far end, the tether, moves at constant velocity V:
+       T = K (x_tether - x_cm),   x_tether(t) = x_tether(0) + V t
+   applied at the group's centre of mass and shared among its atoms by mass,
+   as stock fix spring does. The spring law and the work integrals live in
+   virtual_spring_core.{h,cpp}; this class only moves data in and out.
+------------------------------------------------------------------------- */
+
+#include "fix_virtual_spring.h"
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "group.h"
+#include "update.h"
+
+#include "parse.h"
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+
+const int kSizeVector = 8;
+// Restart record: a version tag, then the fields below in this order.
+const double kRestartVersion = 1.0;
+enum RestartField {
+  R_VERSION, R_AXIS, R_K, R_VELOCITY, R_CABLE,
+  R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER, R_SIZE
+};
+
+std::string quoted(const char *s) { return std::string("'") + (s ? s : "") + "'"; }
+
+}  // namespace
+
+/* ---------------------------------------------------------------------- */
+
+FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
+    : Fix(lmp, narg, arg), axis_(0), natoms_(0), xcm_(0.0), vcm_(0.0), mass_(0.0),
+      tension_(0.0) {
+  const std::string usage =
+      "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
+      "[axis x|y|z] [tether auto|POS] [cable no|yes]";
+  auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
+
+  bool have_k = false, have_v = false, tether_auto = true;
+  double tether_pos = 0.0;
+
+  int iarg = 3;
+  while (iarg < narg) {
+    const char *key = arg[iarg];
+    if (iarg + 1 >= narg)
+      fail(std::string("Fix virtual/spring: keyword ") + quoted(key) + " needs a value; " + usage);
+    const char *val = arg[iarg + 1];
+    if (strcmp(key, "k") == 0) {
+      if (!intruder::parse_double(val, &params_.k))
+        fail("Fix virtual/spring: k must be a number, got " + quoted(val));
+      if (params_.k <= 0.0)
+        fail("Fix virtual/spring: k must be > 0 (N/m), got " + quoted(val));
+      have_k = true;
+    } else if (strcmp(key, "velocity") == 0) {
+      if (!intruder::parse_double(val, &params_.velocity))
+        fail("Fix virtual/spring: velocity must be a number (m/s), got " + quoted(val));
+      have_v = true;
+    } else if (strcmp(key, "axis") == 0) {
+      if (strcmp(val, "x") == 0) axis_ = 0;
+      else if (strcmp(val, "y") == 0) axis_ = 1;
+      else if (strcmp(val, "z") == 0) axis_ = 2;
+      else fail("Fix virtual/spring: axis must be x, y or z, got " + quoted(val));
+    } else if (strcmp(key, "tether") == 0) {
+      if (strcmp(val, "auto") == 0) tether_auto = true;
+      else if (intruder::parse_double(val, &tether_pos)) tether_auto = false;
+      else fail("Fix virtual/spring: tether must be 'auto' or a position (m), got " + quoted(val));
+    } else if (strcmp(key, "cable") == 0) {
+      if (strcmp(val, "yes") == 0) params_.cable = true;
+      else if (strcmp(val, "no") == 0) params_.cable = false;
+      else fail("Fix virtual/spring: cable must be yes or no, got " + quoted(val));
+    } else {
+      fail("Fix virtual/spring: unknown keyword " + quoted(key) + "; " + usage);
+    }
+    iarg += 2;
+  }
+  if (!have_k) fail("Fix virtual/spring: missing keyword 'k'; " + usage);
+  if (!have_v) fail("Fix virtual/spring: missing keyword 'velocity'; " + usage);
+  if (axis_ == 2 && domain->dimension == 2)
+    fail("Fix virtual/spring: axis z is not allowed in a 2d simulation");
+
+  natoms_ = group->count(igroup);
+  if (natoms_ == 0)
+    fail(std::string("Fix virtual/spring: group ") + quoted(arg[1]) + " has no atoms");
+
+  reduce_position();
+  state_.tether = tether_auto ? xcm_ : tether_pos;
+  intruder::spring_prime(params_, state_, xcm_);
+  tension_ = state_.t_prev;
+
+  scalar_flag = 1;
+  vector_flag = 1;
+  size_vector = kSizeVector;
+  global_freq = 1;
+  extscalar = 1;
+  extvector = -1;
+  extlist = new int[kSizeVector];
+  // T, extension, tether, x_cm, v_cm, W_spring, W_puller, E_el
+  const int ext[kSizeVector] = {1, 0, 0, 0, 0, 1, 1, 1};
+  for (int i = 0; i < kSizeVector; i++) extlist[i] = ext[i];
+  restart_global = 1;
+  time_depend = 1;
+  nevery = 1;
+
+  if (comm->me == 0) {
+    char line[512];
+    snprintf(line, sizeof line,
+             "Fix virtual/spring %s: %ld atom(s), mass %g kg, centre of mass %g m, "
+             "tether %g m along %c, K = %g N/m, V = %g m/s, cable %s\n",
+             id, static_cast<long>(natoms_), mass_, xcm_, state_.tether, "xyz"[axis_],
+             params_.k, params_.velocity, params_.cable ? "yes" : "no");
+    if (screen) fputs(line, screen);
+    if (logfile) fputs(line, logfile);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+FixVirtualSpring::~FixVirtualSpring() {
+  delete[] extlist;
+  extlist = nullptr;
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixVirtualSpring::setmask() {
+  int mask = 0;
+  mask |= POST_FORCE;
+  mask |= END_OF_STEP;
+  mask |= THERMO_ENERGY;
+  return mask;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixVirtualSpring::init() {
+  if (strstr(update->integrate_style, "respa"))
+    error->all(FLERR, "Fix virtual/spring: run_style respa is not supported");
+}
+
+/* ----------------------------------------------------------------------
+   start of every run: the atom count becomes the reference that must hold
+   during the run; the work integrals restart their trapezoid from here
+   without accumulating (positions may have been changed between runs).
+------------------------------------------------------------------------- */
+
+void FixVirtualSpring::setup(int /*vflag*/) {
+  natoms_ = group->count(igroup);
+  if (natoms_ == 0)
+    error->all(FLERR, "Fix virtual/spring: the intruder group has no atoms at the start of the run");
+  reduce_position();
+  tension_ = intruder::spring_prime(params_, state_, xcm_);
+  apply_force();
+  reduce_velocity();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixVirtualSpring::post_force(int /*vflag*/) {
+  reduce_position();
+  tension_ = intruder::spring_advance(params_, state_, update->dt, xcm_);
+  apply_force();
+}
+
+/* ----------------------------------------------------------------------
+   the centre-of-mass velocity after final_integrate, for output
+------------------------------------------------------------------------- */
+
+void FixVirtualSpring::end_of_step() { reduce_velocity(); }
+
+/* ----------------------------------------------------------------------
+   one reduction for mass, first moment (unwrapped) and atom count
+------------------------------------------------------------------------- */
+
+void FixVirtualSpring::reduce_position() {
+  double **x = atom->x;
+  int *mask = atom->mask;
+  tagint *image = atom->image;
+  double *rmass = atom->rmass;
+  double *mass = atom->mass;
+  int *type = atom->type;
+  const int nlocal = atom->nlocal;
+
+  double local[3] = {0.0, 0.0, 0.0};
+  double unwrap[3];
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double m = rmass ? rmass[i] : mass[type[i]];
+    domain->unmap(x[i], image[i], unwrap);
+    local[0] += m;
+    local[1] += m * unwrap[axis_];
+    local[2] += 1.0;
+  }
+  double global[3];
+  MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
+
+  const bigint n = static_cast<bigint>(global[2] + 0.5);
+  if (n != natoms_) {
+    char msg[256];
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring: the intruder group has %ld of its %ld atom(s) at step %ld "
+             "(it left the box?); a centre of mass cannot be computed",
+             static_cast<long>(n), static_cast<long>(natoms_),
+             static_cast<long>(update->ntimestep));
+    error->all(FLERR, msg);
+  }
+  if (!(global[0] > 0.0))
+    error->all(FLERR, "Fix virtual/spring: the intruder group has zero mass");
+  mass_ = global[0];
+  xcm_ = global[1] / global[0];
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixVirtualSpring::reduce_velocity() {
+  double **v = atom->v;
+  int *mask = atom->mask;
+  double *rmass = atom->rmass;
+  double *mass = atom->mass;
+  int *type = atom->type;
+  const int nlocal = atom->nlocal;
+
+  double local = 0.0;
+  for (int i = 0; i < nlocal; i++)
+    if (mask[i] & groupbit) local += (rmass ? rmass[i] : mass[type[i]]) * v[i][axis_];
+  double global = 0.0;
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
+  vcm_ = global / mass_;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixVirtualSpring::apply_force() {
+  double **f = atom->f;
+  int *mask = atom->mask;
+  double *rmass = atom->rmass;
+  double *mass = atom->mass;
+  int *type = atom->type;
+  const int nlocal = atom->nlocal;
+  const double per_mass = tension_ / mass_;
+  for (int i = 0; i < nlocal; i++)
+    if (mask[i] & groupbit) f[i][axis_] += per_mass * (rmass ? rmass[i] : mass[type[i]]);
+}
+
+/* ----------------------------------------------------------------------
+   scalar: the tension T; with fix_modify energy yes LIGGGHTS adds every
+   fix's scalar to the potential energy, so the scalar is then E_el.
+------------------------------------------------------------------------- */
+
+double FixVirtualSpring::compute_scalar() {
+  if (thermo_energy) return intruder::spring_energy(params_, state_.tether - xcm_);
+  return tension_;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixVirtualSpring::compute_vector(int n) {
+  const double extension = state_.tether - xcm_;
+  switch (n) {
+    case 0: return tension_;
+    case 1: return extension;
+    case 2: return state_.tether;
+    case 3: return xcm_;
+    case 4: return vcm_;
+    case 5: return state_.w_spring;
+    case 6: return state_.w_puller;
+    case 7: return intruder::spring_energy(params_, extension);
+    default: return 0.0;
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixVirtualSpring::write_restart(FILE *fp) {
+  double list[R_SIZE];
+  list[R_VERSION] = kRestartVersion;
+  list[R_AXIS] = axis_;
+  list[R_K] = params_.k;
+  list[R_VELOCITY] = params_.velocity;
+  list[R_CABLE] = params_.cable ? 1.0 : 0.0;
+  list[R_TETHER] = state_.tether;
+  list[R_ELAPSED] = state_.elapsed;
+  list[R_WSPRING] = state_.w_spring;
+  list[R_WPULLER] = state_.w_puller;
+  if (comm->me == 0) {
+    int size = R_SIZE * sizeof(double);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(list, sizeof(double), R_SIZE, fp);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the tether position and the integrals continue from the restart file;
+   K, V and cable are taken from the new fix command (a warning if changed)
+------------------------------------------------------------------------- */
+
+void FixVirtualSpring::restart(char *buf) {
+  double list[R_SIZE];
+  memcpy(list, buf, sizeof list);
+  if (list[R_VERSION] != kRestartVersion)
+    error->all(FLERR, "Fix virtual/spring: restart data of an unknown version");
+  if (static_cast<int>(list[R_AXIS]) != axis_)
+    error->all(FLERR, "Fix virtual/spring: axis differs from the one in the restart file");
+  if (list[R_K] != params_.k || list[R_VELOCITY] != params_.velocity ||
+      (list[R_CABLE] != 0.0) != params_.cable)
+    error->warning(FLERR, "Fix virtual/spring: k, velocity or cable differ from the restart file; "
+                          "the new values apply from now on");
+  state_.tether = list[R_TETHER];
+  state_.elapsed = list[R_ELAPSED];
+  state_.w_spring = list[R_WSPRING];
+  state_.w_puller = list[R_WPULLER];
+  intruder::spring_prime(params_, state_, xcm_);
+  tension_ = state_.t_prev;
+}

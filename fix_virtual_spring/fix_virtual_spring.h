@@ -1,0 +1,66 @@
+/* ----------------------------------------------------------------------
+   fix virtual/spring: a grain intruder dragged by a virtual spring whose
+   far end (the tether) moves at a constant velocity (Eq. 3 of the study).
+   Documentation: fix_virtual_spring.txt next to this file.
+------------------------------------------------------------------------- */
+
+#ifdef FIX_CLASS
+
+FixStyle(virtual/spring,FixVirtualSpring)
+
+#else
+
+#ifndef LMP_FIX_VIRTUAL_SPRING_H
+#define LMP_FIX_VIRTUAL_SPRING_H
+
+#include "fix.h"
+#include "virtual_spring_core.h"
+
+namespace LAMMPS_NS {
+
+class FixVirtualSpring : public Fix {
+ public:
+  FixVirtualSpring(class LAMMPS *, int, char **);
+  ~FixVirtualSpring();
+  int setmask();
+  void init();
+  void setup(int);
+  void post_force(int);
+  void end_of_step();
+  double compute_scalar();
+  double compute_vector(int);
+  void write_restart(FILE *);
+  void restart(char *);
+
+  // read-only access for computes that build on the spring (intruder/work)
+  int axis() const { return axis_; }
+  const intruder::SpringParams &params() const { return params_; }
+  const intruder::SpringState &state() const { return state_; }
+  double tension() const { return tension_; }
+  double intruder_position() const { return xcm_; }
+  double intruder_velocity() const { return vcm_; }
+
+ private:
+  int axis_;                        // 0, 1, 2 for x, y, z
+  intruder::SpringParams params_;
+  intruder::SpringState state_;
+  bigint natoms_;                   // atoms in the group at setup
+  double xcm_, vcm_, mass_, tension_;
+
+  void reduce_position();           // sets xcm_, mass_; checks the atom count
+  void reduce_velocity();           // sets vcm_
+  void apply_force();
+};
+
+}  // namespace LAMMPS_NS
+
+#endif
+#endif
+
+/* ERROR/WARNING messages:
+
+E: Fix virtual/spring: ...
+
+Each message names the bad argument or the condition; see the doc page.
+
+*/

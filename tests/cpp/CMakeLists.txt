@@ -1,0 +1,25 @@
+include(GoogleTest)
+
+# Pure core: spring law, parsers.
+add_executable(test_core test_core.cpp)
+target_link_libraries(test_core PRIVATE intruder_core GTest::gtest_main)
+gtest_discover_tests(test_core)
+
+# In-process LIGGGHTS instances (one MPI rank).
+add_library(liggghts_session STATIC liggghts_session.cpp)
+target_link_libraries(liggghts_session PUBLIC intruder_styles)
+add_executable(test_fix_virtual_spring test_fix_virtual_spring.cpp mpi_main.cpp)
+target_link_libraries(test_fix_virtual_spring PRIVATE liggghts_session GTest::gtest)
+gtest_discover_tests(test_fix_virtual_spring DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 300)
+
+# Separate processes: error paths, MPI rank counts, the driver against stock liggghts.
+find_program(STOCK_LIGGGHTS liggghts REQUIRED)
+add_executable(test_process test_process.cpp process.cpp)
+target_link_libraries(test_process PRIVATE liggghts_session GTest::gtest_main)
+target_compile_definitions(test_process PRIVATE
+  INTRUDER_DRIVER="$<TARGET_FILE:liggghts-intruder>"
+  INTRUDER_STOCK_LIGGGHTS="${STOCK_LIGGGHTS}"
+  INTRUDER_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+add_dependencies(test_process liggghts-intruder)
+gtest_discover_tests(test_process PROPERTIES TIMEOUT 300)

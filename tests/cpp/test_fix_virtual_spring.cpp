@@ -1,0 +1,421 @@
+// fix virtual/spring against closed-form solutions and conservation laws.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "fix_virtual_spring.h"
+#include "liggghts_session.h"
+
+using intruder_test::granular_preamble;
+using intruder_test::read_table;
+using intruder_test::Session;
+using intruder_test::sphere_mass;
+
+namespace {
+
+const double kD = 0.010;     // grain diameter [m] (Table 1)
+const double kRho = 2650.0;  // density [kg/m^3] (Table 1)
+const double kG = 9.81;
+
+std::string sci(double v) {
+  char b[32];
+  snprintf(b, sizeof b, "%.3e", v);
+  return b;
+}
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+
+// One grain of diameter kD in a periodic, gravity-free box, pulled by the spring;
+// every step printed with 15 significant digits:
+//   T x_cm W_spring W_puller E_el KE v_x   (fix print: steps 1..steps)
+void free_intruder(Session &s, const std::string &spring_args, double dt, int steps,
+                   const std::string &table) {
+  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.05 0.05 0.05",
+          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+          "fix integr all nve/sphere", "fix pull intr virtual/spring " + spring_args,
+          "variable T equal f_pull[1]", "variable x equal f_pull[4]",
+          "variable ws equal f_pull[6]", "variable wp equal f_pull[7]",
+          "variable ee equal f_pull[8]", "variable vx equal f_pull[5]",
+          "variable ke equal 0.5*mass[1]*(vx[1]^2+vy[1]^2+vz[1]^2)",
+          "fix out all print 1 \"${T} ${x} ${ws} ${wp} ${ee} ${ke} ${vx}\" file " + table +
+              " screen no title none",
+          "run " + std::to_string(steps)});
+}
+
+}  // namespace
+
+// x(t) = V t - (V/w) sin(w t),  T(t) = (K V / w) sin(w t),  w = sqrt(K/m).
+// Velocity-Verlet on this oscillator has a frequency error (w dt)^2/24, so the
+// phase drifts by (w dt)^2 (w t)/24 and the amplitude carries an O((w dt)^2)
+// shadow term: the error in e = x_tether - x relative to V/w is bounded by
+// (w dt)^2 (1 + w t / 24). The tolerance is twice that bound.
+TEST(FreeIntruder, MatchesClosedFormEveryStep) {
+  const double K = 1000.0, V = 0.1, dt = 1e-6;
+  const double m = sphere_mass(kD, kRho);
+  const double w = std::sqrt(K / m);
+  const int steps = static_cast<int>(std::ceil(2 * 2 * M_PI / w / dt));  // two periods
+  Session s("free_closed_form");
+  free_intruder(s, "k " + num(K) + " velocity " + num(V), dt, steps, "free_closed_form.txt");
+  const auto rows = read_table("free_closed_form.txt");
+  ASSERT_EQ(rows.size(), static_cast<size_t>(steps));  // steps 1 .. steps
+  const double x0 = 0.05;
+  const double amp = V / w;
+  double worst_x = 0.0, worst_t = 0.0;
+  for (size_t n = 0; n < rows.size(); n++) {
+    const double t = (n + 1) * dt;
+    const double wt = w * t;
+    const double tol = 2.0 * (w * dt) * (w * dt) * (1.0 + wt / 24.0);
+    const double x_exact = V * t - amp * std::sin(wt);
+    const double t_exact = K * amp * std::sin(wt);
+    const double ex = std::fabs(rows[n][1] - x0 - x_exact) / amp;
+    const double et = std::fabs(rows[n][0] - t_exact) / (K * amp);
+    worst_x = std::max(worst_x, ex / tol);
+    worst_t = std::max(worst_t, et / tol);
+    ASSERT_LE(ex, tol) << "position at step " << n;
+    ASSERT_LE(et, tol) << "tension at step " << n;
+  }
+  RecordProperty("worst_position_error_over_tolerance", sci(worst_x));
+  RecordProperty("worst_tension_error_over_tolerance", sci(worst_t));
+}
+
+// Work-energy balance of the same run. W_spring = KE holds to O((w dt)^2)
+// (1e-6 of the largest puller work here). W_puller - W_spring = E_el holds by
+// construction of the trapezoid rule, up to round-off: e = x_tether - x is a
+// difference of two ~0.05 m numbers, each step's dx carries an absolute
+// round-off of ~eps |x|, so after n steps the identity holds to
+// 4 eps n T_max |x|.
+TEST(FreeIntruder, WorkEqualsKineticPlusElasticEnergy) {
+  const double K = 1000.0, V = 0.1, dt = 1e-6;
+  const double w = std::sqrt(K / sphere_mass(kD, kRho));
+  const int steps = static_cast<int>(std::ceil(2 * 2 * M_PI / w / dt));
+  Session s("free_energy");
+  free_intruder(s, "k " + num(K) + " velocity " + num(V), dt, steps, "free_energy.txt");
+  const auto rows = read_table("free_energy.txt");
+  double scale = 0.0;
+  for (const auto &r : rows) scale = std::max(scale, std::fabs(r[3]));
+  ASSERT_GT(scale, 0.0);
+  const double eps = std::numeric_limits<double>::epsilon();
+  const double t_max = K * V / w, x_max = 0.06;
+  double worst = 0.0;
+  for (size_t n = 0; n < rows.size(); n++) {
+    const double ws = rows[n][2], wp = rows[n][3], ee = rows[n][4], ke = rows[n][5];
+    worst = std::max(worst, std::fabs(ws - ke) / scale);
+    ASSERT_NEAR(wp, ke + ee, 1e-6 * scale) << "puller work vs KE + E_el at step " << n;
+    ASSERT_NEAR(ws, ke, 1e-6 * scale) << "spring work vs KE at step " << n;
+    ASSERT_NEAR(wp - ws, ee, 4 * eps * (n + 1) * t_max * x_max) << "trapezoid identity, step " << n;
+  }
+  RecordProperty("worst_relative_spring_work_minus_ke", sci(worst));
+}
+
+// A tension-only cable: T >= 0 always. Pulled from rest, the intruder gains
+// the impulse of the first half period, int T dt = 2 m V, and then coasts at
+// 2V with the cable slack, because it outruns the tether.
+TEST(Cable, NeverPushesAndTheIntruderCoastsAtTwiceV) {
+  const double K = 1000.0, V = 0.1, dt = 1e-6;
+  const double w = std::sqrt(K / sphere_mass(kD, kRho));
+  const int steps = static_cast<int>(std::ceil(2 * M_PI / w / dt));  // one period
+  Session s("cable_coast");
+  free_intruder(s, "k " + num(K) + " velocity " + num(V) + " cable yes", dt, steps,
+                "cable_coast.txt");
+  const auto rows = read_table("cable_coast.txt");
+  for (size_t n = 0; n < rows.size(); n++) ASSERT_GE(rows[n][0], 0.0) << "step " << n;
+  // After the half period the cable is slack: T = 0 and v = 2V to O(w dt).
+  const size_t half = static_cast<size_t>(std::ceil(M_PI / w / dt)) + 2;
+  for (size_t n = half; n < rows.size(); n++) {
+    ASSERT_EQ(rows[n][0], 0.0) << "step " << n;
+    ASSERT_NEAR(rows[n][6], 2.0 * V, 2.0 * V * w * dt) << "step " << n;
+  }
+}
+
+// The tether 10 mm behind a resting intruder: a cable is slack (T = 0, the
+// intruder stays at rest); a spring pushes with T = -K * 0.01.
+TEST(Cable, CompressedCableGivesZeroTension) {
+  for (const bool cable : {true, false}) {
+    Session s(cable ? "cable_compressed" : "spring_compressed");
+    s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+    s.cmds({"timestep 1e-6", "create_atoms 1 single 0.05 0.05 0.05",
+            "set atom 1 diameter 0.01 density 2650", "group intr id 1",
+            "fix integr all nve/sphere",
+            std::string("fix pull intr virtual/spring k 1000 velocity 0 tether 0.04 cable ") +
+                (cable ? "yes" : "no"),
+            "run 0"});
+    auto *f = s.spring("pull");
+    EXPECT_DOUBLE_EQ(f->compute_vector(1), -0.01);
+    EXPECT_DOUBLE_EQ(f->compute_vector(0), cable ? 0.0 : -10.0);
+    EXPECT_DOUBLE_EQ(f->compute_vector(7), cable ? 0.0 : 0.05);
+    s.cmd("run 100");
+    const double t = 100 * 1e-6;
+    if (cable) {
+      EXPECT_EQ(f->compute_vector(0), 0.0);
+      EXPECT_EQ(f->compute_vector(3), 0.05);  // not moved
+      EXPECT_EQ(f->compute_vector(7), 0.0);   // no elastic energy in a slack cable
+    } else {
+      // pushed back by ~10 N: displacement -(10 N / m) t^2 / 2, to 1 % (the
+      // force falls by 0.4 % over the 36 um it moves)
+      const double expected = -10.0 / sphere_mass(kD, kRho) * t * t / 2;
+      EXPECT_NEAR(f->compute_vector(3) - 0.05, expected, 0.01 * std::fabs(expected));
+    }
+  }
+}
+
+namespace {
+
+// A grain resting on a frictional plane under gravity, started at the drag
+// velocity V with the tether at its centre. It is created just touching the
+// plane (its static Hertz overlap under its weight is ~2 um). `integrator` is nve (translation
+// only: rotation held) or nve/sphere (rotation free). Writes step, T.
+void drag_on_plane(Session &s, const std::string &integrator, double K, double V, double mu,
+                   double dt, int settle_steps, int steps, const std::string &table) {
+  s.cmds(granular_preamble("p p f", 0, 0.2, 0, 0.05, 0, 0.1, mu));
+  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.02 0.025 0.005",
+          "set atom 1 diameter 0.01 density 2650", "group intr id 1",
+          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all " + integrator,
+          "run " + std::to_string(settle_steps),  // come to rest on the plane
+          "velocity intr set " + num(V) + " 0 0",
+          "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V),
+          "variable T equal f_pull[1]", "variable vx equal f_pull[5]",
+          "fix out all print 1 \"${T} ${vx}\" file " + table + " screen no title none",
+          "run " + std::to_string(steps)});
+}
+
+// Mean of column c over the last `n` rows.
+double tail_mean(const std::vector<std::vector<double>> &rows, size_t n, size_t c) {
+  double sum = 0.0;
+  for (size_t i = rows.size() - n; i < rows.size(); i++) sum += rows[i][c];
+  return sum / n;
+}
+
+}  // namespace
+
+// Steady sliding with Coulomb friction: the tension balances mu N = mu m g.
+// Started at v = V with T = 0, the intruder oscillates about the steady state
+// with the spring period; the mean is taken over a whole number of periods.
+// V exceeds mu g sqrt(m/K) so the intruder never stops (no sticking).
+TEST(Friction, SlidingGrainSteadyTensionIsMuMg) {
+  const double K = 100.0, V = 0.05, dt = 2e-6, mu = std::tan(16.6 * M_PI / 180.0);
+  const double m = sphere_mass(kD, kRho);
+  ASSERT_GT(V, mu * kG * std::sqrt(m / K));
+  const double period = 2 * M_PI / std::sqrt(K / m);
+  const int window = static_cast<int>(std::lround(10 * period / dt));  // 10 periods
+  Session s("friction_slide");
+  drag_on_plane(s, "nve", K, V, mu, dt, 20000, window + 5000, "friction_slide.txt");
+  const auto rows = read_table("friction_slide.txt");
+  const double mean_t = tail_mean(rows, window, 0);
+  const double expected = mu * m * kG;
+  RecordProperty("mean_tension_over_mu_m_g", sci(mean_t / expected));
+  EXPECT_NEAR(mean_t, expected, 0.02 * expected);
+  for (size_t i = rows.size() - window; i < rows.size(); i++) ASSERT_GT(rows[i][1], 0.0);
+}
+
+// With rotation free and no rolling resistance the grain rolls: after the
+// slip phase the static friction does no work and the mean tension falls to
+// ~0 (here below 5 % of mu m g) over whole periods of the rolling oscillator,
+// whose mass is 7/5 m.
+TEST(Friction, RollingGrainSteadyTensionVanishes) {
+  const double K = 100.0, V = 0.05, dt = 2e-6, mu = std::tan(16.6 * M_PI / 180.0);
+  const double m = sphere_mass(kD, kRho);
+  const double period = 2 * M_PI / std::sqrt(K / (1.4 * m));
+  const int window = static_cast<int>(std::lround(10 * period / dt));
+  Session s("friction_roll");
+  drag_on_plane(s, "nve/sphere", K, V, mu, dt, 20000, window + 10000, "friction_roll.txt");
+  const auto rows = read_table("friction_roll.txt");
+  const double mean_t = tail_mean(rows, window, 0);
+  RecordProperty("mean_tension_over_mu_m_g", sci(mean_t / (mu * m * kG)));
+  EXPECT_LT(std::fabs(mean_t), 0.05 * mu * m * kG);
+}
+
+namespace {
+
+// A grain on a frictional plane, started at V under the spring. `integrator`:
+// nve (rotation held, the contact slides) or nve/sphere (it slides, then rolls).
+std::vector<std::string> plane_settings(const std::string &integrator) {
+  return {"neighbor 0.002 bin", "neigh_modify delay 0",
+          "fix m1 all property/global youngsModulus peratomtype 1e8",
+          "fix m2 all property/global poissonsRatio peratomtype 0.3",
+          "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.5",
+          "fix m4 all property/global coefficientFriction peratomtypepair 1 0.3",
+          "pair_style gran model hertz tangential history", "pair_coeff * *", "timestep 2e-6",
+          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all " + integrator};
+}
+
+void plane_start(Session &s, const std::string &integrator) {
+  s.cmds({"atom_style granular", "atom_modify map array", "boundary p p f", "newton off",
+          "communicate single vel yes", "units si",
+          "region box block 0 0.2 0 0.05 0 0.1 units box", "create_box 1 box",
+          "create_atoms 1 single 0.02 0.025 0.005", "set atom 1 diameter 0.01 density 2650",
+          "group intr id 1"});
+  s.cmds(plane_settings(integrator));
+  s.cmds({"run 20000", "velocity intr set 0.05 0 0",
+          "fix pull intr virtual/spring k 100 velocity 0.05"});
+}
+
+// read_restart does not restore newton and communicate settings.
+std::vector<std::string> read_restart_commands(const std::string &file) {
+  return {"atom_style granular", "atom_modify map array", "read_restart " + file,
+          "newton off", "communicate single vel yes"};
+}
+
+std::vector<double> spring_vector(Session &s) {
+  std::vector<double> v;
+  for (int i = 0; i < 8; i++) v.push_back(s.spring("pull")->compute_vector(i));
+  return v;
+}
+
+void expect_same(const std::vector<double> &a, const std::vector<double> &b, double rel,
+                 const std::string &what) {
+  for (size_t i = 0; i < a.size(); i++)
+    EXPECT_NEAR(a[i], b[i], rel * std::fabs(b[i])) << what << ", vector element " << i + 1;
+}
+
+}  // namespace
+
+// run N, write_restart, (new instance) read_restart, run N  ==  run N; run N
+// in one instance, to 1e-12, for a grain on a frictional plane (the wall's
+// contact history is part of the state).
+//
+// With rotation held (nve, a sliding contact) run N; run N is also identical
+// to run 2N. With rotation free it is not: LIGGGHTS recomputes the contact
+// forces in the setup of every run, and for a rolling contact the recomputed
+// tangential force differs from the one of the last step (measured: 2.6e-10
+// relative in T after 2 x 3000 steps, with no restart involved). That is a
+// property of the stock contact model; the restart adds nothing to it.
+TEST(Restart, RoundTripContinuesTheIntegralsExactly) {
+  const int N = 3000;
+  for (const std::string integrator : {"nve", "nve/sphere"}) {
+    std::vector<double> straight, split, resumed;
+    {
+      Session s("restart_straight");
+      plane_start(s, integrator);
+      s.cmd("run " + std::to_string(2 * N));
+      straight = spring_vector(s);
+    }
+    {
+      Session s("restart_split");
+      plane_start(s, integrator);
+      s.cmd("run " + std::to_string(N));
+      s.cmd("run " + std::to_string(N));
+      split = spring_vector(s);
+    }
+    {
+      Session s("restart_first_half");
+      plane_start(s, integrator);
+      s.cmd("run " + std::to_string(N));
+      s.cmd("write_restart restart_half.bin");
+    }
+    {
+      Session s("restart_second_half");
+      s.cmds(read_restart_commands("restart_half.bin"));
+      s.cmds(plane_settings(integrator));
+      s.cmd("fix pull intr virtual/spring k 100 velocity 0.05");
+      s.cmd("run " + std::to_string(N));
+      resumed = spring_vector(s);
+    }
+    ASSERT_GT(std::fabs(straight[5]), 0.0);  // the spring has done work
+    expect_same(resumed, split, 1e-12, integrator + ": restart vs split run");
+    if (integrator == "nve") expect_same(split, straight, 1e-12, "nve: split vs straight run");
+  }
+}
+
+namespace {
+
+// A small settled bed (periodic in x and y, a base plane) with the intruder,
+// atom 1, near its bottom; written to `restart` once per test binary.
+void settle_small_bed(const std::string &restart) {
+  Session s("small_bed_settle");
+  s.cmds(granular_preamble("p p f", 0, 0.06, 0, 0.06, 0, 0.12, 0.36));
+  s.cmds({"timestep 2e-5", "create_atoms 1 single 0.015 0.03 0.0051",
+          "set atom 1 diameter 0.01 density 2650", "group intr id 1",
+          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve/sphere",
+          "region bed block 0 0.06 0 0.06 0 0.12 units box",
+          "fix pts all particletemplate/sphere 15485863 atom_type 1 density constant 2650 "
+          "radius constant 0.005",
+          "fix pdd all particledistribution/discrete 15485867 1 pts 1.0",
+          "fix ins all insert/pack seed 32452843 distributiontemplate pdd insert_every once "
+          "overlapcheck yes all_in yes particles_in_region 160 region bed",
+          "run 1", "unfix ins", "run 12000", "write_restart " + restart});
+}
+
+std::vector<std::string> small_bed_settings() {
+  return {"neighbor 0.002 bin", "neigh_modify delay 0",
+          "fix m1 all property/global youngsModulus peratomtype 1e8",
+          "fix m2 all property/global poissonsRatio peratomtype 0.3",
+          "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.5",
+          "fix m4 all property/global coefficientFriction peratomtypepair 1 0.36",
+          "pair_style gran model hertz tangential history", "pair_coeff * *",
+          "timestep 2e-5",
+          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve/sphere"};
+}
+
+}  // namespace
+
+// fix virtual/spring and the stock construction (fix addforce with an
+// equal-style variable) pull the same spring through the same bed. The two
+// differ only in round-off (tether position accumulated vs V*step*dt), so the
+// trajectories agree to round-off until the bed's chaos amplifies it; later
+// only statistics can agree.
+TEST(CrossCheck, SameTrajectoryAsAddforceWithVariable) {
+  settle_small_bed("small_bed.bin");
+  const double K = 1000.0, V = 0.5;
+  const int steps = 3000, early = 300;
+  std::vector<std::vector<double>> ours, stock;
+  for (const bool mine : {true, false}) {
+    Session s(mine ? "crosscheck_ours" : "crosscheck_stock");
+    s.cmds(read_restart_commands("small_bed.bin"));
+    s.cmds(small_bed_settings());
+    s.cmd("variable xi equal xcm(intr,x)");
+    s.cmd("variable x0 equal ${xi}");
+    s.cmd("variable now equal step");
+    s.cmd("variable step0 equal ${now}");
+    if (mine) {
+      s.cmd("fix pull intr virtual/spring k " + num(K) + " velocity " + num(V));
+      s.cmd("variable T equal f_pull[1]");
+    } else {
+      s.cmd("variable T equal " + num(K) + "*(v_x0+" + num(V) + "*(step-v_step0)*dt-xcm(intr,x))");
+      s.cmd("fix pull intr addforce v_T 0.0 0.0");
+    }
+    const std::string table = mine ? "crosscheck_ours.txt" : "crosscheck_stock.txt";
+    s.cmd("fix out all print 1 \"${xi} ${T}\" file " + table + " screen no title none");
+    s.cmd("run " + std::to_string(steps));
+    (mine ? ours : stock) = read_table(table);
+  }
+  ASSERT_EQ(ours.size(), stock.size());
+  double worst_early = 0.0;
+  for (int n = 0; n < early; n++) worst_early = std::max(worst_early, std::fabs(ours[n][0] - stock[n][0]));
+  RecordProperty("max_position_difference_first_300_steps_m", sci(worst_early));
+  EXPECT_LT(worst_early, 1e-12);  // 1e-10 of the grain diameter
+  double worst_all = 0.0;
+  for (size_t n = 0; n < ours.size(); n++) worst_all = std::max(worst_all, std::fabs(ours[n][0] - stock[n][0]));
+  RecordProperty("max_position_difference_all_steps_m", sci(worst_all));
+
+  // Later: the mean tension over the rest of the drag agrees within the spread
+  // of the tension (standard error of two correlated series, taken loosely as
+  // the standard deviation over sqrt(number of 100-step blocks)).
+  double ma = 0, mb = 0, va = 0;
+  const int n_late = steps - early;
+  for (int n = early; n < steps; n++) { ma += ours[n][1]; mb += stock[n][1]; }
+  ma /= n_late;
+  mb /= n_late;
+  for (int n = early; n < steps; n++) va += (ours[n][1] - ma) * (ours[n][1] - ma);
+  const double sd = std::sqrt(va / n_late);
+  RecordProperty("mean_tension_ours_N", sci(ma));
+  RecordProperty("mean_tension_stock_N", sci(mb));
+  RecordProperty("tension_sd_N", sci(sd));
+  EXPECT_GT(ma, 0.0);
+  EXPECT_LT(std::fabs(ma - mb), 3.0 * sd / std::sqrt(n_late / 100.0));
+}

@@ -1,0 +1,206 @@
+// liggghts-intruder as a process: bad input gives a one-line error naming the
+// argument; a lost intruder stops the run; stock styles behave exactly as in
+// Debian's liggghts; 1 and 2 MPI ranks give the same spring history.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "liggghts_session.h"
+#include "process.h"
+
+using intruder_test::granular_preamble;
+using intruder_test::mpirun;
+using intruder_test::read_table;
+using intruder_test::run_command;
+using intruder_test::write_lines;
+
+namespace {
+
+const std::string kDriver = INTRUDER_DRIVER;
+const std::string kStock = INTRUDER_STOCK_LIGGGHTS;
+
+// One resting grain (the intruder) and a deck ending in `fix_line`.
+std::vector<std::string> one_grain_deck(const std::string &group_line, const std::string &fix_line,
+                                        const std::string &boundary = "p p p") {
+  std::vector<std::string> d = granular_preamble(boundary, 0, 0.1, 0, 0.1, 0, 0.1, 0.5);
+  d.insert(d.end(), {"timestep 1e-5", "create_atoms 1 single 0.05 0.05 0.05",
+                     "set atom 1 diameter 0.01 density 2650", group_line,
+                     "fix integr all nve/sphere", fix_line, "run 10"});
+  return d;
+}
+
+struct BadInput {
+  const char *name;
+  const char *fix_args;   // after "fix pull intr virtual/spring"
+  const char *expected;   // text the error must contain
+};
+
+void PrintTo(const BadInput &b, std::ostream *os) { *os << b.name; }
+
+class SpringBadInput : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(SpringBadInput, ExitsWithAnErrorNamingTheArgument) {
+  const BadInput &c = GetParam();
+  const std::string deck = std::string("in.bad_") + c.name;
+  write_lines(deck, one_grain_deck("group intr id 1",
+                                   std::string("fix pull intr virtual/spring ") + c.fix_args));
+  const auto r = run_command(kDriver + " -in " + deck + " -log none");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find(std::string("ERROR: ") + "Fix virtual/spring: " + c.expected),
+            std::string::npos)
+      << r.output.substr(r.output.size() > 2000 ? r.output.size() - 2000 : 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Arguments, SpringBadInput,
+    ::testing::Values(
+        BadInput{"k_zero", "k 0 velocity 1", "k must be > 0 (N/m), got '0'"},
+        BadInput{"k_negative", "k -5 velocity 1", "k must be > 0 (N/m), got '-5'"},
+        BadInput{"k_text", "k stiff velocity 1", "k must be a number, got 'stiff'"},
+        BadInput{"k_trailing", "k 1e3x velocity 1", "k must be a number, got '1e3x'"},
+        BadInput{"no_k", "velocity 1", "missing keyword 'k'"},
+        BadInput{"no_velocity", "k 100", "missing keyword 'velocity'"},
+        BadInput{"velocity_text", "k 100 velocity fast",
+                 "velocity must be a number (m/s), got 'fast'"},
+        BadInput{"velocity_nan", "k 100 velocity nan",
+                 "velocity must be a number (m/s), got 'nan'"},
+        BadInput{"no_value", "k 100 velocity", "keyword 'velocity' needs a value"},
+        BadInput{"axis", "k 100 velocity 1 axis w", "axis must be x, y or z, got 'w'"},
+        BadInput{"unknown", "k 100 velocity 1 speed 3", "unknown keyword 'speed'"},
+        BadInput{"tether", "k 100 velocity 1 tether here",
+                 "tether must be 'auto' or a position (m), got 'here'"},
+        BadInput{"cable", "k 100 velocity 1 cable maybe", "cable must be yes or no, got 'maybe'"}),
+    [](const ::testing::TestParamInfo<BadInput> &i) { return std::string(i.param.name); });
+
+TEST(SpringErrors, EmptyGroup) {
+  write_lines("in.bad_empty_group",
+              one_grain_deck("group intr id 2", "fix pull intr virtual/spring k 100 velocity 1"));
+  const auto r = run_command(kDriver + " -in in.bad_empty_group -log none");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("ERROR: Fix virtual/spring: group 'intr' has no atoms"),
+            std::string::npos)
+      << r.output;
+}
+
+// The intruder is pulled out of a box with fixed walls: LIGGGHTS deletes the
+// atom (thermo_modify lost ignore hides that from the thermo output); the fix
+// must stop instead of pulling on a centre of mass of 0.
+TEST(SpringErrors, LostIntruderStopsTheRun) {
+  for (const std::string lost : {"error", "ignore"}) {
+    std::vector<std::string> d = granular_preamble("f p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5);
+    d.insert(d.end(), {"thermo_modify lost " + lost, "timestep 1e-5",
+                       "create_atoms 1 single 0.05 0.05 0.05",
+                       "set atom 1 diameter 0.01 density 2650", "group intr id 1",
+                       "fix integr all nve/sphere",
+                       "fix pull intr virtual/spring k 1000 velocity 5", "thermo 100000",
+                       "run 20000"});
+    write_lines("in.lost_" + lost, d);
+    const auto r = run_command(kDriver + " -in in.lost_" + lost + " -log none");
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.output.find("ERROR: Fix virtual/spring: the intruder group has 0 of its 1 atom(s)"),
+              std::string::npos)
+        << lost << "\n"
+        << r.output.substr(r.output.size() > 2000 ? r.output.size() - 2000 : 0);
+  }
+}
+
+bool starts_with_step(const std::string &line) {
+  const size_t a = line.find_first_not_of(' ');
+  if (a == std::string::npos) return false;
+  const size_t b = line.find(' ', a);
+  const std::string token = line.substr(a, b == std::string::npos ? std::string::npos : b - a);
+  return token.find_first_not_of("0123456789") == std::string::npos;
+}
+
+// Thermo rows (lines that start with a step number) between "Step" and "Loop time".
+std::vector<std::string> thermo_lines(const std::string &out) {
+  std::vector<std::string> lines;
+  size_t pos = 0;
+  bool in = false;
+  while (pos < out.size()) {
+    size_t end = out.find('\n', pos);
+    if (end == std::string::npos) end = out.size();
+    const std::string line = out.substr(pos, end - pos);
+    if (line.find("Step") != std::string::npos) in = true;
+    else if (line.rfind("Loop time", 0) == 0) in = false;
+    else if (in && starts_with_step(line)) lines.push_back(line);
+    pos = end + 1;
+  }
+  return lines;
+}
+
+// A bed poured with insert/pack onto a wall/gran plane, pulled with stock
+// fix spring and pushed with fix addforce: Debian's liggghts and
+// liggghts-intruder print identical thermo output.
+TEST(Driver, StockStylesGiveIdenticalResults) {
+  std::vector<std::string> d = granular_preamble("p p f", 0, 0.05, 0, 0.05, 0, 0.1, 0.36);
+  d.insert(d.end(),
+           {"timestep 2e-5", "fix grav all gravity 9.81 vector 0 0 -1",
+            "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
+            "region bed block 0 0.05 0 0.05 0 0.1 units box",
+            "fix pts all particletemplate/sphere 15485863 atom_type 1 density constant 2650 "
+            "radius constant 0.005",
+            "fix pdd all particledistribution/discrete 15485867 1 pts 1.0",
+            "fix ins all insert/pack seed 32452843 distributiontemplate pdd insert_every once "
+            "overlapcheck yes all_in yes particles_in_region 60 region bed",
+            "fix integr all nve/sphere", "thermo_style custom step atoms ke",
+            "thermo_modify format float %20.15g", "run 1", "group one id 1", "group two id 2",
+            "fix s1 one spring tether 10.0 0.04 NULL NULL 0.0", "fix push two addforce 0.002 0 0",
+            "thermo_style custom step atoms ke f_s1 f_s1[1]", "thermo 500",
+            "thermo_modify format float %20.15g", "run 3000"});
+  write_lines("in.stock_styles", d);
+  const auto a = run_command(kStock + " -in in.stock_styles -log none -screen stock.screen; cat stock.screen");
+  const auto b = run_command(kDriver + " -in in.stock_styles -log none -screen driver.screen; cat driver.screen");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  ASSERT_EQ(b.exit_code, 0) << b.output;
+  const auto ta = thermo_lines(a.output), tb = thermo_lines(b.output);
+  ASSERT_EQ(ta.size(), 2u + 8u);  // run 1: steps 0, 1; run 3000: 1, 500, ..., 3000, 3001
+  EXPECT_EQ(ta, tb);
+  EXPECT_NE(a.output.find("1 atoms in group one"), std::string::npos);
+  EXPECT_NE(ta.back().find(" 60 "), std::string::npos) << ta.back();  // no atom lost
+}
+
+// A free intruder pulled at 1 m/s across the periodic boundary at x = 0.1 m
+// and across the boundary between the two ranks' subdomains (x = 0.05 m):
+// 1 and 2 ranks give the same values, every step, to round-off.
+TEST(Mpi, OneAndTwoRanksGiveTheSameSpringHistory) {
+  std::vector<std::string> d = granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5);
+  d.insert(d.begin() + 3, "processors * 1 1");  // before create_box
+  d.insert(d.end(),
+           {"timestep 1e-5", "create_atoms 1 single 0.08 0.05 0.05",
+            "set atom 1 diameter 0.01 density 2650", "group intr id 1",
+            "fix integr all nve/sphere", "fix pull intr virtual/spring k 1000 velocity 1",
+            "variable T equal f_pull[1]", "variable x equal f_pull[4]",
+            "variable v equal f_pull[5]", "variable ws equal f_pull[6]",
+            "variable wp equal f_pull[7]", "variable xw equal x[1]",
+            "fix out all print 1 \"${T} ${x} ${v} ${ws} ${wp} ${xw}\" file ${out} screen no "
+            "title none",
+            "run 9000"});
+  write_lines("in.mpi_free", d);
+  const auto r1 = run_command(mpirun(1) + kDriver + " -in in.mpi_free -var out mpi1.txt -log mpi1.log");
+  const auto r2 = run_command(mpirun(2) + kDriver + " -in in.mpi_free -var out mpi2.txt -log mpi2.log");
+  ASSERT_EQ(r1.exit_code, 0) << r1.output;
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  EXPECT_NE(r2.output.find("2 by 1 by 1 MPI processor grid"), std::string::npos) << r2.output;
+  const auto a = read_table("mpi1.txt"), b = read_table("mpi2.txt");
+  ASSERT_EQ(a.size(), 9000u);
+  ASSERT_EQ(a.size(), b.size());
+  // the intruder starts on rank 1 (x = 0.08), crosses the periodic boundary
+  // onto rank 0 (wrapped x < 0.05) and then the subdomain boundary back onto
+  // rank 1 (wrapped x > 0.05 with unwrapped x > 0.15)
+  bool on_rank0_after_wrap = false, back_on_rank1 = false;
+  for (const auto &row : a) {
+    on_rank0_after_wrap |= (row[1] > 0.1 && row[5] < 0.05);
+    back_on_rank1 |= (on_rank0_after_wrap && row[1] > 0.15 && row[5] > 0.05);
+  }
+  EXPECT_TRUE(on_rank0_after_wrap);
+  EXPECT_TRUE(back_on_rank1);
+  for (size_t n = 0; n < a.size(); n++)
+    for (size_t c = 0; c < a[n].size(); c++)
+      ASSERT_NEAR(a[n][c], b[n][c], 1e-12 * std::max(1e-12, std::fabs(a[n][c])))
+          << "step " << n + 1 << " column " << c;
+}
+
+}  // namespace
