@@ -20,6 +20,7 @@ target_link_libraries(test_process PRIVATE liggghts_session GTest::gtest_main)
 target_compile_definitions(test_process PRIVATE
   INTRUDER_DRIVER="$<TARGET_FILE:liggghts-intruder>"
   INTRUDER_STOCK_LIGGGHTS="${STOCK_LIGGGHTS}"
-  INTRUDER_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  INTRUDER_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+  INTRUDER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_process liggghts-intruder)
 gtest_discover_tests(test_process PROPERTIES TIMEOUT 300)

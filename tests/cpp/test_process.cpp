@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -201,6 +202,31 @@ TEST(Mpi, OneAndTwoRanksGiveTheSameSpringHistory) {
     for (size_t c = 0; c < a[n].size(); c++)
       ASSERT_NEAR(a[n][c], b[n][c], 1e-12 * std::max(1e-12, std::fabs(a[n][c])))
           << "step " << n + 1 << " column " << c;
+}
+
+}  // namespace
+
+namespace {
+
+// The shipped example deck runs through the driver and its printed work
+// balance W_puller - W_spring - E_el closes to round-off.
+TEST(Driver, ExampleDeckRunsAndItsWorkBalanceCloses) {
+  const std::string deck = std::string(INTRUDER_SOURCE_DIR) + "/fix_virtual_spring/in.virtual_spring";
+  const auto r = run_command(kDriver + " -in " + deck + " -log example.log -screen example.screen");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto screen = run_command("cat example.screen").output;
+  const size_t at = screen.find("virtual/spring: T = ");
+  ASSERT_NE(at, std::string::npos) << screen;
+  double t = 0, wp = 0, ws = 0, balance = 1;
+  ASSERT_EQ(sscanf(screen.c_str() + at,
+                   "virtual/spring: T = %lf N, W_puller = %lf J, W_spring = %lf J, "
+                   "W_puller - W_spring - E_el = %lf J",
+                   &t, &wp, &ws, &balance),
+            4);
+  EXPECT_GT(wp, 0.0);
+  EXPECT_LT(std::fabs(balance), 1e-9 * wp);
+  const auto series = read_table("spring.series");
+  EXPECT_EQ(series.size(), 80u);  // 4000 steps, every 50
 }
 
 }  // namespace

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Set-up for a fresh Debian 12 machine, in one command:
+#   1. installs what the project needs from Debian's archive (apt-get update first),
+#   2. builds liggghts-intruder and the test suite into build/,
+#   3. runs the main job on a small default case (runs/example/).
+# Run as root, or as a user who may use sudo.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+
+packages=(
+  liggghts libliggghts-dev           # LIGGGHTS 3.8.0: the library, headers and stock executable
+  libopenmpi-dev openmpi-bin         # MPI headers (LIGGGHTS' headers include mpi.h) and mpirun
+  cmake g++ make pkg-config
+  libgtest-dev                       # GoogleTest (C++ tests through CTest)
+  python3 python3-numpy python3-pandas python3-matplotlib python3-scipy python3-pytest
+)
+
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "setup.sh: run as root or install sudo" >&2; exit 1; }
+  sudo_cmd=(sudo)
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup.sh: installing ${missing[*]}"
+  "${sudo_cmd[@]}" apt-get update -q
+  "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+echo "setup.sh: building into build/"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > build.cmake.log 2>&1 || { cat build.cmake.log; exit 1; }
+rm -f build.cmake.log
+cmake --build build -j"$(nproc)"
+
+# The main job on a small default case: one drag through a small settled bed.
+out=runs/example
+mkdir -p "$out"
+echo "setup.sh: running the example drag (fix_virtual_spring/in.virtual_spring) into $out/"
+build/liggghts-intruder -in fix_virtual_spring/in.virtual_spring -var out "$out" \
+  -log "$out/log.liggghts" -screen "$out/screen.txt"
+grep "^virtual/spring:" "$out/screen.txt"
+echo "setup.sh: done. Time series: $out/spring.series, log: $out/log.liggghts"
