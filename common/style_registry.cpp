@@ -27,6 +27,8 @@
 #include "lammps.h"
 #include "modify.h"
 
+#include "compute_intruder_work.h"
+#include "fix_intruder_work.h"
 #include "fix_virtual_spring.h"
 
 using LAMMPS_NS::Compute;
@@ -76,9 +78,17 @@ struct FixEntry {
 
 const FixEntry kFixes[] = {
     {"virtual/spring", &create_fix<LAMMPS_NS::FixVirtualSpring>},
+    {"intruder/work/state", &create_fix<LAMMPS_NS::FixIntruderWork>},  // internal
 };
 
-const char *const kFixNames[] = {"virtual/spring", nullptr};
+struct ComputeEntry {
+  const char *name;
+  ComputeCreatorFn create;
+};
+
+const ComputeEntry kComputes[] = {
+    {"intruder/work", &create_compute<LAMMPS_NS::ComputeIntruderWork>},
+};
 
 template <typename Map, typename Fn>
 void insert_style(LAMMPS *lmp, Map &map, const char *kind, const char *name, Fn fn) {
@@ -97,9 +107,9 @@ namespace intruder {
 void register_styles(LAMMPS *lmp) {
   FixMap &fixes = *(lmp->modify->*member_pointer(FixMapTag{}));
   for (const FixEntry &e : kFixes) insert_style(lmp, fixes, "fix", e.name, e.create);
+  ComputeMap &computes = *(lmp->modify->*member_pointer(ComputeMapTag{}));
+  for (const ComputeEntry &e : kComputes) insert_style(lmp, computes, "compute", e.name, e.create);
 }
-
-const char *const *registered_fix_styles() { return kFixNames; }
 
 }  // namespace intruder
 

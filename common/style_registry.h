@@ -12,9 +12,6 @@ namespace intruder {
 // Aborts through LIGGGHTS' error handler if a name is already taken.
 void register_styles(LAMMPS_NS::LAMMPS *lmp);
 
-// Names of the registered fix styles, NULL-terminated (for tests and docs).
-const char *const *registered_fix_styles();
-
 }  // namespace intruder
 
 // The same for callers of the C library interface (lammps_open()).

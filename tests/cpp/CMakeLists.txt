@@ -15,8 +15,8 @@ gtest_discover_tests(test_fix_virtual_spring DISCOVERY_TIMEOUT 60
 
 # Separate processes: error paths, MPI rank counts, the driver against stock liggghts.
 find_program(STOCK_LIGGGHTS liggghts REQUIRED)
-add_executable(test_process test_process.cpp process.cpp)
-target_link_libraries(test_process PRIVATE liggghts_session GTest::gtest_main)
+add_executable(test_process test_process.cpp process.cpp mpi_main.cpp)
+target_link_libraries(test_process PRIVATE liggghts_session GTest::gtest)
 target_compile_definitions(test_process PRIVATE
   INTRUDER_DRIVER="$<TARGET_FILE:liggghts-intruder>"
   INTRUDER_STOCK_LIGGGHTS="${STOCK_LIGGGHTS}"
@@ -24,3 +24,7 @@ target_compile_definitions(test_process PRIVATE
   INTRUDER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_process liggghts-intruder)
 gtest_discover_tests(test_process PROPERTIES TIMEOUT 300)
+
+add_executable(test_compute_intruder_work test_compute_intruder_work.cpp mpi_main.cpp)
+target_link_libraries(test_compute_intruder_work PRIVATE liggghts_session GTest::gtest)
+gtest_discover_tests(test_compute_intruder_work DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -87,6 +87,47 @@ std::vector<std::string> granular_preamble(const std::string &boundary, double x
           "pair_coeff * *"};
 }
 
+void settle_small_bed(const std::string &restart) {
+  Session s("small_bed_settle");
+  s.cmds(granular_preamble("p p f", 0, 0.06, 0, 0.06, 0, 0.12, 0.36));
+  s.cmds({"timestep 2e-5", "create_atoms 1 single 0.015 0.03 0.0051",
+          "set atom 1 diameter 0.01 density 2650", "group intr id 1",
+          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve/sphere",
+          "region bed block 0 0.06 0 0.06 0 0.12 units box",
+          "fix pts all particletemplate/sphere 15485863 atom_type 1 density constant 2650 "
+          "radius constant 0.005",
+          "fix pdd all particledistribution/discrete 15485867 1 pts 1.0",
+          "fix ins all insert/pack seed 32452843 distributiontemplate pdd insert_every once "
+          "overlapcheck yes all_in yes particles_in_region 160 region bed",
+          "run 1", "unfix ins", "run 12000", "write_restart " + restart});
+}
+
+std::vector<std::string> small_bed_settings(double dt, bool store_wall_force) {
+  std::ostringstream step;
+  step.precision(17);
+  step << "timestep " << dt;
+  return {"neighbor 0.002 bin", "neigh_modify delay 0",
+          "fix m1 all property/global youngsModulus peratomtype 1e8",
+          "fix m2 all property/global poissonsRatio peratomtype 0.3",
+          "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.5",
+          "fix m4 all property/global coefficientFriction peratomtypepair 1 0.36",
+          "pair_style gran model hertz tangential history", "pair_coeff * *", step.str(),
+          std::string("fix floor all wall/gran model hertz tangential history primitive type 1 "
+                      "zplane 0.0") + (store_wall_force ? " store_force yes" : ""),
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve/sphere"};
+}
+
+std::vector<std::string> read_small_bed(const std::string &restart, double dt,
+                                        bool store_wall_force) {
+  std::vector<std::string> c = {"atom_style granular", "atom_modify map array",
+                                "read_restart " + restart, "newton off",
+                                "communicate single vel yes"};
+  const auto s = small_bed_settings(dt, store_wall_force);
+  c.insert(c.end(), s.begin(), s.end());
+  return c;
+}
+
 std::vector<std::vector<double>> read_table(const std::string &path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot read " + path);

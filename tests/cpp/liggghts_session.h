@@ -40,6 +40,18 @@ std::vector<std::string> granular_preamble(const std::string &boundary, double x
                                            double ylo, double yhi, double zlo, double zhi,
                                            double friction);
 
+// A small settled bed, 0.06 x 0.06 m periodic in x and y on a base plane,
+// ~160 grains of 10 mm with the intruder (atom 1) near the bottom at
+// x = 0.015 m; settled 0.24 s at dt = 2e-5 s and written to `restart`.
+void settle_small_bed(const std::string &restart);
+
+// Commands that make the small bed's restart file runnable again: read it,
+// then re-issue the settings a restart file does not hold. `store_wall_force`
+// adds store_force yes to the base (compute intruder/work needs it).
+std::vector<std::string> read_small_bed(const std::string &restart, double dt,
+                                        bool store_wall_force);
+std::vector<std::string> small_bed_settings(double dt, bool store_wall_force);
+
 // Whitespace-separated numeric table, '#' comments skipped.
 std::vector<std::vector<double>> read_table(const std::string &path);
 

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <stdexcept>
 
+extern char **environ;
+
 namespace intruder_test {
 
 ProcessResult run_command(const std::string &command_line) {
@@ -29,10 +31,19 @@ void write_lines(const std::string &path, const std::vector<std::string> &lines)
 }
 
 std::string mpirun(int ranks) {
+  // A test process that initialised MPI itself (a singleton) carries OpenMPI
+  // and PMIx variables in its environment; an mpirun started with them exits
+  // at once. Start it without them.
+  std::string unset;
+  for (char **e = environ; *e; ++e) {
+    const std::string var(*e);
+    const std::string name = var.substr(0, var.find('='));
+    for (const char *prefix : {"OMPI_", "PMIX_", "ORTE_", "OPAL_"})
+      if (name.rfind(prefix, 0) == 0) unset += " -u " + name;
+  }
   // OpenMPI refuses root unless told; CI and these machines run as root.
-  setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
-  setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
-  return std::string(INTRUDER_MPIEXEC) + " --oversubscribe -np " + std::to_string(ranks) + " ";
+  return "env" + unset + " OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 " +
+         std::string(INTRUDER_MPIEXEC) + " --oversubscribe -np " + std::to_string(ranks) + " ";
 }
 
 }  // namespace intruder_test

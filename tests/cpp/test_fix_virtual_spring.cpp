@@ -330,54 +330,19 @@ TEST(Restart, RoundTripContinuesTheIntegralsExactly) {
   }
 }
 
-namespace {
-
-// A small settled bed (periodic in x and y, a base plane) with the intruder,
-// atom 1, near its bottom; written to `restart` once per test binary.
-void settle_small_bed(const std::string &restart) {
-  Session s("small_bed_settle");
-  s.cmds(granular_preamble("p p f", 0, 0.06, 0, 0.06, 0, 0.12, 0.36));
-  s.cmds({"timestep 2e-5", "create_atoms 1 single 0.015 0.03 0.0051",
-          "set atom 1 diameter 0.01 density 2650", "group intr id 1",
-          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
-          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve/sphere",
-          "region bed block 0 0.06 0 0.06 0 0.12 units box",
-          "fix pts all particletemplate/sphere 15485863 atom_type 1 density constant 2650 "
-          "radius constant 0.005",
-          "fix pdd all particledistribution/discrete 15485867 1 pts 1.0",
-          "fix ins all insert/pack seed 32452843 distributiontemplate pdd insert_every once "
-          "overlapcheck yes all_in yes particles_in_region 160 region bed",
-          "run 1", "unfix ins", "run 12000", "write_restart " + restart});
-}
-
-std::vector<std::string> small_bed_settings() {
-  return {"neighbor 0.002 bin", "neigh_modify delay 0",
-          "fix m1 all property/global youngsModulus peratomtype 1e8",
-          "fix m2 all property/global poissonsRatio peratomtype 0.3",
-          "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.5",
-          "fix m4 all property/global coefficientFriction peratomtypepair 1 0.36",
-          "pair_style gran model hertz tangential history", "pair_coeff * *",
-          "timestep 2e-5",
-          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
-          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve/sphere"};
-}
-
-}  // namespace
-
 // fix virtual/spring and the stock construction (fix addforce with an
 // equal-style variable) pull the same spring through the same bed. The two
 // differ only in round-off (tether position accumulated vs V*step*dt), so the
 // trajectories agree to round-off until the bed's chaos amplifies it; later
 // only statistics can agree.
 TEST(CrossCheck, SameTrajectoryAsAddforceWithVariable) {
-  settle_small_bed("small_bed.bin");
+  intruder_test::settle_small_bed("small_bed.bin");
   const double K = 1000.0, V = 0.5;
   const int steps = 3000, early = 300;
   std::vector<std::vector<double>> ours, stock;
   for (const bool mine : {true, false}) {
     Session s(mine ? "crosscheck_ours" : "crosscheck_stock");
-    s.cmds(read_restart_commands("small_bed.bin"));
-    s.cmds(small_bed_settings());
+    s.cmds(intruder_test::read_small_bed("small_bed.bin", 2e-5, false));
     s.cmd("variable xi equal xcm(intr,x)");
     s.cmd("variable x0 equal ${xi}");
     s.cmd("variable now equal step");

@@ -22,14 +22,26 @@ namespace {
 const std::string kDriver = INTRUDER_DRIVER;
 const std::string kStock = INTRUDER_STOCK_LIGGGHTS;
 
-// One resting grain (the intruder) and a deck ending in `fix_line`.
-std::vector<std::string> one_grain_deck(const std::string &group_line, const std::string &fix_line,
-                                        const std::string &boundary = "p p p") {
-  std::vector<std::string> d = granular_preamble(boundary, 0, 0.1, 0, 0.1, 0, 0.1, 0.5);
+// One resting grain (the intruder) and a deck ending in `lines`, then run 10.
+std::vector<std::string> one_grain_deck(const std::string &group_line,
+                                        const std::vector<std::string> &lines) {
+  std::vector<std::string> d = granular_preamble("p p f", 0, 0.1, 0, 0.1, 0, 0.1, 0.5);
   d.insert(d.end(), {"timestep 1e-5", "create_atoms 1 single 0.05 0.05 0.05",
                      "set atom 1 diameter 0.01 density 2650", group_line,
-                     "fix integr all nve/sphere", fix_line, "run 10"});
+                     "fix integr all nve/sphere"});
+  d.insert(d.end(), lines.begin(), lines.end());
+  d.push_back("run 10");
   return d;
+}
+
+// Runs a deck through the driver and expects an error containing `expected`.
+void expect_error(const std::string &deck_name, const std::vector<std::string> &deck,
+                  const std::string &expected) {
+  write_lines(deck_name, deck);
+  const auto r = run_command(kDriver + " -in " + deck_name + " -log none");
+  EXPECT_NE(r.exit_code, 0) << deck_name;
+  EXPECT_NE(r.output.find("ERROR: " + expected), std::string::npos)
+      << deck_name << "\n" << r.output.substr(r.output.size() > 2000 ? r.output.size() - 2000 : 0);
 }
 
 struct BadInput {
@@ -44,14 +56,9 @@ class SpringBadInput : public ::testing::TestWithParam<BadInput> {};
 
 TEST_P(SpringBadInput, ExitsWithAnErrorNamingTheArgument) {
   const BadInput &c = GetParam();
-  const std::string deck = std::string("in.bad_") + c.name;
-  write_lines(deck, one_grain_deck("group intr id 1",
-                                   std::string("fix pull intr virtual/spring ") + c.fix_args));
-  const auto r = run_command(kDriver + " -in " + deck + " -log none");
-  EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find(std::string("ERROR: ") + "Fix virtual/spring: " + c.expected),
-            std::string::npos)
-      << r.output.substr(r.output.size() > 2000 ? r.output.size() - 2000 : 0);
+  expect_error(std::string("in.bad_") + c.name,
+               one_grain_deck("group intr id 1", {std::string("fix pull intr virtual/spring ") + c.fix_args}),
+               std::string("Fix virtual/spring: ") + c.expected);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -76,20 +83,49 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<BadInput> &i) { return std::string(i.param.name); });
 
 TEST(SpringErrors, EmptyGroup) {
-  write_lines("in.bad_empty_group",
-              one_grain_deck("group intr id 2", "fix pull intr virtual/spring k 100 velocity 1"));
-  const auto r = run_command(kDriver + " -in in.bad_empty_group -log none");
-  EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find("ERROR: Fix virtual/spring: group 'intr' has no atoms"),
-            std::string::npos)
-      << r.output;
+  expect_error("in.bad_empty_group",
+               one_grain_deck("group intr id 2", {"fix pull intr virtual/spring k 100 velocity 1"}),
+               "Fix virtual/spring: group 'intr' has no atoms");
+}
+
+TEST(IntruderWorkErrors, BadInputNamesTheArgument) {
+  const std::string spring = "fix pull intr virtual/spring k 100 velocity 1";
+  const struct {
+    const char *name;
+    std::vector<std::string> lines;
+    const char *expected;
+  } cases[] = {
+      {"no_spring", {spring, "compute w intr intruder/work"}, "missing keyword 'spring'"},
+      {"unknown_fix", {spring, "compute w intr intruder/work spring nope"}, "no fix with ID 'nope'"},
+      {"wrong_style",
+       {spring, "compute w intr intruder/work spring integr"},
+       "fix 'integr' is of style 'nve/sphere', not virtual/spring"},
+      {"empty_group",
+       {spring, "group none id 2", "compute w none intruder/work spring pull"},
+       "group 'none' has no atoms"},
+      {"work_value", {spring, "compute w intr intruder/work spring pull work total"},
+       "work must be energy or literal, got 'total'"},
+      {"audit_value", {spring, "compute w intr intruder/work spring pull audit maybe"},
+       "audit must be yes or no, got 'maybe'"},
+      {"unknown_keyword", {spring, "compute w intr intruder/work spring pull every 10"},
+       "unknown keyword 'every'"},
+      {"wall_without_store_force",
+       {"fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0",
+        spring, "compute w intr intruder/work spring pull", "thermo_style custom step c_w[1]"},
+       "fix floor (wall/gran) needs the keyword 'store_force yes'"},
+  };
+  for (const auto &c : cases) {
+    const std::string prefix = std::string("Compute intruder/work: ") + c.expected;
+    expect_error(std::string("in.work_bad_") + c.name, one_grain_deck("group intr id 1", c.lines),
+                 prefix);
+  }
 }
 
 // The intruder is pulled out of a box with fixed walls: LIGGGHTS deletes the
 // atom (thermo_modify lost ignore hides that from the thermo output); the fix
 // must stop instead of pulling on a centre of mass of 0.
 TEST(SpringErrors, LostIntruderStopsTheRun) {
-  for (const std::string lost : {"error", "ignore"}) {
+  for (const std::string lost : {"error", "ignore"}) {  // LIGGGHTS 3.8 defaults to ignore
     std::vector<std::string> d = granular_preamble("f p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5);
     d.insert(d.end(), {"thermo_modify lost " + lost, "timestep 1e-5",
                        "create_atoms 1 single 0.05 0.05 0.05",
@@ -227,6 +263,57 @@ TEST(Driver, ExampleDeckRunsAndItsWorkBalanceCloses) {
   EXPECT_LT(std::fabs(balance), 1e-9 * wp);
   const auto series = read_table("spring.series");
   EXPECT_EQ(series.size(), 80u);  // 4000 steps, every 50
+}
+
+}  // namespace
+
+namespace {
+
+// compute intruder/work with the audit on, in a bed, on 1 and 2 ranks: the
+// same values to round-off over the first 300 steps (after that the bed's
+// chaos amplifies the different summation order of the two decompositions).
+TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
+  intruder_test::settle_small_bed("mpi_bed.bin");
+  std::vector<std::string> d = intruder_test::read_small_bed("mpi_bed.bin", 2e-5, true);
+  d.insert(d.begin() + 2, "processors * 1 1");  // before read_restart
+  std::string values;
+  for (int i = 1; i <= 21; i++) values += " ${w" + std::to_string(i) + "}";
+  d.insert(d.end(), {"fix pull intr virtual/spring k 1000 velocity 0.5",
+                     "compute w intr intruder/work spring pull audit yes"});
+  for (int i = 1; i <= 21; i++)
+    d.push_back("variable w" + std::to_string(i) + " equal c_w[" + std::to_string(i) + "]");
+  d.insert(d.end(), {"fix out all print 1 \"" + values + "\" file ${out} screen no title none",
+                     "run 300"});
+  write_lines("in.mpi_work", d);
+  const auto r1 = run_command(mpirun(1) + kDriver + " -in in.mpi_work -var out work1.txt -log work1.log");
+  const auto r2 = run_command(mpirun(2) + kDriver + " -in in.mpi_work -var out work2.txt -log work2.log");
+  ASSERT_EQ(r1.exit_code, 0) << r1.output;
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  EXPECT_NE(r2.output.find("2 by 1 by 1 MPI processor grid"), std::string::npos);
+  const auto a = read_table("work1.txt"), b = read_table("work2.txt");
+  ASSERT_EQ(a.size(), 300u);
+  ASSERT_EQ(b.size(), 300u);
+  ASSERT_GT(a.back()[3], 0.0);  // the intruder has grain contacts
+  // Each value relative to its largest magnitude over the run; the residual
+  // (element 19) is a difference of terms the size of the puller's work, so
+  // it is measured against that; its ratio to W_puller (20) is left out (it
+  // divides two round-off-sized numbers at the start of the drag).
+  auto column_scale = [&a](size_t c) {
+    double scale = 0.0;
+    for (const auto &row : a) scale = std::max(scale, std::fabs(row[c]));
+    return scale;
+  };
+  double worst = 0.0;
+  for (size_t c = 0; c < 21; c++) {
+    if (c == 19) continue;
+    const double scale = column_scale(c == 18 ? 11 : c);
+    if (scale == 0.0) continue;
+    for (size_t n = 0; n < a.size(); n++) worst = std::max(worst, std::fabs(a[n][c] - b[n][c]) / scale);
+  }
+  char text[32];
+  snprintf(text, sizeof text, "%.3e", worst);
+  RecordProperty("worst_relative_difference", text);
+  EXPECT_LT(worst, 1e-11);
 }
 
 }  // namespace

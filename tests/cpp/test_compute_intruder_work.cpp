@@ -1,0 +1,270 @@
+// compute intruder/work: Eq. 4 force, Eq. 7 work split and the energy audit,
+// against closed forms and conservation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "atom.h"
+#include "compute.h"
+#include "fix_virtual_spring.h"
+#include "lammps.h"
+#include "liggghts_session.h"
+#include "modify.h"
+#include "work_budget.h"
+
+using intruder_test::granular_preamble;
+using intruder_test::Session;
+using intruder_test::sphere_mass;
+
+namespace {
+
+const double kE = 1e8, kNu = 0.3, kRho = 2650.0, kD = 0.01;
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+
+std::string sci(double v) {
+  char b[32];
+  snprintf(b, sizeof b, "%.3e", v);
+  return b;
+}
+
+std::vector<double> work_vector(Session &s, const std::string &id) {
+  LAMMPS_NS::Compute *c = s.lmp()->modify->compute[s.lmp()->modify->find_compute(id.c_str())];
+  c->compute_vector();
+  return std::vector<double>(c->vector, c->vector + c->size_vector);
+}
+
+// vector indices (0-based) of compute intruder/work
+enum {
+  FX, FY, FZ, NCONTACT, FWALL, WSPRING, WINTR, WBULK, FRACTION, WINTR_ENERGY, WINTR_LITERAL,
+  WPULLER, DKE_INTR, DE_SPRING, DKE_BULK, DPE, DE_CONTACT, DISSIPATION, RESIDUAL, REL_RESIDUAL,
+  WCONTACT
+};
+
+}  // namespace
+
+// The intruder is pushed by the spring, slowly, against a grain that is not
+// integrated (fixed). Quasi-statically the contact force balances the spring
+// (F_intr,x = -T) and the Hertz law gives the overlap, T = 4/3 Y* sqrt(R*) d^1.5.
+// The contact stores E = 8/15 Y* sqrt(R*) d^2.5 = 2/5 T d. The slow push
+// dissipates little, the audit closes, and the two readings of Eq. 7 part:
+// the energy reading gives W_bulk/W_spring ~ 1, the literal one ~ 2.
+TEST(IntruderWork, QuasiStaticPushStoresTheHertzEnergy) {
+  Session s("work_push");
+  s.cmds(granular_preamble("p p p", 0, 0.2, 0, 0.05, 0, 0.05, 0.3));
+  s.cmds({"timestep 2e-6", "create_atoms 1 single 0.05 0.025 0.025",
+          "create_atoms 1 single 0.0605 0.025 0.025",  // a 0.5 mm gap
+          "set atom * diameter 0.01 density 2650", "group intr id 1", "group wall id 2",
+          "fix integr intr nve/sphere",
+          "fix pull intr virtual/spring k 1000 velocity 0.01",
+          "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[1]",
+          "run 100000"});  // the tether moves 2 mm: overlap ~ 1.5 mm - spring stretch
+  const auto w = work_vector(s, "w");
+  auto *f = s.spring("pull");
+  const double T = f->compute_vector(0);
+  LAMMPS_NS::Atom *a = s.lmp()->atom;
+  const int i1 = a->map(1), i2 = a->map(2);
+  const double overlap = kD - (a->x[i2][0] - a->x[i1][0]);
+  const double y_eff = intruder::effective_young(kE, kNu, kE, kNu);
+  const double r_eff = kD / 4;
+  ASSERT_GT(overlap, 1e-5);
+  EXPECT_EQ(w[NCONTACT], 1.0);
+  EXPECT_NEAR(w[FX], -T, 2e-3 * T);  // quasi-static force balance
+  EXPECT_NEAR(T, intruder::hertz_normal_force(y_eff, r_eff, overlap), 2e-3 * T);
+  EXPECT_NEAR(w[DE_CONTACT], 0.4 * T * overlap, 3e-3 * 0.4 * T * overlap);
+  EXPECT_GT(w[DISSIPATION], 0.0);
+  EXPECT_LT(w[DISSIPATION], 0.01 * w[WPULLER]);
+  EXPECT_LT(std::fabs(w[REL_RESIDUAL]), 1e-9);
+  EXPECT_NEAR(w[FRACTION], 1.0, 1e-3);  // energy reading: the intruder keeps ~nothing
+  EXPECT_NEAR(w[WINTR_LITERAL] / w[WSPRING], -1.0, 2e-3);
+  RecordProperty("overlap_m", sci(overlap));
+  RecordProperty("dissipation_over_puller_work", sci(w[DISSIPATION] / w[WPULLER]));
+}
+
+// Two grains collide head-on in free space. The audit's dissipation equals
+// the kinetic energy lost (from the velocities before and after) and the
+// effective restitution is close to e = 0.5 (LIGGGHTS derives its Hertz
+// damping from the linear-spring relation, so it is not exact; 5 %).
+TEST(IntruderWork, HeadOnCollisionDissipatesTheKineticEnergyLost) {
+  const double v0 = 0.5;
+  Session s("work_collision");
+  s.cmds(granular_preamble("p p p", 0, 0.2, 0, 0.05, 0, 0.05, 0.3));
+  s.cmds({"timestep 1e-6", "create_atoms 1 single 0.05 0.025 0.025",
+          "create_atoms 1 single 0.062 0.025 0.025", "set atom * diameter 0.01 density 2650",
+          "group intr id 1", "group other id 2", "fix integr all nve/sphere",
+          "velocity intr set " + num(v0) + " 0 0", "velocity other set " + num(-v0) + " 0 0",
+          // a spring of negligible stiffness: the compute needs one
+          "fix pull intr virtual/spring k 1e-12 velocity 0",
+          "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[1]",
+          "run 8000"});
+  const auto w = work_vector(s, "w");
+  LAMMPS_NS::Atom *a = s.lmp()->atom;
+  const double v1 = a->v[a->map(1)][0], v2 = a->v[a->map(2)][0];
+  ASSERT_LT(v1, 0.0);  // they have bounced
+  ASSERT_GT(v2, 0.0);
+  const double m = sphere_mass(kD, kRho);
+  const double ke_lost = m * v0 * v0 - 0.5 * m * (v1 * v1 + v2 * v2);
+  const double e_eff = (v2 - v1) / (2 * v0);
+  EXPECT_EQ(w[NCONTACT], 0.0);
+  EXPECT_NEAR(w[DE_CONTACT], 0.0, 1e-15);
+  EXPECT_NEAR(w[DISSIPATION], ke_lost, 1e-3 * ke_lost);
+  EXPECT_NEAR(e_eff, 0.5, 0.05 * 0.5);
+  RecordProperty("effective_restitution", sci(e_eff));
+  RecordProperty("dissipation_over_ke_lost", sci(w[DISSIPATION] / ke_lost));
+}
+
+// A grain sliding on a plane with rotation held: the wall force along the
+// drag axis is the Coulomb friction -mu m g, and no grain touches it.
+TEST(IntruderWork, WallForceOnASlidingGrainIsCoulombFriction) {
+  const double mu = 0.3;
+  Session s("work_wall");
+  s.cmds(granular_preamble("p p f", 0, 0.2, 0, 0.05, 0, 0.1, mu));
+  s.cmds({"timestep 2e-6", "create_atoms 1 single 0.02 0.025 0.005",
+          "set atom 1 diameter 0.01 density 2650", "group intr id 1",
+          "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0 "
+          "store_force yes",
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve", "run 20000",
+          "velocity intr set 0.05 0 0", "fix pull intr virtual/spring k 100 velocity 0.05",
+          "compute w intr intruder/work spring pull", "thermo_style custom step c_w[1]",
+          "run 5000"});
+  const auto w = work_vector(s, "w");
+  const double friction = mu * sphere_mass(kD, kRho) * 9.81;
+  EXPECT_EQ(w.size(), 11u);  // no audit
+  EXPECT_NEAR(w[FWALL], -friction, 1e-6 * friction);
+  EXPECT_EQ(w[NCONTACT], 0.0);
+  EXPECT_EQ(w[FX], 0.0);
+}
+
+namespace {
+
+// A drag of the intruder through the small settled bed for `duration`
+// seconds at timestep dt, the audit on; returns the compute's vector.
+std::vector<double> bed_drag(const std::string &name, const std::string &bed, double dt,
+                             double duration) {
+  Session s(name);
+  s.cmds(intruder_test::read_small_bed(bed, dt, true));
+  s.cmds({"fix pull intr virtual/spring k 1000 velocity 0.5",
+          "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[19]",
+          "thermo 1000", "run " + std::to_string(static_cast<long>(std::lround(duration / dt)))});
+  return work_vector(s, "w");
+}
+
+const double kRayleigh = 1.41e-4;  // s, 10 mm grain, E = 1e8 Pa, nu = 0.3, rho = 2650
+
+}  // namespace
+
+// Every term of the audit measured on its own (kinetic energies from
+// velocities, potential energy from positions, contact elastic energy from
+// overlaps and shear springs, dissipation from the power flowing into the
+// contacts) must add up to the puller's work: |residual| < 1 % of it at a
+// timestep of 10 % of the Rayleigh time and < 2 % at 20 % (issue targets).
+// The residual measured is far smaller (see RecordProperty); it comes from
+// the half-step end terms of the trapezoid rule and from round-off.
+TEST(EnergyAudit, ClosesOnASmallBedAtTenAndTwentyPercentOfTheRayleighTime) {
+  intruder_test::settle_small_bed("small_bed_audit.bin");
+  for (const double fraction : {0.05, 0.10, 0.20}) {
+    const auto w = bed_drag("audit_bed_" + std::to_string(static_cast<int>(fraction * 100)),
+                            "small_bed_audit.bin", fraction * kRayleigh, 0.06);
+    const std::string tag = "dt_" + std::to_string(static_cast<int>(fraction * 100)) + "pct_";
+    RecordProperty(tag + "relative_residual", sci(w[REL_RESIDUAL]));
+    RecordProperty(tag + "dissipation_over_puller_work", sci(w[DISSIPATION] / w[WPULLER]));
+    RecordProperty(tag + "bulk_fraction_energy", sci(w[FRACTION]));
+    ASSERT_GT(w[WPULLER], 0.0);
+    EXPECT_GT(w[DISSIPATION], 0.0);
+    if (fraction <= 0.10) EXPECT_LT(std::fabs(w[REL_RESIDUAL]), 0.01);
+    else EXPECT_LT(std::fabs(w[REL_RESIDUAL]), 0.02);
+    // the vector layout: W_bulk = W_spring - W_intruder (default: energy reading)
+    EXPECT_NEAR(w[WBULK], w[WSPRING] - w[WINTR_ENERGY], 1e-12 * w[WSPRING]);
+  }
+}
+
+// The closure is not an identity: a force the audit does not know of (a
+// fix addforce pushing one bed grain) appears in the residual as minus its
+// work, F times the grain's displacement.
+TEST(EnergyAudit, AnUnaccountedForceShowsUpInTheResidual) {
+  intruder_test::settle_small_bed("small_bed_unaccounted.bin");
+  const double F = 0.2;  // N, on atom 2 along x (15 times its weight)
+  Session s("audit_unaccounted");
+  s.cmds(intruder_test::read_small_bed("small_bed_unaccounted.bin", 0.1 * kRayleigh, true));
+  s.cmds({"group pushed id 2", "fix push pushed addforce " + num(F) + " 0 0",
+          "fix pull intr virtual/spring k 1000 velocity 0.5",
+          "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[19]"});
+  // atom 2 may cross the periodic boundary: use unwrapped positions (image flags)
+  LAMMPS_NS::Atom *a = s.lmp()->atom;
+  auto unwrapped_x2 = [a]() {
+    const int i = a->map(2);
+    return a->x[i][0] + 0.06 * ((a->image[i] & 1023) - 512);
+  };
+  const double x_start = unwrapped_x2();
+  s.cmd("run " + std::to_string(static_cast<long>(std::lround(0.06 / (0.1 * kRayleigh)))));
+  const auto w = work_vector(s, "w");
+  const double w_push = F * (unwrapped_x2() - x_start);
+  RecordProperty("addforce_work_over_puller_work", sci(w_push / w[WPULLER]));
+  RecordProperty("residual_plus_addforce_work_over_puller_work",
+                 sci((w[RESIDUAL] + w_push) / w[WPULLER]));
+  ASSERT_GT(std::fabs(w_push), 0.05 * w[WPULLER]);  // large enough to matter
+  EXPECT_NEAR(w[RESIDUAL], -w_push, 1e-2 * std::fabs(w_push));
+}
+
+// run N, write_restart, read_restart, run N  ==  run N; run N, for all 21
+// values, to 1e-12 (sliding contact on the base and a grain-grain contact).
+TEST(IntruderWork, RestartContinuesTheIntegrals) {
+  auto start = [](Session &s) {
+    s.cmds(granular_preamble("p p f", 0, 0.2, 0, 0.05, 0, 0.1, 0.3));
+    s.cmds({"timestep 2e-6", "create_atoms 1 single 0.02 0.025 0.005",
+            "create_atoms 1 single 0.0305 0.025 0.005", "set atom * diameter 0.01 density 2650",
+            "group intr id 1",
+            "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0 "
+            "store_force yes",
+            "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve", "run 5000",
+            "fix pull intr virtual/spring k 100 velocity 0.05",
+            "compute w intr intruder/work spring pull audit yes",
+            "thermo_style custom step c_w[1]"});
+  };
+  const int N = 4000;
+  std::vector<double> split, resumed;
+  {
+    Session s("work_restart_split");
+    start(s);
+    s.cmd("run " + std::to_string(N));
+    s.cmd("run " + std::to_string(N));
+    split = work_vector(s, "w");
+  }
+  {
+    Session s("work_restart_first");
+    start(s);
+    s.cmd("run " + std::to_string(N));
+    s.cmd("write_restart work_restart.bin");
+  }
+  {
+    Session s("work_restart_second");
+    s.cmds({"atom_style granular", "atom_modify map array", "read_restart work_restart.bin",
+            "newton off", "communicate single vel yes", "neighbor 0.002 bin",
+            "neigh_modify delay 0", "fix m1 all property/global youngsModulus peratomtype 1e8",
+            "fix m2 all property/global poissonsRatio peratomtype 0.3",
+            "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.5",
+            "fix m4 all property/global coefficientFriction peratomtypepair 1 0.3",
+            "pair_style gran model hertz tangential history", "pair_coeff * *", "timestep 2e-6",
+            "fix floor all wall/gran model hertz tangential history primitive type 1 zplane 0.0 "
+            "store_force yes",
+            "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all nve",
+            "fix pull intr virtual/spring k 100 velocity 0.05",
+            "compute w intr intruder/work spring pull audit yes",
+            "thermo_style custom step c_w[1]", "run " + std::to_string(N)});
+    resumed = work_vector(s, "w");
+  }
+  ASSERT_EQ(split.size(), 21u);
+  ASSERT_GT(split[WPULLER], 0.0);
+  ASSERT_NE(split[WINTR_LITERAL], 0.0);  // the grains touched
+  for (size_t i = 0; i < split.size(); i++)
+    EXPECT_NEAR(resumed[i], split[i], 1e-12 * std::fabs(split[i]) + 1e-300) << "element " << i + 1;
+}
