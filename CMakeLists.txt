@@ -59,17 +59,22 @@ target_compile_definitions(liggghts::liggghts INTERFACE OMPI_SKIP_MPICXX MPICH_S
 add_library(intruder_core STATIC
   common/parse.cpp
   fix_virtual_spring/virtual_spring_core.cpp
-  compute_intruder_work/work_budget.cpp)
-target_include_directories(intruder_core PUBLIC common fix_virtual_spring compute_intruder_work)
+  compute_intruder_work/work_budget.cpp
+  compute_force_chains/force_chain_walk.cpp)
+target_include_directories(intruder_core PUBLIC common fix_virtual_spring compute_intruder_work
+                           compute_force_chains)
 target_compile_options(intruder_core PRIVATE -Wall -Wextra)
 
 # LIGGGHTS styles (thin adapters around the core) and their registration.
 add_library(intruder_styles SHARED
   common/style_registry.cpp
+  common/command_error.cpp
   fix_virtual_spring/fix_virtual_spring.cpp
   compute_intruder_work/fix_intruder_work.cpp
-  compute_intruder_work/compute_intruder_work.cpp)
-target_include_directories(intruder_styles PUBLIC common fix_virtual_spring compute_intruder_work)
+  compute_intruder_work/compute_intruder_work.cpp
+  compute_force_chains/compute_force_chains.cpp)
+target_include_directories(intruder_styles PUBLIC common fix_virtual_spring compute_intruder_work
+                           compute_force_chains)
 target_link_libraries(intruder_styles PUBLIC intruder_core liggghts::liggghts)
 target_compile_options(intruder_styles PRIVATE -Wall)
 
@@ -83,6 +88,10 @@ include(GNUInstallDirs)
 install(TARGETS liggghts-intruder intruder_styles
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+# Micro-benchmark of the pure force-chain walk (benchmarks/README.md).
+add_executable(bench_force_chain_walk benchmarks/bench_force_chain_walk.cpp)
+target_link_libraries(bench_force_chain_walk PRIVATE intruder_core)
 
 option(INTRUDER_BUILD_TESTS "Build the GoogleTest suite" ON)
 if(INTRUDER_BUILD_TESTS)

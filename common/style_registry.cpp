@@ -7,6 +7,7 @@
    search are private members:
        std::map<std::string,FixCreator>     *Modify::fix_map;
        std::map<std::string,ComputeCreator> *Modify::compute_map;
+   The same holds for Input::command_map (for the `error` command).
    C++ waives access checking for names used in the template arguments of an
    explicit instantiation ([temp.spec.general]/6 in C++20, [temp.explicit]/12
    in C++17). The instantiation below stores &Modify::fix_map in a friend
@@ -24,15 +25,20 @@
 #include <string>
 
 #include "error.h"
+#include "input.h"
 #include "lammps.h"
 #include "modify.h"
 
+#include "command_error.h"
+
+#include "compute_force_chains.h"
 #include "compute_intruder_work.h"
 #include "fix_intruder_work.h"
 #include "fix_virtual_spring.h"
 
 using LAMMPS_NS::Compute;
 using LAMMPS_NS::Fix;
+using LAMMPS_NS::Input;
 using LAMMPS_NS::LAMMPS;
 using LAMMPS_NS::Modify;
 
@@ -41,7 +47,9 @@ namespace {
 // The creator signatures spelled out as in modify.h (its typedefs are private).
 using FixCreatorFn = Fix *(*)(LAMMPS *, int, char **);
 using ComputeCreatorFn = Compute *(*)(LAMMPS *, int, int, char **);
+using CommandCreatorFn = void (*)(LAMMPS *, int, char **);
 using FixMap = std::map<std::string, FixCreatorFn>;
+using CommandMap = std::map<std::string, CommandCreatorFn>;
 using ComputeMap = std::map<std::string, ComputeCreatorFn>;
 
 struct FixMapTag {
@@ -53,6 +61,11 @@ struct ComputeMapTag {
   friend type member_pointer(ComputeMapTag);
 };
 
+struct CommandMapTag {
+  using type = CommandMap *Input::*;
+  friend type member_pointer(CommandMapTag);
+};
+
 template <typename Tag, typename Tag::type Member>
 struct PrivateMember {
   friend typename Tag::type member_pointer(Tag) { return Member; }
@@ -60,6 +73,7 @@ struct PrivateMember {
 
 template struct PrivateMember<FixMapTag, &Modify::fix_map>;
 template struct PrivateMember<ComputeMapTag, &Modify::compute_map>;
+template struct PrivateMember<CommandMapTag, &Input::command_map>;
 
 template <typename T>
 Fix *create_fix(LAMMPS *lmp, int narg, char **arg) {
@@ -69,6 +83,12 @@ Fix *create_fix(LAMMPS *lmp, int narg, char **arg) {
 template <typename T>
 Compute *create_compute(LAMMPS *lmp, int iarg, int narg, char **arg) {
   return new T(lmp, iarg, narg, arg);
+}
+
+template <typename T>
+void run_command(LAMMPS *lmp, int narg, char **arg) {
+  T command(lmp);
+  command.command(narg, arg);
 }
 
 struct FixEntry {
@@ -88,6 +108,16 @@ struct ComputeEntry {
 
 const ComputeEntry kComputes[] = {
     {"intruder/work", &create_compute<LAMMPS_NS::ComputeIntruderWork>},
+    {"force/chains", &create_compute<LAMMPS_NS::ComputeForceChains>},
+};
+
+struct CommandEntry {
+  const char *name;
+  CommandCreatorFn run;
+};
+
+const CommandEntry kCommands[] = {
+    {"error", &run_command<LAMMPS_NS::CommandError>},
 };
 
 template <typename Map, typename Fn>
@@ -109,6 +139,8 @@ void register_styles(LAMMPS *lmp) {
   for (const FixEntry &e : kFixes) insert_style(lmp, fixes, "fix", e.name, e.create);
   ComputeMap &computes = *(lmp->modify->*member_pointer(ComputeMapTag{}));
   for (const ComputeEntry &e : kComputes) insert_style(lmp, computes, "compute", e.name, e.create);
+  CommandMap &commands = *(lmp->input->*member_pointer(CommandMapTag{}));
+  for (const CommandEntry &e : kCommands) insert_style(lmp, commands, "command", e.name, e.run);
 }
 
 }  // namespace intruder

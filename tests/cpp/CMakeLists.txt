@@ -5,6 +5,11 @@ add_executable(test_core test_core.cpp)
 target_link_libraries(test_core PRIVATE intruder_core GTest::gtest_main)
 gtest_discover_tests(test_core)
 
+# Pure core: the strong-force-chain walk of Section 3.
+add_executable(test_force_chain_walk test_force_chain_walk.cpp)
+target_link_libraries(test_force_chain_walk PRIVATE intruder_core GTest::gtest_main)
+gtest_discover_tests(test_force_chain_walk)
+
 # In-process LIGGGHTS instances (one MPI rank).
 add_library(liggghts_session STATIC liggghts_session.cpp)
 target_link_libraries(liggghts_session PUBLIC intruder_styles)
@@ -28,3 +33,7 @@ gtest_discover_tests(test_process PROPERTIES TIMEOUT 300)
 add_executable(test_compute_intruder_work test_compute_intruder_work.cpp mpi_main.cpp)
 target_link_libraries(test_compute_intruder_work PRIVATE liggghts_session GTest::gtest)
 gtest_discover_tests(test_compute_intruder_work DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_executable(test_compute_force_chains test_compute_force_chains.cpp mpi_main.cpp)
+target_link_libraries(test_compute_force_chains PRIVATE liggghts_session GTest::gtest)
+gtest_discover_tests(test_compute_force_chains DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -317,3 +317,42 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
 }
 
 }  // namespace
+
+namespace {
+
+// compute force/chains gathers the contacts on rank 0 and the walk sorts its
+// input: 1 and 2 ranks find the same chains (counts exactly, forces to
+// round-off) while the intruder is dragged for 100 steps.
+TEST(Mpi, ForceChainsAreTheSameOnOneAndTwoRanks) {
+  intruder_test::settle_small_bed("mpi_chain_bed.bin");
+  std::vector<std::string> d = intruder_test::read_small_bed("mpi_chain_bed.bin", 2e-5, false);
+  d.insert(d.begin() + 2, "processors * 1 1");
+  std::string values;
+  for (int i = 1; i <= 10; i++) {
+    d.push_back("variable c" + std::to_string(i) + " equal c_ch[" + std::to_string(i) + "]");
+    values += " ${c" + std::to_string(i) + "}";
+  }
+  d.insert(d.end(), {"fix pull intr virtual/spring k 1000 velocity 0.5",
+                     "compute ch all force/chains intruder intr",
+                     "fix out all print 10 \"" + values + "\" file ${out} screen no title none",
+                     "run 100"});
+  write_lines("in.mpi_chains", d);
+  const auto r1 = run_command(mpirun(1) + kDriver + " -in in.mpi_chains -var out chains1.txt -log chains1.log");
+  const auto r2 = run_command(mpirun(2) + kDriver + " -in in.mpi_chains -var out chains2.txt -log chains2.log");
+  ASSERT_EQ(r1.exit_code, 0) << r1.output;
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  const auto a = read_table("chains1.txt"), b = read_table("chains2.txt");
+  ASSERT_EQ(a.size(), 10u);
+  ASSERT_EQ(a.size(), b.size());
+  double chains = 0;
+  for (size_t n = 0; n < a.size(); n++) {
+    chains += a[n][0];
+    for (int c : {0, 1, 2, 6, 7, 8}) EXPECT_EQ(a[n][c], b[n][c]) << "row " << n << " column " << c + 1;
+    for (int c : {3, 4, 5, 9})
+      EXPECT_NEAR(a[n][c], b[n][c], 1e-10 * std::max(1.0, std::fabs(a[n][c])))
+          << "row " << n << " column " << c + 1;
+  }
+  EXPECT_GT(chains, 0.0);
+}
+
+}  // namespace

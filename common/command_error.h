@@ -1,0 +1,33 @@
+/* ----------------------------------------------------------------------
+   error command: stop the run with a message, through LIGGGHTS' own error
+   handler (the message goes to screen and log as "ERROR: ...", the process
+   exits with status 1 on every rank). LIGGGHTS 3.8's `quit` exits with the
+   same status whether or not anything went wrong, so an input script has no
+   other way to report a failed check.
+
+     error "text ..."
+------------------------------------------------------------------------- */
+
+#ifdef COMMAND_CLASS
+
+CommandStyle(error,CommandError)
+
+#else
+
+#ifndef LMP_COMMAND_ERROR_H
+#define LMP_COMMAND_ERROR_H
+
+#include "pointers.h"
+
+namespace LAMMPS_NS {
+
+class CommandError : protected Pointers {
+ public:
+  explicit CommandError(class LAMMPS *lmp) : Pointers(lmp) {}
+  void command(int, char **);
+};
+
+}  // namespace LAMMPS_NS
+
+#endif
+#endif

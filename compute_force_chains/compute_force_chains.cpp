@@ -1,0 +1,261 @@
+/* ----------------------------------------------------------------------
+   compute force/chains
+
+   Contacts: the per-contact forces PairGran stores on each atom (switched on
+   here, as compute intruder/work does). A contact is taken once, from the
+   grain with the smaller atom id, with the branch vector to the closest
+   image of its partner (periodic boundaries), and gathered on rank 0, where
+   the walk runs. The walk sorts its input, so the chains do not depend on
+   the number of ranks. Every call seeds the walk with seed + timestep: the
+   draws differ from step to step and repeat exactly in a rerun.
+------------------------------------------------------------------------- */
+
+#include "compute_force_chains.h"
+
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "fix_contact_property_atom.h"
+#include "force.h"
+#include "group.h"
+#include "pair_gran.h"
+#include "update.h"
+
+#include "parse.h"
+
+using namespace LAMMPS_NS;
+
+namespace {
+
+const int kPacked = 8;  // id1 id2 branch[3] force[3]
+std::string quoted(const char *s) { return std::string("'") + (s ? s : "") + "'"; }
+
+}  // namespace
+
+ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **arg)
+    : Compute(lmp, iarg, narg, arg), intruder_group_(-1), every_(1), last_step_(-1),
+      pair_(nullptr), contact_forces_(nullptr) {
+  const std::string usage =
+      "Compute force/chains: usage: compute ID group-ID force/chains intruder GROUP "
+      "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N]";
+  auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
+  auto number = [&](const char *key, const char *val) {
+    double v = 0.0;
+    if (!intruder::parse_double(val, &v))
+      fail(std::string("Compute force/chains: ") + key + " must be a number, got " + quoted(val));
+    return v;
+  };
+  auto integer = [&](const char *key, const char *val) {
+    int64_t v = 0;
+    if (!intruder::parse_int64(val, &v))
+      fail(std::string("Compute force/chains: ") + key + " must be an integer, got " + quoted(val));
+    return v;
+  };
+
+  while (iarg < narg) {
+    const char *key = arg[iarg];
+    if (iarg + 1 >= narg)
+      fail(std::string("Compute force/chains: keyword ") + quoted(key) + " needs a value; " + usage);
+    const char *val = arg[iarg + 1];
+    if (strcmp(key, "intruder") == 0) {
+      intruder_group_ = group->find(val);
+      if (intruder_group_ < 0) fail(std::string("Compute force/chains: no group ") + quoted(val));
+    } else if (strcmp(key, "strong") == 0) {
+      params_.strong_factor = number(key, val);
+      if (params_.strong_factor < 0.0)
+        fail(std::string("Compute force/chains: strong must be >= 0, got ") + quoted(val));
+    } else if (strcmp(key, "angle") == 0) {
+      params_.theta_deg = number(key, val);
+      if (!(params_.theta_deg > 0.0 && params_.theta_deg <= 180.0))
+        fail(std::string("Compute force/chains: angle must be in (0, 180] degrees, got ") + quoted(val));
+    } else if (strcmp(key, "loops") == 0) {
+      params_.loop_factor = number(key, val);
+      if (params_.loop_factor < 1.0)
+        fail(std::string("Compute force/chains: loops must be >= 1, got ") + quoted(val));
+    } else if (strcmp(key, "seed") == 0) {
+      const int64_t s = integer(key, val);
+      if (s <= 0) fail(std::string("Compute force/chains: seed must be > 0, got ") + quoted(val));
+      params_.seed = static_cast<uint64_t>(s);
+    } else if (strcmp(key, "every") == 0) {
+      every_ = integer(key, val);
+      if (every_ < 1) fail(std::string("Compute force/chains: every must be >= 1, got ") + quoted(val));
+    } else if (strcmp(key, "max_loops") == 0) {
+      params_.max_loops = integer(key, val);
+      if (params_.max_loops < 0)
+        fail(std::string("Compute force/chains: max_loops must be >= 0, got ") + quoted(val));
+    } else if (strcmp(key, "axis") == 0) {
+      if (strcmp(val, "x") == 0) params_.axis = 0;
+      else if (strcmp(val, "y") == 0) params_.axis = 1;
+      else if (strcmp(val, "z") == 0) params_.axis = 2;
+      else fail(std::string("Compute force/chains: axis must be x, y or z, got ") + quoted(val));
+    } else {
+      fail("Compute force/chains: unknown keyword " + quoted(key) + "; " + usage);
+    }
+    iarg += 2;
+  }
+  if (intruder_group_ < 0) fail("Compute force/chains: missing keyword 'intruder'; " + usage);
+  if (group->count(intruder_group_) != 1)
+    fail(std::string("Compute force/chains: the intruder group ") +
+         quoted(group->names[intruder_group_]) + " must hold exactly one atom");
+  if (!atom->tag_enable) fail("Compute force/chains requires atom IDs");
+
+  pair_ = dynamic_cast<PairGran *>(force->pair_match("gran", 0));
+  if (!pair_) fail("Compute force/chains requires pair_style gran to be defined before it");
+  pair_->do_store_contact_forces();
+
+  vector_flag = 1;
+  size_vector = kSizeVector;
+  extvector = 0;
+  vector = new double[kSizeVector];
+  for (int i = 0; i < kSizeVector; i++) vector[i] = 0.0;
+  local_flag = 1;
+  size_local_cols = kLocalColumns;
+  size_local_rows = 0;
+  array_local = nullptr;
+}
+
+ComputeForceChains::~ComputeForceChains() { delete[] vector; }
+
+void ComputeForceChains::init() {
+  contact_forces_ = pair_->fix_contact_forces();
+  if (!contact_forces_) error->all(FLERR, "Compute force/chains: pair gran does not store contact forces");
+}
+
+/* ----------------------------------------------------------------------
+   every contact of the group once, on rank 0 (other ranks: empty)
+------------------------------------------------------------------------- */
+
+void ComputeForceChains::gather_contacts(std::vector<intruder::Contact> &all) {
+  const int nlocal = atom->nlocal;
+  tagint *tag = atom->tag;
+  int *mask = atom->mask;
+  double **x = atom->x;
+
+  std::vector<double> mine;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const int np = contact_forces_->get_npartners(i);
+    for (int p = 0; p < np; p++) {
+      const int partner = contact_forces_->partner(i, p);
+      if (partner <= tag[i]) continue;  // taken from the other grain's side
+      int j = atom->map(partner);
+      if (j < 0) {
+        char msg[160];
+        snprintf(msg, sizeof msg, "Compute force/chains: contact partner %d of atom %d is not on this rank",
+                 partner, static_cast<int>(tag[i]));
+        error->one(FLERR, msg);
+      }
+      j = domain->closest_image(i, j);
+      if (!(mask[j] & groupbit)) continue;
+      const double *f_on_i = contact_forces_->contacthistory(i, p);
+      const double packed[kPacked] = {static_cast<double>(tag[i]), static_cast<double>(partner),
+                                      x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2],
+                                      -f_on_i[0], -f_on_i[1], -f_on_i[2]};
+      mine.insert(mine.end(), packed, packed + kPacked);
+    }
+  }
+
+  int n_mine = static_cast<int>(mine.size());
+  std::vector<int> counts(comm->nprocs), offsets(comm->nprocs, 0);
+  MPI_Gather(&n_mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
+  std::vector<double> packed;
+  if (comm->me == 0) {
+    for (int r = 1; r < comm->nprocs; r++) offsets[r] = offsets[r - 1] + counts[r - 1];
+    packed.resize(offsets.back() + counts.back());
+  }
+  MPI_Gatherv(mine.data(), n_mine, MPI_DOUBLE, packed.data(), counts.data(), offsets.data(),
+              MPI_DOUBLE, 0, world);
+
+  all.clear();
+  if (comm->me != 0) return;
+  all.resize(packed.size() / kPacked);
+  for (size_t c = 0; c < all.size(); c++) {
+    const double *q = &packed[c * kPacked];
+    all[c].id1 = static_cast<int64_t>(q[0]);
+    all[c].id2 = static_cast<int64_t>(q[1]);
+    for (int d = 0; d < 3; d++) {
+      all[c].branch[d] = q[2 + d];
+      all[c].force[d] = q[5 + d];
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void ComputeForceChains::evaluate() {
+  if (last_step_ >= 0 && (update->ntimestep == last_step_ || update->ntimestep % every_ != 0))
+    return;  // results of the last evaluation stand
+  last_step_ = update->ntimestep;
+
+  // the intruder's atom id, known on every rank
+  tagint mine = 0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->mask[i] & group->bitmask[intruder_group_]) mine = atom->tag[i];
+  tagint intruder_id = 0;
+  MPI_Allreduce(&mine, &intruder_id, 1, MPI_LMP_TAGINT, MPI_MAX, world);
+
+  std::vector<intruder::Contact> contacts;
+  gather_contacts(contacts);
+
+  double result[kSizeVector] = {0};
+  rows_.clear();
+  if (comm->me == 0) {
+    intruder::ForceChainParams p = params_;
+    p.intruder_id = intruder_id;
+    p.seed = params_.seed + static_cast<uint64_t>(update->ntimestep);
+    intruder::ForceChainResult r;
+    try {
+      r = intruder::find_force_chains(contacts, p);
+    } catch (const std::invalid_argument &e) {
+      error->one(FLERR, (std::string("Compute force/chains: ") + e.what()).c_str());
+    }
+    result[0] = static_cast<double>(r.n_unique);
+    result[1] = static_cast<double>(r.n_short);
+    result[2] = static_cast<double>(r.n_long);
+    result[3] = r.mean_length;
+    result[4] = r.f_sf_per_chain;
+    result[5] = r.f_sf_union;
+    result[6] = static_cast<double>(r.n_under);
+    result[7] = static_cast<double>(r.loops);
+    result[8] = static_cast<double>(r.n_strong);
+    result[9] = r.strong_threshold;
+    for (size_t c = 0; c < r.chains.size(); c++) {
+      const intruder::ForceChain &chain = r.chains[c];
+      for (size_t s = 0; s < chain.size(); s++) {
+        const auto &f = chain.force[s];
+        const double row[kLocalColumns] = {
+            static_cast<double>(c + 1), static_cast<double>(chain.ids[s]),
+            static_cast<double>(chain.ids[s + 1]),
+            std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]), f[params_.axis]};
+        rows_.insert(rows_.end(), row, row + kLocalColumns);
+      }
+    }
+  }
+  MPI_Bcast(result, kSizeVector, MPI_DOUBLE, 0, world);
+  for (int i = 0; i < kSizeVector; i++) vector[i] = result[i];
+
+  size_local_rows = static_cast<int>(rows_.size() / kLocalColumns);
+  row_ptrs_.resize(size_local_rows);
+  for (int r = 0; r < size_local_rows; r++) row_ptrs_[r] = &rows_[r * kLocalColumns];
+  array_local = size_local_rows ? row_ptrs_.data() : nullptr;
+}
+
+void ComputeForceChains::compute_vector() {
+  invoked_vector = update->ntimestep;
+  evaluate();
+}
+
+void ComputeForceChains::compute_local() {
+  invoked_local = update->ntimestep;
+  evaluate();
+}
+
+double ComputeForceChains::memory_usage() {
+  return static_cast<double>(rows_.capacity() * sizeof(double) + row_ptrs_.capacity() * sizeof(double *));
+}

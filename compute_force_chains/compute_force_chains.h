@@ -1,0 +1,52 @@
+/* ----------------------------------------------------------------------
+   compute force/chains: the strong-force-chain walk of the study's
+   Section 3 (force_chain_walk.h) on the contacts of a running simulation.
+   Documentation: compute_force_chains.txt next to this file.
+------------------------------------------------------------------------- */
+
+#ifdef COMPUTE_CLASS
+
+ComputeStyle(force/chains,ComputeForceChains)
+
+#else
+
+#ifndef LMP_COMPUTE_FORCE_CHAINS_H
+#define LMP_COMPUTE_FORCE_CHAINS_H
+
+#include <vector>
+
+#include "compute.h"
+#include "force_chain_walk.h"
+
+namespace LAMMPS_NS {
+
+class ComputeForceChains : public Compute {
+ public:
+  ComputeForceChains(class LAMMPS *, int &iarg, int narg, char **arg);
+  ~ComputeForceChains();
+  void init();
+  void compute_vector();
+  void compute_local();
+  double memory_usage();
+
+  static const int kSizeVector = 10;
+  static const int kLocalColumns = 5;
+
+ private:
+  int intruder_group_;
+  bigint every_;
+  bigint last_step_;
+  intruder::ForceChainParams params_;
+  class PairGran *pair_;
+  class FixContactPropertyAtom *contact_forces_;
+  std::vector<double> rows_;  // local array storage, rank 0 only
+  std::vector<double *> row_ptrs_;
+
+  void evaluate();
+  void gather_contacts(std::vector<intruder::Contact> &all);
+};
+
+}  // namespace LAMMPS_NS
+
+#endif
+#endif

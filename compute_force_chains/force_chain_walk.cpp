@@ -1,0 +1,358 @@
+// The strong-force-chain walk; the rules are stated in force_chain_walk.h.
+//
+// Outline of find_force_chains():
+//   1. check the parameters and every contact (throw std::invalid_argument);
+//   2. number the grains 0..N-1 in increasing id order and build the contact
+//      graph in compressed-row form, each grain's neighbours sorted by id;
+//   3. mean |F| summed in that canonical order, strong flags;
+//   4. repeat walks from the intruder until q > loop_factor * M, keeping the
+//      unique chains (keyed by their grain sequence) in discovery order;
+//   5. classes, mean length and the two F_SF sums.
+// Cost: O(C) for C contacts when atom ids are dense (the LIGGGHTS case: a
+// direct id -> index table), O(C log C) otherwise, plus O(q * chain length *
+// coordination) for the walks.
+#include "force_chain_walk.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <unordered_set>
+
+namespace intruder {
+
+namespace {
+
+// Shortest representation that reads back to the same double ("nan", "inf").
+std::string num(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, r.ptr);
+}
+
+[[noreturn]] void bad(const std::string &what) {
+  throw std::invalid_argument("force chain walk: " + what);
+}
+
+void check_params(const ForceChainParams &p) {
+  if (!(std::isfinite(p.strong_factor) && p.strong_factor >= 0.0))
+    bad("strong_factor f = " + num(p.strong_factor) + " must be finite and >= 0");
+  if (!(p.theta_deg > 0.0 && p.theta_deg <= 180.0))
+    bad("theta = " + num(p.theta_deg) + " degrees is outside (0, 180]");
+  if (!(std::isfinite(p.loop_factor) && p.loop_factor >= 1.0))
+    bad("loop_factor = " + num(p.loop_factor) + " must be finite and >= 1");
+  if (p.short_min < 1) bad("short_min = " + std::to_string(p.short_min) + " must be >= 1");
+  if (p.long_min < p.short_min)
+    bad("long_min = " + std::to_string(p.long_min) + " must be >= short_min = " +
+        std::to_string(p.short_min));
+  if (p.axis < 0 || p.axis > 2) bad("axis = " + std::to_string(p.axis) + " must be 0, 1 or 2");
+  if (p.max_loops < 0)
+    bad("max_loops = " + std::to_string(p.max_loops) + " must be >= 0 (0: no cap)");
+}
+
+const char *const component[3] = {"x", "y", "z"};
+
+std::string where(const Contact &c, std::size_t i) {
+  return "contact " + std::to_string(i) + " (ids " + std::to_string(c.id1) + ", " +
+         std::to_string(c.id2) + ")";
+}
+
+void check_contact(const Contact &c, std::size_t i) {
+  if (c.id1 == c.id2) bad(where(c, i) + " joins grain " + std::to_string(c.id1) + " to itself");
+  for (int d = 0; d < 3; d++) {
+    if (!std::isfinite(c.branch[d]))
+      bad(where(c, i) + " has branch vector " + component[d] + " = " + num(c.branch[d]));
+    if (!std::isfinite(c.force[d]))
+      bad(where(c, i) + " has force " + component[d] + " = " + num(c.force[d]));
+  }
+  if (c.branch[0] == 0.0 && c.branch[1] == 0.0 && c.branch[2] == 0.0)
+    bad(where(c, i) + " has a zero-length branch vector");
+}
+
+double norm3(const double v[3]) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+
+// One end of a contact as seen from a grain: the neighbour and the direction.
+struct HalfEdge {
+  std::int32_t nbr;       // grain index of the neighbour (index order == id order)
+  std::uint32_t contact;  // input index of the contact
+  bool forward;           // true: this grain is id1, the walk goes id1 -> id2
+};
+
+// Contact graph in compressed-row form: the half-edges of grain g are
+// edge[start[g] .. start[g+1]), sorted by neighbour.
+struct Graph {
+  std::vector<std::int64_t> id;      // id of grain g, increasing
+  std::vector<std::size_t> start;    // shape (N+1)
+  std::vector<HalfEdge> edge;        // shape (2C)
+  std::int32_t find(std::int64_t atom_id) const {
+    const auto it = std::lower_bound(id.begin(), id.end(), atom_id);
+    return (it != id.end() && *it == atom_id) ? static_cast<std::int32_t>(it - id.begin()) : -1;
+  }
+};
+
+// Grain index of both ends of every contact, grains numbered in increasing
+// id order.  Direct table when the ids are dense (max - min small compared
+// with the number of ends), sort + binary search otherwise.  Both give the
+// same numbering.
+void number_grains(const Contact *c, std::size_t n, Graph &g, std::vector<std::int32_t> &end) {
+  end.resize(2 * n);
+  if (n == 0) return;
+  std::int64_t lo = c[0].id1, hi = c[0].id1;
+  for (std::size_t i = 0; i < n; i++) {
+    lo = std::min({lo, c[i].id1, c[i].id2});
+    hi = std::max({hi, c[i].id1, c[i].id2});
+  }
+  const std::uint64_t range = static_cast<std::uint64_t>(hi) - static_cast<std::uint64_t>(lo);
+  if (range < 8 * static_cast<std::uint64_t>(n) + 1024) {
+    std::vector<std::int32_t> index(range + 1, -1);
+    for (std::size_t i = 0; i < n; i++) {
+      index[static_cast<std::uint64_t>(c[i].id1) - static_cast<std::uint64_t>(lo)] = 0;
+      index[static_cast<std::uint64_t>(c[i].id2) - static_cast<std::uint64_t>(lo)] = 0;
+    }
+    std::int32_t next = 0;
+    for (std::uint64_t k = 0; k <= range; k++)
+      if (index[k] == 0) {
+        index[k] = next++;
+        g.id.push_back(static_cast<std::int64_t>(static_cast<std::uint64_t>(lo) + k));
+      }
+    for (std::size_t i = 0; i < n; i++) {
+      end[2 * i] = index[static_cast<std::uint64_t>(c[i].id1) - static_cast<std::uint64_t>(lo)];
+      end[2 * i + 1] = index[static_cast<std::uint64_t>(c[i].id2) - static_cast<std::uint64_t>(lo)];
+    }
+  } else {
+    g.id.reserve(2 * n);
+    for (std::size_t i = 0; i < n; i++) {
+      g.id.push_back(c[i].id1);
+      g.id.push_back(c[i].id2);
+    }
+    std::sort(g.id.begin(), g.id.end());
+    g.id.erase(std::unique(g.id.begin(), g.id.end()), g.id.end());
+    for (std::size_t i = 0; i < n; i++) {
+      end[2 * i] = g.find(c[i].id1);
+      end[2 * i + 1] = g.find(c[i].id2);
+    }
+  }
+}
+
+void build_graph(const Contact *c, std::size_t n, Graph &g) {
+  std::vector<std::int32_t> end;
+  number_grains(c, n, g, end);
+  const std::size_t ngrains = g.id.size();
+  g.start.assign(ngrains + 1, 0);
+  for (std::size_t k = 0; k < 2 * n; k++) g.start[end[k] + 1]++;
+  for (std::size_t v = 0; v < ngrains; v++) g.start[v + 1] += g.start[v];
+  g.edge.resize(2 * n);
+  std::vector<std::size_t> fill(g.start.begin(), g.start.end() - 1);
+  for (std::size_t i = 0; i < n; i++) {
+    const auto ci = static_cast<std::uint32_t>(i);
+    g.edge[fill[end[2 * i]]++] = HalfEdge{end[2 * i + 1], ci, true};
+    g.edge[fill[end[2 * i + 1]]++] = HalfEdge{end[2 * i], ci, false};
+  }
+  // Canonical neighbour order; a pair given twice shows up as equal neighbours.
+  for (std::size_t v = 0; v < ngrains; v++) {
+    const auto first = g.edge.begin() + g.start[v], last = g.edge.begin() + g.start[v + 1];
+    std::sort(first, last, [](const HalfEdge &a, const HalfEdge &b) { return a.nbr < b.nbr; });
+    for (auto it = first; it + 1 < last; ++it)
+      if (it->nbr == (it + 1)->nbr) {
+        const std::size_t a = std::min(it->contact, (it + 1)->contact);
+        const std::size_t b = std::max(it->contact, (it + 1)->contact);
+        bad("contacts " + std::to_string(a) + " and " + std::to_string(b) +
+            " both join grains " + std::to_string(g.id[v]) + " and " +
+            std::to_string(g.id[it->nbr]) + " (a pair may appear once)");
+      }
+  }
+}
+
+struct SequenceHash {
+  std::size_t operator()(const std::vector<std::int32_t> &s) const {
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the grain indices
+    for (const std::int32_t v : s) {
+      h ^= static_cast<std::uint32_t>(v);
+      h *= 1099511628211ull;
+    }
+    return static_cast<std::size_t>(h);
+  }
+};
+
+// cos(theta) for the continuation test, exact at the right angles.
+double cos_degrees(double theta) {
+  if (theta == 90.0) return 0.0;
+  if (theta == 180.0) return -1.0;
+  const double pi = 3.14159265358979323846;
+  return std::cos(theta * pi / 180.0);
+}
+
+}  // namespace
+
+std::uint32_t pick_uniform(std::mt19937_64 &rng, std::uint32_t k) {
+  if (k == 0) throw std::invalid_argument("pick_uniform: k = 0 (no candidate to pick)");
+  std::uint64_t m = (rng() >> 32) * static_cast<std::uint64_t>(k);
+  auto low = static_cast<std::uint32_t>(m);
+  if (low < k) {
+    const std::uint32_t reject_below = static_cast<std::uint32_t>(0u - k) % k;  // 2^32 mod k
+    while (low < reject_below) {
+      m = (rng() >> 32) * static_cast<std::uint64_t>(k);
+      low = static_cast<std::uint32_t>(m);
+    }
+  }
+  return static_cast<std::uint32_t>(m >> 32);
+}
+
+ChainClass classify_chain(std::size_t n_contacts, const ForceChainParams &p) {
+  if (n_contacts >= static_cast<std::size_t>(p.long_min)) return ChainClass::Long;
+  if (n_contacts >= static_cast<std::size_t>(p.short_min)) return ChainClass::Short;
+  return ChainClass::Under;
+}
+
+void minimum_image(const double xi[3], const double xj[3], const double box_length[3],
+                   const bool periodic[3], double branch[3]) {
+  for (int d = 0; d < 3; d++) {
+    if (!std::isfinite(xi[d]) || !std::isfinite(xj[d]))
+      throw std::invalid_argument(std::string("minimum_image: non-finite position ") +
+                                  component[d] + " (" + num(xi[d]) + ", " + num(xj[d]) + ")");
+    double r = xj[d] - xi[d];
+    if (periodic[d]) {
+      const double len = box_length[d];
+      if (!(std::isfinite(len) && len > 0.0))
+        throw std::invalid_argument(std::string("minimum_image: periodic box length ") +
+                                    component[d] + " = " + num(len) + " must be finite and > 0");
+      r -= len * std::round(r / len);
+    }
+    branch[d] = r;
+  }
+}
+
+ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
+                                   const ForceChainParams &p) {
+  check_params(p);
+  if (n > 0 && contacts == nullptr) bad("null contact array with n = " + std::to_string(n));
+  if (n > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 2))
+    bad("too many contacts (" + std::to_string(n) + ")");
+  for (std::size_t i = 0; i < n; i++) check_contact(contacts[i], i);
+
+  Graph g;
+  build_graph(contacts, n, g);
+  const auto ngrains = static_cast<std::int32_t>(g.id.size());
+
+  // Strong contacts: |F| > f * mean|F|, the sum taken in canonical order.
+  ForceChainResult res;
+  std::vector<double> magnitude(n), length(n);
+  for (std::size_t i = 0; i < n; i++) {
+    magnitude[i] = norm3(contacts[i].force);
+    length[i] = norm3(contacts[i].branch);
+  }
+  double sum = 0.0;
+  for (std::int32_t v = 0; v < ngrains; v++)
+    for (std::size_t e = g.start[v]; e < g.start[v + 1]; e++)
+      if (g.edge[e].nbr > v) sum += magnitude[g.edge[e].contact];
+  res.mean_force = n > 0 ? sum / static_cast<double>(n) : 0.0;
+  res.strong_threshold = p.strong_factor * res.mean_force;
+  std::vector<char> strong(n);
+  for (std::size_t i = 0; i < n; i++) {
+    strong[i] = magnitude[i] > res.strong_threshold;
+    res.n_strong += strong[i];
+  }
+
+  // Walks.
+  const std::int32_t intruder = g.find(p.intruder_id);
+  std::vector<std::size_t> first_step;  // half-edges of the intruder's strong contacts
+  if (intruder >= 0)
+    for (std::size_t e = g.start[intruder]; e < g.start[intruder + 1]; e++)
+      if (strong[g.edge[e].contact]) first_step.push_back(e);
+
+  const double cos_theta = cos_degrees(p.theta_deg);
+  const bool any_angle = p.theta_deg == 180.0;
+  std::mt19937_64 rng(p.seed);
+  std::vector<char> in_chain(ngrains, 0);
+  std::vector<std::int32_t> path;      // grain indices, intruder first
+  std::vector<std::size_t> steps;      // half-edge of every step
+  std::vector<std::size_t> candidates;
+  std::unordered_set<std::vector<std::int32_t>, SequenceHash> seen;
+
+  auto pick = [&](const std::vector<std::size_t> &from) {
+    return from.size() == 1 ? from[0]
+                            : from[pick_uniform(rng, static_cast<std::uint32_t>(from.size()))];
+  };
+
+  auto walk = [&]() {
+    path.assign(1, intruder);
+    steps.clear();
+    if (first_step.empty()) return;
+    in_chain[intruder] = 1;
+    std::size_t e = pick(first_step);
+    for (;;) {
+      const HalfEdge &h = g.edge[e];
+      steps.push_back(e);
+      path.push_back(h.nbr);
+      in_chain[h.nbr] = 1;
+      // u = x_b - x_a of the arrival contact, oriented along the walk
+      const double *bu = contacts[h.contact].branch;
+      const double su = h.forward ? 1.0 : -1.0;
+      const double lu = length[h.contact];
+      candidates.clear();
+      for (std::size_t k = g.start[h.nbr]; k < g.start[h.nbr + 1]; k++) {
+        const HalfEdge &w = g.edge[k];
+        if (!strong[w.contact] || in_chain[w.nbr]) continue;
+        if (!any_angle) {
+          const double *bw = contacts[w.contact].branch;
+          const double sw = w.forward ? su : -su;
+          const double dot = sw * (bu[0] * bw[0] + bu[1] * bw[1] + bu[2] * bw[2]);
+          // cos(angle) = u.w / (|u| |w|) >= cos(theta), without the division
+          if (!(dot >= cos_theta * (lu * length[w.contact]))) continue;  // angle > theta
+        }
+        candidates.push_back(k);
+      }
+      if (candidates.empty()) break;
+      e = pick(candidates);
+    }
+    for (const std::int32_t v : path) in_chain[v] = 0;
+  };
+
+  std::vector<char> in_union(n, 0);
+  std::int64_t q = 0;
+  do {
+    walk();
+    ++q;
+    if (!steps.empty() && seen.insert(path).second) {
+      ForceChain chain;
+      chain.ids.reserve(path.size());
+      for (const std::int32_t v : path) chain.ids.push_back(g.id[v]);
+      for (const std::size_t e : steps) {
+        const HalfEdge &h = g.edge[e];
+        const double *f = contacts[h.contact].force;
+        const double s = h.forward ? 1.0 : -1.0;
+        chain.contact.push_back(h.contact);
+        chain.force.push_back({s * f[0], s * f[1], s * f[2]});
+        res.f_sf_per_chain += s * f[p.axis];
+        if (!in_union[h.contact]) {
+          in_union[h.contact] = 1;
+          res.f_sf_union += s * f[p.axis];
+        }
+      }
+      res.chains.push_back(std::move(chain));
+    }
+    if (p.max_loops > 0 && q >= p.max_loops &&
+        !(static_cast<double>(q) > p.loop_factor * static_cast<double>(res.chains.size()))) {
+      res.hit_max_loops = true;
+      break;
+    }
+  } while (!(static_cast<double>(q) > p.loop_factor * static_cast<double>(res.chains.size())));
+
+  res.loops = q;
+  res.n_unique = res.chains.size();
+  std::size_t total = 0;
+  for (const ForceChain &c : res.chains) {
+    total += c.size();
+    switch (classify_chain(c.size(), p)) {
+      case ChainClass::Under: res.n_under++; break;
+      case ChainClass::Short: res.n_short++; break;
+      case ChainClass::Long: res.n_long++; break;
+    }
+  }
+  res.mean_length = res.n_unique ? static_cast<double>(total) / static_cast<double>(res.n_unique) : 0.0;
+  return res;
+}
+
+}  // namespace intruder

@@ -1,0 +1,582 @@
+// The strong-force-chain walk (compute_force_chains/force_chain_walk.h) on
+// small networks whose chains, loop counts and force sums are fixed by
+// construction.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "force_chain_walk.h"
+
+using namespace intruder;
+
+namespace {
+
+const double kPi = 3.14159265358979323846;
+
+struct Vec {
+  double x, y, z;
+};
+
+Contact make_contact(std::int64_t a, std::int64_t b, Vec branch, Vec force) {
+  Contact c;
+  c.id1 = a;
+  c.id2 = b;
+  c.branch[0] = branch.x;
+  c.branch[1] = branch.y;
+  c.branch[2] = branch.z;
+  c.force[0] = force.x;
+  c.force[1] = force.y;
+  c.force[2] = force.z;
+  return c;
+}
+
+// Grains at given positions, a contact for each listed pair, force `f` along
+// the branch direction scaled to magnitude `mag` (exerted by first on second).
+struct Network {
+  std::vector<Vec> pos;  // pos[id]
+  std::vector<Contact> contacts;
+  void add(std::int64_t a, std::int64_t b, double mag = 1.0) {
+    const Vec &pa = pos[a], &pb = pos[b];
+    const Vec d{pb.x - pa.x, pb.y - pa.y, pb.z - pa.z};
+    const double l = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+    contacts.push_back(make_contact(a, b, d, {mag * d.x / l, mag * d.y / l, mag * d.z / l}));
+  }
+};
+
+ForceChainParams params_for(std::int64_t intruder) {
+  ForceChainParams p;
+  p.intruder_id = intruder;
+  return p;
+}
+
+std::vector<std::int64_t> ids(std::initializer_list<std::int64_t> l) { return l; }
+
+// The chains as id sequences, sorted (discovery order depends on the draws).
+std::vector<std::vector<std::int64_t>> sorted_ids(const ForceChainResult &r) {
+  std::vector<std::vector<std::int64_t>> out;
+  for (const ForceChain &c : r.chains) out.push_back(c.ids);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Expect std::invalid_argument whose message contains `needle`.
+template <class F>
+void expect_invalid(F &&f, const std::string &needle) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception; expected one naming '" << needle << "'";
+  } catch (const std::invalid_argument &e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
+        << "message '" << e.what() << "' does not name '" << needle << "'";
+  }
+}
+
+// Intruder 0 at the origin, grain 1 at (1,0,0), grain 2 reached from 1 by a
+// unit contact turning by `deg` degrees in the x-y plane.
+Network bend(double deg) {
+  Network n;
+  const double a = deg * kPi / 180.0;
+  n.pos = {{0, 0, 0}, {1, 0, 0}, {1 + std::cos(a), std::sin(a), 0}};
+  n.add(0, 1);
+  n.add(1, 2);
+  return n;
+}
+
+// Intruder 0 - grain 1 - {2, 3}: both continuations turn by 30 degrees.
+Network fork_network() {
+  Network n;
+  const double c = std::cos(kPi / 6), s = std::sin(kPi / 6);
+  n.pos = {{0, 0, 0}, {1, 0, 0}, {1 + c, s, 0}, {1 + c, -s, 0}};
+  n.add(0, 1);
+  n.add(1, 2);
+  n.add(1, 3);
+  return n;
+}
+
+// Intruder 0 with straight arms of the given numbers of contacts along
+// +x, -x, +y, -y, +z, -z (grains numbered arm by arm from 1).
+Network arms(const std::vector<int> &lengths) {
+  const Vec dir[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  Network n;
+  n.pos.push_back({0, 0, 0});
+  for (std::size_t a = 0; a < lengths.size(); a++) {
+    std::int64_t prev = 0;
+    for (int k = 1; k <= lengths[a]; k++) {
+      n.pos.push_back({k * dir[a].x, k * dir[a].y, k * dir[a].z});
+      const auto id = static_cast<std::int64_t>(n.pos.size() - 1);
+      n.add(prev, id);
+      prev = id;
+    }
+  }
+  return n;
+}
+
+// A disordered network: jittered simple-cubic 6x6x6 lattice, contacts up to
+// 1.5 spacings (axis and face-diagonal neighbours, so chains branch),
+// exponential force magnitudes.  The intruder is id 1 + 3 + 3*6 + 3*36.
+Network disordered(std::uint64_t seed) {
+  const int m = 6;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> jitter(-0.15, 0.15);
+  std::exponential_distribution<double> mag(1.0);
+  Network n;
+  n.pos.push_back({0, 0, 0});  // id 0 unused
+  for (int k = 0; k < m; k++)
+    for (int j = 0; j < m; j++)
+      for (int i = 0; i < m; i++) n.pos.push_back({i + jitter(rng), j + jitter(rng), k + jitter(rng)});
+  for (std::int64_t a = 1; a < static_cast<std::int64_t>(n.pos.size()); a++)
+    for (std::int64_t b = a + 1; b < static_cast<std::int64_t>(n.pos.size()); b++) {
+      const double dx = n.pos[b].x - n.pos[a].x, dy = n.pos[b].y - n.pos[a].y,
+                   dz = n.pos[b].z - n.pos[a].z;
+      if (dx * dx + dy * dy + dz * dz < 1.5 * 1.5) n.add(a, b, mag(rng));
+    }
+  return n;
+}
+const std::int64_t kDisorderedIntruder = 1 + 3 + 3 * 6 + 3 * 36;
+
+}  // namespace
+
+TEST(ForceChainWalk, StraightChainOfSevenGrainsIsOneLongChain) {
+  const Network n = arms({6});
+  const ForceChainResult r = find_force_chains(n.contacts, params_for(0));
+  ASSERT_EQ(r.n_unique, 1u);
+  EXPECT_EQ(r.chains[0].ids, ids({0, 1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(r.chains[0].size(), 6u);
+  for (std::size_t s = 0; s < 6; s++) {
+    EXPECT_EQ(r.chains[0].contact[s], s);
+    EXPECT_EQ(r.chains[0].force[s][0], 1.0);
+  }
+  EXPECT_EQ(r.n_long, 1u);
+  EXPECT_EQ(r.n_short, 0u);
+  EXPECT_EQ(r.n_under, 0u);
+  EXPECT_EQ(r.mean_length, 6.0);
+  EXPECT_EQ(r.loops, 6);  // q > 5 * 1
+  EXPECT_EQ(r.mean_force, 1.0);
+  EXPECT_EQ(r.strong_threshold, 0.5);
+  EXPECT_EQ(r.n_strong, 6u);
+  EXPECT_EQ(r.f_sf_per_chain, 6.0);
+  EXPECT_EQ(r.f_sf_union, 6.0);
+  EXPECT_FALSE(r.hit_max_loops);
+}
+
+TEST(ForceChainWalk, BendOf44DegreesContinuesAnd46Stops) {
+  const ForceChainResult r44 = find_force_chains(bend(44.0).contacts, params_for(0));
+  ASSERT_EQ(r44.n_unique, 1u);
+  EXPECT_EQ(r44.chains[0].ids, ids({0, 1, 2}));
+  const ForceChainResult r46 = find_force_chains(bend(46.0).contacts, params_for(0));
+  ASSERT_EQ(r46.n_unique, 1u);
+  EXPECT_EQ(r46.chains[0].ids, ids({0, 1}));
+  // theta is a parameter: 46 degrees passes under theta = 50
+  ForceChainParams p = params_for(0);
+  p.theta_deg = 50.0;
+  EXPECT_EQ(find_force_chains(bend(46.0).contacts, p).chains[0].size(), 2u);
+}
+
+TEST(ForceChainWalk, AngleEqualToThetaContinues) {
+  // (1,0,0) then (0,1,0): cos = 0 exactly, theta = 90 -> angle <= theta
+  ForceChainParams p = params_for(0);
+  p.theta_deg = 90.0;
+  const ForceChainResult r = find_force_chains(bend(90.0).contacts, p);
+  EXPECT_EQ(r.chains.at(0).ids, ids({0, 1, 2}));
+  p.theta_deg = 89.999;
+  EXPECT_EQ(find_force_chains(bend(90.0).contacts, p).chains.at(0).ids, ids({0, 1}));
+  // theta = 180 accepts even a reversal by 179 degrees
+  p.theta_deg = 180.0;
+  EXPECT_EQ(find_force_chains(bend(179.0).contacts, p).chains.at(0).ids, ids({0, 1, 2}));
+}
+
+TEST(ForceChainWalk, ForkGivesTwoUniqueChains) {
+  const ForceChainResult r = find_force_chains(fork_network().contacts, params_for(0));
+  EXPECT_EQ(r.n_unique, 2u);
+  EXPECT_EQ(sorted_ids(r), (std::vector<std::vector<std::int64_t>>{{0, 1, 2}, {0, 1, 3}}));
+  EXPECT_EQ(r.loops, 11);  // q > 5 * 2
+  EXPECT_EQ(r.n_under, 2u);
+  EXPECT_EQ(r.mean_length, 2.0);
+}
+
+TEST(ForceChainWalk, DuplicatesAreNotCounted) {
+  // one possible path, walked loop_factor * 1 + 1 times
+  const Network n = arms({4});
+  for (double lf : {1.0, 5.0, 20.0}) {
+    ForceChainParams p = params_for(0);
+    p.loop_factor = lf;
+    const ForceChainResult r = find_force_chains(n.contacts, p);
+    EXPECT_EQ(r.n_unique, 1u);
+    EXPECT_EQ(r.chains.size(), 1u);
+    EXPECT_EQ(r.loops, static_cast<std::int64_t>(lf) + 1);
+    EXPECT_EQ(r.f_sf_per_chain, 4.0);  // the repeats add nothing
+  }
+}
+
+TEST(ForceChainWalk, StopsAtFirstLoopAboveLoopFactorTimesChains) {
+  // Three dead-end arms: at most three chains.  The last walk before the
+  // stop can never be a new chain, so q = floor(loop_factor * M) + 1 always.
+  const Network n = arms({1, 2, 3});
+  const ForceChainResult r = find_force_chains(n.contacts, params_for(0));
+  EXPECT_EQ(r.n_unique, 3u);
+  EXPECT_EQ(r.loops, 16);
+  int all_found = 0;
+  for (std::uint64_t seed = 1; seed <= 200; seed++)
+    for (double lf : {1.0, 2.5, 5.0}) {
+      ForceChainParams p = params_for(0);
+      p.seed = seed;
+      p.loop_factor = lf;
+      const ForceChainResult s = find_force_chains(n.contacts, p);
+      ASSERT_GE(s.n_unique, 1u);
+      ASSERT_LE(s.n_unique, 3u);
+      EXPECT_EQ(s.loops, static_cast<std::int64_t>(std::floor(lf * static_cast<double>(s.n_unique))) + 1);
+      all_found += (lf == 5.0 && s.n_unique == 3);
+    }
+  EXPECT_GE(all_found, 190);  // P(miss one of three | lf = 5) ~ 1.5%
+}
+
+TEST(ForceChainWalk, MaxLoopsCapsTheLoop) {
+  ForceChainParams p = params_for(0);
+  p.max_loops = 2;
+  const ForceChainResult r = find_force_chains(arms({1, 2, 3}).contacts, p);
+  EXPECT_EQ(r.loops, 2);
+  EXPECT_TRUE(r.hit_max_loops);
+  p.max_loops = 100;  // the rule stops first
+  const ForceChainResult s = find_force_chains(arms({1, 2, 3}).contacts, p);
+  EXPECT_EQ(s.loops, 16);
+  EXPECT_FALSE(s.hit_max_loops);
+}
+
+TEST(ForceChainWalk, ContactExactlyAtThresholdIsWeak) {
+  // magnitudes 1, 2, 3: mean 2, threshold 0.5 * 2 = 1 = |F| of the intruder's contact
+  const double d = std::ldexp(1.0, -20);  // exact in binary
+  auto network = [](double m0, double m1, double m2) {
+    return std::vector<Contact>{make_contact(0, 1, {1, 0, 0}, {m0, 0, 0}),
+                                make_contact(1, 2, {1, 0, 0}, {m1, 0, 0}),
+                                make_contact(5, 6, {1, 0, 0}, {0, 0, m2})};
+  };
+  const ForceChainResult at = find_force_chains(network(1.0, 2.0, 3.0), params_for(0));
+  EXPECT_EQ(at.strong_threshold, 1.0);
+  EXPECT_EQ(at.n_strong, 2u);
+  EXPECT_EQ(at.n_unique, 0u);
+  EXPECT_EQ(at.loops, 1);
+  // 1 + 2^-20 with the mean kept at exactly 2 (the third contact gives it back)
+  const ForceChainResult above = find_force_chains(network(1.0 + d, 2.0, 3.0 - d), params_for(0));
+  EXPECT_EQ(above.strong_threshold, 1.0);
+  EXPECT_EQ(above.n_strong, 3u);
+  ASSERT_EQ(above.n_unique, 1u);
+  EXPECT_EQ(above.chains[0].ids, ids({0, 1, 2}));
+  // the threshold factor is a parameter: f = 0.75 -> 1.5, the second contact stays strong
+  ForceChainParams p = params_for(0);
+  p.strong_factor = 0.75;
+  const ForceChainResult f75 = find_force_chains(network(1.0 + d, 2.0, 3.0 - d), p);
+  EXPECT_EQ(f75.strong_threshold, 1.5);
+  EXPECT_EQ(f75.n_unique, 0u);  // the intruder's contact is now weak
+}
+
+TEST(ForceChainWalk, WeakContactEndsTheChain) {
+  // a straight line whose fourth contact is weak: the chain stops before it
+  Network n = arms({6});
+  n.contacts[3].force[0] = 0.1;  // mean = 5.1 / 6, threshold 0.425
+  const ForceChainResult r = find_force_chains(n.contacts, params_for(0));
+  ASSERT_EQ(r.n_unique, 1u);
+  EXPECT_EQ(r.chains[0].ids, ids({0, 1, 2, 3}));
+  EXPECT_EQ(r.n_short, 1u);
+}
+
+TEST(ForceChainWalk, ChainCrossesPeriodicBoundary) {
+  // periodic in x with L = 10: intruder at x = 9.5, then 0.5, 1.5, 2.5
+  const double box[3] = {10.0, 10.0, 10.0};
+  const bool periodic[3] = {true, false, false};
+  const double x[4][3] = {{9.5, 5, 5}, {0.5, 5, 5}, {1.5, 5, 5}, {2.5, 5, 5}};
+  std::vector<Contact> contacts;
+  for (int i = 0; i < 3; i++) {
+    Contact c;
+    c.id1 = 100 + i;
+    c.id2 = 101 + i;
+    minimum_image(x[i], x[i + 1], box, periodic, c.branch);
+    c.force[0] = 2.0;
+    contacts.push_back(c);
+  }
+  EXPECT_EQ(contacts[0].branch[0], 1.0);  // not -9
+  EXPECT_EQ(contacts[0].branch[1], 0.0);
+  const ForceChainResult r = find_force_chains(contacts, params_for(100));
+  ASSERT_EQ(r.n_unique, 1u);
+  EXPECT_EQ(r.chains[0].ids, ids({100, 101, 102, 103}));
+  // without the wrap the first contact points back (-9, 0, 0) and the chain stops
+  const bool none[3] = {false, false, false};
+  minimum_image(x[0], x[1], box, none, contacts[0].branch);
+  EXPECT_EQ(contacts[0].branch[0], -9.0);
+  EXPECT_EQ(find_force_chains(contacts, params_for(100)).chains.at(0).size(), 1u);
+}
+
+TEST(ForceChainWalk, MinimumImage) {
+  const double box[3] = {4.0, 2.0, 8.0};
+  const bool periodic[3] = {true, true, false};
+  double b[3];
+  const double xi[3] = {0.1, 1.9, 0.5};
+  const double xj[3] = {3.9, 0.1, 7.5};
+  minimum_image(xi, xj, box, periodic, b);
+  EXPECT_NEAR(b[0], -0.2, 1e-15);
+  EXPECT_NEAR(b[1], 0.2, 1e-15);
+  EXPECT_EQ(b[2], 7.0);  // not periodic: unchanged
+  // several box lengths away, and exactly half a box (antisymmetric)
+  const double far[3] = {0.0, 0.0, 0.0}, far_j[3] = {9.0, 1.0, 0.0};
+  minimum_image(far, far_j, box, periodic, b);
+  EXPECT_EQ(b[0], 1.0);
+  EXPECT_EQ(b[1], -1.0);
+  minimum_image(far_j, far, box, periodic, b);
+  EXPECT_EQ(b[0], -1.0);
+  EXPECT_EQ(b[1], 1.0);
+}
+
+TEST(ForceChainWalk, ResultDoesNotDependOnContactOrderOrOrientation) {
+  const Network n = disordered(42);
+  ForceChainParams p = params_for(kDisorderedIntruder);
+  const ForceChainResult ref = find_force_chains(n.contacts, p);
+  ASSERT_GE(ref.n_unique, 5u);  // a network that branches
+  std::mt19937_64 rng(7);
+  for (int trial = 0; trial < 10; trial++) {
+    std::vector<std::size_t> perm(n.contacts.size());
+    std::iota(perm.begin(), perm.end(), 0);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    std::vector<Contact> shuffled;
+    for (std::size_t k : perm) {
+      Contact c = n.contacts[k];
+      if (rng() & 1) {  // the same contact seen from its other grain
+        std::swap(c.id1, c.id2);
+        for (int d = 0; d < 3; d++) {
+          c.branch[d] = -c.branch[d];
+          c.force[d] = -c.force[d];
+        }
+      }
+      shuffled.push_back(c);
+    }
+    const ForceChainResult r = find_force_chains(shuffled, p);
+    ASSERT_EQ(r.n_unique, ref.n_unique);
+    EXPECT_EQ(r.loops, ref.loops);
+    EXPECT_EQ(r.mean_force, ref.mean_force);  // bit-identical
+    EXPECT_EQ(r.strong_threshold, ref.strong_threshold);
+    EXPECT_EQ(r.f_sf_union, ref.f_sf_union);
+    EXPECT_EQ(r.f_sf_per_chain, ref.f_sf_per_chain);
+    for (std::size_t c = 0; c < r.n_unique; c++) {
+      EXPECT_EQ(r.chains[c].ids, ref.chains[c].ids);
+      for (std::size_t s = 0; s < r.chains[c].size(); s++) {
+        EXPECT_EQ(perm[r.chains[c].contact[s]], ref.chains[c].contact[s]);
+        EXPECT_EQ(r.chains[c].force[s], ref.chains[c].force[s]);
+      }
+    }
+  }
+}
+
+TEST(ForceChainWalk, SparseIdsGiveTheSameChainsAsDenseIds) {
+  // ids 1..216 (direct table) versus id * 10^12 (sorted lookup)
+  const Network n = disordered(43);
+  std::vector<Contact> sparse = n.contacts;
+  const std::int64_t scale = 1000000000000;
+  for (Contact &c : sparse) {
+    c.id1 *= scale;
+    c.id2 *= scale;
+  }
+  const ForceChainResult dense = find_force_chains(n.contacts, params_for(kDisorderedIntruder));
+  const ForceChainResult wide = find_force_chains(sparse, params_for(kDisorderedIntruder * scale));
+  ASSERT_EQ(dense.n_unique, wide.n_unique);
+  ASSERT_GE(dense.n_unique, 5u);
+  EXPECT_EQ(dense.loops, wide.loops);
+  for (std::size_t c = 0; c < dense.n_unique; c++)
+    for (std::size_t k = 0; k < dense.chains[c].ids.size(); k++)
+      EXPECT_EQ(dense.chains[c].ids[k] * scale, wide.chains[c].ids[k]);
+}
+
+TEST(ForceChainWalk, ChainsAreSimplePaths) {
+  const Network n = disordered(44);
+  ForceChainParams p = params_for(kDisorderedIntruder);
+  p.theta_deg = 180.0;  // any turn: only the no-revisit rule ends a walk early
+  p.max_loops = 500;
+  const ForceChainResult r = find_force_chains(n.contacts, p);
+  ASSERT_GE(r.n_unique, 100u);
+  for (const ForceChain &c : r.chains) {
+    std::vector<std::int64_t> s = c.ids;
+    std::sort(s.begin(), s.end());
+    EXPECT_EQ(std::adjacent_find(s.begin(), s.end()), s.end());
+    EXPECT_EQ(c.ids.size(), c.size() + 1);
+    EXPECT_EQ(c.force.size(), c.size());
+  }
+  // a square ring with theta = 90: round the ring, and the intruder is not re-entered
+  Network ring;
+  ring.pos = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  ring.add(0, 1);
+  ring.add(1, 2);
+  ring.add(2, 3);
+  ring.add(3, 0);
+  ForceChainParams q = params_for(0);
+  q.theta_deg = 90.0;
+  const ForceChainResult rr = find_force_chains(ring.contacts, q);
+  EXPECT_EQ(sorted_ids(rr), (std::vector<std::vector<std::int64_t>>{{0, 1, 2, 3}, {0, 3, 2, 1}}));
+}
+
+TEST(ForceChainWalk, ShortLongAndUnderClasses) {
+  // arms of 1, 2, 3, 5, 6 and 7 contacts: two under, two short, two long
+  ForceChainParams p = params_for(0);
+  p.loop_factor = 50.0;  // find all six arms
+  const ForceChainResult r = find_force_chains(arms({1, 2, 3, 5, 6, 7}).contacts, p);
+  ASSERT_EQ(r.n_unique, 6u);
+  EXPECT_EQ(r.n_under, 2u);
+  EXPECT_EQ(r.n_short, 2u);
+  EXPECT_EQ(r.n_long, 2u);
+  EXPECT_EQ(r.mean_length, 24.0 / 6.0);
+  EXPECT_EQ(r.loops, 301);
+  // bounds are parameters: short 2..3, long 4+
+  p.short_min = 2;
+  p.long_min = 4;
+  const ForceChainResult s = find_force_chains(arms({1, 2, 3, 5, 6, 7}).contacts, p);
+  EXPECT_EQ(s.n_under, 1u);
+  EXPECT_EQ(s.n_short, 2u);
+  EXPECT_EQ(s.n_long, 3u);
+  EXPECT_EQ(classify_chain(2, params_for(0)), ChainClass::Under);
+  EXPECT_EQ(classify_chain(3, params_for(0)), ChainClass::Short);
+  EXPECT_EQ(classify_chain(5, params_for(0)), ChainClass::Short);
+  EXPECT_EQ(classify_chain(6, params_for(0)), ChainClass::Long);
+}
+
+TEST(ForceChainWalk, UnionAndPerChainForceSums) {
+  // fork: contact (0,1) F = (4,1,0) is shared by the chains 0-1-2 and 0-1-3;
+  // (1,2) F = (2,1,0); (3,1) is given from grain 3: F by 3 on 1 = (-2,1,0),
+  // so walked 1 -> 3 it is (2,-1,0).
+  Network n = fork_network();
+  n.contacts[0] = make_contact(0, 1, {1, 0, 0}, {4, 1, 0});
+  n.contacts[1] = make_contact(1, 2, {n.pos[2].x - 1, n.pos[2].y, 0}, {2, 1, 0});
+  n.contacts[2] = make_contact(3, 1, {1 - n.pos[3].x, -n.pos[3].y, 0}, {-2, 1, 0});
+  ForceChainParams p = params_for(0);
+  const ForceChainResult r = find_force_chains(n.contacts, p);
+  ASSERT_EQ(r.n_unique, 2u);
+  EXPECT_EQ(r.n_strong, 3u);  // sqrt 17, sqrt 5, sqrt 5 > 0.5 * mean
+  EXPECT_EQ(r.f_sf_per_chain, (4.0 + 2.0) + (4.0 + 2.0));  // Eq. 5: 12
+  EXPECT_EQ(r.f_sf_union, 4.0 + 2.0 + 2.0);                // 8
+  for (const ForceChain &c : r.chains) {
+    EXPECT_EQ(c.force[0], (std::array<double, 3>{4, 1, 0}));
+    if (c.ids.back() == 3) {
+      EXPECT_EQ(c.contact[1], 2u);
+      EXPECT_EQ(c.force[1], (std::array<double, 3>{2, -1, 0}));  // negated input
+    } else {
+      EXPECT_EQ(c.force[1], (std::array<double, 3>{2, 1, 0}));
+    }
+  }
+  p.axis = 1;
+  const ForceChainResult y = find_force_chains(n.contacts, p);
+  EXPECT_EQ(y.f_sf_per_chain, (1.0 + 1.0) + (1.0 - 1.0));  // 2
+  EXPECT_EQ(y.f_sf_union, 1.0 + 1.0 - 1.0);                // 1
+}
+
+TEST(ForceChainWalk, NoStrongContactGivesZeroChainsAfterOneLoop) {
+  // intruder 9 has no contact at all
+  const ForceChainResult none = find_force_chains(arms({3}).contacts, params_for(9));
+  EXPECT_EQ(none.n_unique, 0u);
+  EXPECT_EQ(none.loops, 1);
+  EXPECT_EQ(none.mean_length, 0.0);
+  EXPECT_EQ(none.f_sf_per_chain, 0.0);
+  // intruder 0 has only a weak contact
+  std::vector<Contact> weak = {make_contact(0, 1, {1, 0, 0}, {0.1, 0, 0}),
+                               make_contact(1, 2, {1, 0, 0}, {5, 0, 0})};
+  const ForceChainResult w = find_force_chains(weak, params_for(0));
+  EXPECT_EQ(w.n_unique, 0u);
+  EXPECT_EQ(w.loops, 1);
+  EXPECT_EQ(w.n_strong, 1u);
+  // no contact at all, and all forces zero
+  const ForceChainResult empty = find_force_chains(std::vector<Contact>{}, params_for(0));
+  EXPECT_EQ(empty.loops, 1);
+  EXPECT_EQ(empty.strong_threshold, 0.0);
+  std::vector<Contact> zero = {make_contact(0, 1, {1, 0, 0}, {0, 0, 0})};
+  const ForceChainResult z = find_force_chains(zero, params_for(0));
+  EXPECT_EQ(z.n_strong, 0u);  // 0 > 0 is false
+  EXPECT_EQ(z.n_unique, 0u);
+  EXPECT_EQ(z.loops, 1);
+}
+
+TEST(ForceChainWalk, InvalidInputThrows) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<Contact> good = fork_network().contacts;
+  auto with_params = [&](void (*edit)(ForceChainParams &), const std::string &needle) {
+    ForceChainParams p = params_for(0);
+    edit(p);
+    expect_invalid([&] { find_force_chains(good, p); }, needle);
+  };
+  with_params([](ForceChainParams &p) { p.theta_deg = 0.0; }, "theta = 0 ");
+  with_params([](ForceChainParams &p) { p.theta_deg = -10.0; }, "theta = -10 ");
+  with_params([](ForceChainParams &p) { p.theta_deg = 180.5; }, "theta = 180.5 ");
+  with_params([](ForceChainParams &p) { p.theta_deg = std::nan(""); }, "theta = nan");
+  with_params([](ForceChainParams &p) { p.strong_factor = -0.1; }, "strong_factor f = -0.1 ");
+  with_params([](ForceChainParams &p) { p.strong_factor = HUGE_VAL; }, "strong_factor f = inf");
+  with_params([](ForceChainParams &p) { p.loop_factor = 0.99; }, "loop_factor = 0.99 ");
+  with_params([](ForceChainParams &p) { p.short_min = 0; }, "short_min = 0 ");
+  with_params([](ForceChainParams &p) { p.long_min = 2; }, "long_min = 2 ");
+  with_params([](ForceChainParams &p) { p.axis = 3; }, "axis = 3 ");
+  with_params([](ForceChainParams &p) { p.max_loops = -1; }, "max_loops = -1 ");
+
+  auto with_contact = [&](std::size_t i, void (*edit)(Contact &), const std::string &needle) {
+    std::vector<Contact> c = good;
+    edit(c[i]);
+    expect_invalid([&] { find_force_chains(c, params_for(0)); }, needle);
+  };
+  with_contact(1, [](Contact &c) { c.id2 = c.id1; }, "contact 1 (ids 1, 1) joins grain 1 to itself");
+  with_contact(2, [](Contact &c) { c.branch[1] = std::nan(""); }, "contact 2 (ids 1, 3) has branch vector y = nan");
+  with_contact(0, [](Contact &c) { c.branch[2] = -HUGE_VAL; }, "branch vector z = -inf");
+  with_contact(0, [](Contact &c) { c.force[0] = HUGE_VAL; }, "contact 0 (ids 0, 1) has force x = inf");
+  with_contact(2, [](Contact &c) { c.force[2] = std::nan(""); }, "force z = nan");
+  with_contact(1, [](Contact &c) { c.branch[0] = c.branch[1] = c.branch[2] = 0.0; },
+               "contact 1 (ids 1, 2) has a zero-length branch vector");
+  // the same pair twice, in either orientation
+  std::vector<Contact> twice = good;
+  twice.push_back(make_contact(2, 1, {-1, 0, 0}, {1, 0, 0}));
+  expect_invalid([&] { find_force_chains(twice, params_for(0)); },
+                 "contacts 1 and 3 both join grains 1 and 2");
+  expect_invalid([&] { find_force_chains(nullptr, 3, params_for(0)); }, "null contact array");
+
+  const double box[3] = {1, 1, 1}, bad_box[3] = {1, 0, 1}, x0[3] = {0, 0, 0};
+  const double xn[3] = {0, nan, 0}, xi[3] = {inf, 0, 0};
+  const bool per[3] = {true, true, true};
+  double b[3];
+  expect_invalid([&] { minimum_image(x0, x0, bad_box, per, b); }, "box length y = 0 ");
+  expect_invalid([&] { minimum_image(x0, xn, box, per, b); }, "non-finite position y");
+  expect_invalid([&] { minimum_image(xi, x0, box, per, b); }, "non-finite position x (inf, 0)");
+  std::mt19937_64 rng(1);
+  expect_invalid([&] { pick_uniform(rng, 0); }, "k = 0");
+}
+
+TEST(PickUniform, IsLemireMultiplyShiftOnTheUpper32Bits) {
+  // k = 2^m: no rejection is possible, the index is the top m bits of a draw
+  std::mt19937_64 a(10007), b(10007);
+  for (int i = 0; i < 1000; i++) EXPECT_EQ(pick_uniform(a, 8), b() >> 61);
+  // k = 3: index = (x * 3) >> 32 with x = draw >> 32, unless (x * 3) mod 2^32 < 2^32 mod 3 = 1
+  std::mt19937_64 c(10007), d(10007);
+  for (int i = 0; i < 1000; i++) {
+    std::uint64_t m;
+    do m = (d() >> 32) * 3; while (static_cast<std::uint32_t>(m) < 1u);
+    EXPECT_EQ(pick_uniform(c, 3), m >> 32);
+  }
+  // k = 2^31 + 1: 2^32 mod k = 2^31 - 1, so about half of the draws are rejected
+  const std::uint32_t big = (1u << 31) + 1;
+  std::mt19937_64 e(5), g(5);
+  int rejected = 0;
+  for (int i = 0; i < 1000; i++) {
+    std::uint64_t m;
+    for (;;) {
+      m = (g() >> 32) * big;
+      if (static_cast<std::uint32_t>(m) >= (1u << 31) - 1) break;
+      rejected++;
+    }
+    EXPECT_EQ(pick_uniform(e, big), m >> 32);
+  }
+  EXPECT_NEAR(rejected, 1000, 200);  // geometric: mean 1000 * (2^31 - 1) / (2^31 + 1)
+  // k = 1 is always 0
+  for (int i = 0; i < 100; i++) EXPECT_EQ(pick_uniform(e, 1), 0u);
+  // uniform: 600000 picks among 6, each count within 5 sigma of 100000
+  std::vector<int> count(6, 0);
+  std::mt19937_64 f(10007);
+  for (int i = 0; i < 600000; i++) count[pick_uniform(f, 6)]++;
+  for (int n : count) EXPECT_NEAR(n, 100000, 5 * std::sqrt(600000 * (1.0 / 6) * (5.0 / 6)));
+}
