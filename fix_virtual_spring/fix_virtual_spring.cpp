@@ -11,6 +11,7 @@
 
 #include "fix_virtual_spring.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -45,10 +46,10 @@ std::string quoted(const char *s) { return std::string("'") + (s ? s : "") + "'"
 
 FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), axis_(0), natoms_(0), xcm_(0.0), vcm_(0.0), mass_(0.0),
-      tension_(0.0) {
+      tension_(0.0), tmax_(0.0) {
   const std::string usage =
       "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
-      "[axis x|y|z] [tether auto|POS] [cable no|yes]";
+      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
   bool have_k = false, have_v = false, tether_auto = true;
@@ -79,6 +80,9 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
       if (strcmp(val, "auto") == 0) tether_auto = true;
       else if (intruder::parse_double(val, &tether_pos)) tether_auto = false;
       else fail("Fix virtual/spring: tether must be 'auto' or a position (m), got " + quoted(val));
+    } else if (strcmp(key, "tmax") == 0) {
+      if (!intruder::parse_double(val, &tmax_) || !(tmax_ > 0.0))
+        fail("Fix virtual/spring: tmax must be a positive number (N), got " + quoted(val));
     } else if (strcmp(key, "cable") == 0) {
       if (strcmp(val, "yes") == 0) params_.cable = true;
       else if (strcmp(val, "no") == 0) params_.cable = false;
@@ -173,6 +177,14 @@ void FixVirtualSpring::setup(int /*vflag*/) {
 void FixVirtualSpring::post_force(int /*vflag*/) {
   reduce_position();
   tension_ = intruder::spring_advance(params_, state_, update->dt, xcm_);
+  if (tmax_ > 0.0 && std::fabs(tension_) > tmax_) {
+    char msg[256];
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring: |T| = %g N exceeds tmax = %g N at step %ld (extension %g m): "
+             "the intruder is jammed or the run is unstable",
+             tension_, tmax_, static_cast<long>(update->ntimestep), state_.tether - xcm_);
+    error->all(FLERR, msg);
+  }
   apply_force();
 }
 

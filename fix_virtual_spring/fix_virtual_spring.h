@@ -46,6 +46,7 @@ class FixVirtualSpring : public Fix {
   intruder::SpringState state_;
   bigint natoms_;                   // atoms in the group at setup
   double xcm_, vcm_, mass_, tension_;
+  double tmax_;                     // stop when |T| exceeds it (0: never)
 
   void reduce_position();           // sets xcm_, mass_; checks the atom count
   void reduce_velocity();           // sets vcm_

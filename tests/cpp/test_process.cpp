@@ -79,7 +79,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"unknown", "k 100 velocity 1 speed 3", "unknown keyword 'speed'"},
         BadInput{"tether", "k 100 velocity 1 tether here",
                  "tether must be 'auto' or a position (m), got 'here'"},
-        BadInput{"cable", "k 100 velocity 1 cable maybe", "cable must be yes or no, got 'maybe'"}),
+        BadInput{"cable", "k 100 velocity 1 cable maybe", "cable must be yes or no, got 'maybe'"},
+        BadInput{"tmax", "k 100 velocity 1 tmax -3", "tmax must be a positive number (N), got '-3'"},
+        // a resting grain pulled at 1 m/s by 100 N/m: |T| = 100 * 1e-5 * n after n steps of
+        // 1e-5 s (the grain hardly moves), so tmax 1e-4 N is exceeded within the 10 steps
+        BadInput{"tmax_exceeded", "k 100 velocity 1 tmax 1e-4", "|T| = "}),
     [](const ::testing::TestParamInfo<BadInput> &i) { return std::string(i.param.name); });
 
 TEST(SpringErrors, EmptyGroup) {
