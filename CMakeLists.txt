@@ -60,9 +60,10 @@ add_library(intruder_core STATIC
   common/parse.cpp
   fix_virtual_spring/virtual_spring_core.cpp
   compute_intruder_work/work_budget.cpp
-  compute_force_chains/force_chain_walk.cpp)
+  compute_force_chains/force_chain_walk.cpp
+  compute_intruder_window/window_geometry.cpp)
 target_include_directories(intruder_core PUBLIC common fix_virtual_spring compute_intruder_work
-                           compute_force_chains)
+                           compute_force_chains compute_intruder_window)
 target_compile_options(intruder_core PRIVATE -Wall -Wextra)
 
 # LIGGGHTS styles (thin adapters around the core) and their registration.
@@ -72,9 +73,10 @@ add_library(intruder_styles SHARED
   fix_virtual_spring/fix_virtual_spring.cpp
   compute_intruder_work/fix_intruder_work.cpp
   compute_intruder_work/compute_intruder_work.cpp
-  compute_force_chains/compute_force_chains.cpp)
+  compute_force_chains/compute_force_chains.cpp
+  compute_intruder_window/compute_intruder_window.cpp)
 target_include_directories(intruder_styles PUBLIC common fix_virtual_spring compute_intruder_work
-                           compute_force_chains)
+                           compute_force_chains compute_intruder_window)
 target_link_libraries(intruder_styles PUBLIC intruder_core liggghts::liggghts)
 target_compile_options(intruder_styles PRIVATE -Wall)
 

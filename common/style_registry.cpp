@@ -32,6 +32,7 @@
 #include "command_error.h"
 
 #include "compute_force_chains.h"
+#include "compute_intruder_window.h"
 #include "compute_intruder_work.h"
 #include "fix_intruder_work.h"
 #include "fix_virtual_spring.h"
@@ -109,6 +110,7 @@ struct ComputeEntry {
 const ComputeEntry kComputes[] = {
     {"intruder/work", &create_compute<LAMMPS_NS::ComputeIntruderWork>},
     {"force/chains", &create_compute<LAMMPS_NS::ComputeForceChains>},
+    {"intruder/window", &create_compute<LAMMPS_NS::ComputeIntruderWindow>},
 };
 
 struct CommandEntry {

@@ -101,6 +101,7 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
   if (natoms_ == 0)
     fail(std::string("Fix virtual/spring: group ") + quoted(arg[1]) + " has no atoms");
 
+  find_members();
   reduce_position();
   state_.tether = tether_auto ? xcm_ : tether_pos;
   intruder::spring_prime(params_, state_, xcm_);
@@ -143,6 +144,7 @@ FixVirtualSpring::~FixVirtualSpring() {
 
 int FixVirtualSpring::setmask() {
   int mask = 0;
+  mask |= PRE_NEIGHBOR;
   mask |= POST_FORCE;
   mask |= END_OF_STEP;
   mask |= THERMO_ENERGY;
@@ -166,11 +168,30 @@ void FixVirtualSpring::setup(int /*vflag*/) {
   natoms_ = group->count(igroup);
   if (natoms_ == 0)
     error->all(FLERR, "Fix virtual/spring: the intruder group has no atoms at the start of the run");
+  find_members();
   reduce_position();
   tension_ = intruder::spring_prime(params_, state_, xcm_);
   apply_force();
   reduce_velocity();
 }
+
+/* ----------------------------------------------------------------------
+   atoms change their local index only when they are exchanged or sorted,
+   which happens right before pre_neighbor(); between reneighborings the
+   per-step loops visit the group's atoms only
+------------------------------------------------------------------------- */
+
+void FixVirtualSpring::find_members() {
+  members_.clear();
+  int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++)
+    if (mask[i] & groupbit) members_.push_back(i);
+}
+
+void FixVirtualSpring::setup_pre_neighbor() { find_members(); }
+
+void FixVirtualSpring::pre_neighbor() { find_members(); }
 
 /* ---------------------------------------------------------------------- */
 
@@ -200,17 +221,14 @@ void FixVirtualSpring::end_of_step() { reduce_velocity(); }
 
 void FixVirtualSpring::reduce_position() {
   double **x = atom->x;
-  int *mask = atom->mask;
   tagint *image = atom->image;
   double *rmass = atom->rmass;
   double *mass = atom->mass;
   int *type = atom->type;
-  const int nlocal = atom->nlocal;
 
   double local[3] = {0.0, 0.0, 0.0};
   double unwrap[3];
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
+  for (const int i : members_) {
     const double m = rmass ? rmass[i] : mass[type[i]];
     domain->unmap(x[i], image[i], unwrap);
     local[0] += m;
@@ -240,15 +258,12 @@ void FixVirtualSpring::reduce_position() {
 
 void FixVirtualSpring::reduce_velocity() {
   double **v = atom->v;
-  int *mask = atom->mask;
   double *rmass = atom->rmass;
   double *mass = atom->mass;
   int *type = atom->type;
-  const int nlocal = atom->nlocal;
 
   double local = 0.0;
-  for (int i = 0; i < nlocal; i++)
-    if (mask[i] & groupbit) local += (rmass ? rmass[i] : mass[type[i]]) * v[i][axis_];
+  for (const int i : members_) local += (rmass ? rmass[i] : mass[type[i]]) * v[i][axis_];
   double global = 0.0;
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
   vcm_ = global / mass_;
@@ -258,14 +273,11 @@ void FixVirtualSpring::reduce_velocity() {
 
 void FixVirtualSpring::apply_force() {
   double **f = atom->f;
-  int *mask = atom->mask;
   double *rmass = atom->rmass;
   double *mass = atom->mass;
   int *type = atom->type;
-  const int nlocal = atom->nlocal;
   const double per_mass = tension_ / mass_;
-  for (int i = 0; i < nlocal; i++)
-    if (mask[i] & groupbit) f[i][axis_] += per_mass * (rmass ? rmass[i] : mass[type[i]]);
+  for (const int i : members_) f[i][axis_] += per_mass * (rmass ? rmass[i] : mass[type[i]]);
 }
 
 /* ----------------------------------------------------------------------

@@ -13,6 +13,8 @@ FixStyle(virtual/spring,FixVirtualSpring)
 #ifndef LMP_FIX_VIRTUAL_SPRING_H
 #define LMP_FIX_VIRTUAL_SPRING_H
 
+#include <vector>
+
 #include "fix.h"
 #include "virtual_spring_core.h"
 
@@ -25,6 +27,8 @@ class FixVirtualSpring : public Fix {
   int setmask();
   void init();
   void setup(int);
+  void setup_pre_neighbor();
+  void pre_neighbor();
   void post_force(int);
   void end_of_step();
   double compute_scalar();
@@ -48,6 +52,9 @@ class FixVirtualSpring : public Fix {
   double xcm_, vcm_, mass_, tension_;
   double tmax_;                     // stop when |T| exceeds it (0: never)
 
+  std::vector<int> members_;        // local indices of the group's atoms (since the last
+                                    // reneighboring: atoms only move between ranks then)
+  void find_members();
   void reduce_position();           // sets xcm_, mass_; checks the atom count
   void reduce_velocity();           // sets vcm_
   void apply_force();

@@ -37,3 +37,7 @@ gtest_discover_tests(test_compute_intruder_work DISCOVERY_TIMEOUT 60 PROPERTIES 
 add_executable(test_compute_force_chains test_compute_force_chains.cpp mpi_main.cpp)
 target_link_libraries(test_compute_force_chains PRIVATE liggghts_session GTest::gtest)
 gtest_discover_tests(test_compute_force_chains DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_executable(test_compute_intruder_window test_compute_intruder_window.cpp mpi_main.cpp)
+target_link_libraries(test_compute_intruder_window PRIVATE liggghts_session GTest::gtest)
+gtest_discover_tests(test_compute_intruder_window DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

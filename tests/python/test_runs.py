@@ -1,0 +1,95 @@
+"""intruder.runs: test-scale settle and drag of both setups, run by liggghts-intruder.
+
+Each checks a number the physics fixes: the vertical stress at the intruder's
+depth, measured from the contact forces, against the weight of the grains
+above it (rho * phi * g * depth, with phi and depth measured by the window);
+the work balance of the spring; the seeds; and that a failing run is marked
+failed with its error line.
+"""
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from intruder import runs
+
+pytestmark = pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+
+# a small parametric bed: 8 x 8 diameters, intruder 4 cm above the base under 6 cm of grains
+SMALL_PARAMETRIC = {"setup": "parametric", "n_cells_x": 8, "n_cells_y": 8, "cover": 0.06,
+                    "z_start": 0.04, "x_start": 2, "y_start": 4, "x_stop_d": 5}
+# a short calibration box: 0.4 m long, the paper's 25 mm grains and 0.13 m of cover
+SMALL_CALIBRATION = {"setup": "calibration", "box_x": 0.4, "x_stop_m": 0.2}
+
+
+def test_prime_seeds_match_the_cpp_core():
+    # common/parse.cpp seed_for_index: 10007, 10009, 10037 (tested in test_core)
+    assert [runs.prime_above_10000(i) for i in range(3)] == [10007, 10009, 10037]
+    assert runs.packing_seeds(1) == {"seed": 10037, "seed_sizes": 10039}
+
+
+@pytest.fixture(scope="module")
+def parametric(tmp_path_factory):
+    root = tmp_path_factory.mktemp("parametric")
+    settle = runs.run_stage("settle", root / "packing", {**SMALL_PARAMETRIC, **runs.packing_seeds(0)})
+    drag = runs.run_stage("drag", root / "drag", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
+                                                   "packing": root / "packing" / "packing.restart"})
+    return settle, drag, root
+
+
+def test_settle_writes_a_packing_and_a_complete_meta(parametric):
+    settle, _, root = parametric
+    assert settle["status"] == "ok", settle.get("error")
+    meta = json.loads((root / "packing" / "meta.json").read_text())
+    assert meta == json.loads(json.dumps(settle))
+    assert (root / "packing" / "packing.restart").stat().st_size > 0
+    assert meta["variables"]["seed"] == "10007"
+    assert meta["liggghts_version"].startswith("LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0")
+    assert meta["grain_count"] > 500
+    assert meta["wall_time_s"] > 0
+
+
+def test_parametric_stress_at_the_intruder_is_the_weight_above(parametric):
+    s = parametric[0]["summary"]
+    expected = 2650 * s["solid_fraction_window"] * 9.81 * s["intruder_depth_m"]
+    assert s["vertical_stress_at_intruder_Pa"] == pytest.approx(expected, rel=0.05)
+    # the bed is where the deck put it: 6 cm of grains over the intruder, +- one grain
+    assert s["intruder_depth_m"] == pytest.approx(0.06, abs=0.01)
+
+
+def test_drag_series_has_every_column_and_the_work_balance_closes(parametric):
+    _, drag, root = parametric
+    assert drag["status"] == "ok", drag.get("error")
+    series = pd.read_csv(root / "drag" / "series.csv")
+    for column in ("time_s", "tension_N", "intruder_x_m", "w_spring_J", "w_bulk_fraction",
+                   "chains", "solid_fraction", "froude", "sigma_zz_Pa"):
+        assert column in series.columns
+    # fixed sampling interval
+    steps = np.diff(series["time_s"].to_numpy())
+    np.testing.assert_allclose(steps, steps[0], rtol=1e-9)
+    assert series["intruder_x_m"].iloc[-1] >= 0.05
+    # W_puller = W_spring + 1/2 K e^2 (trapezoid identity of fix virtual/spring)
+    e = series["tether_x_m"] - series["intruder_x_m"]
+    np.testing.assert_allclose(series["w_puller_J"], series["w_spring_J"] + 0.5 * 1000 * e ** 2,
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_failed_run_is_marked_failed_with_its_error(tmp_path, parametric):
+    root = parametric[2]
+    meta = runs.run_stage("drag", tmp_path / "bad", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
+                                                     "tmax": 0.01,
+                                                     "packing": root / "packing" / "packing.restart"})
+    assert meta["status"] == "failed"
+    assert "exceeds tmax" in meta["error"]
+    assert json.loads((tmp_path / "bad" / "meta.json").read_text())["status"] == "failed"
+
+
+def test_calibration_box_stress_is_near_the_paper_value(tmp_path):
+    settle = runs.run_stage("settle", tmp_path / "packing", {**SMALL_CALIBRATION, **runs.packing_seeds(0)})
+    assert settle["status"] == "ok", settle.get("error")
+    s = settle["summary"]
+    # the paper: 0.13 m of grains above the intruder give 2.1 kPa; the side
+    # walls carry part of the weight (Janssen), so the measured stress may be
+    # below rho phi g h; the issue's bound is 2.1 +- 0.4 kPa
+    assert s["vertical_stress_at_intruder_Pa"] == pytest.approx(2100, abs=400)
