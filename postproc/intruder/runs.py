@@ -109,7 +109,15 @@ def package_version() -> str:
         return "unknown"
 
 
-def mpirun_prefix(ranks: int) -> list[str]:
+def launcher_prefix(ranks: int, launcher: str = "mpirun") -> list[str]:
+    """How to start `ranks` MPI ranks: mpirun here, srun inside a SLURM allocation."""
+    if launcher == "srun":
+        # OpenMPI ranks started by srun find each other through PMIx; a site
+        # whose SLURM uses another plugin sets INTRUDER_SRUN_MPI
+        mpi = os.environ.get("INTRUDER_SRUN_MPI", "pmix")
+        return [shutil.which("srun") or "srun", "-n", str(ranks), f"--mpi={mpi}"]
+    if launcher != "mpirun":
+        raise ValueError(f"launcher must be mpirun or srun, got {launcher!r}")
     if ranks <= 1:
         return []
     mpirun = shutil.which("mpirun")
@@ -119,7 +127,8 @@ def mpirun_prefix(ranks: int) -> list[str]:
 
 
 def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
-              driver: Path = DRIVER, inputs: Path = INPUTS, timeout: float | None = None) -> dict:
+              driver: Path = DRIVER, inputs: Path = INPUTS, timeout: float | None = None,
+              launcher: str = "mpirun") -> dict:
     """Run one stage ('settle' or 'drag') into folder `out`; return its meta dict.
 
     `variables` are passed as ``-var NAME VALUE`` (e.g. setup, K, V, seed,
@@ -132,7 +141,7 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     out.mkdir(parents=True, exist_ok=True)
     deck = Path(inputs) / f"{stage}.in"
     variables = {"inputs": str(inputs), "out": str(out), **variables}
-    cmd = mpirun_prefix(ranks) + [str(driver), "-in", str(deck), "-log", str(out / "log.liggghts"),
+    cmd = launcher_prefix(ranks, launcher) + [str(driver), "-in", str(deck), "-log", str(out / "log.liggghts"),
                                   "-screen", str(out / "screen.txt")]
     for k, v in variables.items():
         cmd += ["-var", k, str(v)]

@@ -1,0 +1,288 @@
+"""The test programme as a study: expand, run (locally or on SLURM), resume.
+
+A study is a folder::
+
+    runs/<study>/study.json                    the programme (profile, cases, packings, setup)
+    runs/<study>/manifest.json                 finished runs with checksums of their outputs
+    runs/<study>/packings/p00/                 one settled packing per seed (settle stage)
+    runs/<study>/k1000_v0.25/p00/              one drag: series.csv, drag.txt, meta.json, log
+    runs/<study>/slurm/array.sh                the SLURM job array (``intruder.study slurm``)
+
+Every packing is settled once and read by every (K, V) case (common random
+numbers, see docs/decks.md). A run counts as finished only when the manifest
+lists it with the SHA-256 of its outputs and those files still have that
+checksum; a run killed at any moment (meta.json says "running", or no manifest
+entry) is started again from an empty folder. The manifest is rewritten
+atomically (temporary file + rename) under a lock, so concurrent local jobs
+and SLURM array tasks can share it.
+
+    /usr/bin/python3 -m intruder.study run   --study runs/ci     --profile ci  [--jobs 2] [--ranks 1]
+    /usr/bin/python3 -m intruder.study slurm --study runs/paper  --profile paper --ranks 4
+    /usr/bin/python3 -m intruder.study status --study runs/ci
+"""
+from __future__ import annotations
+
+import argparse
+import fcntl
+import hashlib
+import itertools
+import json
+import shutil
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import runs
+
+# Table 2 of the paper
+PAPER_RATES = [0.25, 0.5, 1, 2, 4, 8, 16, 32]   # m/s
+PAPER_STIFFNESSES = [100, 1000, 10000, 100000]  # N/m (0.1, 1, 10, 100 kN/m)
+
+# A small parametric bed for CI: 8 x 8 diameters, 6 cm of cover
+SMALL_BED = {"n_cells_x": 8, "n_cells_y": 8, "cover": 0.06, "z_start": 0.04,
+             "x_start": 2, "y_start": 4, "x_stop_d": 5}
+
+PROFILES = {
+    # a handful of small runs, minutes in all
+    "ci": {"setup": "parametric", "rates": [0.5, 4], "stiffnesses": [1000, 100000],
+           "packings": 1, "variables": SMALL_BED},
+    # all 32 cases on one packing (the bed reduced to fit a laptop: docs/study.md)
+    "laptop": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
+               "packings": 1, "variables": {"n_cells_x": 12, "n_cells_y": 12, "cover": 0.15,
+                                            "x_start": 2, "y_start": 6, "x_stop_d": 10}},
+    # exactly Table 2 on the paper's domain: 640 drags, for a cluster
+    "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
+              "packings": 20, "variables": {}},
+}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One unit of work: a settle (case None) or a drag of packing `packing`."""
+
+    packing: int
+    k: float | None = None
+    v: float | None = None
+
+    @property
+    def is_settle(self) -> bool:
+        return self.k is None
+
+    @property
+    def key(self) -> str:
+        p = f"p{self.packing:02d}"
+        return f"packings/{p}" if self.is_settle else f"{case_name(self.k, self.v)}/{p}"
+
+
+def case_name(k: float, v: float) -> str:
+    return f"k{k:g}_v{v:g}"
+
+
+def expand(programme: dict) -> list[Run]:
+    """Settles first (one per packing), then every (packing, K, V) drag."""
+    settles = [Run(p) for p in range(programme["packings"])]
+    drags = [Run(p, float(k), float(v)) for p, k, v in itertools.product(
+        range(programme["packings"]), programme["stiffnesses"], programme["rates"])]
+    return settles + drags
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def outputs(run: Run) -> list[str]:
+    return ["packing.restart", "settle.txt", "meta.json"] if run.is_settle else \
+           ["series.csv", "drag.txt", "meta.json"]
+
+
+class Study:
+    """A study folder: its programme, its manifest, and how to run its runs."""
+
+    def __init__(self, root: Path, programme: dict | None = None):
+        self.root = Path(root)
+        stored = self.root / "study.json"
+        if programme is None:
+            if not stored.exists():
+                raise FileNotFoundError(f"{stored} does not exist: give --profile to create the study")
+            programme = json.loads(stored.read_text())
+        elif stored.exists():
+            old = json.loads(stored.read_text())
+            if old != json.loads(json.dumps(programme)):
+                raise ValueError(f"{self.root} holds a different programme ({stored}); "
+                                 "use another --study folder")
+        self.programme = programme
+        self.root.mkdir(parents=True, exist_ok=True)
+        if not stored.exists():
+            runs.write_json_atomic(stored, programme)
+        self._lock = threading.Lock()
+
+    # -- manifest -----------------------------------------------------------
+    def _manifest_path(self) -> Path:
+        return self.root / "manifest.json"
+
+    def _update_manifest(self, key: str, entry: dict | None) -> None:
+        """Add (or drop, entry None) one run, atomically, under a file lock."""
+        with self._lock, open(self.root / "manifest.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            path = self._manifest_path()
+            manifest = json.loads(path.read_text()) if path.exists() else {}
+            if entry is None:
+                manifest.pop(key, None)
+            else:
+                manifest[key] = entry
+            runs.write_json_atomic(path, manifest)
+
+    def manifest(self) -> dict:
+        path = self._manifest_path()
+        return json.loads(path.read_text()) if path.exists() else {}
+
+    def is_done(self, run: Run, manifest: dict | None = None) -> bool:
+        entry = (manifest if manifest is not None else self.manifest()).get(run.key)
+        if not entry or entry.get("status") != "ok":
+            return False
+        folder = self.root / run.key
+        try:
+            return all(sha256(folder / name) == digest for name, digest in entry["sha256"].items())
+        except FileNotFoundError:
+            return False
+
+    # -- running --------------------------------------------------------------
+    def variables(self, run: Run) -> dict:
+        v = {"setup": self.programme["setup"], **self.programme["variables"]}
+        if run.is_settle:
+            v.update(runs.packing_seeds(run.packing))
+        else:
+            v.update({"K": run.k, "V": run.v,
+                      "packing": self.root / Run(run.packing).key / "packing.restart"})
+        return v
+
+    def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
+                driver: Path = runs.DRIVER) -> dict:
+        """Run one run from an empty folder and record it in the manifest if it succeeded."""
+        folder = self.root / run.key
+        self._update_manifest(run.key, None)
+        if folder.exists():
+            shutil.rmtree(folder)
+        meta = runs.run_stage("settle" if run.is_settle else "drag", folder, self.variables(run),
+                              ranks=ranks, driver=driver, launcher=launcher)
+        if meta["status"] == "ok":
+            digests = {name: sha256(folder / name) for name in outputs(run)}
+            self._update_manifest(run.key, {"status": "ok", "sha256": digests,
+                                            "wall_time_s": meta["wall_time_s"], "ranks": ranks})
+        return meta
+
+    def pending(self, packings: list[int] | None = None) -> list[Run]:
+        manifest = self.manifest()
+        todo = [r for r in expand(self.programme) if not self.is_done(r, manifest)]
+        if packings is not None:
+            todo = [r for r in todo if r.packing in packings]
+        return todo
+
+    def run(self, jobs: int = 1, ranks: int = 1, packings: list[int] | None = None,
+            launcher: str = "mpirun", out=sys.stdout) -> int:
+        """Run everything not yet finished; settles before the drags that read them.
+
+        Returns the number of failed runs. Progress with an ETA goes to `out`.
+        """
+        todo = self.pending(packings)
+        total = len(todo)
+        if total == 0:
+            print(f"{self.root}: nothing to do, every run is finished", file=out)
+            return 0
+        t0 = time.monotonic()
+        done = failed = 0
+
+        def progress(run: Run, meta: dict) -> None:
+            nonlocal done, failed
+            done += 1
+            failed += meta["status"] != "ok"
+            elapsed = time.monotonic() - t0
+            eta = elapsed / done * (total - done)
+            bar = "#" * int(30 * done / total)
+            status = "ok" if meta["status"] == "ok" else f"FAILED: {meta.get('error')}"
+            print(f"[{bar:<30}] {done}/{total} elapsed {elapsed / 60:5.1f} min, "
+                  f"ETA {eta / 60:5.1f} min  {run.key}: {status}", file=out, flush=True)
+
+        settles = [r for r in todo if r.is_settle]
+        drags = [r for r in todo if not r.is_settle]
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            for stage in (settles, drags):
+                futures = {pool.submit(self.execute, r, ranks, launcher): r for r in stage}
+                for f in as_completed(futures):
+                    progress(futures[f], f.result())
+        return failed
+
+    # -- SLURM ----------------------------------------------------------------
+    def write_slurm(self, ranks: int = 1, time_limit: str = "24:00:00",
+                    partition: str | None = None, python: str = "/usr/bin/python3") -> Path:
+        """A job array with one task per packing: settle it, then its drags.
+
+        Each task runs this resumable runner for its packing only, so a
+        requeued or restarted task skips what is already finished; MPI ranks
+        are started with srun inside the task's allocation.
+        """
+        folder = self.root / "slurm"
+        folder.mkdir(parents=True, exist_ok=True)
+        n = self.programme["packings"]
+        lines = [
+            "#!/bin/bash",
+            f"#SBATCH --job-name=intruder-{self.root.name}",
+            f"#SBATCH --array=0-{n - 1}",
+            f"#SBATCH --ntasks={ranks}",
+            f"#SBATCH --time={time_limit}",
+            "#SBATCH --requeue",
+            f"#SBATCH --output={folder}/task_%a.out",
+        ]
+        if partition:
+            lines.append(f"#SBATCH --partition={partition}")
+        lines += [
+            "set -euo pipefail",
+            f"cd {runs.REPO / 'postproc'}",
+            f"exec {python} -m intruder.study run --study {self.root.resolve()} "
+            f"--packing $SLURM_ARRAY_TASK_ID --jobs 1 --ranks {ranks} --launcher srun",
+        ]
+        script = folder / "array.sh"
+        script.write_text("\n".join(lines) + "\n")
+        script.chmod(0o755)
+        return script
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description="the grain-intruder test programme as a study")
+    sub = p.add_subparsers(dest="command", required=True)
+    for name in ("run", "slurm", "status"):
+        s = sub.add_parser(name)
+        s.add_argument("--study", required=True, type=Path, help="the study folder")
+        s.add_argument("--profile", choices=sorted(PROFILES), help="programme of a new study")
+        if name in ("run", "slurm"):
+            s.add_argument("--ranks", type=int, default=1, help="MPI ranks per run")
+        if name == "run":
+            s.add_argument("--jobs", type=int, default=1, help="runs at once")
+            s.add_argument("--packing", type=int, action="append", help="only this packing (repeatable)")
+            s.add_argument("--launcher", choices=["mpirun", "srun"], default="mpirun")
+        if name == "slurm":
+            s.add_argument("--time", default="24:00:00")
+            s.add_argument("--partition")
+    a = p.parse_args(argv)
+    study = Study(a.study, PROFILES[a.profile] if a.profile else None)
+    if a.command == "run":
+        return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
+    if a.command == "slurm":
+        print(study.write_slurm(a.ranks, a.time, a.partition))
+        return 0
+    runs_all = expand(study.programme)
+    manifest = study.manifest()
+    finished = sum(study.is_done(r, manifest) for r in runs_all)
+    print(f"{study.root}: {finished}/{len(runs_all)} runs finished")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

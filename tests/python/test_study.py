@@ -1,0 +1,103 @@
+"""intruder.study: programme expansion, resume after kill -9, checksums, SLURM script."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from intruder import runs, study
+
+POSTPROC = Path(__file__).resolve().parents[2] / "postproc"
+
+# the smallest useful programme: one packing of the CI bed, one stiffness, two rates
+TINY = {"setup": "parametric", "rates": [1.0, 2.0], "stiffnesses": [1000], "packings": 1,
+        "variables": {**study.SMALL_BED, "x_stop_d": 3}}
+
+
+def test_expand_gives_the_paper_programme():
+    r = study.expand(study.PROFILES["paper"])
+    assert len(r) == 20 + 8 * 4 * 20  # 20 settles, 640 drags
+    assert all(x.is_settle for x in r[:20]) and not any(x.is_settle for x in r[20:])
+    assert r[20].key == "k100_v0.25/p00"
+    assert len({x.key for x in r}) == len(r)
+
+
+def test_a_study_refuses_another_programme(tmp_path):
+    study.Study(tmp_path / "s", TINY)
+    with pytest.raises(ValueError, match="different programme"):
+        study.Study(tmp_path / "s", {**TINY, "rates": [4.0]})
+
+
+@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
+    root = tmp_path / "s"
+    s = study.Study(root, TINY)
+    proc = subprocess.Popen([sys.executable, "-m", "intruder.study", "run", "--study", str(root)],
+                            cwd=POSTPROC, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    # wait until the settle is finished and the first drag is under way, then kill everything
+    first_drag = root / "k1000_v1" / "p00" / "meta.json"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if "packings/p00" in s.manifest() and first_drag.exists():
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.fail("the study did not reach its first drag")
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert json.loads(first_drag.read_text())["status"] == "running"  # killed half-way
+    settle_meta = json.loads((root / "packings/p00/meta.json").read_text())
+
+    assert [r.key for r in s.pending()] == ["k1000_v1/p00", "k1000_v2/p00"]
+    out = open(tmp_path / "resume.log", "w")
+    assert s.run(out=out) == 0
+    assert s.pending() == []
+    # the settle was not run again; the killed drag was redone from scratch
+    assert json.loads((root / "packings/p00/meta.json").read_text()) == settle_meta
+    assert json.loads(first_drag.read_text())["status"] == "ok"
+    # a finished run whose output changed no longer counts as finished
+    series = root / "k1000_v2" / "p00" / "series.csv"
+    series.write_text(series.read_text() + "0\n")
+    assert [r.key for r in s.pending()] == ["k1000_v2/p00"]
+
+
+def test_slurm_script_is_a_requeueable_array_over_packings(tmp_path):
+    s = study.Study(tmp_path / "paper", study.PROFILES["paper"])
+    script = s.write_slurm(ranks=4, time_limit="12:00:00").read_text()
+    assert "#SBATCH --array=0-19" in script
+    assert "#SBATCH --ntasks=4" in script
+    assert "#SBATCH --requeue" in script
+    assert "--packing $SLURM_ARRAY_TASK_ID" in script and "--launcher srun" in script
+
+
+def _slurm_available():
+    import shutil
+    return os.geteuid() == 0 and shutil.which("sbatch") and shutil.which("slurmctld")
+
+
+@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+@pytest.mark.skipif(not _slurm_available(), reason="needs root and slurm-wlm (scripts/setup.sh installs it)")
+def test_a_real_slurm_on_localhost_runs_the_job_array(tmp_path):
+    repo = POSTPROC.parent
+    conf = subprocess.run([str(repo / "scripts" / "slurm-localhost.sh"), "start", str(tmp_path / "slurm")],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    try:
+        s = study.Study(tmp_path / "s", {**TINY, "packings": 2, "rates": [2.0]})
+        script = s.write_slurm(ranks=1, time_limit="00:10:00", python=sys.executable)
+        env = dict(os.environ, SLURM_CONF=conf)
+        sub = subprocess.run(["sbatch", "--wait", str(script)], env=env, capture_output=True,
+                             text=True, timeout=600)
+        assert sub.returncode == 0, sub.stdout + sub.stderr
+        assert s.pending() == []  # both array tasks settled their packing and dragged it
+        for task in (0, 1):
+            log = (s.root / "slurm" / f"task_{task}.out").read_text()
+            assert "2/2" in log, log
+        assert {e["status"] for e in s.manifest().values()} == {"ok"}
+    finally:
+        subprocess.run([str(repo / "scripts" / "slurm-localhost.sh"), "stop", str(tmp_path / "slurm")])
