@@ -101,3 +101,21 @@ def test_a_real_slurm_on_localhost_runs_the_job_array(tmp_path):
         assert {e["status"] for e in s.manifest().values()} == {"ok"}
     finally:
         subprocess.run([str(repo / "scripts" / "slurm-localhost.sh"), "stop", str(tmp_path / "slurm")])
+
+
+@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+def test_ci_profile_runs_and_reports(tmp_path):
+    """The `ci` profile end to end: 1 settle + 4 drags, then every figure and the claims table."""
+    from intruder import report
+    s = study.Study(tmp_path / "ci", study.PROFILES["ci"])
+    assert s.run(out=open(tmp_path / "progress.log", "w")) == 0
+    assert report.main(["--study", str(s.root), "--out", str(tmp_path / "report")]) == 0
+    for name in ("fig6_cases", "fig7_froude_solid_fraction", "fig8_maxima", "fig9_work"):
+        for ext in ("png", "pdf"):
+            assert (tmp_path / "report" / f"{name}.{ext}").stat().st_size > 1000
+    table = (tmp_path / "report" / "claims.md").read_text()
+    assert table.count("| 4.") >= 20
+    measures = __import__("pandas").read_csv(tmp_path / "report" / "measures.csv")
+    assert len(measures) == 4
+    # the energy reading's share of the work is a share: within [0, 1]
+    assert measures["w_bulk_fraction"].between(0, 1).all()

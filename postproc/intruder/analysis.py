@@ -1,0 +1,94 @@
+"""Per-run measures of a drag (from series.csv and drag.txt), and aggregation over packings.
+
+Definitions (docs/study.md):
+
+- averaging window: x_start + 2 delta <= x_intruder <= x_stop (the paper averages Fr over
+  4 delta .. 18 delta with the intruder starting at 2 delta, to leave out the initial
+  loading of the spring);
+- stick: a sample whose intruder velocity along the drag is below `stick_speed` (10 %) of
+  the drag rate; slip: the others. A stick interval is a maximal run of stick samples.
+  stick_fraction is the fraction of the window's samples that stick; stick-slip is present
+  when the intruder sticks at least twice in the window and stick_fraction >= 0.05;
+- maximum force on the intruder: max |F_intr,x| (Eq. 4) over the whole drag;
+- work on the assembly: the final W_bulk and W_bulk / W_spring, in the energy reading
+  (default of compute intruder/work) and the literal one (1 - W_intruder,literal / W_spring).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .runs import read_summary
+
+STICK_SPEED = 0.10
+
+
+def stick_intervals(stuck: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end) index pairs of the maximal runs of True in a boolean array."""
+    edges = np.diff(np.concatenate([[0], stuck.astype(int), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK_SPEED) -> dict:
+    """The measures of one drag. `summary` is drag.txt (delta, x_start, x_stop, K, V)."""
+    delta, x0, x_stop = summary["delta_m"], summary["x_start_m"], summary["x_stop_m"]
+    v_drag = summary["V_m_per_s"]
+    t = series["time_s"].to_numpy()
+    x = series["intruder_x_m"].to_numpy()
+    in_window = (x >= x0 + 2 * delta) & (x <= x_stop)
+    w = series[in_window]
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    stuck = (w["intruder_vx_m_s"].to_numpy() < stick_speed * v_drag)
+    sticks = stick_intervals(stuck)
+    arrived = np.flatnonzero(x >= x_stop)
+    slip = ~stuck
+    short = w["chains_short"].to_numpy()
+    out = {
+        "K": summary["K_N_per_m"], "V": v_drag,
+        "traverse_time_s": float(t[arrived[0]]) if len(arrived) else float("nan"),
+        "window_samples": int(in_window.sum()),
+        "mean_tension_N": float(w["tension_N"].mean()),
+        "max_tension_N": float(series["tension_N"].max()),
+        "max_intruder_force_N": float(series["f_intr_x_N"].abs().max()),
+        "mean_froude": float(w["froude"].mean()),
+        "mean_solid_fraction": float(w["solid_fraction"].mean()),
+        "mean_intruder_speed_m_s": float(w["intruder_vx_m_s"].mean()),
+        "w_bulk_J": float(series["w_bulk_J"].iloc[-1]),
+        "w_spring_J": float(series["w_spring_J"].iloc[-1]),
+        "w_bulk_fraction": float(series["w_bulk_fraction"].iloc[-1]),
+        "w_bulk_fraction_literal": float(1 - series["w_intruder_literal_J"].iloc[-1]
+                                         / series["w_spring_J"].iloc[-1]),
+        "stick_fraction": float(stuck.mean()) if len(stuck) else float("nan"),
+        "stick_count": len(sticks),
+        "mean_stick_duration_s": float(np.mean([(b - a) * dt for a, b in sticks])) if sticks else 0.0,
+        "short_chains_slip": float(short[slip].mean()) if slip.any() else float("nan"),
+        "short_chains_stick": float(short[stuck].mean()) if stuck.any() else float("nan"),
+    }
+    out["stick_slip"] = bool(out["stick_count"] >= 2 and out["stick_fraction"] >= 0.05)
+    return out
+
+
+def study_measures(root: Path) -> pd.DataFrame:
+    """One row per finished drag of a study folder (see intruder.study)."""
+    rows = []
+    for meta_path in sorted(Path(root).glob("k*_v*/p*/meta.json")):
+        meta = json.loads(meta_path.read_text())
+        if meta.get("status") != "ok":
+            continue
+        folder = meta_path.parent
+        series = pd.read_csv(folder / "series.csv")
+        row = run_measures(series, read_summary(folder / "drag.txt"))
+        row["packing"] = folder.name
+        row["wall_time_s"] = meta.get("wall_time_s")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def aggregate(measures: pd.DataFrame) -> pd.DataFrame:
+    """Mean, standard deviation and count over packings of every measure, per (K, V)."""
+    numeric = measures.drop(columns=["packing"]).astype({"stick_slip": float})
+    g = numeric.groupby(["K", "V"])
+    return g.mean().join(g.std(ddof=1).add_suffix("_sd")).join(g.size().rename("n")).reset_index()

@@ -1,0 +1,72 @@
+"""The paper's figures from a study's measures (intruder.analysis). Every function
+takes a matplotlib Axes (or an array of them) and draws into it."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+
+def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
+    for k, g in agg.groupby("K"):
+        g = g.sort_values("V")
+        sd = g.get(column + "_sd")
+        ax.errorbar(g["V"], g[column], yerr=None if sd is None else sd.fillna(0), marker="o",
+                    capsize=3, label=f"k = {k / 1000:g} kN/m")
+    ax.set_xscale("log")
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xlabel("drag rate $v_{drag}$ (m/s)")
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=7)
+
+
+def fig3_trace(ax, series: pd.DataFrame, title: str = "DEM calibration"):
+    """Fig. 3: tension in the spring against time."""
+    ax.plot(series["time_s"], series["tension_N"] / 1000, lw=0.8)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("tension T (kN)")
+    ax.set_title(title, fontsize=9)
+
+
+def fig6_case(axes, series: pd.DataFrame, title: str):
+    """Fig. 6, one column: (a) T and intruder x vs time, (b) T, F_intr and F_SF vs
+    displacement, (c) short and long chains vs displacement."""
+    a, b, c = axes
+    a.plot(series["time_s"], series["tension_N"] / 1000, lw=0.8, label="T")
+    a.set_xlabel("time (s)")
+    a.set_ylabel("T (kN)")
+    a.set_title(title, fontsize=9)
+    a2 = a.twinx()
+    a2.plot(series["time_s"], series["intruder_x_m"], color="k", lw=0.8, ls="--")
+    a2.set_ylabel("intruder x (m)")
+    d = series["intruder_x_m"] - series["intruder_x_m"].iloc[0]
+    b.plot(d, series["tension_N"] / 1000, lw=0.8, label="T")
+    b.plot(d, -series["f_intr_x_N"] / 1000, lw=0.8, label="$-F_{intr,x}$ (Eq. 4)")
+    b.plot(d, series["f_sf_N"] / 1000, lw=0.8, label="$F_{SF}$ (Eq. 5)")
+    b.set_xlabel("displacement (m)")
+    b.set_ylabel("force (kN)")
+    b.legend(fontsize=7)
+    c.plot(d, series["chains_short"], lw=0.8, label="short (3-5)")
+    c.plot(d, series["chains_long"], lw=0.8, label="long (6+)")
+    c.set_xlabel("displacement (m)")
+    c.set_ylabel("chains")
+    c.legend(fontsize=7)
+
+
+def fig7(axes, agg: pd.DataFrame):
+    """Fig. 7: (a) mean Froude number, (b) mean solid fraction, against drag rate."""
+    _per_k(axes[0], agg, "mean_froude", "mean Fr", logy=True)
+    _per_k(axes[1], agg, "mean_solid_fraction", "mean solid fraction")
+
+
+def fig8(axes, agg: pd.DataFrame):
+    """Fig. 8: (a) maximum tension, (b) maximum force on the intruder."""
+    _per_k(axes[0], agg, "max_tension_N", "max tension (N)", logy=True)
+    _per_k(axes[1], agg, "max_intruder_force_N", "max $|F_{intr,x}|$ (N)", logy=True)
+
+
+def fig9(axes, agg: pd.DataFrame):
+    """Fig. 9: (a) work on the assembly, (b) normalised by the work on the system."""
+    _per_k(axes[0], agg, "w_bulk_J", "$W_{bulk}$ (J)", logy=True)
+    _per_k(axes[1], agg, "w_bulk_fraction", "$W_{bulk}/W_{spring}$")
+    axes[1].set_ylim(0, 1.05)

@@ -1,0 +1,83 @@
+"""Figures and the claims table of a study.
+
+    /usr/bin/python3 -m intruder.report --study runs/ci --out docs/study/ci
+        [--calibration runs/calibration/drag]
+
+Writes fig6_cases, fig7_froude_solid_fraction, fig8_maxima, fig9_work (PNG and
+PDF), fig3_calibration (with --calibration), measures.csv (one row per drag),
+aggregate.csv (mean, sd and n over packings per case) and claims.md.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from . import analysis, claims, figures
+
+REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
+
+
+def _save(fig, out: Path, name: str):
+    for ext in ("png", "pdf"):
+        fig.savefig(out / f"{name}.{ext}", dpi=90)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--study", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--calibration", type=Path, help="folder of a calibration drag (series.csv)")
+    a = p.parse_args(argv)
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    a.out.mkdir(parents=True, exist_ok=True)
+    measures = analysis.study_measures(a.study)
+    if measures.empty:
+        raise SystemExit(f"{a.study}: no finished drag")
+    agg = analysis.aggregate(measures)
+    measures.to_csv(a.out / "measures.csv", index=False)
+    agg.to_csv(a.out / "aggregate.csv", index=False)
+
+    for name, draw, labels in (("fig7_froude_solid_fraction", figures.fig7, "ab"),
+                               ("fig8_maxima", figures.fig8, "ab"), ("fig9_work", figures.fig9, "ab")):
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), layout="constrained")
+        draw(axes, agg)
+        for ax, letter in zip(axes, labels):
+            ax.set_title(f"({letter})", fontsize=9, loc="left")
+        _save(fig, a.out, name)
+        plt.close(fig)
+
+    present = [(k, v) for k, v in REPRESENTATIVE if ((measures["K"] == k) & (measures["V"] == v)).any()]
+    if not present:  # a reduced study: its extreme cases instead
+        ks, vs = sorted(measures["K"].unique()), sorted(measures["V"].unique())
+        present = list(dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])]))
+    fig, axes = plt.subplots(3, len(present), figsize=(4.2 * len(present), 8), squeeze=False,
+                             layout="constrained")
+    for col, (k, v) in enumerate(present):
+        series = pd.read_csv(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
+        figures.fig6_case(axes[:, col], series, f"v = {v:g} m/s, k = {k / 1000:g} kN/m")
+    _save(fig, a.out, "fig6_cases")
+    plt.close(fig)
+
+    if a.calibration:
+        fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
+        figures.fig3_trace(ax, pd.read_csv(a.calibration / "series.csv"))
+        _save(fig, a.out, "fig3_calibration")
+        plt.close(fig)
+
+    table = claims.check_all(agg)
+    (a.out / "claims.md").write_text(
+        f"# Claims of the paper against the study `{a.study}`\n\n"
+        f"{len(measures)} drags, {agg['n'].max()} packing(s) per case. Values: mean ± sd over packings.\n"
+        "Definitions: docs/study.md.\n\n" + claims.to_markdown(table))
+    print(f"wrote {a.out}: {len(measures)} drags, {len(table)} claims")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
