@@ -2,7 +2,8 @@
 # Set-up for a fresh Debian 12 machine, in one command:
 #   1. installs what the project needs from Debian's archive (apt-get update first),
 #   2. builds liggghts-intruder and the test suite into build/,
-#   3. runs the main job on a small default case (runs/example/).
+#   3. runs the main job on a small default case: the `ci` profile of the
+#      parametric study (1 packing, 4 drags) and its report (runs/ci/).
 # Run as root, or as a user who may use sudo.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -38,11 +39,9 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > build.cmake.log 2>&1 || 
 rm -f build.cmake.log
 cmake --build build -j"$(nproc)"
 
-# The main job on a small default case: one drag through a small settled bed.
-out=runs/example
-mkdir -p "$out"
-echo "setup.sh: running the example drag (fix_virtual_spring/in.virtual_spring) into $out/"
-build/liggghts-intruder -in fix_virtual_spring/in.virtual_spring -var out "$out" \
-  -log "$out/log.liggghts" -screen "$out/screen.txt"
-grep "^virtual/spring:" "$out/screen.txt"
-echo "setup.sh: done. Time series: $out/spring.series, log: $out/log.liggghts"
+# The main job on a small default case: the `ci` profile of the study (a small
+# parametric bed, 1 packing, 2 drag rates x 2 stiffnesses), then its figures and claims.
+echo "setup.sh: running the ci study into runs/ci/ (resumes if run before)"
+(cd postproc && /usr/bin/python3 -m intruder.study run --study ../runs/ci --profile ci &&
+ /usr/bin/python3 -m intruder.report --study ../runs/ci --out ../runs/ci/report)
+echo "setup.sh: done. Figures and claims.md in runs/ci/report/, one folder per run in runs/ci/"

@@ -137,10 +137,11 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     """
     if stage not in ("settle", "drag"):
         raise ValueError(f"stage must be 'settle' or 'drag', got {stage!r}")
-    out = Path(out)
+    out = Path(out).resolve()  # LIGGGHTS runs with `out` as its working directory
     out.mkdir(parents=True, exist_ok=True)
     deck = Path(inputs) / f"{stage}.in"
-    variables = {"inputs": str(inputs), "out": str(out), **variables}
+    variables = {"inputs": str(Path(inputs).resolve()), "out": str(out),
+                 **{k: (v.resolve() if isinstance(v, Path) else v) for k, v in variables.items()}}
     cmd = launcher_prefix(ranks, launcher) + [str(driver), "-in", str(deck), "-log", str(out / "log.liggghts"),
                                   "-screen", str(out / "screen.txt")]
     for k, v in variables.items():

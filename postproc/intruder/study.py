@@ -106,7 +106,7 @@ class Study:
     """A study folder: its programme, its manifest, and how to run its runs."""
 
     def __init__(self, root: Path, programme: dict | None = None):
-        self.root = Path(root)
+        self.root = Path(root).resolve()
         stored = self.root / "study.json"
         if programme is None:
             if not stored.exists():
@@ -213,10 +213,18 @@ class Study:
         settles = [r for r in todo if r.is_settle]
         drags = [r for r in todo if not r.is_settle]
         with ThreadPoolExecutor(max_workers=jobs) as pool:
-            for stage in (settles, drags):
-                futures = {pool.submit(self.execute, r, ranks, launcher): r for r in stage}
-                for f in as_completed(futures):
-                    progress(futures[f], f.result())
+            futures = {pool.submit(self.execute, r, ranks, launcher): r for r in settles}
+            for f in as_completed(futures):
+                progress(futures[f], f.result())
+            # a drag needs its packing: those of a failed settle are not started
+            manifest = self.manifest()
+            ready = [r for r in drags if self.is_done(Run(r.packing), manifest)]
+            for r in drags:
+                if r not in ready:
+                    progress(r, {"status": "failed", "error": f"not started: packing p{r.packing:02d} failed"})
+            futures = {pool.submit(self.execute, r, ranks, launcher): r for r in ready}
+            for f in as_completed(futures):
+                progress(futures[f], f.result())
         return failed
 
     # -- SLURM ----------------------------------------------------------------

@@ -119,3 +119,16 @@ def test_ci_profile_runs_and_reports(tmp_path):
     assert len(measures) == 4
     # the energy reading's share of the work is a share: within [0, 1]
     assert measures["w_bulk_fraction"].between(0, 1).all()
+
+
+@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+def test_the_drags_of_a_failed_packing_are_not_started(tmp_path):
+    # settle_max 0.02 s: the bed cannot settle, settle.in stops with an error
+    s = study.Study(tmp_path / "s", {**TINY, "variables": {**TINY["variables"], "settle_max": 0.02}})
+    log = tmp_path / "progress.log"
+    assert s.run(out=open(log, "w")) == 3  # the settle and its two drags
+    text = log.read_text()
+    assert "did not settle" in text
+    assert text.count("not started: packing p00 failed") == 2
+    assert not (s.root / "k1000_v1").exists()
+    assert s.manifest() == {}
