@@ -2,8 +2,8 @@
 #include "window_geometry.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -24,9 +24,9 @@ inline double half_chord(double rho, double t) {
   return std::sqrt(std::max(0.0, (rho - t) * (rho + t)));
 }
 
-// What the quadrant areas need of one line x = t or y = t, |t| <= rho:
-// the half chord s(t) = sqrt(rho^2 - t^2), the angle asin(t/rho) and, for
-// x lines, S(t) = int_0^t s = (t s(t) + rho^2 asin(t/rho)) / 2.
+// What the quadrant areas need of one line x = t or y = t (t clamped to
+// [-rho, rho]): the half chord s(t) = sqrt(rho^2 - t^2), the angle
+// asin(t/rho) and S(t) = int_0^t s = (t s(t) + rho^2 asin(t/rho)) / 2.
 struct Line {
   double t, s, angle, prim;
   Line(double rho, double t_) : t(t_) {
@@ -101,8 +101,8 @@ double volume_below(double r, double t) {
 // the Tricomi initial guesses, accurate to a few ulp. Computed once.
 template <int N>
 struct GaussLegendre {
-  std::array<double, N> x{};
-  std::array<double, N> w{};
+  double x[N] = {};
+  double w[N] = {};
   GaussLegendre() {
     for (int i = 0; i < (N + 1) / 2; ++i) {
       double z = std::cos(kPi * (i + 0.75) / (N + 0.5));
@@ -130,13 +130,14 @@ struct GaussLegendre {
 constexpr int kOrder = 12;         // Gauss-Legendre points per (sub-)piece
 constexpr double kGrading = 1.0;   // sub-piece length <= distance to a singularity / kGrading
 constexpr double kResolve = 1e-7;  // singularities closer than this [rad] are not resolved
+constexpr double kRootLength = 0.25 * kPi;  // longest sub-piece with the substitution [rad]
 
 // Gauss-Legendre rule on [0, 1], plain and with the substitution x = tau^2
 // that makes an analytic function of sqrt(x) smooth in tau:
 //   int_0^1 g(x) dx = int_0^1 g(tau^2) 2 tau dtau.
 struct PieceRule {
-  std::array<double, kOrder> x{}, w{};            // plain
-  std::array<double, kOrder> x_sqrt{}, w_sqrt{};  // x = tau^2
+  double x[kOrder] = {}, w[kOrder] = {};            // plain
+  double x_sqrt[kOrder] = {}, w_sqrt[kOrder] = {};  // x = tau^2
   PieceRule() {
     const GaussLegendre<kOrder> g;
     for (int i = 0; i < kOrder; ++i) {
@@ -186,28 +187,38 @@ inline double polar_angle(double w2, double d) { return std::atan2(std::sqrt(w2)
 
 struct Breakpoint {
   double theta;
-  bool root;  // a line breakpoint: square-root behaviour on both sides
+  bool root;  // a line breakpoint: square-root behaviour (on the side with the segment)
   bool operator<(const Breakpoint& o) const { return theta < o.theta; }
 };
 
 // Volume of the sphere (radius r, centre 0) in the box [a, b] (relative,
-// clipped to [-r, r]), by slices normal to axis k, in the polar angle
-// theta = asin(u/r) of the slice height u:
-//   V = int A(rho) rho dtheta,  rho = r cos(theta).
-// A is a function of rho^2 = r^2 cos^2(theta), so it is analytic in theta
-// except at breakpoints theta = +-acos(d/r), d the distance from the axis to
-// a line of the rectangle (there A goes like an analytic function of
-// sqrt(|theta - theta*|)) or to a corner (there A has a kink, analytic on either
-// side). The analytic continuation of A from a piece between breakpoints is
-// singular only at line breakpoints and at the poles theta = +-pi/2; theta,
-// rather than u, keeps those apart (a line at distance d << r from the axis
-// has its breakpoint at d/r from the pole, in u at d^2/2r^2).
-// Each piece is integrated by the Gauss rule, with the substitution of
-// piece_integral() at line breakpoints; when the nearest singularity outside
-// a piece is closer than kGrading times its length, the piece is cut into
-// sub-pieces graded geometrically toward it (each no longer than its distance
-// to the singularity / kGrading), so that the rule converges on every
-// sub-piece as on an isolated piece.
+// clipped to [-r, r]) from slices normal to axis k, parametrised by the polar
+// angle theta = asin(u/r) of the slice height u:
+//   V = int_{theta0}^{theta1} A(rho) rho dtheta,  rho = r cos(theta).
+//
+// Smoothness. A(rho) is analytic for rho > 0 except at
+// rho = d, d the distance from the axis to a line of the rectangle (A goes
+// like an analytic function of sqrt(rho - d), a segment appearing) or to a
+// corner (a kink, analytic on either side). As rho = r cos(theta) is analytic,
+// the breakpoints are theta = +-acos(d/r), with the square-root behaviour in
+// theta at line breakpoints. The analytic continuation of the formula valid
+// on a piece between breakpoints is singular only at line breakpoints (square
+// roots) and at the poles theta = +-pi/2 (asin(d/rho) at rho = 0). Slicing by
+// theta rather than u keeps these apart: a line at distance d << r from the
+// axis has its breakpoint d/r from the pole, in u only d^2/2r.
+//
+// Quadrature. [theta0, theta1] is split at the breakpoints. Each piece is
+// cut into sub-pieces no longer than their distance to the nearest
+// singularity outside them (kGrading = 1: sub-pieces graded geometrically
+// toward a singularity just outside a piece, e.g. when two breakpoints nearly
+// coincide), and a sub-piece touching a line breakpoint gets the substitution
+// of piece_integral() and is at most kRootLength long. On a plain sub-piece
+// the integrand is analytic inside the ellipse with foci at its ends and
+// parameter 3 + sqrt(8), so the 12-point Gauss rule errs by O((3 + sqrt 8)^-24)
+// = O(4e-19) of the integrand's size there; the tests measure <= 5e-16 V
+// overall (round-off) against an independent long-double integration. Breakpoints
+// (and singularities) closer than kResolve are not resolved; the error that
+// leaves is of order (kResolve)^(5/2) V, below 1e-17 V.
 double sliced_volume(double r, const double a[3], const double b[3], int k) {
   const int i = (k + 1) % 3, j = (k + 2) % 3;
   const SliceIntegrand f{r, a[i], b[i], a[j], b[j]};
@@ -229,6 +240,11 @@ double sliced_volume(double r, const double a[3], const double b[3], int k) {
     if (line) {
       sing[ns++] = t;
       sing[ns++] = -t;
+      // just outside the range: give its end the square-root treatment
+      for (double e : {t, -t}) {
+        if (std::fabs(e - t0) < kResolve) brk[0].root = true;
+        if (std::fabs(e - t1) < kResolve) brk[1].root = true;
+      }
     }
   };
   const double xs[2] = {a[i], b[i]}, ys[2] = {a[j], b[j]};
@@ -243,23 +259,30 @@ double sliced_volume(double r, const double a[3], const double b[3], int k) {
     }
   }
   std::sort(brk, brk + nb);
-  // a line and a corner breakpoint at the same angle
-  for (int n = 0; n + 1 < nb; ++n)
-    if (brk[n + 1].theta == brk[n].theta) brk[n].root = brk[n + 1].root = brk[n].root || brk[n + 1].root;
+  // Merge breakpoints closer than kResolve (keeping the range ends): the part
+  // of A between them is not resolved, an error of order kResolve^(5/2) r^3.
+  int kept = 0;
+  for (int n = 1; n < nb; ++n) {
+    if (brk[n].theta - brk[kept].theta >= kResolve || (n == nb - 1 && kept == 0)) {
+      brk[++kept] = brk[n];
+    } else {
+      brk[kept].root = brk[kept].root || brk[n].root;
+      if (n == nb - 1) brk[kept].theta = brk[n].theta;
+    }
+  }
+  nb = kept + 1;
 
   const double inf = std::numeric_limits<double>::infinity();
   double volume = 0.0;
   for (int n = 0; n + 1 < nb; ++n) {
     const double p = brk[n].theta, q = brk[n + 1].theta;
     if (!(q > p)) continue;
-    // nearest singularities outside [p, q], kept at least kResolve away
+    // nearest singularities outside [p - kResolve, q + kResolve]
     double s_lo = -inf, s_hi = inf;
     for (int m = 0; m < ns; ++m) {
-      if (sing[m] < p) s_lo = std::max(s_lo, sing[m]);
-      if (sing[m] > q) s_hi = std::min(s_hi, sing[m]);
+      if (sing[m] < p - kResolve) s_lo = std::max(s_lo, sing[m]);
+      if (sing[m] > q + kResolve) s_hi = std::min(s_hi, sing[m]);
     }
-    s_lo = std::min(s_lo, p - kResolve);
-    s_hi = std::max(s_hi, q + kResolve);
     // Sub-pieces [x, y], each no longer than 1/kGrading times its distance to
     // the nearest singularity outside it: s_lo, s_hi, and the piece's own
     // line-breakpoint ends for the sub-pieces that do not touch them (a
@@ -267,12 +290,15 @@ double sliced_volume(double r, const double a[3], const double b[3], int k) {
     const bool root_p = brk[n].root, root_q = brk[n + 1].root;
     for (double x = p; x < q;) {
       const double left = (x == p || !root_p) ? s_lo : p;
-      const double y_left = x + (x - left) / kGrading;
+      double y_left = x + (x - left) / kGrading;
+      if (x == p && root_p) y_left = std::min(y_left, p + kRootLength);
       const bool reach_q = q <= y_left && q - x <= (s_hi - q) / kGrading &&
-                           !(x == p && root_p && root_q);
+                           !(x == p && root_p && root_q) && (!root_q || q - x <= kRootLength);
       const double right = root_q ? q : s_hi;
-      const double y = reach_q ? q : std::min({q, y_left, (right + kGrading * x) / (kGrading + 1.0)});
-      volume += piece_integral(f, x, y, x == p && root_p, y == q && root_q);
+      double y = reach_q ? q : std::min({q, y_left, (right + kGrading * x) / (kGrading + 1.0)});
+      if (!(y > x)) y = q;  // a piece a few ulp long, where the rule does not matter
+      const bool sub_root_p = x == p && root_p;
+      volume += piece_integral(f, x, y, sub_root_p, y == q && root_q && !sub_root_p);
       x = y;
     }
   }
@@ -376,14 +402,17 @@ double free_surface_height(const std::vector<double>& z_top, double quantile) {
     msg << "free_surface_height: quantile must be in [0, 1], got " << quantile;
     throw std::invalid_argument(msg.str());
   }
+  for (double v : z_top)
+    if (!std::isfinite(v)) throw std::invalid_argument("free_surface_height: non-finite z_top");
   std::vector<double> z(z_top);
   const double p = quantile * static_cast<double>(z.size() - 1);
-  const std::size_t k = std::min(static_cast<std::size_t>(p), z.size() - 1);
-  std::nth_element(z.begin(), z.begin() + k, z.end());
-  const double zk = z[k];
-  if (k + 1 >= z.size()) return zk;
-  const double zk1 = *std::min_element(z.begin() + k + 1, z.end());
-  return zk + (p - static_cast<double>(k)) * (zk1 - zk);
+  const double k = std::floor(p);
+  const auto kth = z.begin() + static_cast<std::ptrdiff_t>(k);
+  std::nth_element(z.begin(), kth, z.end());  // *kth = z_(k), larger ones after it
+  const double frac = p - k;
+  if (frac == 0.0) return *kth;  // includes q = 1 (k = n - 1)
+  const double next = *std::min_element(kth + 1, z.end());  // z_(k+1)
+  return *kth + frac * (next - *kth);
 }
 
 }  // namespace intruder

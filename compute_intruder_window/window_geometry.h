@@ -3,18 +3,8 @@
 // axis-aligned box (for the solid volume fraction phi = sum_i V_i / V_box),
 // the free-surface height of the bed and the intruder's Froude number.
 //
-// Units are those of the caller (LIGGGHTS "units si": m, m/s, m/s^2); every
-// function is homogeneous in length, so any consistent unit system works.
-//
-// Accuracy of sphere_box_volume() (measured by tests/cpp/test_window_geometry
-// against closed forms, the eight-octant sum rule and an independent
-// long-double integration in a different slicing direction): the absolute
-// error is below 1e-15 * (4/3 pi r^3) in every configuration tested,
-// including the near-degenerate ones (faces tangent to the sphere, edges
-// and corners within 1e-9 r of the centre or of the surface). Relative to the
-// result itself this is 1e-15 for pieces holding a sizeable fraction of the
-// grain; it degrades as V_sphere / V for slivers much smaller than the grain,
-// which is irrelevant for a volume fraction.
+// Units are those of the caller (LIGGGHTS "units si": m, m/s, m/s^2); the
+// geometry is homogeneous in length, so any consistent unit system works.
 #ifndef INTRUDER_WINDOW_GEOMETRY_H
 #define INTRUDER_WINDOW_GEOMETRY_H
 
@@ -22,87 +12,99 @@
 
 namespace intruder {
 
-// Area of the intersection of the disc of centre (cx, cy) and radius rho with
-// the rectangle [xlo, xhi] x [ylo, yhi] [length^2], in closed form.
+// Area [length^2] of the intersection of the disc of centre (cx, cy) and
+// radius rho with the rectangle [xlo, xhi] x [ylo, yhi], in closed form.
 //
 // With the disc moved to the origin, let Q(a, b) be the area of the disc in
 // the quadrant {x < a, y < b}. By inclusion-exclusion over the corners,
 //   area = Q(xhi, yhi) - Q(xlo, yhi) - Q(xhi, ylo) + Q(xlo, ylo).
-// Q follows from two elementary areas, with s(x) = sqrt(rho^2 - x^2):
-//   C(a)    = area {x < a}           = rho^2 (pi/2 + asin(a/rho)) + a s(a),
-//   W(a, c) = area {x < a, y > c}, c >= 0, x_c = sqrt(rho^2 - c^2):
-//           = int_{-x_c}^{min(a, x_c)} (s(x) - c) dx
-//           = S(a') + S(x_c) - c (a' + x_c),  a' = min(a, x_c) >= -x_c,
-//             S(x) = (x s(x) + rho^2 asin(x/rho)) / 2   (S' = s, S odd),
-// and Q(a, b) = C(a) - W(a, b) for b >= 0 (remove the part above y = b), and
-// Q(a, b) = W(a, -b) for b < 0 (mirror y -> -y), with a, b clamped to
-// [-rho, rho]. The rectangle is clipped to the disc's bounding square first;
-// a rectangle inside the disc returns its own area exactly.
+// Q follows from two elementary areas. With s(x) = sqrt(rho^2 - x^2) and its
+// primitive S(x) = int_0^x s = (x s(x) + rho^2 asin(x/rho)) / 2 (S odd):
+//   C(a)    = area {x < a}                 = pi rho^2 / 2 + 2 S(a),
+//   W(a, c) = area {x < a, y > c}, c >= 0  = int_{-x_c}^{a'} (s(x) - c) dx
+//           = S(a') + S(x_c) - c (a' + x_c),  x_c = s(c),  a' = min(a, x_c),
+//             (0 if a <= -x_c), with S(x_c) = (x_c c + rho^2 acos(c/rho)) / 2;
+//   Q(a, b) = C(a) - W(a, b)   for b >= 0 (remove the part above y = b),
+//   Q(a, b) = W(a, -b)         for b < 0  (mirror y -> -y),
+// a and b clamped to [-rho, rho]. The rectangle is first clipped to the
+// disc's bounding square; a rectangle inside the disc returns its own area
+// exactly.
 //
-// Accuracy: absolute error a few ulp of pi rho^2. Empty rectangles
-// (xhi <= xlo or yhi <= ylo) and rho <= 0 give 0.
+// Accuracy: absolute error a few ulp of pi rho^2 (measured <= 3e-16 pi rho^2
+// against an independent chord integration). Empty rectangles (xhi <= xlo or
+// yhi <= ylo) and rho <= 0 give 0.
 double disc_rectangle_area(double cx, double cy, double rho, double xlo, double xhi, double ylo,
                            double yhi);
 
-// Volume of the intersection of the sphere (centre, radius) with the box
-// [lo, hi] [length^3]. Exact to round-off for every box, smaller or larger
-// than the sphere; an empty or degenerate box (hi[k] <= lo[k] for some k) or
-// radius <= 0 gives 0.
+// Volume [length^3] of the intersection of the sphere (centre, radius) with
+// the box [lo, hi]: any box, larger or smaller than the sphere. An empty or
+// degenerate box (hi[k] <= lo[k] for some k), radius <= 0 or NaN input give 0.
 //
-// Closed forms (V = 4/3 pi r^3, cap of height h: V_cap(h) = pi h^2 (3r - h)/3):
-//   sphere inside the box                 V
-//   sphere and box disjoint               0
-//   box inside the sphere (all corners)   the box volume
-//   box faces cut the sphere along one axis only (one face, or two
-//   opposite faces: a slab)               V_below(t_hi) - V_below(t_lo),
-//                                         V_below(t) = V_cap(r + t) for t <= 0,
-//                                         V - V_cap(r - t) for t > 0,
-//                                         t the face offset from the centre.
+// Closed forms, with V = 4/3 pi r^3 and the cap of height h
+// V_cap(h) = pi h^2 (3r - h) / 3:
+//   sphere inside the box                        V
+//   sphere and box disjoint                      0
+//   box inside the sphere (all eight corners)    the box volume
+//   faces of one axis only cut the sphere (one face, or a slab)
+//     V_below(t_hi) - V_below(t_lo),  t the faces' offsets from the centre
+//     along that axis, V_below(t) = V_cap(r + t) for t <= 0 and
+//     V - V_cap(r - t) for t > 0 (always the smaller cap: no cancellation).
 // General case (faces of two or three axes cut the sphere):
-//   V = int_{z0}^{z1} A(z) dz,  A(z) = disc_rectangle_area(xc, yc, rho(z), ...),
-//   rho(z) = sqrt(r^2 - (z - zc)^2),  [z0, z1] = [lo_z, hi_z] n [zc - r, zc + r].
-// A(z) is smooth except where its closed form switches branch: where rho(z)
-// equals the distance d from the sphere centre to an edge line x = const or
-// y = const, or to an edge through a box corner, i.e. at z = zc +- sqrt(r^2 - d^2).
-// Near such a point A behaves like an analytic function of sqrt(|z - z*|), and
-// so it does at the poles z = zc +- r. [z0, z1] is split at all these points;
-// each piece [a, b] is mapped by z = m + h sin(t), m = (a+b)/2, h = (b-a)/2,
-// t in [-pi/2, pi/2], which turns sqrt(b - z) = sqrt(2h) sin(pi/4 - t/2) and
-// sqrt(z - a) into smooth functions of t, and
-//   int_a^b A dz = int A(m + h sin t) h cos t dt
-// is integrated by 10-point Gauss-Legendre rules, bisecting in t wherever a
-// rule and the sum over its two halves differ by more than 1e-16 V (this only
-// happens when two breakpoints nearly coincide, e.g. an edge grazing the
-// surface). Cost: about 0.2 us in the fast paths, 5-20 us in the general case
-// (see the timing test).
+//   V = int A(u) du over the box's range of u = z - zc (for slices normal to
+//   z; the code picks the axis that gives the fewest pieces), A(u) the area
+//   disc_rectangle_area() of the slice, a disc of radius
+//   rho = sqrt(r^2 - u^2), in the box's rectangle. A changes its closed form
+//   where rho equals the distance d from the slicing axis to a line of the
+//   rectangle (there A goes like sqrt(rho - d)^3) or to one of its corners (a
+//   kink). The integral is taken in the polar angle u = r sin(theta),
+//   V = int A(r cos theta) r cos(theta) dtheta, split at the breakpoints
+//   theta = +-acos(d/r); on each piece a 12-point Gauss-Legendre rule, with
+//   the substitution theta - theta* = (length) tau^2 at line breakpoints
+//   (which makes the square-root behaviour smooth), and with the pieces graded
+//   geometrically toward any singularity of the integrand's analytic
+//   continuation lying just outside them (nearly coincident breakpoints).
+//   No adaptivity and no tolerance: the same work for the same geometry.
+//
+// Accuracy, measured by tests/cpp/test_window_geometry.cpp against closed
+// forms, the eight-octant sum rule, a periodic lattice and an independent
+// long-double integration along another axis: absolute error <= 5e-16 V in
+// all configurations tested, near-degenerate ones included (faces tangent to
+// the sphere, edges and corners within 1e-12 r of the centre or of the
+// surface, faces symmetric about the centre to 1e-16); relative to the
+// result, <= 4e-15 for results above 1e-3 V. The error is absolute, so the
+// relative error of slivers far smaller than the grain grows as V / result.
+//
+// Cost (measured by the Timing test, one core of a shared 2-core VM, -O2):
+// ~0.01-0.02 us in the fast paths; ~2-3 us with faces of two axes (a box
+// edge through the grain), ~7-10 us with three (a box corner), up to ~15 us
+// with nearly coincident breakpoints.
 double sphere_box_volume(const double centre[3], double radius, const double lo[3],
                          const double hi[3]);
 
-// Froude number of the dragged intruder (Eq. 6 of the paper),
+// Froude number of the dragged intruder (Eq. 6 of the paper):
 //   Fr = v / sqrt(g h),
-// v = speed of the intruder [m/s], g = gravitational acceleration [m/s^2],
-// h = depth of the intruder below the free surface [m]. The speed is used as
-// given (a negative value gives a negative Fr). Throws std::invalid_argument
-// unless g > 0 and h > 0 (an intruder at or above the surface has no Froude
-// depth); the message names the offending value.
+// v = speed of the intruder [m/s], g = gravitational acceleration [m/s^2]
+// (its magnitude), h = depth of the intruder below the free surface [m].
+// The speed is used as given. Throws std::invalid_argument unless g > 0 and
+// h > 0 (an intruder at or above the surface has no Froude depth); the
+// message names the offending value.
 double grain_froude_number(double speed, double gravity, double depth);
 
-// Height of the free surface of the bed [m] from the tops z_i + r_i of the
-// grains in a vertical column around the intruder: the upper quantile q of
-// z_top, with linear interpolation between order statistics (the "type 7"
-// estimator of Hyndman & Fan 1996, as numpy.quantile and R's default):
+// Height of the free surface of the bed [m], for the Froude depth, from the
+// tops z_i + r_i of the grains in a vertical column around the intruder: the
+// upper quantile q of z_top, interpolated linearly between order statistics
+// (Hyndman & Fan's type 7, the default of numpy.quantile and R):
 //   p = q (n - 1),  k = floor(p),  H = z_(k) + (p - k) (z_(k+1) - z_(k)),
-// z_(0) <= ... <= z_(n-1) the sorted tops. q = 1 is the maximum.
+// with z_(0) <= ... <= z_(n-1) the sorted tops; q = 1 gives the maximum.
 //
-// Why a quantile: the intruder throws grains up ahead of it and a few are
-// always in flight or resting on top of the heap; the maximum follows the
+// Why a quantile: the intruder throws grains up ahead of it, so a few are
+// always in flight or perched on top of the others. The maximum follows the
 // highest of them and jumps by grain diameters from one evaluation to the
-// next, while an upper quantile such as q = 0.95 ignores the top 5 % of the
-// column and follows the bulk surface. Choose q so that q n grains lie below
-// the surface layer's top, e.g. q = 1 - (surface layer grains)/(2 n).
+// next; an upper quantile such as q = 0.95 ignores the top 5 % of the column
+// and follows the surface of the bulk.
 //
-// Throws std::invalid_argument for an empty z_top or q outside [0, 1].
-// O(n): the input is copied and partially ordered with std::nth_element.
+// Throws std::invalid_argument for an empty or non-finite z_top, or q
+// outside [0, 1]. O(n): the input is copied and partially ordered.
 double free_surface_height(const std::vector<double>& z_top, double quantile);
 
 }  // namespace intruder

@@ -10,6 +10,11 @@ add_executable(test_force_chain_walk test_force_chain_walk.cpp)
 target_link_libraries(test_force_chain_walk PRIVATE intruder_core GTest::gtest_main)
 gtest_discover_tests(test_force_chain_walk)
 
+# Pure core: exact sphere-box volumes, Froude number, free surface (compute intruder/window).
+add_executable(test_window_geometry test_window_geometry.cpp)
+target_link_libraries(test_window_geometry PRIVATE intruder_core GTest::gtest_main)
+gtest_discover_tests(test_window_geometry)
+
 # In-process LIGGGHTS instances (one MPI rank).
 add_library(liggghts_session STATIC liggghts_session.cpp)
 target_link_libraries(liggghts_session PUBLIC intruder_styles)

@@ -40,10 +40,13 @@ double volume(const std::array<double, 3>& c, double r, const Box& b) {
 
 // ---------------------------------------------------------------------------
 // Independent reference, in long double: slices normal to x (the code under
-// test slices normal to z), each section's area from the chord lengths along
-// z integrated in closed form over y (not from the quadrant formula), and a
-// plain adaptive 12-point Gauss-Legendre rule in x without any breakpoints or
-// change of variables.
+// test slices along whichever axis gives the fewest pieces, in the polar
+// angle), each section's area from the chord lengths along z integrated in
+// closed form over y (not from the quadrant formula), and an adaptive
+// 12-point Gauss-Legendre rule in x itself (no change of variables), on a
+// uniform subdivision of the intervals between the section's breakpoints.
+// Checked against 30-digit mpmath integrations: agrees to the rounding of
+// the double result.
 // ---------------------------------------------------------------------------
 using ld = long double;
 
@@ -189,6 +192,13 @@ Box octant_box(const std::array<double, 3>& p, int octant) {
   return b;
 }
 
+// for RecordProperty: std::to_string prints 1e-16 as 0.000000
+std::string sci(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
 std::array<double, 3> permute(const std::array<double, 3>& v, const std::array<int, 3>& perm) {
   return {v[perm[0]], v[perm[1]], v[perm[2]]};
 }
@@ -272,7 +282,7 @@ TEST(DiscRectangle, MatchesChordIntegration) {
     const double want = static_cast<double>(section_area(1.0L, x0, x1, y0, y1));
     worst = std::max(worst, std::fabs(got - want) / kPi);
   }
-  RecordProperty("disc_max_error_over_disc_area", std::to_string(worst));
+  RecordProperty("disc_max_error_over_disc_area", sci(worst));
   EXPECT_LT(worst, 2e-15);
 }
 
@@ -352,17 +362,16 @@ TEST(SphereBox, TwoFacesThroughCentreIsQuarter) {
   const std::array<double, 3> c{0.3, 0.6, -0.2};
   const double r = 0.45;
   const double want = sphere_volume(r) / 4;
-  for (int k = 0; k < 3; ++k)  // the uncut axis
-    for (int s = 0; s < 4; ++s) {
-      Box b{{-kBig, -kBig, -kBig}, {kBig, kBig, kBig}};
-      int n = 0;
-      for (int j = 0; j < 3; ++j) {
-        if (j == k) continue;
-        if (s >> n++ & 1) b.lo[j] = c[j];
-        else b.hi[j] = c[j];
+  for (int k = 0; k < 3; ++k) {  // k: the uncut axis; i, j: the cut ones
+    const int i = (k + 1) % 3, j = (k + 2) % 3;
+    for (int side_i = 0; side_i < 2; ++side_i)
+      for (int side_j = 0; side_j < 2; ++side_j) {
+        Box b{{-kBig, -kBig, -kBig}, {kBig, kBig, kBig}};
+        (side_i ? b.lo : b.hi)[i] = c[i];
+        (side_j ? b.lo : b.hi)[j] = c[j];
+        EXPECT_NEAR(volume(c, r, b), want, 1e-15 * sphere_volume(r)) << k << side_i << side_j;
       }
-      EXPECT_NEAR(volume(c, r, b), want, 1e-15 * sphere_volume(r)) << k << " " << s;
-    }
+  }
 }
 
 TEST(SphereBox, ThreeFacesThroughCentreIsEighth) {
@@ -410,7 +419,7 @@ TEST(SphereBox, EightOctantsSumToSphere) {
     for (int o = 0; o < 8; ++o) sum += volume(c, r, octant_box(p, o));
     worst = std::max(worst, std::fabs(sum - sphere_volume(r)) / sphere_volume(r));
   }
-  RecordProperty("octant_sum_max_relative_error", std::to_string(worst));
+  RecordProperty("octant_sum_max_relative_error", sci(worst));
   std::printf("octant sum: max |sum - V| / V = %.3g\n", worst);
   EXPECT_LT(worst, 1e-14);
 }
@@ -427,7 +436,7 @@ TEST(SphereBox, ThreeFacesOffCentreMatchReference) {
     const double got = volume(c, r, b), want = reference_volume(c, r, b);
     worst = std::max(worst, std::fabs(got - want) / sphere_volume(r));
   }
-  RecordProperty("octant_vs_reference_max_error_over_V", std::to_string(worst));
+  RecordProperty("octant_vs_reference_max_error_over_V", sci(worst));
   std::printf("three faces off centre: max |V - V_ref| / V_sphere = %.3g\n", worst);
   EXPECT_LT(worst, 1e-15);
 }
@@ -450,8 +459,8 @@ TEST(SphereBox, RandomBoxesMatchReference) {
     worst = std::max(worst, std::fabs(got - want) / sphere_volume(r));
     if (want > 1e-3 * sphere_volume(r)) worst_rel = std::max(worst_rel, std::fabs(got - want) / want);
   }
-  RecordProperty("random_boxes_max_error_over_V", std::to_string(worst));
-  RecordProperty("random_boxes_max_relative_error", std::to_string(worst_rel));
+  RecordProperty("random_boxes_max_error_over_V", sci(worst));
+  RecordProperty("random_boxes_max_relative_error", sci(worst_rel));
   std::printf("random boxes: max |V - V_ref| / V_sphere = %.3g, max relative (V > 1e-3 V_sphere) = %.3g\n",
               worst, worst_rel);
   EXPECT_LT(worst, 1e-15);
@@ -484,11 +493,61 @@ TEST(SphereBox, NearDegenerateConfigurationsMatchReference) {
       EXPECT_NEAR(got, want, 1e-15 * sphere_volume(r)) << p[0] << " " << p[1] << " " << p[2] << " " << o;
       worst = std::max(worst, std::fabs(got - want) / sphere_volume(r));
     }
-  RecordProperty("near_degenerate_max_error_over_V", std::to_string(worst));
+  RecordProperty("near_degenerate_max_error_over_V", sci(worst));
   std::printf("near-degenerate: max |V - V_ref| / V_sphere = %.3g\n", worst);
 }
 
-// Slicing along z sees different breakpoints for each orientation of the box.
+// Boxes nearly symmetric about the grain (e.g. the window around the intruder
+// itself, whose faces are c -+ h up to rounding) have pairs of nearly equal
+// breakpoints.
+TEST(SphereBox, NearlySymmetricBoxesMatchReference) {
+  const double r = 1.0;
+  double worst = 0;
+  for (double e : {0.0, 1e-16, 1e-13, 1e-10, 1e-7, 1e-4, 1e-2})
+    for (const auto& h : {std::array<double, 3>{0.5, 0.6, 0.7}, std::array<double, 3>{0.7, 0.7, 2.0},
+                          std::array<double, 3>{0.3, 0.9, 0.55}}) {
+      const std::array<double, 3> c{0.1234567, -0.7654321, 0.3333333};
+      Box b;
+      for (int k = 0; k < 3; ++k) {
+        b.lo[k] = c[k] - h[k] * (1 - e);
+        b.hi[k] = c[k] + h[k];
+      }
+      const double got = volume(c, r, b), want = reference_volume(c, r, b);
+      EXPECT_NEAR(got, want, 1e-15 * sphere_volume(r)) << e << " " << h[0];
+      worst = std::max(worst, std::fabs(got - want) / sphere_volume(r));
+    }
+  RecordProperty("nearly_symmetric_max_error_over_V", sci(worst));
+}
+
+// Spheres on a cubic lattice of spacing s (overlapping, s < 2r): a box that
+// spans whole periods holds n_x n_y n_z sphere volumes, wherever it sits.
+TEST(SphereBox, PeriodicLatticeFillsWindowExactly) {
+  const double r = 1.0, s = 1.3;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, s);
+  double worst = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n[3] = {2 + trial % 3, 3, 2 + trial % 2};
+    Box b;
+    for (int k = 0; k < 3; ++k) {
+      b.lo[k] = u(rng);
+      b.hi[k] = b.lo[k] + n[k] * s;
+    }
+    double sum = 0;
+    for (int i = -2; i <= n[0] + 3; ++i)
+      for (int j = -2; j <= n[1] + 3; ++j)
+        for (int k = -2; k <= n[2] + 3; ++k) sum += volume({i * s, j * s, k * s}, r, b);
+    const double want = n[0] * n[1] * n[2] * sphere_volume(r);
+    worst = std::max(worst, std::fabs(sum - want) / want);
+  }
+  RecordProperty("lattice_max_relative_error", sci(worst));
+  std::printf("lattice: max relative error of the window's solid volume = %.3g\n", worst);
+  EXPECT_LT(worst, 1e-14);
+}
+
+// Permuting the axes of the box leaves its volume unchanged. (The slicing axis
+// is the one with the fewest pieces, ties going to the lowest index, so tied
+// boxes are sliced along different axes in different orientations.)
 TEST(SphereBox, AxisPermutationInvariance) {
   std::mt19937_64 rng(4);
   std::uniform_real_distribution<double> u(-1.2, 1.2);
@@ -535,7 +594,7 @@ TEST(SphereBox, SplittingABoxIsAdditive) {
     right.lo[k] = cut;
     worst = std::max(worst, std::fabs(volume(c, r, left) + volume(c, r, right) - whole) / whole);
   }
-  RecordProperty("split_max_relative_error", std::to_string(worst));
+  RecordProperty("split_max_relative_error", sci(worst));
   EXPECT_LT(worst, 1e-13);
 }
 
@@ -605,14 +664,29 @@ TEST(SphereBox, Timing) {
   const double t_corner = time_per_call(corner, box), t_edge = time_per_call(edge, box);
   const double t_face = time_per_call(face, box), t_in = time_per_call(inside, box);
   const double t_out = time_per_call(outside, box);
-  auto us = [](double t) { return std::to_string(t); };
-  RecordProperty("us_per_call_corner", us(t_corner));
-  RecordProperty("us_per_call_edge", us(t_edge));
-  RecordProperty("us_per_call_one_face", us(t_face));
-  RecordProperty("us_per_call_inside", us(t_in));
-  RecordProperty("us_per_call_outside", us(t_out));
-  std::printf("us per call: corner %.3f, edge %.3f, one face %.4f, inside %.4f, outside %.4f\n",
-              t_corner, t_edge, t_face, t_in, t_out);
+  // worst case: faces nearly symmetric about the grain (relative gap 1e-6), so
+  // that pairs of breakpoints nearly coincide and the pieces are graded
+  double t_sym = 0;
+  {
+    std::vector<std::array<double, 3>> centres;
+    for (int i = 0; i < n; ++i) centres.push_back({0.5 + 0.1 * u(rng), 0.6 + 0.1 * u(rng), 0.7});
+    const auto t0 = clock::now();
+    double sink = 0;
+    for (const auto& c : centres)
+      sink += volume(c, r, {{c[0] - 0.5 * (1 - 1e-6), c[1] - 0.6, c[2] - 0.7 * (1 - 1e-6)},
+                            {c[0] + 0.5, c[1] + 0.6 * (1 - 1e-6), c[2] + 0.7}});
+    t_sym = std::chrono::duration<double, std::micro>(clock::now() - t0).count() / n;
+    EXPECT_GT(sink, 0.0);
+  }
+  RecordProperty("us_per_call_corner", sci(t_corner));
+  RecordProperty("us_per_call_edge", sci(t_edge));
+  RecordProperty("us_per_call_one_face", sci(t_face));
+  RecordProperty("us_per_call_inside", sci(t_in));
+  RecordProperty("us_per_call_outside", sci(t_out));
+  RecordProperty("us_per_call_nearly_symmetric_box", sci(t_sym));
+  std::printf("us per call: corner %.3f, edge %.3f, one face %.4f, inside %.4f, outside %.4f, "
+              "nearly symmetric box %.3f\n",
+              t_corner, t_edge, t_face, t_in, t_out, t_sym);
 }
 
 // ---------------------------------------------------------------------------
@@ -670,4 +744,5 @@ TEST(FreeSurface, RejectsEmptyColumnOrBadQuantile) {
   EXPECT_THROW(free_surface_height({1.0}, -0.1), std::invalid_argument);
   EXPECT_THROW(free_surface_height({1.0}, 1.1), std::invalid_argument);
   EXPECT_THROW(free_surface_height({1.0}, std::nan("")), std::invalid_argument);
+  EXPECT_THROW(free_surface_height({1.0, std::nan("")}, 0.5), std::invalid_argument);
 }
