@@ -35,7 +35,9 @@ void Session::cmds(const std::vector<std::string> &lines) {
 
 double Session::equal(const std::string &variable_name) {
   std::string n = variable_name;
-  return lmp_->input->variable->compute_equal(&n[0]);
+  const int index = lmp_->input->variable->find(&n[0]);
+  if (index < 0) throw std::runtime_error("no variable " + variable_name);
+  return lmp_->input->variable->compute_equal(index);
 }
 
 LAMMPS_NS::FixVirtualSpring *Session::spring(const std::string &fix_id) {

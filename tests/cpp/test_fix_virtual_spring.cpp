@@ -384,3 +384,21 @@ TEST(CrossCheck, SameTrajectoryAsAddforceWithVariable) {
   EXPECT_GT(ma, 0.0);
   EXPECT_LT(std::fabs(ma - mb), 3.0 * sd / std::sqrt(n_late / 100.0));
 }
+
+// fix_modify energy yes: LIGGGHTS adds the fix's scalar to the potential
+// energy, so the scalar becomes E_el and thermo's pe equals it (a lone grain
+// has no other potential energy); T stays available as element 1.
+TEST(Energy, FixModifyEnergyAddsTheElasticEnergyToPe) {
+  Session s("energy_yes");
+  free_intruder(s, "k 1000 velocity 0.1", 1e-6, 2000, "energy_yes.txt");
+  s.cmds({"fix_modify pull energy yes", "compute epot all pe", "variable pe equal c_epot",
+          "thermo_style custom step c_epot", "run 0"});
+  auto *f = s.spring("pull");
+  const double e_el = f->compute_vector(7);
+  ASSERT_GT(e_el, 0.0);
+  EXPECT_DOUBLE_EQ(f->compute_scalar(), e_el);
+  EXPECT_NEAR(s.equal("pe"), e_el, 1e-12 * e_el);
+  EXPECT_NE(f->compute_vector(0), e_el);  // T is still T
+  s.cmds({"fix_modify pull energy no", "run 0"});
+  EXPECT_DOUBLE_EQ(f->compute_scalar(), f->compute_vector(0));
+}
