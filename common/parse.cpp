@@ -26,6 +26,15 @@ bool parse_int64(const char *text, int64_t *out) {
   return true;
 }
 
+bool parse_axis(const char *text, int *axis) {
+  if (text == nullptr || text[0] == '\0' || text[1] != '\0') return false;
+  if (text[0] < 'x' || text[0] > 'z') return false;
+  *axis = text[0] - 'x';
+  return true;
+}
+
+std::string quoted(const char *text) { return std::string("'") + (text ? text : "") + "'"; }
+
 bool is_prime(uint64_t n) {
   if (n < 2) return false;
   if (n % 2 == 0) return n == 2;

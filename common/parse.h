@@ -7,6 +7,7 @@
 #define INTRUDER_PARSE_H
 
 #include <cstdint>
+#include <string>
 
 namespace intruder {
 
@@ -15,6 +16,12 @@ bool parse_double(const char *text, double *out);
 
 // True and sets *out when the whole of `text` is a base-10 integer in range.
 bool parse_int64(const char *text, int64_t *out);
+
+// True and sets *axis to 0, 1, 2 when `text` is x, y or z.
+bool parse_axis(const char *text, int *axis);
+
+// 'text' in single quotes, for error messages that name an argument.
+std::string quoted(const char *text);
 
 // Deterministic primality test for 64-bit integers (trial division by 6k±1).
 bool is_prime(uint64_t n);

@@ -27,14 +27,15 @@
 #include "pair_gran.h"
 #include "update.h"
 
+#include "contact_store.h"
 #include "parse.h"
 
 using namespace LAMMPS_NS;
+using intruder::quoted;
 
 namespace {
 
 const int kPacked = 8;  // id1 id2 branch[3] force[3]
-std::string quoted(const char *s) { return std::string("'") + (s ? s : "") + "'"; }
 
 }  // namespace
 
@@ -90,10 +91,8 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
       if (params_.max_loops < 0)
         fail(std::string("Compute force/chains: max_loops must be >= 0, got ") + quoted(val));
     } else if (strcmp(key, "axis") == 0) {
-      if (strcmp(val, "x") == 0) params_.axis = 0;
-      else if (strcmp(val, "y") == 0) params_.axis = 1;
-      else if (strcmp(val, "z") == 0) params_.axis = 2;
-      else fail(std::string("Compute force/chains: axis must be x, y or z, got ") + quoted(val));
+      if (!intruder::parse_axis(val, &params_.axis))
+        fail(std::string("Compute force/chains: axis must be x, y or z, got ") + quoted(val));
     } else {
       fail("Compute force/chains: unknown keyword " + quoted(key) + "; " + usage);
     }
@@ -132,34 +131,18 @@ void ComputeForceChains::init() {
 ------------------------------------------------------------------------- */
 
 void ComputeForceChains::gather_contacts(std::vector<intruder::Contact> &all) {
-  const int nlocal = atom->nlocal;
   tagint *tag = atom->tag;
   int *mask = atom->mask;
   double **x = atom->x;
 
   std::vector<double> mine;
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    const int np = contact_forces_->get_npartners(i);
-    for (int p = 0; p < np; p++) {
-      const int partner = contact_forces_->partner(i, p);
-      if (partner <= tag[i]) continue;  // taken from the other grain's side
-      int j = atom->map(partner);
-      if (j < 0) {
-        char msg[160];
-        snprintf(msg, sizeof msg, "Compute force/chains: contact partner %d of atom %d is not on this rank",
-                 partner, static_cast<int>(tag[i]));
-        error->one(FLERR, msg);
-      }
-      j = domain->closest_image(i, j);
-      if (!(mask[j] & groupbit)) continue;
-      const double *f_on_i = contact_forces_->contacthistory(i, p);
-      const double packed[kPacked] = {static_cast<double>(tag[i]), static_cast<double>(partner),
-                                      x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2],
-                                      -f_on_i[0], -f_on_i[1], -f_on_i[2]};
-      mine.insert(mine.end(), packed, packed + kPacked);
-    }
-  }
+  intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
+    if (!(mask[i] & groupbit) || !(mask[j] & groupbit)) return;
+    const double packed[kPacked] = {static_cast<double>(tag[i]), static_cast<double>(tag[j]),
+                                    x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2],
+                                    -f_on_i[0], -f_on_i[1], -f_on_i[2]};
+    mine.insert(mine.end(), packed, packed + kPacked);
+  });
 
   int n_mine = static_cast<int>(mine.size());
   std::vector<int> counts(comm->nprocs), offsets(comm->nprocs, 0);

@@ -41,14 +41,13 @@
 #include "pair_gran.h"
 #include "update.h"
 
+#include "contact_store.h"
 #include "parse.h"
 #include "window_geometry.h"
 
 using namespace LAMMPS_NS;
+using intruder::quoted;
 
-namespace {
-std::string quoted(const char *s) { return std::string("'") + (s ? s : "") + "'"; }
-}  // namespace
 
 ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, char **arg)
     : Compute(lmp, iarg, narg, arg), intruder_group_(-1), axis_(0), delta_(0.0), width_(6.0),
@@ -79,10 +78,8 @@ ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, c
     } else if (strcmp(key, "above") == 0) {
       above_ = positive(key, val);
     } else if (strcmp(key, "axis") == 0) {
-      if (strcmp(val, "x") == 0) axis_ = 0;
-      else if (strcmp(val, "y") == 0) axis_ = 1;
-      else if (strcmp(val, "z") == 0) axis_ = 2;
-      else fail(std::string("Compute intruder/window: axis must be x, y or z, got ") + quoted(val));
+      if (!intruder::parse_axis(val, &axis_))
+        fail(std::string("Compute intruder/window: axis must be x, y or z, got ") + quoted(val));
     } else {
       fail("Compute intruder/window: unknown keyword " + quoted(key) + "; " + usage);
     }
@@ -130,7 +127,6 @@ void ComputeIntruderWindow::compute_vector() {
   double **v = atom->v;
   double *radius = atom->radius;
   int *mask = atom->mask;
-  tagint *tag = atom->tag;
   const int ibit = group->bitmask[intruder_group_];
 
   // the intruder: position, velocity, diameter (from its owner)
@@ -182,21 +178,12 @@ void ComputeIntruderWindow::compute_vector() {
 
   // vertical stress across the plane z = z_intruder: each contact once
   const double zp = intr[2];
-  for (int i = 0; i < nlocal; i++) {
-    const int np = contact_forces_->get_npartners(i);
-    for (int p = 0; p < np; p++) {
-      const int partner = contact_forces_->partner(i, p);
-      if (partner <= tag[i]) continue;
-      int j = atom->map(partner);
-      if (j < 0) continue;
-      j = domain->closest_image(i, j);
-      // a centre on the plane (the intruder's own) counts as above it
-      const bool i_above = x[i][2] >= zp, j_above = x[j][2] >= zp;
-      if (i_above == j_above) continue;  // does not cross the plane
-      const double fz_on_i = contact_forces_->contacthistory(i, p)[2];
-      local[2] += i_above ? fz_on_i : -fz_on_i;  // on the upper grain by the lower one
-    }
-  }
+  intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
+    // a centre on the plane (the intruder's own) counts as above it
+    const bool i_above = x[i][2] >= zp, j_above = x[j][2] >= zp;
+    if (i_above == j_above) return;  // does not cross the plane
+    local[2] += i_above ? f_on_i[2] : -f_on_i[2];  // on the upper grain by the lower one
+  });
 
   double global[3];
   MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);

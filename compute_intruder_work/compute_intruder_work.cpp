@@ -21,11 +21,11 @@
 #include "modify.h"
 #include "update.h"
 
-using namespace LAMMPS_NS;
+#include "parse.h"
 
-namespace {
-std::string quoted(const char *s) { return std::string("'") + (s ? s : "") + "'"; }
-}  // namespace
+using namespace LAMMPS_NS;
+using intruder::quoted;
+
 
 ComputeIntruderWork::ComputeIntruderWork(LAMMPS *lmp, int &iarg, int narg, char **arg)
     : Compute(lmp, iarg, narg, arg), id_state_(nullptr), state_(nullptr),

@@ -26,6 +26,7 @@
 #include "parse.h"
 
 using namespace LAMMPS_NS;
+using intruder::quoted;
 using namespace FixConst;
 
 namespace {
@@ -38,7 +39,6 @@ enum RestartField {
   R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER, R_SIZE
 };
 
-std::string quoted(const char *s) { return std::string("'") + (s ? s : "") + "'"; }
 
 }  // namespace
 
@@ -72,10 +72,8 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
         fail("Fix virtual/spring: velocity must be a number (m/s), got " + quoted(val));
       have_v = true;
     } else if (strcmp(key, "axis") == 0) {
-      if (strcmp(val, "x") == 0) axis_ = 0;
-      else if (strcmp(val, "y") == 0) axis_ = 1;
-      else if (strcmp(val, "z") == 0) axis_ = 2;
-      else fail("Fix virtual/spring: axis must be x, y or z, got " + quoted(val));
+      if (!intruder::parse_axis(val, &axis_))
+        fail("Fix virtual/spring: axis must be x, y or z, got " + quoted(val));
     } else if (strcmp(key, "tether") == 0) {
       if (strcmp(val, "auto") == 0) tether_auto = true;
       else if (intruder::parse_double(val, &tether_pos)) tether_auto = false;

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "atom.h"
+#include "compute.h"
 #include "fix_virtual_spring.h"
 #include "input.h"
 #include "lammps.h"
@@ -45,6 +46,18 @@ LAMMPS_NS::FixVirtualSpring *Session::spring(const std::string &fix_id) {
   auto *s = dynamic_cast<LAMMPS_NS::FixVirtualSpring *>(f);
   if (!s) throw std::runtime_error("no fix virtual/spring with ID " + fix_id);
   return s;
+}
+
+LAMMPS_NS::Compute *Session::compute(const std::string &compute_id) {
+  const int index = lmp_->modify->find_compute(compute_id.c_str());
+  if (index < 0) throw std::runtime_error("no compute with ID " + compute_id);
+  return lmp_->modify->compute[index];
+}
+
+std::vector<double> Session::compute_vector(const std::string &compute_id) {
+  LAMMPS_NS::Compute *c = compute(compute_id);
+  c->compute_vector();
+  return std::vector<double>(c->vector, c->vector + c->size_vector);
 }
 
 double Session::kinetic_energy() {

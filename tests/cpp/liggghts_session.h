@@ -9,6 +9,7 @@
 #include <vector>
 
 namespace LAMMPS_NS {
+class Compute;
 class LAMMPS;
 class FixVirtualSpring;
 }  // namespace LAMMPS_NS
@@ -26,6 +27,9 @@ class Session {
   void cmds(const std::vector<std::string> &lines);
   double equal(const std::string &variable_name);  // an equal-style variable's value
   LAMMPS_NS::FixVirtualSpring *spring(const std::string &fix_id);
+  LAMMPS_NS::Compute *compute(const std::string &compute_id);
+  // a compute's global vector, evaluated now
+  std::vector<double> compute_vector(const std::string &compute_id);
   LAMMPS_NS::LAMMPS *lmp() { return lmp_; }
   double kinetic_energy();  // translational + rotational, all local atoms (1 rank)
 

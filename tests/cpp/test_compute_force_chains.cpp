@@ -18,10 +18,6 @@ using intruder_test::Session;
 
 namespace {
 
-LAMMPS_NS::Compute *compute(Session &s, const char *id) {
-  return s.lmp()->modify->compute[s.lmp()->modify->find_compute(id)];
-}
-
 struct ChainPicture {
   double chains = 0, mean_length = 0, front_fraction = 0;
   size_t grains = 0;
@@ -30,7 +26,7 @@ struct ChainPicture {
 // The chains' grains (intruder excluded) and the fraction of them in front of
 // the intruder (x greater than its x, minimum image in the periodic box).
 ChainPicture picture(Session &s, double box_x) {
-  LAMMPS_NS::Compute *c = compute(s, "ch");
+  LAMMPS_NS::Compute *c = s.compute("ch");
   c->compute_vector();
   c->compute_local();
   LAMMPS_NS::Atom *a = s.lmp()->atom;

@@ -17,12 +17,6 @@ using intruder_test::Session;
 
 namespace {
 
-std::vector<double> window(Session &s) {
-  LAMMPS_NS::Compute *c = s.lmp()->modify->compute[s.lmp()->modify->find_compute("win")];
-  c->compute_vector();
-  return std::vector<double>(c->vector, c->vector + c->size_vector);
-}
-
 enum { PHI, FR, DEPTH, SURFACE, SPEED, VOLUME, SIGMA_ZZ, NGRAINS, SOLID };
 
 std::string sci(double v) {
@@ -49,7 +43,7 @@ TEST(IntruderWindow, SimpleCubicLatticeHasSolidFractionPiOverSix) {
           "compute win all intruder/window intruder intr", "thermo_style custom step c_win[1]",
           "timestep 1e-6", "run 0"});
   ASSERT_EQ(s.lmp()->atom->natoms, 4000);
-  const auto w = window(s);
+  const auto w = s.compute_vector("win");
   RecordProperty("phi", sci(w[PHI]));
   EXPECT_NEAR(w[PHI], M_PI / 6, 1e-12);
   EXPECT_NEAR(w[VOLUME], 0.06 * 0.06 * 0.085, 1e-15);
@@ -81,7 +75,7 @@ TEST(IntruderWindow, VerticalStressAtTheIntruderIsTheWeightAbove) {
           // a 3-diameter window fits this narrow box (the stress is taken over the whole box)
           "compute win all intruder/window intruder intr width 3", "thermo_style custom step ke c_win[7]",
           "run 0"});
-  const auto w = window(s);
+  const auto w = s.compute_vector("win");
   LAMMPS_NS::Atom *a = s.lmp()->atom;
   const double zi = a->x[a->map(1)][2];
   double weight = 0.0, ke = 0.0;

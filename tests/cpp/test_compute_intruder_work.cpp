@@ -37,12 +37,6 @@ std::string sci(double v) {
   return b;
 }
 
-std::vector<double> work_vector(Session &s, const std::string &id) {
-  LAMMPS_NS::Compute *c = s.lmp()->modify->compute[s.lmp()->modify->find_compute(id.c_str())];
-  c->compute_vector();
-  return std::vector<double>(c->vector, c->vector + c->size_vector);
-}
-
 // vector indices (0-based) of compute intruder/work
 enum {
   FX, FY, FZ, NCONTACT, FWALL, WSPRING, WINTR, WBULK, FRACTION, WINTR_ENERGY, WINTR_LITERAL,
@@ -68,7 +62,7 @@ TEST(IntruderWork, QuasiStaticPushStoresTheHertzEnergy) {
           "fix pull intr virtual/spring k 1000 velocity 0.01",
           "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[1]",
           "run 100000"});  // the tether moves 2 mm: overlap ~ 1.5 mm - spring stretch
-  const auto w = work_vector(s, "w");
+  const auto w = s.compute_vector("w");
   auto *f = s.spring("pull");
   const double T = f->compute_vector(0);
   LAMMPS_NS::Atom *a = s.lmp()->atom;
@@ -106,7 +100,7 @@ TEST(IntruderWork, HeadOnCollisionDissipatesTheKineticEnergyLost) {
           "fix pull intr virtual/spring k 1e-12 velocity 0",
           "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[1]",
           "run 8000"});
-  const auto w = work_vector(s, "w");
+  const auto w = s.compute_vector("w");
   LAMMPS_NS::Atom *a = s.lmp()->atom;
   const double v1 = a->v[a->map(1)][0], v2 = a->v[a->map(2)][0];
   ASSERT_LT(v1, 0.0);  // they have bounced
@@ -136,7 +130,7 @@ TEST(IntruderWork, WallForceOnASlidingGrainIsCoulombFriction) {
           "velocity intr set 0.05 0 0", "fix pull intr virtual/spring k 100 velocity 0.05",
           "compute w intr intruder/work spring pull", "thermo_style custom step c_w[1]",
           "run 5000"});
-  const auto w = work_vector(s, "w");
+  const auto w = s.compute_vector("w");
   const double friction = mu * sphere_mass(kD, kRho) * 9.81;
   EXPECT_EQ(w.size(), 11u);  // no audit
   EXPECT_NEAR(w[FWALL], -friction, 1e-6 * friction);
@@ -155,7 +149,7 @@ std::vector<double> bed_drag(const std::string &name, const std::string &bed, do
   s.cmds({"fix pull intr virtual/spring k 1000 velocity 0.5",
           "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[19]",
           "thermo 1000", "run " + std::to_string(static_cast<long>(std::lround(duration / dt)))});
-  return work_vector(s, "w");
+  return s.compute_vector("w");
 }
 
 const double kRayleigh = 1.41e-4;  // s, 10 mm grain, E = 1e8 Pa, nu = 0.3, rho = 2650
@@ -206,7 +200,7 @@ TEST(EnergyAudit, AnUnaccountedForceShowsUpInTheResidual) {
   };
   const double x_start = unwrapped_x2();
   s.cmd("run " + std::to_string(static_cast<long>(std::lround(0.06 / (0.1 * kRayleigh)))));
-  const auto w = work_vector(s, "w");
+  const auto w = s.compute_vector("w");
   const double w_push = F * (unwrapped_x2() - x_start);
   RecordProperty("addforce_work_over_puller_work", sci(w_push / w[WPULLER]));
   RecordProperty("residual_plus_addforce_work_over_puller_work",
@@ -237,7 +231,7 @@ TEST(IntruderWork, RestartContinuesTheIntegrals) {
     start(s);
     s.cmd("run " + std::to_string(N));
     s.cmd("run " + std::to_string(N));
-    split = work_vector(s, "w");
+    split = s.compute_vector("w");
   }
   {
     Session s("work_restart_first");
@@ -260,7 +254,7 @@ TEST(IntruderWork, RestartContinuesTheIntegrals) {
             "fix pull intr virtual/spring k 100 velocity 0.05",
             "compute w intr intruder/work spring pull audit yes",
             "thermo_style custom step c_w[1]", "run " + std::to_string(N)});
-    resumed = work_vector(s, "w");
+    resumed = s.compute_vector("w");
   }
   ASSERT_EQ(split.size(), 21u);
   ASSERT_GT(split[WPULLER], 0.0);
