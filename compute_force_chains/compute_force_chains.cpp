@@ -5,7 +5,9 @@
    here, as compute intruder/work does). A contact is taken once, from the
    grain with the smaller atom id, with the branch vector to the closest
    image of its partner (periodic boundaries), and gathered on rank 0, where
-   the walk runs. The walk sorts its input, so the chains do not depend on
+   the walk runs. The pair style stores the contacts only on steps that are
+   multiples of `every` (storing them costs ~80 % of a step), and the compute
+   evaluates on those steps only. The walk sorts its input, so the chains do not depend on
    the number of ranks. Every call seeds the walk with seed + timestep: the
    draws differ from step to step and repeat exactly in a rerun.
 ------------------------------------------------------------------------- */
@@ -106,7 +108,12 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
 
   pair_ = dynamic_cast<PairGran *>(force->pair_match("gran", 0));
   if (!pair_) fail("Compute force/chains requires pair_style gran to be defined before it");
-  pair_->do_store_contact_forces();
+  // the pair style keeps every contact's force only on the steps evaluated
+  // (storing them costs ~80 % of a step)
+  if (pair_->storeContactForces() && pair_->storeContactForcesEvery() != every_)
+    fail("Compute force/chains: contact forces are already stored every " +
+         std::to_string(pair_->storeContactForcesEvery()) + " steps by another compute; use that every");
+  pair_->do_store_contact_forces_every(static_cast<int>(every_));
 
   vector_flag = 1;
   size_vector = kSizeVector;
@@ -172,8 +179,9 @@ void ComputeForceChains::gather_contacts(std::vector<intruder::Contact> &all) {
 /* ---------------------------------------------------------------------- */
 
 void ComputeForceChains::evaluate() {
-  if (last_step_ >= 0 && (update->ntimestep == last_step_ || update->ntimestep % every_ != 0))
-    return;  // results of the last evaluation stand
+  // the contact forces exist only on multiples of every: elsewhere the results
+  // of the last evaluation stand (zeros before the first)
+  if (update->ntimestep == last_step_ || update->ntimestep % every_ != 0) return;
   last_step_ = update->ntimestep;
 
   // the intruder's atom id, known on every rank

@@ -13,7 +13,9 @@
    the highest grain top (z + r) in each. A few grains thrown up move only
    their own cells, which the median ignores.
 
-   Vertical stress at the intruder's depth: the z components of the contact
+   Vertical stress at the intruder's depth (with stress yes: it needs every
+   contact's force, which the pair style then stores every step, at a cost of
+   ~80 % of a step; meant for checking a settled bed): the z components of the contact
    forces that cross the horizontal plane through the intruder's centroid
    (force on the upper grain by the lower one; a centre on the plane counts
    as above it), summed over the whole box and divided by its horizontal
@@ -51,10 +53,10 @@ using intruder::quoted;
 
 ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, char **arg)
     : Compute(lmp, iarg, narg, arg), intruder_group_(-1), axis_(0), delta_(0.0), width_(6.0),
-      above_(3.0), gravity_(0.0), pair_(nullptr), contact_forces_(nullptr) {
+      above_(3.0), gravity_(0.0), stress_(false), pair_(nullptr), contact_forces_(nullptr) {
   const std::string usage =
       "Compute intruder/window: usage: compute ID group-ID intruder/window intruder GROUP "
-      "[delta D] [width W] [above A] [axis x|y|z]";
+      "[delta D] [width W] [above A] [axis x|y|z] [stress no|yes]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
   auto positive = [&](const char *key, const char *val) {
     double v = 0.0;
@@ -77,6 +79,10 @@ ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, c
       width_ = positive(key, val);
     } else if (strcmp(key, "above") == 0) {
       above_ = positive(key, val);
+    } else if (strcmp(key, "stress") == 0) {
+      if (strcmp(val, "yes") == 0) stress_ = true;
+      else if (strcmp(val, "no") == 0) stress_ = false;
+      else fail(std::string("Compute intruder/window: stress must be yes or no, got ") + quoted(val));
     } else if (strcmp(key, "axis") == 0) {
       if (!intruder::parse_axis(val, &axis_))
         fail(std::string("Compute intruder/window: axis must be x, y or z, got ") + quoted(val));
@@ -92,9 +98,11 @@ ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, c
   if (!atom->radius_flag) fail("Compute intruder/window requires per-atom radii (granular atom style)");
   if (domain->dimension != 3) fail("Compute intruder/window requires a 3d simulation");
 
-  pair_ = dynamic_cast<PairGran *>(force->pair_match("gran", 0));
-  if (!pair_) fail("Compute intruder/window requires pair_style gran to be defined before it");
-  pair_->do_store_contact_forces();
+  if (stress_) {  // every contact's force, every step: costly, meant for a static bed
+    pair_ = dynamic_cast<PairGran *>(force->pair_match("gran", 0));
+    if (!pair_) fail("Compute intruder/window stress yes requires pair_style gran defined before it");
+    pair_->do_store_contact_forces();
+  }
 
   vector_flag = 1;
   size_vector = kSizeVector;
@@ -106,8 +114,11 @@ ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, c
 ComputeIntruderWindow::~ComputeIntruderWindow() { delete[] vector; }
 
 void ComputeIntruderWindow::init() {
-  contact_forces_ = pair_->fix_contact_forces();
-  if (!contact_forces_) error->all(FLERR, "Compute intruder/window: pair gran does not store contact forces");
+  if (stress_) {
+    contact_forces_ = pair_->fix_contact_forces();
+    if (!contact_forces_)
+      error->all(FLERR, "Compute intruder/window: pair gran does not store contact forces");
+  }
   int n = 0;
   gravity_ = 0.0;
   for (int i = 0; i < modify->nfix; i++) {
@@ -178,7 +189,7 @@ void ComputeIntruderWindow::compute_vector() {
 
   // vertical stress across the plane z = z_intruder: each contact once
   const double zp = intr[2];
-  intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
+  if (stress_) intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
     // a centre on the plane (the intruder's own) counts as above it
     const bool i_above = x[i][2] >= zp, j_above = x[j][2] >= zp;
     if (i_above == j_above) return;  // does not cross the plane
@@ -202,7 +213,7 @@ void ComputeIntruderWindow::compute_vector() {
   vector[3] = surface;
   vector[4] = intr[3];
   vector[5] = window_volume;
-  vector[6] = global[2] / (domain->xprd * domain->yprd);
+  vector[6] = stress_ ? global[2] / (domain->xprd * domain->yprd) : std::nan("");
   vector[7] = global[1];
   vector[8] = global[0];
 }

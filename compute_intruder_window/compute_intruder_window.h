@@ -34,6 +34,7 @@ class ComputeIntruderWindow : public Compute {
   double width_;        // window side in x and y [delta]
   double above_;        // window top above the intruder centroid [delta]
   double gravity_;      // |g| [m/s^2]
+  bool stress_;         // measure the vertical stress (needs every contact's force)
   class PairGran *pair_;
   class FixContactPropertyAtom *contact_forces_;
 };

@@ -61,7 +61,7 @@ class FixIntruderWork : public Fix {
   bool audit_;
   class FixVirtualSpring *spring_;
   class PairGran *pair_;
-  class FixContactPropertyAtom *contact_forces_;
+  std::vector<class FixVirtualSpring *> springs_;    // every spring: their forces are not contacts
   std::vector<class FixPropertyAtom *> wall_forces_;
   double gravity_[3];
   std::vector<double> y_eff_, g_eff_;  // (ntypes+1)^2, row-major
@@ -75,6 +75,8 @@ class FixIntruderWork : public Fix {
   void measure(double *power);
   double contact_energy_local();
   void setup_materials();
+  void check_forces();
+  int count_contacts(int i);
 };
 
 }  // namespace LAMMPS_NS

@@ -278,6 +278,11 @@ void FixVirtualSpring::apply_force() {
   for (const int i : members_) f[i][axis_] += per_mass * (rmass ? rmass[i] : mass[type[i]]);
 }
 
+double FixVirtualSpring::force_on(int i) const {
+  if (!(atom->mask[i] & groupbit) || mass_ <= 0.0) return 0.0;
+  return tension_ / mass_ * (atom->rmass ? atom->rmass[i] : atom->mass[atom->type[i]]);
+}
+
 /* ----------------------------------------------------------------------
    scalar: the tension T; with fix_modify energy yes LIGGGHTS adds every
    fix's scalar to the potential energy, so the scalar is then E_el.

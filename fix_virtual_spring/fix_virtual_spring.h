@@ -43,6 +43,8 @@ class FixVirtualSpring : public Fix {
   double tension() const { return tension_; }
   double intruder_position() const { return xcm_; }
   double intruder_velocity() const { return vcm_; }
+  // the spring's force on local atom i along axis() in this step (0 off the group)
+  double force_on(int i) const;
 
  private:
   int axis_;                        // 0, 1, 2 for x, y, z

@@ -73,7 +73,7 @@ TEST(IntruderWindow, VerticalStressAtTheIntruderIsTheWeightAbove) {
           "overlapcheck yes all_in yes particles_in_region 320 region bed",
           "fix integr all nve/sphere", "run 1", "unfix ins", "run 30000",
           // a 3-diameter window fits this narrow box (the stress is taken over the whole box)
-          "compute win all intruder/window intruder intr width 3", "thermo_style custom step ke c_win[7]",
+          "compute win all intruder/window intruder intr width 3 stress yes", "thermo_style custom step ke c_win[7]",
           "run 0"});
   const auto w = s.compute_vector("win");
   LAMMPS_NS::Atom *a = s.lmp()->atom;

@@ -162,7 +162,8 @@ const double kRayleigh = 1.41e-4;  // s, 10 mm grain, E = 1e8 Pa, nu = 0.3, rho 
 // contacts) must add up to the puller's work: |residual| < 1 % of it at a
 // timestep of 10 % of the Rayleigh time and < 2 % at 20 % (issue targets).
 // The residual measured is far smaller (see RecordProperty); it comes from
-// the half-step end terms of the trapezoid rule and from round-off.
+// the half-step end terms of the trapezoid rule and from round-off. (A force
+// the audit cannot separate from contacts is refused: test_process.)
 TEST(EnergyAudit, ClosesOnASmallBedAtTenAndTwentyPercentOfTheRayleighTime) {
   intruder_test::settle_small_bed("small_bed_audit.bin");
   for (const double fraction : {0.05, 0.10, 0.20}) {
@@ -179,34 +180,6 @@ TEST(EnergyAudit, ClosesOnASmallBedAtTenAndTwentyPercentOfTheRayleighTime) {
     // the vector layout: W_bulk = W_spring - W_intruder (default: energy reading)
     EXPECT_NEAR(w[WBULK], w[WSPRING] - w[WINTR_ENERGY], 1e-12 * w[WSPRING]);
   }
-}
-
-// The closure is not an identity: a force the audit does not know of (a
-// fix addforce pushing one bed grain) appears in the residual as minus its
-// work, F times the grain's displacement.
-TEST(EnergyAudit, AnUnaccountedForceShowsUpInTheResidual) {
-  intruder_test::settle_small_bed("small_bed_unaccounted.bin");
-  const double F = 0.2;  // N, on atom 2 along x (15 times its weight)
-  Session s("audit_unaccounted");
-  s.cmds(intruder_test::read_small_bed("small_bed_unaccounted.bin", 0.1 * kRayleigh, true));
-  s.cmds({"group pushed id 2", "fix push pushed addforce " + num(F) + " 0 0",
-          "fix pull intr virtual/spring k 1000 velocity 0.5",
-          "compute w intr intruder/work spring pull audit yes", "thermo_style custom step c_w[19]"});
-  // atom 2 may cross the periodic boundary: use unwrapped positions (image flags)
-  LAMMPS_NS::Atom *a = s.lmp()->atom;
-  auto unwrapped_x2 = [a]() {
-    const int i = a->map(2);
-    return a->x[i][0] + 0.06 * ((a->image[i] & 1023) - 512);
-  };
-  const double x_start = unwrapped_x2();
-  s.cmd("run " + std::to_string(static_cast<long>(std::lround(0.06 / (0.1 * kRayleigh)))));
-  const auto w = s.compute_vector("w");
-  const double w_push = F * (unwrapped_x2() - x_start);
-  RecordProperty("addforce_work_over_puller_work", sci(w_push / w[WPULLER]));
-  RecordProperty("residual_plus_addforce_work_over_puller_work",
-                 sci((w[RESIDUAL] + w_push) / w[WPULLER]));
-  ASSERT_GT(std::fabs(w_push), 0.05 * w[WPULLER]);  // large enough to matter
-  EXPECT_NEAR(w[RESIDUAL], -w_push, 1e-2 * std::fabs(w_push));
 }
 
 // run N, write_restart, read_restart, run N  ==  run N; run N, for all 21

@@ -63,7 +63,7 @@ def test_drag_series_has_every_column_and_the_work_balance_closes(parametric):
     assert drag["status"] == "ok", drag.get("error")
     series = pd.read_csv(root / "drag" / "series.csv")
     for column in ("time_s", "tension_N", "intruder_x_m", "w_spring_J", "w_bulk_fraction",
-                   "chains", "solid_fraction", "froude", "sigma_zz_Pa"):
+                   "chains", "solid_fraction", "froude", "depth_m"):
         assert column in series.columns
     # fixed sampling interval
     steps = np.diff(series["time_s"].to_numpy())
