@@ -29,6 +29,7 @@
 
 #include "fix_intruder_work.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -46,6 +47,7 @@
 #include "group.h"
 #include "modify.h"
 #include "neigh_list.h"
+#include "neighbor.h"
 #include "pair_gran.h"
 #include "update.h"
 
@@ -90,7 +92,7 @@ FixIntruderWork::FixIntruderWork(LAMMPS *lmp, int narg, char **arg)
 
 FixIntruderWork::~FixIntruderWork() { delete[] spring_id_; }
 
-int FixIntruderWork::setmask() { return END_OF_STEP; }
+int FixIntruderWork::setmask() { return PRE_NEIGHBOR | END_OF_STEP; }
 
 /* ---------------------------------------------------------------------- */
 
@@ -154,20 +156,47 @@ void FixIntruderWork::check_forces() {
 }
 
 /* ----------------------------------------------------------------------
-   grains touching atom i (local or ghost partners)
+   grains that can touch the intruder: within r_i + r_j + skin at the
+   reneighboring (atoms move less than skin/2 before the next one, as the
+   neighbour lists assume), so the per-step count looks at these only
 ------------------------------------------------------------------------- */
 
-int FixIntruderWork::count_contacts(int i) {
+void FixIntruderWork::find_candidates() {
+  intruder_local_.clear();
+  candidates_.clear();
   double **x = atom->x;
   double *radius = atom->radius;
-  const int nall = atom->nlocal + atom->nghost;
+  int *mask = atom->mask;
+  const int nlocal = atom->nlocal, nall = atom->nlocal + atom->nghost;
+  for (int i = 0; i < nlocal; i++)
+    if (mask[i] & groupbit) intruder_local_.push_back(i);
+  if (intruder_local_.empty()) return;
+  double rmax = 0.0;
+  for (int j = 0; j < nall; j++) rmax = std::max(rmax, radius[j]);
+  for (const int i : intruder_local_)
+    for (int j = 0; j < nall; j++) {
+      if (j == i) continue;
+      const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1], dz = x[j][2] - x[i][2];
+      const double reach = radius[i] + rmax + neighbor->skin;
+      if (dx * dx + dy * dy + dz * dz < reach * reach) candidates_.push_back(j);
+    }
+}
+
+void FixIntruderWork::setup_pre_neighbor() { find_candidates(); }
+
+void FixIntruderWork::pre_neighbor() { find_candidates(); }
+
+int FixIntruderWork::count_contacts() const {
+  double **x = atom->x;
+  double *radius = atom->radius;
   int n = 0;
-  for (int j = 0; j < nall; j++) {
-    if (j == i) continue;
-    const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1], dz = x[j][2] - x[i][2];
-    const double reach = radius[i] + radius[j];
-    if (dx * dx + dy * dy + dz * dz < reach * reach) n++;
-  }
+  for (const int i : intruder_local_)
+    for (const int j : candidates_) {
+      if (j == i) continue;
+      const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1], dz = x[j][2] - x[i][2];
+      const double reach = radius[i] + radius[j];
+      if (dx * dx + dy * dy + dz * dz < reach * reach) n++;
+    }
   return n;
 }
 
@@ -224,13 +253,13 @@ void FixIntruderWork::measure(double *power) {
       local[0] += fc[0] - fw[0];
       local[1] += fc[1] - fw[1];
       local[2] += fc[2] - fw[2];
-      local[3] += count_contacts(i);
       local[4] += fw[axis];
     }
     if (audit_)
       local[5] += fc[0] * v[i][0] + fc[1] * v[i][1] + fc[2] * v[i][2] + torque[i][0] * omega[i][0] +
                   torque[i][1] * omega[i][1] + torque[i][2] * omega[i][2];
   }
+  local[3] = count_contacts();
   double global[6];
   MPI_Allreduce(local, global, 6, MPI_DOUBLE, MPI_SUM, world);
   f_intr_[0] = global[0];
@@ -266,9 +295,9 @@ double FixIntruderWork::contact_energy_local() {
     for (int jj = 0; jj < list->numneigh[i]; jj++) {
       const int j = jlist[jj] & NEIGHMASK;
       const double dx = x[i][0] - x[j][0], dy = x[i][1] - x[j][1], dz = x[i][2] - x[j][2];
-      const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-      const double overlap = radius[i] + radius[j] - r;
-      if (overlap <= 0.0) continue;
+      const double rsq = dx * dx + dy * dy + dz * dz, reach = radius[i] + radius[j];
+      if (rsq >= reach * reach) continue;
+      const double overlap = reach - std::sqrt(rsq);
       const double r_eff = radius[i] * radius[j] / (radius[i] + radius[j]);
       const int k = type[i] * (nt + 1) + type[j];
       const double *s = &hist[dnum * jj];  // tangential shear displacement, offset 0
@@ -295,7 +324,9 @@ FixIntruderWork::Energies FixIntruderWork::energies(bool with_contacts) {
 
   double local[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
   double unwrap[3];
+  // without the audit only the intruder's energies are needed
   for (int i = 0; i < nlocal; i++) {
+    if (!with_contacts && !(mask[i] & groupbit)) continue;
     const double m = rmass[i];
     const double inertia = kInertiaFactor * m * radius[i] * radius[i];
     const double ke = 0.5 * m * (v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]) +

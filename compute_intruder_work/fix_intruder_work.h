@@ -30,6 +30,8 @@ class FixIntruderWork : public Fix {
   int setmask();
   void init();
   void setup(int);
+  void setup_pre_neighbor();
+  void pre_neighbor();
   void end_of_step();
   void write_restart(FILE *);
   void restart(char *);
@@ -76,7 +78,10 @@ class FixIntruderWork : public Fix {
   double contact_energy_local();
   void setup_materials();
   void check_forces();
-  int count_contacts(int i);
+  void find_candidates();
+  int count_contacts() const;
+  std::vector<int> intruder_local_;  // the group's local atoms, since the last reneighboring
+  std::vector<int> candidates_;      // atoms (local or ghost) that can touch them before the next
 };
 
 }  // namespace LAMMPS_NS
