@@ -72,7 +72,7 @@ const double kInertiaFactor = 0.4;
 
 FixIntruderWork::FixIntruderWork(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), spring_id_(nullptr), audit_(false), spring_(nullptr), pair_(nullptr),
-      referenced_(false), n_contacts_(0.0), f_wall_(0.0) {
+      gravity_groupbit_(0), referenced_(false), n_contacts_(0.0), f_wall_(0.0) {
   if (narg != 5) error->all(FLERR, "Fix intruder/work/state is internal to compute intruder/work");
   spring_id_ = new char[strlen(arg[3]) + 1];
   strcpy(spring_id_, arg[3]);
@@ -124,6 +124,7 @@ void FixIntruderWork::init() {
     if (++ngravity > 1)
       error->all(FLERR, "Compute intruder/work supports at most one fix gravity");
     static_cast<FixGravity *>(modify->fix[i])->get_gravity(gravity_);
+    gravity_groupbit_ = modify->fix[i]->groupbit;
   }
 
   if (audit_) {
@@ -243,8 +244,8 @@ void FixIntruderWork::measure(double *power) {
     const bool intruder = (mask[i] & groupbit) != 0;
     if (!intruder && !audit_) continue;
     // contact force: the total minus gravity and the springs
-    double fc[3] = {f[i][0] - rmass[i] * gravity_[0], f[i][1] - rmass[i] * gravity_[1],
-                    f[i][2] - rmass[i] * gravity_[2]};
+    const double mg = (mask[i] & gravity_groupbit_) ? rmass[i] : 0.0;
+    double fc[3] = {f[i][0] - mg * gravity_[0], f[i][1] - mg * gravity_[1], f[i][2] - mg * gravity_[2]};
     for (const FixVirtualSpring *s : springs_) fc[s->axis()] -= s->force_on(i);
     if (intruder) {
       double fw[3] = {0.0, 0.0, 0.0};
@@ -334,7 +335,9 @@ FixIntruderWork::Energies FixIntruderWork::energies(bool with_contacts) {
                           (omega[i][0] * omega[i][0] + omega[i][1] * omega[i][1] +
                            omega[i][2] * omega[i][2]);
     domain->unmap(x[i], image[i], unwrap);
-    const double pe = -m * (gravity_[0] * unwrap[0] + gravity_[1] * unwrap[1] + gravity_[2] * unwrap[2]);
+    const double pe = (mask[i] & gravity_groupbit_)
+                          ? -m * (gravity_[0] * unwrap[0] + gravity_[1] * unwrap[1] + gravity_[2] * unwrap[2])
+                          : 0.0;
     if (mask[i] & groupbit) {
       local[0] += ke;
       local[1] += pe;

@@ -66,6 +66,7 @@ class FixIntruderWork : public Fix {
   std::vector<class FixVirtualSpring *> springs_;    // every spring: their forces are not contacts
   std::vector<class FixPropertyAtom *> wall_forces_;
   double gravity_[3];
+  int gravity_groupbit_;              // the atoms fix gravity acts on
   std::vector<double> y_eff_, g_eff_;  // (ntypes+1)^2, row-major
 
   bool referenced_;
