@@ -176,6 +176,22 @@ std::vector<std::string> thermo_lines(const std::string &out) {
   return lines;
 }
 
+// Runs `deck` with 1 and with 2 MPI ranks; each writes the table named by the
+// deck's ${out} variable. Returns both tables (1 rank first).
+std::pair<std::vector<std::vector<double>>, std::vector<std::vector<double>>> run_on_one_and_two_ranks(
+    const std::string &name, const std::vector<std::string> &deck) {
+  write_lines("in." + name, deck);
+  for (int ranks : {1, 2}) {
+    const std::string tag = name + std::to_string(ranks);
+    const auto r = run_command(mpirun(ranks) + kDriver + " -in in." + name + " -var out " + tag +
+                               ".txt -log " + tag + ".log");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    if (ranks == 2)
+      EXPECT_NE(r.output.find("2 by 1 by 1 MPI processor grid"), std::string::npos) << r.output;
+  }
+  return {read_table(name + "1.txt"), read_table(name + "2.txt")};
+}
+
 // A bed poured with insert/pack onto a wall/gran plane, pulled with stock
 // fix spring and pushed with fix addforce: Debian's liggghts and
 // liggghts-intruder print identical thermo output.
@@ -223,13 +239,8 @@ TEST(Mpi, OneAndTwoRanksGiveTheSameSpringHistory) {
             "fix out all print 1 \"${T} ${x} ${v} ${ws} ${wp} ${xw}\" file ${out} screen no "
             "title none",
             "run 9000"});
-  write_lines("in.mpi_free", d);
-  const auto r1 = run_command(mpirun(1) + kDriver + " -in in.mpi_free -var out mpi1.txt -log mpi1.log");
-  const auto r2 = run_command(mpirun(2) + kDriver + " -in in.mpi_free -var out mpi2.txt -log mpi2.log");
-  ASSERT_EQ(r1.exit_code, 0) << r1.output;
-  ASSERT_EQ(r2.exit_code, 0) << r2.output;
-  EXPECT_NE(r2.output.find("2 by 1 by 1 MPI processor grid"), std::string::npos) << r2.output;
-  const auto a = read_table("mpi1.txt"), b = read_table("mpi2.txt");
+  const auto tables = run_on_one_and_two_ranks("mpi_free", d);
+  const auto &a = tables.first, &b = tables.second;
   ASSERT_EQ(a.size(), 9000u);
   ASSERT_EQ(a.size(), b.size());
   // the intruder starts on rank 1 (x = 0.08), crosses the periodic boundary
@@ -292,13 +303,8 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
     d.push_back("variable w" + std::to_string(i) + " equal c_w[" + std::to_string(i) + "]");
   d.insert(d.end(), {"fix out all print 1 \"" + values + "\" file ${out} screen no title none",
                      "run 300"});
-  write_lines("in.mpi_work", d);
-  const auto r1 = run_command(mpirun(1) + kDriver + " -in in.mpi_work -var out work1.txt -log work1.log");
-  const auto r2 = run_command(mpirun(2) + kDriver + " -in in.mpi_work -var out work2.txt -log work2.log");
-  ASSERT_EQ(r1.exit_code, 0) << r1.output;
-  ASSERT_EQ(r2.exit_code, 0) << r2.output;
-  EXPECT_NE(r2.output.find("2 by 1 by 1 MPI processor grid"), std::string::npos);
-  const auto a = read_table("work1.txt"), b = read_table("work2.txt");
+  const auto tables = run_on_one_and_two_ranks("mpi_work", d);
+  const auto &a = tables.first, &b = tables.second;
   ASSERT_EQ(a.size(), 300u);
   ASSERT_EQ(b.size(), 300u);
   ASSERT_GT(a.back()[3], 0.0);  // the intruder has grain contacts
@@ -344,12 +350,8 @@ TEST(Mpi, ForceChainsAreTheSameOnOneAndTwoRanks) {
                      "compute ch all force/chains intruder intr",
                      "fix out all print 10 \"" + values + "\" file ${out} screen no title none",
                      "run 100"});
-  write_lines("in.mpi_chains", d);
-  const auto r1 = run_command(mpirun(1) + kDriver + " -in in.mpi_chains -var out chains1.txt -log chains1.log");
-  const auto r2 = run_command(mpirun(2) + kDriver + " -in in.mpi_chains -var out chains2.txt -log chains2.log");
-  ASSERT_EQ(r1.exit_code, 0) << r1.output;
-  ASSERT_EQ(r2.exit_code, 0) << r2.output;
-  const auto a = read_table("chains1.txt"), b = read_table("chains2.txt");
+  const auto tables = run_on_one_and_two_ranks("mpi_chains", d);
+  const auto &a = tables.first, &b = tables.second;
   ASSERT_EQ(a.size(), 10u);
   ASSERT_EQ(a.size(), b.size());
   double chains = 0;
