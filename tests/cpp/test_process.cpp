@@ -366,3 +366,18 @@ TEST(Mpi, ForceChainsAreTheSameOnOneAndTwoRanks) {
 }
 
 }  // namespace
+
+namespace {
+
+// The error command stops the run with status 1 and its message, with the
+// variables in the quoted message substituted (as print does).
+TEST(Driver, ErrorCommandStopsWithItsMessage) {
+  write_lines("in.error_command", {"variable x equal 42", "print before",
+                                   "error \"value ${x} and $(v_x*2) are too big\"", "print after"});
+  const auto r = run_command(kDriver + " -in in.error_command -log none");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("ERROR: value 42 and 84 are too big"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("after"), std::string::npos);
+}
+
+}  // namespace
