@@ -239,27 +239,29 @@ void FixIntruderWork::measure(double *power) {
   const int axis = spring_->axis();
   const int nwalls = static_cast<int>(wall_forces_.size());
 
-  double local[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-  for (int i = 0; i < nlocal; i++) {
-    const bool intruder = (mask[i] & groupbit) != 0;
-    if (!intruder && !audit_) continue;
-    // contact force: the total minus gravity and the springs
+  // contact force on atom i: the total minus gravity and the springs
+  auto contact_force = [&](int i, double fc[3]) {
     const double mg = (mask[i] & gravity_groupbit_) ? rmass[i] : 0.0;
-    double fc[3] = {f[i][0] - mg * gravity_[0], f[i][1] - mg * gravity_[1], f[i][2] - mg * gravity_[2]};
+    for (int d = 0; d < 3; d++) fc[d] = f[i][d] - mg * gravity_[d];
     for (const FixVirtualSpring *s : springs_) fc[s->axis()] -= s->force_on(i);
-    if (intruder) {
-      double fw[3] = {0.0, 0.0, 0.0};
-      for (int w = 0; w < nwalls; w++)
-        for (int d = 0; d < 3; d++) fw[d] += wall_forces_[w]->array_atom[i][d];
-      local[0] += fc[0] - fw[0];
-      local[1] += fc[1] - fw[1];
-      local[2] += fc[2] - fw[2];
-      local[4] += fw[axis];
-    }
-    if (audit_)
+  };
+
+  double local[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  double fc[3];
+  for (const int i : intruder_local_) {  // cached at reneighboring
+    contact_force(i, fc);
+    double fw[3] = {0.0, 0.0, 0.0};
+    for (int w = 0; w < nwalls; w++)
+      for (int d = 0; d < 3; d++) fw[d] += wall_forces_[w]->array_atom[i][d];
+    for (int d = 0; d < 3; d++) local[d] += fc[d] - fw[d];
+    local[4] += fw[axis];
+  }
+  if (audit_)
+    for (int i = 0; i < nlocal; i++) {
+      contact_force(i, fc);
       local[5] += fc[0] * v[i][0] + fc[1] * v[i][1] + fc[2] * v[i][2] + torque[i][0] * omega[i][0] +
                   torque[i][1] * omega[i][1] + torque[i][2] * omega[i][2];
-  }
+    }
   local[3] = count_contacts();
   double global[6];
   MPI_Allreduce(local, global, 6, MPI_DOUBLE, MPI_SUM, world);
