@@ -243,7 +243,11 @@ void FixIntruderWork::measure(double *power) {
   auto contact_force = [&](int i, double fc[3]) {
     const double mg = (mask[i] & gravity_groupbit_) ? rmass[i] : 0.0;
     for (int d = 0; d < 3; d++) fc[d] = f[i][d] - mg * gravity_[d];
-    for (const FixVirtualSpring *s : springs_) fc[s->axis()] -= s->force_on(i);
+    double fs[3];
+    for (const FixVirtualSpring *s : springs_) {
+      s->force_on(i, fs);
+      for (int d = 0; d < 3; d++) fc[d] -= fs[d];
+    }
   };
 
   double local[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};

@@ -3,9 +3,11 @@
 
    The group (the grain intruder) is pulled along one axis by a linear spring
    whose far end, the tether, moves at constant velocity V:
-       T = K (x_tether - x_cm),   x_tether(t) = x_tether(0) + V t
+       T = K (x_tether - q),   x_tether(t) = x_tether(0) + V t
    applied at the group's centre of mass and shared among its atoms by mass,
-   as stock fix spring does. The spring law and the work integrals live in
+   as stock fix spring does. Without a guide q = x_cm and the force acts along
+   the axis; with a guide point g (the wire runs from the intruder through g
+   to the puller) q = g_axis - |g - r_cm| and the force T acts along (g - r_cm). The spring law and the work integrals live in
    virtual_spring_core.{h,cpp}; this class only moves data in and out.
 ------------------------------------------------------------------------- */
 
@@ -33,10 +35,11 @@ namespace {
 
 const int kSizeVector = 8;
 // Restart record: a version tag, then the fields below in this order.
-const double kRestartVersion = 1.0;
+const double kRestartVersion = 2.0;
 enum RestartField {
   R_VERSION, R_AXIS, R_K, R_VELOCITY, R_CABLE,
-  R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER, R_SIZE
+  R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER,
+  R_GUIDE, R_GX, R_GY, R_GZ, R_SIZE
 };
 
 
@@ -46,10 +49,11 @@ enum RestartField {
 
 FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), axis_(0), natoms_(0), xcm_(0.0), vcm_(0.0), mass_(0.0),
-      tension_(0.0), tmax_(0.0) {
+      tension_(0.0), tmax_(0.0), guide_(false), q_(0.0), wire_(0.0) {
+  for (int d = 0; d < 3; d++) guide_pt_[d] = rcm_[d] = dir_[d] = 0.0;
   const std::string usage =
       "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
-      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T]";
+      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
   bool have_k = false, have_v = false, tether_auto = true;
@@ -61,6 +65,17 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     if (iarg + 1 >= narg)
       fail(std::string("Fix virtual/spring: keyword ") + quoted(key) + " needs a value; " + usage);
     const char *val = arg[iarg + 1];
+    if (strcmp(key, "guide") == 0) {
+      if (iarg + 3 >= narg)
+        fail("Fix virtual/spring: keyword 'guide' needs three coordinates GX GY GZ (m); " + usage);
+      for (int d = 0; d < 3; d++)
+        if (!intruder::parse_double(arg[iarg + 1 + d], &guide_pt_[d]))
+          fail(std::string("Fix virtual/spring: guide ") + "xyz"[d] +
+               " must be a number (m), got " + quoted(arg[iarg + 1 + d]));
+      guide_ = true;
+      iarg += 4;
+      continue;
+    }
     if (strcmp(key, "k") == 0) {
       if (!intruder::parse_double(val, &params_.k))
         fail("Fix virtual/spring: k must be a number, got " + quoted(val));
@@ -99,10 +114,11 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
   if (natoms_ == 0)
     fail(std::string("Fix virtual/spring: group ") + quoted(arg[1]) + " has no atoms");
 
+  dir_[axis_] = 1.0;
   find_members();
   reduce_position();
-  state_.tether = tether_auto ? xcm_ : tether_pos;
-  intruder::spring_prime(params_, state_, xcm_);
+  state_.tether = tether_auto ? q_ : tether_pos;
+  intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
 
   scalar_flag = 1;
@@ -128,6 +144,13 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
              params_.k, params_.velocity, params_.cable ? "yes" : "no");
     if (screen) fputs(line, screen);
     if (logfile) fputs(line, logfile);
+    if (guide_) {
+      snprintf(line, sizeof line,
+               "Fix virtual/spring %s: the wire runs through the guide (%g %g %g) m, "
+               "%g m from the intruder\n", id, guide_pt_[0], guide_pt_[1], guide_pt_[2], wire_);
+      if (screen) fputs(line, screen);
+      if (logfile) fputs(line, logfile);
+    }
   }
 }
 
@@ -168,7 +191,7 @@ void FixVirtualSpring::setup(int /*vflag*/) {
     error->all(FLERR, "Fix virtual/spring: the intruder group has no atoms at the start of the run");
   find_members();
   reduce_position();
-  tension_ = intruder::spring_prime(params_, state_, xcm_);
+  tension_ = intruder::spring_prime(params_, state_, q_);
   apply_force();
   reduce_velocity();
 }
@@ -195,13 +218,13 @@ void FixVirtualSpring::pre_neighbor() { find_members(); }
 
 void FixVirtualSpring::post_force(int /*vflag*/) {
   reduce_position();
-  tension_ = intruder::spring_advance(params_, state_, update->dt, xcm_);
+  tension_ = intruder::spring_advance(params_, state_, update->dt, q_);
   if (tmax_ > 0.0 && std::fabs(tension_) > tmax_) {
     char msg[256];
     snprintf(msg, sizeof msg,
              "Fix virtual/spring: |T| = %g N exceeds tmax = %g N at step %ld (extension %g m): "
              "the intruder is jammed or the run is unstable",
-             tension_, tmax_, static_cast<long>(update->ntimestep), state_.tether - xcm_);
+             tension_, tmax_, static_cast<long>(update->ntimestep), state_.tether - q_);
     error->all(FLERR, msg);
   }
   apply_force();
@@ -214,7 +237,8 @@ void FixVirtualSpring::post_force(int /*vflag*/) {
 void FixVirtualSpring::end_of_step() { reduce_velocity(); }
 
 /* ----------------------------------------------------------------------
-   one reduction for mass, first moment (unwrapped) and atom count
+   one reduction for mass, first moments (unwrapped) and atom count; then
+   the spring coordinate q and the direction of the force
 ------------------------------------------------------------------------- */
 
 void FixVirtualSpring::reduce_position() {
@@ -224,19 +248,21 @@ void FixVirtualSpring::reduce_position() {
   double *mass = atom->mass;
   int *type = atom->type;
 
-  double local[3] = {0.0, 0.0, 0.0};
+  double local[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
   double unwrap[3];
   for (const int i : members_) {
     const double m = rmass ? rmass[i] : mass[type[i]];
     domain->unmap(x[i], image[i], unwrap);
     local[0] += m;
-    local[1] += m * unwrap[axis_];
-    local[2] += 1.0;
+    local[1] += m * unwrap[0];
+    local[2] += m * unwrap[1];
+    local[3] += m * unwrap[2];
+    local[4] += 1.0;
   }
-  double global[3];
-  MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
+  double global[5];
+  MPI_Allreduce(local, global, 5, MPI_DOUBLE, MPI_SUM, world);
 
-  const bigint n = static_cast<bigint>(global[2] + 0.5);
+  const bigint n = static_cast<bigint>(global[4] + 0.5);
   if (n != natoms_) {
     char msg[256];
     snprintf(msg, sizeof msg,
@@ -249,7 +275,27 @@ void FixVirtualSpring::reduce_position() {
   if (!(global[0] > 0.0))
     error->all(FLERR, "Fix virtual/spring: the intruder group has zero mass");
   mass_ = global[0];
-  xcm_ = global[1] / global[0];
+  for (int d = 0; d < 3; d++) rcm_[d] = global[1 + d] / global[0];
+  xcm_ = rcm_[axis_];
+  if (!guide_) {
+    q_ = xcm_;
+    return;
+  }
+  double d2 = 0.0;
+  for (int d = 0; d < 3; d++) {
+    dir_[d] = guide_pt_[d] - rcm_[d];
+    d2 += dir_[d] * dir_[d];
+  }
+  wire_ = std::sqrt(d2);
+  if (!(wire_ > 1e-9)) {
+    char msg[256];
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring: the intruder reached the guide point at step %ld; "
+             "the direction of the wire is undefined", static_cast<long>(update->ntimestep));
+    error->all(FLERR, msg);
+  }
+  for (int d = 0; d < 3; d++) dir_[d] /= wire_;
+  q_ = guide_pt_[axis_] - wire_;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -275,12 +321,17 @@ void FixVirtualSpring::apply_force() {
   double *mass = atom->mass;
   int *type = atom->type;
   const double per_mass = tension_ / mass_;
-  for (const int i : members_) f[i][axis_] += per_mass * (rmass ? rmass[i] : mass[type[i]]);
+  for (const int i : members_) {
+    const double fi = per_mass * (rmass ? rmass[i] : mass[type[i]]);
+    for (int d = 0; d < 3; d++) f[i][d] += fi * dir_[d];
+  }
 }
 
-double FixVirtualSpring::force_on(int i) const {
-  if (!(atom->mask[i] & groupbit) || mass_ <= 0.0) return 0.0;
-  return tension_ / mass_ * (atom->rmass ? atom->rmass[i] : atom->mass[atom->type[i]]);
+void FixVirtualSpring::force_on(int i, double fi[3]) const {
+  for (int d = 0; d < 3; d++) fi[d] = 0.0;
+  if (!(atom->mask[i] & groupbit) || mass_ <= 0.0) return;
+  const double t = tension_ / mass_ * (atom->rmass ? atom->rmass[i] : atom->mass[atom->type[i]]);
+  for (int d = 0; d < 3; d++) fi[d] = t * dir_[d];
 }
 
 /* ----------------------------------------------------------------------
@@ -289,14 +340,14 @@ double FixVirtualSpring::force_on(int i) const {
 ------------------------------------------------------------------------- */
 
 double FixVirtualSpring::compute_scalar() {
-  if (thermo_energy) return intruder::spring_energy(params_, state_.tether - xcm_);
+  if (thermo_energy) return intruder::spring_energy(params_, state_.tether - q_);
   return tension_;
 }
 
 /* ---------------------------------------------------------------------- */
 
 double FixVirtualSpring::compute_vector(int n) {
-  const double extension = state_.tether - xcm_;
+  const double extension = state_.tether - q_;
   switch (n) {
     case 0: return tension_;
     case 1: return extension;
@@ -323,6 +374,8 @@ void FixVirtualSpring::write_restart(FILE *fp) {
   list[R_ELAPSED] = state_.elapsed;
   list[R_WSPRING] = state_.w_spring;
   list[R_WPULLER] = state_.w_puller;
+  list[R_GUIDE] = guide_ ? 1.0 : 0.0;
+  for (int d = 0; d < 3; d++) list[R_GX + d] = guide_pt_[d];
   if (comm->me == 0) {
     int size = R_SIZE * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -339,7 +392,8 @@ void FixVirtualSpring::restart(char *buf) {
   double list[R_SIZE];
   memcpy(list, buf, sizeof list);
   if (list[R_VERSION] != kRestartVersion)
-    error->all(FLERR, "Fix virtual/spring: restart data of an unknown version");
+    error->all(FLERR, "Fix virtual/spring: restart data of an unknown version "
+                      "(written by another version of this package)");
   if (static_cast<int>(list[R_AXIS]) != axis_)
     error->all(FLERR, "Fix virtual/spring: axis differs from the one in the restart file");
   if (list[R_K] != params_.k || list[R_VELOCITY] != params_.velocity ||
@@ -350,6 +404,11 @@ void FixVirtualSpring::restart(char *buf) {
   state_.elapsed = list[R_ELAPSED];
   state_.w_spring = list[R_WSPRING];
   state_.w_puller = list[R_WPULLER];
-  intruder::spring_prime(params_, state_, xcm_);
+  bool same_guide = (list[R_GUIDE] != 0.0) == guide_;
+  for (int d = 0; d < 3 && guide_; d++) same_guide = same_guide && list[R_GX + d] == guide_pt_[d];
+  if (!same_guide)
+    error->warning(FLERR, "Fix virtual/spring: the guide differs from the restart file; "
+                          "the tension jumps to that of the new wire path");
+  intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
 }

@@ -43,8 +43,9 @@ class FixVirtualSpring : public Fix {
   double tension() const { return tension_; }
   double intruder_position() const { return xcm_; }
   double intruder_velocity() const { return vcm_; }
-  // the spring's force on local atom i along axis() in this step (0 off the group)
-  double force_on(int i) const;
+  // the spring's force on local atom i in this step (zero off the group): along
+  // axis(), or along the wire to the guide point
+  void force_on(int i, double f[3]) const;
 
  private:
   int axis_;                        // 0, 1, 2 for x, y, z
@@ -53,6 +54,12 @@ class FixVirtualSpring : public Fix {
   bigint natoms_;                   // atoms in the group at setup
   double xcm_, vcm_, mass_, tension_;
   double tmax_;                     // stop when |T| exceeds it (0: never)
+  bool guide_;                      // the wire runs through guide_pt_
+  double guide_pt_[3];
+  double rcm_[3];                   // centre of mass (unwrapped)
+  double dir_[3];                   // unit direction of the force on the intruder
+  double q_;                        // spring coordinate: T = K (tether - q_)
+  double wire_;                     // |guide - r_cm| with a guide
 
   std::vector<int> members_;        // local indices of the group's atoms (since the last
                                     // reneighboring: atoms only move between ranks then)

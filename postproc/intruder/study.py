@@ -49,10 +49,9 @@ PROFILES = {
     # a handful of small runs, minutes in all
     "ci": {"setup": "parametric", "rates": [0.5, 4], "stiffnesses": [1000, 100000],
            "packings": 1, "variables": SMALL_BED},
-    # all 32 cases on one packing (the bed reduced to fit a laptop: docs/study.md)
+    # all 32 cases on one packing of the paper's domain (measured cost: docs/study.md)
     "laptop": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
-               "packings": 1, "variables": {"n_cells_x": 12, "n_cells_y": 12, "cover": 0.15,
-                                            "x_start": 2, "y_start": 6, "x_stop_d": 10}},
+               "packings": 1, "variables": {}},
     # exactly Table 2 on the paper's domain: 640 drags, for a cluster
     "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
               "packings": 20, "variables": {}},

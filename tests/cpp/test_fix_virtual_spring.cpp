@@ -402,3 +402,86 @@ TEST(Energy, FixModifyEnergyAddsTheElasticEnergyToPe) {
   s.cmds({"fix_modify pull energy no", "run 0"});
   EXPECT_DOUBLE_EQ(f->compute_scalar(), f->compute_vector(0));
 }
+
+// A guide point on the line of the drag changes nothing: the wire from the
+// intruder to the guide is then parallel to the axis and q = g_x - |g - r| = x.
+TEST(Guide, OnTheAxisLineGivesTheSameTrajectory) {
+  const double K = 1000.0, V = 0.1, dt = 1e-6;
+  const int steps = 3000;
+  Session a("guide_line_off"), b("guide_line_on");
+  free_intruder(a, "k " + num(K) + " velocity " + num(V), dt, steps, "guide_line_off.txt");
+  free_intruder(b, "k " + num(K) + " velocity " + num(V) + " guide 0.09 0.05 0.05", dt, steps,
+                "guide_line_on.txt");
+  const auto ra = read_table("guide_line_off.txt"), rb = read_table("guide_line_on.txt");
+  ASSERT_EQ(ra.size(), rb.size());
+  double worst = 0.0;
+  for (size_t n = 0; n < ra.size(); n++)
+    for (size_t c = 0; c < ra[n].size(); c++)
+      worst = std::max(worst, std::fabs(ra[n][c] - rb[n][c]) / (std::fabs(ra[n][c]) + 1e-30));
+  RecordProperty("worst_relative_difference", sci(worst));
+  EXPECT_LT(worst, 1e-12);
+  b.cmds({"variable yc equal y[1]", "variable zc equal z[1]"});
+  EXPECT_EQ(b.equal("yc"), 0.05);  // nothing pulls it off the line
+  EXPECT_EQ(b.equal("zc"), 0.05);
+}
+
+// Off the line the force points at the guide: F = T (g - r)/|g - r| with
+// T = K (tether - q), q = g_x - |g - r|. Gravity-free, at rest, tether set
+// so that the extension is e: one force evaluation (run 0) checks direction
+// and magnitude against the closed form.
+TEST(Guide, ForcePointsAtTheGuideWithTheWireTension) {
+  const double K = 2000.0, gx = 0.09, gz = 0.07, x = 0.05, z = 0.05, e = 0.004;
+  const double L = std::hypot(gx - x, gz - z);
+  const double tether = gx - L + e;
+  Session s("guide_force");
+  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+  s.cmds({"timestep 1e-6", "create_atoms 1 single 0.05 0.05 0.05",
+          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+          "fix integr all nve/sphere",
+          "fix pull intr virtual/spring k " + num(K) + " velocity 0 tether " + num(tether) +
+              " guide " + num(gx) + " 0.05 " + num(gz),
+          "variable fx equal fx[1]", "variable fy equal fy[1]", "variable fz equal fz[1]",
+          "variable T equal f_pull[1]", "variable ext equal f_pull[2]", "run 0"});
+  const double T = K * e;
+  EXPECT_NEAR(s.equal("T"), T, 1e-12 * T);
+  EXPECT_NEAR(s.equal("ext"), e, 1e-12);
+  EXPECT_NEAR(s.equal("fx"), T * (gx - x) / L, 1e-12 * T);
+  EXPECT_NEAR(s.equal("fz"), T * (gz - z) / L, 1e-12 * T);
+  EXPECT_EQ(s.equal("fy"), 0.0);
+}
+
+// With the tether fixed (V = 0) a guided spring is conservative: the intruder
+// swings about the wire line with KE + E_el constant to the velocity-Verlet
+// shadow bound, W_spring = KE gained, and W_puller stays 0.
+TEST(Guide, FixedTetherConservesEnergy) {
+  const double K = 1000.0, dt = 5e-7;
+  const int steps = 40000;
+  Session s("guide_energy");
+  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.05 0.05 0.05",
+          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+          "velocity all set 0 0.2 -0.1", "fix integr all nve/sphere",
+          "fix pull intr virtual/spring k " + num(K) + " velocity 0 tether 0.052 guide 0.09 0.05 0.05",
+          "variable ws equal f_pull[6]", "variable wp equal f_pull[7]", "variable ee equal f_pull[8]",
+          "variable ke equal 0.5*mass[1]*(vx[1]^2+vy[1]^2+vz[1]^2)", "variable yc equal y[1]",
+          "fix out all print 1 \"${ws} ${wp} ${ee} ${ke} ${yc}\" file guide_energy.txt screen no title none",
+          "run " + std::to_string(steps)});
+  const auto rows = read_table("guide_energy.txt");
+  ASSERT_EQ(rows.size(), static_cast<size_t>(steps));
+  const double m = sphere_mass(kD, kRho);
+  const double ke0 = 0.5 * m * (0.2 * 0.2 + 0.1 * 0.1);
+  const double e0 = 0.5 * K * 0.002 * 0.002;  // q = 0.09 - 0.04 = 0.05: e = 0.052 - q = 0.002 m at the start
+  double worst = 0.0, y_span = 0.0;
+  for (const auto &r : rows) {
+    EXPECT_EQ(r[1], 0.0);
+    worst = std::max(worst, std::fabs(r[3] + r[2] - ke0 - e0) / (ke0 + e0));
+    EXPECT_NEAR(r[0], r[3] - ke0, 1e-6 * (ke0 + e0));  // the spring's work is the KE gained
+    y_span = std::max(y_span, std::fabs(r[4] - 0.05));
+  }
+  // velocity-Verlet: energy error O((w dt)^2) of the oscillation energy, not growing
+  const double wdt = std::sqrt(K / m) * dt;
+  RecordProperty("worst_relative_energy_error", sci(worst));
+  RecordProperty("omega_dt_squared", sci(wdt * wdt));
+  EXPECT_LT(worst, wdt * wdt);
+  EXPECT_GT(y_span, 0.003);  // it really swung off the line (closed form: ~4.6 mm)
+}

@@ -81,6 +81,12 @@ INSTANTIATE_TEST_SUITE_P(
                  "tether must be 'auto' or a position (m), got 'here'"},
         BadInput{"cable", "k 100 velocity 1 cable maybe", "cable must be yes or no, got 'maybe'"},
         BadInput{"tmax", "k 100 velocity 1 tmax -3", "tmax must be a positive number (N), got '-3'"},
+        BadInput{"guide_short", "k 100 velocity 1 guide 0.09 0.05",
+                 "keyword 'guide' needs three coordinates GX GY GZ (m)"},
+        BadInput{"guide_text", "k 100 velocity 1 guide 0.09 wall 0.05",
+                 "guide y must be a number (m), got 'wall'"},
+        BadInput{"guide_on_intruder", "k 100 velocity 1 guide 0.05 0.05 0.05",
+                 "the intruder reached the guide point"},
         // a resting grain pulled at 1 m/s by 100 N/m: |T| = 100 * 1e-5 * n after n steps of
         // 1e-5 s (the grain hardly moves), so tmax 1e-4 N is exceeded within the 10 steps
         BadInput{"tmax_exceeded", "k 100 velocity 1 tmax 1e-4", "|T| = "}),
