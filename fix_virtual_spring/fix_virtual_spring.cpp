@@ -39,7 +39,7 @@ const double kRestartVersion = 2.0;
 enum RestartField {
   R_VERSION, R_AXIS, R_K, R_VELOCITY, R_CABLE,
   R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER,
-  R_GUIDE, R_GX, R_GY, R_GZ, R_SIZE
+  R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_SIZE
 };
 
 
@@ -53,7 +53,7 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
   for (int d = 0; d < 3; d++) guide_pt_[d] = rcm_[d] = dir_[d] = 0.0;
   const std::string usage =
       "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
-      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ]";
+      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ] [ramp TR]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
   bool have_k = false, have_v = false, tether_auto = true;
@@ -93,6 +93,9 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
       if (strcmp(val, "auto") == 0) tether_auto = true;
       else if (intruder::parse_double(val, &tether_pos)) tether_auto = false;
       else fail("Fix virtual/spring: tether must be 'auto' or a position (m), got " + quoted(val));
+    } else if (strcmp(key, "ramp") == 0) {
+      if (!intruder::parse_double(val, &params_.ramp) || !(params_.ramp >= 0.0))
+        fail("Fix virtual/spring: ramp must be a time >= 0 (s), got " + quoted(val));
     } else if (strcmp(key, "tmax") == 0) {
       if (!intruder::parse_double(val, &tmax_) || !(tmax_ > 0.0))
         fail("Fix virtual/spring: tmax must be a positive number (N), got " + quoted(val));
@@ -139,9 +142,9 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     char line[512];
     snprintf(line, sizeof line,
              "Fix virtual/spring %s: %ld atom(s), mass %g kg, centre of mass %g m, "
-             "tether %g m along %c, K = %g N/m, V = %g m/s, cable %s\n",
+             "tether %g m along %c, K = %g N/m, V = %g m/s (reached after %g s), cable %s\n",
              id, static_cast<long>(natoms_), mass_, xcm_, state_.tether, "xyz"[axis_],
-             params_.k, params_.velocity, params_.cable ? "yes" : "no");
+             params_.k, params_.velocity, params_.ramp, params_.cable ? "yes" : "no");
     if (screen) fputs(line, screen);
     if (logfile) fputs(line, logfile);
     if (guide_) {
@@ -375,6 +378,7 @@ void FixVirtualSpring::write_restart(FILE *fp) {
   list[R_WSPRING] = state_.w_spring;
   list[R_WPULLER] = state_.w_puller;
   list[R_GUIDE] = guide_ ? 1.0 : 0.0;
+  list[R_RAMP] = params_.ramp;
   for (int d = 0; d < 3; d++) list[R_GX + d] = guide_pt_[d];
   if (comm->me == 0) {
     int size = R_SIZE * sizeof(double);
@@ -397,8 +401,8 @@ void FixVirtualSpring::restart(char *buf) {
   if (static_cast<int>(list[R_AXIS]) != axis_)
     error->all(FLERR, "Fix virtual/spring: axis differs from the one in the restart file");
   if (list[R_K] != params_.k || list[R_VELOCITY] != params_.velocity ||
-      (list[R_CABLE] != 0.0) != params_.cable)
-    error->warning(FLERR, "Fix virtual/spring: k, velocity or cable differ from the restart file; "
+      (list[R_CABLE] != 0.0) != params_.cable || list[R_RAMP] != params_.ramp)
+    error->warning(FLERR, "Fix virtual/spring: k, velocity, cable or ramp differ from the restart file; "
                           "the new values apply from now on");
   state_.tether = list[R_TETHER];
   state_.elapsed = list[R_ELAPSED];

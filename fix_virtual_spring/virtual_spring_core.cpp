@@ -2,6 +2,11 @@
 
 namespace intruder {
 
+double tether_travel(const SpringParams &p, double t) {
+  if (p.ramp > 0.0 && t < p.ramp) return p.velocity * t * t / (2.0 * p.ramp);
+  return p.velocity * (t - 0.5 * p.ramp);
+}
+
 double spring_tension(const SpringParams &p, double extension) {
   const double t = p.k * extension;
   return (p.cable && t < 0.0) ? 0.0 : t;
@@ -19,7 +24,9 @@ double spring_prime(const SpringParams &p, SpringState &s, double x_intruder) {
 }
 
 double spring_advance(const SpringParams &p, SpringState &s, double dt, double x_intruder) {
-  const double dx_tether = p.velocity * dt;
+  const double dx_tether = p.ramp > 0.0
+      ? tether_travel(p, s.elapsed + dt) - tether_travel(p, s.elapsed)
+      : p.velocity * dt;
   s.tether += dx_tether;
   s.elapsed += dt;
   const double t_new = spring_tension(p, s.tether - x_intruder);

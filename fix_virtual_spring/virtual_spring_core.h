@@ -22,6 +22,7 @@ struct SpringParams {
   double k = 0.0;         // spring constant K [N/m], > 0
   double velocity = 0.0;  // tether velocity V [m/s]
   bool cable = false;     // tension-only (a wire cannot push)
+  double ramp = 0.0;      // the tether accelerates uniformly to V over this time [s] (0: at once)
 };
 
 struct SpringState {
@@ -32,6 +33,10 @@ struct SpringState {
   double w_spring = 0.0;  // \int T dx_intruder [J]
   double w_puller = 0.0;  // \int T dx_tether [J]
 };
+
+// Distance the tether has moved after time t of its motion: V t without a
+// ramp; V t^2 / (2 t_r) for t < t_r and V (t - t_r / 2) after with one.
+double tether_travel(const SpringParams &p, double t);
 
 // Tension for a given extension e = x_tether - x_intruder.
 double spring_tension(const SpringParams &p, double extension);

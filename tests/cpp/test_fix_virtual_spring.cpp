@@ -485,3 +485,34 @@ TEST(Guide, FixedTetherConservesEnergy) {
   EXPECT_LT(worst, wdt * wdt);
   EXPECT_GT(y_span, 0.003);  // it really swung off the line (closed form: ~4.6 mm)
 }
+
+// ramp TR: the tether accelerates uniformly from rest to V over TR, so it has
+// moved V t^2 / (2 TR) at t < TR and V (t - TR / 2) after (the piston of the
+// experiment does not reach its speed at once). Checked every step; and the
+// work identity W_puller - W_spring = E_el still holds along the way.
+TEST(Ramp, TetherFollowsTheUniformAcceleration) {
+  const double K = 1000.0, V = 0.5, dt = 1e-6, ramp = 0.002;
+  const int steps = 4000;
+  Session s("ramp");
+  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.05 0.05 0.05",
+          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+          "fix integr all nve/sphere",
+          "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V) + " ramp " + num(ramp),
+          "variable xt equal f_pull[3]", "variable ws equal f_pull[6]", "variable wp equal f_pull[7]",
+          "variable ee equal f_pull[8]",
+          "fix out all print 1 \"${xt} ${ws} ${wp} ${ee}\" file ramp.txt screen no title none",
+          "run " + std::to_string(steps)});
+  const auto rows = read_table("ramp.txt");
+  ASSERT_EQ(rows.size(), static_cast<size_t>(steps));
+  double worst = 0.0, worst_identity = 0.0;
+  for (size_t n = 0; n < rows.size(); n++) {
+    const double t = (n + 1) * dt;
+    const double travel = t < ramp ? V * t * t / (2 * ramp) : V * (t - ramp / 2);
+    worst = std::max(worst, std::fabs(rows[n][0] - (0.05 + travel)));
+    worst_identity = std::max(worst_identity, std::fabs(rows[n][2] - rows[n][1] - rows[n][3]));
+  }
+  RecordProperty("worst_tether_error_m", sci(worst));
+  EXPECT_LT(worst, 1e-14);
+  EXPECT_LT(worst_identity, 1e-13);
+}

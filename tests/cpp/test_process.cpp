@@ -81,6 +81,7 @@ INSTANTIATE_TEST_SUITE_P(
                  "tether must be 'auto' or a position (m), got 'here'"},
         BadInput{"cable", "k 100 velocity 1 cable maybe", "cable must be yes or no, got 'maybe'"},
         BadInput{"tmax", "k 100 velocity 1 tmax -3", "tmax must be a positive number (N), got '-3'"},
+        BadInput{"ramp", "k 100 velocity 1 ramp -0.1", "ramp must be a time >= 0 (s), got '-0.1'"},
         BadInput{"guide_short", "k 100 velocity 1 guide 0.09 0.05",
                  "keyword 'guide' needs three coordinates GX GY GZ (m)"},
         BadInput{"guide_text", "k 100 velocity 1 guide 0.09 wall 0.05",
