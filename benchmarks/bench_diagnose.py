@@ -1,0 +1,196 @@
+#!/usr/bin/python3
+"""Proof of the mismatch diagnosis: recordings with concealed effects, diagnosed blind.
+
+    /usr/bin/python3 benchmarks/bench_diagnose.py --profile full --out runs/diagnose-proof [--jobs 2]
+    /usr/bin/python3 benchmarks/bench_diagnose.py --profile ci   --out runs/diagnose-proof-ci
+
+Each recording is made from a drag of a packing the diagnosis never sees
+(packings 100 and up; its baseline uses packings 0 .. seeds-1), with one
+effect switched on at a magnitude chosen here (deck effects: a drag with the
+effect; chain effects: the measuring-chain model applied to a baseline drag of
+that packing), or with none (null recordings). Then it is "recorded": sampled
+at a rate drawn from 500 / 1000 / 2000 Hz, Gaussian load-cell noise of 0.3 N
+(sd), a zero offset drawn in 0.5 .. 3 N and a quiet lead-in drawn in
+0.05 .. 0.3 s before the drag starts. The diagnosis gets only the CSV file
+(time_s, tension_N) and the setup: not the effect, its magnitude, the packing,
+the start, the rate or the noise.
+
+Prints and writes (OUT/proof.md, OUT/proof.json): the confusion table (true
+effect -> diagnosed effect), the parameter recovery (relative error against
+the truth), the null recordings' false-claim rate, the smallest magnitude of
+each effect still detected (a scan of weaker magnitudes on one packing; for
+those only whether the right effect is ranked first), and the wall time of
+each diagnosis.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "postproc"))
+
+from intruder import diagnose as dg  # noqa: E402
+from intruder import effects as fx  # noqa: E402
+
+NOISE_N = 0.3
+
+PROFILES = {
+    # the paper's calibration box; five effects, ten null recordings
+    "full": {"settings": {}, "seeds": 10, "nulls": 10,
+             "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.2), ("chain_compliance", 1.0),
+                       ("drag_ramp", 0.1), ("grain_friction", 0.5)],
+             "scan": {"sensor_lowpass": [80.0, 150.0, 300.0], "pulley_friction": [0.1, 0.05, 0.02],
+                      "chain_compliance": [0.5, 0.25], "drag_ramp": [0.05, 0.025],
+                      "grain_friction": [0.45, 0.41]},
+             "effects": None},
+    # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects
+    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5"}, "seeds": 6, "nulls": 2,
+           "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.2), ("drag_ramp", 0.1)],
+           "scan": {}, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"]},
+}
+
+
+def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
+                   effect: fx.Effect | None = None, value: float | None = None) -> dict:
+    rate = float(rng.choice([500.0, 1000.0, 2000.0]))
+    lead = float(rng.uniform(0.05, 0.3))
+    zero = float(rng.uniform(0.5, 3.0))
+    duration = float(series["time_s"].iloc[-1])
+    t = np.arange(0.0, lead + duration, 1.0 / rate)
+    drag = dg.as_recorded(series, np.clip(t - lead, 0.0, None), 0.0, 0,
+                          effect if effect is not None and effect.kind == "chain" else None, value)
+    drag[t < lead] = 0.0
+    f = zero + drag + rng.normal(0.0, NOISE_N, len(t))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame({"time_s": t, "tension_N": f}).to_csv(path, index=False, float_format="%.6g")
+    return {"rate_hz": rate, "lead_s": lead, "zero_N": zero}
+
+
+def relative_error(effect: str, fitted: dict, truth: float) -> float | None:
+    e = fx.EFFECTS[effect]
+    if not e.parameter or e.parameter not in fitted:
+        return None
+    return abs(fitted[e.parameter]["value"] - truth) / abs(truth)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--profile", choices=sorted(PROFILES), default="ci")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--cache", type=Path, help="simulation cache (default OUT/cache)")
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--seed", type=int, default=20261213, help="random seed of the recording conditions")
+    a = p.parse_args(argv)
+    prof = PROFILES[a.profile]
+    cache = a.cache or a.out / "cache"
+    sim = dg.Simulator(cache, "calibration", prof["settings"], a.jobs)
+    base_vars = sim.base_settings()
+    rng = np.random.default_rng(a.seed)
+
+    # the recordings: (name, true effect or None, value, packing)
+    plan = [(f"null_{i}", None, None, 100 + i) for i in range(prof["nulls"])]
+    plan += [(f"{e}_{v:g}", e, v, 200 + i) for i, (e, v) in enumerate(prof["cases"])]
+    for i, (e, values) in enumerate(prof["scan"].items()):
+        packing = 200 + [c[0] for c in prof["cases"]].index(e)
+        plan += [(f"scan_{e}_{v:g}", e, v, packing) for v in values]
+    t0 = time.monotonic()
+    jobs = [(pk, fx.EFFECTS[e].variables(v, base_vars) if e and fx.EFFECTS[e].kind == "deck" else {})
+            for _, e, v, pk in plan]
+    print(f"bench_diagnose: {len(plan)} recordings; simulating them ({len(set(map(str, jobs)))} drags)",
+          flush=True)
+    series = sim.drags(jobs)
+    t_recordings = time.monotonic() - t0
+
+    rows = []
+    for (name, e, v, pk), s in zip(plan, series):
+        effect = fx.EFFECTS[e] if e else None
+        path = a.out / "recordings" / f"{name}.csv"
+        cond = make_recording(s, path, rng, effect, v)
+        t1 = time.monotonic()
+        res = dg.diagnose(path, a.out / "diagnoses" / name, "calibration", prof["settings"], prof["seeds"],
+                          a.jobs, prof["effects"], cache, log=lambda *x: None)
+        wall = time.monotonic() - t1
+        row = {"recording": name, "truth": e or "none", "value": v, "packing": pk, **cond,
+               "mismatch": res["mismatch"], "diagnosis": res["diagnosis"],
+               "first_ranked": res["ranking"][0]["effect"] if res["ranking"] else "none",
+               "explained": res["ranking"][0]["explained"] if res["ranking"] else None,
+               "features_off": sum(f["off"] for f in res["located"]["features"]),
+               "fitted": res["fitted"], "rel_error": relative_error(e, res["fitted"], v)
+               if e and res["diagnosis"] == e else None,
+               "chi2_before": res["fit_before"]["chi2"] if res["fit_before"] else None,
+               "chi2_after": res["fit_after"]["chi2"] if res["fit_after"] else None,
+               "wall_s": wall}
+        rows.append(row)
+        fit = ""
+        if row["rel_error"] is not None:
+            par = fx.EFFECTS[e].parameter
+            fit = f" fitted {par} = {res['fitted'][par]['value']:.3g} (truth {v:g}, error {row['rel_error']:.0%})"
+        print(f"  {name:28s} -> {row['diagnosis']:18s} ({row['features_off']} features off){fit}, "
+              f"{wall:.0f} s", flush=True)
+
+    df = pd.DataFrame(rows)
+    main_rows = df[~df["recording"].str.startswith("scan_")]
+    nulls = main_rows[main_rows["truth"] == "none"]
+    cases = main_rows[main_rows["truth"] != "none"]
+    right = int((cases["diagnosis"] == cases["truth"]).sum())
+    null_ok = int((nulls["diagnosis"] == "none").sum())
+    rec_ok = cases["rel_error"].dropna()
+    lines = [f"# Mismatch diagnosis: proof ({a.profile} profile)", "",
+             f"Baseline: calibration setup {prof['settings'] or '(paper defaults)'}, {prof['seeds']} packings; "
+             f"effects searched: {', '.join(prof['effects'] or fx.EFFECTS)}. Recordings from packings the "
+             f"diagnosis does not use, sampled at 500-2000 Hz with {NOISE_N} N noise, a zero offset and an "
+             f"unknown lead-in.", "",
+             f"- right effect diagnosed: **{right} of {len(cases)}** recordings with a concealed effect",
+             f"- null recordings with no effect claimed: **{null_ok} of {len(nulls)}**",
+             f"- parameters within 25 % of the truth: **{int((rec_ok <= 0.25).sum())} of {len(cases)}** "
+             f"(of those diagnosed right: {int((rec_ok <= 0.25).sum())} of {len(rec_ok)})",
+             f"- wall time per diagnosis (simulations cached, {a.jobs} jobs): median "
+             f"{df['wall_s'].median():.0f} s, max {df['wall_s'].max():.0f} s; simulating the recordings "
+             f"{t_recordings:.0f} s", "",
+             "## Confusion table (rows: concealed effect; columns: diagnosis)", ""]
+    labels = sorted(set(main_rows["truth"]) | set(main_rows["diagnosis"]))
+    lines.append("| concealed \\ diagnosed | " + " | ".join(labels) + " |")
+    lines.append("| --- |" + " --- |" * len(labels))
+    for tr in sorted(set(main_rows["truth"])):
+        sub = main_rows[main_rows["truth"] == tr]
+        lines.append(f"| {tr} | " + " | ".join(str(int((sub["diagnosis"] == c).sum())) for c in labels) + " |")
+    lines += ["", "## Every recording", "",
+              "| recording | concealed | diagnosed | features off | explained | fitted | error | chi2 before -> after | s |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    def fmt(v, spec):
+        return "" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+    for r in rows:
+        e = fx.EFFECTS.get(r["diagnosis"])
+        fitted = r["fitted"].get(e.parameter, {}).get("value") if e and e.parameter else None
+        chi = "" if r["chi2_before"] is None else f"{r['chi2_before']:.0f} -> {r['chi2_after']:.0f}"
+        lines.append(f"| {r['recording']} | {r['truth']} {fmt(r['value'], 'g')} | {r['diagnosis']} | "
+                     f"{r['features_off']} | {fmt(r['explained'], '.2f')} | {fmt(fitted, '.3g')} | "
+                     f"{fmt(r['rel_error'], '.0%')} | {chi} | {r['wall_s']:.0f} |")
+    if prof["scan"]:
+        lines += ["", "## Smallest magnitude still detected (one packing per effect)", "",
+                  "| effect | magnitudes diagnosed right | missed |", "| --- | --- | --- |"]
+        for e in prof["scan"]:
+            sub = df[(df["truth"] == e)]
+            hit = sorted(sub[sub["diagnosis"] == e]["value"])
+            miss = sorted(sub[sub["diagnosis"] != e]["value"])
+            lines.append(f"| {e} | {', '.join(f'{v:g}' for v in hit) or '-'} | "
+                         f"{', '.join(f'{v:g}' for v in miss) or '-'} |")
+    text = "\n".join(lines) + "\n"
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "proof.md").write_text(text)
+    (a.out / "proof.json").write_text(json.dumps(rows, indent=1, default=str))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

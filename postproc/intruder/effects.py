@@ -1,0 +1,128 @@
+"""The library of effects a baseline simulation of a drag may leave out.
+
+Each effect is a piece of physics with one physical parameter (or none), a
+prior range, and the value at which it is absent. Two kinds:
+
+- ``deck``: the effect is in the simulated grains or the spring; it is
+  switched on through deck variables (``inputs/material.in``, ``drag.in``) and
+  needs new drags. They start from the baseline packing (the packing was
+  settled without the effect: a drag-stage hypothesis).
+- ``chain``: the effect is in the measuring chain between the wire and the
+  recorded number; it is applied to a simulated tension trace, exactly and
+  cheaply, with no new drag.
+
+Parameters are in physical units; ``absent`` is the value without the effect
+(the baseline), so an effect of magnitude ``v`` is the change ``absent -> v``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# the calibration deck's material (inputs/material.in, Table 1 of the paper)
+MU_GG = math.tan(math.radians(19.8))
+MU_GW = math.tan(math.radians(16.6))
+E_REST = 0.5
+PULLEY_WRAP = math.pi / 2  # the wire turns a quarter round the pulley (Fig. 1a)
+
+
+@dataclass(frozen=True)
+class Effect:
+    name: str
+    kind: str                      # "deck" or "chain"
+    parameter: str                 # name of the physical parameter ("" for none)
+    unit: str
+    absent: float                  # the parameter's value without the effect
+    prior: tuple[float, float]     # the range searched by the fit
+    magnitudes: tuple[float, ...]  # fingerprint values (deck effects: one drag each per packing)
+    words: str                     # what it is, in plain words
+    deck: object = field(default=None, compare=False, repr=False)   # value -> {deck variable: value}
+    chain: object = field(default=None, compare=False, repr=False)  # (t, T, value) -> T seen
+
+    def variables(self, value: float, base: dict) -> dict:
+        return self.deck(value, base) if self.deck else {}
+
+    def apply(self, t: np.ndarray, tension: np.ndarray, value: float) -> np.ndarray:
+        return self.chain(t, tension, value) if self.chain else tension
+
+
+def lowpass(t: np.ndarray, f: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """First-order low-pass (an RC / a load cell with one dominant pole), exact for a
+    piecewise-linear input: y' = 2 pi fc (x - y)."""
+    if not np.isfinite(cutoff_hz) or cutoff_hz <= 0:
+        return np.asarray(f, float)
+    t = np.asarray(t, float)
+    f = np.asarray(f, float)
+    y = np.empty_like(f)
+    y[0] = f[0]
+    w = 2 * math.pi * cutoff_hz
+    a = np.exp(-w * np.diff(t))
+    # exact for x linear between samples: y(tau) = x(tau) - s/w + (y0 - x0 + s/w) exp(-w tau)
+    for n in range(1, len(f)):
+        dt = t[n] - t[n - 1]
+        slope = (f[n] - f[n - 1]) / dt
+        y[n] = f[n] - slope / w + a[n - 1] * (y[n - 1] - f[n - 1] + slope / w)
+    return y
+
+
+def _friction_angle(mu: float) -> float:
+    return math.degrees(math.atan(mu))
+
+
+def _stiffness_in_series(value: float, base: dict) -> dict:
+    k = float(base.get("K", 20000.0))
+    return {"K": k / (1.0 + value)}  # value = K / K_chain: K_eff = K K_c / (K + K_c)
+
+
+EFFECTS: dict[str, Effect] = {e.name: e for e in [
+    Effect("rolling_resistance", "deck", "mu_roll", "-", 0.0, (0.0, 0.3), (0.05, 0.2),
+           "the grains resist rolling (rough or non-spherical grains): LIGGGHTS' CDT rolling "
+           "friction, grain-grain and grain-wall",
+           deck=lambda v, b: {"mu_roll": v}),
+    Effect("wall_friction", "deck", "mu_wall", "-", MU_GW, (0.05, 0.8), (0.15, 0.5),
+           "sliding friction between the grains and the box's walls and base",
+           deck=lambda v, b: {"phi_gw": _friction_angle(v)}),
+    Effect("grain_friction", "deck", "mu_grain", "-", MU_GG, (0.1, 0.9), (0.25, 0.5),
+           "sliding friction between grains",
+           deck=lambda v, b: {"phi_gg": _friction_angle(v)}),
+    Effect("restitution", "deck", "e", "-", E_REST, (0.1, 0.95), (0.3, 0.8),
+           "how much of the energy of a collision between grains is kept",
+           deck=lambda v, b: {"e_rest": v}),
+    Effect("cohesion", "deck", "cohesion_energy_density", "J/m3", 0.0, (0.0, 2e5), (2e4, 8e4),
+           "the grains stick together (moisture, fines): SJKR cohesion energy density",
+           deck=lambda v, b: {"cohesion": v}),
+    Effect("cable_slack", "deck", "", "", 0.0, (1.0, 1.0), (1.0,),
+           "the wire goes slack instead of pushing when the intruder overtakes the puller",
+           deck=lambda v, b: {"cable": "yes"} if v > 0.5 else {}),
+    Effect("chain_compliance", "deck", "K_over_K_chain", "-", 0.0, (0.0, 4.0), (0.5, 1.5),
+           "the wire and load cell stretch too: a spring K_chain in series with the modelled one "
+           "(parameter K / K_chain)",
+           deck=_stiffness_in_series),
+    Effect("drag_ramp", "deck", "ramp_time", "s", 0.0, (0.0, 0.4), (0.05, 0.15),
+           "the piston accelerates to the drag rate over a finite time instead of at once",
+           deck=lambda v, b: {"ramp": v}),
+    Effect("pulley_friction", "chain", "mu_pulley", "-", 0.0, (0.0, 0.8), (0.1, 0.3),
+           "friction where the wire turns round the pulley: the load cell, on the piston side, "
+           "reads the wire tension times exp(mu pi/2) (capstan)",
+           chain=lambda t, f, v: np.asarray(f, float) * math.exp(v * PULLEY_WRAP)),
+    Effect("sensor_lowpass", "chain", "cutoff_hz", "Hz", math.inf, (5.0, 500.0), (30.0, 100.0),
+           "the load cell and its amplifier cannot follow fast changes: a first-order low-pass "
+           "of cut-off f_c",
+           chain=lambda t, f, v: lowpass(t, f, v)),
+]}
+
+
+def fit_coordinate(effect: Effect, value: float) -> float:
+    """A coordinate in which an effect's signature moves roughly linearly, 0 when absent:
+    the cut-off as its inverse (1/f_c), every other parameter as its change."""
+    if effect.name == "sensor_lowpass":
+        return 0.0 if not np.isfinite(value) else 1.0 / value
+    return value - effect.absent
+
+
+def from_coordinate(effect: Effect, u: float) -> float:
+    if effect.name == "sensor_lowpass":
+        return math.inf if u <= 0 else 1.0 / u
+    return u + effect.absent
