@@ -48,8 +48,7 @@ PROFILES = {
              "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.2), ("chain_compliance", 1.0),
                        ("drag_ramp", 0.1), ("grain_friction", 0.5)],
              "scan": {"sensor_lowpass": [80.0, 150.0, 300.0], "pulley_friction": [0.1, 0.05, 0.02],
-                      "chain_compliance": [0.5, 0.25], "drag_ramp": [0.05, 0.025],
-                      "grain_friction": [0.45, 0.41]},
+                      "chain_compliance": [0.5], "drag_ramp": [0.05], "grain_friction": [0.45]},
              "effects": None},
     # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects
     "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5"}, "seeds": 6, "nulls": 2,

@@ -62,6 +62,7 @@ from .signature import find_drops, signature
 
 ALPHA = 0.05
 FINGERPRINT_PACKINGS = 3
+HELDOUT_MAX = 4  # the fitted effect is rerun on at most this many held-out packings
 N_WINDOWS = 4
 BASE_FEATURES = ["mean", "p10", "p50", "p90", "p99", "drop_rate_hz", "drop_mean", "drop_median",
                  "drop_p90", "wait_median", "loading_slope", "first_peak", "first_peak_time",
@@ -295,7 +296,7 @@ class Diagnosis:
         self.sim = sim
         self.packings = list(range(seeds))
         self.fp_packings = self.packings[:FINGERPRINT_PACKINGS]
-        self.heldout = self.packings[FINGERPRINT_PACKINGS:]
+        self.heldout = self.packings[FINGERPRINT_PACKINGS:FINGERPRINT_PACKINGS + HELDOUT_MAX]
         self.effects = [fx.EFFECTS[n] for n in (effect_names or list(fx.EFFECTS))]
         self.log = log
         self.timing = {}

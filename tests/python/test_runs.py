@@ -93,3 +93,14 @@ def test_calibration_box_stress_is_near_the_paper_value(tmp_path):
     # walls carry part of the weight (Janssen), so the measured stress may be
     # below rho phi g h; the bound is 2.1 +- 0.4 kPa
     assert s["vertical_stress_at_intruder_Pa"] == pytest.approx(2100, abs=400)
+    # the drag with the wire through the end wall (wire_guide 1, the deck's default for the
+    # calibration box): it reaches x_stop without leaving the bed, and the force on the
+    # intruder from the wire points at the guide point (box_x, 0.1, 0.1): the vertical
+    # component is what keeps a shallow intruder from climbing out (docs/decks.md)
+    drag = runs.run_stage("drag", tmp_path / "drag", {**SMALL_CALIBRATION,
+                                                      "packing": tmp_path / "packing" / "packing.restart"})
+    assert drag["status"] == "ok", drag.get("error")
+    assert drag["summary"]["x_final_m"] >= SMALL_CALIBRATION["x_stop_m"]
+    series = pd.read_csv(tmp_path / "drag" / "series.csv")
+    assert (series["depth_m"] > 0).all()
+    assert "guide (0.4 0.1 0.1)" in (tmp_path / "drag" / "log.liggghts").read_text()
