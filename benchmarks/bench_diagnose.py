@@ -44,15 +44,15 @@ NOISE_N = 0.3
 
 PROFILES = {
     # the paper's calibration box; five effects, ten null recordings
-    "full": {"settings": {}, "seeds": 10, "nulls": 10,
-             "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.2), ("chain_compliance", 1.0),
-                       ("drag_ramp", 0.1), ("grain_friction", 0.5)],
-             "scan": {"sensor_lowpass": [80.0, 150.0, 300.0], "pulley_friction": [0.1, 0.05, 0.02],
-                      "chain_compliance": [0.5], "drag_ramp": [0.05], "grain_friction": [0.45]},
+    "full": {"settings": {}, "seeds": 12, "nulls": 10,
+             "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.3), ("chain_compliance", 1.0),
+                       ("drag_ramp", 0.2), ("grain_friction", 0.55)],
+             "scan": {"sensor_lowpass": [80.0, 150.0, 300.0], "pulley_friction": [0.15, 0.08, 0.04],
+                      "chain_compliance": [0.5], "drag_ramp": [0.1], "grain_friction": [0.45]},
              "effects": None},
     # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects
-    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5"}, "seeds": 6, "nulls": 2,
-           "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.2), ("drag_ramp", 0.1)],
+    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5"}, "seeds": 8, "nulls": 2,
+           "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2)],
            "scan": {}, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"]},
 }
 

@@ -70,8 +70,10 @@ BASE_FEATURES = ["mean", "p10", "p50", "p90", "p99", "drop_rate_hz", "drop_mean"
 WINDOW_FEATURES = [f"{q}_w{i + 1}" for i in range(N_WINDOWS) for q in ("mean", "p90", "drops")]
 FEATURES = BASE_FEATURES + ["rise_time", "drop_duration", "min"] + WINDOW_FEATURES
 
-# drag-stage variables that keep the calibration drags cheap: no force chains
-DRAG_DEFAULTS = {"chains_every": 1000000}
+# drag-stage variables of every diagnosis drag: no force chains (not used, and they cost);
+# the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
+# surface (the segregation the paper reports) and a recording would show that, not stop
+DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
 
 
 # ---------------------------------------------------------------- signature

@@ -1,0 +1,30 @@
+"""The reduced proof of the mismatch diagnosis (benchmarks/bench_diagnose.py --profile ci):
+real LIGGGHTS drags of a shortened calibration box, concealed effects, diagnosed blind.
+
+Targets of the issue, at CI scale (3 effects, 2 null recordings): the right effect named for
+at least 2 of 3, no effect claimed on the null recordings, and the parameters of the effects
+named right within 25 % of the truth. The full proof (5 effects, 10 nulls) is
+docs/diagnosis_proof.md."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_reduced_proof_meets_the_targets(tmp_path):
+    p = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_diagnose.py"), "--profile", "ci",
+                        "--out", str(tmp_path), "--jobs", "2"], capture_output=True, text=True, timeout=1800)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    rows = json.loads((tmp_path / "proof.json").read_text())
+    nulls = [r for r in rows if r["truth"] == "none"]
+    cases = [r for r in rows if r["truth"] != "none"]
+    assert len(nulls) == 2 and len(cases) == 3
+    assert all(r["diagnosis"] == "none" for r in nulls), [r["diagnosis"] for r in nulls]
+    right = [r for r in cases if r["diagnosis"] == r["truth"]]
+    assert len(right) >= 2, [(r["truth"], r["diagnosis"]) for r in cases]
+    for r in right:
+        assert r["rel_error"] is not None and r["rel_error"] <= 0.25, (r["truth"], r["fitted"])
+        assert r["chi2_after"] < r["chi2_before"]
+    assert (tmp_path / "diagnoses" / cases[0]["recording"] / "report.md").exists()
