@@ -19,10 +19,15 @@ Stages (each a function, each tested):
    first peak and the median duration of the drops. The recording's feature
    is compared with the ensemble's spread: t = (r - mean) / (sd sqrt(1 + 1/n)).
 4. Mismatch and location: a feature is off when |t| exceeds the two-sided
-   Student-t quantile at alpha / F (Bonferroni over the F features, alpha =
-   0.05; n - 1 degrees of freedom): with the null hypothesis true, fewer than
-   5 % of recordings are called mismatched. Windows are located through
-   their window features.
+   Student-t quantile at (alpha/2) / F (Bonferroni over the F features,
+   alpha = 0.05; n - 1 degrees of freedom). An effect's direction is off when
+   the recording's standardised features, projected on the effect's predicted
+   shift (its fingerprint), lie beyond the one-sided t quantile at
+   (alpha/2) / D of the members' projections (:func:`directional`; D
+   directions): a matched filter that adds up many small coherent shifts. The
+   recording mismatches when either test fires; with the null hypothesis true,
+   fewer than 5 % of recordings are called mismatched. Windows are located
+   through their window features.
 5. Hypotheses (:mod:`intruder.effects`): each effect's fingerprint is the
    paired change of every feature between the effect at its fingerprint
    magnitudes and the baseline, on the first ``FINGERPRINT_PACKINGS`` packings
@@ -101,9 +106,39 @@ def features(t: np.ndarray, f: np.ndarray, drop_min: float) -> dict:
     return out
 
 
-def critical_t(n_ensemble: int, n_features: int, alpha: float = ALPHA) -> float:
+def critical_t(n_ensemble: int, n_features: int, alpha: float = ALPHA / 2) -> float:
+    """Two-sided Student-t quantile at alpha / n_features (Bonferroni). The feature test
+    gets half of ALPHA, the directional test of :func:`directional` the other half."""
     from scipy import stats
     return float(stats.t.ppf(1 - alpha / (2 * n_features), n_ensemble - 1))
+
+
+def directional(z_record: np.ndarray, z_members: np.ndarray, directions: dict,
+                alpha: float = ALPHA / 2) -> list[dict]:
+    """Matched-filter tests: is the recording displaced along an effect's predicted shift?
+
+    z_record: the recording's standardised features (F - mean) / sd; z_members: the same for
+    each ensemble member (rows); directions: {label: predicted standardised shift}. The
+    projection of the recording on the unit direction is compared with the spread of the
+    members' projections, which carries the features' correlations: t = p_r / (sd(p_m)
+    sqrt(1 + 1/n)) ~ Student t with n - 1 degrees of freedom under the null. One-sided (the
+    effect's sign is known), Bonferroni over the directions."""
+    from scipy import stats
+    n = len(z_members)
+    out = []
+    labels = [k for k, d in directions.items() if np.linalg.norm(np.nan_to_num(d)) > 0]
+    if not labels or n < 3:
+        return out
+    crit = float(stats.t.ppf(1 - alpha / len(labels), n - 1))
+    for k in labels:
+        d = np.nan_to_num(np.asarray(directions[k], float))
+        d = d / np.linalg.norm(d)
+        pm = np.nan_to_num(z_members) @ d
+        spread = float(np.std(pm, ddof=1)) * math.sqrt(1 + 1 / n)
+        t = float(np.nan_to_num(z_record) @ d) / spread if spread > 0 else 0.0
+        out.append({"direction": k, "t": t, "critical": crit, "off": bool(t > crit),
+                    "p_value": float(min(1.0, stats.t.sf(t, n - 1) * len(labels)))})
+    return sorted(out, key=lambda r: r["t"], reverse=True)
 
 
 TIME_FEATURES = {"drop_duration", "first_peak_time", "rise_time", "wait_median"}
@@ -356,24 +391,36 @@ class Diagnosis:
         }
         chi2_0 = _chi2(rec_feat, mean0, sd, names)
         result["chi2_baseline"] = chi2_0
-        self.log(f"diagnose: {len(off)} of {len(cmp)} features off (|t| > {result['critical_t']:.2f}); "
-                 f"chi2 {chi2_0:.1f}")
+
+        # fingerprints: the predicted feature shift of every effect at its fingerprint magnitudes
+        t1 = time.monotonic()
+        deck_jobs = [(p, e.variables(m, base_vars)) for e in self.effects if e.kind == "deck"
+                     for m in e.magnitudes for p in self.fp_packings]
+        if deck_jobs:
+            self.log(f"diagnose: fingerprints, {len(deck_jobs)} drags (cached after the first time)")
+            self.sim.drags(deck_jobs)
+        self.fingerprints = {e.name: self._fingerprint(e, names, base_vars) for e in self.effects}
+        self.timing["fingerprints_s"] = time.monotonic() - t1
+        zrec = np.array([(rec_feat[n] - mean0[n]) / sd[n] for n in names])
+        zmem = np.array([[(base_feat.loc[p, n] - mean0[n]) / sd[n] for n in names] for p in self.packings])
+        dirs = {f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}":
+                np.array([shift[n] / sd[n] for n in names])
+                for name, fp in self.fingerprints.items() for u, shift in fp}
+        self.directional = directional(zrec, zmem, dirs)
+        result["directional"] = self.directional
+        n_dir = sum(d["off"] for d in self.directional)
+        result["mismatch"] = bool(len(off) > 0 or n_dir > 0)
+        self.log(f"diagnose: {len(off)} of {len(cmp)} features off (|t| > {result['critical_t']:.2f}), "
+                 f"{n_dir} of {len(self.directional)} effect directions off; chi2 {chi2_0:.1f}")
         if not result["mismatch"]:
             self.timing["total_s"] = time.monotonic() - t0
             result["timing"] = self.timing
             result["simulations_run"] = self.sim.ran
             return result
 
-        # fingerprints and fits
-        t1 = time.monotonic()
+        # fits
         ranking = []
         self.curves = {}
-        deck_jobs = [(p, e.variables(m, base_vars)) for e in self.effects if e.kind == "deck"
-                     for m in e.magnitudes for p in self.fp_packings]
-        if deck_jobs:
-            self.log(f"diagnose: fingerprints, {len(deck_jobs)} drags (cached after the first time)")
-            self.sim.drags(deck_jobs)
-        self.timing["fingerprints_s"] = time.monotonic() - t1
         for e in self.effects:
             ranking.append(self._fit(e, rec_feat, mean0, sd, names, chi2_0, base_vars))
         ranking.sort(key=lambda r: r["explained"], reverse=True)
@@ -413,6 +460,22 @@ class Diagnosis:
                 "features_off": int(sum(abs(v) > crit for v in tvals.values())),
                 "packings": list(self.heldout)}
 
+    def _fingerprint(self, e: fx.Effect, names: list[str], base_vars: dict) -> list[tuple[float, dict]]:
+        """[(fit coordinate, {feature: shift})] at the effect's fingerprint magnitudes: deck
+        effects paired on the fingerprint packings, chain effects on every baseline packing."""
+        out = []
+        packings = self.fp_packings if e.kind == "deck" else self.packings
+        base = {p: self._feat(self.base_series[p], p) for p in packings}
+        for m in e.magnitudes:
+            if e.kind == "deck":
+                feats = [self._feat(self.sim.drag(p, e.variables(m, base_vars)), p) for p in packings]
+            else:
+                feats = [self._feat(self.base_series[p], p, e, m) for p in packings]
+            shift = {n: float(np.nanmean([f[n] - base[p][n] for f, p in zip(feats, packings)]))
+                     for n in names}
+            out.append((fx.fit_coordinate(e, m), shift))
+        return out
+
     def _fit(self, e: fx.Effect, rec_feat, mean0, sd, names, chi2_0, base_vars) -> dict:
         lo, hi = (fx.fit_coordinate(e, v) for v in e.prior)
         lo, hi = min(lo, hi), max(lo, hi)
@@ -423,17 +486,8 @@ class Diagnosis:
                 return pd.DataFrame([self._feat(self.base_series[p], p, e, v)
                                      for p in self.packings]).mean().to_dict()
         else:
-            base_fp = {p: self._feat(self.base_series[p], p) for p in self.fp_packings}
-            us, shifts = [], []
-            for m in e.magnitudes:
-                sims = [self.sim.drag(p, e.variables(m, base_vars)) for p in self.fp_packings]
-                feats = [self._feat(s, p) for p, s in zip(self.fp_packings, sims)]
-                shift = {n: float(np.nanmean([f[n] - base_fp[p][n] for f, p in zip(feats, self.fp_packings)]))
-                         for n in names}
-                us.append(fx.fit_coordinate(e, m))
-                shifts.append(shift)
-            us.append(0.0)
-            shifts.append({n: 0.0 for n in names})
+            us = [u for u, _ in self.fingerprints[e.name]] + [0.0]
+            shifts = [sh for _, sh in self.fingerprints[e.name]] + [{n: 0.0 for n in names}]
 
             def mean_at(u):
                 s = _interp_shift(us, shifts, u, names)
@@ -571,6 +625,13 @@ def write_report(d: Diagnosis, result: dict, out: Path) -> None:
     for f in result["located"]["features"][:12]:
         lines.append(f"| {f['feature']} | {f['recording']:.4g} | {f['ensemble_mean']:.4g} | "
                      f"{f['ensemble_sd']:.3g} | {f['t']:+.1f}{' **off**' if f['off'] else ''} |")
+    if result.get("directional"):
+        lines += ["", "## Shifts along each effect's signature (matched filter)", "",
+                  f"One-sided t of the recording's projection on the effect's predicted shift; off when "
+                  f"t > {result['directional'][0]['critical']:.2f}.", "", "| effect at magnitude | t |",
+                  "| --- | --- |"]
+        for dd in result["directional"][:8]:
+            lines.append(f"| {dd['direction']} | {dd['t']:+.1f}{' **off**' if dd['off'] else ''} |")
     if result["ranking"]:
         lines += ["", "## Ranking of the effects", "", "| effect | fitted | explained | chi2 |",
                   "| --- | --- | --- | --- |"]
@@ -601,7 +662,11 @@ def plain_words(r: dict) -> str:
     par = "".join(f" ({k} ≈ {v['value']:.3g}{' ' + v['unit'] if v.get('unit') not in ('', '-') else ''})"
                   for k, v in list(best["parameters"].items())[:1])
     fa, fb = r["fit_after"], r["fit_before"]
-    return (f"The recording differs from the model in {len(off)} statistic(s) ({', '.join(off[:5])}){where}. "
+    dirs = [d["direction"] for d in r.get("directional", []) if d["off"]]
+    what = (f"in {len(off)} statistic(s) ({', '.join(off[:5])}){where}" if off else
+            f"in no single statistic, but its statistics are shifted together the way "
+            f"{', '.join(dirs[:3])} would shift them")
+    return (f"The recording differs from the model {what}. "
             f"Of the effects the model leaves out, the best explanation is **{e.name}**: {e.words}{par}. "
             f"It explains {100 * best['explained']:.0f} % of the mismatch; rerun on packings not used to "
             f"fit, the mismatch measure falls from {fb['chi2']:.0f} to {fa['chi2']:.0f} and the number of "

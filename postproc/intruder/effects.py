@@ -116,13 +116,24 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in [
 
 def fit_coordinate(effect: Effect, value: float) -> float:
     """A coordinate in which an effect's signature moves roughly linearly, 0 when absent:
-    the cut-off as its inverse (1/f_c), every other parameter as its change."""
+    the low-pass as 1/f_c (its time constant); the ramp as sqrt(t_r) (the tether's travel
+    V t^2 / 2 t_r puts the time to reach a given load at sqrt(2 t_r x / V)); the chain
+    compliance as 1 - K_eff / K = x / (1 + x) (the loading slope is K_eff V); every other
+    parameter as its change."""
     if effect.name == "sensor_lowpass":
         return 0.0 if not np.isfinite(value) else 1.0 / value
+    if effect.name == "drag_ramp":
+        return math.sqrt(max(value, 0.0))
+    if effect.name == "chain_compliance":
+        return value / (1.0 + value)
     return value - effect.absent
 
 
 def from_coordinate(effect: Effect, u: float) -> float:
     if effect.name == "sensor_lowpass":
         return math.inf if u <= 0 else 1.0 / u
+    if effect.name == "drag_ramp":
+        return u * u
+    if effect.name == "chain_compliance":
+        return u / (1.0 - u) if u < 1.0 else math.inf
     return u + effect.absent

@@ -53,6 +53,36 @@ def test_null_recordings_are_called_mismatched_at_most_at_the_stated_rate():
     assert false / trials <= dg.ALPHA + 0.03  # Bonferroni: <= 5 % (+ Monte Carlo error)
 
 
+def test_directional_test_holds_its_false_alarm_rate_with_correlated_features():
+    # 20 features driven by 3 common factors (strongly correlated, like the tension levels);
+    # directions drawn at random: the null rate must stay <= alpha/2 + Monte Carlo error
+    rng = np.random.default_rng(10037)
+    mix = rng.normal(size=(3, 20))
+    false = 0
+    trials = 400
+    for _ in range(trials):
+        members = rng.normal(size=(10, 3)) @ mix + 0.3 * rng.normal(size=(10, 20))
+        record = rng.normal(size=3) @ mix + 0.3 * rng.normal(size=20)
+        mean, sd = members.mean(0), members.std(0, ddof=1)
+        dirs = {str(i): rng.normal(size=20) for i in range(6)}
+        res = dg.directional((record - mean) / sd, (members - mean) / sd, dirs)
+        false += any(r["off"] for r in res)
+    assert false / trials <= dg.ALPHA / 2 + 0.03
+
+
+def test_directional_test_sees_a_coherent_shift_no_single_feature_shows():
+    rng = np.random.default_rng(10039)
+    members = rng.normal(size=(10, 25))
+    mean, sd = members.mean(0), members.std(0, ddof=1)
+    shift = np.full(25, 1.5)  # 1.5 sd in every feature: no single one beyond Bonferroni's ~4.9
+    record = rng.normal(size=25) + shift
+    names = [f"f{i}" for i in range(25)]
+    cmp = dg.compare(dict(zip(names, record)), pd.DataFrame(members, columns=names), names)
+    assert not cmp["off"].any()
+    res = dg.directional((record - mean) / sd, (members - mean) / sd, {"level": shift})
+    assert res[0]["off"]
+
+
 def test_a_shifted_feature_is_located():
     rng = np.random.default_rng(10009)
     names = [f"f{i}" for i in range(10)]
