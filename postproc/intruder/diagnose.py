@@ -49,6 +49,8 @@ When no feature is off, the diagnosis is ``none`` and nothing is fitted.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import fcntl
 import hashlib
 import json
 import math
@@ -239,6 +241,7 @@ class Simulator:
         self.jobs = jobs
         self.log = log
         self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
+        self._retried: set[str] = set()
 
     def _done(self, folder: Path) -> bool:
         m = folder / "meta.json"
@@ -251,8 +254,23 @@ class Simulator:
         meta = json.loads(m.read_text())
         return meta.get("error") if meta.get("status") == "failed" else None
 
+    @contextlib.contextmanager
+    def _locked(self, folder: Path):
+        """One process at a time per run folder (diagnoses and proofs may share a cache)."""
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        with open(folder.parent / f".{folder.name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(lock, fcntl.LOCK_UN)
+
     def packing(self, p: int) -> Path:
         folder = self.root / "packings" / f"p{p:03d}"
+        with self._locked(folder):
+            return self._packing(p, folder)
+
+    def _packing(self, p: int, folder: Path) -> Path:
         if not self._done(folder):
             self.ran += 1
             meta = runs.run_stage("settle", folder, {"setup": self.setup, **self.settings,
@@ -269,15 +287,24 @@ class Simulator:
     def drag(self, p: int, variables: dict) -> pd.DataFrame:
         folder = self.drag_folder(p, variables)
         if not self._done(folder):
-            if self._failed(folder):
-                raise RuntimeError(f"drag {folder} failed before: {self._failed(folder)}")
-            packing = self.packing(p)
+            packing = self.packing(p)  # outside this folder's lock (it takes its own)
+            with self._locked(folder):
+                self._drag(p, variables, folder, packing)
+        return pd.read_csv(folder / "series.csv", usecols=["time_s", "tension_N"])
+
+    def _drag(self, p: int, variables: dict, folder: Path, packing: Path) -> None:
+        if not self._done(folder):
+            # a failed run is tried again once per process (it may have failed under other
+            # drag defaults); a second failure is final
+            key = str(folder)
+            if self._failed(folder) and key in self._retried:
+                raise RuntimeError(f"drag {folder} failed: {self._failed(folder)}")
+            self._retried.add(key)
             self.ran += 1
             meta = runs.run_stage("drag", folder, {"setup": self.setup, **self.settings,
                                                    **DRAG_DEFAULTS, **variables, "packing": packing})
             if meta["status"] != "ok":
                 raise RuntimeError(f"drag {folder} failed: {meta.get('error')}")
-        return pd.read_csv(folder / "series.csv", usecols=["time_s", "tension_N"])
 
     def drags(self, jobs: list[tuple[int, dict]]) -> list[pd.DataFrame]:
         """Several drags, `self.jobs` at a time (settles first, so no packing is settled twice)."""
