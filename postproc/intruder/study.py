@@ -76,6 +76,30 @@ class Run:
         return f"packings/{p}" if self.is_settle else f"{case_name(self.k, self.v)}/{p}"
 
 
+def run_weight(run: Run) -> float:
+    """Expected cost of a drag relative to others: its simulated time, the fixed distance
+    over the drag rate, so proportional to 1/V (settles are estimated separately)."""
+    return 1.0 / abs(run.v)
+
+
+def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> float:
+    """Remaining wall time from the runs finished so far [(run, wall s)]: settles at the
+    mean settle time, drags at the measured wall time per unit of run_weight."""
+    settles = [w for r, w in finished if r.is_settle]
+    drags = [(r, w) for r, w in finished if not r.is_settle]
+    per_settle = sum(settles) / len(settles) if settles else 0.0
+    per_weight = (sum(w for _, w in drags) / sum(run_weight(r) for r, _ in drags)) if drags else None
+    eta = 0.0
+    for r in remaining:
+        if r.is_settle:
+            eta += per_settle
+        elif per_weight is not None:
+            eta += per_weight * run_weight(r)
+        else:  # no drag finished yet: a drag costs about one settle per nominal second
+            eta += per_settle * run_weight(r)
+    return eta
+
+
 def case_name(k: float, v: float) -> str:
     return f"k{k:g}_v{v:g}"
 
@@ -197,13 +221,18 @@ class Study:
             return 0
         t0 = time.monotonic()
         done = failed = 0
+        finished: list[tuple[Run, float]] = []
+        remaining = list(todo)
 
         def progress(run: Run, meta: dict) -> None:
             nonlocal done, failed
             done += 1
             failed += meta["status"] != "ok"
             elapsed = time.monotonic() - t0
-            eta = elapsed / done * (total - done)
+            remaining.remove(run)
+            if meta.get("wall_time_s") is not None:
+                finished.append((run, float(meta["wall_time_s"])))
+            eta = eta_seconds(finished, remaining) / max(jobs, 1)
             bar = "#" * int(30 * done / total)
             status = "ok" if meta["status"] == "ok" else f"FAILED: {meta.get('error')}"
             print(f"[{bar:<30}] {done}/{total} elapsed {elapsed / 60:5.1f} min, "

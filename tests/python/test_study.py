@@ -132,3 +132,10 @@ def test_the_drags_of_a_failed_packing_are_not_started(tmp_path):
     assert text.count("not started: packing p00 failed") == 2
     assert not (s.root / "k1000_v1").exists()
     assert s.manifest() == {}
+
+
+def test_eta_weighs_drags_by_their_simulated_time():
+    # drags cost 10 s per nominal second (1/V), settles 100 s: the ETA is then exact
+    fin = [(study.Run(0), 100.0), (study.Run(0, 1000.0, 1.0), 10.0), (study.Run(0, 1000.0, 0.5), 20.0)]
+    rest = [study.Run(1), study.Run(0, 1000.0, 0.25), study.Run(0, 1000.0, 32.0)]
+    assert study.eta_seconds(fin, rest) == pytest.approx(100.0 + 40.0 + 10.0 / 32)
