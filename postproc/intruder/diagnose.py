@@ -379,8 +379,11 @@ class Diagnosis:
         t = np.arange(0.0, lead + self.t_end + 0.02, 1.0 / self.rec.rate)
         f = as_recorded(sim, np.clip(t - lead, 0.0, None), self.rec.noise, seed=1000 + p,
                         effect=effect, value=value)
-        start = rec.detect_start(t, f)
-        zero = float(np.median(f[t < start]))
+        try:
+            start = rec.detect_start(t, f)
+        except rec.RecordingError:  # a drag that never loads the wire above the noise
+            start = lead
+        zero = float(np.median(f[t < start])) if (t < start).sum() else 0.0
         keep = (t >= start) & (t - start <= self.t_end)
         return features(t[keep] - start, f[keep] - zero, self.drop_min)
 
