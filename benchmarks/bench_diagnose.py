@@ -73,6 +73,25 @@ def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
     return {"rate_hz": rate, "lead_s": lead, "zero_N": zero}
 
 
+def fresh_cost(sim: dg.Simulator, seeds: int, effect_names: list[str] | None) -> dict:
+    """Measured wall time (1 rank each, from the cache's meta.json) of the LIGGGHTS runs a
+    diagnosis with an empty cache needs: the baseline settles and drags, the fingerprint drags,
+    and the fitted effect's reruns (HELDOUT_MAX drags, costed at the mean baseline drag)."""
+    def wall(folder: Path) -> float:
+        m = json.loads((folder / "meta.json").read_text())
+        return float(m["wall_time_s"]) * int(m.get("ranks", 1))
+    base = sim.base_settings()
+    settles = [wall(sim.root / "packings" / f"p{p:03d}") for p in range(seeds)]
+    drags = [wall(sim.drag_folder(p, {})) for p in range(seeds)]
+    fps = [wall(sim.drag_folder(p, e.variables(m, base)))
+           for e in (fx.EFFECTS[n] for n in (effect_names or fx.EFFECTS)) if e.kind == "deck"
+           for m in e.magnitudes for p in range(dg.FINGERPRINT_PACKINGS)]
+    refit = dg.HELDOUT_MAX * (sum(drags) / len(drags))
+    total = sum(settles) + sum(drags) + sum(fps) + refit
+    return {"settles_s": sum(settles), "baseline_drags_s": sum(drags), "fingerprint_drags_s": sum(fps),
+            "n_fingerprint_drags": len(fps), "refit_s": refit, "core_s": total}
+
+
 def relative_error(effect: str, fitted: dict, truth: float) -> float | None:
     e = fx.EFFECTS[effect]
     if not e.parameter or e.parameter not in fitted:
@@ -183,6 +202,16 @@ def main(argv=None) -> int:
             miss = sorted(sub[sub["diagnosis"] != e]["value"])
             lines.append(f"| {e} | {', '.join(f'{v:g}' for v in hit) or '-'} | "
                          f"{', '.join(f'{v:g}' for v in miss) or '-'} |")
+    cost = fresh_cost(sim, prof["seeds"], prof["effects"])
+    lines += ["", "## Cost of one diagnosis with an empty cache (measured run times)", "",
+              f"{prof['seeds']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline drags "
+              f"{cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
+              f"{cost['fingerprint_drags_s']:.0f} s + the fitted effect's {dg.HELDOUT_MAX} reruns "
+              f"~{cost['refit_s']:.0f} s = {cost['core_s'] / 60:.0f} core-min, i.e. "
+              f"**{cost['core_s'] / 120:.0f} min on this machine's 2 cores** (2 runs at a time; the "
+              f"runs' own wall times, some measured while other work shared the machine). With the "
+              f"cache filled a diagnosis takes the seconds in the table above (plus the reruns of a "
+              f"deck effect's fit)."]
     text = "\n".join(lines) + "\n"
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "proof.md").write_text(text)

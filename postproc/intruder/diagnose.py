@@ -642,7 +642,7 @@ def write_report(d: Diagnosis, result: dict, out: Path) -> None:
         figs += ["ranking.png", "recording_vs_fitted.png"]
 
     lines = ["# Mismatch diagnosis", "", f"Recording: `{result['recording']}`  ",
-             f"Setup: {result['setup']} {result['settings'] or ''}; baseline ensemble of "
+             f"Setup: {result['setup']} {result['settings'] or '(deck defaults)'}; baseline ensemble of "
              f"{result['ensemble']['n']} packings.  ",
              f"Drag start found at {result['start_s']:.4f} s; load-cell zero {result['zero_N']:.3g} N; "
              f"noise {result['noise_N']:.3g} N (sd); {result['rate_hz']:.0f} Hz; "
@@ -650,7 +650,8 @@ def write_report(d: Diagnosis, result: dict, out: Path) -> None:
              plain_words(result), "", "![recording vs baseline](recording_vs_baseline.png)", "",
              "## Features that differ", "",
              f"A feature differs when |t| > {result['critical_t']:.2f} (Student t, Bonferroni over "
-             f"all features, alpha = {ALPHA}).", "", "| feature | recording | baseline mean | sd | t |",
+             f"all features at alpha/2 = {ALPHA / 2}; the matched-filter test below has the other "
+             f"half).", "", "| feature | recording | baseline mean | sd | t |",
              "| --- | --- | --- | --- | --- |"]
     for f in result["located"]["features"][:12]:
         lines.append(f"| {f['feature']} | {f['recording']:.4g} | {f['ensemble_mean']:.4g} | "
