@@ -399,7 +399,6 @@ class Diagnosis:
         peaks = [float(np.percentile(s["tension_N"], 99)) for s in base]
         self.drop_min = 0.05 * float(np.median(peaks))
         rec_feat = features(self.times, self.rec.f[:len(self.times)], self.drop_min)
-        self.rec_features = rec_feat
         base_feat = pd.DataFrame([self._feat(s, p) for p, s in self.base_series.items()],
                                  index=self.packings)
         self.base_features = base_feat
@@ -450,7 +449,6 @@ class Diagnosis:
 
         # fits
         ranking = []
-        self.curves = {}
         for e in self.effects:
             ranking.append(self._fit(e, rec_feat, mean0, sd, names, chi2_0, base_vars))
         ranking.sort(key=lambda r: r["explained"], reverse=True)
@@ -462,7 +460,7 @@ class Diagnosis:
         # rerun on the held-out packings at the fitted value
         t2 = time.monotonic()
         value = best["value"]
-        heldout_base = pd.DataFrame([self._feat(self.base_series[p], p) for p in self.heldout])
+        heldout_base = self.base_features.loc[self.heldout]
         if e.kind == "deck":
             sims = self.sim.drags([(p, e.variables(value, base_vars)) for p in self.heldout])
             after = pd.DataFrame([self._feat(s, p) for p, s in zip(self.heldout, sims)])
@@ -495,7 +493,7 @@ class Diagnosis:
         effects paired on the fingerprint packings, chain effects on every baseline packing."""
         out = []
         packings = self.fp_packings if e.kind == "deck" else self.packings
-        base = {p: self._feat(self.base_series[p], p) for p in packings}
+        base = {p: self.base_features.loc[p] for p in packings}
         for m in e.magnitudes:
             if e.kind == "deck":
                 feats = [self._feat(self.sim.drag(p, e.variables(m, base_vars)), p) for p in packings]
@@ -552,7 +550,6 @@ class Diagnosis:
                 u_lo, u_hi = min(u_lo, u_best - half), max(u_hi, u_best + half)
         u_lo, u_hi = max(u_lo, lo), min(u_hi, hi)
         value = fx.from_coordinate(e, u_best)
-        self.curves[e.name] = (grid, chi)
         entry = {"effect": e.name, "kind": e.kind, "value": value,
                  "evidence": {"chi2_absent": chi2_0, "chi2_fitted": chi_best,
                               "delta_chi2": chi2_0 - chi_best, "n_parameters": 0 if lo == hi else 1},
@@ -601,23 +598,24 @@ def write_report(d: Diagnosis, result: dict, out: Path) -> None:
     rec_f = d.rec.f[:len(t)]
     windows = result["located"]["windows"]
 
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    for i, (p, s) in enumerate(d.base_series.items()):
-        ax.plot(t, as_recorded(s, t, 0.0, 0), color="0.6", lw=0.6,
-                label="baseline drags (one per packing)" if i == 0 else None)
-    ax.plot(t, rec_f, color="k", lw=0.9, label="recording")
-    for w in windows:
-        if w["off"]:
+    def traces(name, series, color, label, title, effect=None, value=None, shade=()):
+        fig, ax = plt.subplots(figsize=(8, 3.6))
+        for i, s in enumerate(series.values()):
+            ax.plot(t, as_recorded(s, t, 0.0, 0, effect, value), color=color, lw=0.6,
+                    label=label if i == 0 else None)
+        ax.plot(t, rec_f, color="k", lw=0.9, label="recording")
+        for w in shade:
             ax.axvspan(w["t_from_s"], w["t_to_s"], color="tab:red", alpha=0.12, lw=0)
-    ax.set_xlabel("time since the drag start [s]")
-    ax.set_ylabel("tension T [N]")
-    ax.set_title("recording vs baseline ensemble (shaded: windows that differ)")
-    ax.legend(fontsize=8, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(out / "recording_vs_baseline.png", dpi=90)
-    plt.close(fig)
+        ax.set_xlabel("time since the drag start [s]")
+        ax.set_ylabel("tension T [N]")
+        ax.set_title(title)
+        ax.legend(fontsize=8, loc="upper left")
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=90)
+        plt.close(fig)
 
-    figs = ["recording_vs_baseline.png"]
+    traces("recording_vs_baseline.png", d.base_series, "0.6", "baseline drags (one per packing)",
+           "recording vs baseline ensemble (shaded: windows that differ)", shade=[w for w in windows if w["off"]])
     if result["ranking"]:
         r = result["ranking"]
         fig, ax = plt.subplots(figsize=(6, 3.4))
@@ -627,19 +625,10 @@ def write_report(d: Diagnosis, result: dict, out: Path) -> None:
         fig.tight_layout()
         fig.savefig(out / "ranking.png", dpi=90)
         plt.close(fig)
-        fig, ax = plt.subplots(figsize=(8, 3.6))
         e, v = d.fitted_effect
-        for i, (p, s) in enumerate(d.fitted_series.items()):
-            ax.plot(t, as_recorded(s, t, 0.0, 0, e, v), color="tab:orange", lw=0.6,
-                    label=f"model with {result['diagnosis']} (held-out packings)" if i == 0 else None)
-        ax.plot(t, rec_f, color="k", lw=0.9, label="recording")
-        ax.set_xlabel("time since the drag start [s]")
-        ax.set_ylabel("tension T [N]")
-        ax.legend(fontsize=8, loc="upper left")
-        fig.tight_layout()
-        fig.savefig(out / "recording_vs_fitted.png", dpi=90)
-        plt.close(fig)
-        figs += ["ranking.png", "recording_vs_fitted.png"]
+        traces("recording_vs_fitted.png", d.fitted_series, "tab:orange",
+               f"model with {result['diagnosis']} (held-out packings)",
+               "recording vs the model with the fitted effect", e, v)
 
     lines = ["# Mismatch diagnosis", "", f"Recording: `{result['recording']}`  ",
              f"Setup: {result['setup']} {result['settings'] or '(deck defaults)'}; baseline ensemble of "
