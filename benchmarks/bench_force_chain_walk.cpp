@@ -17,7 +17,10 @@
 // Each call of find_force_chains() is timed (wall clock, steady_clock); the
 // table gives the median over the calls.  "graph ms" is the median of the
 // same call with an absent intruder id (validation, graph build, threshold:
-// everything but the walks).
+// everything but the walks).  "reused ms" is the median of the same call
+// given one ForceChainWorkspace kept across the calls (what compute
+// force/chains does); "fresh/reused" is the ratio of the two medians, the
+// fresh and reused calls alternating.
 //
 // Build and run:
 //   g++ -std=c++17 -O2 -I compute_force_chains -o /tmp/bench_fcw
@@ -162,13 +165,21 @@ void run(const char *kind, const Bed &bed, int calls) {
   ForceChainParams p;
   p.intruder_id = bed.intruder;
   ForceChainResult r;
-  const double ms = median_ms(calls, [&] { r = intruder::find_force_chains(bed.contacts, p); });
+  intruder::ForceChainWorkspace ws;
+  std::vector<double> fresh, reused;
+  for (int k = 0; k < calls; k++) {
+    fresh.push_back(median_ms(1, [&] { r = intruder::find_force_chains(bed.contacts, p); }));
+    reused.push_back(median_ms(1, [&] {
+      r = intruder::find_force_chains(bed.contacts.data(), bed.contacts.size(), p, ws);
+    }));
+  }
   ForceChainParams absent = p;
   absent.intruder_id = -1;
   const double graph_ms = median_ms(calls, [&] { intruder::find_force_chains(bed.contacts, absent); });
-  std::printf("| %-7s | %6zu | %8zu | %6zu | %6zu %5zu %5zu | %6.2f | %6lld | %9.2f | %8.2f |\n", kind,
-              bed.x.size(), bed.contacts.size(), r.n_unique, r.n_under, r.n_short, r.n_long,
-              r.mean_length, static_cast<long long>(r.loops), ms, graph_ms);
+  std::printf("| %-7s | %6zu | %8zu | %6zu | %6zu %5zu %5zu | %6.2f | %6lld | %9.2f | %8.2f | %9.2f | %12.3f |\n",
+              kind, bed.x.size(), bed.contacts.size(), r.n_unique, r.n_under, r.n_short, r.n_long,
+              r.mean_length, static_cast<long long>(r.loops), median(fresh), graph_ms, median(reused),
+              median(fresh) / median(reused));
 }
 
 }  // namespace
@@ -177,8 +188,8 @@ int main(int argc, char **argv) {
   const int calls = argc > 1 ? std::max(1, std::atoi(argv[1])) : 15;
   std::printf("find_force_chains: f = 0.5, theta = 45 deg, loop_factor = 5; median of %d calls\n\n",
               calls);
-  std::printf("| network |      N | contacts | chains | under short  long | mean L |  loops | median ms | graph ms |\n");
-  std::printf("|---------|--------|----------|--------|-------------------|--------|--------|-----------|----------|\n");
+  std::printf("| network |      N | contacts | chains | under short  long | mean L |  loops | median ms | graph ms | reused ms | fresh/reused |\n");
+  std::printf("|---------|--------|----------|--------|-------------------|--------|--------|-----------|----------|-----------|--------------|\n");
   // FCC beds 15 x 25 x nz cells (4 sites each): 7 500, 15 000, 30 000 grains
   for (int nz : {5, 10, 20}) {
     std::mt19937_64 rng(10007 + nz);

@@ -28,6 +28,15 @@ What it does (all through intruder.runs.run_stage(), the decks of inputs/):
   4. Cost table in core-hours (wall x ranks) and the total of the paper's
      programme: 8 rates x 4 stiffnesses x 20 packings = 640 drags + 20
      settles, with K = 1000 standing in for every stiffness.
+  5. With --drag-times STUDY_DIR (a study of the parametric domain, e.g. the
+     laptop profile's folder): the programme again, each (K, V) case costed
+     from its own simulated drag time in that study (soft springs lag, so
+     K = 100 drags run longer than K = 1000 ones): wall(K, V) = startup(V) +
+     (wall per simulated second)(V) x drag time(K, V), both factors of V
+     measured in step 3 on this machine. The drag times are physics, not
+     machine speed, so a study run on a busy machine serves.
+     --reuse-json skips steps 2-3 and takes them from the last run's
+     bench_parametric.json.
 
 Example:
   /usr/bin/python3 benchmarks/bench_parametric.py \
@@ -114,6 +123,58 @@ def drag_vars(packing_dir, V, extra=None):
     return v
 
 
+def study_drag_times(study: Path) -> dict:
+    """{(K, V): [simulated drag time of each packing]} from a study's drag.txt files."""
+    times = {}
+    for txt in sorted(Path(study).glob("k*_v*/p*/drag.txt")):
+        d = read_summary(txt)
+        key = (float(d["K_N_per_m"]), float(d["V_m_per_s"]))
+        times.setdefault(key, []).append(float(d["drag_time_s"]))
+    if not times:
+        sys.exit(f"--drag-times: no k*_v*/p*/drag.txt under {study}")
+    return times
+
+
+def programme_by_case(rows, study: Path, smeta: dict) -> float:
+    """Step 5: every (K, V) case costed from its own drag time (see the docstring)."""
+    times = study_drag_times(study)
+    by_v = {r["V"]: r for r in rows if r["kind"] != "failed"}
+    ks = sorted({k for k, _ in times})
+    vs = sorted(by_v)
+    print()
+    print(f"drag cost per case [s wall, 2 ranks] from the drag times in {study} "
+          f"(median over its packings) and this machine's per-rate cost (K = {K} runs)")
+    print("| K \\ V | " + " | ".join(f"{v:g}" for v in vs) + " | sum |")
+    print("| --- " * (len(vs) + 2) + "|")
+    total_drag_s = 0.0
+    missing = []
+    for k in ks:
+        cells, row_sum = [], 0.0
+        for v in vs:
+            if (k, v) not in times:
+                missing.append((k, v))
+                cells.append("-")
+                continue
+            r = by_v[v]
+            startup = r["wall"] - r["per_sim_s"] * r["drag_time"]
+            w = startup + r["per_sim_s"] * statistics.median(times[(k, v)])
+            cells.append(f"{w:.0f}")
+            row_sum += w
+        total_drag_s += row_sum
+        print(f"| {k:g} | " + " | ".join(cells) + f" | {row_sum:.0f} |")
+    if missing:
+        print(f"cases missing from the study: {missing}")
+    settle_ch = smeta["wall_time_s"] * smeta["ranks"] / 3600
+    per_packing = 2 * total_drag_s / 3600
+    n = PROGRAMME["packings"]
+    total = n * (settle_ch + per_packing)
+    print(f"  one packing: {len(ks) * len(vs) - len(missing)} drags {per_packing:.3f} core-h "
+          f"+ settle {settle_ch:.4f} core-h")
+    print(f"  programme ({n} packings): {total:.2f} core-h = {total / 2:.2f} h wall on this "
+          f"2-core machine")
+    return total
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--exe", default=os.environ.get(
@@ -133,6 +194,10 @@ def main():
                         "decks must match the driver's build")
     p.add_argument("--max-wait", type=float, default=10.0)
     p.add_argument("--skip-speedup", action="store_true")
+    p.add_argument("--drag-times", type=Path, default=None, metavar="STUDY_DIR",
+                   help="cost every (K, V) case from its simulated drag time in this study")
+    p.add_argument("--reuse-json", action="store_true",
+                   help="take the speedup and per-rate rows from OUTDIR/bench_parametric.json")
     args = p.parse_args()
     args.exe = os.path.abspath(args.exe)
     args.outdir = os.path.abspath(args.outdir)
@@ -171,6 +236,18 @@ def main():
     ok = abs(sig - 8000.0) <= 1000.0
     print(f"  vertical stress at intruder   {sig:.0f} Pa (paper 8 kPa; bound 8 +- 1 kPa: "
           f"{'MET' if ok else 'NOT MET'})", flush=True)
+
+    saved = Path(args.outdir) / "bench_parametric.json"
+    if args.reuse_json:
+        old = json.loads(saved.read_text())
+        print(f"\n# speedup and per-rate drags from {saved}")
+        rows = old["drags"]
+        for r in rows:
+            print(f"#   V = {r['V']:g}: {r['drag_time']:.4f} s drag in {r['wall']:.1f} s wall "
+                  f"({r['kind']})")
+        if args.drag_times:
+            programme_by_case(rows, args.drag_times, smeta)
+        return 0
 
     # -- 2. speedup -------------------------------------------------------------
     sp = {1: [], 2: []}
@@ -314,7 +391,9 @@ def main():
           f"{PROGRAMME['stiffnesses']} K x {n_set} packings) {n_drag_sets * drag_ch:8.3f} core-h")
     print(f"  total                          {total:8.3f} core-h = "
           f"{total / 2:.2f} h wall on this 2-core machine")
-    with open(os.path.join(args.outdir, "bench_parametric.json"), "w") as f:
+    if args.drag_times:
+        programme_by_case(rows, args.drag_times, smeta)
+    with open(saved, "w") as f:
         json.dump({"settle": {k: smeta.get(k) for k in
                               ("wall_time_s", "ranks", "grain_count", "summary")},
                    "speedup": {str(k): [{x: m.get(x) for x in

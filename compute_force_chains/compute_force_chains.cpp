@@ -137,12 +137,13 @@ void ComputeForceChains::init() {
    every contact of the group once, on rank 0 (other ranks: empty)
 ------------------------------------------------------------------------- */
 
-void ComputeForceChains::gather_contacts(std::vector<intruder::Contact> &all) {
+void ComputeForceChains::gather_contacts() {
   tagint *tag = atom->tag;
   int *mask = atom->mask;
   double **x = atom->x;
 
-  std::vector<double> mine;
+  std::vector<double> &mine = mine_;
+  mine.clear();
   intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
     if (!(mask[i] & groupbit) || !(mask[j] & groupbit)) return;
     const double packed[kPacked] = {static_cast<double>(tag[i]), static_cast<double>(tag[j]),
@@ -152,9 +153,12 @@ void ComputeForceChains::gather_contacts(std::vector<intruder::Contact> &all) {
   });
 
   int n_mine = static_cast<int>(mine.size());
-  std::vector<int> counts(comm->nprocs), offsets(comm->nprocs, 0);
+  std::vector<int> &counts = counts_, &offsets = offsets_;
+  counts.assign(comm->nprocs, 0);
+  offsets.assign(comm->nprocs, 0);
   MPI_Gather(&n_mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
-  std::vector<double> packed;
+  std::vector<double> &packed = packed_;
+  packed.clear();
   if (comm->me == 0) {
     for (int r = 1; r < comm->nprocs; r++) offsets[r] = offsets[r - 1] + counts[r - 1];
     packed.resize(offsets.back() + counts.back());
@@ -162,6 +166,7 @@ void ComputeForceChains::gather_contacts(std::vector<intruder::Contact> &all) {
   MPI_Gatherv(mine.data(), n_mine, MPI_DOUBLE, packed.data(), counts.data(), offsets.data(),
               MPI_DOUBLE, 0, world);
 
+  std::vector<intruder::Contact> &all = contacts_;
   all.clear();
   if (comm->me != 0) return;
   all.resize(packed.size() / kPacked);
@@ -191,8 +196,7 @@ void ComputeForceChains::evaluate() {
   tagint intruder_id = 0;
   MPI_Allreduce(&mine, &intruder_id, 1, MPI_LMP_TAGINT, MPI_MAX, world);
 
-  std::vector<intruder::Contact> contacts;
-  gather_contacts(contacts);
+  gather_contacts();
 
   double result[kSizeVector] = {0};
   rows_.clear();
@@ -202,7 +206,7 @@ void ComputeForceChains::evaluate() {
     p.seed = params_.seed + static_cast<uint64_t>(update->ntimestep);
     intruder::ForceChainResult r;
     try {
-      r = intruder::find_force_chains(contacts, p);
+      r = intruder::find_force_chains(contacts_.data(), contacts_.size(), p, workspace_);
     } catch (const std::invalid_argument &e) {
       error->one(FLERR, (std::string("Compute force/chains: ") + e.what()).c_str());
     }
@@ -248,5 +252,7 @@ void ComputeForceChains::compute_local() {
 }
 
 double ComputeForceChains::memory_usage() {
-  return static_cast<double>(rows_.capacity() * sizeof(double) + row_ptrs_.capacity() * sizeof(double *));
+  return static_cast<double>(rows_.capacity() * sizeof(double) + row_ptrs_.capacity() * sizeof(double *) +
+                             (mine_.capacity() + packed_.capacity()) * sizeof(double) +
+                             contacts_.capacity() * sizeof(intruder::Contact) + workspace_.bytes());
 }

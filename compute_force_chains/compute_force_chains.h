@@ -41,9 +41,14 @@ class ComputeForceChains : public Compute {
   class FixContactPropertyAtom *contact_forces_;
   std::vector<double> rows_;  // local array storage, rank 0 only
   std::vector<double *> row_ptrs_;
+  // kept between evaluations, so that an evaluation allocates nothing new
+  std::vector<double> mine_, packed_;
+  std::vector<int> counts_, offsets_;
+  std::vector<intruder::Contact> contacts_;  // rank 0 only
+  intruder::ForceChainWorkspace workspace_;
 
   void evaluate();
-  void gather_contacts(std::vector<intruder::Contact> &all);
+  void gather_contacts();
 };
 
 }  // namespace LAMMPS_NS

@@ -95,8 +95,10 @@ struct Graph {
 // Grain index of both ends of every contact, grains numbered in increasing
 // id order.  Direct table when the ids are dense (max - min small compared
 // with the number of ends), sort + binary search otherwise.  Both give the
-// same numbering.
-void number_grains(const Contact *c, std::size_t n, Graph &g, std::vector<std::int32_t> &end) {
+// same numbering.  `index` is scratch for the table.
+void number_grains(const Contact *c, std::size_t n, Graph &g, std::vector<std::int32_t> &end,
+                   std::vector<std::int32_t> &index) {
+  g.id.clear();
   end.resize(2 * n);
   if (n == 0) return;
   std::int64_t lo = c[0].id1, hi = c[0].id1;
@@ -106,7 +108,7 @@ void number_grains(const Contact *c, std::size_t n, Graph &g, std::vector<std::i
   }
   const std::uint64_t range = static_cast<std::uint64_t>(hi) - static_cast<std::uint64_t>(lo);
   if (range < 8 * static_cast<std::uint64_t>(n) + 1024) {
-    std::vector<std::int32_t> index(range + 1, -1);
+    index.assign(range + 1, -1);
     for (std::size_t i = 0; i < n; i++) {
       index[static_cast<std::uint64_t>(c[i].id1) - static_cast<std::uint64_t>(lo)] = 0;
       index[static_cast<std::uint64_t>(c[i].id2) - static_cast<std::uint64_t>(lo)] = 0;
@@ -136,15 +138,16 @@ void number_grains(const Contact *c, std::size_t n, Graph &g, std::vector<std::i
   }
 }
 
-void build_graph(const Contact *c, std::size_t n, Graph &g) {
-  std::vector<std::int32_t> end;
-  number_grains(c, n, g, end);
+// `end`, `index` and `fill` are scratch.
+void build_graph(const Contact *c, std::size_t n, Graph &g, std::vector<std::int32_t> &end,
+                 std::vector<std::int32_t> &index, std::vector<std::size_t> &fill) {
+  number_grains(c, n, g, end, index);
   const std::size_t ngrains = g.id.size();
   g.start.assign(ngrains + 1, 0);
   for (std::size_t k = 0; k < 2 * n; k++) g.start[end[k] + 1]++;
   for (std::size_t v = 0; v < ngrains; v++) g.start[v + 1] += g.start[v];
   g.edge.resize(2 * n);
-  std::vector<std::size_t> fill(g.start.begin(), g.start.end() - 1);
+  fill.assign(g.start.begin(), g.start.end() - 1);
   for (std::size_t i = 0; i < n; i++) {
     const auto ci = static_cast<std::uint32_t>(i);
     g.edge[fill[end[2 * i]]++] = HalfEdge{end[2 * i + 1], ci, true};
@@ -186,6 +189,27 @@ double cos_degrees(double theta) {
 
 }  // namespace
 
+struct ForceChainWorkspace::Buffers {
+  Graph g;
+  std::vector<std::int32_t> end, index, path;
+  std::vector<std::size_t> fill, first_step, steps, candidates;
+  std::vector<double> magnitude, length;
+  std::vector<char> strong, in_chain, in_union;
+  std::unordered_set<std::vector<std::int32_t>, SequenceHash> seen;
+};
+
+ForceChainWorkspace::ForceChainWorkspace() : buffers(new Buffers) {}
+ForceChainWorkspace::~ForceChainWorkspace() = default;
+
+std::size_t ForceChainWorkspace::bytes() const {
+  const Buffers &b = *buffers;
+  auto cap = [](const auto &v) { return v.capacity() * sizeof(v[0]); };
+  return cap(b.g.id) + cap(b.g.start) + cap(b.g.edge) + cap(b.end) + cap(b.index) + cap(b.path) +
+         cap(b.fill) + cap(b.first_step) + cap(b.steps) + cap(b.candidates) + cap(b.magnitude) +
+         cap(b.length) + cap(b.strong) + cap(b.in_chain) + cap(b.in_union) +
+         b.seen.bucket_count() * sizeof(void *);
+}
+
 std::uint32_t pick_uniform(std::mt19937_64 &rng, std::uint32_t k) {
   if (k == 0) throw std::invalid_argument("pick_uniform: k = 0 (no candidate to pick)");
   std::uint64_t m = (rng() >> 32) * static_cast<std::uint64_t>(k);
@@ -226,19 +250,28 @@ void minimum_image(const double xi[3], const double xj[3], const double box_leng
 
 ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
                                    const ForceChainParams &p) {
+  ForceChainWorkspace workspace;
+  return find_force_chains(contacts, n, p, workspace);
+}
+
+ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
+                                   const ForceChainParams &p, ForceChainWorkspace &workspace) {
   check_params(p);
   if (n > 0 && contacts == nullptr) bad("null contact array with n = " + std::to_string(n));
   if (n > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 2))
     bad("too many contacts (" + std::to_string(n) + ")");
   for (std::size_t i = 0; i < n; i++) check_contact(contacts[i], i);
 
-  Graph g;
-  build_graph(contacts, n, g);
+  ForceChainWorkspace::Buffers &b = *workspace.buffers;
+  Graph &g = b.g;
+  build_graph(contacts, n, g, b.end, b.index, b.fill);
   const auto ngrains = static_cast<std::int32_t>(g.id.size());
 
   // Strong contacts: |F| > f * mean|F|, the sum taken in canonical order.
   ForceChainResult res;
-  std::vector<double> magnitude(n), length(n);
+  std::vector<double> &magnitude = b.magnitude, &length = b.length;
+  magnitude.resize(n);
+  length.resize(n);
   for (std::size_t i = 0; i < n; i++) {
     magnitude[i] = norm3(contacts[i].force);
     length[i] = norm3(contacts[i].branch);
@@ -249,7 +282,8 @@ ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
       if (g.edge[e].nbr > v) sum += magnitude[g.edge[e].contact];
   res.mean_force = n > 0 ? sum / static_cast<double>(n) : 0.0;
   res.strong_threshold = p.strong_factor * res.mean_force;
-  std::vector<char> strong(n);
+  std::vector<char> &strong = b.strong;
+  strong.resize(n);
   for (std::size_t i = 0; i < n; i++) {
     strong[i] = magnitude[i] > res.strong_threshold;
     res.n_strong += strong[i];
@@ -257,7 +291,8 @@ ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
 
   // Walks.
   const std::int32_t intruder = g.find(p.intruder_id);
-  std::vector<std::size_t> first_step;  // half-edges of the intruder's strong contacts
+  std::vector<std::size_t> &first_step = b.first_step;  // half-edges of the intruder's strong contacts
+  first_step.clear();
   if (intruder >= 0)
     for (std::size_t e = g.start[intruder]; e < g.start[intruder + 1]; e++)
       if (strong[g.edge[e].contact]) first_step.push_back(e);
@@ -265,11 +300,13 @@ ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
   const double cos_theta = cos_degrees(p.theta_deg);
   const bool any_angle = p.theta_deg == 180.0;
   std::mt19937_64 rng(p.seed);
-  std::vector<char> in_chain(ngrains, 0);
-  std::vector<std::int32_t> path;      // grain indices, intruder first
-  std::vector<std::size_t> steps;      // half-edge of every step
-  std::vector<std::size_t> candidates;
-  std::unordered_set<std::vector<std::int32_t>, SequenceHash> seen;
+  std::vector<char> &in_chain = b.in_chain;
+  in_chain.assign(ngrains, 0);
+  std::vector<std::int32_t> &path = b.path;        // grain indices, intruder first
+  std::vector<std::size_t> &steps = b.steps;       // half-edge of every step
+  std::vector<std::size_t> &candidates = b.candidates;
+  auto &seen = b.seen;
+  seen.clear();
 
   auto pick = [&](const std::vector<std::size_t> &from) {
     return from.size() == 1 ? from[0]
@@ -310,7 +347,8 @@ ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
     for (const std::int32_t v : path) in_chain[v] = 0;
   };
 
-  std::vector<char> in_union(n, 0);
+  std::vector<char> &in_union = b.in_union;
+  in_union.assign(n, 0);
   std::int64_t q = 0;
   do {
     walk();

@@ -62,6 +62,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -124,6 +125,29 @@ struct ForceChainResult {
 // or contacts (including a pair of grains given twice).
 ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
                                    const ForceChainParams &params);
+
+// Scratch memory of find_force_chains() (the contact graph, per-contact and
+// per-grain flags, the walk's path).  A caller that walks often keeps one and
+// passes it to every call: the buffers keep their capacity, so a call with
+// about as many contacts as the last one allocates nothing and touches no
+// fresh pages.  (compute force/chains calls every few steps with ~10^5
+// contacts; without it each call allocated ~10 MB that the kernel faulted in
+// again, on rank 0 only, while the other ranks waited.)  The result does not
+// depend on the workspace or on what it held before.  Not thread-safe: one
+// workspace per concurrent caller.
+class ForceChainWorkspace {
+ public:
+  ForceChainWorkspace();
+  ~ForceChainWorkspace();
+  ForceChainWorkspace(const ForceChainWorkspace &) = delete;
+  ForceChainWorkspace &operator=(const ForceChainWorkspace &) = delete;
+  std::size_t bytes() const;  // capacity held now (the sets' nodes excluded)
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers;
+};
+
+ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
+                                   const ForceChainParams &params, ForceChainWorkspace &workspace);
 
 inline ForceChainResult find_force_chains(const std::vector<Contact> &contacts,
                                           const ForceChainParams &params) {

@@ -580,3 +580,55 @@ TEST(PickUniform, IsLemireMultiplyShiftOnTheUpper32Bits) {
   for (int i = 0; i < 600000; i++) count[pick_uniform(f, 6)]++;
   for (int n : count) EXPECT_NEAR(n, 100000, 5 * std::sqrt(600000 * (1.0 / 6) * (5.0 / 6)));
 }
+
+// A workspace carried from call to call (as compute force/chains does) must
+// not leak anything from one call into the next: networks of different
+// sizes, dense and sparse ids, an intruder without contacts and an invalid
+// input in between all give the fresh call's result, bit for bit.
+TEST(ForceChainWalk, ReusedWorkspaceGivesTheFreshResult) {
+  const auto same = [](const ForceChainResult &a, const ForceChainResult &b) {
+    ASSERT_EQ(a.n_unique, b.n_unique);
+    EXPECT_EQ(a.loops, b.loops);
+    EXPECT_EQ(a.n_short, b.n_short);
+    EXPECT_EQ(a.n_long, b.n_long);
+    EXPECT_EQ(a.n_strong, b.n_strong);
+    EXPECT_EQ(a.mean_force, b.mean_force);
+    EXPECT_EQ(a.f_sf_union, b.f_sf_union);
+    EXPECT_EQ(a.f_sf_per_chain, b.f_sf_per_chain);
+    for (std::size_t c = 0; c < a.n_unique; c++) {
+      EXPECT_EQ(a.chains[c].ids, b.chains[c].ids);
+      EXPECT_EQ(a.chains[c].contact, b.chains[c].contact);
+    }
+  };
+  const Network big = disordered(45), small = disordered(46);
+  std::vector<Contact> half(small.contacts.begin(),
+                            small.contacts.begin() + small.contacts.size() / 2);
+  std::vector<Contact> sparse = big.contacts;
+  for (Contact &c : sparse) {
+    c.id1 *= 1000003;
+    c.id2 *= 1000003;
+  }
+  std::vector<Contact> bad_input = small.contacts;
+  bad_input[3].force[1] = std::numeric_limits<double>::quiet_NaN();
+
+  ForceChainWorkspace ws;
+  const ForceChainParams p = params_for(kDisorderedIntruder);
+  ForceChainParams ps = p;
+  ps.intruder_id = kDisorderedIntruder * 1000003;
+  for (int round = 0; round < 2; round++) {
+    const ForceChainResult rb = find_force_chains(big.contacts.data(), big.contacts.size(), p, ws);
+    ASSERT_GE(rb.n_unique, 5u);
+    same(rb, find_force_chains(big.contacts, p));
+    same(find_force_chains(half.data(), half.size(), p, ws), find_force_chains(half, p));
+    EXPECT_THROW(find_force_chains(bad_input.data(), bad_input.size(), p, ws),
+                 std::invalid_argument);
+    same(find_force_chains(sparse.data(), sparse.size(), ps, ws), find_force_chains(sparse, ps));
+    const ForceChainResult none = find_force_chains(small.contacts.data(), small.contacts.size(),
+                                                    params_for(1 << 20), ws);
+    EXPECT_EQ(none.n_unique, 0u);
+    EXPECT_EQ(none.loops, 1);
+    same(find_force_chains(small.contacts.data(), small.contacts.size(), p, ws),
+         find_force_chains(small.contacts, p));
+  }
+  EXPECT_GT(ws.bytes(), big.contacts.size() * sizeof(double));  // it kept its buffers
+}
