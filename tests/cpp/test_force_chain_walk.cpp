@@ -583,8 +583,9 @@ TEST(PickUniform, IsLemireMultiplyShiftOnTheUpper32Bits) {
 
 // A workspace carried from call to call (as compute force/chains does) must
 // not leak anything from one call into the next: networks of different
-// sizes, dense and sparse ids, an intruder without contacts and an invalid
-// input in between all give the fresh call's result, bit for bit.
+// sizes, dense and sparse ids, an intruder without contacts and invalid
+// inputs in between (one rejected before, one during the graph build) all
+// give the fresh call's result, bit for bit.
 TEST(ForceChainWalk, ReusedWorkspaceGivesTheFreshResult) {
   const auto same = [](const ForceChainResult &a, const ForceChainResult &b) {
     ASSERT_EQ(a.n_unique, b.n_unique);
@@ -610,6 +611,8 @@ TEST(ForceChainWalk, ReusedWorkspaceGivesTheFreshResult) {
   }
   std::vector<Contact> bad_input = small.contacts;
   bad_input[3].force[1] = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Contact> twice = big.contacts;  // throws half-way through the graph build
+  twice.push_back(big.contacts[big.contacts.size() / 2]);
 
   ForceChainWorkspace ws;
   const ForceChainParams p = params_for(kDisorderedIntruder);
@@ -622,6 +625,7 @@ TEST(ForceChainWalk, ReusedWorkspaceGivesTheFreshResult) {
     same(find_force_chains(half.data(), half.size(), p, ws), find_force_chains(half, p));
     EXPECT_THROW(find_force_chains(bad_input.data(), bad_input.size(), p, ws),
                  std::invalid_argument);
+    EXPECT_THROW(find_force_chains(twice.data(), twice.size(), p, ws), std::invalid_argument);
     same(find_force_chains(sparse.data(), sparse.size(), ps, ws), find_force_chains(sparse, ps));
     const ForceChainResult none = find_force_chains(small.contacts.data(), small.contacts.size(),
                                                     params_for(1 << 20), ws);
