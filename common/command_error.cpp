@@ -1,6 +1,5 @@
 #include "command_error.h"
 
-#include <cstdlib>
 #include <cstring>
 #include <string>
 

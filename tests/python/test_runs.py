@@ -94,9 +94,10 @@ def test_calibration_box_stress_is_near_the_paper_value(tmp_path):
     # below rho phi g h; the bound is 2.1 +- 0.4 kPa
     assert s["vertical_stress_at_intruder_Pa"] == pytest.approx(2100, abs=400)
     # the drag with the wire through the end wall (wire_guide 1, the deck's default for the
-    # calibration box): it reaches x_stop without leaving the bed, and the force on the
-    # intruder from the wire points at the guide point (box_x, 0.1, 0.1): the vertical
-    # component is what keeps a shallow intruder from climbing out (docs/decks.md)
+    # calibration box): it reaches x_stop without leaving the bed (depth > 0 at every
+    # sample), with the deck's guide point at (box_x, y0, z0) = (0.4, 0.1, 0.1). That the
+    # force then points at the guide, with the wire's tension, is checked against the closed
+    # form in test_fix_virtual_spring (Guide.*); docs/decks.md
     drag = runs.run_stage("drag", tmp_path / "drag", {**SMALL_CALIBRATION,
                                                       "packing": tmp_path / "packing" / "packing.restart"})
     assert drag["status"] == "ok", drag.get("error")
