@@ -37,8 +37,8 @@ import pandas as pd
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "postproc"))
 
-from intruder import diagnose as dg  # noqa: E402
-from intruder import effects as fx  # noqa: E402
+from intruder.diagnosis import diagnose as dg  # noqa: E402
+from intruder.diagnosis import effects as fx  # noqa: E402
 
 NOISE_N = 0.3
 

@@ -43,5 +43,5 @@ cmake --build build -j"$(nproc)"
 # parametric bed, 1 packing, 2 drag rates x 2 stiffnesses), then its figures and claims.
 echo "setup.sh: running the ci study into runs/ci/ (resumes if run before)"
 (cd postproc && /usr/bin/python3 -m intruder.study run --study ../runs/ci --profile ci &&
- /usr/bin/python3 -m intruder.report --study ../runs/ci --out ../runs/ci/report)
+ /usr/bin/python3 -m intruder.paper.report --study ../runs/ci --out ../runs/ci/report)
 echo "setup.sh: done. Figures and claims.md in runs/ci/report/, one folder per run in runs/ci/"

@@ -3,7 +3,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from intruder import analysis
+from intruder.paper import analysis
 
 SUMMARY = {"delta_m": 0.01, "x_start_m": 0.02, "x_stop_m": 0.18, "K_N_per_m": 1000.0, "V_m_per_s": 1.0}
 

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from intruder import chains, dumps
+from intruder import dumps
+from intruder.paper import chains
 
 ATOMS = """ITEM: TIMESTEP
 100

@@ -1,7 +1,7 @@
 """intruder.claims: each rule on constructed aggregates with a known verdict."""
 import pandas as pd
 
-from intruder import claims
+from intruder.paper import claims
 
 
 def agg_of(rows):

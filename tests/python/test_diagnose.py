@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from intruder import diagnose as dg
-from intruder import effects as fx
-from intruder import recording as rec
+from intruder.diagnosis import diagnose as dg
+from intruder.diagnosis import effects as fx
+from intruder.diagnosis import recording as rec
 
 REPO = Path(__file__).resolve().parents[2]
 

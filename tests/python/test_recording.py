@@ -3,7 +3,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from intruder.recording import RecordingError, detect_start, read_recording
+from intruder.diagnosis.recording import RecordingError, detect_start, read_recording
 
 
 def write(tmp_path, df, name="rec.csv"):

@@ -3,7 +3,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from intruder import signature
+from intruder.diagnosis import signature
 
 
 def sawtooth(period=0.05, drop=10.0, base=5.0, duration=1.0, rate=2000.0, decay=0.0):

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from intruder import runs, study
+from intruder import runs
+from intruder.study import runner as study
 
 POSTPROC = Path(__file__).resolve().parents[2] / "postproc"
 
@@ -106,7 +107,7 @@ def test_a_real_slurm_on_localhost_runs_the_job_array(tmp_path):
 @pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
 def test_ci_profile_runs_and_reports(tmp_path):
     """The `ci` profile end to end: 1 settle + 4 drags, then every figure and the claims table."""
-    from intruder import report
+    from intruder.paper import report
     s = study.Study(tmp_path / "ci", study.PROFILES["ci"])
     assert s.run(out=open(tmp_path / "progress.log", "w")) == 0
     assert report.main(["--study", str(s.root), "--out", str(tmp_path / "report")]) == 0

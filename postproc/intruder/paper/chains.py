@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .dumps import Frame
+from ..dumps import Frame
 
 CHAIN_COLUMNS = ["chain", "id_from", "id_to", "force", "force_axis"]
 

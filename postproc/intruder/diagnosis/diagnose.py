@@ -11,7 +11,7 @@ Stages (each a function, each tested):
 2. Measurement model: every simulated trace is seen as the recording was
    (:func:`as_recorded`): zero at the drag start, sampled at the recording's
    times, with the recording's noise level added. The recording's start is
-   found by :func:`intruder.recording.detect_start` and its load-cell zero is
+   found by :func:`intruder.diagnosis.recording.detect_start` and its load-cell zero is
    the median of its samples before the start.
 3. Signature (:func:`features`): the trace statistics of
    :mod:`intruder.signature` plus the mean and 90th percentile of the tension
@@ -64,7 +64,7 @@ import pandas as pd
 
 from . import effects as fx
 from . import recording as rec
-from . import runs
+from .. import runs
 from .signature import find_drops, signature
 
 ALPHA = 0.05

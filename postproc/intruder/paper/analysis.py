@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .runs import read_summary
+from ..runs import read_summary
 
 STICK_SPEED = 0.10
 

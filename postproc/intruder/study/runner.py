@@ -35,7 +35,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import runs
+from .. import runs
 
 # Table 2 of the paper
 PAPER_RATES = [0.25, 0.5, 1, 2, 4, 8, 16, 32]   # m/s

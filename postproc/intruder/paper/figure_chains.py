@@ -1,6 +1,6 @@
 """Draw the strong force chains of a drag (Fig. 5 of the paper) and write VTK.
 
-    /usr/bin/python3 -m intruder.figure_chains --atoms atoms.dump --chains chains.dump \
+    /usr/bin/python3 -m intruder.paper.figure_chains --atoms atoms.dump --chains chains.dump \
         --out fig.png [--steps 0,5000,10000] [--vtk-dir DIR] [--force-max 1000] [--slab 0.03]
 
 Run from postproc/ (or with postproc/ on PYTHONPATH). One panel per step;
@@ -11,7 +11,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from . import chains, dumps
+from . import chains
+from .. import dumps
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,1 @@
+"""Mismatch diagnosis: a load-cell recording against the model (intruder-diagnose)."""

@@ -1,0 +1,5 @@
+import sys
+
+from .diagnose import main
+
+sys.exit(main())
