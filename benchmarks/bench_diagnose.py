@@ -29,6 +29,7 @@ import json
 import math
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -39,19 +40,23 @@ sys.path.insert(0, str(REPO / "postproc"))
 
 from intruder.diagnosis import diagnose as dg  # noqa: E402
 from intruder.diagnosis import effects as fx  # noqa: E402
+from intruder.diagnosis.chain import as_recorded  # noqa: E402
+from intruder.diagnosis.simulator import Simulator  # noqa: E402
 
 NOISE_N = 0.3
 
 PROFILES = {
-    # the paper's calibration box; five effects, ten null recordings
-    "full": {"settings": {}, "seeds": 12, "nulls": 10,
-             "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.3), ("chain_compliance", 1.0),
-                       ("drag_ramp", 0.2), ("grain_friction", 0.55)],
-             "scan": {"sensor_lowpass": [80.0, 150.0, 300.0], "pulley_friction": [0.15, 0.08, 0.04],
-                      "chain_compliance": [0.5], "drag_ramp": [0.1], "grain_friction": [0.45]},
-             "effects": None},
+    # the paper's calibration box pulled along x (the independent rig's set-up, benchmarks/rig/,
+    # so that both generators are diagnosed against the same baseline); six effects at a plain
+    # and a subtle magnitude, ten null recordings
+    "full": {"settings": {"wire_guide": "0"}, "seeds": 12, "max_seeds": 20, "nulls": 10,
+             "cases": [("chain_compliance", 1.5), ("drag_ramp", 0.2), ("pulley_friction", 0.3),
+                       ("rolling_resistance", 0.25), ("wall_friction", 0.8), ("sensor_lowpass", 10.0),
+                       ("chain_compliance", 0.5), ("drag_ramp", 0.08), ("pulley_friction", 0.12),
+                       ("rolling_resistance", 0.1), ("wall_friction", 0.45), ("sensor_lowpass", 40.0)],
+             "scan": {}, "effects": None},
     # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects
-    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5"}, "seeds": 8, "nulls": 2,
+    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5"}, "seeds": 8, "max_seeds": 8, "nulls": 2,
            "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2)],
            "scan": {}, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"]},
 }
@@ -64,8 +69,8 @@ def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
     zero = float(rng.uniform(0.5, 3.0))
     duration = float(series["time_s"].iloc[-1])
     t = np.arange(0.0, lead + duration, 1.0 / rate)
-    drag = dg.as_recorded(series, np.clip(t - lead, 0.0, None), 0.0, 0,
-                          effect if effect is not None and effect.kind == "chain" else None, value)
+    chain = [(effect, value)] if effect is not None and effect.kind == "chain" else []
+    drag = as_recorded(series, np.clip(t - lead, 0.0, None), 0.0, 0, chain)
     drag[t < lead] = 0.0
     f = zero + drag + rng.normal(0.0, NOISE_N, len(t))
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -73,10 +78,11 @@ def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
     return {"rate_hz": rate, "lead_s": lead, "zero_N": zero}
 
 
-def fresh_cost(sim: dg.Simulator, seeds: int, effect_names: list[str] | None) -> dict:
+def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> dict:
     """Measured wall time (1 rank each, from the cache's meta.json) of the LIGGGHTS runs a
     diagnosis with an empty cache needs: the baseline settles and drags, the fingerprint drags,
-    and the fitted effect's reruns (HELDOUT_MAX drags, costed at the mean baseline drag)."""
+    and the gate's reruns (at most the best, the runner-up and a pair on HELDOUT packings each,
+    costed at the mean baseline drag)."""
     def wall(folder: Path) -> float:
         m = json.loads((folder / "meta.json").read_text())
         return float(m["wall_time_s"]) * int(m.get("ranks", 1))
@@ -86,7 +92,7 @@ def fresh_cost(sim: dg.Simulator, seeds: int, effect_names: list[str] | None) ->
     fps = [wall(sim.drag_folder(p, e.variables(m, base)))
            for e in (fx.EFFECTS[n] for n in (effect_names or fx.EFFECTS)) if e.kind == "deck"
            for m in e.magnitudes for p in range(dg.FINGERPRINT_PACKINGS)]
-    refit = dg.HELDOUT_MAX * (sum(drags) / len(drags))
+    refit = 3 * dg.HELDOUT * (sum(drags) / len(drags))
     total = sum(settles) + sum(drags) + sum(fps) + refit
     return {"settles_s": sum(settles), "baseline_drags_s": sum(drags), "fingerprint_drags_s": sum(fps),
             "n_fingerprint_drags": len(fps), "refit_s": refit, "core_s": total}
@@ -106,16 +112,18 @@ def main(argv=None) -> int:
     p.add_argument("--cache", type=Path, help="simulation cache (default OUT/cache)")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed", type=int, default=20261213, help="random seed of the recording conditions")
+    p.add_argument("--only", help="comma-separated recording names (a part of the plan)")
     a = p.parse_args(argv)
     prof = PROFILES[a.profile]
     cache = a.cache or a.out / "cache"
-    sim = dg.Simulator(cache, "calibration", prof["settings"], a.jobs)
+    sim = Simulator(cache, "calibration", prof["settings"], a.jobs)
     base_vars = sim.base_settings()
-    rng = np.random.default_rng(a.seed)
 
     # the recordings: (name, true effect or None, value, packing)
     plan = [(f"null_{i}", None, None, 100 + i) for i in range(prof["nulls"])]
     plan += [(f"{e}_{v:g}", e, v, 200 + i) for i, (e, v) in enumerate(prof["cases"])]
+    if a.only:
+        plan = [x for x in plan if x[0] in a.only.split(",")]
     for i, (e, values) in enumerate(prof["scan"].items()):
         packing = 200 + [c[0] for c in prof["cases"]].index(e)
         plan += [(f"scan_{e}_{v:g}", e, v, packing) for v in values]
@@ -131,16 +139,28 @@ def main(argv=None) -> int:
     for (name, e, v, pk), s in zip(plan, series):
         effect = fx.EFFECTS[e] if e else None
         path = a.out / "recordings" / f"{name}.csv"
-        cond = make_recording(s, path, rng, effect, v)
+        side = path.with_suffix(".json")
+        if path.exists() and side.exists():
+            cond = json.loads(side.read_text())
+        else:  # the recording conditions drawn per recording name: the same with --only
+            cond = make_recording(s, path, np.random.default_rng([a.seed, zlib.crc32(name.encode())]),
+                                  effect, v)
+            side.write_text(json.dumps(cond))
         t1 = time.monotonic()
-        res = dg.diagnose(path, a.out / "diagnoses" / name, "calibration", prof["settings"], prof["seeds"],
-                          a.jobs, prof["effects"], cache, log=lambda *x: None)
+        done = a.out / "diagnoses" / name / "diagnosis.json"
+        if done.exists() and done.stat().st_mtime > path.stat().st_mtime:
+            res = json.loads(done.read_text())  # resumed: diagnosed before
+        else:
+            res = dg.diagnose(path, a.out / "diagnoses" / name, "calibration", prof["settings"], prof["seeds"],
+                              a.jobs, prof["effects"], cache, log=lambda *x: None,
+                              max_seeds=prof["max_seeds"], sim=sim)
         wall = time.monotonic() - t1
         row = {"recording": name, "truth": e or "none", "value": v, "packing": pk, **cond,
                "mismatch": res["mismatch"], "diagnosis": res["diagnosis"],
                "first_ranked": res["ranking"][0]["effect"] if res["ranking"] else "none",
                "explained": res["ranking"][0]["explained"] if res["ranking"] else None,
                "features_off": sum(f["off"] for f in res["located"]["features"]),
+               "test_p": res["test"]["p"], "n": res["ensemble"]["n"],
                "fitted": res["fitted"], "rel_error": relative_error(e, res["fitted"], v)
                if e and res["diagnosis"] == e else None,
                "chi2_before": res["fit_before"]["chi2"] if res["fit_before"] else None,
@@ -159,7 +179,7 @@ def main(argv=None) -> int:
     nulls = main_rows[main_rows["truth"] == "none"]
     cases = main_rows[main_rows["truth"] != "none"]
     right = int((cases["diagnosis"] == cases["truth"]).sum())
-    null_ok = int((nulls["diagnosis"] == "none").sum())
+    null_ok = int(nulls["diagnosis"].isin(["none", "unidentified"]).sum())
     rec_ok = cases["rel_error"].dropna()
     lines = [f"# Mismatch diagnosis: proof ({a.profile} profile)", "",
              f"Baseline: calibration setup {prof['settings'] or '(paper defaults)'}, {prof['seeds']} packings; "
@@ -167,7 +187,7 @@ def main(argv=None) -> int:
              f"diagnosis does not use, sampled at 500-2000 Hz with {NOISE_N} N noise, a zero offset and an "
              f"unknown lead-in.", "",
              f"- right effect diagnosed: **{right} of {len(cases)}** recordings with a concealed effect",
-             f"- null recordings with no effect claimed: **{null_ok} of {len(nulls)}**",
+             f"- null recordings with no effect named (none or unidentified): **{null_ok} of {len(nulls)}**",
              f"- parameters within 25 % of the truth: **{int((rec_ok <= 0.25).sum())} of {len(cases)}** "
              f"(of those diagnosed right: {int((rec_ok <= 0.25).sum())} of {len(rec_ok)})",
              f"- wall time per diagnosis (simulations cached, {a.jobs} jobs): median "
@@ -206,7 +226,7 @@ def main(argv=None) -> int:
     lines += ["", "## Cost of one diagnosis with an empty cache (measured run times)", "",
               f"{prof['seeds']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline drags "
               f"{cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
-              f"{cost['fingerprint_drags_s']:.0f} s + the fitted effect's {dg.HELDOUT_MAX} reruns "
+              f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * dg.HELDOUT} gate reruns "
               f"~{cost['refit_s']:.0f} s = {cost['core_s'] / 60:.0f} core-min, i.e. "
               f"**{cost['core_s'] / 120:.0f} min on this machine's 2 cores** (2 runs at a time; the "
               f"runs' own wall times, some measured while other work shared the machine). With the "

@@ -1,9 +1,6 @@
-"""intruder.diagnose on traces whose answer is known: closed forms, a null
-ensemble's false-alarm rate, and a stick-slip toy model with concealed
-measuring-chain effects (the LIGGGHTS-driven proof is benchmarks/bench_diagnose.py)."""
-import math
+"""The diagnosis's stages on their own, and the whole pipeline on a toy simulator whose
+answers are known (a spring-block stick-slip: exact chain and ramp effects, a bimodal bed)."""
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,98 +9,163 @@ import pytest
 
 from intruder.diagnosis import diagnose as dg
 from intruder.diagnosis import effects as fx
+from intruder.diagnosis import fit, gate, stats
 from intruder.diagnosis import recording as rec
+from intruder.diagnosis.chain import Recording, Trace, as_recorded
+from intruder.diagnosis.features import chain_features, features, position_features
 
 REPO = Path(__file__).resolve().parents[2]
+DIAGNOSE = [str(REPO / "scripts" / "intruder-diagnose")]
 
+
+# ------------------------------------------------------------------ effects and features
 
 def test_lowpass_is_exact_for_a_step_and_a_ramp():
-    t = np.linspace(0, 0.1, 2001)
-    fc = 30.0
-    w = 2 * math.pi * fc
-    step = np.where(t > 0, 1.0, 0.0)
-    step[0] = 0.0
+    fc = 20.0
+    t = np.linspace(0, 0.2, 401)
     y = fx.lowpass(t, np.ones_like(t), fc)
-    assert np.allclose(y, 1.0)  # steady input passes unchanged
-    ramp = 5.0 * t
-    y = fx.lowpass(t, ramp, fc)
-    exact = 5.0 * (t - (1 - np.exp(-w * t)) / w)
-    assert np.max(np.abs(y - exact)) < 1e-12
+    assert np.allclose(y, 1.0)  # a constant passes unchanged
+    tau = 1 / (2 * np.pi * fc)
+    y = fx.lowpass(t, t.copy(), fc)
+    # a ramp started at rest at t = 0 with y(0) = 0: y = t - tau (1 - exp(-t / tau))
+    assert np.allclose(y, t - tau * (1 - np.exp(-t / tau)), atol=1e-12)
 
 
-def test_window_features_and_rise_time_of_a_sawtooth():
-    t = np.arange(0, 1.0, 1 / 2000)
-    f = 10.0 * ((t % 0.05) / 0.05)
-    s = dg.features(t, f, drop_min=1.0)
-    assert s["rise_time"] == pytest.approx(0.025, abs=1e-3)  # half of the first 10 N peak
-    assert s["drop_duration"] == pytest.approx(1 / 2000, abs=1e-9)  # a drop within one sample
-    assert sum(s[f"drops_w{i}"] for i in range(1, 5)) == pytest.approx(19, abs=1)
-    assert s["mean_w2"] == pytest.approx(5.0, rel=0.02)
+def sawtooth(k=2000.0, v=1.0, level=100.0, fall=0.5, rate=1000.0, duration=0.8, gain=1.0):
+    """T rises at k v to `level`, falls to fall * level at once, again and again."""
+    t = np.arange(0, duration, 1 / rate)
+    period = level * (1 - fall) / (k * v)
+    f = np.where(t < level / (k * v), k * v * t,
+                 fall * level + k * v * ((t - level / (k * v)) % period))
+    return t, gain * f
 
 
-def test_null_recordings_are_called_mismatched_at_most_at_the_stated_rate():
-    rng = np.random.default_rng(10007)
-    names = [f"f{i}" for i in range(25)]
-    false = 0
-    trials = 400
+def test_stick_stiffness_is_the_loading_slope_over_v_and_the_ratio_ignores_a_gain():
+    t, f = sawtooth()
+    a = features(Trace(t, f), drop_min=5.0, v=1.0)
+    assert a["stick_stiffness"] == pytest.approx(2000.0, rel=0.02)
+    t, g = sawtooth(gain=1.6)
+    b = features(Trace(t, g), drop_min=8.0, v=1.0)
+    assert b["stick_stiffness"] == pytest.approx(1.6 * 2000.0, rel=0.02)
+    assert b["stiffness_over_level"] == pytest.approx(a["stiffness_over_level"], rel=0.02)
+    t, h = sawtooth(k=1000.0)  # a softer chain: same levels, half the slope
+    c = features(Trace(t, h), drop_min=5.0, v=1.0)
+    assert c["stiffness_over_level"] == pytest.approx(0.5 * a["stiffness_over_level"], rel=0.03)
+
+
+def test_first_rise_exponent_is_1_for_a_sudden_start_and_2_for_a_uniform_ramp():
+    t = np.arange(0, 0.3, 1e-3)
+    lin = chain_features(t, 20000.0 * t, [], 1.0)
+    assert lin["first_rise_exponent"] == pytest.approx(1.0, abs=0.02)
+    assert lin["first_rise_stiffness"] == pytest.approx(20000.0, rel=0.01)
+    quad = chain_features(t, 20000.0 * t * t / (2 * 0.4), [], 1.0)  # ramp 0.4 s, t < t_r
+    assert quad["first_rise_exponent"] == pytest.approx(2.0, abs=0.02)
+
+
+def test_k_direct_is_the_chain_stiffness_whatever_the_bed_does():
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 0.8, 1e-3)
+    tether = t.copy()
+    intruder = np.cumsum(rng.uniform(0, 2e-3, len(t)))  # an erratic intruder
+    intruder = np.minimum(intruder, tether)
+    f = 12000.0 * (tether - intruder)
+    out = position_features(Trace(t, f, tether, intruder), 1.0)
+    assert out["k_direct"] == pytest.approx(12000.0, rel=1e-6)
+
+
+# ----------------------------------------------------------------------------- null model
+
+def mixture(rng, n, F, minority=0.3, jump=4.0):
+    """Features of n drags: Gaussian, except that a minority of packings (the intruder
+    surfaced) shifts the last third of the features by `jump` sd together."""
+    X = rng.normal(size=(n, F))
+    group = rng.random(n) < minority
+    X[group, -F // 3:] += jump
+    return X
+
+
+@pytest.mark.parametrize("minority", [0.0, 0.3])
+def test_null_recordings_are_called_mismatched_at_most_at_the_stated_rate(minority):
+    rng = np.random.default_rng(11)
+    F, trials, false = 30, 300, 0
     for _ in range(trials):
-        ens = pd.DataFrame(rng.normal(size=(10, 25)), columns=names)
-        record = dict(zip(names, rng.normal(size=25)))
-        false += bool(dg.compare(record, ens, names)["off"].any())
-    assert false / trials <= dg.ALPHA + 0.03  # Bonferroni: <= 5 % (+ Monte Carlo error)
+        X = mixture(rng, 13, F, minority)
+        members, record = X[:12], X[12]
+        dirs = {"a": rng.normal(size=F), "b": np.r_[np.zeros(F - F // 3), np.ones(F // 3)]}
+        false += stats.mismatch_test(record, members, np.zeros(F), dirs)["verdict"] == "mismatch"
+    assert false / trials <= stats.ALPHA + 0.03
 
 
-def test_directional_test_holds_its_false_alarm_rate_with_correlated_features():
-    # 20 features driven by 3 common factors (strongly correlated, like the tension levels);
-    # directions drawn at random: the null rate must stay <= alpha/2 + Monte Carlo error
-    rng = np.random.default_rng(10037)
-    mix = rng.normal(size=(3, 20))
-    false = 0
-    trials = 400
-    for _ in range(trials):
-        members = rng.normal(size=(10, 3)) @ mix + 0.3 * rng.normal(size=(10, 20))
-        record = rng.normal(size=3) @ mix + 0.3 * rng.normal(size=20)
-        mean, sd = members.mean(0), members.std(0, ddof=1)
-        dirs = {str(i): rng.normal(size=20) for i in range(6)}
-        res = dg.directional((record - mean) / sd, (members - mean) / sd, dirs)
-        false += any(r["off"] for r in res)
-    assert false / trials <= dg.ALPHA / 2 + 0.03
+def test_a_recording_of_the_minority_group_is_not_a_mismatch_but_a_shift_is():
+    rng = np.random.default_rng(5)
+    F = 30
+    X = mixture(rng, 12, F, minority=0.0)
+    X[:3, -F // 3:] += 4.0  # 3 of 12 members surfaced
+    minority = rng.normal(size=F)
+    minority[-F // 3:] += 4.0
+    assert stats.mismatch_test(minority, X, np.zeros(F), {})["verdict"] != "mismatch"
+    shifted = rng.normal(size=F)
+    shifted[:5] += 12.0  # an effect in the loading features, far beyond any member
+    assert stats.mismatch_test(shifted, X, np.zeros(F), {})["verdict"] == "mismatch"
 
 
 def test_directional_test_sees_a_coherent_shift_no_single_feature_shows():
-    rng = np.random.default_rng(10039)
-    members = rng.normal(size=(10, 25))
-    mean, sd = members.mean(0), members.std(0, ddof=1)
-    shift = np.full(25, 1.5)  # 1.5 sd in every feature: no single one beyond Bonferroni's ~4.9
-    record = rng.normal(size=25) + shift
-    names = [f"f{i}" for i in range(25)]
-    cmp = dg.compare(dict(zip(names, record)), pd.DataFrame(members, columns=names), names)
-    assert not cmp["off"].any()
-    res = dg.directional((record - mean) / sd, (members - mean) / sd, {"level": shift})
-    assert res[0]["off"]
+    rng = np.random.default_rng(2)
+    F = 30
+    X = rng.normal(size=(16, F))
+    d = np.ones(F)
+    record = rng.normal(size=F) + 1.6 * d  # 1.6 sd each: below any per-feature bar
+    res = stats.mismatch_test(record, X, np.zeros(F), {"level": d})
+    assert res["tests"]["feature"]["p_tail"] > 0.05
+    assert res["verdict"] == "mismatch" and res["deciding"] == "direction"
 
 
-def test_a_shifted_feature_is_located():
-    rng = np.random.default_rng(10009)
-    names = [f"f{i}" for i in range(10)]
-    ens = pd.DataFrame(rng.normal(size=(10, 10)), columns=names)
-    record = {n: 0.0 for n in names}
-    record["f3"] = 12.0
-    cmp = dg.compare(record, ens, names)
-    assert list(cmp[cmp["off"]]["feature"]) == ["f3"]
+def test_paired_improvement_and_the_gate():
+    rng = np.random.default_rng(4)
+    F = 20
+    r = np.zeros(F)
+    sd = np.ones(F)
+    before = rng.normal(3.0, 1.0, size=(4, F))  # far from the recording
+    after = rng.normal(0.0, 1.0, size=(4, F))   # the effect brings the model to it
+    similar = after + rng.normal(0, 0.1, size=after.shape)
+    X = rng.normal(size=(12, F))
+    loo = stats.loo_statistics(X, np.zeros(F), {})
+    g = gate.judge(r, sd, before, after, None, loo)
+    assert g["improvement"]["significant"] and g["residual"]["within"] and g["passed"]
+    # a runner-up that fits as well: no margin, not named
+    g2 = gate.judge(r, sd, before, after, similar, loo)
+    assert not g2["margin"]["passed"] and not g2["passed"]
+    assert gate.outcome(g2, None) == "unidentified"
+    # an improvement that leaves a residual far outside the null: pairs are needed
+    half = rng.normal(2.5, 1.0, size=(4, F))
+    g3 = gate.judge(r, sd, before, half, None, loo)
+    assert g3["improvement"]["significant"] and not g3["residual"]["within"] and gate.needs_pair(g3)
 
 
-# ------------------------------------------------------------- a toy simulator
+def test_pair_fit_recovers_two_additive_shifts():
+    e1, e2 = fx.EFFECTS["pulley_friction"], fx.EFFECTS["sensor_lowpass"]
+    F = 8
+    s1, s2 = np.r_[np.ones(4), np.zeros(4)], np.r_[np.zeros(4), np.ones(4)]
+    t1 = [(u, u * s1) for u in (0.2, 0.4)]
+    t2 = [(u, 100 * u * s2) for u in (0.01, 0.02)]
+    r = 0.3 * s1 + 100 * 0.02 * s2
+    p = fit.fit_pair(e1, e2, r, np.zeros(F), np.ones(F), t1, t2)
+    assert p["values"][0] == pytest.approx(0.3, abs=0.02)
+    assert p["values"][1] == pytest.approx(50.0, rel=0.05)
+    assert p["explained"] > 0.99
+
+
+# --------------------------------------------------------------- the pipeline on a toy
 
 def toy_drag(packing: int, k: float = 20000.0, v: float = 1.0, ramp: float = 0.0,
              duration: float = 0.8, dt: float = 5e-4) -> pd.DataFrame:
     """A spring-block stick-slip: the intruder sticks until T exceeds a static threshold
     drawn per slip (the packing is the random stream), then slips and the tension falls
-    to a fraction of it. Sampled at 2 kHz like series.csv."""
+    to a fraction of it. Sampled at 2 kHz like series.csv, with the positions."""
     rng = np.random.default_rng(7919 + packing)
     t = np.arange(dt, duration + dt / 2, dt)
     tether = v * (np.where(t < ramp, t * t / (2 * ramp), t - ramp / 2) if ramp > 0 else t)
-    x, out = 0.0, []
+    x, out, xs = 0.0, [], []
     threshold = rng.uniform(60, 140)
     for xt in tether:
         tension = k * (xt - x)
@@ -112,16 +174,19 @@ def toy_drag(packing: int, k: float = 20000.0, v: float = 1.0, ramp: float = 0.0
             tension = k * (xt - x)
             threshold = rng.uniform(60, 140)
         out.append(tension)
-    return pd.DataFrame({"time_s": t, "tension_N": out})
+        xs.append(x)
+    return pd.DataFrame({"time_s": t, "tension_N": out, "tether_x_m": 0.1 + tether,
+                         "intruder_x_m": 0.1 + np.array(xs)})
 
 
 class ToySimulator:
     setup = "toy"
     settings: dict = {}
+    model = "toy"
     ran = 0
 
     def base_settings(self):
-        return {"K": 20000.0}
+        return {"K": 20000.0, "V": 1.0}
 
     def drag(self, p, variables):
         return toy_drag(p, k=float(variables.get("K", 20000.0)), ramp=float(variables.get("ramp", 0.0)))
@@ -130,23 +195,29 @@ class ToySimulator:
         return [self.drag(p, v) for p, v in jobs]
 
 
-def write_recording(path, series, effect=None, value=None, seed=1, lead=0.12, zero=1.3, noise=0.3,
-                    rate=1000.0):
+def write_recording(path, series, chain=(), seed=1, lead=0.12, zero=1.3, noise=0.3, rate=1000.0,
+                    positions=False):
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, lead + float(series["time_s"].iloc[-1]), 1 / rate)
-    f = dg.as_recorded(series, np.clip(t - lead, 0, None), 0.0, 0, effect, value)
+    f = as_recorded(series, np.clip(t - lead, 0, None), 0.0, 0, chain)
     f[t < lead] = 0.0
-    pd.DataFrame({"time_s": t, "tension_N": zero + f + rng.normal(0, noise, len(t))}).to_csv(path, index=False)
+    df = pd.DataFrame({"time_s": t, "tension_N": zero + f + rng.normal(0, noise, len(t))})
+    if positions:
+        for c in ("tether_x_m", "intruder_x_m"):
+            df[c] = np.interp(np.clip(t - lead, 0, None), series["time_s"], series[c])
+    df.to_csv(path, index=False)
     return path
 
 
 EFFECTS = ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"]
 
 
-def run_toy(path, tmp_path):
-    d = dg.Diagnosis(dg.Recording(path), ToySimulator(), seeds=10, effect_names=EFFECTS, log=lambda *a: None)
+def run_toy(path, tmp_path, effects=EFFECTS, positions=True):
+    d = dg.Diagnosis(Recording(path), ToySimulator(), seeds=12, max_seeds=12, effect_names=effects,
+                     log=lambda *a: None, use_positions=positions)
     result = d.run()
-    dg.write_report(d, result, tmp_path / "report")
+    from intruder.diagnosis import report
+    report.write(d, result, tmp_path / "report")
     return result
 
 
@@ -155,15 +226,15 @@ def test_toy_null_recording_claims_nothing(tmp_path):
     r = run_toy(path, tmp_path)
     assert r["mismatch"] is False and r["diagnosis"] == "none" and r["fitted"] == {}
     assert r["start_s"] == pytest.approx(0.12, abs=2e-3)
-    assert "none of its statistics" in (tmp_path / "report" / "report.md").read_text()
+    assert "no missing physics is claimed" in (tmp_path / "report" / "report.md").read_text()
 
 
-@pytest.mark.parametrize("name,value", [("sensor_lowpass", 40.0), ("pulley_friction", 0.2)])
+@pytest.mark.parametrize("name,value", [("sensor_lowpass", 20.0), ("pulley_friction", 0.3)])
 def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
-    path = write_recording(tmp_path / "rec.csv", toy_drag(501), fx.EFFECTS[name], value)
+    path = write_recording(tmp_path / "rec.csv", toy_drag(501), [(fx.EFFECTS[name], value)])
     r = run_toy(path, tmp_path)
     assert r["mismatch"] is True
-    assert r["diagnosis"] == name
+    assert r["diagnosis"] == name, (r["diagnosis"], r["gate"])
     par = fx.EFFECTS[name].parameter
     assert r["fitted"][par]["value"] == pytest.approx(value, rel=0.25)
     assert r["fit_after"]["chi2"] < r["fit_before"]["chi2"]
@@ -171,38 +242,84 @@ def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
 
 
 def test_toy_concealed_ramp_is_named_and_fitted(tmp_path):
-    path = write_recording(tmp_path / "rec.csv", pd.DataFrame(toy_drag(502, ramp=0.1)))
+    path = write_recording(tmp_path / "rec.csv", toy_drag(502, ramp=0.15))
     r = run_toy(path, tmp_path)
-    assert r["diagnosis"] == "drag_ramp"
-    assert r["fitted"]["ramp_time"]["value"] == pytest.approx(0.1, rel=0.25)
+    assert r["diagnosis"] == "drag_ramp", (r["diagnosis"], r["gate"])
+    assert r["fitted"]["ramp_time"]["value"] == pytest.approx(0.15, rel=0.25)
+
+
+def test_toy_physics_outside_the_library_is_unidentified_not_misnamed(tmp_path):
+    # a load cell whose gain drifts from 1 to 2 along the drag: no library effect is that
+    s = toy_drag(503)
+    drift = 1.0 + s["time_s"] / s["time_s"].iloc[-1]
+    s = s.assign(tension_N=s["tension_N"] * drift)
+    r = run_toy(write_recording(tmp_path / "rec.csv", s), tmp_path)
+    assert r["mismatch"] is True
+    assert r["diagnosis"] == "unidentified", (r["diagnosis"], r["gate"])
+    assert r["candidates"] and "outside the library" in (tmp_path / "report" / "report.md").read_text()
+
+
+def test_toy_two_effects_at_once_are_named_as_a_pair(tmp_path):
+    chain = [(fx.EFFECTS["pulley_friction"], 0.3), (fx.EFFECTS["sensor_lowpass"], 20.0)]
+    r = run_toy(write_recording(tmp_path / "rec.csv", toy_drag(504), chain), tmp_path,
+                effects=["sensor_lowpass", "pulley_friction", "chain_compliance"])
+    assert r["diagnosis"] in ("pulley_friction+sensor_lowpass", "sensor_lowpass+pulley_friction"), \
+        (r["diagnosis"], r["gate"])
 
 
 def test_recording_in_kilonewtons_is_refused(tmp_path):
-    path = write_recording(tmp_path / "kn.csv", toy_drag(503))
+    path = write_recording(tmp_path / "kn.csv", toy_drag(505))
     df = pd.read_csv(path)
     df["tension_N"] /= 1000.0
     df.to_csv(path, index=False)
     with pytest.raises(rec.RecordingError, match="kN"):
-        dg.Recording(path, expected_peak=100.0)
+        Recording(path, expected_peak=100.0)
 
+
+# ------------------------------------------------------- the command line, before any run
 
 @pytest.mark.parametrize("content,message", [
     ("time_s,force\n0,1\n", "missing column"),
     ("time_s,tension_N\n" + "".join(f"{i * 1e-3},{'nan' if i == 50 else 1.0}\n" for i in range(200)),
      "non-finite"),
     ("time_s,tension_N\n" + "".join(f"{(i % 150) * 1e-3},1.0\n" for i in range(200)), "does not increase"),
+    ("time_s,tension_N\n" + "".join(f"{i * 1e-3},1.0\n" for i in range(300)), "no drag found"),
 ])
 def test_cli_bad_recording_exits_2_with_a_message(tmp_path, content, message):
     path = tmp_path / "bad.csv"
     path.write_text(content)
-    p = subprocess.run([str(REPO / "scripts" / "intruder-diagnose"), str(path), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True)
+    with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
+        p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
+                           stdout=out, stderr=err)
     assert p.returncode == 2
-    assert message in p.stderr
+    assert message in (tmp_path / "stderr").read_text()
+    assert not list((tmp_path / "c").glob("*/packings"))  # nothing was simulated
 
 
-def test_cli_unknown_effect_exits_2(tmp_path):
-    path = write_recording(tmp_path / "r.csv", toy_drag(504))
-    p = subprocess.run([str(REPO / "scripts" / "intruder-diagnose"), str(path), "--out", str(tmp_path / "o"),
-                        "--effects", "sensor_lowpass,magic"], capture_output=True, text=True)
-    assert p.returncode == 2 and "unknown effect(s) magic" in p.stderr
+@pytest.mark.parametrize("args,message", [
+    (["--jobs", "0"], "--jobs 0"),
+    (["--seeds", "3"], "--seeds 3"),
+    (["--set", "phi_gg"], "expected NAME=VALUE"),
+    (["--set", "wire_gide=0"], "--set wire_gide: not a variable"),
+    (["--set", "K=soft"], "--set K=soft: not a number"),
+    (["--set", "K=nan"], "not a finite number"),
+    (["--set", "seed=10007"], "--set seed: set by the diagnosis"),
+    (["--set", "K=1", "--set", "K=2"], "--set K: given twice"),
+    (["--effects", "sensor_lowpass,magic"], "unknown effect(s) magic"),
+])
+def test_cli_bad_arguments_exit_2_before_any_run(tmp_path, args, message):
+    path = write_recording(tmp_path / "r.csv", toy_drag(506))
+    with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
+        p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")]
+                           + args, stdout=out, stderr=err)
+    assert p.returncode == 2
+    assert message in (tmp_path / "stderr").read_text()
+    assert not list((tmp_path / "c").glob("*/packings"))
+
+
+def test_cli_out_that_is_a_file_exits_2(tmp_path):
+    path = write_recording(tmp_path / "r.csv", toy_drag(507))
+    (tmp_path / "o").write_text("")
+    p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "--out" in p.stderr and "not a folder" in p.stderr

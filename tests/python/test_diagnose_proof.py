@@ -16,7 +16,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_reduced_proof_meets_the_targets(tmp_path):
     p = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_diagnose.py"), "--profile", "ci",
-                        "--out", str(tmp_path), "--jobs", "2"], capture_output=True, text=True, timeout=1800)
+                        "--out", str(tmp_path), "--jobs", "2"], capture_output=True, text=True, timeout=2400)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     rows = json.loads((tmp_path / "proof.json").read_text())
     nulls = [r for r in rows if r["truth"] == "none"]

@@ -1,732 +1,386 @@
 """Mismatch diagnosis: a load-cell recording against the model of its drag.
 
     intruder-diagnose RECORDING.csv --out DIR [--setup calibration|parametric]
-                      [--set NAME=VALUE ...] [--seeds N] [--jobs J] [--effects a,b,...]
-                      [--cache DIR]
+                      [--set NAME=VALUE ...] [--seeds N] [--max-seeds N] [--jobs J]
+                      [--effects a,b,...] [--cache DIR] [--no-positions]
 
-Stages (each a function, each tested):
+:class:`Diagnosis.run` is a sequence of stage calls, one module each:
 
-1. Baseline ensemble (:class:`Simulator`): the setup's drag on ``--seeds``
-   packings, cached on disk (a second diagnosis of the same setup reuses it).
-2. Measurement model: every simulated trace is seen as the recording was
-   (:func:`as_recorded`): zero at the drag start, sampled at the recording's
-   times, with the recording's noise level added. The recording's start is
-   found by :func:`intruder.diagnosis.recording.detect_start` and its load-cell zero is
-   the median of its samples before the start.
-3. Signature (:func:`features`): the trace statistics of
-   :mod:`intruder.signature` plus the mean and 90th percentile of the tension
-   and the drop count in four equal windows of the drag, the rise time to the
-   first peak and the median duration of the drops. The recording's feature
-   is compared with the ensemble's spread: t = (r - mean) / (sd sqrt(1 + 1/n)).
-4. Mismatch and location: a feature is off when |t| exceeds the two-sided
-   Student-t quantile at (alpha/2) / F (Bonferroni over the F features,
-   alpha = 0.05; n - 1 degrees of freedom). An effect's direction is off when
-   the recording's standardised features, projected on the effect's predicted
-   shift (its fingerprint), lie beyond the one-sided t quantile at
-   (alpha/2) / D of the members' projections (:func:`directional`; D
-   directions): a matched filter that adds up many small coherent shifts. The
-   recording mismatches when either test fires; with the null hypothesis true,
-   fewer than 5 % of recordings are called mismatched. Windows are located
-   through their window features.
-5. Hypotheses (:mod:`intruder.effects`): each effect's fingerprint is the
-   paired change of every feature between the effect at its fingerprint
-   magnitudes and the baseline, on the first ``FINGERPRINT_PACKINGS`` packings
-   (common random numbers: the packing-to-packing noise cancels in the
-   difference); chain effects are evaluated exactly at any value.
-6. Rank and fit: for each effect, the value minimising chi2 = sum over the
-   features of ((r - mean(value)) / sd)^2 is found on the prior range
-   (mean(value) = baseline mean + fingerprint change, interpolated linearly in
-   the effect's fit coordinate); ``explained`` = 1 - chi2(fit) / chi2(absent).
-   The uncertainty is the half-width of chi2 <= chi2_min + delta, delta = 1
-   times the reduced chi2 of the best fit when that exceeds 1 (features are
-   correlated: it is indicative, not a confidence interval). The best effect is rerun at the fitted
-   value on the packings not used for the fingerprints and the recording is
-   compared with those drags (``fit_after``) and with the baseline drags of
-   the same packings (``fit_before``).
-
-When no feature is off, the diagnosis is ``none`` and nothing is fitted.
+1. :mod:`.simulator` -- the baseline ensemble: the setup's drag on ``--seeds`` packings, cached;
+2. :mod:`.chain` -- the recording read and aligned; every simulated drag seen through the same
+   measuring chain (rate, noise, start detection, zero);
+3. :mod:`.features` -- the signature, with the measuring chain's own statistics (stick
+   stiffness, its ratio to the force level, the first loading's shape; K_eff directly when the
+   recording has position channels);
+4. :mod:`.stats` -- mismatch or not, calibrated on the ensemble itself (leave-one-out), with
+   packings added while the call is borderline (up to ``--max-seeds``); where it differs;
+5. :mod:`.fit` -- fingerprints of the effects of :mod:`.effects`, single fits, ranking, pairs;
+6. :mod:`.gate` -- the claim gate on held-out packings: a named effect, a pair, or
+   ``unidentified``;
+7. :mod:`.report` -- diagnosis.json and report.md.
 """
 from __future__ import annotations
 
 import argparse
-import contextlib
-import fcntl
-import hashlib
-import json
 import math
+import os
+import signal
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from . import effects as fx
+from . import fit, gate, stats
 from . import recording as rec
+from .chain import Recording, virtual
+from .features import feature_names, features, resolution
+from .simulator import CacheError, Simulator, deck_variables
 from .. import runs
-from .signature import find_drops, signature
 
-ALPHA = 0.05
 FINGERPRINT_PACKINGS = 3
-HELDOUT_MAX = 4  # the fitted effect is rerun on at most this many held-out packings
-N_WINDOWS = 4
-BASE_FEATURES = ["mean", "p10", "p50", "p90", "p99", "drop_rate_hz", "drop_mean", "drop_median",
-                 "drop_p90", "wait_median", "loading_slope", "first_peak", "first_peak_time",
-                 "peak_trend", "power_0_10", "power_10_50", "power_50_200"]
-WINDOW_FEATURES = [f"{q}_w{i + 1}" for i in range(N_WINDOWS) for q in ("mean", "p90", "drops")]
-FEATURES = BASE_FEATURES + ["rise_time", "drop_duration", "min"] + WINDOW_FEATURES
-
-# drag-stage variables of every diagnosis drag: no force chains (not used, and they cost);
-# the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
-# surface (the segregation the paper reports) and a recording would show that, not stop
-DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
-
-
-# ---------------------------------------------------------------- signature
-
-def features(t: np.ndarray, f: np.ndarray, drop_min: float) -> dict:
-    """The signature of a trace that starts at t = 0 (the drag start)."""
-    t = np.asarray(t, float)
-    f = np.asarray(f, float)
-    out = {k: v for k, v in signature(t, f, drop_min).items() if k in BASE_FEATURES}
-    drops = find_drops(t, f, drop_min)
-    out["drop_duration"] = float(np.median([t[q] - t[p] for p, q in drops])) if drops else 0.0
-    # the lowest tension after the first slip (a slack wire reads 0; the initial rise is excluded)
-    after = f[drops[0][1]:] if drops else f
-    out["min"] = float(np.percentile(after, 1))
-    # rise: first time the trace reaches half of its first drop's peak (or of p90 without drops)
-    target = 0.5 * (f[drops[0][0]] if drops else np.percentile(f, 90))
-    above = np.flatnonzero(f >= target)
-    out["rise_time"] = float(t[above[0]]) if len(above) else np.nan
-    edges = np.linspace(t[0], t[-1], N_WINDOWS + 1)
-    for i in range(N_WINDOWS):
-        m = (t >= edges[i]) & (t <= edges[i + 1])
-        out[f"mean_w{i + 1}"] = float(f[m].mean())
-        out[f"p90_w{i + 1}"] = float(np.percentile(f[m], 90))
-        out[f"drops_w{i + 1}"] = float(sum(1 for p, _ in drops if edges[i] <= t[p] < edges[i + 1]))
-    return out
-
-
-def critical_t(n_ensemble: int, n_features: int, alpha: float = ALPHA / 2) -> float:
-    """Two-sided Student-t quantile at alpha / n_features (Bonferroni). The feature test
-    gets half of ALPHA, the directional test of :func:`directional` the other half."""
-    from scipy import stats
-    return float(stats.t.ppf(1 - alpha / (2 * n_features), n_ensemble - 1))
-
-
-def directional(z_record: np.ndarray, z_members: np.ndarray, directions: dict,
-                alpha: float = ALPHA / 2) -> list[dict]:
-    """Matched-filter tests: is the recording displaced along an effect's predicted shift?
-
-    z_record: the recording's standardised features (F - mean) / sd; z_members: the same for
-    each ensemble member (rows); directions: {label: predicted standardised shift}. The
-    projection of the recording on the unit direction is compared with the spread of the
-    members' projections, which carries the features' correlations: t = p_r / (sd(p_m)
-    sqrt(1 + 1/n)) ~ Student t with n - 1 degrees of freedom under the null. One-sided (the
-    effect's sign is known), Bonferroni over the directions."""
-    from scipy import stats
-    n = len(z_members)
-    out = []
-    labels = [k for k, d in directions.items() if np.linalg.norm(np.nan_to_num(d)) > 0]
-    if not labels or n < 3:
-        return out
-    crit = float(stats.t.ppf(1 - alpha / len(labels), n - 1))
-    for k in labels:
-        d = np.nan_to_num(np.asarray(directions[k], float))
-        d = d / np.linalg.norm(d)
-        pm = np.nan_to_num(z_members) @ d
-        spread = float(np.std(pm, ddof=1)) * math.sqrt(1 + 1 / n)
-        t = float(np.nan_to_num(z_record) @ d) / spread if spread > 0 else 0.0
-        out.append({"direction": k, "t": t, "critical": crit, "off": bool(t > crit),
-                    "p_value": float(min(1.0, stats.t.sf(t, n - 1) * len(labels)))})
-    return sorted(out, key=lambda r: r["t"], reverse=True)
-
-
-TIME_FEATURES = {"drop_duration", "first_peak_time", "rise_time", "wait_median"}
-COUNT_FEATURES = {f"drops_w{i + 1}" for i in range(N_WINDOWS)}
-
-
-def resolution(rate_hz: float) -> dict:
-    """The smallest change a feature can show: one sample for times, one for counts. The
-    ensemble sd is not allowed below it (an ensemble whose drops all last one sample
-    has no spread, yet a recording one sample longer is not 'infinitely' off)."""
-    return {**{n: 1.0 / rate_hz for n in TIME_FEATURES}, **{n: 1.0 for n in COUNT_FEATURES}}
-
-
-def compare(record: dict, ensemble: pd.DataFrame, feature_names=FEATURES,
-            floor: dict | None = None) -> pd.DataFrame:
-    """Per feature: recording, ensemble mean and sd, t, and whether it is off."""
-    rows = []
-    n = len(ensemble)
-    for name in feature_names:
-        r = record.get(name, np.nan)
-        vals = ensemble[name].to_numpy(float)
-        vals = vals[np.isfinite(vals)]
-        if not np.isfinite(r) or len(vals) < 3:
-            continue
-        sd = float(np.std(vals, ddof=1))
-        mean = float(vals.mean())
-        sd = max(sd, (floor or {}).get(name, 0.0), abs(mean) * 1e-3, 1e-12)
-        rows.append({"feature": name, "recording": r, "mean": mean, "sd": sd,
-                     "t": (r - mean) / (sd * math.sqrt(1 + 1 / len(vals))), "n": len(vals)})
-    df = pd.DataFrame(rows)
-    if df.empty:
-        return df
-    crit = critical_t(max(n, 3), len(df))
-    df["critical"] = crit
-    df["off"] = df["t"].abs() > crit
-    from scipy import stats
-    df["p_value"] = np.minimum(1.0, 2 * stats.t.sf(df["t"].abs(), df["n"] - 1) * len(df))
-    return df.sort_values("t", key=np.abs, ascending=False).reset_index(drop=True)
-
-
-# ---------------------------------------------------------- measurement model
-
-def as_recorded(sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int,
-                effect: fx.Effect | None = None, value: float | None = None) -> np.ndarray:
-    """A simulated trace as the load cell would have recorded it at `times` (s after the start)."""
-    t = np.concatenate([[0.0], sim["time_s"].to_numpy(float)])
-    f = np.concatenate([[0.0], sim["tension_N"].to_numpy(float)])
-    if effect is not None and effect.kind == "chain":
-        f = effect.apply(t, f, value)
-    seen = np.interp(times, t, f)
-    if noise_sd > 0:
-        seen = seen + np.random.default_rng(seed).normal(0.0, noise_sd, len(times))
-    return seen
-
-
-class Recording:
-    """A recording read, validated and aligned: times from the drag start, zeroed tension."""
-
-    def __init__(self, path: Path, expected_peak: float | None = None):
-        self.path = Path(path)
-        df = rec.read_recording(path, expected_peak)
-        t = df["time_s"].to_numpy(float)
-        f = df["tension_N"].to_numpy(float)
-        self.start = rec.detect_start(t, f)
-        before = t < self.start
-        if before.sum() < 10:
-            raise rec.RecordingError(f"{path}: fewer than 10 samples before the drag start at "
-                                     f"{self.start:.4f} s; the noise and zero cannot be measured")
-        self.zero = float(np.median(f[before]))
-        self.noise = 1.4826 * float(np.median(np.abs(f[before] - self.zero)))
-        keep = t >= self.start
-        self.t = t[keep] - self.start
-        self.f = f[keep] - self.zero
-        self.rate = 1.0 / float(np.median(np.diff(t)))
-
-
-# ----------------------------------------------------------------- simulator
-
-def _key(d: dict) -> str:
-    return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:12]
-
-
-def _value_name(v: float) -> str:
-    return "inf" if not np.isfinite(v) else f"{v:.6g}"
-
-
-class Simulator:
-    """Settles and drags of one setup, cached in `cache`/<setup key>/."""
-
-    def __init__(self, cache: Path, setup: str = "calibration", settings: dict | None = None,
-                 jobs: int = 1, log=print):
-        self.setup = setup
-        self.settings = dict(settings or {})
-        self.root = Path(cache) / f"{setup}-{_key({'setup': setup, **self.settings})}"
-        self.root.mkdir(parents=True, exist_ok=True)
-        (self.root / "setup.json").write_text(json.dumps({"setup": setup, "settings": self.settings},
-                                                         indent=1))
-        self.jobs = jobs
-        self.log = log
-        self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
-        self._retried: set[str] = set()
-
-    def _done(self, folder: Path) -> bool:
-        m = folder / "meta.json"
-        return m.exists() and json.loads(m.read_text()).get("status") == "ok"
-
-    def _failed(self, folder: Path) -> str | None:
-        m = folder / "meta.json"
-        if not m.exists():
-            return None
-        meta = json.loads(m.read_text())
-        return meta.get("error") if meta.get("status") == "failed" else None
-
-    @contextlib.contextmanager
-    def _locked(self, folder: Path):
-        """One process at a time per run folder (diagnoses and proofs may share a cache)."""
-        folder.parent.mkdir(parents=True, exist_ok=True)
-        with open(folder.parent / f".{folder.name}.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            try:
-                yield
-            finally:
-                fcntl.flock(lock, fcntl.LOCK_UN)
-
-    def packing(self, p: int) -> Path:
-        folder = self.root / "packings" / f"p{p:03d}"
-        with self._locked(folder):
-            return self._packing(p, folder)
-
-    def _packing(self, p: int, folder: Path) -> Path:
-        if not self._done(folder):
-            self.ran += 1
-            meta = runs.run_stage("settle", folder, {"setup": self.setup, **self.settings,
-                                                     **runs.packing_seeds(p)})
-            if meta["status"] != "ok":
-                raise RuntimeError(f"settle of packing {p} failed: {meta.get('error')}")
-        return folder / "packing.restart"
-
-    def drag_folder(self, p: int, variables: dict) -> Path:
-        name = "baseline" if not variables else "_".join(
-            f"{k}={_value_name(v) if isinstance(v, float) else v}" for k, v in sorted(variables.items()))
-        return self.root / "drags" / name / f"p{p:03d}"
-
-    def drag(self, p: int, variables: dict) -> pd.DataFrame:
-        folder = self.drag_folder(p, variables)
-        if not self._done(folder):
-            packing = self.packing(p)  # outside this folder's lock (it takes its own)
-            with self._locked(folder):
-                self._drag(p, variables, folder, packing)
-        return pd.read_csv(folder / "series.csv", usecols=["time_s", "tension_N"])
-
-    def _drag(self, p: int, variables: dict, folder: Path, packing: Path) -> None:
-        if not self._done(folder):
-            # a failed run is tried again once per process (it may have failed under other
-            # drag defaults); a second failure is final
-            key = str(folder)
-            if self._failed(folder) and key in self._retried:
-                raise RuntimeError(f"drag {folder} failed: {self._failed(folder)}")
-            self._retried.add(key)
-            self.ran += 1
-            meta = runs.run_stage("drag", folder, {"setup": self.setup, **self.settings,
-                                                   **DRAG_DEFAULTS, **variables, "packing": packing})
-            if meta["status"] != "ok":
-                raise RuntimeError(f"drag {folder} failed: {meta.get('error')}")
-
-    def drags(self, jobs: list[tuple[int, dict]]) -> list[pd.DataFrame]:
-        """Several drags, `self.jobs` at a time (settles first, so no packing is settled twice)."""
-        packings = sorted({p for p, _ in jobs})
-        with ThreadPoolExecutor(self.jobs) as pool:
-            list(pool.map(self.packing, packings))
-            return list(pool.map(lambda j: self.drag(*j), jobs))
-
-    def base_settings(self) -> dict:
-        base = {"K": 20000.0} if self.setup == "calibration" else {"K": 1000.0}
-        return {**base, **{k: float(v) for k, v in self.settings.items() if k == "K"}}
-
-
-# ------------------------------------------------------------------ diagnosis
-
-def _chi2(record: dict, mean: dict, sd: dict, names: list[str]) -> float:
-    total = 0.0
-    for n in names:
-        r, m = record.get(n, np.nan), mean.get(n, np.nan)
-        if np.isfinite(r) and np.isfinite(m):
-            total += ((r - m) / sd[n]) ** 2
-    return total
-
-
-def _interp_shift(us: list[float], shifts: list[dict], u: float, names: list[str]) -> dict:
-    """Feature shift at coordinate u, linear between the fingerprint points (0 at u = 0),
-    extrapolated linearly past the outermost ones."""
-    order = np.argsort(us)
-    us_s = np.array(us, float)[order]
-    out = {}
-    for n in names:
-        ys = np.array([shifts[i].get(n, np.nan) for i in order], float)
-        ok = np.isfinite(ys)
-        if ok.sum() < 2:
-            out[n] = np.nan
-            continue
-        x, y = us_s[ok], ys[ok]
-        if u <= x[0]:
-            out[n] = y[0] + (u - x[0]) * (y[1] - y[0]) / (x[1] - x[0])
-        elif u >= x[-1]:
-            out[n] = y[-1] + (u - x[-1]) * (y[-1] - y[-2]) / (x[-1] - x[-2])
-        else:
-            out[n] = float(np.interp(u, x, y))
-    return out
+HELDOUT = 4          # held-out packings: the last HELDOUT of the ensemble
+GROW_STEP = 4        # packings added while the mismatch call is borderline
+PAIR_CANDIDATES = 4  # pairs are formed from the best this many single effects
+RESERVED = {"setup", "inputs", "out", "packing", "seed", "seed_sizes"}
 
 
 class Diagnosis:
-    def __init__(self, recording: Recording, sim: Simulator, seeds: int = 10,
-                 effect_names: list[str] | None = None, log=print):
-        if seeds < FINGERPRINT_PACKINGS + 3:
-            raise ValueError(f"--seeds must be at least {FINGERPRINT_PACKINGS + 3}, got {seeds}")
+    def __init__(self, recording: Recording, sim: Simulator, seeds: int = 12, max_seeds: int = 20,
+                 effect_names: list[str] | None = None, log=print, use_positions: bool = True):
+        if seeds < FINGERPRINT_PACKINGS + HELDOUT + 1:
+            raise ValueError(f"--seeds must be at least {FINGERPRINT_PACKINGS + HELDOUT + 1}, got {seeds}")
         self.rec = recording
         self.sim = sim
-        self.packings = list(range(seeds))
-        self.fp_packings = self.packings[:FINGERPRINT_PACKINGS]
-        self.heldout = self.packings[FINGERPRINT_PACKINGS:FINGERPRINT_PACKINGS + HELDOUT_MAX]
+        self.n = seeds
+        self.max_seeds = max(max_seeds, seeds)
         self.effects = [fx.EFFECTS[n] for n in (effect_names or list(fx.EFFECTS))]
         self.log = log
-        self.timing = {}
+        self.positions = bool(use_positions and recording.has_positions)
+        self.names = feature_names(self.positions)
+        self.base = sim.base_settings()
+        self.timing: dict[str, float] = {}
+        self.series: dict[int, object] = {}
 
-    # the recording's times, cut to the shortest simulated drag
-    def _times(self, sims: list[pd.DataFrame]) -> np.ndarray:
-        # 0.02 s short of the shortest drag: the start detection of the simulated traces may
-        # place their start a little late
-        t_end = min([float(s["time_s"].iloc[-1]) - 0.02 for s in sims] + [float(self.rec.t[-1])])
-        return self.rec.t[self.rec.t <= t_end]
+    # --------------------------------------------------------------- helpers
+    @property
+    def packings(self) -> list[int]:
+        return list(range(self.n))
 
-    def _feat(self, sim: pd.DataFrame, p: int, effect=None, value=None) -> dict:
-        """Features of a simulated drag seen exactly as the recording was: a quiet lead-in, the
-        recording's rate and noise, the same start detection and zeroing."""
-        lead = 0.05
-        t = np.arange(0.0, lead + self.t_end + 0.02, 1.0 / self.rec.rate)
-        f = as_recorded(sim, np.clip(t - lead, 0.0, None), self.rec.noise, seed=1000 + p,
-                        effect=effect, value=value)
-        try:
-            start = rec.detect_start(t, f)
-        except rec.RecordingError:  # a drag that never loads the wire above the noise
-            start = lead
-        zero = float(np.median(f[t < start])) if (t < start).sum() else 0.0
-        keep = (t >= start) & (t - start <= self.t_end)
-        return features(t[keep] - start, f[keep] - zero, self.drop_min)
+    @property
+    def heldout(self) -> list[int]:
+        return self.packings[-HELDOUT:]
 
-    def run(self) -> dict:
+    @property
+    def fit_packings(self) -> list[int]:
+        return self.packings[:-HELDOUT]
+
+    def _vec(self, sim, p: int, chain=()) -> np.ndarray:
+        tr = virtual(sim, self.rec.rate, self.rec.noise, self.t_end, 1000 + p, chain,
+                     self.rec.position_noise if self.positions else None)
+        f = features(tr, self.drop_min, self.base["V"])
+        return np.array([f.get(n, np.nan) for n in self.names], float)
+
+    def _matrix(self, packings, chain=(), deck: dict | None = None) -> np.ndarray:
+        if deck:
+            sims = self.sim.drags([(p, deck) for p in packings])
+        else:
+            sims = [self.series[p] for p in packings]
+        return np.array([self._vec(s, p, chain) for s, p in zip(sims, packings)])
+
+    def _candidate(self, items: list[tuple[fx.Effect, float]]) -> tuple[dict, list]:
+        deck, chain = {}, []
+        for e, v in items:
+            if e.kind == "deck":
+                deck.update(e.variables(v, self.base))
+            else:
+                chain.append((e, v))
+        return deck, chain
+
+    # ---------------------------------------------------------------- stages
+    def _baseline(self) -> None:
+        need = [p for p in self.packings if p not in self.series]
+        if need:
+            self.log(f"diagnose: baseline ensemble, packings {need[0]}-{need[-1]}")
+            for p, s in zip(need, self.sim.drags([(p, {}) for p in need])):
+                self.series[p] = s
+
+    def _align(self) -> None:
+        """The compared duration (the shortest drag, less 0.02 s of start-detection slack) and
+        the drop threshold (5 % of the baseline's median 99th percentile)."""
+        ends = [float(s["time_s"].iloc[-1]) - 0.02 for s in self.series.values()]
+        self.t_end = min(ends + [float(self.rec.t[-1])])
+        self.drop_min = 0.05 * float(np.median([np.percentile(s["tension_N"], 99)
+                                                 for s in self.series.values()]))
+        rt = self.rec.trace.cut(self.t_end)
+        f = features(rt, self.drop_min, self.base["V"])
+        self.r = np.array([f.get(n, np.nan) for n in self.names], float)
+        self.floor = np.array([resolution(self.rec.rate).get(n, 0.0) for n in self.names])
+
+    def _fingerprints(self) -> None:
+        """Shift tables of every effect (deck: paired drags on the fingerprint packings)."""
         t0 = time.monotonic()
-        base_vars = self.sim.base_settings()
-        self.log(f"diagnose: baseline ensemble, {len(self.packings)} packings")
-        base = self.sim.drags([(p, {}) for p in self.packings])
-        self.base_series = dict(zip(self.packings, base))
-        self.times = self._times(base)
-        self.t_end = float(self.times[-1])
-        self.timing["baseline_s"] = time.monotonic() - t0
-        peaks = [float(np.percentile(s["tension_N"], 99)) for s in base]
-        self.drop_min = 0.05 * float(np.median(peaks))
-        rec_feat = features(self.times, self.rec.f[:len(self.times)], self.drop_min)
-        base_feat = pd.DataFrame([self._feat(s, p) for p, s in self.base_series.items()],
-                                 index=self.packings)
-        self.base_features = base_feat
-        cmp = compare(rec_feat, base_feat, floor=resolution(self.rec.rate))
-        self.comparison = cmp
-        names = list(cmp["feature"])
-        sd = dict(zip(cmp["feature"], cmp["sd"]))
-        mean0 = base_feat.mean().to_dict()
-        off = cmp[cmp["off"]]
-        result = {
-            "recording": str(self.rec.path), "setup": self.sim.setup, "settings": self.sim.settings,
-            "start_s": self.rec.start, "zero_N": self.rec.zero, "noise_N": self.rec.noise,
-            "rate_hz": self.rec.rate, "compared_duration_s": float(self.times[-1]),
-            "ensemble": {"packings": self.packings, "n": len(self.packings)},
-            "critical_t": float(cmp["critical"].iloc[0]) if len(cmp) else None,
-            "mismatch": bool(len(off) > 0),
-            "located": self._locate(cmp),
-            "ranking": [], "diagnosis": "none", "fitted": {}, "fit_before": None, "fit_after": None,
-        }
-        chi2_0 = _chi2(rec_feat, mean0, sd, names)
-        result["chi2_baseline"] = chi2_0
+        fp = self.packings[:FINGERPRINT_PACKINGS]
+        jobs = [(p, e.variables(m, self.base)) for e in self.effects if e.kind == "deck"
+                for m in e.magnitudes for p in fp]
+        if jobs:
+            self.log(f"diagnose: fingerprints, {len(jobs)} drags (cached after the first time)")
+            self.sim.drags(jobs)
+        base_fp = self.X[:FINGERPRINT_PACKINGS]
+        base_fit = self.X[:len(self.fit_packings)]
+        self.tables = {}
+        for e in self.effects:
+            if e.kind == "deck":
+                self.tables[e.name] = [
+                    (fx.fit_coordinate(e, m),
+                     stats.colmean(self._matrix(fp, deck=e.variables(m, self.base)) - base_fp, axis=0))
+                    for m in e.magnitudes]
+            else:
+                self.tables[e.name] = fit.chain_table(
+                    e, lambda v, e=e: stats.colmean(self._matrix(self.fit_packings, [(e, v)]) - base_fit, axis=0))
+        self.timing["fingerprints_s"] = time.monotonic() - t0
 
-        # fingerprints: the predicted feature shift of every effect at its fingerprint magnitudes
-        t1 = time.monotonic()
-        deck_jobs = [(p, e.variables(m, base_vars)) for e in self.effects if e.kind == "deck"
-                     for m in e.magnitudes for p in self.fp_packings]
-        if deck_jobs:
-            self.log(f"diagnose: fingerprints, {len(deck_jobs)} drags (cached after the first time)")
-            self.sim.drags(deck_jobs)
-        self.fingerprints = {e.name: self._fingerprint(e, names, base_vars) for e in self.effects}
-        self.timing["fingerprints_s"] = time.monotonic() - t1
-        zrec = np.array([(rec_feat[n] - mean0[n]) / sd[n] for n in names])
-        zmem = np.array([[(base_feat.loc[p, n] - mean0[n]) / sd[n] for n in names] for p in self.packings])
-        dirs = {f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}":
-                np.array([shift[n] / sd[n] for n in names])
-                for name, fp in self.fingerprints.items() for u, shift in fp}
-        self.directional = directional(zrec, zmem, dirs)
-        result["directional"] = self.directional
-        n_dir = sum(d["off"] for d in self.directional)
-        result["mismatch"] = bool(len(off) > 0 or n_dir > 0)
-        self.log(f"diagnose: {len(off)} of {len(cmp)} features off (|t| > {result['critical_t']:.2f}), "
-                 f"{n_dir} of {len(self.directional)} effect directions off; chi2 {chi2_0:.1f}")
-        if not result["mismatch"]:
-            self.timing["total_s"] = time.monotonic() - t0
-            result["timing"] = self.timing
-            result["simulations_run"] = self.sim.ran
-            return result
+    def _directions(self) -> dict:
+        return {f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}": shift
+                for name, table in self.tables.items() for u, shift in table}
 
-        # fits
+    def _test(self) -> dict:
+        """The mismatch test, adding packings while the call is borderline."""
+        while True:
+            self.X = self._matrix(self.packings)
+            if not hasattr(self, "tables"):
+                self._fingerprints()
+            test = stats.mismatch_test(self.r, self.X, self.floor, self._directions())
+            self.log(f"diagnose: n = {self.n}, p = {test['p']:.3g} ({test['deciding']}): {test['verdict']}")
+            if test["verdict"] != "borderline" or self.n >= self.max_seeds:
+                return test
+            self.n = min(self.n + GROW_STEP, self.max_seeds)
+            self._baseline()
+            del self.tables  # the fit packings changed: the chain tables follow them
+
+    def _rank(self) -> list[dict]:
+        k = len(self.fit_packings)
+        self.mean_fit, self.sd_fit = stats.scale(self.X[:k], self.floor)
         ranking = []
         for e in self.effects:
-            ranking.append(self._fit(e, rec_feat, mean0, sd, names, chi2_0, base_vars))
-        ranking.sort(key=lambda r: r["explained"], reverse=True)
-        result["ranking"] = ranking
-        best = ranking[0]
-        result["diagnosis"] = best["effect"]
-        result["fitted"] = best["parameters"]
-        e = fx.EFFECTS[best["effect"]]
-        # rerun on the held-out packings at the fitted value
-        t2 = time.monotonic()
-        value = best["value"]
-        heldout_base = self.base_features.loc[self.heldout]
-        if e.kind == "deck":
-            sims = self.sim.drags([(p, e.variables(value, base_vars)) for p in self.heldout])
-            after = pd.DataFrame([self._feat(s, p) for p, s in zip(self.heldout, sims)])
-            self.fitted_series = dict(zip(self.heldout, sims))
-            self.fitted_effect = (None, None)
-        else:
-            after = pd.DataFrame([self._feat(self.base_series[p], p, e, value) for p in self.heldout])
-            self.fitted_series = {p: self.base_series[p] for p in self.heldout}
-            self.fitted_effect = (e, value)
-        self.timing["fit_after_s"] = time.monotonic() - t2
-        result["fit_before"] = self._fit_quality(rec_feat, heldout_base, sd, names)
-        result["fit_after"] = self._fit_quality(rec_feat, after, sd, names)
+            exact = None
+            if e.kind == "chain":
+                def exact(v, e=e):
+                    return stats.colmean(self._matrix(self.fit_packings, [(e, v)]), axis=0)
+            entry = fit.fit_single(e, self.r, self.mean_fit, self.sd_fit, self.tables[e.name], exact)
+            entry["parameters"].update(fit.k_chain(e, entry["value"], self.base["K"]))
+            ranking.append(entry)
+        return sorted(ranking, key=lambda x: x["explained"], reverse=True)
+
+    def _pair_mean(self, pair: dict):
+        """mean_at(v1, v2) for a pair: chain effects applied exactly to the fit packings' traces,
+        deck effects as their interpolated fingerprint shifts."""
+        effs = [fx.EFFECTS[n] for n in pair["effects"]]
+
+        def mean_at(v1, v2):
+            chain = [(e, v) for e, v in zip(effs, (v1, v2)) if e.kind == "chain"]
+            mu = stats.colmean(self._matrix(self.fit_packings, chain)) if chain else self.mean_fit.copy()
+            for e, v in zip(effs, (v1, v2)):
+                if e.kind == "deck":
+                    mu = mu + fit.interp_shift(self.tables[e.name], fx.fit_coordinate(e, v))
+            return mu
+        return mean_at
+
+    def _heldout(self, items) -> np.ndarray:
+        deck, chain = self._candidate(items)
+        return self._matrix(self.heldout, chain, deck)
+
+    def _gate(self, ranking: list[dict], loo: list[dict]) -> dict:
+        t0 = time.monotonic()
+        before = self.X[-HELDOUT:]
+        best, runner = ranking[0], (ranking[1] if len(ranking) > 1 else None)
+        self.log(f"diagnose: gate, {best['effect']} rerun on held-out packings {self.heldout}")
+        after = self._heldout([(fx.EFFECTS[best["effect"]], best["value"])])
+        self.after = {best["effect"]: after}
+        first = stats.paired_improvement(gate.distances(self.r, before, self.sd_fit),
+                                         gate.distances(self.r, after, self.sd_fit))
+        run_rows = None
+        if runner is not None and runner["explained"] > 0 and first["significant"]:
+            self.log(f"diagnose: gate, runner-up {runner['effect']} rerun on the held-out packings")
+            run_rows = self._heldout([(fx.EFFECTS[runner["effect"]], runner["value"])])
+            self.after[runner["effect"]] = run_rows
+        single = gate.judge(self.r, self.sd_fit, before, after, run_rows, loo)
+        single["effect"] = best["effect"]
+        single["margin"]["runner_up"] = runner["effect"] if run_rows is not None else None
+        out = {"single": single, "pairs": [], "pair": None}
+        if gate.needs_pair(single):
+            cands = [fx.EFFECTS[x["effect"]] for x in ranking[:PAIR_CANDIDATES] if x["explained"] > 0]
+            pairs = fit.fit_pairs(cands, self.r, self.mean_fit, self.sd_fit, self.tables)
+            if pairs:
+                pairs[0] = fit.refine_pair(pairs[0], self.r, self.sd_fit, self._pair_mean(pairs[0]))
+            out["pairs"] = pairs[:5]
+            if pairs:
+                pb = pairs[0]
+                self.log(f"diagnose: gate, pair {' + '.join(pb['effects'])} rerun on the held-out packings")
+                rows = self._heldout([(fx.EFFECTS[n], v) for n, v in zip(pb["effects"], pb["values"])])
+                label = "+".join(pb["effects"])
+                self.after[label] = rows
+                pj = gate.judge(self.r, self.sd_fit, before, rows, after, loo)
+                pj["effects"], pj["values"] = pb["effects"], pb["values"]
+                out["pair"] = pj
+        out["outcome"] = gate.outcome(single, out["pair"])
+        self.timing["gate_s"] = time.monotonic() - t0
+        return out
+
+    def _quality(self, rows: np.ndarray) -> dict:
+        mean = stats.colmean(rows, axis=0)
+        z = np.nan_to_num((self.r - mean) / self.sd_fit)
+        crit = float(self.test_result["tests"]["feature"]["loo_max"])
+        return {"chi2": float(z @ z), "max_abs_t": float(np.max(np.abs(z))),
+                "features_off": int(np.sum(np.abs(z) > crit)), "packings": self.heldout}
+
+    # -------------------------------------------------------------------- run
+    def run(self) -> dict:
+        t0 = time.monotonic()
+        self._baseline()
+        self._align()
+        test = self._test()
+        self.test_result = test
+        self.timing["baseline_s"] = time.monotonic() - t0
+        loo = stats.loo_statistics(self.X, self.floor, {})
+        where = stats.located(self.names, test["z"], self.X, self.floor)
+        result = {
+            "recording": str(self.rec.path), "setup": self.sim.setup, "settings": self.sim.settings,
+            "model_hash": self.sim.model, "start_s": self.rec.start, "zero_N": self.rec.zero,
+            "noise_N": self.rec.noise, "rate_hz": self.rec.rate, "compared_duration_s": self.t_end,
+            "positions_used": self.positions, "features": self.names,
+            "ensemble": {"packings": self.packings, "n": self.n, "heldout": self.heldout},
+            "test": {k: v for k, v in test.items() if k not in ("z", "mean", "sd")},
+            "mismatch": test["verdict"] == "mismatch",
+            "located": self._locate(where),
+            "ranking": [], "diagnosis": "none", "fitted": {}, "gate": None,
+            "fit_before": None, "fit_after": None, "candidates": [],
+        }
+        if result["mismatch"]:
+            ranking = self._rank()
+            result["ranking"] = ranking
+            g = self._gate(ranking, loo)
+            result["gate"] = g
+            before = self.X[-HELDOUT:]
+            result["fit_before"] = self._quality(before)
+            best = ranking[0]
+            if g["outcome"] == "single":
+                result["diagnosis"] = best["effect"]
+                result["fitted"] = best["parameters"]
+                result["fit_after"] = self._quality(self.after[best["effect"]])
+            elif g["outcome"] == "pair":
+                pj = g["pair"]
+                result["diagnosis"] = "+".join(pj["effects"])
+                result["fitted"] = {f"{n}.{fx.EFFECTS[n].parameter or 'on'}": {
+                    "value": v, "unit": fx.EFFECTS[n].unit} for n, v in zip(pj["effects"], pj["values"])}
+                result["fit_after"] = self._quality(self.after["+".join(pj["effects"])])
+            else:
+                result["diagnosis"] = "unidentified"
+                result["fit_after"] = self._quality(self.after[best["effect"]])
+                result["candidates"] = [{"effect": x["effect"], "value": x["value"],
+                                         "explained": x["explained"]} for x in ranking[:4]]
         self.timing["total_s"] = time.monotonic() - t0
         result["timing"] = self.timing
         result["simulations_run"] = self.sim.ran
         return result
 
-    def _fit_quality(self, rec_feat, ens: pd.DataFrame, sd: dict, names: list[str]) -> dict:
-        mean = ens.mean().to_dict()
-        tvals = {n: (rec_feat[n] - mean[n]) / sd[n] for n in names
-                 if np.isfinite(rec_feat.get(n, np.nan)) and np.isfinite(mean.get(n, np.nan))}
-        crit = float(self.comparison["critical"].iloc[0])
-        return {"chi2": float(sum(v * v for v in tvals.values())),
-                "max_abs_t": float(max(abs(v) for v in tvals.values())),
-                "features_off": int(sum(abs(v) > crit for v in tvals.values())),
-                "packings": list(self.heldout)}
-
-    def _fingerprint(self, e: fx.Effect, names: list[str], base_vars: dict) -> list[tuple[float, dict]]:
-        """[(fit coordinate, {feature: shift})] at the effect's fingerprint magnitudes: deck
-        effects paired on the fingerprint packings, chain effects on every baseline packing."""
-        out = []
-        packings = self.fp_packings if e.kind == "deck" else self.packings
-        base = {p: self.base_features.loc[p] for p in packings}
-        for m in e.magnitudes:
-            if e.kind == "deck":
-                feats = [self._feat(self.sim.drag(p, e.variables(m, base_vars)), p) for p in packings]
-            else:
-                feats = [self._feat(self.base_series[p], p, e, m) for p in packings]
-            shift = {n: float(np.nanmean([f[n] - base[p][n] for f, p in zip(feats, packings)]))
-                     for n in names}
-            out.append((fx.fit_coordinate(e, m), shift))
-        return out
-
-    def _fit(self, e: fx.Effect, rec_feat, mean0, sd, names, chi2_0, base_vars) -> dict:
-        lo, hi = (fx.fit_coordinate(e, v) for v in e.prior)
-        lo, hi = min(lo, hi), max(lo, hi)
-        if e.kind == "chain":
-            # exact: the effect applied to every baseline trace
-            def mean_at(u):
-                v = fx.from_coordinate(e, u)
-                return pd.DataFrame([self._feat(self.base_series[p], p, e, v)
-                                     for p in self.packings]).mean().to_dict()
-        else:
-            us = [u for u, _ in self.fingerprints[e.name]] + [0.0]
-            shifts = [sh for _, sh in self.fingerprints[e.name]] + [{n: 0.0 for n in names}]
-
-            def mean_at(u):
-                s = _interp_shift(us, shifts, u, names)
-                return {n: mean0[n] + s[n] for n in names}
-        if lo == hi:  # no parameter (cable_slack): the effect at its one value
-            grid = np.array([lo])
-        else:
-            grid = np.linspace(lo, hi, 41 if e.kind == "chain" else 401)
-        chi = np.array([_chi2(rec_feat, mean_at(u), sd, names) for u in grid])
-        i = int(np.argmin(chi))
-        if e.kind == "chain" and len(grid) > 1:  # refine around the grid minimum
-            a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-            fine = np.linspace(a, b, 21)
-            chi_f = np.array([_chi2(rec_feat, mean_at(u), sd, names) for u in fine])
-            grid = np.concatenate([grid, fine])
-            chi = np.concatenate([chi, chi_f])
-            order = np.argsort(grid)
-            grid, chi = grid[order], chi[order]
-            i = int(np.argmin(chi))
-        u_best, chi_best = float(grid[i]), float(chi[i])
-        # uncertainty: chi2 = chi2_min + delta, delta = 1 scaled by the reduced chi2 when the
-        # best fit is still poor (Birge ratio); a parabola through the points nearest the minimum
-        # when the grid is coarser than that
-        delta = max(1.0, chi_best / max(len(names) - 1, 1))
-        within = grid[chi <= chi_best + delta]
-        u_lo, u_hi = float(within.min()), float(within.max())
-        if len(grid) >= 5:
-            near = np.argsort(np.abs(grid - u_best))[:5]
-            a2 = np.polyfit(grid[near], chi[near], 2)[0]
-            if a2 > 0:
-                half = math.sqrt(delta / a2)
-                u_lo, u_hi = min(u_lo, u_best - half), max(u_hi, u_best + half)
-        u_lo, u_hi = max(u_lo, lo), min(u_hi, hi)
-        value = fx.from_coordinate(e, u_best)
-        entry = {"effect": e.name, "kind": e.kind, "value": value,
-                 "evidence": {"chi2_absent": chi2_0, "chi2_fitted": chi_best,
-                              "delta_chi2": chi2_0 - chi_best, "n_parameters": 0 if lo == hi else 1},
-                 "explained": float(1 - chi_best / chi2_0) if chi2_0 > 0 else 0.0,
-                 "parameters": {}}
-        if e.parameter:
-            v_lo, v_hi = sorted([fx.from_coordinate(e, u_lo), fx.from_coordinate(e, u_hi)])
-            entry["parameters"] = {e.parameter: {"value": value, "low": v_lo, "high": v_hi,
-                                                 "sd": 0.5 * (v_hi - v_lo), "unit": e.unit,
-                                                 "at_prior_edge": bool(i == 0 or i == len(grid) - 1)}}
-            if e.name == "chain_compliance" and u_best > 0:
-                k = float(base_vars["K"])
-                entry["parameters"]["K_chain_N_per_m"] = {"value": k / u_best, "unit": "N/m"}
-        return entry
-
-    def _locate(self, cmp: pd.DataFrame) -> dict:
-        if cmp.empty:
-            return {"features": [], "windows": []}
-        feats = [{"feature": r.feature, "t": float(r.t), "p_value": float(r.p_value),
-                  "recording": float(r.recording), "ensemble_mean": float(r.mean),
-                  "ensemble_sd": float(r.sd), "off": bool(r.off)} for r in cmp.itertuples()]
-        edges = np.linspace(0, float(self.times[-1]), N_WINDOWS + 1)
+    def _locate(self, where: list[dict]) -> dict:
+        edges = np.linspace(0, self.t_end, 5)
+        v = self.base["V"]
         windows = []
-        for i in range(N_WINDOWS):
-            w = cmp[cmp["feature"].str.endswith(f"_w{i + 1}")]
+        for i in range(4):
+            w = [x for x in where if x["feature"].endswith(f"_w{i + 1}")]
             windows.append({"window": i + 1, "t_from_s": float(edges[i]), "t_to_s": float(edges[i + 1]),
-                            "tether_from_m": float(edges[i] * self.tether_speed()),
-                            "tether_to_m": float(edges[i + 1] * self.tether_speed()),
-                            "features": {r.feature: float(r.t) for r in w.itertuples()},
-                            "off": bool(w["off"].any())})
+                            "tether_from_m": float(edges[i] * v), "tether_to_m": float(edges[i + 1] * v),
+                            "features": {x["feature"]: x["z"] for x in w},
+                            "off": any(x["off"] for x in w)})
+        feats = sorted(where, key=lambda x: abs(x["z"]), reverse=True)
+        for x in feats:
+            j = self.names.index(x["feature"])
+            x.update({"recording": float(self.r[j]), "ensemble_mean": float(self.test_result["mean"][j]),
+                      "ensemble_sd": float(self.test_result["sd"][j])})
         return {"features": feats, "windows": windows}
-
-    def tether_speed(self) -> float:
-        return float(self.sim.settings.get("V", 1.0))
-
-
-# --------------------------------------------------------------------- report
-
-def write_report(d: Diagnosis, result: dict, out: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out.mkdir(parents=True, exist_ok=True)
-    t = d.times
-    rec_f = d.rec.f[:len(t)]
-    windows = result["located"]["windows"]
-
-    def traces(name, series, color, label, title, effect=None, value=None, shade=()):
-        fig, ax = plt.subplots(figsize=(8, 3.6))
-        for i, s in enumerate(series.values()):
-            ax.plot(t, as_recorded(s, t, 0.0, 0, effect, value), color=color, lw=0.6,
-                    label=label if i == 0 else None)
-        ax.plot(t, rec_f, color="k", lw=0.9, label="recording")
-        for w in shade:
-            ax.axvspan(w["t_from_s"], w["t_to_s"], color="tab:red", alpha=0.12, lw=0)
-        ax.set_xlabel("time since the drag start [s]")
-        ax.set_ylabel("tension T [N]")
-        ax.set_title(title)
-        ax.legend(fontsize=8, loc="upper left")
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=90)
-        plt.close(fig)
-
-    traces("recording_vs_baseline.png", d.base_series, "0.6", "baseline drags (one per packing)",
-           "recording vs baseline ensemble (shaded: windows that differ)", shade=[w for w in windows if w["off"]])
-    if result["ranking"]:
-        r = result["ranking"]
-        fig, ax = plt.subplots(figsize=(6, 3.4))
-        ax.barh([x["effect"] for x in r][::-1], [max(x["explained"], 0) for x in r][::-1], color="tab:blue")
-        ax.set_xlabel("share of the mismatch (chi2) explained")
-        ax.set_xlim(0, 1)
-        fig.tight_layout()
-        fig.savefig(out / "ranking.png", dpi=90)
-        plt.close(fig)
-        e, v = d.fitted_effect
-        traces("recording_vs_fitted.png", d.fitted_series, "tab:orange",
-               f"model with {result['diagnosis']} (held-out packings)",
-               "recording vs the model with the fitted effect", e, v)
-
-    lines = ["# Mismatch diagnosis", "", f"Recording: `{result['recording']}`  ",
-             f"Setup: {result['setup']} {result['settings'] or '(deck defaults)'}; baseline ensemble of "
-             f"{result['ensemble']['n']} packings.  ",
-             f"Drag start found at {result['start_s']:.4f} s; load-cell zero {result['zero_N']:.3g} N; "
-             f"noise {result['noise_N']:.3g} N (sd); {result['rate_hz']:.0f} Hz; "
-             f"{result['compared_duration_s']:.3f} s compared.", "", "## In plain words", "",
-             plain_words(result), "", "![recording vs baseline](recording_vs_baseline.png)", "",
-             "## Features that differ", "",
-             f"A feature differs when |t| > {result['critical_t']:.2f} (Student t, Bonferroni over "
-             f"all features at alpha/2 = {ALPHA / 2}; the matched-filter test below has the other "
-             f"half).", "", "| feature | recording | baseline mean | sd | t |",
-             "| --- | --- | --- | --- | --- |"]
-    for f in result["located"]["features"][:12]:
-        lines.append(f"| {f['feature']} | {f['recording']:.4g} | {f['ensemble_mean']:.4g} | "
-                     f"{f['ensemble_sd']:.3g} | {f['t']:+.1f}{' **off**' if f['off'] else ''} |")
-    if result.get("directional"):
-        lines += ["", "## Shifts along each effect's signature (matched filter)", "",
-                  f"One-sided t of the recording's projection on the effect's predicted shift; off when "
-                  f"t > {result['directional'][0]['critical']:.2f}.", "", "| effect at magnitude | t |",
-                  "| --- | --- |"]
-        for dd in result["directional"][:8]:
-            lines.append(f"| {dd['direction']} | {dd['t']:+.1f}{' **off**' if dd['off'] else ''} |")
-    if result["ranking"]:
-        lines += ["", "## Ranking of the effects", "", "| effect | fitted | explained | chi2 |",
-                  "| --- | --- | --- | --- |"]
-        for r in result["ranking"]:
-            par = "; ".join(f"{k} = {v['value']:.3g}" + (f" ± {v['sd']:.2g}" if "sd" in v else "")
-                            for k, v in r["parameters"].items())
-            lines.append(f"| {r['effect']} | {par or '-'} | {r['explained']:.2f} | "
-                         f"{r['evidence']['chi2_fitted']:.1f} |")
-        lines += ["", "![ranking](ranking.png)", "",
-                  f"Held-out packings {result['fit_after']['packings']}: chi2 "
-                  f"{result['fit_before']['chi2']:.1f} -> {result['fit_after']['chi2']:.1f}, "
-                  f"features off {result['fit_before']['features_off']} -> "
-                  f"{result['fit_after']['features_off']}.", "", "![fitted](recording_vs_fitted.png)"]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
-
-
-def plain_words(r: dict) -> str:
-    if not r["mismatch"]:
-        return ("The recording is within the scatter the model shows from one packing of the grains "
-                "to the next: none of its statistics is significantly off, so no missing physics is "
-                "claimed and nothing was fitted.")
-    best = r["ranking"][0]
-    e = fx.EFFECTS[best["effect"]]
-    off = [f["feature"] for f in r["located"]["features"] if f["off"]]
-    wins = [w for w in r["located"]["windows"] if w["off"]]
-    where = (", mostly in " + ", ".join(f"{w['t_from_s']:.2f}-{w['t_to_s']:.2f} s" for w in wins)
-             if wins else "")
-    par = "".join(f" ({k} ≈ {v['value']:.3g}{' ' + v['unit'] if v.get('unit') not in ('', '-') else ''})"
-                  for k, v in list(best["parameters"].items())[:1])
-    fa, fb = r["fit_after"], r["fit_before"]
-    dirs = [d["direction"] for d in r.get("directional", []) if d["off"]]
-    what = (f"in {len(off)} statistic(s) ({', '.join(off[:5])}){where}" if off else
-            f"in no single statistic, but its statistics are shifted together the way "
-            f"{', '.join(dirs[:3])} would shift them")
-    return (f"The recording differs from the model {what}. "
-            f"Of the effects the model leaves out, the best explanation is **{e.name}**: {e.words}{par}. "
-            f"It explains {100 * best['explained']:.0f} % of the mismatch; rerun on packings not used to "
-            f"fit, the mismatch measure falls from {fb['chi2']:.0f} to {fa['chi2']:.0f} and the number of "
-            f"statistics still off from {fb['features_off']} to {fa['features_off']}.")
 
 
 # ------------------------------------------------------------------------ CLI
 
-def diagnose(recording_path: Path, out: Path, setup: str = "calibration", settings: dict | None = None,
-             seeds: int = 10, jobs: int = 1, effect_names: list[str] | None = None,
-             cache: Path | None = None, log=print) -> dict:
-    sim = Simulator(cache or runs.REPO / "runs" / "diagnose-cache", setup, settings, jobs, log)
-    # the scale the tension must be near (refuses kN for N): the first baseline drag's peak
-    first = sim.drag(0, {})
-    expected = float(np.percentile(first["tension_N"], 99))
-    recording = Recording(recording_path, expected)
-    d = Diagnosis(recording, sim, seeds, effect_names, log)
-    result = d.run()
-    out.mkdir(parents=True, exist_ok=True)
-    runs.write_json_atomic(out / "diagnosis.json", json.loads(json.dumps(result, default=_json)))
-    write_report(d, result, out)
-    return result
+class UsageError(ValueError):
+    """A bad argument: the message names it (exit status 2, before any simulation)."""
 
 
-def _json(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    raise TypeError(type(o))
-
-
-def _parse_set(items: list[str]) -> dict:
+def parse_settings(items: list[str], known: set[str]) -> dict:
+    """--set NAME=VALUE pairs: NAME a deck variable, VALUE a number (or yes/no); canonical
+    strings so that the cache key does not depend on how a number was typed."""
     out = {}
     for it in items or []:
         if "=" not in it:
-            raise rec.RecordingError(f"--set {it!r}: expected NAME=VALUE")
-        k, v = it.split("=", 1)
-        out[k] = v
+            raise UsageError(f"--set {it!r}: expected NAME=VALUE")
+        k, v = (s.strip() for s in it.split("=", 1))
+        if k in RESERVED:
+            raise UsageError(f"--set {k}: set by the diagnosis itself, not settable")
+        if k not in known:
+            raise UsageError(f"--set {k}: not a variable of the decks; known: {', '.join(sorted(known - RESERVED))}")
+        if k in out:
+            raise UsageError(f"--set {k}: given twice")
+        if v in ("yes", "no"):
+            out[k] = v
+            continue
+        try:
+            x = float(v)
+        except ValueError:
+            raise UsageError(f"--set {k}={v}: not a number") from None
+        if not math.isfinite(x):
+            raise UsageError(f"--set {k}={v}: not a finite number")
+        out[k] = format(x, ".12g")
     return out
+
+
+def check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UsageError(f"--out {out}: not writable ({e.strerror or e})") from None
+
+
+def expected_peak(sim: Simulator) -> float:
+    """The tension scale a recording must be near, without running anything: the cached
+    first baseline drag's 99th percentile, or else 40 times the overburden force on the
+    intruder's cross-section (measured: calibration p99 ~ 100 N at sigma A ~ 1 N; the
+    recording is refused only beyond a factor 100)."""
+    s = sim.drag_folder(0, {}) / "series.csv"
+    if (sim.drag_folder(0, {}) / "meta.json").exists() and s.exists():
+        try:
+            import pandas as pd
+            return float(np.percentile(pd.read_csv(s, usecols=["tension_N"])["tension_N"], 99))
+        except (ValueError, OSError):
+            pass
+    sigma, d = (2100.0, 0.025) if sim.setup == "calibration" else (8000.0, 0.010)
+    return 40.0 * sigma * math.pi * d * d / 4
+
+
+def diagnose(recording_path: Path, out: Path, setup: str = "calibration", settings: dict | None = None,
+             seeds: int = 12, jobs: int = 1, effect_names: list[str] | None = None,
+             cache: Path | None = None, log=print, max_seeds: int = 20, use_positions: bool = True,
+             sim: Simulator | None = None) -> dict:
+    from . import report
+    sim = sim or Simulator(cache or runs.REPO / "runs" / "diagnose-cache", setup, settings, jobs, log)
+    recording = Recording(recording_path, expected_peak(sim))
+    d = Diagnosis(recording, sim, seeds, max_seeds, effect_names, log, use_positions)
+    result = d.run()
+    out.mkdir(parents=True, exist_ok=True)
+    report.write(d, result, out)
+    return result
+
+
+def _terminate(signum, frame):
+    # an exception unwinds run_stage, which ends the LIGGGHTS child's process group
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def main(argv=None) -> int:
@@ -735,25 +389,50 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
-    p.add_argument("--seeds", type=int, default=10)
+    p.add_argument("--seeds", type=int, default=12, help="baseline packings to start with (default 12)")
+    p.add_argument("--max-seeds", type=int, default=20,
+                   help="packings the ensemble may grow to while the call is borderline (default 20)")
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS))
     p.add_argument("--cache", type=Path)
+    p.add_argument("--no-positions", action="store_true",
+                   help="ignore tether_x_m/intruder_x_m even when the recording has them")
     a = p.parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)
     try:
-        names = a.effects.split(",") if a.effects else None
+        # every argument is checked before the first LIGGGHTS run
+        if a.jobs < 1:
+            raise UsageError(f"--jobs {a.jobs}: must be at least 1")
+        least = FINGERPRINT_PACKINGS + HELDOUT + 1
+        if a.seeds < least:
+            raise UsageError(f"--seeds {a.seeds}: must be at least {least}")
+        if a.max_seeds < a.seeds:
+            raise UsageError(f"--max-seeds {a.max_seeds}: must be at least --seeds ({a.seeds})")
+        names = [n.strip() for n in a.effects.split(",")] if a.effects else None
         unknown = [n for n in names or [] if n not in fx.EFFECTS]
         if unknown:
-            raise rec.RecordingError(f"--effects: unknown effect(s) {', '.join(unknown)}; "
-                                     f"known: {', '.join(fx.EFFECTS)}")
-        if a.seeds < FINGERPRINT_PACKINGS + 3:
-            raise rec.RecordingError(f"--seeds must be at least {FINGERPRINT_PACKINGS + 3}, got {a.seeds}")
-        # the recording is validated before any simulation runs (scale checked later)
-        rec.read_recording(a.recording)
-        result = diagnose(a.recording, a.out, a.setup, _parse_set(a.set), a.seeds, a.jobs, names, a.cache)
-    except rec.RecordingError as e:
+            raise UsageError(f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}")
+        settings = parse_settings(a.set, deck_variables())
+        check_out(a.out)
+        if a.cache is not None:
+            check_out(a.cache)
+        if not (runs.DRIVER.exists() and os.access(runs.DRIVER, os.X_OK)):
+            raise UsageError(f"the driver {runs.DRIVER} is missing: build it first (scripts/setup.sh)")
+        sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs)
+        # the recording, its scale and its drag start, before any simulation
+        Recording(a.recording, expected_peak(sim))
+        result = diagnose(a.recording, a.out, a.setup, settings, a.seeds, a.jobs, names,
+                          max_seeds=a.max_seeds, use_positions=not a.no_positions, sim=sim)
+    except (UsageError, rec.RecordingError) as e:
         print(f"intruder-diagnose: {e}", file=sys.stderr)
         return 2
+    except CacheError as e:
+        print(f"intruder-diagnose: a model run failed: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as e:
+        print(f"intruder-diagnose: interrupted ({e or 'SIGINT'}); the cache keeps every finished run",
+              file=sys.stderr)
+        return 130
     print(f"intruder-diagnose: mismatch {result['mismatch']}, diagnosis {result['diagnosis']}; "
           f"{a.out / 'report.md'}")
     return 0

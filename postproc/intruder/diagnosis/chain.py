@@ -1,0 +1,130 @@
+"""Stage 2 of the diagnosis: the recording, and the measuring chain that sees the model as the
+recording was seen.
+
+:class:`Recording` reads and validates a load-cell recording
+(:func:`intruder.diagnosis.recording.read_recording`), finds the drag start
+(:func:`~intruder.diagnosis.recording.detect_start`), takes the load-cell zero and the noise
+from the samples before the start, and keeps the optional position channels
+(``tether_x_m``, ``intruder_x_m``) referred to their values before the start.
+
+:func:`virtual` turns a simulated drag into a virtual recording: an unloaded lead-in, the
+recording's sampling rate and noise, the effects of the measuring chain under test, then the
+*same* start detection and zeroing as the recording. The start detection's error thereby
+belongs to the ensemble's spread rather than to the mismatch.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import recording as rec
+
+LEAD_S = 0.05  # the lead-in of a virtual recording [s]
+
+
+@dataclass
+class Trace:
+    """A trace from its drag start: t [s], tension [N] zeroed, positions [m] (or None) relative
+    to their values before the start."""
+    t: np.ndarray
+    f: np.ndarray
+    tether: np.ndarray | None = None
+    intruder: np.ndarray | None = None
+
+    def cut(self, t_end: float) -> "Trace":
+        k = self.t <= t_end
+        return Trace(self.t[k], self.f[k], None if self.tether is None else self.tether[k],
+                     None if self.intruder is None else self.intruder[k])
+
+    @property
+    def has_positions(self) -> bool:
+        return self.tether is not None and self.intruder is not None
+
+
+class Recording:
+    """A recording read, validated and aligned: times from the drag start, zeroed tension."""
+
+    def __init__(self, path: Path, expected_peak: float | None = None):
+        self.path = Path(path)
+        df = rec.read_recording(path, expected_peak)
+        t = df["time_s"].to_numpy(float)
+        f = df["tension_N"].to_numpy(float)
+        self.start = rec.detect_start(t, f)
+        before = t < self.start
+        if before.sum() < 10:
+            raise rec.RecordingError(f"{path}: fewer than 10 samples before the drag start at "
+                                     f"{self.start:.4f} s; the noise and zero cannot be measured")
+        self.zero = float(np.median(f[before]))
+        self.noise = 1.4826 * float(np.median(np.abs(f[before] - self.zero)))
+        self.rate = 1.0 / float(np.median(np.diff(t)))
+        keep = t >= self.start
+        pos = {}
+        self.position_noise = 0.0
+        if all(c in df.columns for c in rec.OPTIONAL):
+            for c in rec.OPTIONAL:
+                x = df[c].to_numpy(float)
+                x0 = float(np.median(x[before]))
+                pos[c] = x[keep] - x0
+                self.position_noise = max(self.position_noise,
+                                          1.4826 * float(np.median(np.abs(x[before] - x0))))
+        self.trace = Trace(t[keep] - self.start, f[keep] - self.zero,
+                           pos.get("tether_x_m"), pos.get("intruder_x_m"))
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.trace.t
+
+    @property
+    def f(self) -> np.ndarray:
+        return self.trace.f
+
+    @property
+    def has_positions(self) -> bool:
+        return self.trace.has_positions
+
+
+def as_recorded(sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int,
+                chain: list | tuple = ()) -> np.ndarray:
+    """A simulated tension trace as the load cell would have recorded it at `times` (s after
+    the drag start), through the measuring-chain effects `chain` [(effect, value), ...]."""
+    t = np.concatenate([[0.0], sim["time_s"].to_numpy(float)])
+    f = np.concatenate([[0.0], sim["tension_N"].to_numpy(float)])
+    for effect, value in chain:
+        f = effect.apply(t, f, value)
+    seen = np.interp(times, t, f)
+    if noise_sd > 0:
+        seen = seen + np.random.default_rng(seed).normal(0.0, noise_sd, len(times))
+    return seen
+
+
+def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: int,
+            chain: list | tuple = (), position_noise: float | None = None) -> Trace:
+    """A simulated drag seen exactly as the recording was: a quiet lead-in, the recording's rate
+    and noise, the chain's effects, the same start detection and zeroing; cut at `t_end`.
+    With `position_noise` (not None) the tether and intruder positions are kept too."""
+    t = np.arange(0.0, LEAD_S + t_end + 0.02, 1.0 / rate)
+    ts = np.clip(t - LEAD_S, 0.0, None)
+    f = as_recorded(sim, ts, noise, seed, chain)
+    try:
+        start = rec.detect_start(t, f)
+    except rec.RecordingError:  # a drag that never loads the wire above the noise
+        start = LEAD_S
+    before = t < start
+    zero = float(np.median(f[before])) if before.sum() else 0.0
+    keep = (t >= start) & (t - start <= t_end)
+    tether = intruder = None
+    if position_noise is not None:
+        rng = np.random.default_rng(seed + 7919)
+        st = sim["time_s"].to_numpy(float)
+        out = []
+        for c in ("tether_x_m", "intruder_x_m"):
+            x = np.interp(ts, np.concatenate([[0.0], st]),
+                          np.concatenate([[sim[c].iloc[0]], sim[c].to_numpy(float)]))
+            x = x + rng.normal(0.0, position_noise, len(x)) if position_noise > 0 else x
+            x0 = float(np.median(x[before])) if before.sum() else float(x[0])
+            out.append(x[keep] - x0)
+        tether, intruder = out
+    return Trace(t[keep] - start, f[keep] - zero, tether, intruder)

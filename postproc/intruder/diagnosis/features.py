@@ -1,0 +1,121 @@
+"""Stage 3 of the diagnosis: the signature of a trace, and the statistics that measure the
+measuring chain rather than the bed.
+
+Trace statistics (:mod:`intruder.diagnosis.signature`): levels, force drops, waiting times,
+spectrum, first peak, windows along the drag. Stick-slip traces cannot be compared point by
+point once their events fall out of phase, so recordings and simulations are compared through
+these numbers.
+
+Physics of the measuring chain. During a stick the intruder barely moves and the tension
+rises at K_app V, where 1/K_app = 1/K_eff + 1/K_bed: the wire-and-load-cell chain (K_eff)
+in series with the bed's own compliance around the intruder. So:
+
+- ``stick_stiffness`` [N/m]: the median over loading segments (trough after one drop to the
+  peak before the next) of a Theil-Sen (robust) slope dT/dt, divided by V;
+- ``stiffness_over_level`` [1/m]: stick_stiffness over the median drop-peak height. A uniform
+  gain of the tension (pulley friction, a calibration factor) multiplies both and leaves
+  the ratio alone; a softer chain lowers the slope at the same force level; a stronger bed
+  raises the level at the same slope;
+- ``first_rise_stiffness`` [N/m] and ``first_rise_exponent``: the first loading, between 10 %
+  and 60 % of the first peak: its Theil-Sen slope / V, and the exponent p of T ~ t^p (a
+  tether that starts at once loads linearly, p ~ 1; a piston accelerating uniformly over
+  t_r loads as V t^2 / 2 t_r, p ~ 2 while t < t_r);
+- with position channels (``tether_x_m``, ``intruder_x_m``): ``k_direct`` [N/m], the
+  Theil-Sen slope of T against the extension (tether - intruder): the chain's stiffness
+  measured directly, whatever the bed does; and ``tether_lag`` [s], how far the tether is
+  behind V t late in the drag (a ramp of t_r leaves it t_r / 2 behind).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from .chain import Trace
+from .signature import find_drops, signature
+
+N_WINDOWS = 4
+BASE_FEATURES = ["mean", "p10", "p50", "p90", "p99", "drop_rate_hz", "drop_mean", "drop_median",
+                 "drop_p90", "wait_median", "loading_slope", "first_peak", "first_peak_time",
+                 "peak_trend", "power_0_10", "power_10_50", "power_50_200"]
+WINDOW_FEATURES = [f"{q}_w{i + 1}" for i in range(N_WINDOWS) for q in ("mean", "p90", "drops")]
+CHAIN_FEATURES = ["stick_stiffness", "stiffness_over_level", "first_rise_stiffness",
+                  "first_rise_exponent"]
+POSITION_FEATURES = ["k_direct", "tether_lag"]
+FEATURES = BASE_FEATURES + ["rise_time", "drop_duration", "min"] + WINDOW_FEATURES + CHAIN_FEATURES
+
+TIME_FEATURES = {"drop_duration", "first_peak_time", "rise_time", "wait_median", "tether_lag"}
+COUNT_FEATURES = {f"drops_w{i + 1}" for i in range(N_WINDOWS)}
+
+
+def feature_names(positions: bool) -> list[str]:
+    """The features compared: with position channels also :data:`POSITION_FEATURES`."""
+    return FEATURES + (POSITION_FEATURES if positions else [])
+
+
+def resolution(rate_hz: float) -> dict:
+    """The smallest change a feature can show: one sample for times, one for counts. The
+    ensemble's spread is not allowed below it."""
+    return {**{n: 1.0 / rate_hz for n in TIME_FEATURES}, **{n: 1.0 for n in COUNT_FEATURES}}
+
+
+def _theil_sen(x: np.ndarray, y: np.ndarray, max_points: int = 200) -> float:
+    """Robust slope dy/dx (median of pairwise slopes); thinned to `max_points` for speed."""
+    if len(x) > max_points:
+        k = np.linspace(0, len(x) - 1, max_points).astype(int)
+        x, y = x[k], y[k]
+    return float(stats.theilslopes(y, x)[0])
+
+
+def chain_features(t: np.ndarray, f: np.ndarray, drops: list[tuple[int, int]], v: float) -> dict:
+    """The statistics of the loading phases (module docstring); NaN where undefined."""
+    out = {n: np.nan for n in CHAIN_FEATURES}
+    slopes = [_theil_sen(t[q:p + 1], f[q:p + 1])
+              for (_, q), (p, _) in zip(drops[:-1], drops[1:]) if p - q >= 5]
+    if slopes:
+        out["stick_stiffness"] = float(np.median(slopes)) / v
+        peaks = np.median([f[p] for p, _ in drops])
+        if peaks > 0:
+            out["stiffness_over_level"] = out["stick_stiffness"] / float(peaks)
+    end = drops[0][0] if drops else int(np.argmax(f))
+    peak = f[end]
+    if peak > 0 and end >= 5:
+        rise = slice(0, end + 1)
+        m = (f[rise] >= 0.1 * peak) & (f[rise] <= 0.6 * peak) & (t[rise] > 0)
+        if m.sum() >= 5:
+            tt, ff = t[rise][m], f[rise][m]
+            out["first_rise_stiffness"] = _theil_sen(tt, ff) / v
+            out["first_rise_exponent"] = float(np.polyfit(np.log(tt), np.log(ff), 1)[0])
+    return out
+
+
+def position_features(tr: Trace, v: float) -> dict:
+    if not tr.has_positions:
+        return {n: np.nan for n in POSITION_FEATURES}
+    ext = tr.tether - tr.intruder
+    late = tr.t >= 0.5 * tr.t[-1]
+    return {"k_direct": _theil_sen(ext, tr.f, 300),
+            "tether_lag": float(np.median(tr.t[late] - tr.tether[late] / v)) if late.any() else np.nan}
+
+
+def features(tr: Trace, drop_min: float, v: float = 1.0) -> dict:
+    """The signature of a trace that starts at t = 0 (the drag start); `v` the drag rate."""
+    t, f = np.asarray(tr.t, float), np.asarray(tr.f, float)
+    out = {k: val for k, val in signature(t, f, drop_min).items() if k in BASE_FEATURES}
+    drops = find_drops(t, f, drop_min)
+    out["drop_duration"] = float(np.median([t[q] - t[p] for p, q in drops])) if drops else 0.0
+    # the lowest tension after the first slip (a slack wire reads 0; the initial rise is excluded)
+    after = f[drops[0][1]:] if drops else f
+    out["min"] = float(np.percentile(after, 1))
+    # rise: first time the trace reaches half of its first drop's peak (or of p90 without drops)
+    target = 0.5 * (f[drops[0][0]] if drops else np.percentile(f, 90))
+    above = np.flatnonzero(f >= target)
+    out["rise_time"] = float(t[above[0]]) if len(above) else np.nan
+    edges = np.linspace(t[0], t[-1], N_WINDOWS + 1)
+    for i in range(N_WINDOWS):
+        m = (t >= edges[i]) & (t <= edges[i + 1])
+        out[f"mean_w{i + 1}"] = float(f[m].mean())
+        out[f"p90_w{i + 1}"] = float(np.percentile(f[m], 90))
+        out[f"drops_w{i + 1}"] = float(sum(1 for p, _ in drops if edges[i] <= t[p] < edges[i + 1]))
+    out.update(chain_features(t, f, drops, v))
+    out.update(position_features(tr, v))
+    return out

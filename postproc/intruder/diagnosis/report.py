@@ -1,0 +1,155 @@
+"""Stage 7 of the diagnosis: ``diagnosis.json`` and ``report.md`` with its figures."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import effects as fx
+from .chain import as_recorded
+from .. import runs
+
+
+def _json(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.bool_):
+        return bool(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def write(d, result: dict, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    runs.write_json_atomic(out / "diagnosis.json", json.loads(json.dumps(result, default=_json)))
+    _figures(d, result, out)
+    (out / "report.md").write_text(markdown(result) + "\n")
+
+
+def _figures(d, result: dict, out: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = d.rec.t[d.rec.t <= d.t_end]
+    rec_f = d.rec.f[:len(t)]
+
+    def traces(name, packings, color, label, title, chain=(), deck=None, shade=()):
+        fig, ax = plt.subplots(figsize=(7.0, 3.2))
+        for i, p in enumerate(packings):
+            s = d.sim.drag(p, deck) if deck else d.series[p]
+            ax.plot(t, as_recorded(s, t, 0.0, 0, chain), color=color, lw=0.6,
+                    label=label if i == 0 else None)
+        ax.plot(t, rec_f, color="k", lw=0.9, label="recording")
+        for w in shade:
+            ax.axvspan(w["t_from_s"], w["t_to_s"], color="tab:red", alpha=0.12, lw=0)
+        ax.set_xlabel("time since the drag start [s]")
+        ax.set_ylabel("tension T [N]")
+        ax.set_title(title, fontsize=9)
+        ax.legend(fontsize=8, loc="upper left")
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=150)
+        plt.close(fig)
+
+    traces("recording_vs_baseline.png", d.packings, "0.6", "baseline drags (one per packing)",
+           "recording vs the baseline ensemble (shaded: windows that differ)",
+           shade=[w for w in result["located"]["windows"] if w["off"]])
+    if result["ranking"]:
+        r = result["ranking"]
+        fig, ax = plt.subplots(figsize=(5.5, 3.2))
+        ax.barh([x["effect"] for x in r][::-1], [max(x["explained"], 0) for x in r][::-1], color="tab:blue")
+        ax.set_xlabel("share of the mismatch (chi2) explained on the fit packings")
+        ax.set_xlim(0, 1)
+        fig.tight_layout()
+        fig.savefig(out / "ranking.png", dpi=150)
+        plt.close(fig)
+        g = result["gate"]
+        if g["outcome"] == "pair":
+            items = list(zip(g["pair"]["effects"], g["pair"]["values"]))
+        else:
+            items = [(r[0]["effect"], r[0]["value"])]
+        deck, chain = d._candidate([(fx.EFFECTS[n], v) for n, v in items])
+        traces("recording_vs_fitted.png", d.heldout, "tab:orange",
+               f"model with {' + '.join(n for n, _ in items)} (held-out packings)",
+               "recording vs the model with the fitted effect", chain, deck or None)
+
+
+def markdown(r: dict) -> str:
+    t = r["test"]
+    lines = ["# Mismatch diagnosis", "", f"Recording: `{r['recording']}`  ",
+             f"Setup: {r['setup']} {r['settings'] or '(deck defaults)'}; model {r['model_hash']}; "
+             f"baseline ensemble of {r['ensemble']['n']} packings (held out for the gate: "
+             f"{r['ensemble']['heldout']}).  ",
+             f"Drag start at {r['start_s']:.4f} s; load-cell zero {r['zero_N']:.3g} N; noise "
+             f"{r['noise_N']:.3g} N (sd); {r['rate_hz']:.0f} Hz; {r['compared_duration_s']:.3f} s compared; "
+             f"position channels {'used' if r['positions_used'] else 'not used'}.", "",
+             "## In plain words", "", plain_words(r), "",
+             "![recording vs baseline](recording_vs_baseline.png)", "",
+             "## Mismatch test (calibrated on the ensemble, leave-one-out)", "",
+             "| statistic | recording | members' LOO max | p (tail) | p (rank) |", "| --- | --- | --- | --- | --- |"]
+    for name, s in t["tests"].items():
+        lines.append(f"| {name}{' along ' + s['along'] if s.get('along') else ''} | {s['statistic']:.2f} | "
+                     f"{s['loo_max']:.2f} | {s['p_tail']:.3g} | {s['p_conformal']:.3g} |")
+    lines += ["", f"Verdict: **{t['verdict']}** (p = {t['p']:.3g} after Bonferroni over the statistics; "
+              f"a mismatch needs p < 0.05 and the recording beyond every member).", "",
+              "## Features that differ most", "", "| feature | recording | baseline mean | sd | z | off |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    for f in r["located"]["features"][:12]:
+        lines.append(f"| {f['feature']} | {f['recording']:.4g} | {f['ensemble_mean']:.4g} | "
+                     f"{f['ensemble_sd']:.3g} | {f['z']:+.1f} | {'**yes**' if f['off'] else ''} |")
+    if r["ranking"]:
+        lines += ["", "## Ranking of the effects (fit packings)", "", "| effect | fitted | explained | chi2 |",
+                  "| --- | --- | --- | --- |"]
+        for x in r["ranking"]:
+            par = "; ".join(f"{k} = {v['value']:.3g}" + (f" ± {v['sd']:.2g}" if "sd" in v else "")
+                            for k, v in x["parameters"].items())
+            lines.append(f"| {x['effect']} | {par or '-'} | {x['explained']:.2f} | "
+                         f"{x['evidence']['chi2_fitted']:.1f} |")
+        g = r["gate"]
+        s = g["single"]
+        lines += ["", "![ranking](ranking.png)", "", "## Claim gate (held-out packings)", "",
+                  f"- {s['effect']}: held-out distance ratio before/after {s['improvement']['ratio']:.2f} "
+                  f"(paired t {s['improvement']['t']:.2f}, needs > {s['improvement']['critical']:.2f}); "
+                  f"margin over the runner-up {s['margin'].get('runner_up') or '-'}: "
+                  f"{s['margin']['ratio']:.2f} (needs > 1.5); residual within the null spread: "
+                  f"{'yes' if s['residual']['within'] else 'no'}."]
+        if g["pair"]:
+            pj = g["pair"]
+            lines.append(f"- pair {' + '.join(pj['effects'])}: ratio {pj['improvement']['ratio']:.2f} "
+                         f"(t {pj['improvement']['t']:.2f}); over the best single effect "
+                         f"{pj['margin']['ratio']:.2f}; residual within: {'yes' if pj['residual']['within'] else 'no'}.")
+        lines += [f"- outcome: **{r['diagnosis']}**", "", "![fitted](recording_vs_fitted.png)"]
+    return "\n".join(lines)
+
+
+def plain_words(r: dict) -> str:
+    if not r["mismatch"]:
+        return ("The recording is within the scatter the model shows from one packing of the grains "
+                "to the next (the test is calibrated on the packings themselves, with no assumption "
+                "about how that scatter is distributed), so no missing physics is claimed and "
+                "nothing was fitted.")
+    off = [f["feature"] for f in r["located"]["features"] if f["off"]]
+    wins = [w for w in r["located"]["windows"] if w["off"]]
+    where = (", mostly in " + ", ".join(f"{w['t_from_s']:.2f}-{w['t_to_s']:.2f} s" for w in wins)
+             if wins else "")
+    what = (f"in {len(off)} statistic(s) ({', '.join(off[:5])}){where}" if off else
+            "in no single statistic beyond the scatter, but in many together")
+    fb, fa = r["fit_before"], r["fit_after"]
+    if r["diagnosis"] == "unidentified":
+        c = ", ".join(f"{x['effect']} ({100 * x['explained']:.0f} %)" for x in r["candidates"])
+        return (f"The recording differs from the model {what}. No effect of the library passes the "
+                f"claim gate on held-out packings (significant improvement, a clear margin over the "
+                f"runner-up, and a residual within the scatter), so none is named: the missing physics "
+                f"is probably outside the library, or several effects act at once. Candidates, with "
+                f"the share of the mismatch each explains on the fit packings: {c}.")
+    names = r["diagnosis"].split("+")
+    words = "; ".join(f"**{n}**: {fx.EFFECTS[n].words}" for n in names)
+    par = "; ".join(f"{k} ≈ {v['value']:.3g}{' ' + v['unit'] if v.get('unit') not in ('', '-', None) else ''}"
+                    for k, v in r["fitted"].items())
+    both = "two effects at once" if len(names) > 1 else "the effect"
+    return (f"The recording differs from the model {what}. The best explanation is {both} {words} "
+            f"({par}). Rerun on packings not used to fit, the mismatch measure falls from "
+            f"{fb['chi2']:.0f} to {fa['chi2']:.0f} and what remains is within the packing-to-packing "
+            f"scatter.")

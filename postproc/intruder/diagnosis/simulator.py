@@ -1,0 +1,195 @@
+"""Stage 1 of the diagnosis: the model's drags, settled and dragged by LIGGGHTS, cached on disk.
+
+A cache folder is ``<cache>/<setup>-<key>/`` where the key hashes the setup, the ``--set``
+values **and the model itself**: the content of every deck in ``inputs/`` and of the driver
+binary and styles library. A changed deck or a rebuilt driver therefore never serves stale
+drags; it gets a new folder. ``setup.json`` there records what the key was made of.
+
+Each run is one folder (:func:`intruder.runs.run_stage`) holding ``meta.json``. A folder whose
+``meta.json`` or ``series.csv`` cannot be read is a corrupt cache entry: it is named in the
+log, removed and run again (never a traceback). One process at a time works in a run folder
+(file locks), so several diagnoses and proofs may share a cache.
+"""
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import shutil
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import runs
+
+# drag-stage variables of every diagnosis drag: no force chains (not used, and they cost);
+# the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
+# surface (the segregation the paper reports) and a recording would show that, not stop
+DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
+SERIES_COLUMNS = ["time_s", "tension_N", "tether_x_m", "intruder_x_m"]
+
+
+class CacheError(RuntimeError):
+    """A run of the model failed; the message names its folder and the error."""
+
+
+def _key(d: dict) -> str:
+    return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+def _value_name(v) -> str:
+    if isinstance(v, float):
+        return "inf" if not np.isfinite(v) else f"{v:.6g}"
+    return str(v)
+
+
+def model_files(inputs: Path | None = None, driver: Path | None = None) -> list[Path]:
+    """The files whose content defines the model: the decks, the driver and its styles library."""
+    inputs = Path(inputs or runs.INPUTS)
+    driver = Path(driver or runs.DRIVER)
+    files = sorted(inputs.glob("*.in")) + [driver]
+    lib = driver.parent / "libintruder_styles.so"
+    if lib.exists():
+        files.append(lib)
+    return files
+
+
+def model_hash(inputs: Path | None = None, driver: Path | None = None) -> str:
+    """SHA-256 (first 16 hex digits) over the names and contents of :func:`model_files`."""
+    h = hashlib.sha256()
+    for f in model_files(inputs, driver):
+        h.update(f.name.encode())
+        h.update(f.read_bytes() if f.exists() else b"<missing>")
+    return h.hexdigest()[:16]
+
+
+def deck_variables(inputs: Path | None = None) -> set[str]:
+    """Every ``variable NAME index`` the decks declare: the names ``--set`` may give."""
+    names = set()
+    for f in Path(inputs or runs.INPUTS).glob("*.in"):
+        for line in f.read_text().splitlines():
+            w = line.split()
+            if len(w) >= 3 and w[0] == "variable" and w[2] == "index":
+                names.add(w[1])
+    return names
+
+
+class Simulator:
+    """Settles and drags of one setup, cached in `cache`/<setup>-<key>/."""
+
+    def __init__(self, cache: Path, setup: str = "calibration", settings: dict | None = None,
+                 jobs: int = 1, log=print, model: str | None = None):
+        self.setup = setup
+        self.settings = dict(settings or {})
+        self.model = model or model_hash()
+        self.root = Path(cache) / f"{setup}-{_key({'setup': setup, **self.settings, 'model': self.model})}"
+        self.root.mkdir(parents=True, exist_ok=True)
+        runs.write_json_atomic(self.root / "setup.json", {
+            "setup": setup, "settings": self.settings, "model_hash": self.model,
+            "model_files": [str(f) for f in model_files()], "package_version": runs.package_version()})
+        self.jobs = jobs
+        self.log = log
+        self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
+        self._retried: set[str] = set()
+
+    # ------------------------------------------------------------ folder state
+    def _meta(self, folder: Path) -> dict | None:
+        """meta.json of a run folder; None when absent; a corrupt one removes the folder."""
+        m = folder / "meta.json"
+        if not m.exists():
+            return None
+        try:
+            meta = json.loads(m.read_text())
+            if not isinstance(meta, dict):
+                raise ValueError("not a JSON object")
+            return meta
+        except (ValueError, OSError) as e:
+            self.log(f"diagnose: corrupt cache entry {m} ({e}); running it again")
+            shutil.rmtree(folder, ignore_errors=True)
+            return None
+
+    def _done(self, folder: Path) -> bool:
+        meta = self._meta(folder)
+        return bool(meta) and meta.get("status") == "ok"
+
+    def _failed(self, folder: Path) -> str | None:
+        meta = self._meta(folder)
+        return meta.get("error") if meta and meta.get("status") == "failed" else None
+
+    @contextlib.contextmanager
+    def _locked(self, folder: Path):
+        """One process at a time per run folder (diagnoses and proofs may share a cache)."""
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        with open(folder.parent / f".{folder.name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(lock, fcntl.LOCK_UN)
+
+    # ------------------------------------------------------------------ runs
+    def packing(self, p: int) -> Path:
+        folder = self.root / "packings" / f"p{p:03d}"
+        with self._locked(folder):
+            if not self._done(folder) or not (folder / "packing.restart").exists():
+                self.ran += 1
+                meta = runs.run_stage("settle", folder, {"setup": self.setup, **self.settings,
+                                                         **runs.packing_seeds(p)})
+                if meta["status"] != "ok":
+                    raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
+        return folder / "packing.restart"
+
+    def drag_folder(self, p: int, variables: dict) -> Path:
+        name = "baseline" if not variables else "_".join(
+            f"{k}={_value_name(v)}" for k, v in sorted(variables.items()))
+        return self.root / "drags" / name / f"p{p:03d}"
+
+    def drag(self, p: int, variables: dict) -> pd.DataFrame:
+        """The drag's series (time, tension, tether and intruder positions) of packing p."""
+        folder = self.drag_folder(p, variables)
+        for attempt in (0, 1):
+            if not self._done(folder):
+                packing = self.packing(p)  # outside this folder's lock (it takes its own)
+                with self._locked(folder):
+                    self._drag(p, variables, folder, packing)
+            try:
+                s = pd.read_csv(folder / "series.csv", usecols=SERIES_COLUMNS)
+                if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
+                    raise ValueError(f"{len(s)} rows, or non-finite values")
+                return s
+            except (ValueError, OSError, pd.errors.ParserError) as e:
+                if attempt:
+                    raise CacheError(f"drag {folder}: series.csv unreadable after a rerun ({e})") from None
+                self.log(f"diagnose: corrupt cache entry {folder / 'series.csv'} ({e}); running it again")
+                shutil.rmtree(folder, ignore_errors=True)
+        raise AssertionError("unreachable")
+
+    def _drag(self, p: int, variables: dict, folder: Path, packing: Path) -> None:
+        if self._done(folder):
+            return
+        # a failed run is tried again once per process (it may have failed under other
+        # drag defaults); a second failure is final
+        key = str(folder)
+        if self._failed(folder) and key in self._retried:
+            raise CacheError(f"drag {folder} failed: {self._failed(folder)}")
+        self._retried.add(key)
+        self.ran += 1
+        meta = runs.run_stage("drag", folder, {"setup": self.setup, **self.settings,
+                                               **DRAG_DEFAULTS, **variables, "packing": packing})
+        if meta["status"] != "ok":
+            raise CacheError(f"drag {folder} failed: {meta.get('error')}")
+
+    def drags(self, jobs: list[tuple[int, dict]]) -> list[pd.DataFrame]:
+        """Several drags, `self.jobs` at a time (settles first, so no packing is settled twice)."""
+        packings = sorted({p for p, _ in jobs})
+        with ThreadPoolExecutor(self.jobs) as pool:
+            list(pool.map(self.packing, packings))
+            return list(pool.map(lambda j: self.drag(*j), jobs))
+
+    def base_settings(self) -> dict:
+        """The spring stiffness and drag rate the deck uses (the effects are relative to them)."""
+        base = {"K": 20000.0, "V": 1.0} if self.setup == "calibration" else {"K": 1000.0, "V": 1.0}
+        return {**base, **{k: float(v) for k, v in self.settings.items() if k in ("K", "V")}}
