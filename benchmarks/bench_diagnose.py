@@ -56,7 +56,8 @@ PROFILES = {
                        ("rolling_resistance", 0.1), ("wall_friction", 0.45), ("sensor_lowpass", 40.0)],
              "scan": {}, "effects": None},
     # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects
-    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5"}, "seeds": 8, "max_seeds": 8, "nulls": 2,
+    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5", "wire_guide": "0"}, "seeds": 8, "max_seeds": 8,
+           "nulls": 2,
            "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2)],
            "scan": {}, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"]},
 }

@@ -323,3 +323,34 @@ def test_cli_out_that_is_a_file_exits_2(tmp_path):
     p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--out" in p.stderr and "not a folder" in p.stderr
+
+
+def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
+    """SIGTERM while the baseline is being simulated: exit 130, no LIGGGHTS process of this
+    cache left, and the interrupted run is not taken as finished by the next diagnosis."""
+    import os
+    import signal
+    import time
+    from intruder.diagnosis.simulator import Simulator
+    cache = tmp_path / "cache"
+    path = write_recording(tmp_path / "r.csv", toy_drag(508))
+    with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
+        p = subprocess.Popen(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(cache),
+                                         "--set", "box_x=0.6", "--set", "x_stop_m=0.5"], stdout=out, stderr=err)
+
+        def children():
+            q = subprocess.run(["pgrep", "-f", f"liggghts-intruder .*{cache}"], capture_output=True, text=True)
+            return [int(x) for x in q.stdout.split()]
+        deadline = time.monotonic() + 120
+        while not children() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert children(), "no LIGGGHTS run started"
+        time.sleep(1.0)
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(timeout=60) == 130
+    time.sleep(1.0)
+    assert children() == [], "a LIGGGHTS child outlived the diagnosis"
+    assert "interrupted" in (tmp_path / "stderr").read_text()
+    sim = Simulator(cache, "calibration", {"box_x": "0.6", "x_stop_m": "0.5"}, log=lambda *a: None)
+    folder = sim.root / "packings" / "p000"
+    assert folder.exists() and not sim._done(folder)

@@ -25,6 +25,7 @@ import argparse
 import math
 import os
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -379,7 +380,15 @@ def diagnose(recording_path: Path, out: Path, setup: str = "calibration", settin
 
 
 def _terminate(signum, frame):
-    # an exception unwinds run_stage, which ends the LIGGGHTS child's process group
+    """SIGTERM/SIGINT: end the LIGGGHTS children (their runs are left unfinished, so the cache
+    reruns them), then unwind with KeyboardInterrupt. The runs go in worker threads, which a
+    signal does not interrupt: their children are ended here, so the threads return."""
+    kids = subprocess.run(["pgrep", "-P", str(os.getpid())], capture_output=True, text=True).stdout.split()
+    for pid in kids:
+        try:
+            os.killpg(int(pid), signal.SIGTERM) if os.getpgid(int(pid)) == int(pid) else os.kill(int(pid), signal.SIGTERM)
+        except (ProcessLookupError, PermissionError):
+            pass
     raise KeyboardInterrupt(f"signal {signum}")
 
 
@@ -399,6 +408,7 @@ def main(argv=None) -> int:
                    help="ignore tether_x_m/intruder_x_m even when the recording has them")
     a = p.parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGINT, _terminate)
     try:
         # every argument is checked before the first LIGGGHTS run
         if a.jobs < 1:
