@@ -20,6 +20,14 @@ in series with the bed's own compliance around the intruder. So:
   and 60 % of the first peak: its Theil-Sen slope / V, and the exponent p of T ~ t^p (a
   tether that starts at once loads linearly, p ~ 1; a piston accelerating uniformly over
   t_r loads as V t^2 / 2 t_r, p ~ 2 while t < t_r);
+- ``buried_time`` [s]: how long the intruder stays in the bed. Under the calibration box's
+  0.13 m of cover a horizontal pull lets the intruder rise; in some packings it surfaces
+  within a third of the box, in others it stays to the end. Once it has surfaced the trace
+  is the free oscillation of the intruder on its spring, not the bed's resistance, and the
+  ensemble's late statistics split into two groups. So every other statistic is taken over
+  the buried part of its own trace (the windows are quarters of that part), and the time
+  itself is one feature: the last time the 50 ms running mean of T exceeds 15 % of the
+  trace's 90th percentile (a rule the same for recording and model, gain-free);
 - with position channels (``tether_x_m``, ``intruder_x_m``): ``k_direct`` [N/m], the
   Theil-Sen slope of T against the extension (tether - intruder): the chain's stiffness
   measured directly, whatever the bed does; and ``tether_lag`` [s], how far the tether is
@@ -41,9 +49,13 @@ WINDOW_FEATURES = [f"{q}_w{i + 1}" for i in range(N_WINDOWS) for q in ("mean", "
 CHAIN_FEATURES = ["stick_stiffness", "stiffness_over_level", "first_rise_stiffness",
                   "first_rise_exponent"]
 POSITION_FEATURES = ["k_direct", "tether_lag"]
-FEATURES = BASE_FEATURES + ["rise_time", "drop_duration", "min"] + WINDOW_FEATURES + CHAIN_FEATURES
+FEATURES = (BASE_FEATURES + ["rise_time", "drop_duration", "min", "buried_time"] + WINDOW_FEATURES
+            + CHAIN_FEATURES)
+BURIED_WINDOW_S = 0.05
+BURIED_LEVEL = 0.15
 
-TIME_FEATURES = {"drop_duration", "first_peak_time", "rise_time", "wait_median", "tether_lag"}
+TIME_FEATURES = {"drop_duration", "first_peak_time", "rise_time", "wait_median", "tether_lag",
+                 "buried_time"}
 COUNT_FEATURES = {f"drops_w{i + 1}" for i in range(N_WINDOWS)}
 
 
@@ -97,10 +109,24 @@ def position_features(tr: Trace, v: float) -> dict:
             "tether_lag": float(np.median(tr.t[late] - tr.tether[late] / v)) if late.any() else np.nan}
 
 
+def buried_until(t: np.ndarray, f: np.ndarray) -> float:
+    """The last time the BURIED_WINDOW_S running mean of f exceeds BURIED_LEVEL times its
+    90th percentile (the end of the trace if it never falls below)."""
+    dt = float(np.median(np.diff(t)))
+    n = max(1, int(round(BURIED_WINDOW_S / dt)))
+    m = np.convolve(f, np.ones(n) / n, mode="same")
+    above = np.flatnonzero(m > BURIED_LEVEL * np.percentile(f, 90))
+    return float(t[above[-1]]) if len(above) else float(t[-1])
+
+
 def features(tr: Trace, drop_min: float, v: float = 1.0) -> dict:
-    """The signature of a trace that starts at t = 0 (the drag start); `v` the drag rate."""
+    """The signature of a trace that starts at t = 0 (the drag start); `v` the drag rate.
+    Statistics over the buried part of the trace (see ``buried_time``)."""
+    buried = buried_until(np.asarray(tr.t, float), np.asarray(tr.f, float))
+    tr = tr.cut(max(buried, min(0.1, float(tr.t[-1]))))
     t, f = np.asarray(tr.t, float), np.asarray(tr.f, float)
     out = {k: val for k, val in signature(t, f, drop_min).items() if k in BASE_FEATURES}
+    out["buried_time"] = buried
     drops = find_drops(t, f, drop_min)
     out["drop_duration"] = float(np.median([t[q] - t[p] for p, q in drops])) if drops else 0.0
     # the lowest tension after the first slip (a slack wire reads 0; the initial rise is excluded)

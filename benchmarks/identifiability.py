@@ -1,0 +1,115 @@
+#!/usr/bin/python3
+"""Which effects can the tension trace alone tell apart, and which need a position channel?
+
+    /usr/bin/python3 benchmarks/identifiability.py [--cache runs/diagnose-cache] [--set wire_guide=0]
+                     [--out docs/identifiability.md]
+
+From the model's own fingerprints (the diagnosis's cache: baseline drags and the deck
+effects' paired drags on packings 0-2; chain effects applied exactly to the baseline traces),
+each effect's predicted shift of the features at its larger fingerprint magnitude, standardised
+by the baseline's packing-to-packing sd, is a direction in feature space. Two effects whose
+directions are nearly parallel move the signature the same way: only their size along it tells
+them apart, and a recording cannot say which one it is. The table gives |cos| between every
+pair of effects, with the tension features only and with the position features
+(K_eff directly, the tether's lag) added, and the length of each shift in units of the
+packing-to-packing scatter (how visible the effect is at that magnitude).
+
+The measured counterpart is the confusion matrix of the independent proof (docs/diagnosis_proof.md).
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from intruder.diagnosis import effects as fx
+from intruder.diagnosis import stats
+from intruder.diagnosis.chain import virtual
+from intruder.diagnosis.diagnose import parse_settings
+from intruder.diagnosis.features import POSITION_FEATURES, feature_names, features, resolution
+from intruder.diagnosis.simulator import Simulator, deck_variables
+from intruder import runs
+
+RATE, NOISE, POS_NOISE = 1000.0, 0.3, 2e-5
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cache", type=Path, default=runs.REPO / "runs" / "diagnose-cache")
+    p.add_argument("--setup", default="calibration")
+    p.add_argument("--set", action="append", default=["wire_guide=0"])
+    p.add_argument("--packings", type=int, default=12, help="baseline packings for the scatter")
+    p.add_argument("--out", type=Path)
+    a = p.parse_args(argv)
+    sim = Simulator(a.cache, a.setup, parse_settings(a.set, deck_variables()), log=lambda *x: None)
+    base = sim.base_settings()
+    have = [q for q in range(a.packings) if sim._done(sim.drag_folder(q, {}))]
+    if len(have) < 4 or any(q not in have for q in range(3)):
+        print(f"identifiability: needs cached baseline drags of packings 0-2 and at least 4 in all; "
+              f"found {have} in {sim.root}", file=sys.stderr)
+        return 2
+    series = {q: sim.drag(q, {}) for q in have}
+    t_end = min(float(s["time_s"].iloc[-1]) for s in series.values()) - 0.02
+    drop_min = 0.05 * float(np.median([np.percentile(s["tension_N"], 99) for s in series.values()]))
+    names = feature_names(True)
+
+    def vec(s, q, chain=()):
+        f = features(virtual(s, RATE, NOISE, t_end, 1000 + q, chain, POS_NOISE), drop_min, base["V"])
+        return np.array([f.get(n, np.nan) for n in names])
+
+    X = np.array([vec(series[q], q) for q in have])
+    floor = np.array([resolution(RATE).get(n, 0.0) for n in names])
+    mean, sd = stats.scale(X, floor)
+    fp = [0, 1, 2]
+    shifts = {}
+    for e in fx.EFFECTS.values():
+        m = max(e.magnitudes, key=lambda v: abs(fx.fit_coordinate(e, v)))
+        if e.kind == "deck":
+            folders = [sim.drag_folder(q, e.variables(m, base)) for q in fp]
+            if not all(sim._done(f) for f in folders):
+                continue
+            rows = [vec(sim.drag(q, e.variables(m, base)), q) for q in fp]
+        else:
+            rows = [vec(series[q], q, [(e, m)]) for q in fp]
+        shifts[e.name] = (m, stats.colmean(np.array(rows) - X[:3]) / sd)
+    pos = np.array([n in POSITION_FEATURES for n in names])
+
+    def cos(u, v, mask):
+        u, v = np.nan_to_num(u[mask]), np.nan_to_num(v[mask])
+        nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+        return float(abs(u @ v) / (nu * nv)) if nu > 0 and nv > 0 else float("nan")
+
+    eff = list(shifts)
+    lines = [f"# Identifiability of the effects (model fingerprints, {a.setup} {sim.settings})", "",
+             f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
+             f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
+             f"{NOISE} N noise. |cos| of the standardised shifts: near 1, the two effects move the "
+             f"signature the same way.", "",
+             "## Size of each shift (units of the packing-to-packing scatter)", "",
+             "| effect | magnitude | length, tension features | with positions |", "| --- | --- | --- | --- |"]
+    for k in eff:
+        m, d = shifts[k]
+        lines.append(f"| {k} | {m:g} | {np.linalg.norm(np.nan_to_num(d[~pos])):.1f} | "
+                     f"{np.linalg.norm(np.nan_to_num(d)):.1f} |")
+    for title, mask in (("tension features only", ~pos), ("tension and position features", np.ones_like(pos))):
+        lines += ["", f"## |cos| between effects, {title}", "",
+                  "| | " + " | ".join(eff) + " |", "| --- |" + " --- |" * len(eff)]
+        for k in eff:
+            lines.append(f"| {k} | " + " | ".join(f"{cos(shifts[k][1], shifts[j][1], mask):.2f}" for j in eff) + " |")
+    worst = sorted(((cos(shifts[i][1], shifts[j][1], ~pos), cos(shifts[i][1], shifts[j][1], np.ones_like(pos)), i, j)
+                    for i, j in itertools.combinations(eff, 2)), reverse=True)
+    lines += ["", "## The most alike pairs", "", "| pair | tension only | with positions |", "| --- | --- | --- |"]
+    for c1, c2, i, j in worst[:8]:
+        lines.append(f"| {i} / {j} | {c1:.2f} | {c2:.2f} |")
+    text = "\n".join(lines) + "\n"
+    if a.out:
+        a.out.write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
