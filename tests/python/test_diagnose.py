@@ -96,6 +96,20 @@ def test_null_recordings_are_called_mismatched_at_most_at_the_stated_rate(minori
     assert false / trials <= stats.ALPHA + 0.03
 
 
+def test_one_outlying_member_does_not_hide_a_shift_in_another_feature():
+    rng = np.random.default_rng(8)
+    F = 30
+    X = rng.normal(size=(12, F))
+    X[0, 3] += 15.0  # one packing far off in feature 3 (e.g. it surfaced at once)
+    record = rng.normal(size=F)
+    record[7] += 8.0  # the recording off in feature 7, which no member is
+    res = stats.mismatch_test(record, X, np.zeros(F), {})
+    assert res["verdict"] == "mismatch" and res["tests"]["feature"]["index"] == 7
+    like_member = rng.normal(size=F)
+    like_member[3] += 15.0  # as far off as that member, in its feature: not a mismatch
+    assert stats.mismatch_test(like_member, X, np.zeros(F), {})["verdict"] != "mismatch"
+
+
 def test_a_recording_of_the_minority_group_is_not_a_mismatch_but_a_shift_is():
     rng = np.random.default_rng(5)
     F = 30
@@ -116,7 +130,7 @@ def test_directional_test_sees_a_coherent_shift_no_single_feature_shows():
     d = np.ones(F)
     record = rng.normal(size=F) + 1.6 * d  # 1.6 sd each: below any per-feature bar
     res = stats.mismatch_test(record, X, np.zeros(F), {"level": d})
-    assert res["tests"]["feature"]["p_tail"] > 0.05
+    assert res["tests"]["feature"]["p_bonferroni"] > 0.05
     assert res["verdict"] == "mismatch" and res["deciding"] == "direction"
 
 
@@ -129,7 +143,7 @@ def test_paired_improvement_and_the_gate():
     after = rng.normal(0.0, 1.0, size=(4, F))   # the effect brings the model to it
     similar = after + rng.normal(0, 0.1, size=after.shape)
     X = rng.normal(size=(12, F))
-    loo = stats.loo_statistics(X, np.zeros(F), {})
+    loo = stats.loo_z(X, np.zeros(F))
     g = gate.judge(r, sd, before, after, None, loo)
     assert g["improvement"]["significant"] and g["residual"]["within"] and g["passed"]
     # a runner-up that fits as well: no margin, not named

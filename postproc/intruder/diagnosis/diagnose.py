@@ -152,7 +152,7 @@ class Diagnosis:
             self.X = self._matrix(self.packings)
             if not hasattr(self, "tables"):
                 self._fingerprints()
-            test = stats.mismatch_test(self.r, self.X, self.floor, self._directions())
+            test = stats.mismatch_test(self.r, self.X, self.floor, self._directions(), names=self.names)
             self.log(f"diagnose: n = {self.n}, p = {test['p']:.3g} ({test['deciding']}): {test['verdict']}")
             if test["verdict"] != "borderline" or self.n >= self.max_seeds:
                 return test
@@ -192,7 +192,7 @@ class Diagnosis:
         deck, chain = self._candidate(items)
         return self._matrix(self.heldout, chain, deck)
 
-    def _gate(self, ranking: list[dict], loo: list[dict]) -> dict:
+    def _gate(self, ranking: list[dict], loo: np.ndarray) -> dict:
         t0 = time.monotonic()
         before = self.X[-HELDOUT:]
         best, runner = ranking[0], (ranking[1] if len(ranking) > 1 else None)
@@ -230,11 +230,13 @@ class Diagnosis:
         return out
 
     def _quality(self, rows: np.ndarray) -> dict:
+        """The recording against held-out drags: chi2 and max |z| with the fit packings' sd, and
+        the features beyond every baseline member's LOO |z| of that feature."""
         mean = stats.colmean(rows, axis=0)
         z = np.nan_to_num((self.r - mean) / self.sd_fit)
-        crit = float(self.test_result["tests"]["feature"]["loo_max"])
+        loo_max = np.nanmax(np.abs(self.test_result["Zloo"]), axis=0)
         return {"chi2": float(z @ z), "max_abs_t": float(np.max(np.abs(z))),
-                "features_off": int(np.sum(np.abs(z) > crit)), "packings": self.heldout}
+                "features_off": int(np.sum(np.abs(z) > loo_max)), "packings": self.heldout}
 
     # -------------------------------------------------------------------- run
     def run(self) -> dict:
@@ -244,15 +246,15 @@ class Diagnosis:
         test = self._test()
         self.test_result = test
         self.timing["baseline_s"] = time.monotonic() - t0
-        loo = stats.loo_statistics(self.X, self.floor, {})
-        where = stats.located(self.names, test["z"], self.X, self.floor)
+        loo = test["Zloo"]
+        where = stats.located(self.names, test["z"], loo)
         result = {
             "recording": str(self.rec.path), "setup": self.sim.setup, "settings": self.sim.settings,
             "model_hash": self.sim.model, "start_s": self.rec.start, "zero_N": self.rec.zero,
             "noise_N": self.rec.noise, "rate_hz": self.rec.rate, "compared_duration_s": self.t_end,
             "positions_used": self.positions, "features": self.names,
             "ensemble": {"packings": self.packings, "n": self.n, "heldout": self.heldout},
-            "test": {k: v for k, v in test.items() if k not in ("z", "mean", "sd")},
+            "test": {k: v for k, v in test.items() if k not in ("z", "mean", "sd", "Zloo")},
             "mismatch": test["verdict"] == "mismatch",
             "located": self._locate(where),
             "ranking": [], "diagnosis": "none", "fitted": {}, "gate": None,

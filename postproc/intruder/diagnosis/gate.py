@@ -36,9 +36,10 @@ def distances(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> np.ndarray:
 
 
 def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
-          runner: np.ndarray | None, loo: list[dict], alpha: float = stats.ALPHA) -> dict:
+          runner: np.ndarray | None, loo: np.ndarray, alpha: float = stats.ALPHA) -> dict:
     """The three conditions for one candidate (module docstring). `before`, `after`, `runner`:
-    feature rows on the same held-out packings (baseline, candidate, runner-up or None)."""
+    feature rows on the same held-out packings (baseline, candidate, runner-up or None); `loo`
+    the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`)."""
     d_before, d_after = distances(r, before, sd), distances(r, after, sd)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
     if runner is None:

@@ -88,12 +88,19 @@ def markdown(r: dict) -> str:
              "## In plain words", "", plain_words(r), "",
              "![recording vs baseline](recording_vs_baseline.png)", "",
              "## Mismatch test (calibrated on the ensemble, leave-one-out)", "",
-             "| statistic | recording | members' LOO max | p (tail) | p (rank) |", "| --- | --- | --- | --- | --- |"]
-    for name, s in t["tests"].items():
-        lines.append(f"| {name}{' along ' + s['along'] if s.get('along') else ''} | {s['statistic']:.2f} | "
-                     f"{s['loo_max']:.2f} | {s['p_tail']:.3g} | {s['p_conformal']:.3g} |")
-    lines += ["", f"Verdict: **{t['verdict']}** (p = {t['p']:.3g} after Bonferroni over the statistics; "
-              f"a mismatch needs p < 0.05 and the recording beyond every member).", "",
+             "| test | most telling | recording | members' LOO max | inflation | p (Bonferroni) |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    f, dd = t["tests"].get("feature"), t["tests"].get("direction")
+    if f:
+        lines.append(f"| feature | {f['feature']} | z = {f['z']:+.2f} | {f['loo_max']:.2f} | "
+                     f"{f['inflation']:.2f} | {f['p_bonferroni']:.3g} |")
+    if dd:
+        lines.append(f"| effect direction | {dd['direction']} | t = {dd['t']:+.2f} | {dd['loo_max']:.2f} | - | "
+                     f"{dd['p_bonferroni']:.3g} |")
+    ss = t["tests"]["sumsq"]
+    lines.append(f"| z.z | all features | {ss['statistic']:.1f} | {ss['loo_max']:.1f} | - | {ss['p']:.3g} |")
+    lines += ["", f"Verdict: **{t['verdict']}** (p = {t['p']:.3g} over the tests on which the recording lies "
+              f"beyond every member, times the three families; a mismatch needs p < 0.05).", "",
               "## Features that differ most", "", "| feature | recording | baseline mean | sd | z | off |",
               "| --- | --- | --- | --- | --- | --- |"]
     for f in r["located"]["features"][:12]:

@@ -1,30 +1,30 @@
 """Stage 4 of the diagnosis: is the recording outside the model's packing-to-packing scatter?
 
 The features of an ensemble of drags (one per packing) are not Gaussian: in some packings the
-intruder surfaces before the end of the box and in others it stays, so late-window statistics
-split into two groups, and a per-feature t-test on ten members flags a recording of the
-minority group. This module therefore never assumes a distribution for the features. It
-calibrates the recording's statistics against the ensemble itself, by leave-one-out (LOO):
+intruder surfaces early and in others late, one packing may load its first peak twice as
+slowly as the rest, and a per-feature t-test on ten members flags a recording that resembles
+such a member. This module calibrates every test on the ensemble itself, by leave-one-out
+(LOO), feature by feature:
 
 1. Standardise every feature by the ensemble's mean and sd (sd floored at the feature's
-   resolution): z = (x - mean) / (sd sqrt(1 + 1/n)).
-2. Two statistics of a standardised vector: ``feature`` = max over features of |z| (one
-   feature far off), and ``direction`` = max over the effects' predicted shifts d (unit
-   vectors) of z . d / s_d, s_d the members' spread along d (a matched filter: many small
-   shifts in the way one effect would move them; signed, since an effect's sign is known).
-3. The same statistics for each member against the other n - 1 members (LOO). Members are
-   exchangeable with a recording the model explains, so their LOO statistics are a sample of
-   the statistic's null distribution: a minority-group member gives a large LOO value and
-   widens it, and a recording of that group is no longer "off".
-4. p-values from that sample: ``p_conformal`` = (1 + #{LOO >= s}) / (n + 1) (exact, but no
-   smaller than 1/(n + 1)) and ``p_tail``, a Student-t tail on log s fitted to the LOO
-   sample (of log s for ``feature``, of s for ``direction``; it resolves small p with few
-   members). The two statistics share alpha (Bonferroni).
+   resolution and at 2 % of its value): z = (x - mean) / (sd sqrt(1 + 1/n)).
+2. Each member against the other n - 1 (LOO) gives z_i. Members are exchangeable with a
+   recording the model explains, so the z_i are a sample of that feature's null. Were the
+   feature Gaussian they would follow Student's t with n - 2 degrees of freedom; a bimodal or
+   heavy-tailed feature spreads them wider, by the factor
+   s_f = max(1, sd(z_i) / sd(t_{n-2})), and the recording's z is judged as z / s_f against
+   t_{n-1} (two-sided). The same for the matched filter: for each effect's predicted shift d
+   (its fingerprint, standardised, unit length) the recording's projection z.d over the sd of
+   the members' LOO projections z_i.d, one-sided (an effect's sign is known).
+   A third statistic, z.z, catches many features off a little along no effect's direction
+   (physics outside the library): its LOO sample's log is fitted with a Student-t tail.
+3. A feature, direction or z.z counts only if the recording also lies beyond every member's
+   LOO value of it: a recording like one of the members is never off, however few they are.
 
-Verdict: ``mismatch`` when the smaller of the two p_tail, doubled, is below alpha *and* the
-recording lies beyond every member's LOO value of that statistic (p_conformal = 1/(n + 1));
-``borderline`` when it is below 4 alpha without being a mismatch (the caller adds packings
-until the call is clear or its budget is spent); ``null`` otherwise.
+Verdict: ``mismatch`` when the Bonferroni p of the counted features (times F), of the
+counted directions (times D) or of z.z, times 3 for the three families, is below alpha; ``borderline``
+when that p over all features and directions is below 4 alpha without a mismatch (the
+caller adds packings until the call is clear or its budget is spent); ``null`` otherwise.
 """
 from __future__ import annotations
 
@@ -77,94 +77,126 @@ def unit_directions(shifts: dict, sd: np.ndarray) -> dict:
     return out
 
 
-def _statistics(z: np.ndarray, Zref: np.ndarray, dirs: dict) -> dict:
-    """feature = max |z|; sumsq = z.z; direction = max over d of z.d / sd(Zref.d) (signed)."""
-    out = {"feature": float(np.max(np.abs(z))) if len(z) else 0.0, "sumsq": float(z @ z),
-           "direction": -math.inf, "which": None}
-    for k, d in dirs.items():
-        spread = float(np.std(Zref @ d, ddof=1))
-        v = float(z @ d) / spread if spread > 0 else 0.0
-        if v > out["direction"]:
-            out["direction"], out["which"] = v, k
-    return out
-
-
-def loo_statistics(X: np.ndarray, floor: np.ndarray, dirs_shift: dict) -> list[dict]:
-    """The statistics of each member against the other members (LOO)."""
+def loo_z(X: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Each member (row) standardised against the other members: the LOO sample, n x F."""
     n = len(X)
-    out = []
+    out = np.empty_like(np.asarray(X, float))
     for i in range(n):
         rest = np.delete(X, i, axis=0)
         mean, sd = scale(rest, floor)
-        Z = np.array([zscore(x, mean, sd, n - 1) for x in rest])
-        out.append(_statistics(zscore(X[i], mean, sd, n - 1), Z, unit_directions(dirs_shift, sd)))
+        out[i] = zscore(X[i], mean, sd, n - 1)
     return out
 
 
-def calibrated_p(s: float, null: np.ndarray, log: bool = True) -> dict:
-    """p-values of a statistic s against its LOO sample (module docstring, step 4); the tail
-    is fitted to log s (a positive statistic: max |z|) or to s itself (the signed matched
-    filter)."""
-    null = np.asarray(null, float)
-    n = len(null)
-    p_conf = (1 + int(np.sum(null >= s))) / (n + 1)
-    g = (lambda v: np.log(np.fmax(v, 1e-9))) if log else (lambda v: np.asarray(v, float))
-    ref = g(null)
-    sd = float(np.std(ref, ddof=1)) if n > 2 else 0.0
-    if sd <= 0:
-        p_tail = 1.0 if s <= float(np.max(null)) else 0.0
+def _t_sd(dof: int) -> float:
+    return math.sqrt(dof / (dof - 2)) if dof > 2 else 1.0
+
+
+def inflation(Zloo: np.ndarray) -> np.ndarray:
+    """Per feature: how much wider the LOO sample is than Student's t_{n-2} (at least 1)."""
+    n = len(Zloo)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sd = np.nanstd(Zloo, axis=0, ddof=1)
+    return np.fmax(1.0, np.nan_to_num(sd, nan=1.0) / _t_sd(n - 2))
+
+
+def feature_tests(z: np.ndarray, Zloo: np.ndarray, n: int) -> list[dict]:
+    """Per feature j: z, the inflation s_f, p (two-sided, not yet Bonferroni), beyond_all."""
+    s = inflation(Zloo)
+    zmax = np.nanmax(np.abs(Zloo), axis=0)
+    p = np.minimum(1.0, 2 * stats.t.sf(np.abs(z) / s, n - 1))
+    return [{"index": j, "z": float(z[j]), "inflation": float(s[j]), "p": float(p[j]),
+             "loo_max": float(zmax[j]), "beyond_all": bool(abs(z[j]) > zmax[j])} for j in range(len(z))]
+
+
+def direction_tests(z: np.ndarray, Zloo: np.ndarray, dirs: dict, n: int) -> list[dict]:
+    """Per direction: the recording's projection over the members' LOO spread along it."""
+    out = []
+    for k, d in dirs.items():
+        proj = Zloo @ d
+        spread = float(np.std(proj, ddof=1))
+        if spread <= 0:
+            continue
+        t = float(z @ d) / spread
+        out.append({"direction": k, "t": t, "p": float(stats.t.sf(t, n - 1)),
+                    "loo_max": float(np.max(proj) / spread), "beyond_all": bool(t > np.max(proj) / spread)})
+    return out
+
+
+def sumsq_test(z: np.ndarray, Zloo: np.ndarray) -> dict:
+    """z.z of the recording against the members' LOO z.z (many features off a little, along no
+    effect's direction): a Student-t tail fitted to log z.z of the LOO sample."""
+    S = np.einsum("ij,ij->i", np.nan_to_num(Zloo), np.nan_to_num(Zloo))
+    s = float(np.nan_to_num(z) @ np.nan_to_num(z))
+    logs = np.log(np.fmax(S, 1e-12))
+    n = len(S)
+    sd = float(np.std(logs, ddof=1)) if n > 2 else 0.0
+    if sd > 0:
+        p = float(stats.t.sf((math.log(max(s, 1e-12)) - float(np.mean(logs))) / (sd * math.sqrt(1 + 1 / n)), n - 1))
     else:
-        t = (float(g(s)) - float(np.mean(ref))) / (sd * math.sqrt(1 + 1 / n))
-        p_tail = float(stats.t.sf(t, n - 1))
-    return {"p_tail": p_tail, "p_conformal": p_conf, "beyond_all": bool(s > float(np.max(null)))}
+        p = 0.0 if s > float(np.max(S)) else 1.0
+    return {"statistic": s, "p": p, "loo_max": float(np.max(S)), "beyond_all": bool(s > float(np.max(S)))}
+
+
+def _family(tests: list[dict]) -> tuple[float, dict | None, float]:
+    """(Bonferroni p over the counted tests, the deciding one, Bonferroni p over all)."""
+    if not tests:
+        return 1.0, None, 1.0
+    k = len(tests)
+    counted = [x for x in tests if x["beyond_all"]]
+    best = min(counted, key=lambda x: x["p"]) if counted else None
+    p_counted = min(1.0, k * best["p"]) if best else 1.0
+    p_all = min(1.0, k * min(x["p"] for x in tests))
+    return p_counted, best, p_all
 
 
 def mismatch_test(x: np.ndarray, X: np.ndarray, floor: np.ndarray, dirs_shift: dict,
-                  alpha: float = ALPHA) -> dict:
+                  alpha: float = ALPHA, names: list[str] | None = None) -> dict:
     """The recording's feature vector `x` against the members' rows `X` (module docstring)."""
     n = len(X)
     mean, sd = scale(X, floor)
-    Z = np.array([zscore(r, mean, sd, n) for r in X])
     z = zscore(x, mean, sd, n)
-    dirs = unit_directions(dirs_shift, sd)
-    rec = _statistics(z, Z, dirs)
-    loo = loo_statistics(X, floor, dirs_shift)
-    tests = {}
-    for name in ("feature", "direction"):
-        null = np.array([s[name] for s in loo])
-        if name == "direction" and not dirs:
-            continue
-        tests[name] = {"statistic": rec[name], "loo_max": float(null.max()),
-                       "loo_median": float(np.median(null)),
-                       **calibrated_p(rec[name], null, log=(name == "feature"))}
-    if "direction" in tests:
-        tests["direction"]["along"] = rec["which"]
-    k = len(tests)
-    best = min(tests, key=lambda q: tests[q]["p_tail"])
-    p = min(1.0, k * tests[best]["p_tail"])
-    if p < alpha and tests[best]["beyond_all"]:
+    Zloo = loo_z(X, floor)
+    feats = feature_tests(z, Zloo, n)
+    dirs = direction_tests(z, Zloo, unit_directions(dirs_shift, sd), n)
+    ss = sumsq_test(z, Zloo)
+    pf, bf, pf_all = _family(feats)
+    pd_, bd, pd_all = _family(dirs)
+    ps, _, ps_all = _family([ss])
+    families = 3 if dirs else 2
+    p = min(1.0, families * min(pf, pd_, ps))
+    p_all = min(1.0, families * min(pf_all, pd_all, ps_all))
+    if p < alpha:
         verdict = "mismatch"
-    elif p < BORDERLINE * alpha:
+    elif p_all < BORDERLINE * alpha:
         verdict = "borderline"
     else:
         verdict = "null"
-    return {"verdict": verdict, "p": p, "deciding": best, "tests": tests, "n": n,
-            "z": z, "mean": mean, "sd": sd}
+    tests = {}
+    if bf or feats:
+        b = bf or min(feats, key=lambda q: q["p"])
+        tests["feature"] = {**b, "feature": names[b["index"]] if names else b["index"],
+                            "p_bonferroni": min(1.0, len(feats) * b["p"])}
+    if dirs:
+        b = bd or min(dirs, key=lambda q: q["p"])
+        tests["direction"] = {**b, "p_bonferroni": min(1.0, len(dirs) * b["p"])}
+    tests["sumsq"] = {**ss, "p_bonferroni": ss["p"]}
+    deciding = min((pf, "feature"), (pd_, "direction"), (ps, "sumsq"))[1]
+    return {"verdict": verdict, "p": p, "p_all": p_all, "deciding": deciding, "tests": tests, "n": n,
+            "z": z, "mean": mean, "sd": sd, "Zloo": Zloo}
 
 
-def located(names: list[str], z: np.ndarray, X: np.ndarray, floor: np.ndarray) -> list[dict]:
-    """Per feature: |z| and whether it lies beyond every member's LOO |z| of that feature and
-    beyond the Bonferroni Student-t bar (where the mismatch is, for the report)."""
-    n = len(X)
-    loo_abs = []
-    for i in range(n):
-        rest = np.delete(X, i, axis=0)
-        mean, sd = scale(rest, floor)
-        loo_abs.append(np.abs(zscore(X[i], mean, sd, n - 1)))
-    loo_max = np.max(np.array(loo_abs), axis=0)
-    crit = float(stats.t.ppf(1 - ALPHA / (2 * max(len(names), 1)), max(n - 1, 2)))
-    return [{"feature": nm, "z": float(z[j]), "loo_max": float(loo_max[j]),
-             "off": bool(abs(z[j]) > max(loo_max[j], crit))} for j, nm in enumerate(names)]
+def located(names: list[str], z: np.ndarray, Zloo: np.ndarray) -> list[dict]:
+    """Per feature: z, the members' LOO maximum |z|, the inflated Bonferroni p, and whether it
+    is off (beyond every member and p < alpha): where the mismatch is, for the report."""
+    n = len(Zloo)
+    out = []
+    for t in feature_tests(z, Zloo, n):
+        pb = min(1.0, len(names) * t["p"])
+        out.append({"feature": names[t["index"]], "z": t["z"], "loo_max": t["loo_max"],
+                    "p_bonferroni": pb, "off": bool(t["beyond_all"] and pb < ALPHA)})
+    return out
 
 
 def paired_improvement(d_before: np.ndarray, d_after: np.ndarray, alpha: float = ALPHA) -> dict:
@@ -180,22 +212,22 @@ def paired_improvement(d_before: np.ndarray, d_after: np.ndarray, alpha: float =
             "ratio": float(math.exp(mean))}
 
 
-def residual_within_null(r: np.ndarray, after: np.ndarray, sd: np.ndarray, loo: list[dict],
+def residual_within_null(r: np.ndarray, after: np.ndarray, sd: np.ndarray, Zloo: np.ndarray,
                          alpha: float = ALPHA) -> dict:
     """Does the recording lie within the null spread of the model with the fitted effect?
     `after`: the features of the model with the effect on the held-out packings (rows); the
     recording is standardised by their mean and by the larger of the baseline's sd and their
-    own (an effect may widen the scatter, e.g. a low-pass spreads the drops' timing), and its
-    max |z| and z.z are compared with the baseline members' LOO values of the same
-    statistics (alpha shared)."""
+    own (an effect may widen the scatter, e.g. a low-pass spreads the drops' timing), then
+    tested feature by feature as in the mismatch test, with the baseline's LOO sample `Zloo`
+    (its inflation and its maxima)."""
     h = len(after)
     mean, sd_after = scale(after, np.zeros(after.shape[1]))
     # a feature the baseline lacks (sd NaN) stays out, as in the mismatch test
     z = zscore(r, mean, np.where(np.isfinite(sd), np.fmax(sd, np.nan_to_num(sd_after)), np.nan), h)
-    out = {"within": True, "tests": {}}
-    for name, s in (("feature", float(np.max(np.abs(z)))), ("sumsq", float(z @ z))):
-        p = calibrated_p(s, np.array([m[name] for m in loo]))
-        out["tests"][name] = {"statistic": s, **p}
-        if 2 * p["p_tail"] < alpha and p["beyond_all"]:
-            out["within"] = False
-    return out
+    pf, worst, _ = _family(feature_tests(z, Zloo, len(Zloo)))
+    ss = sumsq_test(z, Zloo)
+    ps, _, _ = _family([ss])
+    p = min(1.0, 2 * min(pf, ps))
+    return {"within": bool(p >= alpha), "p_bonferroni": p,
+            "worst": None if worst is None else {"index": worst["index"], "z": worst["z"]},
+            "sumsq": ss}
