@@ -6,6 +6,11 @@
    other way to report a failed check.
 
      error "text ..."
+     error unless_file PATH "text ..."   stop unless PATH is a readable file
+     error unless_dir PATH "text ..."    stop unless PATH is a writable folder
+
+   The checks let a deck test its input paths first and name them, instead
+   of LIGGGHTS' own "Cannot open ..." later (Error::one, on one rank).
 ------------------------------------------------------------------------- */
 
 #ifdef COMMAND_CLASS
@@ -25,6 +30,9 @@ class CommandError : protected Pointers {
  public:
   explicit CommandError(class LAMMPS *lmp) : Pointers(lmp) {}
   void command(int, char **);
+
+ private:
+  int comm_me() const;
 };
 
 }  // namespace LAMMPS_NS

@@ -3,9 +3,27 @@
    LIGGGHTS 3.8) with this package's styles registered before the input is
    read. Same command line as `liggghts`: -in, -var, -log, -echo, -screen,
    -partition, ...; runs under mpirun like it.
+
+   Nothing of an error is lost in a batch run. LIGGGHTS 3.8's Error::one
+   prints "ERROR on proc N: ..." to the screen and calls MPI_Abort at once;
+   Error::all closes the log and calls MPI_Abort with several partitions.
+   With stdout or the log redirected to a file (SLURM, the study runner,
+   `> file`) they are fully buffered, and the abort kills the process with
+   the message still in the buffer. So:
+     - stdout is made line-buffered before LIGGGHTS starts (the screen is
+       stdout unless -screen FILE is given);
+     - this executable defines MPI_Abort (the MPI profiling interface: every
+       MPI function is also available as PMPI_...): it flushes every open
+       stream (the screen, a -screen FILE, the log, print/fix print files)
+       and then calls PMPI_Abort. libliggghts.so refers to MPI_Abort as an
+       undefined symbol, so the linker exports this definition from the
+       executable and the library's calls bind to it (checked by
+       tests/python/test_hostile.py and `nm -D liggghts-intruder`).
 ------------------------------------------------------------------------- */
 
 #include <mpi.h>
+
+#include <cstdio>
 
 #include "input.h"
 #include "lammps.h"
@@ -13,7 +31,13 @@
 
 using namespace LAMMPS_NS;
 
+extern "C" int MPI_Abort(MPI_Comm comm, int errorcode) {
+  std::fflush(nullptr);  // every open output stream: screen, log, files written by the deck
+  return PMPI_Abort(comm, errorcode);
+}
+
 int main(int argc, char **argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   MPI_Init(&argc, &argv);
 
   LAMMPS *lammps = new LAMMPS(argc, argv, MPI_COMM_WORLD);

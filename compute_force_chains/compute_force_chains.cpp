@@ -48,59 +48,46 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
       "Compute force/chains: usage: compute ID group-ID force/chains intruder GROUP "
       "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
-  auto number = [&](const char *key, const char *val) {
-    double v = 0.0;
-    if (!intruder::parse_double(val, &v))
-      fail(std::string("Compute force/chains: ") + key + " must be a number, got " + quoted(val));
-    return v;
-  };
-  auto integer = [&](const char *key, const char *val) {
-    int64_t v = 0;
-    if (!intruder::parse_int64(val, &v))
-      fail(std::string("Compute force/chains: ") + key + " must be an integer, got " + quoted(val));
-    return v;
-  };
-
-  while (iarg < narg) {
-    const char *key = arg[iarg];
-    if (iarg + 1 >= narg)
-      fail(std::string("Compute force/chains: keyword ") + quoted(key) + " needs a value; " + usage);
-    const char *val = arg[iarg + 1];
-    if (strcmp(key, "intruder") == 0) {
-      intruder_group_ = group->find(val);
-      if (intruder_group_ < 0) fail(std::string("Compute force/chains: no group ") + quoted(val));
-    } else if (strcmp(key, "strong") == 0) {
-      params_.strong_factor = number(key, val);
-      if (params_.strong_factor < 0.0)
-        fail(std::string("Compute force/chains: strong must be >= 0, got ") + quoted(val));
-    } else if (strcmp(key, "angle") == 0) {
-      params_.theta_deg = number(key, val);
-      if (!(params_.theta_deg > 0.0 && params_.theta_deg <= 180.0))
-        fail(std::string("Compute force/chains: angle must be in (0, 180] degrees, got ") + quoted(val));
-    } else if (strcmp(key, "loops") == 0) {
-      params_.loop_factor = number(key, val);
-      if (params_.loop_factor < 1.0)
-        fail(std::string("Compute force/chains: loops must be >= 1, got ") + quoted(val));
-    } else if (strcmp(key, "seed") == 0) {
-      const int64_t s = integer(key, val);
-      if (s <= 0) fail(std::string("Compute force/chains: seed must be > 0, got ") + quoted(val));
-      params_.seed = static_cast<uint64_t>(s);
-    } else if (strcmp(key, "every") == 0) {
-      every_ = integer(key, val);
-      if (every_ < 1) fail(std::string("Compute force/chains: every must be >= 1, got ") + quoted(val));
-    } else if (strcmp(key, "max_loops") == 0) {
-      params_.max_loops = integer(key, val);
-      if (params_.max_loops < 0)
-        fail(std::string("Compute force/chains: max_loops must be >= 0, got ") + quoted(val));
-    } else if (strcmp(key, "axis") == 0) {
-      if (!intruder::parse_axis(val, &params_.axis))
-        fail(std::string("Compute force/chains: axis must be x, y or z, got ") + quoted(val));
-    } else {
-      fail("Compute force/chains: unknown keyword " + quoted(key) + "; " + usage);
+  intruder::Keywords kw("Compute force/chains", usage,
+                        {{"intruder", 1, nullptr}, {"strong", 1, nullptr}, {"angle", 1, nullptr},
+                         {"loops", 1, nullptr}, {"seed", 1, nullptr}, {"every", 1, nullptr},
+                         {"axis", 1, nullptr}, {"max_loops", 1, nullptr}});
+  try {
+    kw.parse(narg, arg, iarg);
+    iarg = narg;
+    const char *name = kw.value("intruder");
+    intruder_group_ = group->find(name);
+    if (intruder_group_ < 0) kw.fail(std::string("no group ") + quoted(name));
+    if (kw.has("strong")) {
+      params_.strong_factor = kw.number("strong");
+      if (params_.strong_factor < 0.0) kw.bad_value("strong", ">= 0");
     }
-    iarg += 2;
+    if (kw.has("angle")) {
+      params_.theta_deg = kw.number("angle");
+      if (!(params_.theta_deg > 0.0 && params_.theta_deg <= 180.0))
+        kw.bad_value("angle", "in (0, 180] degrees");
+    }
+    if (kw.has("loops")) {
+      params_.loop_factor = kw.number("loops");
+      if (params_.loop_factor < 1.0) kw.bad_value("loops", ">= 1");
+    }
+    if (kw.has("seed")) {
+      const int64_t s = kw.integer("seed");
+      if (s <= 0) kw.bad_value("seed", "> 0");
+      params_.seed = static_cast<uint64_t>(s);
+    }
+    if (kw.has("every")) {
+      every_ = kw.integer("every");
+      if (every_ < 1) kw.bad_value("every", ">= 1");
+    }
+    if (kw.has("max_loops")) {
+      params_.max_loops = kw.integer("max_loops");
+      if (params_.max_loops < 0) kw.bad_value("max_loops", ">= 0");
+    }
+    if (kw.has("axis")) params_.axis = kw.axis("axis");
+  } catch (const intruder::ParseError &e) {
+    fail(e.what());
   }
-  if (intruder_group_ < 0) fail("Compute force/chains: missing keyword 'intruder'; " + usage);
   if (group->count(intruder_group_) != 1)
     fail(std::string("Compute force/chains: the intruder group ") +
          quoted(group->names[intruder_group_]) + " must hold exactly one atom");

@@ -23,11 +23,11 @@ namespace LAMMPS_NS {
 class ComputeForceChains : public Compute {
  public:
   ComputeForceChains(class LAMMPS *, int &iarg, int narg, char **arg);
-  ~ComputeForceChains();
-  void init();
-  void compute_vector();
-  void compute_local();
-  double memory_usage();
+  ~ComputeForceChains() override;
+  void init() override;
+  void compute_vector() override;
+  void compute_local() override;
+  double memory_usage() override;
 
   static const int kSizeVector = 10;
   static const int kLocalColumns = 5;

@@ -26,6 +26,7 @@
 #include "compute_intruder_window.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -58,40 +59,23 @@ ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, c
       "Compute intruder/window: usage: compute ID group-ID intruder/window intruder GROUP "
       "[delta D] [width W] [above A] [axis x|y|z] [stress no|yes]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
-  auto positive = [&](const char *key, const char *val) {
-    double v = 0.0;
-    if (!intruder::parse_double(val, &v) || !(v > 0.0))
-      fail(std::string("Compute intruder/window: ") + key + " must be a positive number, got " +
-           quoted(val));
-    return v;
-  };
-  while (iarg < narg) {
-    const char *key = arg[iarg];
-    if (iarg + 1 >= narg)
-      fail(std::string("Compute intruder/window: keyword ") + quoted(key) + " needs a value; " + usage);
-    const char *val = arg[iarg + 1];
-    if (strcmp(key, "intruder") == 0) {
-      intruder_group_ = group->find(val);
-      if (intruder_group_ < 0) fail(std::string("Compute intruder/window: no group ") + quoted(val));
-    } else if (strcmp(key, "delta") == 0) {
-      delta_ = positive(key, val);
-    } else if (strcmp(key, "width") == 0) {
-      width_ = positive(key, val);
-    } else if (strcmp(key, "above") == 0) {
-      above_ = positive(key, val);
-    } else if (strcmp(key, "stress") == 0) {
-      if (strcmp(val, "yes") == 0) stress_ = true;
-      else if (strcmp(val, "no") == 0) stress_ = false;
-      else fail(std::string("Compute intruder/window: stress must be yes or no, got ") + quoted(val));
-    } else if (strcmp(key, "axis") == 0) {
-      if (!intruder::parse_axis(val, &axis_))
-        fail(std::string("Compute intruder/window: axis must be x, y or z, got ") + quoted(val));
-    } else {
-      fail("Compute intruder/window: unknown keyword " + quoted(key) + "; " + usage);
-    }
-    iarg += 2;
+  intruder::Keywords kw("Compute intruder/window", usage,
+                        {{"intruder", 1, nullptr}, {"delta", 1, nullptr}, {"width", 1, nullptr},
+                         {"above", 1, nullptr}, {"axis", 1, nullptr}, {"stress", 1, nullptr}});
+  try {
+    kw.parse(narg, arg, iarg);
+    iarg = narg;
+    const char *name = kw.value("intruder");
+    intruder_group_ = group->find(name);
+    if (intruder_group_ < 0) kw.fail(std::string("no group ") + quoted(name));
+    if (kw.has("delta")) delta_ = kw.positive("delta");
+    if (kw.has("width")) width_ = kw.positive("width");
+    if (kw.has("above")) above_ = kw.positive("above");
+    if (kw.has("stress")) stress_ = kw.yes_no("stress");
+    if (kw.has("axis")) axis_ = kw.axis("axis");
+  } catch (const intruder::ParseError &e) {
+    fail(e.what());
   }
-  if (intruder_group_ < 0) fail("Compute intruder/window: missing keyword 'intruder'; " + usage);
   if (group->count(intruder_group_) != 1)
     fail(std::string("Compute intruder/window: the intruder group ") +
          quoted(group->names[intruder_group_]) + " must hold exactly one atom");
@@ -160,6 +144,21 @@ void ComputeIntruderWindow::compute_vector() {
   for (int d = 0; d < 2; d++)
     if (domain->periodicity[d] && prd[d] < 2.0 * half + 2.0 * delta)
       error->all(FLERR, "Compute intruder/window: the periodic box is too narrow for the window");
+  // a walled (non-periodic) side: the window must stay inside the box, or its
+  // volume would count empty space beyond the wall and dilute the solid fraction
+  for (int d = 0; d < 2; d++) {
+    if (domain->periodicity[d]) continue;
+    const double wlo = intr[d] - half, whi = intr[d] + half;
+    if (wlo < domain->boxlo[d] - 1e-12 * prd[d] || whi > domain->boxhi[d] + 1e-12 * prd[d]) {
+      char msg[512];
+      snprintf(msg, sizeof msg,
+               "Compute intruder/window: the window (width %g delta = %g m, centred on the intruder "
+               "at %c = %g m) reaches outside the walled box (%g .. %g m) in %c: its solid fraction "
+               "would count empty space; give a smaller width",
+               width_, 2.0 * half, "xy"[d], intr[d], domain->boxlo[d], domain->boxhi[d], "xy"[d]);
+      error->all(FLERR, msg);
+    }
+  }
 
   // window volume, grains in it, free-surface cells
   const int ncell = std::max(1, static_cast<int>(std::lround(width_)));

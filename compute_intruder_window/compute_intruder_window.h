@@ -21,9 +21,9 @@ namespace LAMMPS_NS {
 class ComputeIntruderWindow : public Compute {
  public:
   ComputeIntruderWindow(class LAMMPS *, int &iarg, int narg, char **arg);
-  ~ComputeIntruderWindow();
-  void init();
-  void compute_vector();
+  ~ComputeIntruderWindow() override;
+  void init() override;
+  void compute_vector() override;
 
   static const int kSizeVector = 9;
 

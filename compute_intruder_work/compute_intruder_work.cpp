@@ -35,28 +35,20 @@ ComputeIntruderWork::ComputeIntruderWork(LAMMPS *lmp, int &iarg, int narg, char 
       "[work energy|literal] [audit no|yes]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
+  intruder::Keywords kw("Compute intruder/work", usage,
+                        {{"spring", 1, nullptr}, {"work", 1, nullptr}, {"audit", 1, nullptr}});
   const char *spring_id = nullptr;
-  while (iarg < narg) {
-    const char *key = arg[iarg];
-    if (iarg + 1 >= narg)
-      fail(std::string("Compute intruder/work: keyword ") + quoted(key) + " needs a value; " + usage);
-    const char *val = arg[iarg + 1];
-    if (strcmp(key, "spring") == 0) {
-      spring_id = val;
-    } else if (strcmp(key, "work") == 0) {
-      if (strcmp(val, "energy") == 0) definition_ = intruder::WorkDefinition::Energy;
-      else if (strcmp(val, "literal") == 0) definition_ = intruder::WorkDefinition::Literal;
-      else fail("Compute intruder/work: work must be energy or literal, got " + quoted(val));
-    } else if (strcmp(key, "audit") == 0) {
-      if (strcmp(val, "yes") == 0) audit_ = true;
-      else if (strcmp(val, "no") == 0) audit_ = false;
-      else fail("Compute intruder/work: audit must be yes or no, got " + quoted(val));
-    } else {
-      fail("Compute intruder/work: unknown keyword " + quoted(key) + "; " + usage);
-    }
-    iarg += 2;
+  try {
+    kw.parse(narg, arg, iarg);
+    iarg = narg;
+    spring_id = kw.value("spring");
+    if (kw.has("work"))
+      definition_ = kw.choice("work", {"energy", "literal"}) == 0 ? intruder::WorkDefinition::Energy
+                                                                  : intruder::WorkDefinition::Literal;
+    if (kw.has("audit")) audit_ = kw.yes_no("audit");
+  } catch (const intruder::ParseError &e) {
+    fail(e.what());
   }
-  if (!spring_id) fail("Compute intruder/work: missing keyword 'spring'; " + usage);
   Fix *f = modify->find_fix_id(spring_id);
   if (!f) fail(std::string("Compute intruder/work: no fix with ID ") + quoted(spring_id));
   if (!dynamic_cast<FixVirtualSpring *>(f))

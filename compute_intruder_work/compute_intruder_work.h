@@ -21,9 +21,9 @@ namespace LAMMPS_NS {
 class ComputeIntruderWork : public Compute {
  public:
   ComputeIntruderWork(class LAMMPS *, int &iarg, int narg, char **arg);
-  ~ComputeIntruderWork();
-  void init();
-  void compute_vector();
+  ~ComputeIntruderWork() override;
+  void init() override;
+  void compute_vector() override;
 
   static const int kSizeBasic = 11;
   static const int kSizeAudit = 21;

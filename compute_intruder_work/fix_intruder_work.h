@@ -26,15 +26,15 @@ class FixIntruderWork : public Fix {
  public:
   // arg: ID group intruder/work/state SPRING-FIX-ID audit(0|1)
   FixIntruderWork(class LAMMPS *, int, char **);
-  ~FixIntruderWork();
-  int setmask();
-  void init();
-  void setup(int);
-  void setup_pre_neighbor();
-  void pre_neighbor();
-  void end_of_step();
-  void write_restart(FILE *);
-  void restart(char *);
+  ~FixIntruderWork() override;
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void setup_pre_neighbor() override;
+  void pre_neighbor() override;
+  void end_of_step() override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
 
   // values of the last measurement (all ranks)
   const double *contact_force() const { return f_intr_; }   // F_intr, Eq. 4 [N]

@@ -35,12 +35,14 @@ namespace {
 
 const int kSizeVector = 8;
 // Restart record: a version tag, then the fields below in this order.
-const double kRestartVersion = 2.0;
+// Version 2 ended at R_RAMP; version 3 adds tmax (0: none).
+const double kRestartVersion = 3.0;
 enum RestartField {
   R_VERSION, R_AXIS, R_K, R_VELOCITY, R_CABLE,
   R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER,
-  R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_SIZE
+  R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_TMAX, R_SIZE
 };
+const int kSizeVersion2 = R_TMAX;
 
 
 }  // namespace
@@ -49,67 +51,48 @@ enum RestartField {
 
 FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), axis_(0), natoms_(0), xcm_(0.0), vcm_(0.0), mass_(0.0),
-      tension_(0.0), tmax_(0.0), guide_(false), q_(0.0), wire_(0.0) {
+      tension_(0.0), tmax_(0.0), tmax_given_(false), tether_given_(false), tether_arg_(0.0), guide_(false),
+      q_(0.0), wire_(0.0) {
   for (int d = 0; d < 3; d++) guide_pt_[d] = rcm_[d] = dir_[d] = 0.0;
   const std::string usage =
       "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
       "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ] [ramp TR]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
-  bool have_k = false, have_v = false, tether_auto = true;
-  double tether_pos = 0.0;
-
-  int iarg = 3;
-  while (iarg < narg) {
-    const char *key = arg[iarg];
-    if (iarg + 1 >= narg)
-      fail(std::string("Fix virtual/spring: keyword ") + quoted(key) + " needs a value; " + usage);
-    const char *val = arg[iarg + 1];
-    if (strcmp(key, "guide") == 0) {
-      if (iarg + 3 >= narg)
-        fail("Fix virtual/spring: keyword 'guide' needs three coordinates GX GY GZ (m); " + usage);
+  intruder::Keywords kw("Fix virtual/spring", usage,
+                        {{"k", 1, nullptr}, {"velocity", 1, nullptr}, {"axis", 1, nullptr},
+                         {"tether", 1, nullptr}, {"cable", 1, nullptr}, {"tmax", 1, nullptr},
+                         {"guide", 3, "three coordinates GX GY GZ (m)"}, {"ramp", 1, nullptr}});
+  try {
+    kw.parse(narg, arg, 3);
+    params_.k = kw.number("k");
+    if (params_.k <= 0.0) kw.bad_value("k", "> 0 (N/m)");
+    params_.velocity = kw.number("velocity", 0, "a number (m/s)");
+    if (kw.has("axis")) axis_ = kw.axis("axis");
+    if (kw.has("tether") && strcmp(kw.value("tether"), "auto") != 0) {
+      if (!intruder::parse_double(kw.value("tether"), &tether_arg_))
+        kw.bad_value("tether", "'auto' or a position (m)");
+      tether_given_ = true;
+    }
+    if (kw.has("ramp")) {
+      params_.ramp = kw.number("ramp", 0, "a time >= 0 (s)");
+      if (!(params_.ramp >= 0.0)) kw.bad_value("ramp", "a time >= 0 (s)");
+    }
+    if (kw.has("tmax")) {
+      tmax_ = kw.positive("tmax", "a positive number (N)");
+      tmax_given_ = true;
+    }
+    if (kw.has("cable")) params_.cable = kw.yes_no("cable");
+    if (kw.has("guide")) {
       for (int d = 0; d < 3; d++)
-        if (!intruder::parse_double(arg[iarg + 1 + d], &guide_pt_[d]))
-          fail(std::string("Fix virtual/spring: guide ") + "xyz"[d] +
-               " must be a number (m), got " + quoted(arg[iarg + 1 + d]));
+        if (!intruder::parse_double(kw.value("guide", d), &guide_pt_[d]))
+          kw.fail(std::string("guide ") + "xyz"[d] + " must be a number (m), got " +
+                  quoted(kw.value("guide", d)));
       guide_ = true;
-      iarg += 4;
-      continue;
     }
-    if (strcmp(key, "k") == 0) {
-      if (!intruder::parse_double(val, &params_.k))
-        fail("Fix virtual/spring: k must be a number, got " + quoted(val));
-      if (params_.k <= 0.0)
-        fail("Fix virtual/spring: k must be > 0 (N/m), got " + quoted(val));
-      have_k = true;
-    } else if (strcmp(key, "velocity") == 0) {
-      if (!intruder::parse_double(val, &params_.velocity))
-        fail("Fix virtual/spring: velocity must be a number (m/s), got " + quoted(val));
-      have_v = true;
-    } else if (strcmp(key, "axis") == 0) {
-      if (!intruder::parse_axis(val, &axis_))
-        fail("Fix virtual/spring: axis must be x, y or z, got " + quoted(val));
-    } else if (strcmp(key, "tether") == 0) {
-      if (strcmp(val, "auto") == 0) tether_auto = true;
-      else if (intruder::parse_double(val, &tether_pos)) tether_auto = false;
-      else fail("Fix virtual/spring: tether must be 'auto' or a position (m), got " + quoted(val));
-    } else if (strcmp(key, "ramp") == 0) {
-      if (!intruder::parse_double(val, &params_.ramp) || !(params_.ramp >= 0.0))
-        fail("Fix virtual/spring: ramp must be a time >= 0 (s), got " + quoted(val));
-    } else if (strcmp(key, "tmax") == 0) {
-      if (!intruder::parse_double(val, &tmax_) || !(tmax_ > 0.0))
-        fail("Fix virtual/spring: tmax must be a positive number (N), got " + quoted(val));
-    } else if (strcmp(key, "cable") == 0) {
-      if (strcmp(val, "yes") == 0) params_.cable = true;
-      else if (strcmp(val, "no") == 0) params_.cable = false;
-      else fail("Fix virtual/spring: cable must be yes or no, got " + quoted(val));
-    } else {
-      fail("Fix virtual/spring: unknown keyword " + quoted(key) + "; " + usage);
-    }
-    iarg += 2;
+  } catch (const intruder::ParseError &e) {
+    fail(e.what());
   }
-  if (!have_k) fail("Fix virtual/spring: missing keyword 'k'; " + usage);
-  if (!have_v) fail("Fix virtual/spring: missing keyword 'velocity'; " + usage);
   if (axis_ == 2 && domain->dimension == 2)
     fail("Fix virtual/spring: axis z is not allowed in a 2d simulation");
 
@@ -120,7 +103,7 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
   dir_[axis_] = 1.0;
   find_members();
   reduce_position();
-  state_.tether = tether_auto ? q_ : tether_pos;
+  state_.tether = tether_given_ ? tether_arg_ : q_;
   intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
 
@@ -379,6 +362,7 @@ void FixVirtualSpring::write_restart(FILE *fp) {
   list[R_WPULLER] = state_.w_puller;
   list[R_GUIDE] = guide_ ? 1.0 : 0.0;
   list[R_RAMP] = params_.ramp;
+  list[R_TMAX] = tmax_;
   for (int d = 0; d < 3; d++) list[R_GX + d] = guide_pt_[d];
   if (comm->me == 0) {
     int size = R_SIZE * sizeof(double);
@@ -388,23 +372,52 @@ void FixVirtualSpring::write_restart(FILE *fp) {
 }
 
 /* ----------------------------------------------------------------------
-   the tether position and the integrals continue from the restart file;
-   K, V and cable are taken from the new fix command (a warning if changed)
+   the tether position, the integrals and tmax continue from the restart
+   file; K, V and cable are taken from the new fix command (a warning if
+   changed). An explicit `tether POS` or `tmax T` in the new command wins over
+   the stored value (with a warning naming both). The version is read first:
+   it fixes how many fields follow.
 ------------------------------------------------------------------------- */
 
 void FixVirtualSpring::restart(char *buf) {
+  double version = 0.0;
+  memcpy(&version, buf, sizeof version);
+  int fields = 0;
+  if (version == kRestartVersion) fields = R_SIZE;
+  else if (version == 2.0) fields = kSizeVersion2;
+  else {
+    char msg[256];
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring: restart data of an unknown version %g (this package reads "
+             "versions 2 and %g): the restart file was written by another version of the package",
+             version, kRestartVersion);
+    error->all(FLERR, msg);
+  }
   double list[R_SIZE];
-  memcpy(list, buf, sizeof list);
-  if (list[R_VERSION] != kRestartVersion)
-    error->all(FLERR, "Fix virtual/spring: restart data of an unknown version "
-                      "(written by another version of this package)");
+  for (int i = 0; i < R_SIZE; i++) list[i] = 0.0;
+  memcpy(list, buf, fields * sizeof(double));
   if (static_cast<int>(list[R_AXIS]) != axis_)
     error->all(FLERR, "Fix virtual/spring: axis differs from the one in the restart file");
   if (list[R_K] != params_.k || list[R_VELOCITY] != params_.velocity ||
       (list[R_CABLE] != 0.0) != params_.cable || list[R_RAMP] != params_.ramp)
     error->warning(FLERR, "Fix virtual/spring: k, velocity, cable or ramp differ from the restart file; "
                           "the new values apply from now on");
-  state_.tether = list[R_TETHER];
+  char msg[512];
+  if (tether_given_) {
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring: tether %g m given explicitly replaces the restart file's "
+             "tether %g m (the tension jumps)", state_.tether, list[R_TETHER]);
+    if (state_.tether != list[R_TETHER]) error->warning(FLERR, msg);
+  } else {
+    state_.tether = list[R_TETHER];
+  }
+  if (!tmax_given_) {
+    tmax_ = list[R_TMAX];
+  } else if (list[R_TMAX] > 0.0 && list[R_TMAX] != tmax_) {
+    snprintf(msg, sizeof msg, "Fix virtual/spring: tmax %g N replaces the restart file's tmax %g N",
+             tmax_, list[R_TMAX]);
+    error->warning(FLERR, msg);
+  }
   state_.elapsed = list[R_ELAPSED];
   state_.w_spring = list[R_WSPRING];
   state_.w_puller = list[R_WPULLER];
@@ -415,4 +428,14 @@ void FixVirtualSpring::restart(char *buf) {
                           "the tension jumps to that of the new wire path");
   intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
+  if (comm->me == 0) {
+    char tmax_text[64] = "none";
+    if (tmax_ > 0.0) snprintf(tmax_text, sizeof tmax_text, "%g N", tmax_);
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring %s: continues from the restart file: tether %g m, %g s elapsed, "
+             "W_spring %g J, W_puller %g J, tmax %s\n",
+             id, state_.tether, state_.elapsed, state_.w_spring, state_.w_puller, tmax_text);
+    if (screen) fputs(msg, screen);
+    if (logfile) fputs(msg, logfile);
+  }
 }

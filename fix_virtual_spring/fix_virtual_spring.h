@@ -23,18 +23,18 @@ namespace LAMMPS_NS {
 class FixVirtualSpring : public Fix {
  public:
   FixVirtualSpring(class LAMMPS *, int, char **);
-  ~FixVirtualSpring();
-  int setmask();
-  void init();
-  void setup(int);
-  void setup_pre_neighbor();
-  void pre_neighbor();
-  void post_force(int);
-  void end_of_step();
-  double compute_scalar();
-  double compute_vector(int);
-  void write_restart(FILE *);
-  void restart(char *);
+  ~FixVirtualSpring() override;
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void setup_pre_neighbor() override;
+  void pre_neighbor() override;
+  void post_force(int) override;
+  void end_of_step() override;
+  double compute_scalar() override;
+  double compute_vector(int) override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
 
   // read-only access for computes that build on the spring (intruder/work)
   int axis() const { return axis_; }
@@ -54,6 +54,9 @@ class FixVirtualSpring : public Fix {
   bigint natoms_;                   // atoms in the group at setup
   double xcm_, vcm_, mass_, tension_;
   double tmax_;                     // stop when |T| exceeds it (0: never)
+  bool tmax_given_;                 // tmax in the command (else a restart file's applies)
+  bool tether_given_;               // tether POS in the command (wins over a restart file's)
+  double tether_arg_;               // that POS
   bool guide_;                      // the wire runs through guide_pt_
   double guide_pt_[3];
   double rcm_[3];                   // centre of mass (unwrapped)

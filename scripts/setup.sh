@@ -14,7 +14,7 @@ packages=(
   libopenmpi-dev openmpi-bin         # MPI headers (LIGGGHTS' headers include mpi.h) and mpirun
   cmake g++ make pkg-config
   libgtest-dev                       # GoogleTest (C++ tests through CTest)
-  python3 python3-numpy python3-pandas python3-matplotlib python3-scipy python3-pytest
+  python3 python3-numpy python3-pandas python3-matplotlib python3-scipy python3-pytest python3-tqdm
   slurm-wlm munge                    # a real SLURM on localhost for the test of the batch path
 )
 

@@ -8,20 +8,37 @@
     settle.txt / drag.txt, packing.restart / series.csv   what the deck writes
     meta.json        every parameter, seeds, versions, wall time, grain count, status
 
-``meta.json`` is written atomically (temporary file + rename) twice: with
-``"status": "running"`` before the run, and ``"ok"`` or ``"failed"`` after it,
-so a folder whose run died has no ``"ok"``. A run is failed when LIGGGHTS
-exits non-zero or its log holds an ``ERROR`` line; the first such line is
-stored as ``"error"``.
+``meta.json`` is written atomically (temporary file + rename): with
+``"status": "running"`` and the child's PID before the run, and ``"ok"`` or
+``"failed"`` after it, so a folder whose run died has no ``"ok"``. A run is
+failed when LIGGGHTS exits non-zero or its screen or log holds an ``ERROR``
+line; the first such line is stored as ``"error"``.
+
+Nothing is lost and nothing is left behind:
+
+- the screen is LIGGGHTS' stdout written straight into ``screen.txt`` (no
+  ``-screen FILE``: ``liggghts-intruder`` makes stdout line-buffered and flushes
+  every stream before ``MPI_Abort``), with Open MPI's messages on stderr in the
+  same file;
+- each child runs in a process group of its own (``start_new_session``), so a
+  Ctrl-C in a terminal does not reach it behind the runner's back; the runner
+  ends every group it started on SIGTERM, SIGINT, SIGHUP
+  (:func:`end_children_on_signals`) and at exit, and starts no run after that;
+- a folder whose ``meta.json`` says ``running`` is checked before it is used
+  again (:func:`check_run_folder`): a live run there (its PID still running
+  on this host) is refused with a message naming it, a dead one is cleared.
 """
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import platform
 import shutil
+import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -84,6 +101,42 @@ def write_json_atomic(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+class RunFileError(RuntimeError):
+    """A run's or a study's file is unreadable; the message names it and says what to do."""
+
+
+def read_json(path: Path, what: str = "") -> dict:
+    """A JSON object from `path`, or RunFileError naming the file (truncated, corrupt, not an object)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise RunFileError(f"{path} is unreadable ({e.__class__.__name__}: {e}){what}") from None
+    if not isinstance(data, dict):
+        raise RunFileError(f"{path} does not hold a JSON object{what}")
+    return data
+
+
+def read_series(path: Path):
+    """A run's series.csv as a DataFrame, or RunFileError naming the file."""
+    import pandas as pd
+    path = Path(path)
+    try:
+        df = pd.read_csv(path)
+    except FileNotFoundError:
+        raise RunFileError(f"{path} is missing: the run did not finish; run the study again "
+                           "to redo it") from None
+    except Exception as e:  # pandas raises several kinds
+        raise RunFileError(f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study "
+                           "again to redo it (a changed output no longer counts as finished)") from None
+    if df.empty or df.isna().any().any():
+        raise RunFileError(f"{path} is truncated or has empty values; run the study again to redo it "
+                           "(a changed output no longer counts as finished)")
+    return df
+
+
 def first_error(*files: Path) -> str | None:
     for f in files:
         if f.exists():
@@ -91,6 +144,108 @@ def first_error(*files: Path) -> str | None:
                 if line.startswith("ERROR"):
                     return line.strip()
     return None
+
+
+# -- children: one process group each, ended with the runner ---------------------
+
+_children: dict[int, subprocess.Popen] = {}
+_children_lock = threading.Lock()
+_stopping: list[str] = []      # non-empty: the runner is ending; no new run starts
+_installed: list[bool] = []
+
+
+class RunInterrupted(RuntimeError):
+    """The runner is ending (a signal): no further run is started."""
+
+
+def _end_groups(grace: float = 5.0) -> None:
+    with _children_lock:
+        procs = list(_children.values())
+    for p in procs:
+        try:
+            os.killpg(p.pid, signal.SIGTERM)
+        except (ProcessLookupError, PermissionError):
+            pass
+    deadline = time.monotonic() + grace
+    for p in procs:
+        try:
+            p.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+        try:  # whatever is left of the group (mpirun's ranks included)
+            os.killpg(p.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
+def stop_children(reason: str) -> None:
+    """End every LIGGGHTS process group started here; start no further run."""
+    if not _stopping:
+        _stopping.append(reason)
+    _end_groups()
+
+
+def end_children_on_signals() -> None:
+    """On SIGTERM, SIGINT or SIGHUP: end the children's process groups, then exit with
+    128 + the signal number. Call from the main thread of a runner (study, diagnosis)."""
+    if threading.current_thread() is not threading.main_thread() or _installed:
+        return
+    _installed.append(True)
+
+    def handler(signum, frame):
+        name = signal.Signals(signum).name
+        stop_children(f"the runner got {name}")
+        raise SystemExit(128 + signum)
+
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+        signal.signal(sig, handler)
+
+
+atexit.register(lambda: _end_groups(grace=2.0) if _children else None)
+
+
+def _process_start_time(pid: int) -> str | None:
+    """The start time of process `pid` (clock ticks since boot), to tell it from a reused PID."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[1].split()[19]
+
+
+def run_alive(meta: dict) -> bool:
+    """Whether the run `meta` describes (status running) still has its process on this host."""
+    pid = meta.get("pid")
+    if meta.get("status") != "running" or not pid or meta.get("host") != platform.node():
+        return False
+    start = _process_start_time(int(pid))
+    return start is not None and (meta.get("pid_start") in (None, start))
+
+
+def check_run_folder(out: Path) -> str | None:
+    """Before a run folder is used again: refuse it if its run is still alive (RuntimeError
+    naming the PID); clear it if its run died ("running" in meta.json, no process).
+    Returns what was found ("dead run cleared", ...) or None for a fresh or finished folder."""
+    out = Path(out)
+    meta_path = out / "meta.json"
+    if not meta_path.exists():
+        return None
+    try:
+        meta = read_json(meta_path)
+    except RunFileError:
+        shutil.rmtree(out)
+        return f"{out}: unreadable meta.json; the folder was cleared"
+    if meta.get("status") != "running":
+        return None
+    if run_alive(meta):
+        raise RuntimeError(f"{out}: a run is still going on in this folder (pid {meta['pid']} on "
+                           f"{meta['host']}, started {meta.get('started')}); end it or wait for it")
+    if meta.get("host") not in (None, platform.node()):
+        raise RuntimeError(f"{out}: meta.json says a run is going on on host {meta.get('host')} "
+                           f"(pid {meta.get('pid')}, started {meta.get('started')}); this host cannot "
+                           "tell whether it is alive: end it there or remove the folder")
+    shutil.rmtree(out)
+    return f"{out}: a dead run (pid {meta.get('pid')}, started {meta.get('started')}) was cleared"
 
 
 def liggghts_version(log: Path) -> str | None:
@@ -137,39 +292,73 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     """
     if stage not in ("settle", "drag"):
         raise ValueError(f"stage must be 'settle' or 'drag', got {stage!r}")
+    if not isinstance(ranks, int) or ranks < 1:
+        raise ValueError(f"ranks must be a whole number >= 1, got {ranks!r}")
     out = Path(out).resolve()  # LIGGGHTS runs with `out` as its working directory
+    check_run_folder(out)      # a live run there is refused, a dead one cleared
     out.mkdir(parents=True, exist_ok=True)
     deck = Path(inputs) / f"{stage}.in"
     variables = {"inputs": str(Path(inputs).resolve()), "out": str(out),
                  **{k: (v.resolve() if isinstance(v, Path) else v) for k, v in variables.items()}}
-    cmd = launcher_prefix(ranks, launcher) + [str(driver), "-in", str(deck), "-log", str(out / "log.liggghts"),
-                                  "-screen", str(out / "screen.txt")]
+    # no -screen FILE: the screen is stdout, line-buffered by liggghts-intruder, into screen.txt
+    cmd = launcher_prefix(ranks, launcher) + [str(driver), "-in", str(deck), "-log", str(out / "log.liggghts")]
     for k, v in variables.items():
         cmd += ["-var", k, str(v)]
     meta = {"stage": stage, "status": "running", "variables": {k: str(v) for k, v in variables.items()},
             "ranks": ranks, "command": cmd, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "host": platform.node(), "package_version": package_version(),
-            "python": sys.version.split()[0]}
+            "python": sys.version.split()[0], "runner_pid": os.getpid()}
+    if _stopping:
+        raise RunInterrupted(f"not started ({_stopping[0]}): {out}")
     write_json_atomic(out / "meta.json", meta)
 
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     t0 = time.monotonic()
-    try:
-        proc = subprocess.run(cmd, cwd=out, env=env, capture_output=True, text=True, timeout=timeout)
-        code, tail = proc.returncode, (proc.stdout + proc.stderr)[-2000:]
-    except subprocess.TimeoutExpired:
-        code, tail = -1, f"timed out after {timeout} s"
+    screen = out / "screen.txt"
+    with open(screen, "wb") as screen_file:
+        with _children_lock:
+            if _stopping:
+                raise RunInterrupted(f"not started ({_stopping[0]}): {out}")
+            proc = subprocess.Popen(cmd, cwd=out, env=env, stdin=subprocess.DEVNULL,
+                                    stdout=screen_file, stderr=subprocess.STDOUT,
+                                    start_new_session=True)
+            _children[proc.pid] = proc
+        try:
+            meta["pid"] = proc.pid
+            meta["pid_start"] = _process_start_time(proc.pid)
+            write_json_atomic(out / "meta.json", meta)
+            try:
+                code = proc.wait(timeout=timeout)
+                tail = ""
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+                code, tail = -1, f"timed out after {timeout} s"
+        finally:
+            if proc.poll() is None:  # an exception in this thread: leave nothing running
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                proc.wait()
+            with _children_lock:
+                _children.pop(proc.pid, None)
+    if not tail:
+        tail = screen.read_text(errors="replace")[-2000:]
     meta["wall_time_s"] = time.monotonic() - t0
     meta["exit_code"] = code
     meta["liggghts_version"] = liggghts_version(out / "log.liggghts")
     meta["summary"] = read_summary(out / f"{stage}.txt")
     if stage == "settle" and "grains" in meta["summary"]:
         meta["grain_count"] = int(meta["summary"]["grains"])
-    error = first_error(out / "log.liggghts", out / "screen.txt")
+    error = first_error(out / "screen.txt", out / "log.liggghts")
     if code == 0 and error is None:
         meta["status"] = "ok"
     else:
         meta["status"] = "failed"
-        meta["error"] = error or f"exit code {code}: {tail.strip()[-500:]}"
+        if _stopping and code != 0:
+            meta["error"] = f"interrupted: {_stopping[0]} (exit code {code})"
+        else:
+            meta["error"] = error or f"exit code {code}: {tail.strip()[-500:]}"
     write_json_atomic(out / "meta.json", meta)
     return meta

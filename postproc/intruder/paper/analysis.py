@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .. import runs
 from ..runs import read_summary
 
 STICK_SPEED = 0.10
@@ -75,11 +76,11 @@ def study_measures(root: Path) -> pd.DataFrame:
     """One row per finished drag of a study folder (see intruder.study)."""
     rows = []
     for meta_path in sorted(Path(root).glob("k*_v*/p*/meta.json")):
-        meta = json.loads(meta_path.read_text())
+        meta = runs.read_json(meta_path, "; run the study again to redo that run")
         if meta.get("status") != "ok":
             continue
         folder = meta_path.parent
-        series = pd.read_csv(folder / "series.csv")
+        series = runs.read_series(folder / "series.csv")
         row = run_measures(series, read_summary(folder / "drag.txt"))
         row["packing"] = folder.name
         row["wall_time_s"] = meta.get("wall_time_s")

@@ -10,10 +10,12 @@ aggregate.csv (mean, sd and n over packings per case) and claims.md.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import pandas as pd
 
+from .. import runs
 from . import analysis, claims, figures
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
@@ -25,6 +27,14 @@ def _save(fig, out: Path, name: str):
 
 
 def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except runs.RunFileError as e:
+        print(f"intruder.paper.report: {e}", file=sys.stderr)
+        return 2
+
+
+def _main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--study", type=Path, required=True)
     p.add_argument("--out", type=Path, required=True)
@@ -59,7 +69,7 @@ def main(argv=None) -> int:
     fig, axes = plt.subplots(3, len(present), figsize=(4.2 * len(present), 8), squeeze=False,
                              layout="constrained")
     for col, (k, v) in enumerate(present):
-        series = pd.read_csv(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
+        series = runs.read_series(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
         figures.fig6_case(axes[:, col], series, f"v = {v:g} m/s, k = {k / 1000:g} kN/m")
     _save(fig, a.out, "fig6_cases")
     plt.close(fig)

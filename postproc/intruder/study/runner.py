@@ -16,6 +16,19 @@ entry) is started again from an empty folder. The manifest is rewritten
 atomically (temporary file + rename) under a lock, so concurrent local jobs
 and SLURM array tasks can share it.
 
+One runner per packing: ``run`` holds an exclusive lock
+(``locks/pNN.lock``, ``fcntl.flock``) on every packing it runs, for the whole
+run; a second runner on the same packings is refused with a message naming
+the holder (PID, host, start time). SLURM array tasks lock one packing each
+and so run side by side. A run folder whose meta.json says ``running`` is
+checked before it is redone: a live run there is refused, a dead one cleared
+(``runs.check_run_folder``). SIGTERM, SIGINT and SIGHUP end every LIGGGHTS
+process group the runner started (``runs.end_children_on_signals``).
+
+Progress: a tqdm bar in run-seconds (the measured wall time of the finished
+runs plus :func:`eta_seconds` for the rest, so its ETA weighs each drag by its
+simulated time 1/V), with one line per finished run.
+
     /usr/bin/python3 -m intruder.study run   --study runs/ci     --profile ci  [--jobs 2] [--ranks 1]
     /usr/bin/python3 -m intruder.study slurm --study runs/paper  --profile paper --ranks 4
     /usr/bin/python3 -m intruder.study status --study runs/ci
@@ -23,10 +36,13 @@ and SLURM array tasks can share it.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import fcntl
 import hashlib
 import itertools
 import json
+import os
+import platform
 import shutil
 import sys
 import threading
@@ -56,6 +72,10 @@ PROFILES = {
     "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
               "packings": 20, "variables": {}},
 }
+
+
+class StudyError(RuntimeError):
+    """A study cannot be used as asked; the message names the folder or argument and what to do."""
 
 
 @dataclass(frozen=True)
@@ -130,21 +150,66 @@ class Study:
 
     def __init__(self, root: Path, programme: dict | None = None):
         self.root = Path(root).resolve()
+        if self.root.exists() and not self.root.is_dir():
+            raise StudyError(f"--study {root}: is a file, not a study folder")
         stored = self.root / "study.json"
+        hint = (f"; it is the study's programme, written once: restore it, or start the study "
+                f"again in a new --study folder")
         if programme is None:
             if not stored.exists():
-                raise FileNotFoundError(f"{stored} does not exist: give --profile to create the study")
-            programme = json.loads(stored.read_text())
+                raise StudyError(f"{stored} does not exist: {self.root} is not a study; "
+                                 "give --profile to create it")
+            programme = runs.read_json(stored, hint)
         elif stored.exists():
-            old = json.loads(stored.read_text())
+            old = runs.read_json(stored, hint)
             if old != json.loads(json.dumps(programme)):
-                raise ValueError(f"{self.root} holds a different programme ({stored}); "
-                                 "use another --study folder")
+                name = next((n for n, p in PROFILES.items() if json.loads(json.dumps(p)) == old), None)
+                raise StudyError(f"{self.root} holds a different programme ({stored}"
+                                 f"{', profile ' + name if name else ''}); leave out --profile to "
+                                 "go on with it, or use another --study folder")
+        for key in ("setup", "rates", "stiffnesses", "packings", "variables"):
+            if key not in programme:
+                raise StudyError(f"{stored}: no {key!r} in the programme{hint}")
         self.programme = programme
-        self.root.mkdir(parents=True, exist_ok=True)
-        if not stored.exists():
-            runs.write_json_atomic(stored, programme)
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            if not stored.exists():
+                runs.write_json_atomic(stored, programme)
+        except OSError as e:
+            raise StudyError(f"--study {root}: cannot write there ({e.strerror})") from None
+        if not os.access(self.root, os.W_OK):
+            raise StudyError(f"--study {root}: not writable")
         self._lock = threading.Lock()
+
+    # -- one runner per packing ---------------------------------------------
+    @contextlib.contextmanager
+    def packing_locks(self, packings: list[int]):
+        """Exclusive locks on `packings` for the whole block, or StudyError naming the holder."""
+        folder = self.root / "locks"
+        folder.mkdir(exist_ok=True)
+        held = []
+        try:
+            for p in sorted(packings):
+                f = open(folder / f"p{p:02d}.lock", "a+")
+                try:
+                    fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    f.seek(0)
+                    holder = f.read().strip() or "unknown"
+                    f.close()
+                    raise StudyError(f"{self.root}: packing p{p:02d} is being run by another runner "
+                                     f"({holder}); wait for it to finish or end it (a second runner "
+                                     "would run the same runs)") from None
+                f.seek(0)
+                f.truncate()
+                f.write(f"pid {os.getpid()} on {platform.node()}, started "
+                        f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n")
+                f.flush()
+                held.append(f)
+            yield
+        finally:
+            for f in held:
+                f.close()  # closing releases the lock
 
     # -- manifest -----------------------------------------------------------
     def _manifest_path(self) -> Path:
@@ -154,8 +219,8 @@ class Study:
         """Add (or drop, entry None) one run, atomically, under a file lock."""
         with self._lock, open(self.root / "manifest.lock", "w") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
+            manifest = self.manifest()
             path = self._manifest_path()
-            manifest = json.loads(path.read_text()) if path.exists() else {}
             if entry is None:
                 manifest.pop(key, None)
             else:
@@ -164,7 +229,11 @@ class Study:
 
     def manifest(self) -> dict:
         path = self._manifest_path()
-        return json.loads(path.read_text()) if path.exists() else {}
+        if not path.exists():
+            return {}
+        return runs.read_json(path, "; it lists the finished runs with their checksums (written "
+                                    "atomically, so something else changed it): remove it, and every "
+                                    "run is checked and run again")
 
     def is_done(self, run: Run, manifest: dict | None = None) -> bool:
         entry = (manifest if manifest is not None else self.manifest()).get(run.key)
@@ -190,6 +259,7 @@ class Study:
                 driver: Path = runs.DRIVER) -> dict:
         """Run one run from an empty folder and record it in the manifest if it succeeded."""
         folder = self.root / run.key
+        runs.check_run_folder(folder)  # a live run there (an orphan) is refused
         self._update_manifest(run.key, None)
         if folder.exists():
             shutil.rmtree(folder)
@@ -214,45 +284,79 @@ class Study:
 
         Returns the number of failed runs. Progress with an ETA goes to `out`.
         """
+        if jobs < 1:
+            raise StudyError(f"--jobs must be >= 1, got {jobs}")
+        if ranks < 1:
+            raise StudyError(f"--ranks must be >= 1, got {ranks}")
+        all_packings = list(range(self.programme["packings"]))
+        for p in packings or []:
+            if p not in all_packings:
+                raise StudyError(f"--packing {p}: the study has packings 0 .. {all_packings[-1]}")
+        runs.end_children_on_signals()
+        with self.packing_locks(packings if packings is not None else all_packings):
+            return self._run(jobs, ranks, packings, launcher, out)
+
+    def _run(self, jobs, ranks, packings, launcher, out) -> int:
+        from tqdm import tqdm
+
         todo = self.pending(packings)
         total = len(todo)
         if total == 0:
             print(f"{self.root}: nothing to do, every run is finished", file=out)
             return 0
-        t0 = time.monotonic()
         done = failed = 0
         finished: list[tuple[Run, float]] = []
         remaining = list(todo)
+        # progress in run-seconds: the wall time of the finished runs plus the estimate of
+        # the rest (eta_seconds: drags weighed by 1/V), so tqdm's rate is the runs' parallelism
+        # and its remaining time is eta_seconds over that
+        bar = tqdm(total=None, file=out, unit="run-s", smoothing=0, mininterval=0,
+                   ascii=not getattr(out, "isatty", lambda: False)(), dynamic_ncols=False, ncols=100,
+                   bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} run-s [{elapsed}<{remaining}]{postfix}")
 
         def progress(run: Run, meta: dict) -> None:
             nonlocal done, failed
             done += 1
             failed += meta["status"] != "ok"
-            elapsed = time.monotonic() - t0
             remaining.remove(run)
-            if meta.get("wall_time_s") is not None:
-                finished.append((run, float(meta["wall_time_s"])))
-            eta = eta_seconds(finished, remaining) / max(jobs, 1)
-            bar = "#" * int(30 * done / total)
+            wall = meta.get("wall_time_s")
+            if wall is not None:
+                finished.append((run, float(wall)))
+                bar.update(float(wall))
+            bar.total = bar.n + eta_seconds(finished, remaining)
             status = "ok" if meta["status"] == "ok" else f"FAILED: {meta.get('error')}"
-            print(f"[{bar:<30}] {done}/{total} elapsed {elapsed / 60:5.1f} min, "
-                  f"ETA {eta / 60:5.1f} min  {run.key}: {status}", file=out, flush=True)
+            bar.set_postfix_str(f"{done}/{total} runs", refresh=False)
+            bar.write(f"{done}/{total} {run.key}: {status}", file=out)
+            bar.refresh()
+            if hasattr(out, "flush"):
+                out.flush()
+
+        def result(f, run: Run) -> dict:
+            try:
+                return f.result()
+            except runs.RunInterrupted as e:
+                return {"status": "failed", "error": str(e)}
+            except RuntimeError as e:  # a live run in its folder (check_run_folder)
+                return {"status": "failed", "error": str(e)}
 
         settles = [r for r in todo if r.is_settle]
         drags = [r for r in todo if not r.is_settle]
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(self.execute, r, ranks, launcher): r for r in settles}
-            for f in as_completed(futures):
-                progress(futures[f], f.result())
-            # a drag needs its packing: those of a failed settle are not started
-            manifest = self.manifest()
-            ready = [r for r in drags if self.is_done(Run(r.packing), manifest)]
-            for r in drags:
-                if r not in ready:
-                    progress(r, {"status": "failed", "error": f"not started: packing p{r.packing:02d} failed"})
-            futures = {pool.submit(self.execute, r, ranks, launcher): r for r in ready}
-            for f in as_completed(futures):
-                progress(futures[f], f.result())
+        try:
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                futures = {pool.submit(self.execute, r, ranks, launcher): r for r in settles}
+                for f in as_completed(futures):
+                    progress(futures[f], result(f, futures[f]))
+                # a drag needs its packing: those of a failed settle are not started
+                manifest = self.manifest()
+                ready = [r for r in drags if self.is_done(Run(r.packing), manifest)]
+                for r in drags:
+                    if r not in ready:
+                        progress(r, {"status": "failed", "error": f"not started: packing p{r.packing:02d} failed"})
+                futures = {pool.submit(self.execute, r, ranks, launcher): r for r in ready}
+                for f in as_completed(futures):
+                    progress(futures[f], result(f, futures[f]))
+        finally:
+            bar.close()
         return failed
 
     # -- SLURM ----------------------------------------------------------------
@@ -307,6 +411,21 @@ def main(argv=None) -> int:
             s.add_argument("--time", default="24:00:00")
             s.add_argument("--partition")
     a = p.parse_args(argv)
+    try:
+        return _command(a)
+    except (StudyError, runs.RunFileError) as e:
+        print(f"intruder.study: {e}", file=sys.stderr)
+        return 2
+
+
+def _command(a) -> int:
+    if a.command != "status" and a.ranks < 1:
+        raise StudyError(f"--ranks must be >= 1, got {a.ranks}")
+    if a.command == "run" and a.jobs < 1:
+        raise StudyError(f"--jobs must be >= 1, got {a.jobs}")
+    if a.command == "status" and not a.profile and not (a.study / "study.json").exists():
+        raise StudyError(f"{a.study}: no study there (no study.json); start one with "
+                         f"`run --study {a.study} --profile NAME`")
     study = Study(a.study, PROFILES[a.profile] if a.profile else None)
     if a.command == "run":
         return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
