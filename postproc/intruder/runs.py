@@ -24,6 +24,8 @@ Nothing is lost and nothing is left behind:
   Ctrl-C in a terminal does not reach it behind the runner's back; the runner
   ends every group it started on SIGTERM, SIGINT, SIGHUP
   (:func:`end_children_on_signals`) and at exit, and starts no run after that;
+  a runner killed outright (``kill -9``) takes its children with it
+  (``PR_SET_PDEATHSIG``);
 - a folder whose ``meta.json`` says ``running`` is checked before it is used
   again (:func:`check_run_folder`): a live run there (its PID still running
   on this host) is refused with a message naming it, a dead one is cleared.
@@ -131,6 +133,10 @@ def read_series(path: Path):
     except Exception as e:  # pandas raises several kinds
         raise RunFileError(f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study "
                            "again to redo it (a changed output no longer counts as finished)") from None
+    missing = [c for c in ("time_s", "tension_N") if c not in df.columns]
+    if missing:
+        raise RunFileError(f"{path} has no column(s) {', '.join(missing)}: it is not a drag's series; "
+                           "run the study again to redo it (a changed output no longer counts as finished)")
     if df.empty or df.isna().any().any():
         raise RunFileError(f"{path} is truncated or has empty values; run the study again to redo it "
                            "(a changed output no longer counts as finished)")
@@ -202,6 +208,22 @@ def end_children_on_signals() -> None:
 
 
 atexit.register(lambda: _end_groups(grace=2.0) if _children else None)
+
+
+def _die_with_parent():
+    """In the child, before exec: SIGKILL when the runner's thread dies (even by kill -9),
+    so no LIGGGHTS is left writing into a folder nobody watches (Linux prctl PR_SET_PDEATHSIG)."""
+    try:
+        _PRCTL(1, 9)  # PR_SET_PDEATHSIG, SIGKILL
+    except Exception:
+        pass
+
+
+try:
+    import ctypes
+    _PRCTL = ctypes.CDLL(None, use_errno=True).prctl
+except (OSError, AttributeError):
+    _PRCTL = None
 
 
 def _process_start_time(pid: int) -> str | None:
@@ -321,7 +343,8 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
                 raise RunInterrupted(f"not started ({_stopping[0]}): {out}")
             proc = subprocess.Popen(cmd, cwd=out, env=env, stdin=subprocess.DEVNULL,
                                     stdout=screen_file, stderr=subprocess.STDOUT,
-                                    start_new_session=True)
+                                    start_new_session=True,
+                                    preexec_fn=_die_with_parent if _PRCTL else None)
             _children[proc.pid] = proc
         try:
             meta["pid"] = proc.pid

@@ -17,6 +17,7 @@ where the loading began, not where the noise was first exceeded.
 """
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ REQUIRED = ("time_s", "tension_N")
 OPTIONAL = ("tether_x_m", "intruder_x_m")
 MIN_RATE_HZ = 200.0
 MIN_SAMPLES = 100
+MAX_GAP_STEPS = 5.0  # a step longer than this many median steps is a gap in the recording
 
 
 class RecordingError(ValueError):
@@ -43,6 +45,18 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
     path = Path(path)
     if not path.exists():
         raise RecordingError(f"{path}: no such file")
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a folder, not a CSV file")
+    try:  # pandas renames a repeated column (tension_N.1): read the header itself first
+        with open(path, newline="", errors="replace") as f:
+            header = next(csv.reader(f), [])
+    except OSError as e:
+        raise RecordingError(f"{path}: cannot be read ({e.strerror})") from None
+    names = [h.strip() for h in header]
+    repeated = sorted({n for n in names if names.count(n) > 1 and n in REQUIRED + OPTIONAL})
+    if repeated:
+        raise RecordingError(f"{path}: column(s) {', '.join(repeated)} appear more than once in the "
+                             "header; which one is meant? Keep one column of each name")
     try:
         df = pd.read_csv(path)
     except Exception as e:  # pandas raises several kinds
@@ -53,6 +67,8 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
                              f"required: {', '.join(REQUIRED)}; found: {', '.join(df.columns)}")
     cols = [c for c in REQUIRED + OPTIONAL if c in df.columns]
     df = df[cols]
+    if len(df) == 0:
+        raise RecordingError(f"{path}: no samples (a header only); at least {MIN_SAMPLES} are needed")
     for c in cols:
         if not pd.api.types.is_numeric_dtype(df[c]):
             raise RecordingError(f"{path}: column {c} is not numeric")
@@ -70,6 +86,13 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
     rate = 1.0 / float(np.median(steps))
     if rate < MIN_RATE_HZ:
         raise RecordingError(f"{path}: sampled at {rate:.0f} Hz; at least {MIN_RATE_HZ:.0f} Hz are needed")
+    gaps = np.flatnonzero(steps > MAX_GAP_STEPS * float(np.median(steps)))
+    if len(gaps):
+        i = int(gaps[0])
+        raise RecordingError(f"{path}: a gap of {steps[i]:.4g} s in time_s at row {i + 3} "
+                             f"({t[i]:.6g} s -> {t[i + 1]:.6g} s, {len(gaps)} gap(s) in all) where samples "
+                             f"come every {1 / rate:.3g} s; the recording must be continuous (cut it "
+                             "at the gap)")
     if expected_tension_N:
         peak = float(np.percentile(np.abs(df["tension_N"]), 99))
         ratio = peak / expected_tension_N

@@ -74,7 +74,7 @@ PROFILES = {
 }
 
 
-class StudyError(RuntimeError):
+class StudyError(ValueError):
     """A study cannot be used as asked; the message names the folder or argument and what to do."""
 
 
