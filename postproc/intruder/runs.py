@@ -227,12 +227,14 @@ except (OSError, AttributeError):
 
 
 def _process_start_time(pid: int) -> str | None:
-    """The start time of process `pid` (clock ticks since boot), to tell it from a reused PID."""
+    """The start time of process `pid` (clock ticks since boot), to tell it from a reused PID;
+    None when there is no such process or only its zombie (dead, not yet reaped)."""
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return None
-    return stat.rsplit(")", 1)[1].split()[19]
+    fields = stat.rsplit(")", 1)[1].split()
+    return None if fields[0] in ("Z", "X") else fields[19]
 
 
 def run_alive(meta: dict) -> bool:

@@ -547,6 +547,7 @@ def _processes_in(root: Path) -> list[int]:
     return [p for p in found if _alive(p)]
 
 
+@pytest.mark.slow
 @needs_driver
 def test_two_runners_at_once_the_second_is_refused_and_nothing_is_lost(tmp_path):
     root = tmp_path / "s"
@@ -562,6 +563,7 @@ def test_two_runners_at_once_the_second_is_refused_and_nothing_is_lost(tmp_path)
     assert {e["status"] for e in s.manifest().values()} == {"ok"} and len(s.manifest()) == 3
 
 
+@pytest.mark.slow
 @needs_driver
 def test_sigterm_ends_every_liggghts_and_the_study_resumes(tmp_path):
     root = tmp_path / "s"
@@ -582,6 +584,7 @@ def test_sigterm_ends_every_liggghts_and_the_study_resumes(tmp_path):
     assert s.pending() == [] and len(s.manifest()) == 3
 
 
+@pytest.mark.slow
 @needs_driver
 def test_kill_minus_nine_during_a_drag_loses_nothing_and_accepts_nothing_partial(tmp_path):
     root = tmp_path / "s"
@@ -621,3 +624,25 @@ def test_a_live_run_folder_is_refused_and_a_dead_one_cleared(tmp_path):
         sleeper.wait()
     assert "dead run" in runs.check_run_folder(folder)
     assert not folder.exists()
+
+
+@pytest.mark.slow
+@needs_driver
+def test_sigterm_to_a_diagnosis_leaves_no_liggghts_and_its_cache_resumes(tmp_path):
+    """The diagnosis starts its runs through runs.run_stage too: SIGTERM ends its LIGGGHTS, and
+    the half-made cache folder is found dead (and cleared) by the next diagnosis."""
+    cache = tmp_path / "cache"
+    env = dict(os.environ, PYTHONPATH=str(POSTPROC))
+    proc = subprocess.Popen([PY, "-m", "intruder.diagnosis", str(_valid_recording(tmp_path)), "--out",
+                             str(tmp_path / "out"), "--cache", str(cache)], cwd=POSTPROC,
+                            stdin=subprocess.DEVNULL, stdout=open(tmp_path / "log.txt", "wb"),
+                            stderr=subprocess.STDOUT, env=env)
+    metas = lambda: [m for m in cache.glob("*/packings/*/meta.json") if _running_pid(m)]  # noqa: E731
+    assert _wait_for(lambda: bool(metas()), timeout=60), (tmp_path / "log.txt").read_text()
+    meta = metas()[0]
+    child = _running_pid(meta)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} outlived the diagnosis"
+    assert _processes_in(cache) == []
+    assert "dead run" in runs.check_run_folder(meta.parent)
