@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 
 #include "parse.h"
 #include "virtual_spring_core.h"
@@ -90,6 +91,79 @@ TEST(Parse, Int64) {
   EXPECT_EQ(v, -42);
   EXPECT_FALSE(parse_int64("4.2", &v));
   EXPECT_FALSE(parse_int64("99999999999999999999", &v));
+}
+
+TEST(Parse, PositiveAndYesNo) {
+  double v = 0.0;
+  EXPECT_TRUE(parse_positive("2.5", &v));
+  EXPECT_EQ(v, 2.5);
+  EXPECT_FALSE(parse_positive("0", &v));
+  EXPECT_FALSE(parse_positive("-1", &v));
+  EXPECT_FALSE(parse_positive("1x", &v));
+  bool b = false;
+  EXPECT_TRUE(parse_yes_no("yes", &b));
+  EXPECT_TRUE(b);
+  EXPECT_TRUE(parse_yes_no("no", &b));
+  EXPECT_FALSE(b);
+  EXPECT_FALSE(parse_yes_no("Yes", &b));
+  EXPECT_FALSE(parse_yes_no("1", &b));
+}
+
+namespace {
+
+// the message of the ParseError that `f` throws ("" if none)
+template <class F>
+std::string parse_error(F f) {
+  try {
+    f();
+  } catch (const ParseError &e) {
+    return e.what();
+  }
+  return "";
+}
+
+Keywords spring_keywords() {
+  return Keywords("Fix s", "usage: ...", {{"k", 1, nullptr}, {"cable", 1, nullptr},
+                                          {"guide", 3, "three coordinates"}});
+}
+
+}  // namespace
+
+TEST(Keywords, ReadsEachKeywordOnceWithItsValues) {
+  const char *args[] = {"ID", "grp", "s", "k", "1000", "guide", "1", "2", "3", "cable", "yes"};
+  Keywords kw = spring_keywords();
+  kw.parse(11, args, 3);
+  EXPECT_EQ(kw.number("k"), 1000.0);
+  EXPECT_EQ(kw.number("guide", 2), 3.0);
+  EXPECT_TRUE(kw.yes_no("cable"));
+  EXPECT_FALSE(kw.has("axis"));
+}
+
+TEST(Keywords, RefusesRepeatedUnknownAndIncompleteKeywords) {
+  const char *twice[] = {"k", "1000", "cable", "no", "k", "5"};
+  EXPECT_EQ(parse_error([&] { spring_keywords().parse(6, twice, 0); }),
+            "Fix s: keyword 'k' is given twice (k 1000 ... k 5); give each keyword once");
+  const char *unknown[] = {"k", "1", "speed", "3"};
+  EXPECT_EQ(parse_error([&] { spring_keywords().parse(4, unknown, 0); }),
+            "Fix s: unknown keyword 'speed'; usage: ...");
+  const char *short_guide[] = {"guide", "1", "2"};
+  EXPECT_EQ(parse_error([&] { spring_keywords().parse(3, short_guide, 0); }),
+            "Fix s: keyword 'guide' needs three coordinates; usage: ...");
+  const char *no_value[] = {"k"};
+  EXPECT_EQ(parse_error([&] { spring_keywords().parse(1, no_value, 0); }),
+            "Fix s: keyword 'k' needs a value; usage: ...");
+}
+
+TEST(Keywords, TypedValuesNameTheKeywordAndTheValue) {
+  const char *args[] = {"k", "stiff", "cable", "maybe"};
+  Keywords kw = spring_keywords();
+  kw.parse(4, args, 0);
+  EXPECT_EQ(parse_error([&] { kw.number("k"); }), "Fix s: k must be a number, got 'stiff'");
+  EXPECT_EQ(parse_error([&] { kw.positive("k"); }), "Fix s: k must be a positive number, got 'stiff'");
+  EXPECT_EQ(parse_error([&] { kw.yes_no("cable"); }), "Fix s: cable must be yes or no, got 'maybe'");
+  EXPECT_EQ(parse_error([&] { kw.choice("cable", {"a", "b", "c"}); }),
+            "Fix s: cable must be a, b or c, got 'maybe'");
+  EXPECT_EQ(parse_error([&] { kw.value("guide"); }), "Fix s: missing keyword 'guide'; usage: ...");
 }
 
 TEST(Seeds, AreTheIndexedPrimesAboveTenThousand) {
