@@ -646,3 +646,16 @@ def test_sigterm_to_a_diagnosis_leaves_no_liggghts_and_its_cache_resumes(tmp_pat
     assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} outlived the diagnosis"
     assert _processes_in(cache) == []
     assert "dead run" in runs.check_run_folder(meta.parent)
+
+
+@needs_driver
+def test_meta_json_carries_liggghts_own_error_line(tmp_path):
+    """A packing file that is no restart file: LIGGGHTS stops on one rank (Error::one, then
+    MPI_Abort); run_stage's meta.json holds that ERROR line, not Open MPI's banner."""
+    bad = tmp_path / "not_a.restart"
+    bad.write_bytes(b"this is not a restart file\n" * 100)
+    meta = runs.run_stage("drag", tmp_path / "drag", {**SMALL_BED, "packing": bad})
+    assert meta["status"] == "failed" and meta["exit_code"] != 0
+    assert meta["error"].startswith("ERROR"), meta["error"]
+    assert json.loads((tmp_path / "drag" / "meta.json").read_text())["error"] == meta["error"]
+    assert meta["pid"] > 0 and "runner_pid" in meta

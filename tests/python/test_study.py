@@ -140,3 +140,25 @@ def test_eta_weighs_drags_by_their_simulated_time():
     fin = [(study.Run(0), 100.0), (study.Run(0, 1000.0, 1.0), 10.0), (study.Run(0, 1000.0, 0.5), 20.0)]
     rest = [study.Run(1), study.Run(0, 1000.0, 0.25), study.Run(0, 1000.0, 32.0)]
     assert study.eta_seconds(fin, rest) == pytest.approx(100.0 + 40.0 + 10.0 / 32)
+
+
+def test_progress_bar_counts_run_seconds_with_the_weighted_estimate_as_total(tmp_path, monkeypatch):
+    """The tqdm bar's total is the finished runs' wall time plus eta_seconds for the rest: after
+    a settle of 100 s the drags at V = 1 and 2 m/s are estimated at 100 s per nominal second
+    (100 + 50), after the V = 1 drag took 10 s the other is 10 s x 1/2."""
+    import io
+    s = study.Study(tmp_path / "s", TINY)
+    walls = {"packings/p00": 100.0, "k1000_v1/p00": 10.0, "k1000_v2/p00": 5.0}
+
+    def fake_execute(run, ranks=1, launcher="mpirun", driver=None):
+        s._update_manifest(run.key, {"status": "ok", "sha256": {}})
+        return {"status": "ok", "wall_time_s": walls[run.key]}
+
+    monkeypatch.setattr(s, "execute", fake_execute)
+    out = io.StringIO()
+    assert s.run(out=out) == 0
+    text = out.getvalue().replace("\r", "\n")
+    assert "100/250 run-s" in text       # settle done: 100 s + 100 x (1/1 + 1/2)
+    assert "110/115 run-s" in text       # V = 1 done in 10 s: the V = 2 drag costs 10 x 1/2
+    assert "115/115 run-s" in text and "3/3 runs" in text
+    assert "1/3 packings/p00: ok" in text

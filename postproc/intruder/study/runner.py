@@ -41,6 +41,7 @@ import fcntl
 import hashlib
 import itertools
 import json
+import math
 import os
 import platform
 import shutil
@@ -323,7 +324,7 @@ class Study:
             if wall is not None:
                 finished.append((run, float(wall)))
                 bar.update(float(wall))
-            bar.total = bar.n + eta_seconds(finished, remaining)
+            bar.total = math.ceil(bar.n + eta_seconds(finished, remaining))
             status = "ok" if meta["status"] == "ok" else f"FAILED: {meta.get('error')}"
             bar.set_postfix_str(f"{done}/{total} runs", refresh=False)
             bar.write(f"{done}/{total} {run.key}: {status}", file=out)
