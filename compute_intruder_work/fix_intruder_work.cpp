@@ -31,6 +31,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -415,10 +416,19 @@ void FixIntruderWork::write_restart(FILE *fp) {
 }
 
 void FixIntruderWork::restart(char *buf) {
+  // the version first: it fixes how many fields follow
+  double version = 0.0;
+  memcpy(&version, buf, sizeof version);
+  if (version != kRestartVersion) {
+    char msg[256];
+    snprintf(msg, sizeof msg,
+             "Compute intruder/work: restart data of an unknown version %g (this package reads "
+             "version %g): the restart file was written by another version of the package",
+             version, kRestartVersion);
+    error->all(FLERR, msg);
+  }
   double list[R_SIZE];
   memcpy(list, buf, sizeof list);
-  if (list[R_VERSION] != kRestartVersion)
-    error->all(FLERR, "Compute intruder/work: restart data of an unknown version");
   if ((list[R_AUDIT] != 0.0) != audit_)
     error->all(FLERR, "Compute intruder/work: the audit keyword differs from the restart file");
   referenced_ = list[R_REFERENCED] != 0.0;

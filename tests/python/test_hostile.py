@@ -345,6 +345,8 @@ STUDY_ROWS = [Row(f"study_{n}", "study", (setup, argv), status, f) for n, setup,
     ("report_series_truncated", "report:series_truncated", ["report"], 2, "series.csv is truncated"),
     ("report_series_missing", "report:series_missing", ["report"], 2, "series.csv is missing"),
     ("report_series_binary", "report:series_binary", ["report"], 2, "series.csv is"),
+    ("report_out_is_a_file", "report:out_file", ["report"], 2, "--out {tmp}/a_file: cannot be made a folder"),
+    ("report_study_missing", "report:no_study", ["report"], 2, "--study {tmp}/s: no such study folder"),
 ]]
 
 ROWS = STYLE_ROWS + DECK_ROWS + RECORDING_ROWS + DIAGNOSE_ROWS + STUDY_ROWS
@@ -440,7 +442,15 @@ def _run_study(row: Row, tmp: Path):
             (case / "series.csv").write_text(series)
         elif kind == "series_binary":
             (case / "series.csv").write_bytes(b"\x00\xff\xfe" * 100)
-        argv = [PY, "-m", "intruder.paper.report", "--study", str(s), "--out", str(tmp / "report")]
+        out = tmp / "report"
+        if kind == "out_file":
+            out = tmp / "a_file"
+            out.write_text("a file\n")
+        if kind == "no_study":
+            import shutil
+            shutil.rmtree(s)
+        row.fragment = row.fragment.replace("{tmp}", str(tmp))
+        argv = [PY, "-m", "intruder.paper.report", "--study", str(s), "--out", str(out)]
         return batch(argv, POSTPROC, tmp / "log.txt", timeout=60)
     elif setup:
         study.Study(s, study.PROFILES["ci"])

@@ -10,6 +10,7 @@ aggregate.csv (mean, sd and n over packings per case) and claims.md.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -45,7 +46,14 @@ def _main(argv=None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    a.out.mkdir(parents=True, exist_ok=True)
+    try:
+        a.out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise runs.RunFileError(f"--out {a.out}: cannot be made a folder ({e.strerror})") from None
+    if not os.access(a.out, os.W_OK):
+        raise runs.RunFileError(f"--out {a.out}: not writable")
+    if not a.study.is_dir():
+        raise runs.RunFileError(f"--study {a.study}: no such study folder")
     measures = analysis.study_measures(a.study)
     if measures.empty:
         raise SystemExit(f"{a.study}: no finished drag")
