@@ -192,19 +192,29 @@ def stop_children(reason: str) -> None:
 
 
 def end_children_on_signals() -> None:
-    """On SIGTERM, SIGINT or SIGHUP: end the children's process groups, then exit with
-    128 + the signal number. Call from the main thread of a runner (study, diagnosis)."""
+    """On SIGTERM, SIGINT or SIGHUP: end the children's process groups, start no further run,
+    then do what the signal did before (SIGINT: KeyboardInterrupt; SIGTERM, SIGHUP by default:
+    exit with 128 + the signal number). Installed from the main thread only (Python's rule):
+    a runner calls it, and run_stage does on its first run from the main thread."""
     if threading.current_thread() is not threading.main_thread() or _installed:
         return
     _installed.append(True)
 
-    def handler(signum, frame):
-        name = signal.Signals(signum).name
-        stop_children(f"the runner got {name}")
-        raise SystemExit(128 + signum)
+    def install(sig):
+        previous = signal.getsignal(sig)
+
+        def handler(signum, frame):
+            stop_children(f"the runner got {signal.Signals(signum).name}")
+            if callable(previous):
+                return previous(signum, frame)
+            if previous == signal.SIG_IGN:
+                return None
+            raise SystemExit(128 + signum)
+
+        signal.signal(sig, handler)
 
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
-        signal.signal(sig, handler)
+        install(sig)
 
 
 atexit.register(lambda: _end_groups(grace=2.0) if _children else None)
@@ -320,6 +330,7 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
         raise ValueError(f"ranks must be a whole number >= 1, got {ranks!r}")
     out = Path(out).resolve()  # LIGGGHTS runs with `out` as its working directory
     check_run_folder(out)      # a live run there is refused, a dead one cleared
+    end_children_on_signals()  # (from the main thread; the study runner has done it already)
     out.mkdir(parents=True, exist_ok=True)
     deck = Path(inputs) / f"{stage}.in"
     variables = {"inputs": str(Path(inputs).resolve()), "out": str(out),

@@ -669,3 +669,21 @@ def test_meta_json_carries_liggghts_own_error_line(tmp_path):
     assert meta["error"].startswith("ERROR"), meta["error"]
     assert json.loads((tmp_path / "drag" / "meta.json").read_text())["error"] == meta["error"]
     assert meta["pid"] > 0 and "runner_pid" in meta
+
+
+@pytest.mark.slow
+@needs_driver
+def test_ctrl_c_to_a_running_study_ends_its_liggghts_without_a_traceback(tmp_path):
+    """A child in its own process group does not get the terminal's SIGINT: the runner ends it."""
+    root = tmp_path / "s"
+    s = study.Study(root, TINY)
+    proc = _start(root, tmp_path / "run.log")
+    settle_meta = root / "packings" / "p00" / "meta.json"
+    assert _wait_for(lambda: _running_pid(settle_meta) is not None), (tmp_path / "run.log").read_text()
+    child = _running_pid(settle_meta)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=60) == 130
+    assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} still running"
+    text = (tmp_path / "run.log").read_text()
+    assert "Traceback" not in text and "interrupted (SIGINT)" in text, text
+    assert s.manifest() == {}

@@ -417,6 +417,10 @@ def main(argv=None) -> int:
     except (StudyError, runs.RunFileError) as e:
         print(f"intruder.study: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("intruder.study: interrupted (SIGINT); every LIGGGHTS run it started was ended, "
+              "the study resumes where it stopped", file=sys.stderr)
+        return 128 + 2
 
 
 def _command(a) -> int:
