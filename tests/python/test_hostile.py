@@ -213,7 +213,19 @@ def restart_deck(fix_args: str, run: int = 10) -> list[str]:
             "fix integr all nve/sphere", SPRING + fix_args, f"run {run}"]
 
 
+def _version_7(path: Path) -> None:
+    """Make the spring's restart record claim version 7 (its first double; then axis 0, k 100, V 1)."""
+    import struct
+    data = path.read_bytes()
+    record = struct.pack("4d", 3.0, 0.0, 100.0, 1.0)
+    assert data.count(record) == 1
+    path.write_bytes(data.replace(record, struct.pack("4d", 7.0, 0.0, 100.0, 1.0)))
+
+
 STYLE_ROWS += [
+    Row("restart_unknown_version", "style", restart_deck("k 100 velocity 1"), 1,
+        "ERROR: Fix virtual/spring: restart data of an unknown version 7 (this package reads versions 2 and 3)",
+        {"first": RESTART_FIRST, "patch": _version_7}),
     Row("restart_explicit_tether_wins", "style", restart_deck("k 100 velocity 1 tether 0.07 tmax 10"), 0,
         "WARNING: Fix virtual/spring: tether 0.07 m given explicitly replaces the restart file's tether",
         {"first": RESTART_FIRST}),
@@ -377,6 +389,8 @@ def _run_style(row: Row, tmp: Path):
         (tmp / "in.first").write_text("\n".join(row.extra["first"]) + "\n")
         code, text = batch([str(DRIVER), "-in", "in.first", "-log", "log.first"], tmp, tmp / "first.txt")
         assert code == 0, text[-2000:]
+        if "patch" in row.extra:
+            row.extra["patch"](tmp / "spring.restart")
     (tmp / "in.row").write_text("\n".join(row.input) + "\n")
     cmd = [str(DRIVER), "-in", "in.row", "-log", "log.row"]
     if row.extra.get("ranks", 1) > 1:
