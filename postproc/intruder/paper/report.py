@@ -10,10 +10,13 @@ aggregate.csv (mean, sd and n over packings per case) and claims.md.
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from pathlib import Path
 
 import pandas as pd
 
+from .. import runs
 from . import analysis, claims, figures
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
@@ -25,6 +28,14 @@ def _save(fig, out: Path, name: str):
 
 
 def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except runs.RunFileError as e:
+        print(f"intruder.paper.report: {e}", file=sys.stderr)
+        return 2
+
+
+def _main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--study", type=Path, required=True)
     p.add_argument("--out", type=Path, required=True)
@@ -35,7 +46,14 @@ def main(argv=None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    a.out.mkdir(parents=True, exist_ok=True)
+    try:
+        a.out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise runs.RunFileError(f"--out {a.out}: cannot be made a folder ({e.strerror})") from None
+    if not os.access(a.out, os.W_OK):
+        raise runs.RunFileError(f"--out {a.out}: not writable")
+    if not a.study.is_dir():
+        raise runs.RunFileError(f"--study {a.study}: no such study folder")
     measures = analysis.study_measures(a.study)
     if measures.empty:
         raise SystemExit(f"{a.study}: no finished drag")
@@ -59,7 +77,7 @@ def main(argv=None) -> int:
     fig, axes = plt.subplots(3, len(present), figsize=(4.2 * len(present), 8), squeeze=False,
                              layout="constrained")
     for col, (k, v) in enumerate(present):
-        series = pd.read_csv(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
+        series = runs.read_series(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
         figures.fig6_case(axes[:, col], series, f"v = {v:g} m/s, k = {k / 1000:g} kN/m")
     _save(fig, a.out, "fig6_cases")
     plt.close(fig)
