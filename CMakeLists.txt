@@ -80,16 +80,28 @@ target_include_directories(intruder_styles PUBLIC common fix_virtual_spring comp
 target_link_libraries(intruder_styles PUBLIC intruder_core liggghts::liggghts)
 target_compile_options(intruder_styles PRIVATE -Wall)
 
+include(GNUInstallDirs)
 add_executable(liggghts-intruder common/main.cpp)
 target_link_libraries(liggghts-intruder PRIVATE intruder_styles)
 set_target_properties(liggghts-intruder PROPERTIES
   BUILD_RPATH "${CMAKE_BINARY_DIR}"
-  INSTALL_RPATH "${CMAKE_INSTALL_PREFIX}/lib")
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")   # relocatable: the prefix may move
 
-include(GNUInstallDirs)
+# cmake --install build --prefix PREFIX:
+#   PREFIX/bin/liggghts-intruder, PREFIX/<libdir>/libintruder_styles.so,
+#   PREFIX/include/liggghts-intruder/style_registry.h (to link the styles into another program),
+#   PREFIX/share/liggghts-intruder/inputs/*.in (the decks; the Python side finds them
+#   there from the driver's location, see docs/install.md), and the style doc pages.
 install(TARGETS liggghts-intruder intruder_styles
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES common/style_registry.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liggghts-intruder)
+file(GLOB INTRUDER_DECKS ${PROJECT_SOURCE_DIR}/inputs/*.in)
+install(FILES ${INTRUDER_DECKS} DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/inputs)
+install(FILES fix_virtual_spring/fix_virtual_spring.txt compute_intruder_work/compute_intruder_work.txt
+              compute_force_chains/compute_force_chains.txt
+              compute_intruder_window/compute_intruder_window.txt
+        DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # Micro-benchmark of the pure force-chain walk (benchmarks/README.md).
 add_executable(bench_force_chain_walk benchmarks/bench_force_chain_walk.cpp)

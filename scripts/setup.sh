@@ -2,7 +2,9 @@
 # Set-up for a fresh Debian 12 machine, in one command:
 #   1. installs what the project needs from Debian's archive (apt-get update first),
 #   2. builds liggghts-intruder and the test suite into build/,
-#   3. runs the main job on a small default case: the `ci` profile of the
+#   3. installs the Python package (editable) into the virtual environment .venv/
+#      (Debian's /usr/bin/python3 with its system packages; offline, no PyPI),
+#   4. runs the main job on a small default case: the `ci` profile of the
 #      parametric study (1 packing, 4 drags) and its report (runs/ci/).
 # Run as root, or as a user who may use sudo.
 set -euo pipefail
@@ -15,6 +17,8 @@ packages=(
   cmake g++ make pkg-config
   libgtest-dev                       # GoogleTest (C++ tests through CTest)
   python3 python3-numpy python3-pandas python3-matplotlib python3-scipy python3-pytest
+  python3-tabulate                   # DataFrame.to_markdown (the Markdown tables)
+  python3-venv python3-setuptools python3-wheel   # the venv and an offline pip install of the package
   slurm-wlm munge                    # a real SLURM on localhost for the test of the batch path
 )
 
@@ -39,9 +43,13 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > build.cmake.log 2>&1 || 
 rm -f build.cmake.log
 cmake --build build -j"$(nproc)"
 
+bash scripts/install-python.sh
+
 # The main job on a small default case: the `ci` profile of the study (a small
 # parametric bed, 1 packing, 2 drag rates x 2 stiffnesses), then its figures and claims.
 echo "setup.sh: running the ci study into runs/ci/ (resumes if run before)"
-(cd postproc && /usr/bin/python3 -m intruder.study run --study ../runs/ci --profile ci &&
- /usr/bin/python3 -m intruder.paper.report --study ../runs/ci --out ../runs/ci/report)
-echo "setup.sh: done. Figures and claims.md in runs/ci/report/, one folder per run in runs/ci/"
+.venv/bin/intruder-study run --study runs/ci --profile ci
+.venv/bin/intruder-report --study runs/ci --out runs/ci/report
+echo "setup.sh: done. Figures and claims.md in runs/ci/report/, one folder per run in runs/ci/."
+echo "setup.sh: the commands intruder-study, intruder-report, intruder-diagnose, intruder-figure-chains"
+echo "          are in .venv/bin: 'source .venv/bin/activate' puts them on PATH"

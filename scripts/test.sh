@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs the whole test suite: (re)builds build/, runs the GoogleTest suites
-# through CTest and the Python tests with pytest (Debian's interpreter,
-# /usr/bin/python3, which has Debian's numpy/pandas/matplotlib). Needs the
-# packages that scripts/setup.sh installs.
+# through CTest and the Python tests with pytest, against the package installed
+# in .venv/ (Debian's /usr/bin/python3 with its numpy/pandas/matplotlib; made by
+# scripts/install-python.sh). Needs the packages that scripts/setup.sh installs.
+# Arguments go to pytest, e.g. `bash scripts/test.sh -m "not slow"`.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
@@ -10,5 +11,6 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
 cmake --build build -j"$(nproc)"
 status=0
 ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 600 || status=$?
-/usr/bin/python3 -m pytest -q -p no:cacheprovider tests/python || status=$?
+[ -x .venv/bin/intruder-study ] || bash scripts/install-python.sh
+.venv/bin/python -m pytest -q -p no:cacheprovider tests/python "$@" || status=$?
 exit $status

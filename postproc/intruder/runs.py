@@ -25,9 +25,62 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-INPUTS = REPO / "inputs"
-DRIVER = REPO / "build" / "liggghts-intruder"
+_SOURCE = Path(__file__).resolve().parents[2]
+#: the source checkout this module runs from (a checkout or an editable install);
+#: None for an installed copy
+CHECKOUT = _SOURCE if (_SOURCE / "inputs" / "drag.in").is_file() else None
+#: the checkout, or outside one the working directory: where default output folders
+#: (runs/...) go
+REPO = CHECKOUT or Path.cwd()
+DRIVER_NAME = "liggghts-intruder"
+#: where ``cmake --install`` puts the decks, relative to the install prefix
+SHARED_INPUTS = Path("share") / "liggghts-intruder" / "inputs"
+
+
+def find_driver(driver: str | Path | None = None) -> Path:
+    """The ``liggghts-intruder`` executable: `driver` (a ``--driver`` argument) if
+    given, else ``$INTRUDER_DRIVER``, else ``liggghts-intruder`` on PATH, else the
+    checkout's ``build/liggghts-intruder``. Raises FileNotFoundError naming what was
+    tried."""
+    tried = []
+    for source, candidate in (("--driver", driver), ("INTRUDER_DRIVER", os.environ.get("INTRUDER_DRIVER"))):
+        if candidate:
+            path = Path(candidate).expanduser()
+            if not (path.is_file() and os.access(path, os.X_OK)):
+                raise FileNotFoundError(f"{source} = {candidate}: not an executable file")
+            return path.resolve()
+    on_path = shutil.which(DRIVER_NAME)
+    if on_path:
+        return Path(on_path).resolve()
+    tried.append(f"{DRIVER_NAME} on PATH")
+    if CHECKOUT is not None:
+        built = CHECKOUT / "build" / DRIVER_NAME
+        if built.is_file():
+            return built
+        tried.append(str(built))
+    raise FileNotFoundError(f"{DRIVER_NAME} not found (tried --driver, INTRUDER_DRIVER, "
+                            f"{', '.join(tried)}): build it (cmake) or install it (cmake --install)")
+
+
+def find_inputs(inputs: str | Path | None = None, driver: str | Path | None = None) -> Path:
+    """The folder of the decks (settle.in, drag.in, ...): `inputs` if given, else
+    ``$INTRUDER_INPUTS``, else ``<prefix>/share/liggghts-intruder/inputs`` of the
+    driver installed as ``<prefix>/bin/liggghts-intruder`` (the decks installed with
+    it), else the checkout's ``inputs/``."""
+    for source, candidate in (("inputs", inputs), ("INTRUDER_INPUTS", os.environ.get("INTRUDER_INPUTS"))):
+        if candidate:
+            path = Path(candidate).expanduser().resolve()
+            if not (path / "drag.in").is_file():
+                raise FileNotFoundError(f"{source} = {candidate}: no drag.in there")
+            return path
+    if driver is not None:
+        shared = Path(driver).resolve().parent.parent / SHARED_INPUTS
+        if (shared / "drag.in").is_file():
+            return shared
+    if CHECKOUT is not None:
+        return CHECKOUT / "inputs"
+    raise FileNotFoundError("the decks (drag.in, settle.in) were not found: set INTRUDER_INPUTS or "
+                            f"install the driver with cmake --install (they go to <prefix>/{SHARED_INPUTS})")
 
 
 def is_prime(n: int) -> bool:
@@ -57,6 +110,14 @@ def prime_above_10000(index: int) -> int:
 def packing_seeds(packing: int) -> dict:
     """The two LIGGGHTS seeds of packing number `packing` (0, 1, ...): insertion and sizes."""
     return {"seed": prime_above_10000(2 * packing), "seed_sizes": prime_above_10000(2 * packing + 1)}
+
+
+def packing_folder(packing: int) -> str:
+    """The folder name of packing number `packing` (0 -> p00): the one naming rule of
+    packings, in a study (packings/p00, k1000_v0.5/p00) and wherever else runs are kept."""
+    if packing < 0:
+        raise ValueError(f"packing must be >= 0, got {packing}")
+    return f"p{packing:02d}"
 
 
 def read_summary(path: Path) -> dict:
@@ -102,6 +163,13 @@ def liggghts_version(log: Path) -> str | None:
 
 
 def package_version() -> str:
+    """git describe of the checkout, or the installed distribution's version."""
+    if CHECKOUT is None:
+        from importlib import metadata
+        try:
+            return metadata.version("liggghts-intruder")
+        except metadata.PackageNotFoundError:
+            return "unknown"
     try:
         return subprocess.run(["git", "-C", str(REPO), "describe", "--always", "--dirty"],
                               capture_output=True, text=True, check=True).stdout.strip()
@@ -127,14 +195,17 @@ def launcher_prefix(ranks: int, launcher: str = "mpirun") -> list[str]:
 
 
 def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
-              driver: Path = DRIVER, inputs: Path = INPUTS, timeout: float | None = None,
+              driver: Path | None = None, inputs: Path | None = None, timeout: float | None = None,
               launcher: str = "mpirun") -> dict:
     """Run one stage ('settle' or 'drag') into folder `out`; return its meta dict.
 
     `variables` are passed as ``-var NAME VALUE`` (e.g. setup, K, V, seed,
-    packing). Raises nothing for a failed simulation: the returned (and
+    packing). `driver` and `inputs` default to :func:`find_driver` and
+    :func:`find_inputs`. Raises nothing for a failed simulation: the returned (and
     written) meta has ``status == "failed"`` and the error line.
     """
+    driver = find_driver(driver)
+    inputs = find_inputs(inputs, driver)
     if stage not in ("settle", "drag"):
         raise ValueError(f"stage must be 'settle' or 'drag', got {stage!r}")
     out = Path(out).resolve()  # LIGGGHTS runs with `out` as its working directory

@@ -1,5 +1,21 @@
-import sys
-from pathlib import Path
+"""The tests run against the installed package (scripts/install-python.sh puts an
+editable install into .venv/; run them with .venv/bin/python -m pytest or
+scripts/test.sh). Tests that need the liggghts-intruder driver carry the marker
+`driver` and are skipped, with the reason, when runs.find_driver() finds none."""
+import pytest
 
-# the package lives in postproc/ and is used without installation
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "postproc"))
+try:
+    from intruder import runs
+except ImportError as e:  # not installed: say how, rather than fail in every file
+    raise pytest.UsageError(f"{e}: install the package first (bash scripts/install-python.sh), "
+                            "then run .venv/bin/python -m pytest") from e
+
+
+def pytest_collection_modifyitems(config, items):
+    try:
+        runs.find_driver()
+    except FileNotFoundError as e:
+        skip = pytest.mark.skip(reason=str(e))
+        for item in items:
+            if "driver" in item.keywords:
+                item.add_marker(skip)

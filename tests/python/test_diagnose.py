@@ -14,7 +14,8 @@ from intruder.diagnosis import diagnose as dg
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis import recording as rec
 
-REPO = Path(__file__).resolve().parents[2]
+# the console script of the installed package (pyproject.toml), next to the interpreter
+DIAGNOSE = str(Path(sys.executable).parent / "intruder-diagnose")
 
 
 def test_lowpass_is_exact_for_a_step_and_a_ramp():
@@ -195,7 +196,7 @@ def test_recording_in_kilonewtons_is_refused(tmp_path):
 def test_cli_bad_recording_exits_2_with_a_message(tmp_path, content, message):
     path = tmp_path / "bad.csv"
     path.write_text(content)
-    p = subprocess.run([str(REPO / "scripts" / "intruder-diagnose"), str(path), "--out", str(tmp_path / "o")],
+    p = subprocess.run([DIAGNOSE, str(path), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True)
     assert p.returncode == 2
     assert message in p.stderr
@@ -203,6 +204,6 @@ def test_cli_bad_recording_exits_2_with_a_message(tmp_path, content, message):
 
 def test_cli_unknown_effect_exits_2(tmp_path):
     path = write_recording(tmp_path / "r.csv", toy_drag(504))
-    p = subprocess.run([str(REPO / "scripts" / "intruder-diagnose"), str(path), "--out", str(tmp_path / "o"),
+    p = subprocess.run([DIAGNOSE, str(path), "--out", str(tmp_path / "o"),
                         "--effects", "sensor_lowpass,magic"], capture_output=True, text=True)
     assert p.returncode == 2 and "unknown effect(s) magic" in p.stderr

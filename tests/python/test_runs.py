@@ -14,7 +14,7 @@ import pytest
 
 from intruder import runs
 
-pytestmark = pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+pytestmark = [pytest.mark.driver, pytest.mark.slow]
 
 # a small parametric bed: 8 x 8 diameters, intruder 4 cm above the base under 6 cm of grains
 SMALL_PARAMETRIC = {"setup": "parametric", "n_cells_x": 8, "n_cells_y": 8, "cover": 0.06,

@@ -12,7 +12,7 @@ import pytest
 from intruder import runs
 from intruder.study import runner as study
 
-POSTPROC = Path(__file__).resolve().parents[2] / "postproc"
+REPO = Path(__file__).resolve().parents[2]
 
 # the smallest useful programme: one packing of the CI bed, one stiffness, two rates
 TINY = {"setup": "parametric", "rates": [1.0, 2.0], "stiffnesses": [1000], "packings": 1,
@@ -33,12 +33,14 @@ def test_a_study_refuses_another_programme(tmp_path):
         study.Study(tmp_path / "s", {**TINY, "rates": [4.0]})
 
 
-@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+@pytest.mark.driver
+@pytest.mark.slow
 def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
     root = tmp_path / "s"
     s = study.Study(root, TINY)
+    # the installed package, from a folder outside the checkout
     proc = subprocess.Popen([sys.executable, "-m", "intruder.study", "run", "--study", str(root)],
-                            cwd=POSTPROC, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             start_new_session=True)
     # wait until the settle is finished and the first drag is under way, then kill everything
     first_drag = root / "k1000_v1" / "p00" / "meta.json"
@@ -82,10 +84,11 @@ def _slurm_available():
     return os.geteuid() == 0 and shutil.which("sbatch") and shutil.which("slurmctld")
 
 
-@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+@pytest.mark.driver
+@pytest.mark.slow
 @pytest.mark.skipif(not _slurm_available(), reason="needs root and slurm-wlm (scripts/setup.sh installs it)")
 def test_a_real_slurm_on_localhost_runs_the_job_array(tmp_path):
-    repo = POSTPROC.parent
+    repo = REPO
     conf = subprocess.run([str(repo / "scripts" / "slurm-localhost.sh"), "start", str(tmp_path / "slurm")],
                           capture_output=True, text=True, check=True).stdout.strip()
     try:
@@ -104,7 +107,8 @@ def test_a_real_slurm_on_localhost_runs_the_job_array(tmp_path):
         subprocess.run([str(repo / "scripts" / "slurm-localhost.sh"), "stop", str(tmp_path / "slurm")])
 
 
-@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+@pytest.mark.driver
+@pytest.mark.slow
 def test_ci_profile_runs_and_reports(tmp_path):
     """The `ci` profile end to end: 1 settle + 4 drags, then every figure and the claims table."""
     from intruder.paper import report
@@ -122,7 +126,8 @@ def test_ci_profile_runs_and_reports(tmp_path):
     assert measures["w_bulk_fraction"].between(0, 1).all()
 
 
-@pytest.mark.skipif(not runs.DRIVER.exists(), reason="build/liggghts-intruder not built")
+@pytest.mark.driver
+@pytest.mark.slow
 def test_the_drags_of_a_failed_packing_are_not_started(tmp_path):
     # settle_max 0.02 s: the bed cannot settle, settle.in stops with an error
     s = study.Study(tmp_path / "s", {**TINY, "variables": {**TINY["variables"], "settle_max": 0.02}})

@@ -16,9 +16,9 @@ entry) is started again from an empty folder. The manifest is rewritten
 atomically (temporary file + rename) under a lock, so concurrent local jobs
 and SLURM array tasks can share it.
 
-    /usr/bin/python3 -m intruder.study run   --study runs/ci     --profile ci  [--jobs 2] [--ranks 1]
-    /usr/bin/python3 -m intruder.study slurm --study runs/paper  --profile paper --ranks 4
-    /usr/bin/python3 -m intruder.study status --study runs/ci
+    intruder-study run    --study runs/ci     --profile ci  [--jobs 2] [--ranks 1] [--driver EXE]
+    intruder-study slurm  --study runs/paper  --profile paper --ranks 4
+    intruder-study status --study runs/ci
 """
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ import fcntl
 import hashlib
 import itertools
 import json
+import os
 import shutil
 import sys
 import threading
@@ -72,7 +73,7 @@ class Run:
 
     @property
     def key(self) -> str:
-        p = f"p{self.packing:02d}"
+        p = runs.packing_folder(self.packing)
         return f"packings/{p}" if self.is_settle else f"{case_name(self.k, self.v)}/{p}"
 
 
@@ -187,7 +188,7 @@ class Study:
         return v
 
     def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
-                driver: Path = runs.DRIVER) -> dict:
+                driver: Path | None = None) -> dict:
         """Run one run from an empty folder and record it in the manifest if it succeeded."""
         folder = self.root / run.key
         self._update_manifest(run.key, None)
@@ -249,7 +250,7 @@ class Study:
             ready = [r for r in drags if self.is_done(Run(r.packing), manifest)]
             for r in drags:
                 if r not in ready:
-                    progress(r, {"status": "failed", "error": f"not started: packing p{r.packing:02d} failed"})
+                    progress(r, {"status": "failed", "error": f"not started: packing {runs.packing_folder(r.packing)} failed"})
             futures = {pool.submit(self.execute, r, ranks, launcher): r for r in ready}
             for f in as_completed(futures):
                 progress(futures[f], f.result())
@@ -257,7 +258,7 @@ class Study:
 
     # -- SLURM ----------------------------------------------------------------
     def write_slurm(self, ranks: int = 1, time_limit: str = "24:00:00",
-                    partition: str | None = None, python: str = "/usr/bin/python3") -> Path:
+                    partition: str | None = None, python: str = sys.executable) -> Path:
         """A job array with one task per packing: settle it, then its drags.
 
         Each task runs this resumable runner for its packing only, so a
@@ -280,7 +281,6 @@ class Study:
             lines.append(f"#SBATCH --partition={partition}")
         lines += [
             "set -euo pipefail",
-            f"cd {runs.REPO / 'postproc'}",
             f"exec {python} -m intruder.study run --study {self.root.resolve()} "
             f"--packing $SLURM_ARRAY_TASK_ID --jobs 1 --ranks {ranks} --launcher srun",
         ]
@@ -299,6 +299,8 @@ def main(argv=None) -> int:
         s.add_argument("--profile", choices=sorted(PROFILES), help="programme of a new study")
         if name in ("run", "slurm"):
             s.add_argument("--ranks", type=int, default=1, help="MPI ranks per run")
+            s.add_argument("--driver", type=Path, help="the liggghts-intruder executable (default: "
+                           "$INTRUDER_DRIVER, then liggghts-intruder on PATH, then the checkout's build/)")
         if name == "run":
             s.add_argument("--jobs", type=int, default=1, help="runs at once")
             s.add_argument("--packing", type=int, action="append", help="only this packing (repeatable)")
@@ -307,6 +309,9 @@ def main(argv=None) -> int:
             s.add_argument("--time", default="24:00:00")
             s.add_argument("--partition")
     a = p.parse_args(argv)
+    if getattr(a, "driver", None):
+        # through the environment, so every run (a thread here, a SLURM task) uses it
+        os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
     study = Study(a.study, PROFILES[a.profile] if a.profile else None)
     if a.command == "run":
         return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
