@@ -101,7 +101,7 @@ install(FILES ${INTRUDER_DECKS} DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-in
 install(FILES fix_virtual_spring/fix_virtual_spring.txt compute_intruder_work/compute_intruder_work.txt
               compute_force_chains/compute_force_chains.txt
               compute_intruder_window/compute_intruder_window.txt
-        DESTINATION ${CMAKE_INSTALL_DOCDIR})
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/liggghts-intruder)
 
 # Micro-benchmark of the pure force-chain walk (benchmarks/README.md).
 add_executable(bench_force_chain_walk benchmarks/bench_force_chain_walk.cpp)
