@@ -1,8 +1,8 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Proof of the mismatch diagnosis: recordings with concealed effects, diagnosed blind.
 
-    /usr/bin/python3 benchmarks/bench_diagnose.py --profile full --out runs/diagnose-proof [--jobs 2]
-    /usr/bin/python3 benchmarks/bench_diagnose.py --profile ci   --out runs/diagnose-proof-ci
+    .venv/bin/python benchmarks/bench_diagnose.py --profile full --out runs/diagnose-proof [--jobs 2]
+    .venv/bin/python benchmarks/bench_diagnose.py --profile ci   --out runs/diagnose-proof-ci
 
 Each recording is made from a drag of a packing the diagnosis never sees
 (packings 100 and up; its baseline uses packings 0 .. seeds-1), with one
@@ -27,18 +27,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "postproc"))
-
-from intruder.diagnosis import diagnose as dg  # noqa: E402
-from intruder.diagnosis import effects as fx  # noqa: E402
+from intruder.diagnosis import diagnose as dg
+from intruder.diagnosis import effects as fx
 
 NOISE_N = 0.3
 

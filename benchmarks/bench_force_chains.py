@@ -1,4 +1,4 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Cost of compute force/chains on settled beds of ~7 500, 15 000 and 30 000 grains.
 
 The issue's targets: <= 50 ms per call at 30 000 grains, and <= 5 % loop-time
@@ -22,7 +22,7 @@ What it does:
        chains    invoked every 100 steps (fix ave/time 100 1 100 c_ch[1] ...);
        chains10  invoked every 10 steps (10x the calls).
      Interleaved and rotated, single rank, one at a time, a warm-up round
-     first (helpers of bench_virtual_spring.py).
+     first (benchmarks/_harness.py).
   3. Per-call time = (loop(chainsX) - loop(store)) / calls, from the medians,
      and the same from LIGGGHTS' 'Other' time (where the compute's cost is
      booked, via fix ave/time's end_of_step; it excludes the pair-time noise).
@@ -30,7 +30,7 @@ What it does:
      contact/atom summed / 2 at the end of the run.
 
 Example:
-  /usr/bin/python3 benchmarks/bench_force_chains.py \
+  .venv/bin/python benchmarks/bench_force_chains.py \
       --exe /tmp/bench-build/liggghts-intruder
 """
 
@@ -39,18 +39,11 @@ import json
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import bench_virtual_spring as bvs  # noqa: E402
-REPO = bvs.REPO
-sys.path.insert(0, os.path.join(REPO, "postproc"))
-from intruder.runs import run_stage  # noqa: E402
+import _harness as h
 
-DECK = os.path.join(HERE, "in.bench_chains")
-INPUTS = os.path.join(REPO, "inputs")
+DECK = h.HERE / "in.bench_chains"
 VARIANTS = ("none", "store", "chains", "chains10")
 EVERY = {"chains": 100, "chains10": 10}
 SIZES = ((15, 15), (21, 21), (30, 30))
@@ -58,30 +51,6 @@ COVER = 0.2
 SEEDS = {"seed": 10007, "seed_sizes": 10009}
 TARGET_MS = 50.0
 TARGET_OVERHEAD = 1.05
-
-
-def settle_bed(args, nx, ny):
-    """The packing of one size (settled now or reused); return its meta dict."""
-    out = Path(args.outdir) / f"chains_bed_{nx}x{ny}"
-    variables = {"setup": "parametric", "n_cells_x": nx, "n_cells_y": ny,
-                 "cover": COVER, **SEEDS}
-    meta_file = out / "meta.json"
-    if meta_file.exists() and (out / "packing.restart").exists():
-        meta = json.loads(meta_file.read_text())
-        same = all(meta["variables"].get(k) == str(v) for k, v in variables.items())
-        if meta.get("status") == "ok" and same:
-            meta["reused"] = True
-            return out, meta
-    print(f"# settling the {nx} x {ny} bed ({args.settle_ranks} rank(s)) ...",
-          flush=True)
-    if args.max_wait > 0:
-        bvs.wait_for_quiet(args.max_wait)
-    meta = run_stage("settle", out, variables, ranks=args.settle_ranks,
-                     driver=Path(args.exe), inputs=Path(args.inputs))
-    if meta["status"] != "ok":
-        sys.exit(f"settling {out} failed: {meta.get('error')}")
-    meta["reused"] = False
-    return out, meta
 
 
 def calls_in(path):
@@ -92,36 +61,22 @@ def calls_in(path):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--exe", default=os.environ.get(
-        "LIGGGHTS_INTRUDER", os.path.join(REPO, "build", "liggghts-intruder")))
-    p.add_argument("--outdir", default=os.path.join(HERE, "out"))
-    p.add_argument("--steps", type=int, default=1000)
-    p.add_argument("--repeats", type=int, default=4)
-    p.add_argument("--warmup", type=int, default=1)
-    p.add_argument("--inputs", default=str(INPUTS),
-                   help="the decks folder (default: the package's inputs/); the "
-                        "decks must match the driver's build")
-    p.add_argument("--max-wait", type=float, default=20.0)
+    h.add_common_arguments(p, inputs=True)
+    h.add_round_arguments(p, steps=1000, repeats=4)
     p.add_argument("--settle-ranks", type=int, default=1,
                    help="MPI ranks for settling the beds (default 1)")
     p.add_argument("--sizes", default=",".join(f"{a}x{b}" for a, b in SIZES),
                    help="footprints in diameters (default 15x15,21x21,30x30)")
     args = p.parse_args()
-    args.exe = os.path.abspath(args.exe)
-    args.outdir = os.path.abspath(args.outdir)
-    args.inputs = os.path.abspath(args.inputs)
-    os.makedirs(args.outdir, exist_ok=True)
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
-
-    print("# compute force/chains cost benchmark")
-    print(f"# driver    {args.exe}")
-    print(f"# decks     {args.inputs}")
-    print(f"# machine   nproc {bvs.nproc()}, CPU {bvs.cpu_model()}, "
-          f"load avg {bvs.loadavg()} (at start)")
+    h.resolve(args, "compute force/chains cost benchmark")
 
     beds = []
     for nx, ny in sizes:
-        folder, meta = settle_bed(args, nx, ny)
+        folder = Path(args.outdir) / f"chains_bed_{nx}x{ny}"
+        variables = {"setup": "parametric", "n_cells_x": nx, "n_cells_y": ny, "cover": COVER, **SEEDS}
+        meta = h.settled(folder, variables, f"the {nx} x {ny} bed", args.settle_ranks, args.exe,
+                         args.max_wait, args.inputs)
         s = meta["summary"]
         how = "reused" if meta["reused"] else "settled now"
         print(f"# bed {nx}x{ny}: {meta.get('grain_count')} grains, cover {COVER} m, "
@@ -134,66 +89,46 @@ def main():
 
     table = []
     for nx, ny, folder, meta in beds:
-        results = {v: [] for v in VARIANTS}
         common = {"inputs": args.inputs, "packing": str(folder / "packing.restart"),
                   "n_cells_x": nx, "n_cells_y": ny, "cover": COVER,
                   "nsteps": args.steps}
-        nv = len(VARIANTS)
-        for r in range(args.warmup + args.repeats):
-            timed = r >= args.warmup
-            order = VARIANTS[r % nv:] + VARIANTS[:r % nv]
-            line = []
-            for v in order:
-                if args.max_wait > 0:
-                    bvs.wait_for_quiet(args.max_wait)
-                name = (f"chains_{nx}x{ny}_{v}_"
-                        f"{'r%d' % (r - args.warmup) if timed else 'warmup%d' % r}")
-                cfile = os.path.join(args.outdir, name + ".chains")
-                if os.path.exists(cfile):
-                    os.remove(cfile)
-                text, _, others = bvs.run_liggghts(
-                    args.exe, DECK, name, args.outdir,
-                    dict(common, variant=v, chainsfile=cfile))
-                num = r"([-+0-9.eE]+)"
-                # the timed run is the first 'Loop time' block; the second is
-                # the 'run 0' that counts the contacts
-                first = text.index("Loop time of")
-                second = text.find("Loop time of", first + 1)
-                timed_text = text[:second] if second > 0 else text
-                res = {"loop": bvs.grab(r"^Loop time of " + num, timed_text,
-                                        "'Loop time of'"),
-                       "other": bvs.grab(r"^Other\s+time \(%\) = " + num, timed_text,
-                                         "Other"),
-                       "pair": bvs.grab(r"^Pair\s+time \(%\) = " + num, timed_text,
-                                        "Pair"),
-                       "builds": bvs.grab(r"^Neighbor list builds = (\d+)", timed_text,
-                                          "builds", int),
-                       "atoms": bvs.grab(r"^CHAINS .* atoms (\d+)", text, "atoms", int),
-                       "contacts": bvs.grab(r"^CHAINS .* contacts " + num, text,
-                                            "contacts"),
-                       "calls": calls_in(cfile) if v in EVERY else 0,
-                       "others": others}
-                if v in EVERY:
-                    last = open(cfile).read().split("\n")
-                    last = [x for x in last if x.strip() and not x.startswith("#")][-1].split()
-                    res["chains"], res["strong"], res["walks"] = (float(last[1]),
-                                                                  float(last[2]),
-                                                                  float(last[3]))
-                if timed:
-                    results[v].append(res)
-                line.append(f"{v} {res['loop']:.3f} s [{others:.2f}]")
-            tag = f"round {r - args.warmup + 1}/{args.repeats}" if timed else "warm-up"
-            print(f"#   {nx}x{ny} {tag:12s} " + ", ".join(line), flush=True)
+
+        def run(v, tag):
+            name = f"chains_{nx}x{ny}_{v}_{tag}"
+            cfile = os.path.join(args.outdir, name + ".chains")
+            if os.path.exists(cfile):
+                os.remove(cfile)
+            text, _, others = h.run_liggghts(args.exe, DECK, name, args.outdir,
+                                             dict(common, variant=v, chainsfile=cfile))
+            # the timed run is the first 'Loop time' block; the second is
+            # the 'run 0' that counts the contacts
+            first = text.index("Loop time of")
+            second = text.find("Loop time of", first + 1)
+            timed_text = text[:second] if second > 0 else text
+            res = {**h.loop_breakdown(timed_text, ("Pair", "Other")),
+                   "atoms": h.grab(r"^CHAINS .* atoms (\d+)", text, "atoms", int),
+                   "contacts": h.grab(r"^CHAINS .* contacts " + h.NUM, text, "contacts"),
+                   "calls": calls_in(cfile) if v in EVERY else 0,
+                   "others": others}
+            if v in EVERY:
+                last = open(cfile).read().split("\n")
+                last = [x for x in last if x.strip() and not x.startswith("#")][-1].split()
+                res["chains"], res["strong"], res["walks"] = (float(last[1]), float(last[2]),
+                                                              float(last[3]))
+            return res
+
+        results = h.interleaved(VARIANTS, args.warmup, args.repeats, args.max_wait, run,
+                                label=f"{nx}x{ny} ")
 
         def med(v, key="loop"):
-            return statistics.median(x[key] for x in results[v])
+            return h.median(results, v, key)
 
         row = {"size": f"{nx}x{ny}", "atoms": results["none"][0]["atoms"],
                "contacts": med("none", "contacts"),
                "contacts_per_grain": med("none", "contacts") / results["none"][0]["atoms"],
                "settle_wall": meta["wall_time_s"], "settle_ranks": meta["ranks"],
                "settle_sim": meta["summary"].get("settle_time_s"),
-               "busiest": max(x["others"] for v in VARIANTS for x in results[v])}
+               "busiest": h.busiest(results)}
         for v in VARIANTS:
             row[f"loop_{v}"] = med(v)
             row[f"other_{v}"] = med(v, "other")
@@ -211,52 +146,36 @@ def main():
             row[f"strong_{v}"] = med(v, "strong")
             row[f"walks_{v}"] = med(v, "walks")
         row["overhead100"] = med("chains") / med("none")
-        row["overhead100_paired"] = statistics.median(
-            c["loop"] / n["loop"] for c, n in zip(results["chains"], results["none"]))
+        row["overhead100_paired"] = h.paired(results, "chains", "none")
         row["store_ratio"] = med("store") / med("none")
         table.append(row)
 
     print()
-    print(f"machine:  nproc {bvs.nproc()}, CPU {bvs.cpu_model()}, "
-          f"load avg {bvs.loadavg()} (at end)")
+    print(f"machine:  nproc {h.nproc()}, CPU {h.cpu_model()}, "
+          f"load avg {h.loadavg()} (at end)")
     print(f"runs:     {args.steps} steps each, {args.repeats} repeats (+{args.warmup} "
           f"warm-up), drag K = 1000 N/m, V = 0.5 m/s, single rank; medians")
     print()
-    print("beds and loop times (s, medians):")
-    hdr = (f"{'bed':6s} {'grains':>7s} {'contacts':>9s} {'c/grain':>7s} "
-           f"{'settle':>14s} {'none':>7s} {'store':>7s} {'ch/100':>7s} "
-           f"{'ch/10':>7s} {'others':>6s}")
-    print(hdr)
-    print("-" * len(hdr))
-    for r in table:
-        settle = f"{r['settle_wall']:.0f} s/{r['settle_ranks']}r"
-        print(f"{r['size']:6s} {r['atoms']:7d} {r['contacts']:9.0f} "
-              f"{r['contacts_per_grain']:7.2f} {settle:>14s} {r['loop_none']:7.3f} "
-              f"{r['loop_store']:7.3f} {r['loop_chains']:7.3f} {r['loop_chains10']:7.3f} "
-              f"{r['busiest']:6.2f}")
-    print()
+    print("beds and loop times (s, medians):\n")
+    print(h.markdown([{"bed": r["size"], "grains": r["atoms"], "contacts": f"{r['contacts']:.0f}",
+                       "c/grain": f"{r['contacts_per_grain']:.2f}",
+                       "settle": f"{r['settle_wall']:.0f} s/{r['settle_ranks']}r",
+                       "none": f"{r['loop_none']:.3f}", "store": f"{r['loop_store']:.3f}",
+                       "ch/100": f"{r['loop_chains']:.3f}", "ch/10": f"{r['loop_chains10']:.3f}",
+                       "others": f"{r['busiest']:.2f}"} for r in table]))
     print("per call of compute force/chains (ms): from the loop times (chainsX - store) "
-          "/ calls, medians and paired; from LIGGGHTS 'Other' time")
-    hdr = (f"{'bed':6s} {'contacts':>9s} {'strong':>7s} {'chains':>6s} {'walks':>6s} "
-           f"{'every100':>9s} {'paired':>7s} {'other':>7s}  "
-           f"{'every10':>8s} {'paired':>7s} {'other':>7s}")
-    print(hdr)
-    print("-" * len(hdr))
-    for r in table:
-        print(f"{r['size']:6s} {r['contacts']:9.0f} {r['strong_chains10']:7.0f} "
-              f"{r['chains_chains10']:6.0f} {r['walks_chains10']:6.0f} "
-              f"{r['ms_loop_chains']:9.2f} {r['ms_paired_chains']:7.2f} "
-              f"{r['ms_other_chains']:7.2f}  {r['ms_loop_chains10']:8.2f} "
-              f"{r['ms_paired_chains10']:7.2f} {r['ms_other_chains10']:7.2f}")
-    print()
-    print("overhead (ratios of median loop times)")
-    hdr = f"{'bed':6s} {'store/none':>10s} {'ch100/none':>10s} {'paired':>7s}"
-    print(hdr)
-    print("-" * len(hdr))
-    for r in table:
-        print(f"{r['size']:6s} {r['store_ratio']:10.4f} {r['overhead100']:10.4f} "
-              f"{r['overhead100_paired']:7.4f}")
-    print()
+          "/ calls, medians and paired; from LIGGGHTS 'Other' time\n")
+    print(h.markdown([{"bed": r["size"], "contacts": f"{r['contacts']:.0f}",
+                       "strong": f"{r['strong_chains10']:.0f}", "chains": f"{r['chains_chains10']:.0f}",
+                       "walks": f"{r['walks_chains10']:.0f}",
+                       "every100": f"{r['ms_loop_chains']:.2f}", "paired": f"{r['ms_paired_chains']:.2f}",
+                       "other": f"{r['ms_other_chains']:.2f}",
+                       "every10": f"{r['ms_loop_chains10']:.2f}", "paired/10": f"{r['ms_paired_chains10']:.2f}",
+                       "other/10": f"{r['ms_other_chains10']:.2f}"} for r in table]))
+    print("overhead (ratios of median loop times)\n")
+    print(h.markdown([{"bed": r["size"], "store/none": f"{r['store_ratio']:.4f}",
+                       "ch100/none": f"{r['overhead100']:.4f}",
+                       "paired": f"{r['overhead100_paired']:.4f}"} for r in table]))
     if len(table) >= 2:
         a, b = table[0], table[-1]
         ratio_c = b["contacts"] / a["contacts"]
@@ -266,7 +185,7 @@ def main():
               f"{ratio_t / ratio_c:.2f} x linear")
     big = table[-1]
     ms = big["ms_other_chains10"]
-    busy = max(r["busiest"] for r in table) > bvs.CONTENTION
+    busy = max(r["busiest"] for r in table) > h.CONTENTION
     tag = " (unreliable: the machine was busy)" if busy else ""
     print(f"target <= {TARGET_MS:.0f} ms per call at {big['atoms']} grains: "
           f"{'MET' if ms <= TARGET_MS else 'NOT MET'}{tag}; {ms:.2f} ms "

@@ -6,7 +6,7 @@ instruction counts do not. For each benchmark deck and variant this runs 0 and
 N steps from the cached bed under callgrind, takes (total(N) - total(0)) / N as
 the cost of a step, and prints each variant's ratio to the deck's baseline.
 
-    /usr/bin/python3 benchmarks/bench_instructions.py [--steps 200] [--exe build/liggghts-intruder]
+    .venv/bin/python benchmarks/bench_instructions.py [--steps 200] [--exe build/liggghts-intruder]
 
 Needs the beds the wall-clock benchmarks cache in benchmarks/out/
 (bench_virtual_spring.py: bench_bed.restart; bench_force_chains.py:
@@ -20,8 +20,9 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from intruder import runs
+
 HERE = Path(__file__).resolve().parent
-REPO = HERE.parent
 
 # deck, variables, baseline variant, (variant, what it measures, target ratio or None)
 CASES = [
@@ -34,7 +35,7 @@ CASES = [
                 ("work1", "compute intruder/work, vector every step", 1.03),
                 ("audit1000", "compute intruder/work audit yes, every 1000 steps", None),
                 ("audit1", "compute intruder/work audit yes, every step", 1.60)]),
-    ("in.bench_chains", {"packing": "{out}/chains_bed_30x30/packing.restart", "inputs": str(REPO / "inputs"),
+    ("in.bench_chains", {"packing": "{out}/chains_bed_30x30/packing.restart", "inputs": "{inputs}",
                          "chainsfile": "{tmp}/chains.txt"},
      "none", [("chains", "compute force/chains every 100 steps (30 482 grains)", 1.05)]),
 ]
@@ -55,15 +56,17 @@ def instructions(exe: Path, deck: Path, variables: dict, tmp: Path, tag: str) ->
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--exe", type=Path, default=REPO / "build" / "liggghts-intruder")
+    p.add_argument("--exe", type=Path, default=None, help="the driver (default: as intruder.runs.find_driver)")
     p.add_argument("--outdir", type=Path, default=HERE / "out")
     p.add_argument("--steps", type=int, default=200)
     a = p.parse_args()
+    a.exe = runs.find_driver(a.exe)
+    inputs = runs.find_inputs(driver=a.exe)
     tmp = Path(tempfile.mkdtemp(prefix="bench-instructions-"))
     print(f"# instructions per step, {a.steps} steps, {a.exe}")
     print(f"{'variant':58s} {'per step':>12s} {'ratio':>8s}  target")
     for deck, variables, base, variants in CASES:
-        var = {k: v.format(out=a.outdir, tmp=tmp) for k, v in variables.items()}
+        var = {k: v.format(out=a.outdir, tmp=tmp, inputs=inputs) for k, v in variables.items()}
         start = instructions(a.exe, HERE / deck, {**var, "variant": base, "nsteps": "0"}, tmp, f"{deck}.0")
 
         def per_step(v):

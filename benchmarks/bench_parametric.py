@@ -1,4 +1,4 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Full-scale parametric domain: settle cost, MPI speedup, drag cost per rate.
 
 What it does (all through intruder.runs.run_stage(), the decks of inputs/):
@@ -39,28 +39,20 @@ What it does (all through intruder.runs.run_stage(), the decks of inputs/):
      bench_parametric.json.
 
 Example:
-  /usr/bin/python3 benchmarks/bench_parametric.py \
+  .venv/bin/python benchmarks/bench_parametric.py \
       --exe /tmp/bench-build/liggghts-intruder
 """
 
 import argparse
 import json
-import os
-import re
-import resource
 import statistics
 import sys
-import time
 from pathlib import Path
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import bench_virtual_spring as bvs  # noqa: E402
-REPO = bvs.REPO
-sys.path.insert(0, os.path.join(REPO, "postproc"))
-from intruder.runs import run_stage, read_summary  # noqa: E402
+import _harness as h
+from intruder.runs import read_summary
+from intruder.tables import markdown
 
-INPUTS = Path(REPO) / "inputs"
 RATES = (0.25, 0.5, 1, 2, 4, 8, 16, 32)
 K = 1000
 DELTA = 0.010
@@ -68,51 +60,15 @@ X0, XSTOP = 2 * DELTA, 18 * DELTA
 PROGRAMME = {"rates": 8, "stiffnesses": 4, "packings": 20}
 
 
-def timed_stage(stage, out, variables, ranks, exe, max_wait, inputs=None):
-    """run_stage plus the contention seen during the run and the log's numbers."""
-    if max_wait > 0:
-        bvs.wait_for_quiet(max_wait)
-    own0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    busy0, t0 = bvs.busy_cpu_seconds(), time.monotonic()
-    meta = run_stage(stage, Path(out), variables, ranks=ranks, driver=Path(exe),
-                     inputs=Path(inputs or INPUTS))
-    wall = time.monotonic() - t0
-    own1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    own = (own1.ru_utime - own0.ru_utime) + (own1.ru_stime - own0.ru_stime)
-    meta["others"] = max(0.0, bvs.busy_cpu_seconds() - busy0 - own) / wall
-    meta["own_cpu_s"] = own
-    log = Path(out) / "log.liggghts"
-    text = log.read_text(errors="replace") if log.exists() else ""
-    loops = [float(x) for x in re.findall(r"^Loop time of ([-+0-9.eE]+)", text, re.M)]
-    steps = [int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps",
-                                        text, re.M)]
-    meta["loop_sum_s"] = sum(loops)
-    meta["steps"] = sum(steps)
-    grid = re.findall(r"^\s*(\d+ by \d+ by \d+) MPI processor grid", text, re.M)
-    meta["grid"] = grid[-1] if grid else "?"
-    return meta
-
-
 def settle(args):
     out = Path(args.outdir) / "parametric_p0"
     variables = {"setup": "parametric", "seed": 10007, "seed_sizes": 10009}
-    mf = out / "meta.json"
-    if mf.exists() and (out / "packing.restart").exists() and not args.resettle:
-        meta = json.loads(mf.read_text())
-        if meta.get("status") == "ok" and all(
-                meta["variables"].get(k) == str(v) for k, v in variables.items()):
-            meta["reused"] = True
-            return out, meta
-    print(f"# settling the parametric domain on {args.settle_ranks} rank(s) ...",
-          flush=True)
-    meta = timed_stage("settle", out, variables, args.settle_ranks, args.exe,
-                       args.max_wait, args.inputs)
-    if meta["status"] != "ok":
-        sys.exit(f"settle failed: {meta.get('error')}; see {out}/log.liggghts")
-    meta["reused"] = False
-    (out / "bench_meta.json").write_text(json.dumps(
-        {k: meta[k] for k in ("others", "own_cpu_s", "loop_sum_s", "steps", "grid")},
-        indent=1))
+    meta = h.settled(out, variables, "the parametric domain", args.settle_ranks, args.exe,
+                     args.max_wait, args.inputs, resettle=args.resettle)
+    if not meta["reused"]:
+        (out / "bench_meta.json").write_text(json.dumps(
+            {k: meta[k] for k in ("others", "own_cpu_s", "loop_sum_s", "steps", "grid")},
+            indent=1))
     return out, meta
 
 
@@ -144,24 +100,24 @@ def programme_by_case(rows, study: Path, smeta: dict) -> float:
     print()
     print(f"drag cost per case [s wall, 2 ranks] from the drag times in {study} "
           f"(median over its packings) and this machine's per-rate cost (K = {K} runs)")
-    print("| K \\ V | " + " | ".join(f"{v:g}" for v in vs) + " | sum |")
-    print("| --- " * (len(vs) + 2) + "|")
     total_drag_s = 0.0
     missing = []
+    table = []
     for k in ks:
-        cells, row_sum = [], 0.0
+        row, row_sum = {"K \\ V": f"{k:g}"}, 0.0
         for v in vs:
             if (k, v) not in times:
                 missing.append((k, v))
-                cells.append("-")
+                row[f"{v:g}"] = "-"
                 continue
             r = by_v[v]
             startup = r["wall"] - r["per_sim_s"] * r["drag_time"]
             w = startup + r["per_sim_s"] * statistics.median(times[(k, v)])
-            cells.append(f"{w:.0f}")
+            row[f"{v:g}"] = f"{w:.0f}"
             row_sum += w
         total_drag_s += row_sum
-        print(f"| {k:g} | " + " | ".join(cells) + f" | {row_sum:.0f} |")
+        table.append({**row, "sum": f"{row_sum:.0f}"})
+    print(markdown(table))
     if missing:
         print(f"cases missing from the study: {missing}")
     settle_ch = smeta["wall_time_s"] * smeta["ranks"] / 3600
@@ -177,9 +133,7 @@ def programme_by_case(rows, study: Path, smeta: dict) -> float:
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--exe", default=os.environ.get(
-        "LIGGGHTS_INTRUDER", os.path.join(REPO, "build", "liggghts-intruder")))
-    p.add_argument("--outdir", default=os.path.join(HERE, "out"))
+    h.add_common_arguments(p, max_wait=10.0, inputs=True)
     p.add_argument("--settle-ranks", type=int, default=2)
     p.add_argument("--resettle", action="store_true")
     p.add_argument("--repeats", type=int, default=3, help="speedup repeats per rank count")
@@ -189,26 +143,14 @@ def main():
                    help="minutes of wall time for the full drags of step 3 (default 40)")
     p.add_argument("--probe", type=float, default=0.05,
                    help="simulated drag time of an extrapolated rate (s, default 0.05)")
-    p.add_argument("--inputs", default=str(INPUTS),
-                   help="the decks folder (default: the package's inputs/); the "
-                        "decks must match the driver's build")
-    p.add_argument("--max-wait", type=float, default=10.0)
     p.add_argument("--skip-speedup", action="store_true")
     p.add_argument("--drag-times", type=Path, default=None, metavar="STUDY_DIR",
                    help="cost every (K, V) case from its simulated drag time in this study")
     p.add_argument("--reuse-json", action="store_true",
                    help="take the speedup and per-rate rows from OUTDIR/bench_parametric.json")
     args = p.parse_args()
-    args.exe = os.path.abspath(args.exe)
-    args.outdir = os.path.abspath(args.outdir)
-    args.inputs = os.path.abspath(args.inputs)
     rates = sorted((float(r) for r in args.rates.split(",")), reverse=True)
-
-    print("# parametric domain: settle, speedup, drag cost")
-    print(f"# driver    {args.exe}")
-    print(f"# decks     {args.inputs}")
-    print(f"# machine   nproc {bvs.nproc()}, CPU {bvs.cpu_model()}, "
-          f"load avg {bvs.loadavg()} (at start)", flush=True)
+    h.resolve(args, "parametric domain: settle, speedup, drag cost")
 
     # -- 1. settle ------------------------------------------------------------
     pdir, smeta = settle(args)
@@ -258,7 +200,7 @@ def main():
         for r in range(args.repeats):
             for ranks in ((1, 2) if r % 2 == 0 else (2, 1)):
                 out = pdir / f"speedup_np{ranks}_r{r}"
-                m = timed_stage("drag", out, drag_vars(pdir, args.speedup_rate), ranks,
+                m = h.timed_stage("drag", out, drag_vars(pdir, args.speedup_rate), ranks,
                                 args.exe, args.max_wait, args.inputs)
                 if m["status"] != "ok":
                     sys.exit(f"speedup run {out} failed: {m.get('error')}")
@@ -310,7 +252,7 @@ def main():
             predicted = ref["startup"] + ref["per_sim_s"] * nominal * ref["lag"]
         if reuse is None and predicted is not None and spent + predicted > 60 * args.budget:
             out = pdir / f"probe_k{K}_v{V:g}"
-            m = timed_stage("drag", out, drag_vars(pdir, V, {"t_max": args.probe,
+            m = h.timed_stage("drag", out, drag_vars(pdir, V, {"t_max": args.probe,
                                                               "chunk_dt": 0.01}),
                             2, args.exe, args.max_wait, args.inputs)
             if m["status"] != "ok" and "did not reach x_stop" not in str(m.get("error")):
@@ -343,7 +285,7 @@ def main():
             kind = "full (speedup run)"
         else:
             out = pdir / f"drag_k{K}_v{V:g}"
-            m = timed_stage("drag", out, drag_vars(pdir, V), 2, args.exe, args.max_wait, args.inputs)
+            m = h.timed_stage("drag", out, drag_vars(pdir, V), 2, args.exe, args.max_wait, args.inputs)
             if m["status"] != "ok":
                 print(f"#   V = {V:g}: FAILED: {m.get('error')}", flush=True)
                 rows.append({"V": V, "wall": float("nan"), "drag_time": float("nan"),

@@ -1,7 +1,7 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Measured cost of a study: wall time of every run, totals, and the paper programme.
 
-    /usr/bin/python3 benchmarks/study_cost.py STUDY_DIR [--markdown]
+    .venv/bin/python benchmarks/study_cost.py STUDY_DIR [--markdown]
 
 Reads every run's meta.json (wall_time_s, ranks, status) and prints, from those
 measurements only:
@@ -26,6 +26,8 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+
+from intruder.tables import markdown
 
 
 def collect(study: Path) -> pd.DataFrame:
@@ -58,17 +60,14 @@ def main(argv=None) -> int:
     print(f"# {a.study}: {len(ok)} finished runs ({len(df) - len(ok)} not finished)\n")
     if not drags.empty:
         wall = drags.pivot_table(index="K", columns="V", values="wall_s")
+        wall.columns = [f"{v:g}" for v in wall.columns]
+        wall["sum"] = wall.sum(axis=1)
         print("wall time per drag [s] (rows K [N/m], columns V [m/s]):\n")
-        print("| K \\ V | " + " | ".join(f"{v:g}" for v in wall.columns) + " | sum |")
-        print("| --- |" + " --- |" * (len(wall.columns) + 1))
-        for k, row in wall.iterrows():
-            print(f"| {k:g} | " + " | ".join(f"{x:.0f}" for x in row) + f" | {row.sum():.0f} |")
+        print(markdown(wall, index="K \\ V", floatfmt=".0f"))
         sim = drags.pivot_table(index="K", columns="V", values="sim_s")
-        print("\nsimulated drag time [s]:\n")
-        print("| K \\ V | " + " | ".join(f"{v:g}" for v in sim.columns) + " |")
-        print("| --- |" + " --- |" * len(sim.columns))
-        for k, row in sim.iterrows():
-            print(f"| {k:g} | " + " | ".join(f"{x:.3g}" for x in row) + " |")
+        sim.columns = [f"{v:g}" for v in sim.columns]
+        print("simulated drag time [s]:\n")
+        print(markdown(sim, index="K \\ V", floatfmt=".3g"))
     ranks = sorted(set(ok["ranks"]))
     total_core_h = ok["core_s"].sum() / 3600
     print(f"\nsettle: {settles['wall_s'].sum():.0f} s wall on {list(settles['ranks'])} rank(s)")

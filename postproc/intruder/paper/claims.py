@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..tables import markdown
+
 
 def _case(agg, k, v):
     row = agg[(agg["K"] == k) & (agg["V"] == v)]
@@ -171,7 +173,4 @@ def check_all(agg: pd.DataFrame) -> pd.DataFrame:
 
 
 def to_markdown(table: pd.DataFrame) -> str:
-    lines = ["| section | claim | ours | verdict |", "| --- | --- | --- | --- |"]
-    for r in table.itertuples():
-        lines.append(f"| {r.section} | {r.claim} | {r.ours} | {r.verdict} |")
-    return "\n".join(lines) + "\n"
+    return markdown(table[["section", "claim", "ours", "verdict"]])
