@@ -1,56 +1,60 @@
-"""The paper's figures from a study's measures (intruder.analysis). Every function
-takes a matplotlib Axes (or an array of them) and draws into it."""
+"""The paper's figures from a study's measures (intruder.paper.analysis). Every function
+takes a matplotlib Axes (or an array of them) and draws into it, in the package's plot
+style (intruder.plotstyle: call plotstyle.use_style() first; forces in N, log axes with
+plain labels, stiffnesses coloured in order along a perceptually uniform map)."""
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
+
+from .. import plotstyle
 
 
 def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
-    for k, g in agg.groupby("K"):
-        g = g.sort_values("V")
+    ks = sorted(agg["K"].unique())
+    for colour, k in zip(plotstyle.ordered_colours(len(ks)), ks):
+        g = agg[agg["K"] == k].sort_values("V")
         sd = g.get(column + "_sd")
         ax.errorbar(g["V"], g[column], yerr=None if sd is None else sd.fillna(0), marker="o",
-                    capsize=3, label=f"k = {k / 1000:g} kN/m")
-    ax.set_xscale("log")
+                    capsize=2, color=colour, label=f"k = {k / 1000:g} kN/m")
+    plotstyle.log_axis(ax, "x", base=2)
     if logy:
-        ax.set_yscale("log")
+        plotstyle.log_axis(ax, "y")
     ax.set_xlabel("drag rate $v_{drag}$ (m/s)")
     ax.set_ylabel(ylabel)
-    ax.legend(fontsize=7)
+    ax.legend()
 
 
 def fig3_trace(ax, series: pd.DataFrame, title: str = "DEM calibration"):
     """Fig. 3: tension in the spring against time."""
-    ax.plot(series["time_s"], series["tension_N"] / 1000, lw=0.8)
+    ax.plot(series["time_s"], series["tension_N"], lw=0.8)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("tension T (kN)")
-    ax.set_title(title, fontsize=9)
+    ax.set_ylabel("tension T (N)")
+    ax.set_title(title)
 
 
 def fig6_case(axes, series: pd.DataFrame, title: str):
     """Fig. 6, one column: (a) T and intruder x vs time, (b) T, F_intr and F_SF vs
     displacement, (c) short and long chains vs displacement."""
     a, b, c = axes
-    a.plot(series["time_s"], series["tension_N"] / 1000, lw=0.8, label="T")
+    a.plot(series["time_s"], series["tension_N"], lw=0.8, label="T")
     a.set_xlabel("time (s)")
-    a.set_ylabel("T (kN)")
-    a.set_title(title, fontsize=9)
+    a.set_ylabel("T (N)")
+    a.set_title(title, loc="right")  # the left is the panel letter's
     a2 = a.twinx()
     a2.plot(series["time_s"], series["intruder_x_m"], color="k", lw=0.8, ls="--")
-    a2.set_ylabel("intruder x (m)")
+    a2.set_ylabel("intruder x (m), dashed")
     d = series["intruder_x_m"] - series["intruder_x_m"].iloc[0]
-    b.plot(d, series["tension_N"] / 1000, lw=0.8, label="T")
-    b.plot(d, -series["f_intr_x_N"] / 1000, lw=0.8, label="$-F_{intr,x}$ (Eq. 4)")
-    b.plot(d, series["f_sf_N"] / 1000, lw=0.8, label="$F_{SF}$ (Eq. 5)")
+    b.plot(d, series["tension_N"], lw=0.8, label="T")
+    b.plot(d, -series["f_intr_x_N"], lw=0.8, label="$-F_{intr,x}$ (Eq. 4)")
+    b.plot(d, series["f_sf_N"], lw=0.8, label="$F_{SF}$ (Eq. 5)")
     b.set_xlabel("displacement (m)")
-    b.set_ylabel("force (kN)")
-    b.legend(fontsize=7)
+    b.set_ylabel("force (N)")
+    b.legend()
     c.plot(d, series["chains_short"], lw=0.8, label="short (3-5)")
     c.plot(d, series["chains_long"], lw=0.8, label="long (6+)")
     c.set_xlabel("displacement (m)")
-    c.set_ylabel("chains")
-    c.legend(fontsize=7)
+    c.set_ylabel("strong chains")
+    c.legend()
 
 
 def fig7(axes, agg: pd.DataFrame):

@@ -15,13 +15,9 @@ from pathlib import Path
 import pandas as pd
 
 from . import analysis, claims, figures
+from .. import plotstyle
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
-
-
-def _save(fig, out: Path, name: str):
-    for ext in ("png", "pdf"):
-        fig.savefig(out / f"{name}.{ext}", dpi=90)
 
 
 def main(argv=None) -> int:
@@ -34,6 +30,7 @@ def main(argv=None) -> int:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    plotstyle.use_style()
 
     a.out.mkdir(parents=True, exist_ok=True)
     measures = analysis.study_measures(a.study)
@@ -43,31 +40,31 @@ def main(argv=None) -> int:
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
 
-    for name, draw, labels in (("fig7_froude_solid_fraction", figures.fig7, "ab"),
-                               ("fig8_maxima", figures.fig8, "ab"), ("fig9_work", figures.fig9, "ab")):
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), layout="constrained")
+    for name, draw in (("fig7_froude_solid_fraction", figures.fig7), ("fig8_maxima", figures.fig8),
+                       ("fig9_work", figures.fig9)):
+        fig, axes = plt.subplots(1, 2, figsize=plotstyle.size("double", 0.4), layout="constrained")
         draw(axes, agg)
-        for ax, letter in zip(axes, labels):
-            ax.set_title(f"({letter})", fontsize=9, loc="left")
-        _save(fig, a.out, name)
+        plotstyle.panel_letters(axes)
+        plotstyle.save(fig, a.out / name)
         plt.close(fig)
 
     present = [(k, v) for k, v in REPRESENTATIVE if ((measures["K"] == k) & (measures["V"] == v)).any()]
     if not present:  # a reduced study: its extreme cases instead
         ks, vs = sorted(measures["K"].unique()), sorted(measures["V"].unique())
         present = list(dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])]))
-    fig, axes = plt.subplots(3, len(present), figsize=(4.2 * len(present), 8), squeeze=False,
+    fig, axes = plt.subplots(3, len(present), figsize=(plotstyle.DOUBLE, 6.5), squeeze=False,
                              layout="constrained")
     for col, (k, v) in enumerate(present):
         series = pd.read_csv(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
-        figures.fig6_case(axes[:, col], series, f"v = {v:g} m/s, k = {k / 1000:g} kN/m")
-    _save(fig, a.out, "fig6_cases")
+        figures.fig6_case(axes[:, col], series, f"{v:g} m/s, {k / 1000:g} kN/m")
+    plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
+    plotstyle.save(fig, a.out / "fig6_cases")
     plt.close(fig)
 
     if a.calibration:
-        fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
+        fig, ax = plt.subplots(figsize=plotstyle.size("single", 0.6), layout="constrained")
         figures.fig3_trace(ax, pd.read_csv(a.calibration / "series.csv"))
-        _save(fig, a.out, "fig3_calibration")
+        plotstyle.save(fig, a.out / "fig3_calibration")
         plt.close(fig)
 
     table = claims.check_all(agg)
