@@ -22,7 +22,11 @@ DPI = 300
 FONT_PT = 8
 SINGLE = 3.5      # in, one journal column (89 mm)
 DOUBLE = 7.0      # in, two columns (178 mm)
-CMAP = "viridis"  # scalar fields (contact forces)
+CMAP = "viridis"  # scalar fields
+# contact forces over light grey grains: viridis reversed and without its lightest
+# (yellow) sixth, so that the strongest contacts are darkest and the weakest still stand
+# out from the grains (force_cmap())
+FORCE_CMAP = "viridis"
 SERIES_CMAP = "cividis"
 
 _RC = {
@@ -58,6 +62,16 @@ def ordered_colours(n: int) -> list:
     import matplotlib
     cmap = matplotlib.colormaps[SERIES_CMAP]
     return [cmap(0.85 * i / max(n - 1, 1)) for i in range(n)]
+
+
+def force_cmap():
+    """The colour map of contact forces: viridis from 0.85 (weak, green) to 0 (strong,
+    dark purple); luminance still changes monotonically."""
+    import matplotlib
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+    base = matplotlib.colormaps[FORCE_CMAP]
+    return ListedColormap(base(np.linspace(0.85, 0.0, 256)), name="intruder_force")
 
 
 def panel_letters(axes, start: str = "a") -> None:

@@ -100,3 +100,31 @@ def test_bad_dump_header_is_an_error(tmp_path):
     (tmp_path / "bad.dump").write_text("ITEM: NOPE\n")
     with pytest.raises(ValueError, match="expected 'ITEM: TIMESTEP'"):
         dumps.read_frames(tmp_path / "bad.dump")
+
+
+def _xml_values(element, name):
+    array = next(a for a in element.iter("DataArray") if a.get("Name") == name)
+    return np.array([float(v) for v in array.text.split()])
+
+
+def test_paraview_series_holds_the_grains_and_chains_of_every_frame(tmp_path, frames):
+    import xml.etree.ElementTree as ET
+    atoms, local = frames
+    later_atoms = dumps.Frame(200, atoms.box, atoms.periodic, atoms.data.assign(x=atoms.data["x"] * 0.5))
+    later_local = dumps.Frame(200, local.box, local.periodic, local.data.iloc[:2])
+    pvd = chains.write_series(tmp_path / "vtk", [atoms, later_atoms], [local, later_local], dt=1e-5)
+    sets = ET.parse(pvd).getroot().find("Collection").findall("DataSet")
+    assert [(d.get("timestep"), d.get("part"), d.get("file")) for d in sets] == [
+        ("0.001", "0", "grains_100.vtp"), ("0.001", "1", "chains_100.vtp"),
+        ("0.002", "0", "grains_200.vtp"), ("0.002", "1", "chains_200.vtp")]
+    grains = ET.parse(tmp_path / "vtk" / "grains_200.vtp").getroot()
+    assert grains.find(".//Piece").get("NumberOfPoints") == "4"
+    np.testing.assert_allclose(_xml_values(grains, "points").reshape(-1, 3)[:, 0],
+                               0.5 * atoms.data["x"], rtol=1e-9)
+    np.testing.assert_allclose(_xml_values(grains, "radius"), 0.005)
+    first = ET.parse(tmp_path / "vtk" / "chains_100.vtp").getroot()
+    assert first.find(".//Piece").get("NumberOfLines") == "4"
+    np.testing.assert_allclose(_xml_values(first, "force"), [10, 8, 10, 6])
+    # line k joins point k (the grain nearer the intruder) and point k + n
+    np.testing.assert_array_equal(_xml_values(first, "connectivity"), [0, 4, 1, 5, 2, 6, 3, 7])
+    assert ET.parse(tmp_path / "vtk" / "chains_200.vtp").getroot().find(".//Piece").get("NumberOfLines") == "2"

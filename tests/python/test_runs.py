@@ -75,6 +75,38 @@ def test_drag_series_has_every_column_and_the_work_balance_closes(parametric):
                                rtol=1e-9, atol=1e-12)
 
 
+def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametric):
+    """drag.in -var dump_every 4: a frame at the start and every 4 samples; in each frame
+    the intruder's x (dump custom) and the strong-chain count (dump local) are those of
+    series.csv at that time; the frames make a ParaView series with one entry per frame."""
+    from intruder import dumps
+    from intruder.paper import chains
+    root = parametric[2]
+    meta = runs.run_stage("drag", tmp_path / "d", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0, "dump_every": 4,
+                                                   "packing": root / "packing" / "packing.restart"})
+    assert meta["status"] == "ok", meta.get("error")
+    series = pd.read_csv(tmp_path / "d" / "series.csv")
+    dt = runs.read_summary(tmp_path / "d" / "drag.txt")["timestep_s"]
+    atoms = dumps.read_frames(tmp_path / "d" / "atoms.dump")
+    local = dumps.read_frames(tmp_path / "d" / "chains.dump")
+    assert [f.step for f in atoms] == [f.step for f in local]
+    # the first frame at the drag's first step; then one at every sample step that is a
+    # multiple of 4 sampling intervals (LIGGGHTS schedules by the absolute step)
+    start = atoms[0].step
+    every = round((series["time_s"].iloc[1] - series["time_s"].iloc[0]) / dt)
+    sample_steps = start + np.round(series["time_s"].to_numpy() / dt).astype(int)
+    assert [f.step for f in atoms[1:]] == [int(s) for s in sample_steps if s % (4 * every) == 0]
+    assert len(atoms) >= 1 + len(series) // 4
+    for a, c in zip(atoms[1:], local[1:]):
+        row = series.iloc[int(np.argmin(np.abs(series["time_s"] - (a.step - start) * dt)))]
+        assert row["time_s"] == pytest.approx((a.step - start) * dt, rel=1e-9)
+        intruder = a.data[a.data["id"].round() == 1].iloc[0]
+        assert intruder["x"] == pytest.approx(row["intruder_x_m"], rel=1e-5)  # dump writes 6 digits
+        assert (chains.chain_table(c)["chain"].nunique() if len(c.data) else 0) == row["chains"]
+    pvd = chains.write_series(tmp_path / "vtk", atoms, local, dt)
+    assert pvd.read_text().count("<DataSet ") == 2 * len(atoms)
+
+
 def test_failed_run_is_marked_failed_with_its_error(tmp_path, parametric):
     root = parametric[2]
     meta = runs.run_stage("drag", tmp_path / "bad", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
