@@ -9,7 +9,6 @@ from pathlib import Path
 
 import pytest
 
-from intruder import runs
 from intruder.study import runner as study
 
 REPO = Path(__file__).resolve().parents[2]
