@@ -1,6 +1,6 @@
 """Figures and the claims table of a study.
 
-    /usr/bin/python3 -m intruder.paper.report --study runs/ci --out docs/study/ci
+    intruder-report --study runs/ci --out docs/study/ci
         [--calibration runs/calibration/drag]
 
 Writes fig6_cases, fig7_froude_solid_fraction, fig8_maxima, fig9_work (PNG and
