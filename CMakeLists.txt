@@ -103,13 +103,24 @@ install(FILES fix_virtual_spring/fix_virtual_spring.txt compute_intruder_work/co
               compute_intruder_window/compute_intruder_window.txt
         DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/liggghts-intruder)
 
-# Micro-benchmark of the pure force-chain walk (benchmarks/README.md).
+# Micro-benchmarks of the pure cores (docs/benchmarks.md): the force-chain walk and the
+# exact sphere-box volume of the window.
 add_executable(bench_force_chain_walk benchmarks/bench_force_chain_walk.cpp)
 target_link_libraries(bench_force_chain_walk PRIVATE intruder_core)
+add_executable(bench_window_geometry benchmarks/bench_window_geometry.cpp)
+target_link_libraries(bench_window_geometry PRIVATE intruder_core)
 
 option(INTRUDER_BUILD_TESTS "Build the GoogleTest suite" ON)
 if(INTRUDER_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests/cpp)
+  # Golden references of every style's global vector (tests/golden/README.md).
+  find_program(INTRUDER_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+  foreach(style fix_virtual_spring compute_intruder_work compute_intruder_window compute_force_chains)
+    add_test(NAME golden.${style}
+             COMMAND ${INTRUDER_PYTHON} ${PROJECT_SOURCE_DIR}/tests/golden/golden.py
+                     --driver $<TARGET_FILE:liggghts-intruder> ${style})
+    set_tests_properties(golden.${style} PROPERTIES LABELS golden TIMEOUT 300)
+  endforeach()
 endif()

@@ -74,7 +74,7 @@ double disc_rectangle_area(double cx, double cy, double rho, double xlo, double 
 // result, <= 4e-15 for results above 1e-3 V. The error is absolute, so the
 // relative error of slivers far smaller than the grain grows as V / result.
 //
-// Cost (measured by the Timing test, one core of a shared 2-core VM, -O2):
+// Cost (benchmarks/bench_window_geometry.cpp, one core of a shared 2-core VM, -O2):
 // ~0.01-0.02 us in the fast paths; ~2-3 us with faces of two axes (a box
 // edge through the grain), ~7-10 us with three (a box corner), up to ~15 us
 // with nearly coincident breakpoints.

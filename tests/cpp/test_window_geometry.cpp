@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -629,64 +628,6 @@ TEST(SphereBox, ScalesAsLengthCubed) {
   const double s = 1e-3;  // e.g. m -> mm grains
   const Box bs{{0.0, 0.05 * s, 0.45 * s}, {0.35 * s, 0.7 * s, 1.0 * s}};
   EXPECT_NEAR(volume({0.1 * s, 0.2 * s, 0.3 * s}, 0.4 * s, bs), v * s * s * s, 1e-14 * v * s * s * s);
-}
-
-// Mean time per call. A LIGGGHTS compute calls sphere_box_volume for every
-// grain near the window (~1000 per evaluation); most are inside or outside.
-TEST(SphereBox, Timing) {
-  using clock = std::chrono::steady_clock;
-  std::mt19937_64 rng(6);
-  std::uniform_real_distribution<double> u(-1, 1);
-  const double r = 1.0;
-  const int n = 2000;
-  auto time_per_call = [&](const std::vector<std::array<double, 3>>& centres, const Box& b) {
-    double sink = 0;
-    const auto t0 = clock::now();
-    int calls = 0;
-    for (int rep = 0; rep < 5; ++rep)
-      for (const auto& c : centres) {
-        sink += volume(c, r, b);
-        ++calls;
-      }
-    const auto t1 = clock::now();
-    EXPECT_GE(sink, 0.0);
-    return std::chrono::duration<double, std::micro>(t1 - t0).count() / calls;
-  };
-  const Box box{{0, 0, 0}, {10, 10, 10}};
-  std::vector<std::array<double, 3>> corner, edge, face, inside, outside;
-  for (int i = 0; i < n; ++i) {
-    corner.push_back({0.6 * u(rng), 0.6 * u(rng), 0.6 * u(rng)});  // near the corner (0,0,0)
-    edge.push_back({0.6 * u(rng), 0.6 * u(rng), 5 + u(rng)});      // near the edge x = y = 0
-    face.push_back({0.9 * u(rng), 5 + u(rng), 5 + u(rng)});        // near the face x = 0
-    inside.push_back({5 + u(rng), 5 + u(rng), 5 + u(rng)});
-    outside.push_back({-5 + u(rng), 5 + u(rng), 5 + u(rng)});
-  }
-  const double t_corner = time_per_call(corner, box), t_edge = time_per_call(edge, box);
-  const double t_face = time_per_call(face, box), t_in = time_per_call(inside, box);
-  const double t_out = time_per_call(outside, box);
-  // worst case: faces nearly symmetric about the grain (relative gap 1e-6), so
-  // that pairs of breakpoints nearly coincide and the pieces are graded
-  double t_sym = 0;
-  {
-    std::vector<std::array<double, 3>> centres;
-    for (int i = 0; i < n; ++i) centres.push_back({0.5 + 0.1 * u(rng), 0.6 + 0.1 * u(rng), 0.7});
-    const auto t0 = clock::now();
-    double sink = 0;
-    for (const auto& c : centres)
-      sink += volume(c, r, {{c[0] - 0.5 * (1 - 1e-6), c[1] - 0.6, c[2] - 0.7 * (1 - 1e-6)},
-                            {c[0] + 0.5, c[1] + 0.6 * (1 - 1e-6), c[2] + 0.7}});
-    t_sym = std::chrono::duration<double, std::micro>(clock::now() - t0).count() / n;
-    EXPECT_GT(sink, 0.0);
-  }
-  RecordProperty("us_per_call_corner", sci(t_corner));
-  RecordProperty("us_per_call_edge", sci(t_edge));
-  RecordProperty("us_per_call_one_face", sci(t_face));
-  RecordProperty("us_per_call_inside", sci(t_in));
-  RecordProperty("us_per_call_outside", sci(t_out));
-  RecordProperty("us_per_call_nearly_symmetric_box", sci(t_sym));
-  std::printf("us per call: corner %.3f, edge %.3f, one face %.4f, inside %.4f, outside %.4f, "
-              "nearly symmetric box %.3f\n",
-              t_corner, t_edge, t_face, t_in, t_out, t_sym);
 }
 
 // ---------------------------------------------------------------------------

@@ -11,7 +11,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
+pytestmark = [pytest.mark.driver, pytest.mark.slow]
 
 
 def test_reduced_proof_meets_the_targets(tmp_path):
