@@ -39,8 +39,9 @@ def main(argv=None) -> int:
     atom_frames = dumps.read_frames(a.atoms)
     chain_frames = dumps.read_frames(a.chains)
     steps = [int(s) for s in a.steps.split(",")] if a.steps else [f.step for f in chain_frames]
-    box = atom_frames[0].box
-    wide = (box[0, 1] - box[0, 0]) > 1.5 * (box[2, 1] - box[2, 0])
+    first = atom_frames[0]
+    height = float((first.data["z"] + first.data["radius"]).max()) - first.box[2, 0]
+    wide = (first.box[0, 1] - first.box[0, 0]) > 1.5 * height  # the bed, not the empty box above
     # a long bed: one panel under the other; a short one: side by side
     shape = (len(steps), 1) if wide else (1, len(steps))
     figsize = (plotstyle.DOUBLE, 2.4 * len(steps)) if wide else (plotstyle.DOUBLE, 3.2)
