@@ -30,7 +30,7 @@ What it does:
      The baseline has a fix ave/time 1 1 1 on the spring's tension, so every
      variant has one per-step ave/time fix. Interleaved, rotated, repeated,
      one single-rank run at a time, with a warm-up round, exactly as
-     bench_virtual_spring.py does (its helpers are reused).
+     bench_virtual_spring.py does (benchmarks/_harness.py).
   3. Prints the medians, ratios (of medians, median of paired ratios, of
      minima) and the targets.
 

@@ -120,6 +120,11 @@ def packing_folder(packing: int) -> str:
     return f"p{packing:02d}"
 
 
+def case_folder(k: float, v: float) -> str:
+    """The folder name of the drag case (K, V) in a study: k1000_v0.25."""
+    return f"k{k:g}_v{v:g}"
+
+
 def read_summary(path: Path) -> dict:
     """NAME = VALUE lines (settle.txt, drag.txt) as a dict of floats where possible."""
     out = {}

@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 
 from . import analysis, claims, figures
-from .. import plotstyle
+from .. import plotstyle, runs
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
 
@@ -55,7 +55,7 @@ def main(argv=None) -> int:
     fig, axes = plt.subplots(3, len(present), figsize=(plotstyle.DOUBLE, 6.5), squeeze=False,
                              layout="constrained")
     for col, (k, v) in enumerate(present):
-        series = pd.read_csv(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
+        series = pd.read_csv(a.study / runs.case_folder(k, v) / runs.packing_folder(0) / "series.csv")
         figures.fig6_case(axes[:, col], series, f"{v:g} m/s, {k / 1000:g} kN/m")
     plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
     plotstyle.save(fig, a.out / "fig6_cases")

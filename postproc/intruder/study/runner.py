@@ -102,7 +102,7 @@ def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> floa
 
 
 def case_name(k: float, v: float) -> str:
-    return f"k{k:g}_v{v:g}"
+    return runs.case_folder(k, v)
 
 
 def expand(programme: dict) -> list[Run]:
