@@ -1,16 +1,18 @@
 """The one writer of the Markdown tables the package writes (claims tables, cost tables,
-reports): pandas' ``DataFrame.to_markdown`` (tabulate's GitHub "pipe" format).
+reports): the tabulate library behind pandas' ``DataFrame.to_markdown``, "pipe" format.
 
     from intruder.tables import markdown
     markdown(df)                         # every column, no index, numbers as `floatfmt`
     markdown(pivot, index="K \\\\ V")     # a pivot table: its index becomes the first column
 
-Cells are written as they are (format numbers into strings first for per-column
-formats); a ``|`` inside a cell is escaped so it cannot split the cell.
+Text cells are written as they are (format numbers into strings first for per-column
+formats: "4.10" stays "4.10"), numbers with `floatfmt`; a ``|`` inside a cell is escaped
+so it cannot split the cell.
 """
 from __future__ import annotations
 
 import pandas as pd
+from tabulate import tabulate
 
 
 def markdown(table: pd.DataFrame | list[dict], index: str | None = None, floatfmt: str = "g") -> str:
@@ -20,8 +22,13 @@ def markdown(table: pd.DataFrame | list[dict], index: str | None = None, floatfm
     if index is not None:
         df = df.rename_axis(index).reset_index()
     df.columns = [_escape(str(c)) for c in df.columns]
+    text = [i for i, t in enumerate(df.dtypes) if t == object]
     df = df.apply(lambda col: col.map(_escape) if col.dtype == object else col)
-    return df.to_markdown(index=False, tablefmt="pipe", floatfmt=floatfmt) + "\n"
+    # what DataFrame.to_markdown does, row by row so that an integer column stays integer
+    # in a row of floats; text cells stay as written ("4.10" is not re-read as 4.1)
+    rows = [list(r) for r in df.itertuples(index=False, name=None)]
+    return tabulate(rows, headers=list(df.columns), tablefmt="pipe", floatfmt=floatfmt,
+                    disable_numparse=text or False) + "\n"
 
 
 def _escape(cell):
