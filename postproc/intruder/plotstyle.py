@@ -89,7 +89,8 @@ def log_axis(ax, which: str = "x", base: float = 10) -> None:
     from matplotlib import ticker
     axis = ax.xaxis if which == "x" else ax.yaxis
     (ax.set_xscale if which == "x" else ax.set_yscale)("log", base=base)
-    axis.set_major_locator(ticker.LogLocator(base=base))
+    # every power of the base (base 2: 0.25, 0.5, ..., 32, all eight rates of Table 2)
+    axis.set_major_locator(ticker.LogLocator(base=base, numticks=30))
     axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
     if base == 10:
         axis.set_minor_locator(ticker.LogLocator(base=10, subs=tuple(range(2, 10))))
