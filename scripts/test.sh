@@ -11,6 +11,6 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
 cmake --build build -j"$(nproc)"
 status=0
 ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 600 || status=$?
-[ -x .venv/bin/intruder-study ] || bash scripts/install-python.sh
+bash scripts/install-python.sh   # quick when installed; picks up a changed pyproject.toml
 .venv/bin/python -m pytest -q -p no:cacheprovider tests/python "$@" || status=$?
 exit $status
