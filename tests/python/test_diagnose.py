@@ -42,6 +42,7 @@ def test_window_features_and_rise_time_of_a_sawtooth():
     assert s["mean_w2"] == pytest.approx(5.0, rel=0.02)
 
 
+@pytest.mark.slow
 def test_null_recordings_are_called_mismatched_at_most_at_the_stated_rate():
     rng = np.random.default_rng(10007)
     names = [f"f{i}" for i in range(25)]
@@ -159,6 +160,7 @@ def test_toy_null_recording_claims_nothing(tmp_path):
     assert "none of its statistics" in (tmp_path / "report" / "report.md").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,value", [("sensor_lowpass", 40.0), ("pulley_friction", 0.2)])
 def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
     path = write_recording(tmp_path / "rec.csv", toy_drag(501), fx.EFFECTS[name], value)
@@ -171,6 +173,7 @@ def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
     assert (tmp_path / "report" / "recording_vs_fitted.png").exists()
 
 
+@pytest.mark.slow
 def test_toy_concealed_ramp_is_named_and_fitted(tmp_path):
     path = write_recording(tmp_path / "rec.csv", pd.DataFrame(toy_drag(502, ramp=0.1)))
     r = run_toy(path, tmp_path)
