@@ -80,24 +80,47 @@ target_include_directories(intruder_styles PUBLIC common fix_virtual_spring comp
 target_link_libraries(intruder_styles PUBLIC intruder_core liggghts::liggghts)
 target_compile_options(intruder_styles PRIVATE -Wall)
 
+include(GNUInstallDirs)
 add_executable(liggghts-intruder common/main.cpp)
 target_link_libraries(liggghts-intruder PRIVATE intruder_styles)
 set_target_properties(liggghts-intruder PROPERTIES
   BUILD_RPATH "${CMAKE_BINARY_DIR}"
-  INSTALL_RPATH "${CMAKE_INSTALL_PREFIX}/lib")
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")   # relocatable: the prefix may move
 
-include(GNUInstallDirs)
+# cmake --install build --prefix PREFIX:
+#   PREFIX/bin/liggghts-intruder, PREFIX/<libdir>/libintruder_styles.so,
+#   PREFIX/include/liggghts-intruder/style_registry.h (to link the styles into another program),
+#   PREFIX/share/liggghts-intruder/inputs/*.in (the decks; the Python side finds them
+#   there from the driver's location, see docs/install.md), and the style doc pages.
 install(TARGETS liggghts-intruder intruder_styles
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES common/style_registry.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liggghts-intruder)
+file(GLOB INTRUDER_DECKS ${PROJECT_SOURCE_DIR}/inputs/*.in)
+install(FILES ${INTRUDER_DECKS} DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/inputs)
+install(FILES fix_virtual_spring/fix_virtual_spring.txt compute_intruder_work/compute_intruder_work.txt
+              compute_force_chains/compute_force_chains.txt
+              compute_intruder_window/compute_intruder_window.txt
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/liggghts-intruder)
 
-# Micro-benchmark of the pure force-chain walk (benchmarks/README.md).
+# Micro-benchmarks of the pure cores (docs/benchmarks.md): the force-chain walk and the
+# exact sphere-box volume of the window.
 add_executable(bench_force_chain_walk benchmarks/bench_force_chain_walk.cpp)
 target_link_libraries(bench_force_chain_walk PRIVATE intruder_core)
+add_executable(bench_window_geometry benchmarks/bench_window_geometry.cpp)
+target_link_libraries(bench_window_geometry PRIVATE intruder_core)
 
 option(INTRUDER_BUILD_TESTS "Build the GoogleTest suite" ON)
 if(INTRUDER_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests/cpp)
+  # Golden references of every style's global vector (tests/golden/README.md).
+  find_program(INTRUDER_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+  foreach(style fix_virtual_spring compute_intruder_work compute_intruder_window compute_force_chains)
+    add_test(NAME golden.${style}
+             COMMAND ${INTRUDER_PYTHON} ${PROJECT_SOURCE_DIR}/tests/golden/golden.py
+                     --driver $<TARGET_FILE:liggghts-intruder> ${style})
+    set_tests_properties(golden.${style} PROPERTIES LABELS golden TIMEOUT 300)
+  endforeach()
 endif()

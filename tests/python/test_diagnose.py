@@ -1,6 +1,7 @@
 """The diagnosis's stages on their own, and the whole pipeline on a toy simulator whose
 answers are known (a spring-block stick-slip: exact chain and ramp effects, a bimodal bed)."""
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +15,8 @@ from intruder.diagnosis import recording as rec
 from intruder.diagnosis.chain import Recording, Trace, as_recorded
 from intruder.diagnosis.features import chain_features, features, position_features
 
-REPO = Path(__file__).resolve().parents[2]
-DIAGNOSE = [str(REPO / "scripts" / "intruder-diagnose")]
+# the console script of the installed package (pyproject.toml), next to the interpreter
+DIAGNOSE = [str(Path(sys.executable).parent / "intruder-diagnose")]
 
 
 # ------------------------------------------------------------------ effects and features
@@ -84,6 +85,7 @@ def mixture(rng, n, F, minority=0.3, jump=4.0):
     return X
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("minority", [0.0, 0.3])
 def test_null_recordings_are_called_mismatched_at_most_at_the_stated_rate(minority):
     rng = np.random.default_rng(11)
@@ -235,6 +237,7 @@ def run_toy(path, tmp_path, effects=EFFECTS, positions=True):
     return result
 
 
+@pytest.mark.slow
 def test_toy_null_recording_claims_nothing(tmp_path):
     path = write_recording(tmp_path / "null.csv", toy_drag(500))
     r = run_toy(path, tmp_path)
@@ -243,6 +246,7 @@ def test_toy_null_recording_claims_nothing(tmp_path):
     assert "no missing physics is claimed" in (tmp_path / "report" / "report.md").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,value", [("sensor_lowpass", 20.0), ("pulley_friction", 0.3)])
 def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
     path = write_recording(tmp_path / "rec.csv", toy_drag(501), [(fx.EFFECTS[name], value)])
@@ -255,6 +259,7 @@ def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
     assert (tmp_path / "report" / "recording_vs_fitted.png").exists()
 
 
+@pytest.mark.slow
 def test_toy_concealed_ramp_is_named_and_fitted(tmp_path):
     path = write_recording(tmp_path / "rec.csv", toy_drag(502, ramp=0.15))
     r = run_toy(path, tmp_path)
@@ -262,6 +267,7 @@ def test_toy_concealed_ramp_is_named_and_fitted(tmp_path):
     assert r["fitted"]["ramp_time"]["value"] == pytest.approx(0.15, rel=0.25)
 
 
+@pytest.mark.slow
 def test_toy_physics_outside_the_library_is_unidentified_not_misnamed(tmp_path):
     # a load cell whose gain drifts from 1 to 2 along the drag: no library effect is that
     s = toy_drag(503)
@@ -273,6 +279,7 @@ def test_toy_physics_outside_the_library_is_unidentified_not_misnamed(tmp_path):
     assert r["candidates"] and "outside the library" in (tmp_path / "report" / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_toy_two_effects_at_once_are_named_as_a_pair(tmp_path):
     chain = [(fx.EFFECTS["pulley_friction"], 0.3), (fx.EFFECTS["sensor_lowpass"], 20.0)]
     r = run_toy(write_recording(tmp_path / "rec.csv", toy_drag(504), chain), tmp_path,
@@ -339,6 +346,7 @@ def test_cli_out_that_is_a_file_exits_2(tmp_path):
     assert p.returncode == 2 and "--out" in p.stderr and "not a folder" in p.stderr
 
 
+@pytest.mark.slow
 def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
     """SIGTERM while the baseline is being simulated: exit 130, no LIGGGHTS process of this
     cache left, and the interrupted run is not taken as finished by the next diagnosis."""

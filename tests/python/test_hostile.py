@@ -29,7 +29,7 @@ from intruder.study import runner as study
 
 REPO = Path(__file__).resolve().parents[2]
 POSTPROC = REPO / "postproc"
-DRIVER = runs.DRIVER
+DRIVER = runs.find_driver()
 INPUTS = REPO / "inputs"
 PY = sys.executable
 

@@ -428,8 +428,10 @@ def main(argv=None) -> int:
         check_out(a.out)
         if a.cache is not None:
             check_out(a.cache)
-        if not (runs.DRIVER.exists() and os.access(runs.DRIVER, os.X_OK)):
-            raise UsageError(f"the driver {runs.DRIVER} is missing: build it first (scripts/setup.sh)")
+        try:
+            runs.find_driver()
+        except FileNotFoundError as e:
+            raise UsageError(str(e)) from None
         sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs)
         # the recording, its scale and its drag start, before any simulation
         Recording(a.recording, expected_peak(sim))

@@ -48,8 +48,8 @@ def _value_name(v) -> str:
 
 def model_files(inputs: Path | None = None, driver: Path | None = None) -> list[Path]:
     """The files whose content defines the model: the decks, the driver and its styles library."""
-    inputs = Path(inputs or runs.INPUTS)
-    driver = Path(driver or runs.DRIVER)
+    inputs = Path(inputs or runs.find_inputs())
+    driver = Path(driver or runs.find_driver())
     files = sorted(inputs.glob("*.in")) + [driver]
     lib = driver.parent / "libintruder_styles.so"
     if lib.exists():
@@ -69,7 +69,7 @@ def model_hash(inputs: Path | None = None, driver: Path | None = None) -> str:
 def deck_variables(inputs: Path | None = None) -> set[str]:
     """Every ``variable NAME index`` the decks declare: the names ``--set`` may give."""
     names = set()
-    for f in Path(inputs or runs.INPUTS).glob("*.in"):
+    for f in Path(inputs or runs.find_inputs()).glob("*.in"):
         for line in f.read_text().splitlines():
             w = line.split()
             if len(w) >= 3 and w[0] == "variable" and w[2] == "index":

@@ -29,9 +29,9 @@ Progress: a tqdm bar in run-seconds (the measured wall time of the finished
 runs plus :func:`eta_seconds` for the rest, so its ETA weighs each drag by its
 simulated time 1/V), with one line per finished run.
 
-    /usr/bin/python3 -m intruder.study run   --study runs/ci     --profile ci  [--jobs 2] [--ranks 1]
-    /usr/bin/python3 -m intruder.study slurm --study runs/paper  --profile paper --ranks 4
-    /usr/bin/python3 -m intruder.study status --study runs/ci
+    intruder-study run    --study runs/ci     --profile ci  [--jobs 2] [--ranks 1] [--driver EXE]
+    intruder-study slurm  --study runs/paper  --profile paper --ranks 4
+    intruder-study status --study runs/ci
 """
 from __future__ import annotations
 
@@ -93,7 +93,7 @@ class Run:
 
     @property
     def key(self) -> str:
-        p = f"p{self.packing:02d}"
+        p = runs.packing_folder(self.packing)
         return f"packings/{p}" if self.is_settle else f"{case_name(self.k, self.v)}/{p}"
 
 
@@ -122,7 +122,7 @@ def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> floa
 
 
 def case_name(k: float, v: float) -> str:
-    return f"k{k:g}_v{v:g}"
+    return runs.case_folder(k, v)
 
 
 def expand(programme: dict) -> list[Run]:
@@ -257,7 +257,7 @@ class Study:
         return v
 
     def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
-                driver: Path = runs.DRIVER) -> dict:
+                driver: Path | None = None) -> dict:
         """Run one run from an empty folder and record it in the manifest if it succeeded."""
         folder = self.root / run.key
         runs.check_run_folder(folder)  # a live run there (an orphan) is refused
@@ -352,7 +352,7 @@ class Study:
                 ready = [r for r in drags if self.is_done(Run(r.packing), manifest)]
                 for r in drags:
                     if r not in ready:
-                        progress(r, {"status": "failed", "error": f"not started: packing p{r.packing:02d} failed"})
+                        progress(r, {"status": "failed", "error": f"not started: packing {runs.packing_folder(r.packing)} failed"})
                 futures = {pool.submit(self.execute, r, ranks, launcher): r for r in ready}
                 for f in as_completed(futures):
                     progress(futures[f], result(f, futures[f]))
@@ -362,7 +362,7 @@ class Study:
 
     # -- SLURM ----------------------------------------------------------------
     def write_slurm(self, ranks: int = 1, time_limit: str = "24:00:00",
-                    partition: str | None = None, python: str = "/usr/bin/python3") -> Path:
+                    partition: str | None = None, python: str = sys.executable) -> Path:
         """A job array with one task per packing: settle it, then its drags.
 
         Each task runs this resumable runner for its packing only, so a
@@ -385,7 +385,6 @@ class Study:
             lines.append(f"#SBATCH --partition={partition}")
         lines += [
             "set -euo pipefail",
-            f"cd {runs.REPO / 'postproc'}",
             f"exec {python} -m intruder.study run --study {self.root.resolve()} "
             f"--packing $SLURM_ARRAY_TASK_ID --jobs 1 --ranks {ranks} --launcher srun",
         ]
@@ -404,6 +403,8 @@ def main(argv=None) -> int:
         s.add_argument("--profile", choices=sorted(PROFILES), help="programme of a new study")
         if name in ("run", "slurm"):
             s.add_argument("--ranks", type=int, default=1, help="MPI ranks per run")
+            s.add_argument("--driver", type=Path, help="the liggghts-intruder executable (default: "
+                           "$INTRUDER_DRIVER, then liggghts-intruder on PATH, then the checkout's build/)")
         if name == "run":
             s.add_argument("--jobs", type=int, default=1, help="runs at once")
             s.add_argument("--packing", type=int, action="append", help="only this packing (repeatable)")
@@ -424,6 +425,9 @@ def main(argv=None) -> int:
 
 
 def _command(a) -> int:
+    if getattr(a, "driver", None):
+        # through the environment, so every run (a thread here, a SLURM task) uses it
+        os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
     if a.command != "status" and a.ranks < 1:
         raise StudyError(f"--ranks must be >= 1, got {a.ranks}")
     if a.command == "run" and a.jobs < 1:
