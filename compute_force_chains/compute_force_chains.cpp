@@ -4,17 +4,36 @@
    Contacts: the per-contact forces PairGran stores on each atom (switched on
    here, as compute intruder/work does). A contact is taken once, from the
    grain with the smaller atom id, with the branch vector to the closest
-   image of its partner (periodic boundaries), and gathered on rank 0, where
-   the walk runs. The pair style stores the contacts only on steps that are
+   image of its partner (periodic boundaries), on the rank that owns that
+   grain. The pair style stores the contacts only on steps that are
    multiples of `every` (storing them costs ~80 % of a step), and the compute
-   evaluates on those steps only. The walk sorts its input, so the chains do not depend on
-   the number of ranks. Every call seeds the walk with seed + timestep: the
-   draws differ from step to step and repeat exactly in a rerun.
+   evaluates on those steps only.
+
+   An evaluation, on every rank at once:
+     1. the rank's own contacts, the exact sum of their |F| (ExactSum) and
+        their count; one MPI_Allreduce of both gives the mean and the strong
+        threshold, bit for bit the same on every rank and for any number of
+        ranks;
+     2. the rank indexes its strong contacts by grain;
+     3. rounds of StrongFrontier: the grains a walk can enter whose strong
+        contacts are not known yet (the intruder first) are looked up by
+        every rank, and the strong contacts found are shared with one
+        MPI_Allgatherv; until no new grain is reachable (a few rounds: a walk
+        turns by <= 45 degrees at every grain, so few contacts qualify);
+     4. every rank walks those contacts (find_force_chains_strong()), the
+        same input on every rank, so no broadcast is needed.
+   Only the strong contacts near the intruder travel, not every contact of
+   the bed to rank 0. The walk sorts its input, so the chains do not depend on
+   the number of ranks: the same chains as find_force_chains() on every
+   contact (`verify yes` checks that at every evaluation). Every call seeds
+   the walk with seed + timestep: the draws differ from step to step and
+   repeat exactly in a rerun.
 ------------------------------------------------------------------------- */
 
 #include "compute_force_chains.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -35,18 +54,15 @@
 using namespace LAMMPS_NS;
 using intruder::quoted;
 
-namespace {
-
-const int kPacked = 8;  // id1 id2 branch[3] force[3]
-
-}  // namespace
+using intruder::Contact;
 
 ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **arg)
     : Compute(lmp, iarg, narg, arg), intruder_group_(-1), every_(1), last_step_(-1),
-      pair_(nullptr), contact_forces_(nullptr) {
+      verify_(false), intruder_id_(0), pair_(nullptr), contact_forces_(nullptr), evaluations_(0),
+      rounds_(0), gathered_(0), t_local_(0), t_rounds_(0), t_walk_(0) {
   const std::string usage =
       "Compute force/chains: usage: compute ID group-ID force/chains intruder GROUP "
-      "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N]";
+      "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N] [verify yes|no]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
   auto number = [&](const char *key, const char *val) {
     double v = 0.0;
@@ -92,6 +108,10 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
       params_.max_loops = integer(key, val);
       if (params_.max_loops < 0)
         fail(std::string("Compute force/chains: max_loops must be >= 0, got ") + quoted(val));
+    } else if (strcmp(key, "verify") == 0) {
+      if (strcmp(val, "yes") == 0) verify_ = true;
+      else if (strcmp(val, "no") == 0) verify_ = false;
+      else fail(std::string("Compute force/chains: verify must be yes or no, got ") + quoted(val));
     } else if (strcmp(key, "axis") == 0) {
       if (!intruder::parse_axis(val, &params_.axis))
         fail(std::string("Compute force/chains: axis must be x, y or z, got ") + quoted(val));
@@ -131,54 +151,11 @@ ComputeForceChains::~ComputeForceChains() { delete[] vector; }
 void ComputeForceChains::init() {
   contact_forces_ = pair_->fix_contact_forces();
   if (!contact_forces_) error->all(FLERR, "Compute force/chains: pair gran does not store contact forces");
-}
-
-/* ----------------------------------------------------------------------
-   every contact of the group once, on rank 0 (other ranks: empty)
-------------------------------------------------------------------------- */
-
-void ComputeForceChains::gather_contacts() {
-  tagint *tag = atom->tag;
-  int *mask = atom->mask;
-  double **x = atom->x;
-
-  std::vector<double> &mine = mine_;
-  mine.clear();
-  intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
-    if (!(mask[i] & groupbit) || !(mask[j] & groupbit)) return;
-    const double packed[kPacked] = {static_cast<double>(tag[i]), static_cast<double>(tag[j]),
-                                    x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2],
-                                    -f_on_i[0], -f_on_i[1], -f_on_i[2]};
-    mine.insert(mine.end(), packed, packed + kPacked);
-  });
-
-  int n_mine = static_cast<int>(mine.size());
-  std::vector<int> &counts = counts_, &offsets = offsets_;
-  counts.assign(comm->nprocs, 0);
-  offsets.assign(comm->nprocs, 0);
-  MPI_Gather(&n_mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
-  std::vector<double> &packed = packed_;
-  packed.clear();
-  if (comm->me == 0) {
-    for (int r = 1; r < comm->nprocs; r++) offsets[r] = offsets[r - 1] + counts[r - 1];
-    packed.resize(offsets.back() + counts.back());
-  }
-  MPI_Gatherv(mine.data(), n_mine, MPI_DOUBLE, packed.data(), counts.data(), offsets.data(),
-              MPI_DOUBLE, 0, world);
-
-  std::vector<intruder::Contact> &all = contacts_;
-  all.clear();
-  if (comm->me != 0) return;
-  all.resize(packed.size() / kPacked);
-  for (size_t c = 0; c < all.size(); c++) {
-    const double *q = &packed[c * kPacked];
-    all[c].id1 = static_cast<int64_t>(q[0]);
-    all[c].id2 = static_cast<int64_t>(q[1]);
-    for (int d = 0; d < 3; d++) {
-      all[c].branch[d] = q[2 + d];
-      all[c].force[d] = q[5 + d];
-    }
-  }
+  // the intruder's atom id, known on every rank
+  tagint mine = 0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->mask[i] & group->bitmask[intruder_group_]) mine = atom->tag[i];
+  MPI_Allreduce(&mine, &intruder_id_, 1, MPI_LMP_TAGINT, MPI_MAX, world);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -188,38 +165,165 @@ void ComputeForceChains::evaluate() {
   // of the last evaluation stand (zeros before the first)
   if (update->ntimestep == last_step_ || update->ntimestep % every_ != 0) return;
   last_step_ = update->ntimestep;
+  if (intruder_id_ <= 0) error->all(FLERR, "Compute force/chains: the intruder atom was not found");
+  double t0 = MPI_Wtime();
 
-  // the intruder's atom id, known on every rank
-  tagint mine = 0;
-  for (int i = 0; i < atom->nlocal; i++)
-    if (atom->mask[i] & group->bitmask[intruder_group_]) mine = atom->tag[i];
-  tagint intruder_id = 0;
-  MPI_Allreduce(&mine, &intruder_id, 1, MPI_LMP_TAGINT, MPI_MAX, world);
-
-  gather_contacts();
-
-  double result[kSizeVector] = {0};
-  rows_.clear();
-  if (comm->me == 0) {
-    intruder::ForceChainParams p = params_;
-    p.intruder_id = intruder_id;
-    p.seed = params_.seed + static_cast<uint64_t>(update->ntimestep);
-    intruder::ForceChainResult r;
-    try {
-      r = intruder::find_force_chains(contacts_.data(), contacts_.size(), p, workspace_);
-    } catch (const std::invalid_argument &e) {
-      error->one(FLERR, (std::string("Compute force/chains: ") + e.what()).c_str());
+  // 1. this rank's contacts of the group, the exact sum of |F| and the count
+  tagint *tag = atom->tag;
+  int *mask = atom->mask;
+  double **x = atom->x;
+  owned_.clear();
+  intruder::ExactSum sum;
+  int64_t bad = 0;
+  Contact first_bad;
+  intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
+    if (!(mask[i] & groupbit) || !(mask[j] & groupbit)) return;
+    Contact c;
+    c.id1 = tag[i];
+    c.id2 = tag[j];
+    bool finite = true;
+    for (int d = 0; d < 3; d++) {
+      c.branch[d] = x[j][d] - x[i][d];
+      c.force[d] = -f_on_i[d];
+      finite = finite && std::isfinite(c.branch[d]) && std::isfinite(c.force[d]);
     }
-    result[0] = static_cast<double>(r.n_unique);
-    result[1] = static_cast<double>(r.n_short);
-    result[2] = static_cast<double>(r.n_long);
-    result[3] = r.mean_length;
-    result[4] = r.f_sf_per_chain;
-    result[5] = r.f_sf_union;
-    result[6] = static_cast<double>(r.n_under);
-    result[7] = static_cast<double>(r.loops);
-    result[8] = static_cast<double>(r.n_strong);
-    result[9] = r.strong_threshold;
+    const double f = intruder::force_magnitude(c);
+    if (!finite || !std::isfinite(f)) {
+      if (bad++ == 0) first_bad = c;
+      return;
+    }
+    sum.add(f);
+    owned_.push_back(c);
+  });
+  sum.normalize();
+  const int kRed = intruder::ExactSum::kLimbs + 2;
+  int64_t red[kRed], all[kRed];
+  for (int k = 0; k < intruder::ExactSum::kLimbs; k++) red[k] = sum.limb[k];
+  red[kRed - 2] = static_cast<int64_t>(owned_.size());
+  red[kRed - 1] = bad;
+  const double t1 = MPI_Wtime();
+  MPI_Allreduce(red, all, kRed, MPI_INT64_T, MPI_SUM, world);
+  const double t2 = MPI_Wtime();
+  if (all[kRed - 1] > 0) {
+    std::string msg = "Compute force/chains: " + std::to_string(all[kRed - 1]) +
+                      " contact(s) with a non-finite force or position";
+    if (bad > 0)
+      msg += " (one joins atoms " + std::to_string(first_bad.id1) + " and " + std::to_string(first_bad.id2) + ")";
+    error->all(FLERR, msg.c_str());
+  }
+  for (int k = 0; k < intruder::ExactSum::kLimbs; k++) sum.limb[k] = all[k];
+  const int64_t n_contacts = all[kRed - 2];
+  const double mean = n_contacts > 0 ? sum.value() / static_cast<double>(n_contacts) : 0.0;
+  const double threshold = params_.strong_factor * mean;
+
+  // 2. the strong ones, indexed by the grains' local/ghost index (atom->map)
+  const int nall = atom->nlocal + atom->nghost;
+  strong_.clear();
+  for (size_t k = 0; k < owned_.size(); k++)
+    if (intruder::force_magnitude(owned_[k]) > threshold) strong_.push_back(static_cast<int>(k));
+  const int ns = static_cast<int>(strong_.size());
+  at_start_.assign(nall + 1, 0);
+  for (int s = 0; s < ns; s++) {
+    const Contact &c = owned_[strong_[s]];
+    at_start_[atom->map(static_cast<int>(c.id1))]++;
+    at_start_[atom->map(static_cast<int>(c.id2))]++;
+  }
+  for (int v = 0; v < nall; v++) at_start_[v + 1] += at_start_[v];  // end of v's range
+  at_.resize(2 * static_cast<size_t>(ns));
+  for (int s = ns - 1; s >= 0; s--) {
+    const Contact &c = owned_[strong_[s]];
+    at_[--at_start_[atom->map(static_cast<int>(c.id1))]] = s;
+    at_[--at_start_[atom->map(static_cast<int>(c.id2))]] = s;
+  }  // now at_start_[v] is the start of v's range
+  sent_.assign(ns, 0);
+  const double t3 = MPI_Wtime();
+
+  // 3. rounds: share the strong contacts of the grains a walk can reach
+  frontier_.reset(intruder_id_, params_.theta_deg);
+  int64_t n_strong = ns;
+  int round = 0;
+  const int nprocs = comm->nprocs;
+  for (;; round++) {
+    request_ = frontier_.next();
+    if (request_.empty()) break;
+    send_.clear();
+    for (const int64_t id : request_) {
+      if (id < 1 || id > atom->map_tag_max) continue;
+      const int m = atom->map(static_cast<int>(id));
+      if (m < 0 || m >= nall) continue;
+      for (int e = at_start_[m]; e < at_start_[m + 1]; e++)
+        if (!sent_[at_[e]]) {
+          sent_[at_[e]] = 1;
+          send_.push_back(owned_[strong_[at_[e]]]);
+        }
+    }
+    const std::vector<Contact> *got = &send_;
+    if (nprocs > 1) {
+      int mine[2] = {static_cast<int>(send_.size() * sizeof(Contact)), round == 0 ? ns : 0};
+      counts_.resize(2 * nprocs);
+      MPI_Allgather(mine, 2, MPI_INT, counts_.data(), 2, MPI_INT, world);
+      offsets_.resize(2 * nprocs);
+      int total = 0;
+      if (round == 0) n_strong = 0;
+      for (int r = 0; r < nprocs; r++) {
+        offsets_[nprocs + r] = counts_[2 * r];  // bytes from rank r
+        offsets_[r] = total;                    // displacement
+        total += counts_[2 * r];
+        if (round == 0) n_strong += counts_[2 * r + 1];
+      }
+      recv_.resize(total / sizeof(Contact));
+      MPI_Allgatherv(send_.data(), mine[0], MPI_BYTE, recv_.data(), offsets_.data() + nprocs,
+                     offsets_.data(), MPI_BYTE, world);
+      got = &recv_;
+    }
+    try {
+      for (const Contact &c : *got) frontier_.add(c);
+    } catch (const std::invalid_argument &e) {
+      error->all(FLERR, (std::string("Compute force/chains: ") + e.what()).c_str());
+    }
+    for (const int64_t id : request_) frontier_.expanded(id);
+  }
+  const double t4 = MPI_Wtime();
+
+  // 4. the walk, the same on every rank
+  intruder::ForceChainParams p = params_;
+  p.intruder_id = intruder_id_;
+  p.seed = params_.seed + static_cast<uint64_t>(update->ntimestep);
+  const std::vector<Contact> &reach = frontier_.contacts();
+  intruder::ForceChainResult r;
+  try {
+    r = intruder::find_force_chains_strong(reach.data(), reach.size(), p, mean,
+                                           static_cast<size_t>(n_strong), workspace_);
+  } catch (const std::invalid_argument &e) {
+    error->all(FLERR, (std::string("Compute force/chains: ") + e.what()).c_str());
+  }
+  const double t5 = MPI_Wtime();
+  evaluations_++;
+  rounds_ = round;
+  gathered_ = static_cast<double>(reach.size());
+  t_local_ += (t1 - t0) + (t3 - t2);
+  t_rounds_ += (t2 - t1) + (t4 - t3);
+  t_walk_ += t5 - t4;
+
+  vector[0] = static_cast<double>(r.n_unique);
+  vector[1] = static_cast<double>(r.n_short);
+  vector[2] = static_cast<double>(r.n_long);
+  vector[3] = r.mean_length;
+  vector[4] = r.f_sf_per_chain;
+  vector[5] = r.f_sf_union;
+  vector[6] = static_cast<double>(r.n_under);
+  vector[7] = static_cast<double>(r.loops);
+  vector[8] = static_cast<double>(r.n_strong);
+  vector[9] = r.strong_threshold;
+  vector[10] = rounds_;
+  vector[11] = gathered_;
+  vector[12] = static_cast<double>(evaluations_);
+  vector[13] = t_local_;
+  vector[14] = t_rounds_;
+  vector[15] = t_walk_;
+
+  rows_.clear();
+  if (comm->me == 0)
     for (size_t c = 0; c < r.chains.size(); c++) {
       const intruder::ForceChain &chain = r.chains[c];
       for (size_t s = 0; s < chain.size(); s++) {
@@ -231,14 +335,67 @@ void ComputeForceChains::evaluate() {
         rows_.insert(rows_.end(), row, row + kLocalColumns);
       }
     }
-  }
-  MPI_Bcast(result, kSizeVector, MPI_DOUBLE, 0, world);
-  for (int i = 0; i < kSizeVector; i++) vector[i] = result[i];
-
   size_local_rows = static_cast<int>(rows_.size() / kLocalColumns);
   row_ptrs_.resize(size_local_rows);
-  for (int r = 0; r < size_local_rows; r++) row_ptrs_[r] = &rows_[r * kLocalColumns];
+  for (int k = 0; k < size_local_rows; k++) row_ptrs_[k] = &rows_[k * kLocalColumns];
   array_local = size_local_rows ? row_ptrs_.data() : nullptr;
+
+  if (verify_) verify(r, p);
+}
+
+/* ----------------------------------------------------------------------
+   verify yes: every contact gathered on rank 0 and walked there, the serial
+   reference (find_force_chains() on the whole network); any difference from
+   the distributed result stops the run
+------------------------------------------------------------------------- */
+
+void ComputeForceChains::verify(const intruder::ForceChainResult &r, const intruder::ForceChainParams &p) {
+  const int nprocs = comm->nprocs;
+  int mine = static_cast<int>(owned_.size() * sizeof(Contact));
+  std::vector<int> counts(nprocs, 0), offsets(nprocs, 0);
+  MPI_Gather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
+  std::vector<Contact> every;
+  if (comm->me == 0) {
+    for (int k = 1; k < nprocs; k++) offsets[k] = offsets[k - 1] + counts[k - 1];
+    every.resize((offsets.back() + counts.back()) / sizeof(Contact));
+  }
+  MPI_Gatherv(owned_.data(), mine, MPI_BYTE, every.data(), counts.data(), offsets.data(), MPI_BYTE, 0,
+              world);
+  char what[512] = "";
+  if (comm->me == 0) {
+    intruder::ForceChainResult s;
+    try {
+      s = intruder::find_force_chains(every.data(), every.size(), p);
+    } catch (const std::invalid_argument &e) {
+      snprintf(what, sizeof what, "the serial walk rejects the contacts: %s", e.what());
+    }
+    auto differ = [&](const char *name, double a, double b) {
+      if (what[0] == 0 && !(a == b))
+        snprintf(what, sizeof what, "%s is %.17g, the serial walk gives %.17g", name, a, b);
+    };
+    if (what[0] == 0) {
+      differ("the number of chains", r.n_unique, s.n_unique);
+      differ("the number of short chains", r.n_short, s.n_short);
+      differ("the number of long chains", r.n_long, s.n_long);
+      differ("the number of 1-2 contact chains", r.n_under, s.n_under);
+      differ("the number of walks", r.loops, s.loops);
+      differ("the number of strong contacts", r.n_strong, s.n_strong);
+      differ("the strong threshold", r.strong_threshold, s.strong_threshold);
+      differ("the mean chain length", r.mean_length, s.mean_length);
+      differ("F_SF (Eq. 5)", r.f_sf_per_chain, s.f_sf_per_chain);
+      differ("F_SF (distinct contacts)", r.f_sf_union, s.f_sf_union);
+      for (size_t c = 0; what[0] == 0 && c < r.chains.size() && c < s.chains.size(); c++) {
+        if (r.chains[c].ids != s.chains[c].ids)
+          snprintf(what, sizeof what, "chain %zu has other grains than in the serial walk", c + 1);
+        for (size_t k = 0; what[0] == 0 && k < r.chains[c].size(); k++)
+          for (int d = 0; d < 3; d++) differ("a chain force component", r.chains[c].force[k][d], s.chains[c].force[k][d]);
+      }
+    }
+  }
+  MPI_Bcast(what, sizeof what, MPI_CHAR, 0, world);
+  if (what[0] != 0)
+    error->all(FLERR, (std::string("Compute force/chains: verify: step ") +
+                       std::to_string(update->ntimestep) + ": " + what).c_str());
 }
 
 void ComputeForceChains::compute_vector() {
@@ -252,7 +409,8 @@ void ComputeForceChains::compute_local() {
 }
 
 double ComputeForceChains::memory_usage() {
-  return static_cast<double>(rows_.capacity() * sizeof(double) + row_ptrs_.capacity() * sizeof(double *) +
-                             (mine_.capacity() + packed_.capacity()) * sizeof(double) +
-                             contacts_.capacity() * sizeof(intruder::Contact) + workspace_.bytes());
+  auto cap = [](const auto &v) { return static_cast<double>(v.capacity() * sizeof(v[0])); };
+  return cap(rows_) + cap(row_ptrs_) + cap(owned_) + cap(strong_) + cap(at_start_) + cap(at_) +
+         cap(sent_) + cap(send_) + cap(recv_) + cap(counts_) + cap(offsets_) + cap(request_) +
+         static_cast<double>(frontier_.bytes() + workspace_.bytes());
 }

@@ -13,6 +13,7 @@ ComputeStyle(force/chains,ComputeForceChains)
 #ifndef LMP_COMPUTE_FORCE_CHAINS_H
 #define LMP_COMPUTE_FORCE_CHAINS_H
 
+#include <cstdint>
 #include <vector>
 
 #include "compute.h"
@@ -29,26 +30,37 @@ class ComputeForceChains : public Compute {
   void compute_local();
   double memory_usage();
 
-  static const int kSizeVector = 10;
+  static const int kSizeVector = 16;
   static const int kLocalColumns = 5;
 
  private:
   int intruder_group_;
   bigint every_;
   bigint last_step_;
+  bool verify_;
+  tagint intruder_id_;
   intruder::ForceChainParams params_;
   class PairGran *pair_;
   class FixContactPropertyAtom *contact_forces_;
   std::vector<double> rows_;  // local array storage, rank 0 only
   std::vector<double *> row_ptrs_;
   // kept between evaluations, so that an evaluation allocates nothing new
-  std::vector<double> mine_, packed_;
+  std::vector<intruder::Contact> owned_;   // this rank's contacts (taken once, see contact_store.h)
+  std::vector<int> strong_;                // indices into owned_ of the strong ones
+  std::vector<int> at_start_, at_;         // strong contacts at each local/ghost index (CSR)
+  std::vector<char> sent_;                 // per strong_ entry: already sent in a round
+  std::vector<intruder::Contact> send_, recv_;
   std::vector<int> counts_, offsets_;
-  std::vector<intruder::Contact> contacts_;  // rank 0 only
+  std::vector<std::int64_t> request_;
+  intruder::StrongFrontier frontier_;
   intruder::ForceChainWorkspace workspace_;
+  // diagnostics (vector elements 11-16): this rank's cumulative seconds
+  bigint evaluations_;
+  double rounds_, gathered_;
+  double t_local_, t_rounds_, t_walk_;
 
   void evaluate();
-  void gather_contacts();
+  void verify(const intruder::ForceChainResult &r, const intruder::ForceChainParams &p);
 };
 
 }  // namespace LAMMPS_NS

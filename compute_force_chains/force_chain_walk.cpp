@@ -4,7 +4,7 @@
 //   1. check the parameters and every contact (throw std::invalid_argument);
 //   2. number the grains 0..N-1 in increasing id order and build the contact
 //      graph in compressed-row form, each grain's neighbours sorted by id;
-//   3. mean |F| summed in that canonical order, strong flags;
+//   3. mean |F| (an exact sum, ExactSum), strong flags;
 //   4. repeat walks from the intruder until q > loop_factor * M, keeping the
 //      unique chains (keyed by their grain sequence) in discovery order;
 //   5. classes, mean length and the two F_SF sums.
@@ -19,6 +19,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <unordered_set>
 
 namespace intruder {
@@ -168,6 +169,16 @@ void build_graph(const Contact *c, std::size_t n, Graph &g, std::vector<std::int
   }
 }
 
+// The walk's angle test: the step along branch bu (length lu) may be followed
+// by the step along sw * bw (sw = +-1 orients w relative to u; length lw) when cos(angle) = u.w / (|u| |w|) >= cos(theta),
+// computed without the division.  One function for the walk and the frontier,
+// so both decide every turn alike.
+inline bool turn_within(const double *bu, double lu, const double *bw, double sw, double lw,
+                        double cos_theta) {
+  const double dot = sw * (bu[0] * bw[0] + bu[1] * bw[1] + bu[2] * bw[2]);
+  return dot >= cos_theta * (lu * lw);
+}
+
 struct SequenceHash {
   std::size_t operator()(const std::vector<std::int32_t> &s) const {
     std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the grain indices
@@ -254,42 +265,25 @@ ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
   return find_force_chains(contacts, n, p, workspace);
 }
 
-ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
-                                   const ForceChainParams &p, ForceChainWorkspace &workspace) {
+namespace {
+
+void check_input(const Contact *contacts, std::size_t n, const ForceChainParams &p) {
   check_params(p);
   if (n > 0 && contacts == nullptr) bad("null contact array with n = " + std::to_string(n));
   if (n > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 2))
     bad("too many contacts (" + std::to_string(n) + ")");
   for (std::size_t i = 0; i < n; i++) check_contact(contacts[i], i);
+}
 
-  ForceChainWorkspace::Buffers &b = *workspace.buffers;
-  Graph &g = b.g;
-  build_graph(contacts, n, g, b.end, b.index, b.fill);
+// Steps 4-5 of the outline, on the graph, lengths and strong flags in `b`;
+// res.mean_force, strong_threshold and n_strong are set by the caller.
+void walk_and_collect(const Contact *contacts, std::size_t n, const ForceChainParams &p,
+                      ForceChainWorkspace::Buffers &b, ForceChainResult &res) {
+  const Graph &g = b.g;
   const auto ngrains = static_cast<std::int32_t>(g.id.size());
+  const std::vector<double> &length = b.length;
+  const std::vector<char> &strong = b.strong;
 
-  // Strong contacts: |F| > f * mean|F|, the sum taken in canonical order.
-  ForceChainResult res;
-  std::vector<double> &magnitude = b.magnitude, &length = b.length;
-  magnitude.resize(n);
-  length.resize(n);
-  for (std::size_t i = 0; i < n; i++) {
-    magnitude[i] = norm3(contacts[i].force);
-    length[i] = norm3(contacts[i].branch);
-  }
-  double sum = 0.0;
-  for (std::int32_t v = 0; v < ngrains; v++)
-    for (std::size_t e = g.start[v]; e < g.start[v + 1]; e++)
-      if (g.edge[e].nbr > v) sum += magnitude[g.edge[e].contact];
-  res.mean_force = n > 0 ? sum / static_cast<double>(n) : 0.0;
-  res.strong_threshold = p.strong_factor * res.mean_force;
-  std::vector<char> &strong = b.strong;
-  strong.resize(n);
-  for (std::size_t i = 0; i < n; i++) {
-    strong[i] = magnitude[i] > res.strong_threshold;
-    res.n_strong += strong[i];
-  }
-
-  // Walks.
   const std::int32_t intruder = g.find(p.intruder_id);
   std::vector<std::size_t> &first_step = b.first_step;  // half-edges of the intruder's strong contacts
   first_step.clear();
@@ -332,13 +326,9 @@ ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
       for (std::size_t k = g.start[h.nbr]; k < g.start[h.nbr + 1]; k++) {
         const HalfEdge &w = g.edge[k];
         if (!strong[w.contact] || in_chain[w.nbr]) continue;
-        if (!any_angle) {
-          const double *bw = contacts[w.contact].branch;
-          const double sw = w.forward ? su : -su;
-          const double dot = sw * (bu[0] * bw[0] + bu[1] * bw[1] + bu[2] * bw[2]);
-          // cos(angle) = u.w / (|u| |w|) >= cos(theta), without the division
-          if (!(dot >= cos_theta * (lu * length[w.contact]))) continue;  // angle > theta
-        }
+        if (!any_angle && !turn_within(bu, lu, contacts[w.contact].branch, w.forward ? su : -su,
+                                       length[w.contact], cos_theta))
+          continue;
         candidates.push_back(k);
       }
       if (candidates.empty()) break;
@@ -390,7 +380,230 @@ ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
     }
   }
   res.mean_length = res.n_unique ? static_cast<double>(total) / static_cast<double>(res.n_unique) : 0.0;
+}
+
+void lengths_and_magnitudes(const Contact *contacts, std::size_t n, ForceChainWorkspace::Buffers &b) {
+  b.magnitude.resize(n);
+  b.length.resize(n);
+  for (std::size_t i = 0; i < n; i++) {
+    b.magnitude[i] = force_magnitude(contacts[i]);
+    b.length[i] = norm3(contacts[i].branch);
+  }
+}
+
+}  // namespace
+
+ForceChainResult find_force_chains(const Contact *contacts, std::size_t n,
+                                   const ForceChainParams &p, ForceChainWorkspace &workspace) {
+  check_input(contacts, n, p);
+  ForceChainWorkspace::Buffers &b = *workspace.buffers;
+  build_graph(contacts, n, b.g, b.end, b.index, b.fill);
+  lengths_and_magnitudes(contacts, n, b);
+
+  // Strong contacts: |F| > f * mean|F|, the sum exact (independent of the order).
+  ForceChainResult res;
+  ExactSum sum;
+  for (std::size_t i = 0; i < n; i++) sum.add(b.magnitude[i]);
+  res.mean_force = n > 0 ? sum.value() / static_cast<double>(n) : 0.0;
+  res.strong_threshold = p.strong_factor * res.mean_force;
+  b.strong.resize(n);
+  for (std::size_t i = 0; i < n; i++) {
+    b.strong[i] = b.magnitude[i] > res.strong_threshold;
+    res.n_strong += b.strong[i];
+  }
+  walk_and_collect(contacts, n, p, b, res);
   return res;
+}
+
+ForceChainResult find_force_chains_strong(const Contact *contacts, std::size_t n,
+                                          const ForceChainParams &p, double mean_force,
+                                          std::size_t n_strong, ForceChainWorkspace &workspace) {
+  check_input(contacts, n, p);
+  if (!(std::isfinite(mean_force) && mean_force >= 0.0))
+    bad("mean force " + num(mean_force) + " must be finite and >= 0");
+  if (n_strong < n)
+    bad("n_strong = " + std::to_string(n_strong) + " is below the " + std::to_string(n) +
+        " strong contacts given");
+  ForceChainWorkspace::Buffers &b = *workspace.buffers;
+  build_graph(contacts, n, b.g, b.end, b.index, b.fill);
+  lengths_and_magnitudes(contacts, n, b);
+  ForceChainResult res;
+  res.mean_force = mean_force;
+  res.strong_threshold = p.strong_factor * mean_force;
+  res.n_strong = n_strong;
+  for (std::size_t i = 0; i < n; i++)
+    if (!(b.magnitude[i] > res.strong_threshold))
+      bad(where(contacts[i], i) + " has |F| = " + num(b.magnitude[i]) +
+          " N, not above the strong threshold " + num(res.strong_threshold) + " N");
+  b.strong.assign(n, 1);
+  walk_and_collect(contacts, n, p, b, res);
+  return res;
+}
+
+// ---------------------------------------------------------------- ExactSum
+
+void ExactSum::clear() {
+  for (std::int64_t &l : limb) l = 0;
+  pending_ = 0;
+}
+
+void ExactSum::add(double v) {
+  if (!(std::isfinite(v) && v >= 0.0))
+    throw std::invalid_argument("ExactSum: term " + num(v) + " is not finite and >= 0");
+  if (v == 0.0) return;
+  int e = 0;
+  const double frac = std::frexp(v, &e);  // v = frac 2^e, frac in [0.5, 1)
+  std::uint64_t m;
+  int pos;  // bit position of m's lowest bit, 0 = 2^-1074
+  if (e - 53 >= -1074) {
+    m = static_cast<std::uint64_t>(std::ldexp(frac, 53));  // exact: 53 bits
+    pos = e - 53 + 1074;
+  } else {  // subnormal: v = m 2^-1074 exactly
+    m = static_cast<std::uint64_t>(std::ldexp(v, 1074));
+    pos = 0;
+  }
+  const int k = pos / 32, s = pos % 32;
+  const unsigned __int128 t = static_cast<unsigned __int128>(m) << s;  // < 2^85
+  limb[k] += static_cast<std::int64_t>(static_cast<std::uint64_t>(t) & 0xffffffffu);
+  limb[k + 1] += static_cast<std::int64_t>(static_cast<std::uint64_t>(t >> 32) & 0xffffffffu);
+  limb[k + 2] += static_cast<std::int64_t>(static_cast<std::uint64_t>(t >> 64));
+  if (++pending_ >= (std::int64_t{1} << 30)) normalize();
+}
+
+void ExactSum::add(const ExactSum &o) {
+  ExactSum copy = o;
+  copy.normalize();
+  normalize();
+  for (int k = 0; k < kLimbs; k++) limb[k] += copy.limb[k];
+  pending_ = 2;
+  normalize();
+}
+
+void ExactSum::normalize() {
+  std::int64_t carry = 0;
+  for (int k = 0; k < kLimbs; k++) {
+    const std::int64_t v = limb[k] + carry;
+    limb[k] = v & 0xffffffff;
+    carry = v >> 32;  // the limbs are never negative
+  }
+  if (carry != 0) limb[kLimbs - 1] += carry << 32;  // beyond any double: value() gives inf
+  pending_ = 0;
+}
+
+double ExactSum::value() const {
+  ExactSum n = *this;
+  n.normalize();
+  int top = kLimbs - 1;
+  while (top >= 0 && n.limb[top] == 0) top--;
+  if (top < 0) return 0.0;
+  // the top three limbs (96 bits, > 53 + 2), from the highest down
+  double v = 0.0;
+  for (int k = top; k >= 0 && k > top - 3; k--)
+    v += std::ldexp(static_cast<double>(n.limb[k]), 32 * k - 1074);
+  return v;
+}
+
+// ---------------------------------------------------------- StrongFrontier
+
+struct StrongFrontier::Data {
+  std::int64_t intruder = 0;
+  double cos_theta = 0.0;
+  bool any_angle = false;
+  std::vector<Contact> contacts;
+  std::vector<double> length;
+  std::unordered_map<std::int64_t, std::vector<std::uint32_t>> at;  // contacts at a grain
+  std::unordered_set<std::int64_t> expanded;
+  std::vector<std::int64_t> frontier;
+  std::vector<std::uint64_t> queue;
+  std::unordered_set<std::uint64_t> visited;  // state = contact << 1 | forward
+};
+
+StrongFrontier::StrongFrontier() : data(new Data) {}
+StrongFrontier::~StrongFrontier() = default;
+
+void StrongFrontier::reset(std::int64_t intruder_id, double theta_deg) {
+  if (!(theta_deg > 0.0 && theta_deg <= 180.0))
+    bad("theta = " + num(theta_deg) + " degrees is outside (0, 180]");
+  Data &d = *data;
+  d.intruder = intruder_id;
+  d.cos_theta = cos_degrees(theta_deg);
+  d.any_angle = theta_deg == 180.0;
+  d.contacts.clear();
+  d.length.clear();
+  for (auto &kv : d.at) kv.second.clear();
+  d.expanded.clear();
+  d.frontier.clear();
+}
+
+void StrongFrontier::add(const Contact &c) {
+  Data &d = *data;
+  check_contact(c, d.contacts.size());
+  if (d.contacts.size() >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 2))
+    bad("too many contacts in the frontier");
+  const auto idx = static_cast<std::uint32_t>(d.contacts.size());
+  d.contacts.push_back(c);
+  d.length.push_back(norm3(c.branch));
+  d.at[c.id1].push_back(idx);
+  d.at[c.id2].push_back(idx);
+}
+
+void StrongFrontier::expanded(std::int64_t id) { data->expanded.insert(id); }
+
+const std::vector<Contact> &StrongFrontier::contacts() const { return data->contacts; }
+
+std::size_t StrongFrontier::states() const { return data->visited.size(); }
+
+std::size_t StrongFrontier::bytes() const {
+  const Data &d = *data;
+  return d.contacts.capacity() * sizeof(Contact) + d.length.capacity() * sizeof(double) +
+         d.frontier.capacity() * sizeof(std::int64_t) + d.queue.capacity() * sizeof(std::uint64_t) +
+         (d.at.bucket_count() + d.expanded.bucket_count() + d.visited.bucket_count()) * sizeof(void *);
+}
+
+const std::vector<std::int64_t> &StrongFrontier::next() {
+  Data &d = *data;
+  d.frontier.clear();
+  d.visited.clear();
+  d.queue.clear();
+  if (!d.expanded.count(d.intruder)) {
+    d.frontier.push_back(d.intruder);
+    return d.frontier;
+  }
+  static const std::vector<std::uint32_t> none;
+  auto at = [&](std::int64_t id) -> const std::vector<std::uint32_t> & {
+    const auto it = d.at.find(id);
+    return it == d.at.end() ? none : it->second;
+  };
+  auto push = [&](std::uint32_t c, bool forward) {
+    const std::uint64_t s = (static_cast<std::uint64_t>(c) << 1) | (forward ? 1u : 0u);
+    if (d.visited.insert(s).second) d.queue.push_back(s);
+  };
+  for (const std::uint32_t c : at(d.intruder)) push(c, d.contacts[c].id1 == d.intruder);
+  std::vector<std::int64_t> heads;
+  for (std::size_t qi = 0; qi < d.queue.size(); qi++) {
+    const auto c = static_cast<std::uint32_t>(d.queue[qi] >> 1);
+    const bool forward = d.queue[qi] & 1u;
+    const Contact &u = d.contacts[c];
+    const std::int64_t tail = forward ? u.id1 : u.id2, head = forward ? u.id2 : u.id1;
+    if (!d.expanded.count(head)) {
+      d.frontier.push_back(head);
+      continue;
+    }
+    const double su = forward ? 1.0 : -1.0;
+    for (const std::uint32_t c2 : at(head)) {
+      if (c2 == c) continue;
+      const Contact &w = d.contacts[c2];
+      const bool forward2 = w.id1 == head;
+      if ((forward2 ? w.id2 : w.id1) == tail) continue;
+      if (!d.any_angle && !turn_within(u.branch, d.length[c], w.branch, forward2 ? su : -su,
+                                       d.length[c2], d.cos_theta))
+        continue;
+      push(c2, forward2);
+    }
+  }
+  std::sort(d.frontier.begin(), d.frontier.end());
+  d.frontier.erase(std::unique(d.frontier.begin(), d.frontier.end()), d.frontier.end());
+  return d.frontier;
 }
 
 }  // namespace intruder

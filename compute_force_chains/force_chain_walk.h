@@ -4,7 +4,8 @@
 // Rules (every threshold is a field of ForceChainParams):
 //
 //  1. Strong contacts.  A contact is strong when |F| > f * mean(|F|), the mean
-//     taken over ALL contacts of the input (f = strong_factor, 0.5).  The
+//     taken over ALL contacts of the input (f = strong_factor, 0.5; the sum
+//     is exact, see ExactSum).  The
 //     comparison is strict: a contact exactly at the threshold is weak.  Only
 //     strong contacts take part in the walk.
 //  2. One walk.  Start at the intruder, pick one of its strong contacts
@@ -50,16 +51,29 @@
 // only one candidate exists no number is drawn.
 //
 // Order independence.  The candidates of a grain are ordered by neighbour id,
-// and mean(|F|) is summed in a canonical contact order (by grain id, then
-// neighbour id), so any permutation of the input contacts, and any swap of a
-// contact's two grains (with the branch vector and force negated, as Newton's
-// third law requires), gives bit-identical chains, forces and sums.  Only the
-// reported input indices of the contacts follow the input order.  This lets a
-// LIGGGHTS adapter gather contacts from any number of MPI ranks in any order.
+// and sum(|F|) is exact (ExactSum: integer limbs, so the sum does not depend
+// on the order of the terms), so any permutation of the input contacts, and
+// any swap of a contact's two grains (with the branch vector and force
+// negated, as Newton's third law requires), gives bit-identical chains, forces
+// and sums.  Only the reported input indices of the contacts follow the input
+// order.  This lets a LIGGGHTS adapter take contacts from any number of MPI
+// ranks in any order, and sum |F| on each rank with one reduction.
+//
+// Distributed evaluation.  A walk only ever reads the strong contacts of the
+// grains it enters, and it enters only grains reachable from the intruder
+// through strong contacts that turn by <= theta at every grain.  With 45
+// degrees that set is small (a cone holds ~15 % of a grain's contacts, so
+// fewer than one continuation per step on average).  StrongFrontier finds it
+// level by level from the contacts gathered so far, and
+// find_force_chains_strong() walks on exactly those contacts with the mean
+// and the strong count of the whole network given: the same candidates in the
+// same order, the same draws, hence the same chains, bit for bit, as
+// find_force_chains() on every contact.
 #ifndef INTRUDER_FORCE_CHAIN_WALK_H
 #define INTRUDER_FORCE_CHAIN_WALK_H
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -153,6 +167,71 @@ inline ForceChainResult find_force_chains(const std::vector<Contact> &contacts,
                                           const ForceChainParams &params) {
   return find_force_chains(contacts.data(), contacts.size(), params);
 }
+
+// Walk on strong contacts gathered elsewhere: `strong` must hold every strong
+// contact (|F| > strong_factor * mean_force) of every grain a walk can enter
+// (StrongFrontier gives them), and only strong contacts (a weak one is
+// rejected).  mean_force and n_strong are those of the whole network (the
+// caller reduces them; mean_force = ExactSum / number of contacts, as in
+// find_force_chains()).  Same result as find_force_chains() on the whole
+// network, except ForceChain::contact, which indexes `strong`.
+ForceChainResult find_force_chains_strong(const Contact *strong, std::size_t n,
+                                          const ForceChainParams &params, double mean_force,
+                                          std::size_t n_strong, ForceChainWorkspace &workspace);
+
+// |F| of a contact as the walk computes it (sqrt(fx^2 + fy^2 + fz^2)); the
+// strong test of a caller that filters contacts must use this.
+inline double force_magnitude(const Contact &c) {
+  return std::sqrt(c.force[0] * c.force[0] + c.force[1] * c.force[1] + c.force[2] * c.force[2]);
+}
+
+// Exact sum of non-negative finite doubles: each term is added as an integer
+// (53-bit mantissa shifted to its exponent) into 32-bit limbs held in signed
+// 64-bit words, so the sum is independent of the order of the terms and of
+// how they are split between partial sums.  Partial sums merge by adding
+// their limbs (MPI_Allreduce with MPI_SUM on `limb`, after normalize()).
+// value() rounds the exact sum to a double, deterministically (the
+// normalized limbs are unique); |value - exact| <= 1 ulp.
+class ExactSum {
+ public:
+  static constexpr int kLimbs = 70;  // bit 0 = 2^-1074; 70 * 32 bits reach past 2^1024
+  std::int64_t limb[kLimbs];
+  ExactSum() { clear(); }
+  void clear();
+  void add(double v);  // v finite and >= 0, else std::invalid_argument
+  void add(const ExactSum &other);
+  void normalize();    // carries: every limb in [0, 2^32); needed before an MPI_SUM of > 2^30 terms
+  double value() const;
+ private:
+  std::int64_t pending_ = 0;  // terms added since the last normalize()
+};
+
+// The grains a walk from the intruder can enter, found level by level.  A
+// state is a contact walked in one direction; from the intruder every strong
+// contact is a state, and from a state a -> b every strong contact b -> c
+// (c != a) that passes the walk's angle test (the same arithmetic) is one.
+// Revisits are allowed here, so the states are a superset of every walk's
+// steps.  Usage: reset(); then repeatedly next() gives the grains whose
+// contacts are not known yet (ascending id); the caller adds every strong
+// contact of those grains (each contact once) and marks each grain
+// expanded(); when next() is empty, contacts() holds every strong contact
+// of every grain any walk can enter: the input of find_force_chains_strong().
+class StrongFrontier {
+ public:
+  StrongFrontier();
+  ~StrongFrontier();
+  StrongFrontier(const StrongFrontier &) = delete;
+  StrongFrontier &operator=(const StrongFrontier &) = delete;
+  void reset(std::int64_t intruder_id, double theta_deg);
+  void add(const Contact &c);
+  void expanded(std::int64_t id);
+  const std::vector<std::int64_t> &next();
+  const std::vector<Contact> &contacts() const;
+  std::size_t states() const;  // reachable states found by the last next()
+  std::size_t bytes() const;
+  struct Data;
+  std::unique_ptr<Data> data;
+};
 
 // Class of a chain of n_contacts contacts under params.short_min / long_min.
 ChainClass classify_chain(std::size_t n_contacts, const ForceChainParams &params);

@@ -636,3 +636,243 @@ TEST(ForceChainWalk, ReusedWorkspaceGivesTheFreshResult) {
   }
   EXPECT_GT(ws.bytes(), big.contacts.size() * sizeof(double));  // it kept its buffers
 }
+
+// ------------------------------------------------------------------ ExactSum
+
+namespace {
+
+// Merge partial sums as MPI_Allreduce(MPI_SUM) does: limb by limb, after
+// each partial sum was normalized.
+ExactSum merged_by_limbs(std::vector<ExactSum> parts) {
+  ExactSum total;
+  for (ExactSum &s : parts) {
+    s.normalize();
+    for (int k = 0; k < ExactSum::kLimbs; k++) total.limb[k] += s.limb[k];
+  }
+  return total;
+}
+
+}  // namespace
+
+// Terms that are integer multiples of 2^-30 below 2^8: their exact sum is an
+// integer count of 2^-30 that uint64 holds, and a double holds it exactly
+// (< 2^53 units).  Every order and every split into partial sums (merged
+// with add() or limb by limb) gives that exact value.
+TEST(ExactSum, IsExactAndIndependentOfOrderAndSplit) {
+  std::mt19937_64 rng(10007);
+  std::vector<double> terms;
+  std::uint64_t units = 0;
+  for (int k = 0; k < 20000; k++) {
+    const std::uint64_t u = rng() >> 26;  // < 2^38 units of 2^-30
+    units += u;
+    terms.push_back(std::ldexp(static_cast<double>(u), -30));
+  }
+  ASSERT_LT(units, std::uint64_t{1} << 53);
+  const double exact = std::ldexp(static_cast<double>(units), -30);
+  double naive_min = 1e300, naive_max = 0;
+  for (int trial = 0; trial < 5; trial++) {
+    std::shuffle(terms.begin(), terms.end(), rng);
+    ExactSum one;
+    double naive = 0;
+    for (double t : terms) {
+      one.add(t);
+      naive += t;
+    }
+    naive_min = std::min(naive_min, naive);
+    naive_max = std::max(naive_max, naive);
+    EXPECT_EQ(one.value(), exact);
+    std::vector<ExactSum> parts(1 + trial * 3);
+    for (double t : terms) parts[rng() % parts.size()].add(t);
+    EXPECT_EQ(merged_by_limbs(parts).value(), exact);
+    ExactSum joined;
+    for (const ExactSum &s : parts) joined.add(s);
+    EXPECT_EQ(joined.value(), exact);
+  }
+  RecordProperty("naive_spread", std::to_string(naive_max - naive_min));
+}
+
+// Plain double summation loses every 1 added to 1e16 (ulp 2); the exact sum
+// keeps them; extreme and subnormal terms are handled; bad terms are refused.
+TEST(ExactSum, KeepsWhatDoubleSummationLosesAndRefusesBadTerms) {
+  ExactSum s;
+  double naive = 1e16;
+  s.add(1e16);
+  for (int k = 0; k < 1000; k++) {
+    s.add(1.0);
+    naive += 1.0;
+  }
+  EXPECT_EQ(naive, 1e16);
+  EXPECT_EQ(s.value(), 1e16 + 1000.0);
+
+  ExactSum tiny;
+  for (int k = 0; k < 4; k++) tiny.add(std::numeric_limits<double>::denorm_min());
+  EXPECT_EQ(tiny.value(), 4 * std::numeric_limits<double>::denorm_min());
+  ExactSum wide;
+  wide.add(1e300);
+  wide.add(1e-300);
+  wide.add(std::numeric_limits<double>::max());
+  EXPECT_EQ(wide.value(), std::numeric_limits<double>::max() + 1e300);
+  ExactSum zero;
+  zero.add(0.0);
+  EXPECT_EQ(zero.value(), 0.0);
+
+  ExactSum bad;
+  expect_invalid([&] { bad.add(-1.0); }, "-1");
+  expect_invalid([&] { bad.add(std::numeric_limits<double>::quiet_NaN()); }, "nan");
+  expect_invalid([&] { bad.add(std::numeric_limits<double>::infinity()); }, "inf");
+}
+
+// --------------------------------------- distributed walk (StrongFrontier)
+
+namespace {
+
+// A jittered simple-cubic lattice of m^3 grains with axis neighbours only
+// (coordination 6, like a granular bed's ~5), exponential force magnitudes:
+// chains run roughly along the axes and the cone-reachable set is a small
+// part of the strong network.  Intruder at the centre.
+Network lattice(int m, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> jitter(-0.12, 0.12);
+  std::exponential_distribution<double> mag(1.0);
+  Network n;
+  n.pos.push_back({0, 0, 0});  // id 0 unused
+  for (int k = 0; k < m; k++)
+    for (int j = 0; j < m; j++)
+      for (int i = 0; i < m; i++) n.pos.push_back({i + jitter(rng), j + jitter(rng), k + jitter(rng)});
+  auto id = [m](int i, int j, int k) { return static_cast<std::int64_t>(1 + i + m * j + m * m * k); };
+  for (int k = 0; k < m; k++)
+    for (int j = 0; j < m; j++)
+      for (int i = 0; i < m; i++) {
+        if (i + 1 < m) n.add(id(i, j, k), id(i + 1, j, k), mag(rng));
+        if (j + 1 < m) n.add(id(i, j, k), id(i, j + 1, k), mag(rng));
+        if (k + 1 < m) n.add(id(i, j, k), id(i, j, k + 1), mag(rng));
+      }
+  return n;
+}
+
+struct Distributed {
+  ForceChainResult result;
+  std::size_t gathered = 0;  // contacts the walk read
+  int rounds = 0;
+};
+
+// What compute force/chains does on `ranks` ranks, each contact owned by a
+// random rank: exact partial sums merged limb by limb, strong filter per
+// rank, rounds of StrongFrontier, the walk on the gathered contacts.
+Distributed distributed(const std::vector<Contact> &all, const ForceChainParams &p, int ranks,
+                        std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::vector<std::vector<Contact>> owned(ranks);
+  for (const Contact &c : all) owned[rng() % ranks].push_back(c);
+  std::vector<ExactSum> parts(ranks);
+  for (int r = 0; r < ranks; r++)
+    for (const Contact &c : owned[r]) parts[r].add(force_magnitude(c));
+  const double mean = merged_by_limbs(parts).value() / static_cast<double>(all.size());
+  std::vector<std::vector<Contact>> strong(ranks);
+  std::vector<std::vector<char>> sent(ranks);
+  std::size_t n_strong = 0;
+  for (int r = 0; r < ranks; r++) {
+    for (const Contact &c : owned[r])
+      if (force_magnitude(c) > p.strong_factor * mean) strong[r].push_back(c);
+    sent[r].assign(strong[r].size(), 0);
+    n_strong += strong[r].size();
+  }
+  StrongFrontier f;
+  f.reset(p.intruder_id, p.theta_deg);
+  Distributed d;
+  for (;;) {
+    const std::vector<std::int64_t> req = f.next();
+    if (req.empty()) break;
+    d.rounds++;
+    for (int r = 0; r < ranks; r++)
+      for (std::size_t k = 0; k < strong[r].size(); k++) {
+        const Contact &c = strong[r][k];
+        if (sent[r][k]) continue;
+        if (std::binary_search(req.begin(), req.end(), c.id1) ||
+            std::binary_search(req.begin(), req.end(), c.id2)) {
+          sent[r][k] = 1;
+          f.add(c);
+        }
+      }
+    for (const std::int64_t id : req) f.expanded(id);
+  }
+  ForceChainWorkspace ws;
+  d.gathered = f.contacts().size();
+  d.result = find_force_chains_strong(f.contacts().data(), f.contacts().size(), p, mean, n_strong, ws);
+  return d;
+}
+
+void expect_same_chains(const ForceChainResult &r, const ForceChainResult &ref) {
+  ASSERT_EQ(r.n_unique, ref.n_unique);
+  EXPECT_EQ(r.loops, ref.loops);
+  EXPECT_EQ(r.n_short, ref.n_short);
+  EXPECT_EQ(r.n_long, ref.n_long);
+  EXPECT_EQ(r.n_under, ref.n_under);
+  EXPECT_EQ(r.n_strong, ref.n_strong);
+  EXPECT_EQ(r.mean_force, ref.mean_force);  // bit-identical
+  EXPECT_EQ(r.strong_threshold, ref.strong_threshold);
+  EXPECT_EQ(r.mean_length, ref.mean_length);
+  EXPECT_EQ(r.f_sf_union, ref.f_sf_union);
+  EXPECT_EQ(r.f_sf_per_chain, ref.f_sf_per_chain);
+  for (std::size_t c = 0; c < r.n_unique; c++) {
+    EXPECT_EQ(r.chains[c].ids, ref.chains[c].ids) << "chain " << c;
+    EXPECT_EQ(r.chains[c].force, ref.chains[c].force) << "chain " << c;
+  }
+}
+
+}  // namespace
+
+// The distributed evaluation (partial exact sums, strong contacts of the
+// reachable grains gathered in rounds) finds the serial walk's chains bit for
+// bit, on 1, 2, 4 and 16 "ranks", with the default rules and with f = 1
+// (strong = above the mean), theta = 60 and 180 (no angle test: the
+// reachable set is the intruder's whole strong cluster; the loop is capped by
+// max_loops there), and gathers only a small part of the strong network on
+// the big lattice.
+TEST(StrongFrontier, DistributedWalkGivesTheSerialChains) {
+  struct Case {
+    double f, theta;
+  };
+  const Network big = lattice(20, 10009);
+  const std::int64_t centre = 1 + 10 + 20 * 10 + 400 * 10;
+  for (const Case cs : {Case{0.5, 45}, Case{1.0, 45}, Case{0.5, 60}, Case{0.5, 180}}) {
+    const std::pair<const Network *, std::int64_t> nets[] = {{&big, centre},
+                                                             {nullptr, kDisorderedIntruder}};
+    for (const auto &net : nets) {
+      const Network dis = disordered(42);
+      const Network &n = net.first ? *net.first : dis;
+      ForceChainParams p = params_for(net.second);
+      p.strong_factor = cs.f;
+      p.theta_deg = cs.theta;
+      p.max_loops = 3000;  // wide turns on these networks give ever new chains: a cap, the same for both
+      const ForceChainResult ref = find_force_chains(n.contacts, p);
+      ASSERT_GE(ref.n_unique, 2u);
+      for (int ranks : {1, 2, 4, 16}) {
+        SCOPED_TRACE("f " + std::to_string(cs.f) + " theta " + std::to_string(cs.theta) + " ranks " +
+                     std::to_string(ranks) + (net.first ? " lattice" : " disordered"));
+        const Distributed d = distributed(n.contacts, p, ranks, 7 + ranks);
+        expect_same_chains(d.result, ref);
+        if (net.first && cs.theta == 45) {
+          EXPECT_LT(d.gathered, ref.n_strong / 20);  // < 5 % of the strong network travels
+          RecordProperty("lattice_gathered_f" + std::to_string(cs.f), std::to_string(d.gathered) + " of " +
+                                                                        std::to_string(ref.n_strong));
+        }
+      }
+    }
+  }
+}
+
+// The walk on gathered contacts refuses a weak one and a strong count below
+// the contacts given.
+TEST(StrongFrontier, StrongWalkRefusesWeakContacts) {
+  const Network n = fork_network();
+  ForceChainWorkspace ws;
+  ForceChainParams p = params_for(0);
+  expect_invalid([&] { find_force_chains_strong(n.contacts.data(), 3, p, 4.0, 3, ws); },
+                 "not above the strong threshold");
+  expect_invalid([&] { find_force_chains_strong(n.contacts.data(), 3, p, 1.0, 2, ws); }, "n_strong = 2");
+  const ForceChainResult r = find_force_chains_strong(n.contacts.data(), 3, p, 1.0, 3, ws);
+  EXPECT_EQ(r.n_unique, 2u);
+  EXPECT_EQ(r.n_strong, 3u);
+  EXPECT_EQ(r.strong_threshold, 0.5);
+}
