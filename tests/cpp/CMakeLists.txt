@@ -39,8 +39,12 @@ add_executable(test_compute_intruder_work test_compute_intruder_work.cpp mpi_mai
 target_link_libraries(test_compute_intruder_work PRIVATE liggghts_session GTest::gtest)
 gtest_discover_tests(test_compute_intruder_work DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
-add_executable(test_compute_force_chains test_compute_force_chains.cpp mpi_main.cpp)
+add_executable(test_compute_force_chains test_compute_force_chains.cpp process.cpp mpi_main.cpp)
 target_link_libraries(test_compute_force_chains PRIVATE liggghts_session GTest::gtest)
+target_compile_definitions(test_compute_force_chains PRIVATE
+  INTRUDER_DRIVER="$<TARGET_FILE:liggghts-intruder>"
+  INTRUDER_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+add_dependencies(test_compute_force_chains liggghts-intruder)
 gtest_discover_tests(test_compute_force_chains DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 add_executable(test_compute_intruder_window test_compute_intruder_window.cpp mpi_main.cpp)

@@ -13,6 +13,7 @@
 #include "lammps.h"
 #include "liggghts_session.h"
 #include "modify.h"
+#include "process.h"
 
 using intruder_test::Session;
 
@@ -88,4 +89,83 @@ TEST(ForceChains, LieBothSidesAtRestAndInFrontDuringADrag) {
   ASSERT_GT(chains, 1.0);
   EXPECT_GT(front, 0.6);  // mostly in front: a clear majority,
   EXPECT_GT(front, rest.front_fraction + 0.15);  // and clearly more than at rest
+}
+
+namespace {
+
+const std::string kDriver = INTRUDER_DRIVER;
+
+// The small bed dragged for `steps` steps on `ranks` ranks with the chains
+// evaluated every 10 steps and `verify yes` (every evaluation also walks
+// every contact gathered on rank 0, the serial reference, and stops the run
+// on any difference); returns the 16 vector elements every 10 steps.
+std::vector<std::vector<double>> drag_with_verify(int ranks, int steps) {
+  std::vector<std::string> d = intruder_test::read_small_bed("mpi_chain_bed.bin", 2e-5, false);
+  d.insert(d.begin() + 2, "processors * * 1");  // 4 ranks: 2 by 2 by 1
+  std::string values;
+  for (int i = 1; i <= 16; i++) {
+    d.push_back("variable c" + std::to_string(i) + " equal c_ch[" + std::to_string(i) + "]");
+    values += " ${c" + std::to_string(i) + "}";
+  }
+  d.insert(d.end(), {"fix pull intr virtual/spring k 1000 velocity 0.5",
+                     "compute ch all force/chains intruder intr every 10 verify yes",
+                     "fix out all print 10 \"" + values + "\" file ${out} screen no title none",
+                     "run " + std::to_string(steps)});
+  const std::string tag = "chains_verify" + std::to_string(ranks);
+  intruder_test::write_lines("in." + tag, d);
+  const auto r = intruder_test::run_command(intruder_test::mpirun(ranks) + kDriver + " -in in." + tag +
+                                            " -var out " + tag + ".txt -log " + tag + ".log -screen " +
+                                            tag + ".screen");
+  const auto log = intruder_test::run_command("cat " + tag + ".log");
+  EXPECT_EQ(r.exit_code, 0) << r.output << log.output.substr(log.output.size() > 3000 ? log.output.size() - 3000 : 0);
+  const auto screen = intruder_test::run_command("cat " + tag + ".screen");
+  EXPECT_EQ(screen.output.find("ERROR"), std::string::npos) << screen.output;
+  EXPECT_EQ(screen.output.find("verify: step"), std::string::npos) << screen.output;
+  if (ranks == 2) EXPECT_NE(log.output.find("2 by 1 by 1 MPI processor grid"), std::string::npos);
+  if (ranks == 4) EXPECT_NE(log.output.find("2 by 2 by 1 MPI processor grid"), std::string::npos);
+  return intruder_test::read_table(tag + ".txt");
+}
+
+}  // namespace
+
+// The distributed evaluation against the serial walk, inside LIGGGHTS: on 1,
+// 2 and 4 ranks (oversubscribed) every evaluation of a 300-step drag equals
+// the serial walk on the same contacts bit for bit (verify yes stops the run
+// otherwise). Across rank counts the dynamics differ at round-off only, so
+// over the first 100 steps the counts agree exactly. The walk read only the
+// strong contacts it can reach (fewer than the strong network) and on 2 and 4
+// ranks they came from more than one round.
+TEST(ForceChains, DistributedEqualsSerialWalkOnOneTwoAndFourRanks) {
+  intruder_test::settle_small_bed("mpi_chain_bed.bin");
+  std::vector<std::vector<std::vector<double>>> runs;
+  for (int ranks : {1, 2, 4}) runs.push_back(drag_with_verify(ranks, 300));
+  for (const auto &t : runs) ASSERT_EQ(t.size(), 30u);
+  double chains = 0, gathered = 0, strong = 0, rounds = 0;
+  for (size_t n = 0; n < 30; n++) {
+    chains += runs[0][n][0];
+    gathered += runs[0][n][11];
+    strong += runs[0][n][8];
+    rounds += runs[2][n][10];
+    if (n < 10)
+      for (size_t k = 1; k < runs.size(); k++)
+        for (int c : {0, 1, 2, 6, 7, 8}) EXPECT_EQ(runs[k][n][c], runs[0][n][c]) << "row " << n << " column " << c + 1;
+  }
+  RecordProperty("gathered_per_strong", sci(gathered / strong));
+  RecordProperty("rounds_mean_4ranks", sci(rounds / 30));
+  EXPECT_GT(chains, 30.0);
+  EXPECT_LT(gathered, strong);
+  EXPECT_GT(rounds / 30, 1.0);
+}
+
+// A bad verify value names itself (run as a separate process: LIGGGHTS exits).
+TEST(ForceChains, BadVerifyValueIsNamed) {
+  intruder_test::settle_small_bed("mpi_chain_bed.bin");
+  std::vector<std::string> d = intruder_test::read_small_bed("mpi_chain_bed.bin", 2e-5, false);
+  d.push_back("compute ch all force/chains intruder intr verify maybe");
+  intruder_test::write_lines("in.chains_bad_verify", d);
+  const auto r = intruder_test::run_command(kDriver + " -in in.chains_bad_verify -log chains_bad_verify.log "
+                                            "-screen chains_bad_verify.screen");
+  const auto screen = intruder_test::run_command("cat chains_bad_verify.screen");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(screen.output.find("verify must be yes or no, got 'maybe'"), std::string::npos) << screen.output;
 }
