@@ -29,15 +29,28 @@ What it does:
      Overhead at every 100 steps = chains / none. Contacts: compute
      contact/atom summed / 2 at the end of the run.
 
+With --mode scaling (the issue's targets for the default drag): a 10 x 10
+diameter packing of the parametric cover (settled once, 6 887 grains) tiled
+2 x 2 (27 548 grains, the parametric bed's footprint) and 4 x 4 (110 192) by
+in.bench_tile; inputs/drag.in with every default (chains every sample)
+against chains_every 10^7 (off), from x = 2 to --x-stop-d diameters, at 1 and
+2 ranks, interleaved and rotated pairs; the cost of each part of an
+evaluation from the compute's summary line in the log; the chain share
+predicted at 16 and 64 ranks.
+
 Example:
   /usr/bin/python3 benchmarks/bench_force_chains.py \
       --exe /tmp/bench-build/liggghts-intruder
+  /usr/bin/python3 benchmarks/bench_force_chains.py --mode scaling --repeats 3
 """
 
 import argparse
 import json
+import math
 import os
+import re
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -90,6 +103,182 @@ def calls_in(path):
         return sum(1 for line in f if line.strip() and not line.startswith("#"))
 
 
+# ------------------------------------------------------------------ scaling
+# --mode scaling: the default drag deck (inputs/drag.in, chains every sample)
+# against chains off, at 1 and 2 ranks, on tiled beds; the cost of each part
+# of an evaluation from the compute's own summary line; the cost model.
+
+TILE_BASE = {"setup": "parametric", "n_cells_x": 10, "n_cells_y": 10, "y_start": 5,
+             "seed": 10007, "seed_sizes": 10009}
+SUMMARY = re.compile(
+    r"compute force/chains \S+: (\d+) evaluations on (\d+) rank\(s\); rank 0: local pass "
+    r"([0-9.eE+-]+) s, reduction and rounds ([0-9.eE+-]+) s, walk ([0-9.eE+-]+) s "
+    r"\(([0-9.eE+-]+) ms per evaluation\); last: ([0-9.eE+-]+) rounds, ([0-9.eE+-]+) contacts walked")
+OFF_EVERY = 10 ** 7  # chains "off": the compute evaluates at step 0 only
+
+
+def tiled_beds(args):
+    """The 10 x 10 packing (settled or reused) and its 2 x 2 and 4 x 4 tilings."""
+    base = Path(args.outdir) / "chains_tile_10x10"
+    meta_file = base / "meta.json"
+    ok = meta_file.exists() and json.loads(meta_file.read_text()).get("status") == "ok"
+    if not ok:
+        print(f"# settling the 10 x 10 bed on {args.settle_ranks} rank(s) ...", flush=True)
+        meta = run_stage("settle", base, TILE_BASE, ranks=args.settle_ranks,
+                         driver=Path(args.exe), inputs=Path(args.inputs))
+        if meta["status"] != "ok":
+            sys.exit(f"settling {base} failed: {meta.get('error')}")
+    meta = json.loads(meta_file.read_text())
+    beds = {}
+    for t in args.tiles:
+        if t == 1:
+            beds[t] = base / "packing.restart"
+            continue
+        out = Path(args.outdir) / f"chains_tile_{10 * t}x{10 * t}.restart"
+        if not out.exists():
+            cmd = [args.exe, "-in", os.path.join(HERE, "in.bench_tile"), "-var", "inputs",
+                   args.inputs, "-var", "packing", str(base / "packing.restart"), "-var",
+                   "tiles", str(t), "-var", "out", str(out), "-log", str(out) + ".log",
+                   "-screen", str(out) + ".screen"]
+            r = subprocess.run(cmd, cwd=args.outdir, capture_output=True, text=True)
+            if r.returncode != 0 or not out.exists():
+                sys.exit(f"tiling failed: {out}.screen")
+        beds[t] = out
+    return meta, beds
+
+
+def drag_run(args, bed, tiles, ranks, on, name):
+    out = Path(args.outdir) / name
+    variables = {"setup": "parametric", "packing": str(bed), "K": 1000, "V": args.rate,
+                 "x_stop_d": args.x_stop_d, "n_cells_x": 10 * tiles, "n_cells_y": 10 * tiles,
+                 "chains_every": 1 if on else OFF_EVERY}
+    if args.max_wait > 0:
+        bvs.wait_for_quiet(args.max_wait)
+    load0 = os.getloadavg()[0]
+    t0 = time.monotonic()
+    meta = run_stage("drag", out, variables, ranks=ranks, driver=Path(args.exe),
+                     inputs=Path(args.inputs))
+    wall = time.monotonic() - t0
+    text = (out / "log.liggghts").read_text(errors="replace")
+    if meta["status"] != "ok":
+        sys.exit(f"{name} failed: {meta.get('error')}")
+    loops = [float(x) for x in re.findall(r"^Loop time of ([-+0-9.eE]+)", text, re.M)]
+    steps = [int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps", text, re.M)]
+    atoms = int(re.findall(r"with (\d+) atoms", text)[-1])
+    m = SUMMARY.search(text)
+    res = {"wall": wall, "loop": sum(loops), "steps": sum(steps), "atoms": atoms,
+           "load": (load0 + os.getloadavg()[0]) / 2}
+    if m:
+        res.update(evals=int(m.group(1)), local=float(m.group(3)), rounds_s=float(m.group(4)),
+                   walk=float(m.group(5)), rounds=float(m.group(7)), walked=float(m.group(8)))
+    return res
+
+
+def scaling(args):
+    meta, beds = tiled_beds(args)
+    print(f"# 10 x 10 bed: {meta.get('grain_count')} grains, settled in "
+          f"{meta['wall_time_s']:.0f} s on {meta['ranks']} rank(s); tiles {args.tiles}")
+    results = {}  # (tiles, ranks, on) -> [res]
+    for t in args.tiles:
+        repeats = args.repeats if t == args.target_tiles else args.model_repeats
+        for r in range(repeats):
+            for ranks in ((1, 2) if r % 2 == 0 else (2, 1)):
+                for on in ((True, False) if (r + ranks) % 2 == 0 else (False, True)):
+                    name = f"scale_t{t}_np{ranks}_{'on' if on else 'off'}_r{r}"
+                    res = drag_run(args, beds[t], t, ranks, on, name)
+                    results.setdefault((t, ranks, on), []).append(res)
+                    print(f"#   {name}: {res['atoms']} grains, {res['steps']} steps, loop "
+                          f"{res['loop']:.2f} s, wall {res['wall']:.2f} s, load {res['load']:.1f}"
+                          + (f", chains: {res['evals']} evals, local {res['local']:.3f} s, "
+                             f"rounds {res['rounds_s']:.3f} s, walk {res['walk']:.3f} s"
+                             if on and 'evals' in res else ""), flush=True)
+    med = statistics.median
+    print()
+    print(f"drag.in defaults (K = 1000 N/m, V = {args.rate} m/s, sample_dt 0.5 ms) from x = 2 to "
+          f"{args.x_stop_d} diameters; chains every sample (on) vs chains_every {OFF_EVERY} (off); "
+          f"medians over repeats; load = 1-min load average during the run (2 cores)")
+    hdr = (f"{'grains':>7s} {'ranks':>5s} {'steps':>5s} {'loop on':>8s} {'loop off':>8s} "
+           f"{'paired':>7s} {'wall on':>8s} {'wall off':>8s} {'ms/step':>8s} {'evals':>5s} "
+           f"{'local':>7s} {'rounds':>7s} {'walk':>7s} {'ms/eval':>8s} {'rnds':>5s} "
+           f"{'walked':>6s} {'load':>5s}")
+    print(hdr)
+    print("-" * len(hdr))
+    rows = []
+    for t in args.tiles:
+        for ranks in (1, 2):
+            on, off = results[(t, ranks, True)], results[(t, ranks, False)]
+            ev = on[0].get("evals", 1)
+            row = {"tiles": t, "ranks": ranks, "atoms": on[0]["atoms"], "steps": on[0]["steps"],
+                   "loop_on": med(x["loop"] for x in on), "loop_off": med(x["loop"] for x in off),
+                   "paired": med(a["loop"] / b["loop"] for a, b in zip(on, off)),
+                   "wall_on": med(x["wall"] for x in on), "wall_off": med(x["wall"] for x in off),
+                   "evals": ev,
+                   "local_ms": 1e3 * med(x["local"] for x in on) / ev,
+                   "rounds_ms": 1e3 * med(x["rounds_s"] for x in on) / ev,
+                   "walk_ms": 1e3 * med(x["walk"] for x in on) / ev,
+                   "rounds": med(x["rounds"] for x in on), "walked": med(x["walked"] for x in on),
+                   "load": med(x["load"] for x in on + off)}
+            row["ms_step"] = 1e3 * row["loop_off"] / row["steps"]
+            row["ms_eval"] = row["local_ms"] + row["rounds_ms"] + row["walk_ms"]
+            # the whole extra cost per evaluation, from the loop times (includes the
+            # pair style's per-contact store on the evaluated step)
+            row["ms_extra"] = 1e3 * (row["loop_on"] - row["loop_off"]) / ev
+            rows.append(row)
+            print(f"{row['atoms']:7d} {ranks:5d} {row['steps']:5d} {row['loop_on']:8.2f} "
+                  f"{row['loop_off']:8.2f} {row['paired']:7.3f} {row['wall_on']:8.2f} "
+                  f"{row['wall_off']:8.2f} {row['ms_step']:8.2f} {ev:5d} {row['local_ms']:7.2f} "
+                  f"{row['rounds_ms']:7.2f} {row['walk_ms']:7.2f} {row['ms_eval']:8.2f} "
+                  f"{row['rounds']:5.0f} {row['walked']:6.0f} {row['load']:5.1f}")
+    print()
+    tgt = [r for r in rows if r["tiles"] == args.target_tiles]
+    for r in tgt:
+        print(f"target: chains every sample <= 10 % over chains off, {r['ranks']} rank(s), "
+              f"{r['atoms']} grains: {100 * (r['loop_on'] / r['loop_off'] - 1):+.1f} % (medians), "
+              f"{100 * (r['paired'] - 1):+.1f} % (paired): "
+              f"{'MET' if r['loop_on'] / r['loop_off'] <= 1.10 else 'NOT MET'}")
+    one = {r["ranks"]: r for r in tgt}
+    if 1 in one and 2 in one:
+        sp_on = one[1]["loop_on"] / one[2]["loop_on"]
+        sp_off = one[1]["loop_off"] / one[2]["loop_off"]
+        spw = one[1]["wall_on"] / one[2]["wall_on"]
+        print(f"target: 2-rank speedup of the default drag >= 1.6: {sp_on:.2f} from the loop "
+              f"times, {spw:.2f} from the wall times (chains off: {sp_off:.2f}): "
+              f"{'MET' if sp_on >= 1.6 else 'NOT MET'}")
+    # cost model
+    print()
+    print("cost model: chain share = extra per evaluation / (evaluation interval x step time);")
+    print("  parts that scale with contacts per rank (the store, the local pass) are taken as")
+    print("  scaling like the step; the walk and the rounds do not shrink with more ranks: the")
+    print("  walk is measured, the rounds cost 3 collectives each at a latency growing as log2(P)")
+    print(f"  ({args.latency_us} us per collective per log2(P), a shared-memory MPI figure, stated not measured)")
+    hdr = f"{'grains':>7s} {'share@1':>8s} {'share@2':>8s} {'share@16':>8s} {'share@64':>8s}"
+    print(hdr)
+    print("-" * len(hdr))
+    model = []
+    for t in args.tiles:
+        r1 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 1)
+        r2 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 2)
+        interval = r1["steps"] / max(1, r1["evals"])
+        scaling_ms = max(0.0, r1["ms_extra"] - r1["walk_ms"])   # per evaluation at 1 rank
+        fixed_ms = r1["walk_ms"]
+        shares = {}
+        for P in (1, 2, 16, 64):
+            step = r1["ms_step"] / P
+            comm = 3 * r1["rounds"] * args.latency_us * 1e-3 * (math.log2(P) if P > 1 else 0)
+            extra = scaling_ms / P + fixed_ms + comm
+            shares[P] = extra / (interval * step + extra)
+        meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"]
+        model.append({"atoms": r1["atoms"], **{f"share{P}": v for P, v in shares.items()},
+                      "measured_share2": meas2, "interval": interval})
+        print(f"{r1['atoms']:7d} {100 * shares[1]:7.1f}% {100 * shares[2]:7.1f}% "
+              f"{100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%   (measured at 2 ranks: "
+              f"{100 * meas2:.1f} %; {interval:.1f} steps per evaluation)")
+    with open(os.path.join(args.outdir, "bench_force_chains_scaling.json"), "w") as f:
+        json.dump({"rows": rows, "model": model,
+                   "runs": {f"{k[0]}_{k[1]}_{k[2]}": v for k, v in results.items()}}, f, indent=1)
+    return 0
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--exe", default=os.environ.get(
@@ -106,12 +295,36 @@ def main():
                    help="MPI ranks for settling the beds (default 1)")
     p.add_argument("--sizes", default=",".join(f"{a}x{b}" for a, b in SIZES),
                    help="footprints in diameters (default 15x15,21x21,30x30)")
+    p.add_argument("--mode", choices=("calls", "scaling"), default="calls",
+                   help="calls: per-call cost on the bench_chains deck (below); scaling: the "
+                        "default drag deck with chains on/off on tiled beds, 1 and 2 ranks, "
+                        "timings per part and the cost model")
+    p.add_argument("--tiles", default="1,2,4",
+                   help="scaling: tilings of the 10 x 10 bed (1: 6 887, 2: 27 548, 4: 110 192 grains)")
+    p.add_argument("--target-tiles", type=int, default=2,
+                   help="scaling: the tiling standing for the parametric bed (20 x 20 diameters)")
+    p.add_argument("--model-repeats", type=int, default=1,
+                   help="scaling: repeats on the other beds (cost model only)")
+    p.add_argument("--rate", type=float, default=4.0, help="scaling: drag rate V [m/s]")
+    p.add_argument("--x-stop-d", type=float, default=8.0,
+                   help="scaling: stop the drag at this x [diameters] (the deck's default 18)")
+    p.add_argument("--latency-us", type=float, default=5.0,
+                   help="scaling: cost model's MPI latency per collective per log2(ranks) [us]")
     args = p.parse_args()
     args.exe = os.path.abspath(args.exe)
     args.outdir = os.path.abspath(args.outdir)
     args.inputs = os.path.abspath(args.inputs)
     os.makedirs(args.outdir, exist_ok=True)
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
+    if args.mode == "scaling":
+        args.tiles = [int(t) for t in args.tiles.split(",")]
+        print("# compute force/chains scaling benchmark (default drag deck)")
+        print(f"# driver    {args.exe}")
+        print(f"# machine   nproc {bvs.nproc()}, CPU {bvs.cpu_model()}, "
+              f"load avg {bvs.loadavg()} (at start)")
+        rc = scaling(args)
+        print(f"# load avg {bvs.loadavg()} (at end)")
+        return rc
 
     print("# compute force/chains cost benchmark")
     print(f"# driver    {args.exe}")

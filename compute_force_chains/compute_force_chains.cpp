@@ -146,7 +146,21 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
   array_local = nullptr;
 }
 
-ComputeForceChains::~ComputeForceChains() { delete[] vector; }
+ComputeForceChains::~ComputeForceChains() {
+  // the cost of the evaluations (rank 0's share), for the log
+  if (comm->me == 0 && evaluations_ > 0) {
+    char line[400];
+    snprintf(line, sizeof line,
+             "compute force/chains %s: %lld evaluations on %d rank(s); rank 0: local pass %.4f s, "
+             "reduction and rounds %.4f s, walk %.4f s (%.3f ms per evaluation); last: %g rounds, "
+             "%g contacts walked\n",
+             id, static_cast<long long>(evaluations_), comm->nprocs, t_local_, t_rounds_, t_walk_,
+             1e3 * (t_local_ + t_rounds_ + t_walk_) / static_cast<double>(evaluations_), rounds_, gathered_);
+    if (screen) fputs(line, screen);
+    if (logfile) fputs(line, logfile);
+  }
+  delete[] vector;
+}
 
 void ComputeForceChains::init() {
   contact_forces_ = pair_->fix_contact_forces();
