@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -451,16 +452,16 @@ void ExactSum::add(double v) {
   if (!(std::isfinite(v) && v >= 0.0))
     throw std::invalid_argument("ExactSum: term " + num(v) + " is not finite and >= 0");
   if (v == 0.0) return;
-  int e = 0;
-  const double frac = std::frexp(v, &e);  // v = frac 2^e, frac in [0.5, 1)
-  std::uint64_t m;
-  int pos;  // bit position of m's lowest bit, 0 = 2^-1074
-  if (e - 53 >= -1074) {
-    m = static_cast<std::uint64_t>(std::ldexp(frac, 53));  // exact: 53 bits
-    pos = e - 53 + 1074;
-  } else {  // subnormal: v = m 2^-1074 exactly
-    m = static_cast<std::uint64_t>(std::ldexp(v, 1074));
-    pos = 0;
+  // v = m 2^(pos - 1074) from the bits: normal numbers carry the hidden bit,
+  // subnormals (biased exponent 0) have pos = 0
+  std::uint64_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  const int biased = static_cast<int>(bits >> 52) & 0x7ff;
+  std::uint64_t m = bits & ((std::uint64_t{1} << 52) - 1);
+  int pos = 0;
+  if (biased > 0) {
+    m |= std::uint64_t{1} << 52;
+    pos = biased - 1;
   }
   const int k = pos / 32, s = pos % 32;
   const unsigned __int128 t = static_cast<unsigned __int128>(m) << s;  // < 2^85
