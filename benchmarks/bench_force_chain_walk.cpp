@@ -20,7 +20,11 @@
 // everything but the walks).  "reused ms" is the median of the same call
 // given one ForceChainWorkspace kept across the calls (what compute
 // force/chains does); "fresh/reused" is the ratio of the two medians, the
-// fresh and reused calls alternating.
+// fresh and reused calls alternating.  "dist ms" is compute force/chains'
+// distributed evaluation on one rank (exact sum, strong filter, per-grain
+// index, StrongFrontier rounds, find_force_chains_strong on the reachable
+// contacts; the program stops if its chains differ from the serial walk's),
+// "rounds" its rounds and "walked" the contacts its walk read.
 //
 // Build and run:
 //   g++ -std=c++17 -O2 -I compute_force_chains -o /tmp/bench_fcw
@@ -173,13 +177,62 @@ void run(const char *kind, const Bed &bed, int calls) {
       r = intruder::find_force_chains(bed.contacts.data(), bed.contacts.size(), p, ws);
     }));
   }
+  // the distributed evaluation of compute force/chains on one rank: exact sum
+  // and count, strong filter, strong contacts indexed by grain, frontier
+  // rounds, the walk on the reachable contacts
+  intruder::StrongFrontier frontier;
+  intruder::ForceChainWorkspace ws2;
+  std::vector<std::size_t> strong, start, at;
+  std::vector<char> sent;
+  std::vector<std::int64_t> req;
+  ForceChainResult d;
+  int rounds = 0;
+  const double dist_ms = median_ms(calls, [&] {
+    intruder::ExactSum sum;
+    for (const Contact &c : bed.contacts) sum.add(intruder::force_magnitude(c));
+    const double mean = sum.value() / static_cast<double>(bed.contacts.size());
+    strong.clear();
+    for (std::size_t k = 0; k < bed.contacts.size(); k++)
+      if (intruder::force_magnitude(bed.contacts[k]) > p.strong_factor * mean) strong.push_back(k);
+    start.assign(bed.x.size() + 2, 0);
+    for (const std::size_t k : strong) {
+      start[bed.contacts[k].id1]++;
+      start[bed.contacts[k].id2]++;
+    }
+    for (std::size_t v = 0; v + 1 < start.size(); v++) start[v + 1] += start[v];
+    at.resize(2 * strong.size());
+    for (std::size_t s = strong.size(); s-- > 0;) {
+      at[--start[bed.contacts[strong[s]].id1]] = s;
+      at[--start[bed.contacts[strong[s]].id2]] = s;
+    }
+    sent.assign(strong.size(), 0);
+    frontier.reset(p.intruder_id, p.theta_deg);
+    rounds = 0;
+    for (;; rounds++) {
+      req = frontier.next();
+      if (req.empty()) break;
+      for (const std::int64_t id : req)
+        for (std::size_t e = start[id]; e < start[id + 1]; e++)
+          if (!sent[at[e]]) {
+            sent[at[e]] = 1;
+            frontier.add(bed.contacts[strong[at[e]]]);
+          }
+      for (const std::int64_t id : req) frontier.expanded(id);
+    }
+    d = intruder::find_force_chains_strong(frontier.contacts().data(), frontier.contacts().size(), p,
+                                           mean, strong.size(), ws2);
+  });
+  if (d.n_unique != r.n_unique || d.loops != r.loops || d.f_sf_union != r.f_sf_union) {
+    std::fprintf(stderr, "distributed and serial walks differ on %s\n", kind);
+    std::exit(1);
+  }
   ForceChainParams absent = p;
   absent.intruder_id = -1;
   const double graph_ms = median_ms(calls, [&] { intruder::find_force_chains(bed.contacts, absent); });
-  std::printf("| %-7s | %6zu | %8zu | %6zu | %6zu %5zu %5zu | %6.2f | %6lld | %9.2f | %8.2f | %9.2f | %12.3f |\n",
+  std::printf("| %-7s | %6zu | %8zu | %6zu | %6zu %5zu %5zu | %6.2f | %6lld | %9.2f | %8.2f | %9.2f | %12.3f | %7.2f | %6d | %6zu |\n",
               kind, bed.x.size(), bed.contacts.size(), r.n_unique, r.n_under, r.n_short, r.n_long,
               r.mean_length, static_cast<long long>(r.loops), median(fresh), graph_ms, median(reused),
-              median(fresh) / median(reused));
+              median(fresh) / median(reused), dist_ms, rounds, frontier.contacts().size());
 }
 
 }  // namespace
@@ -188,8 +241,8 @@ int main(int argc, char **argv) {
   const int calls = argc > 1 ? std::max(1, std::atoi(argv[1])) : 15;
   std::printf("find_force_chains: f = 0.5, theta = 45 deg, loop_factor = 5; median of %d calls\n\n",
               calls);
-  std::printf("| network |      N | contacts | chains | under short  long | mean L |  loops | median ms | graph ms | reused ms | fresh/reused |\n");
-  std::printf("|---------|--------|----------|--------|-------------------|--------|--------|-----------|----------|-----------|--------------|\n");
+  std::printf("| network |      N | contacts | chains | under short  long | mean L |  loops | median ms | graph ms | reused ms | fresh/reused | dist ms | rounds | walked |\n");
+  std::printf("|---------|--------|----------|--------|-------------------|--------|--------|-----------|----------|-----------|--------------|---------|--------|--------|\n");
   // FCC beds 15 x 25 x nz cells (4 sites each): 7 500, 15 000, 30 000 grains
   for (int nz : {5, 10, 20}) {
     std::mt19937_64 rng(10007 + nz);
