@@ -49,6 +49,7 @@ import json
 import math
 import os
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -155,10 +156,13 @@ def drag_run(args, bed, tiles, ranks, on, name):
     if args.max_wait > 0:
         bvs.wait_for_quiet(args.max_wait)
     load0 = os.getloadavg()[0]
+    own0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
     meta = run_stage("drag", out, variables, ranks=ranks, driver=Path(args.exe),
                      inputs=Path(args.inputs))
     wall = time.monotonic() - t0
+    own1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (own1.ru_utime - own0.ru_utime) + (own1.ru_stime - own0.ru_stime)
     text = (out / "log.liggghts").read_text(errors="replace")
     if meta["status"] != "ok":
         sys.exit(f"{name} failed: {meta.get('error')}")
@@ -166,7 +170,7 @@ def drag_run(args, bed, tiles, ranks, on, name):
     steps = [int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps", text, re.M)]
     atoms = int(re.findall(r"with (\d+) atoms", text)[-1])
     m = SUMMARY.search(text)
-    res = {"wall": wall, "loop": sum(loops), "steps": sum(steps), "atoms": atoms,
+    res = {"wall": wall, "cpu": cpu, "loop": sum(loops), "steps": sum(steps), "atoms": atoms,
            "load": (load0 + os.getloadavg()[0]) / 2}
     if m:
         res.update(evals=int(m.group(1)), local=float(m.group(3)), rounds_s=float(m.group(4)),
@@ -212,6 +216,8 @@ def scaling(args):
                    "loop_on": med(x["loop"] for x in on), "loop_off": med(x["loop"] for x in off),
                    "paired": med(a["loop"] / b["loop"] for a, b in zip(on, off)),
                    "wall_on": med(x["wall"] for x in on), "wall_off": med(x["wall"] for x in off),
+                   "cpu_on": med(x["cpu"] for x in on), "cpu_off": med(x["cpu"] for x in off),
+                   "cpu_paired": med(a["cpu"] / b["cpu"] for a, b in zip(on, off)),
                    "evals": ev,
                    "local_ms": 1e3 * med(x["local"] for x in on) / ev,
                    "rounds_ms": 1e3 * med(x["rounds_s"] for x in on) / ev,
@@ -231,6 +237,13 @@ def scaling(args):
                   f"{row['rounds']:5.0f} {row['walked']:6.0f} {row['load']:5.1f}")
     print()
     tgt = [r for r in rows if r["tiles"] == args.target_tiles]
+    print("CPU time of the runs (user + system of the whole mpirun, start-up included; less "
+          "sensitive to other load than wall time, but MPI's busy waiting counts at 2 ranks):")
+    for r in rows:
+        print(f"  {r['atoms']:7d} grains, {r['ranks']} rank(s): on {r['cpu_on']:.2f} s, off "
+              f"{r['cpu_off']:.2f} s, on/off {r['cpu_on'] / r['cpu_off']:.3f} (medians), "
+              f"{r['cpu_paired']:.3f} (paired)")
+    print()
     for r in tgt:
         print(f"target: chains every sample <= 10 % over chains off, {r['ranks']} rank(s), "
               f"{r['atoms']} grains: {100 * (r['loop_on'] / r['loop_off'] - 1):+.1f} % (medians), "
