@@ -186,7 +186,8 @@ def scaling(args):
     for t in args.tiles:
         repeats = args.repeats if t == args.target_tiles else args.model_repeats
         for r in range(repeats):
-            for ranks in ((1, 2) if r % 2 == 0 else (2, 1)):
+            order = args.ranks if r % 2 == 0 else args.ranks[::-1]
+            for ranks in order:
                 for on in ((True, False) if (r + ranks) % 2 == 0 else (False, True)):
                     name = f"scale_t{t}_np{ranks}_{'on' if on else 'off'}_r{r}"
                     res = drag_run(args, beds[t], t, ranks, on, name)
@@ -209,7 +210,7 @@ def scaling(args):
     print("-" * len(hdr))
     rows = []
     for t in args.tiles:
-        for ranks in (1, 2):
+        for ranks in args.ranks:
             on, off = results[(t, ranks, True)], results[(t, ranks, False)]
             ev = on[0].get("evals", 1)
             row = {"tiles": t, "ranks": ranks, "atoms": on[0]["atoms"], "steps": on[0]["steps"],
@@ -270,7 +271,7 @@ def scaling(args):
     model = []
     for t in args.tiles:
         r1 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 1)
-        r2 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 2)
+        r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
         interval = r1["steps"] / max(1, r1["evals"])
         scaling_ms = max(0.0, r1["ms_extra"] - r1["walk_ms"])   # per evaluation at 1 rank
         fixed_ms = r1["walk_ms"]
@@ -280,7 +281,7 @@ def scaling(args):
             comm = 3 * r1["rounds"] * args.latency_us * 1e-3 * (math.log2(P) if P > 1 else 0)
             extra = scaling_ms / P + fixed_ms + comm
             shares[P] = extra / (interval * step + extra)
-        meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"]
+        meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
         model.append({"atoms": r1["atoms"], **{f"share{P}": v for P, v in shares.items()},
                       "measured_share2": meas2, "interval": interval})
         print(f"{r1['atoms']:7d} {100 * shares[1]:7.1f}% {100 * shares[2]:7.1f}% "
@@ -319,6 +320,7 @@ def main():
     p.add_argument("--model-repeats", type=int, default=1,
                    help="scaling: repeats on the other beds (cost model only)")
     p.add_argument("--rate", type=float, default=4.0, help="scaling: drag rate V [m/s]")
+    p.add_argument("--ranks", default="1,2", help="scaling: rank counts (default 1,2)")
     p.add_argument("--x-stop-d", type=float, default=8.0,
                    help="scaling: stop the drag at this x [diameters] (the deck's default 18)")
     p.add_argument("--latency-us", type=float, default=5.0,
@@ -331,6 +333,7 @@ def main():
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
     if args.mode == "scaling":
         args.tiles = [int(t) for t in args.tiles.split(",")]
+        args.ranks = [int(r) for r in args.ranks.split(",")]
         print("# compute force/chains scaling benchmark (default drag deck)")
         print(f"# driver    {args.exe}")
         print(f"# machine   nproc {bvs.nproc()}, CPU {bvs.cpu_model()}, "
