@@ -178,7 +178,54 @@ def drag_run(args, bed, tiles, ranks, on, name):
     return res
 
 
+def cost_model(rows, args):
+    """Chain share at 1, 2, 16 and 64 ranks from the 1-rank measurements.
+
+    Per evaluation: the extra loop time at 1 rank (chains on minus off; it holds
+    the pair style's per-contact store, the compute's local pass and its walk)
+    minus the walk scales as contacts per rank (1/P, like the step); the walk
+    (the same on every rank, tens of contacts) stays; the collectives (one
+    MPI_Allreduce, then 2 per round) cost latency x log2(P) each. The step scales
+    as 1/P (optimistic for the step; a step that scales worse makes the share
+    smaller)."""
+    print()
+    print("cost model: share = extra / (steps per evaluation x step + extra), per evaluation")
+    print("  extra(P) = (extra at 1 rank - walk) / P + walk + (1 + 2 rounds) x latency x log2(P)")
+    print(f"  step(P) = step at 1 rank / P; latency {args.latency_us} us per collective per log2(P) "
+          "(a shared-memory MPI figure: stated, not measured here)")
+    hdr = (f"{'grains':>7s} {'ms/step':>8s} {'extra ms':>8s} {'walk ms':>7s} {'rounds':>6s} "
+           f"{'share@1':>8s} {'share@2':>8s} {'share@16':>8s} {'share@64':>8s}")
+    print(hdr)
+    print("-" * len(hdr))
+    model = []
+    for t in args.tiles:
+        r1 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 1)
+        r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
+        interval = r1["steps"] / max(1, r1["evals"])
+        scaling_ms = max(0.0, r1["ms_extra"] - r1["walk_ms"])
+        shares = {}
+        for P in (1, 2, 16, 64):
+            comm = (1 + 2 * r1["rounds"]) * args.latency_us * 1e-3 * math.log2(P)
+            extra = scaling_ms / P + r1["walk_ms"] + comm
+            shares[P] = extra / (interval * r1["ms_step"] / P + extra)
+        meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
+        model.append({"atoms": r1["atoms"], "interval": interval, "measured_share2": meas2,
+                      **{f"share{P}": v for P, v in shares.items()}})
+        print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['ms_extra']:8.2f} {r1['walk_ms']:7.3f} "
+              f"{r1['rounds']:6.0f} {100 * shares[1]:7.1f}% {100 * shares[2]:7.1f}% "
+              f"{100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
+              + (f"   (measured at 2 ranks: {100 * meas2:.1f} %)" if r2 else ""))
+    print(f"  ({interval:.1f} steps per evaluation: sample_dt / dt)")
+    return model
+
+
 def scaling(args):
+    if args.reuse_json:
+        saved = json.loads(Path(args.reuse_json).read_text())
+        rows = saved["rows"]
+        args.tiles = sorted({r["tiles"] for r in rows})
+        cost_model(rows, args)
+        return 0
     meta, beds = tiled_beds(args)
     print(f"# 10 x 10 bed: {meta.get('grain_count')} grains, settled in "
           f"{meta['wall_time_s']:.0f} s on {meta['ranks']} rank(s); tiles {args.tiles}")
@@ -258,35 +305,7 @@ def scaling(args):
         print(f"target: 2-rank speedup of the default drag >= 1.6: {sp_on:.2f} from the loop "
               f"times, {spw:.2f} from the wall times (chains off: {sp_off:.2f}): "
               f"{'MET' if sp_on >= 1.6 else 'NOT MET'}")
-    # cost model
-    print()
-    print("cost model: chain share = extra per evaluation / (evaluation interval x step time);")
-    print("  parts that scale with contacts per rank (the store, the local pass) are taken as")
-    print("  scaling like the step; the walk and the rounds do not shrink with more ranks: the")
-    print("  walk is measured, the rounds cost 3 collectives each at a latency growing as log2(P)")
-    print(f"  ({args.latency_us} us per collective per log2(P), a shared-memory MPI figure, stated not measured)")
-    hdr = f"{'grains':>7s} {'share@1':>8s} {'share@2':>8s} {'share@16':>8s} {'share@64':>8s}"
-    print(hdr)
-    print("-" * len(hdr))
-    model = []
-    for t in args.tiles:
-        r1 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 1)
-        r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
-        interval = r1["steps"] / max(1, r1["evals"])
-        scaling_ms = max(0.0, r1["ms_extra"] - r1["walk_ms"])   # per evaluation at 1 rank
-        fixed_ms = r1["walk_ms"]
-        shares = {}
-        for P in (1, 2, 16, 64):
-            step = r1["ms_step"] / P
-            comm = 3 * r1["rounds"] * args.latency_us * 1e-3 * (math.log2(P) if P > 1 else 0)
-            extra = scaling_ms / P + fixed_ms + comm
-            shares[P] = extra / (interval * step + extra)
-        meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
-        model.append({"atoms": r1["atoms"], **{f"share{P}": v for P, v in shares.items()},
-                      "measured_share2": meas2, "interval": interval})
-        print(f"{r1['atoms']:7d} {100 * shares[1]:7.1f}% {100 * shares[2]:7.1f}% "
-              f"{100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%   (measured at 2 ranks: "
-              f"{100 * meas2:.1f} %; {interval:.1f} steps per evaluation)")
+    model = cost_model(rows, args)
     with open(os.path.join(args.outdir, "bench_force_chains_scaling.json"), "w") as f:
         json.dump({"rows": rows, "model": model,
                    "runs": {f"{k[0]}_{k[1]}_{k[2]}": v for k, v in results.items()}}, f, indent=1)
@@ -321,9 +340,11 @@ def main():
                    help="scaling: repeats on the other beds (cost model only)")
     p.add_argument("--rate", type=float, default=4.0, help="scaling: drag rate V [m/s]")
     p.add_argument("--ranks", default="1,2", help="scaling: rank counts (default 1,2)")
+    p.add_argument("--reuse-json", default="",
+                   help="scaling: print the cost model again from a saved bench_force_chains_scaling.json")
     p.add_argument("--x-stop-d", type=float, default=8.0,
                    help="scaling: stop the drag at this x [diameters] (the deck's default 18)")
-    p.add_argument("--latency-us", type=float, default=5.0,
+    p.add_argument("--latency-us", type=float, default=3.0,
                    help="scaling: cost model's MPI latency per collective per log2(ranks) [us]")
     args = p.parse_args()
     args.exe = os.path.abspath(args.exe)
