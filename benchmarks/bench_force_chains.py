@@ -181,20 +181,24 @@ def drag_run(args, bed, tiles, ranks, on, name):
 def cost_model(rows, args):
     """Chain share at 1, 2, 16 and 64 ranks from the 1-rank measurements.
 
-    Per evaluation: the extra loop time at 1 rank (chains on minus off; it holds
-    the pair style's per-contact store, the compute's local pass and its walk)
-    minus the walk scales as contacts per rank (1/P, like the step); the walk
-    (the same on every rank, tens of contacts) stays; the collectives (one
-    MPI_Allreduce, then 2 per round) cost latency x log2(P) each. The step scales
-    as 1/P (optimistic for the step; a step that scales worse makes the share
-    smaller)."""
+    Per evaluation, from the compute's own timers (rank 0, wall): the local pass
+    (a pass over the rank's contacts: it shrinks as 1/P, like the step) times
+    (1 + store), where `store` is the pair style's per-contact store on the
+    evaluated step relative to the local pass (not timed by the compute; from
+    the CPU profile: --store-factor); the walk (the same on every rank, tens of
+    contacts: it does not shrink); the collectives (one MPI_Allreduce, then two
+    per round) at latency x log2(P) each. The step scales as 1/P (optimistic
+    for the step; a step that scales worse makes the share smaller). Timers and
+    step are wall times under the same load, so their ratio is what counts.
+    The loop-time difference on - off is printed beside it (noisy under load)."""
     print()
     print("cost model: share = extra / (steps per evaluation x step + extra), per evaluation")
-    print("  extra(P) = (extra at 1 rank - walk) / P + walk + (1 + 2 rounds) x latency x log2(P)")
+    print(f"  extra(P) = local pass x (1 + {args.store_factor} store) / P + walk + "
+          "(1 + 2 rounds) x latency x log2(P)")
     print(f"  step(P) = step at 1 rank / P; latency {args.latency_us} us per collective per log2(P) "
           "(a shared-memory MPI figure: stated, not measured here)")
-    hdr = (f"{'grains':>7s} {'ms/step':>8s} {'extra ms':>8s} {'walk ms':>7s} {'rounds':>6s} "
-           f"{'share@1':>8s} {'share@2':>8s} {'share@16':>8s} {'share@64':>8s}")
+    hdr = (f"{'grains':>7s} {'ms/step':>8s} {'local ms':>8s} {'walk ms':>7s} {'rounds':>6s} "
+           f"{'on-off ms':>9s} {'share@1':>8s} {'share@2':>8s} {'share@16':>8s} {'share@64':>8s}")
     print(hdr)
     print("-" * len(hdr))
     model = []
@@ -202,7 +206,7 @@ def cost_model(rows, args):
         r1 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 1)
         r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
         interval = r1["steps"] / max(1, r1["evals"])
-        scaling_ms = max(0.0, r1["ms_extra"] - r1["walk_ms"])
+        scaling_ms = r1["local_ms"] * (1 + args.store_factor)
         shares = {}
         for P in (1, 2, 16, 64):
             comm = (1 + 2 * r1["rounds"]) * args.latency_us * 1e-3 * math.log2(P)
@@ -211,9 +215,9 @@ def cost_model(rows, args):
         meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
         model.append({"atoms": r1["atoms"], "interval": interval, "measured_share2": meas2,
                       **{f"share{P}": v for P, v in shares.items()}})
-        print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['ms_extra']:8.2f} {r1['walk_ms']:7.3f} "
-              f"{r1['rounds']:6.0f} {100 * shares[1]:7.1f}% {100 * shares[2]:7.1f}% "
-              f"{100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
+        print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['local_ms']:8.2f} {r1['walk_ms']:7.3f} "
+              f"{r1['rounds']:6.0f} {r1['ms_extra']:9.2f} {100 * shares[1]:7.1f}% "
+              f"{100 * shares[2]:7.1f}% {100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
               + (f"   (measured at 2 ranks: {100 * meas2:.1f} %)" if r2 else ""))
     print(f"  ({interval:.1f} steps per evaluation: sample_dt / dt)")
     return model
@@ -340,6 +344,11 @@ def main():
                    help="scaling: repeats on the other beds (cost model only)")
     p.add_argument("--rate", type=float, default=4.0, help="scaling: drag rate V [m/s]")
     p.add_argument("--ranks", default="1,2", help="scaling: rank counts (default 1,2)")
+    p.add_argument("--store-factor", type=float, default=0.3,
+                   help="scaling: the pair style's store per evaluation relative to the local pass "
+                        "(CPU profile, 27 545 grains: add_partner 0.55 %% of the samples against "
+                        "0.55 + 1.53 %% in closest_image and the compute; has_partner, inlined in "
+                        "the pair loop, is not separable)")
     p.add_argument("--reuse-json", default="",
                    help="scaling: print the cost model again from a saved bench_force_chains_scaling.json")
     p.add_argument("--x-stop-d", type=float, default=8.0,
