@@ -17,9 +17,11 @@
      2. the rank indexes its strong contacts by grain;
      3. rounds of StrongFrontier: the grains a walk can enter whose strong
         contacts are not known yet (the intruder first) are looked up by
-        every rank, and the strong contacts found are shared with one
-        MPI_Allgatherv; until no new grain is reachable (a few rounds: a walk
-        turns by <= 45 degrees at every grain, so few contacts qualify);
+        every rank, and the strong contacts found are shared with all;
+        until no new grain is reachable (a few rounds: a walk
+        turns by <= 45 degrees at every grain, so few contacts qualify); one
+        MPI_Allgather of a fixed-size block per rank and round (a second one
+        only when a rank has more than kRoundBlock contacts to share);
      4. every rank walks those contacts (find_force_chains_strong()), the
         same input on every rank, so no broadcast is needed.
    Only the strong contacts near the intruder travel, not every contact of
@@ -32,6 +34,7 @@
 
 #include "compute_force_chains.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -271,27 +274,38 @@ void ComputeForceChains::evaluate() {
           send_.push_back(owned_[strong_[at_[e]]]);
         }
     }
-    const std::vector<Contact> *got = &send_;
-    if (nprocs > 1) {
-      int mine[2] = {static_cast<int>(send_.size() * sizeof(Contact)), round == 0 ? ns : 0};
-      counts_.resize(2 * nprocs);
-      MPI_Allgather(mine, 2, MPI_INT, counts_.data(), 2, MPI_INT, world);
-      offsets_.resize(2 * nprocs);
-      int total = 0;
-      if (round == 0) n_strong = 0;
-      for (int r = 0; r < nprocs; r++) {
-        offsets_[nprocs + r] = counts_[2 * r];  // bytes from rank r
-        offsets_[r] = total;                    // displacement
-        total += counts_[2 * r];
-        if (round == 0) n_strong += counts_[2 * r + 1];
-      }
-      recv_.resize(total / sizeof(Contact));
-      MPI_Allgatherv(send_.data(), mine[0], MPI_BYTE, recv_.data(), offsets_.data() + nprocs,
-                     offsets_.data(), MPI_BYTE, world);
-      got = &recv_;
-    }
     try {
-      for (const Contact &c : *got) frontier_.add(c);
+      if (nprocs == 1) {
+        for (const Contact &c : send_) frontier_.add(c);
+      } else {
+        // one MPI_Allgather of a fixed-size block per rank: a header (id1 = contacts in
+        // the block, id2 = contacts still to come, branch[0] = the rank's strong count
+        // in round 0) and up to kRoundBlock contacts; while any rank has more, again
+        const size_t per = kRoundBlock + 1;
+        block_.resize(per);
+        recv_.resize(per * nprocs);
+        if (round == 0) n_strong = 0;
+        size_t pos = 0;
+        for (int part = 0;; part++) {
+          const size_t n = std::min(static_cast<size_t>(kRoundBlock), send_.size() - pos);
+          block_[0] = Contact();
+          block_[0].id1 = static_cast<int64_t>(n);
+          block_[0].id2 = static_cast<int64_t>(send_.size() - pos - n);
+          block_[0].branch[0] = (round == 0 && part == 0) ? static_cast<double>(ns) : 0.0;
+          std::copy(send_.begin() + pos, send_.begin() + pos + n, block_.begin() + 1);
+          pos += n;
+          MPI_Allgather(block_.data(), static_cast<int>(per * sizeof(Contact)), MPI_BYTE, recv_.data(),
+                        static_cast<int>(per * sizeof(Contact)), MPI_BYTE, world);
+          bool more = false;
+          for (int r = 0; r < nprocs; r++) {
+            const Contact &head = recv_[r * per];
+            for (int64_t k = 0; k < head.id1; k++) frontier_.add(recv_[r * per + 1 + k]);
+            more = more || head.id2 > 0;
+            n_strong += static_cast<int64_t>(head.branch[0]);
+          }
+          if (!more) break;
+        }
+      }
     } catch (const std::invalid_argument &e) {
       error->all(FLERR, (std::string("Compute force/chains: ") + e.what()).c_str());
     }
@@ -425,6 +439,6 @@ void ComputeForceChains::compute_local() {
 double ComputeForceChains::memory_usage() {
   auto cap = [](const auto &v) { return static_cast<double>(v.capacity() * sizeof(v[0])); };
   return cap(rows_) + cap(row_ptrs_) + cap(owned_) + cap(strong_) + cap(at_start_) + cap(at_) +
-         cap(sent_) + cap(send_) + cap(recv_) + cap(counts_) + cap(offsets_) + cap(request_) +
+         cap(sent_) + cap(send_) + cap(recv_) + cap(block_) + cap(request_) +
          static_cast<double>(frontier_.bytes() + workspace_.bytes());
 }

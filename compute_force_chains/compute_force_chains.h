@@ -32,6 +32,7 @@ class ComputeForceChains : public Compute {
 
   static const int kSizeVector = 16;
   static const int kLocalColumns = 5;
+  static const int kRoundBlock = 16;  // contacts per rank per MPI_Allgather of a round
 
  private:
   int intruder_group_;
@@ -49,8 +50,7 @@ class ComputeForceChains : public Compute {
   std::vector<int> strong_;                // indices into owned_ of the strong ones
   std::vector<int> at_start_, at_;         // strong contacts at each local/ghost index (CSR)
   std::vector<char> sent_;                 // per strong_ entry: already sent in a round
-  std::vector<intruder::Contact> send_, recv_;
-  std::vector<int> counts_, offsets_;
+  std::vector<intruder::Contact> send_, recv_, block_;
   std::vector<std::int64_t> request_;
   intruder::StrongFrontier frontier_;
   intruder::ForceChainWorkspace workspace_;
