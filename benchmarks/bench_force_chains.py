@@ -194,7 +194,7 @@ def cost_model(rows, args):
     print()
     print("cost model: share = extra / (steps per evaluation x step + extra), per evaluation")
     print(f"  extra(P) = local pass x (1 + {args.store_factor} store) / P + walk + "
-          "(1 + 2 rounds) x latency x log2(P)")
+          "(1 + rounds) x latency x log2(P)")
     print(f"  step(P) = step at 1 rank / P; latency {args.latency_us} us per collective per log2(P) "
           "(a shared-memory MPI figure: stated, not measured here)")
     hdr = (f"{'grains':>7s} {'ms/step':>8s} {'local ms':>8s} {'walk ms':>7s} {'rounds':>6s} "
@@ -203,13 +203,15 @@ def cost_model(rows, args):
     print("-" * len(hdr))
     model = []
     for t in args.tiles:
-        r1 = next(r for r in rows if r["tiles"] == t and r["ranks"] == 1)
+        r1 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 1), None)
+        if r1 is None:
+            continue  # no 1-rank runs of this bed: no model
         r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
         interval = r1["steps"] / max(1, r1["evals"])
         scaling_ms = r1["local_ms"] * (1 + args.store_factor)
         shares = {}
         for P in (1, 2, 16, 64):
-            comm = (1 + 2 * r1["rounds"]) * args.latency_us * 1e-3 * math.log2(P)
+            comm = (1 + r1["rounds"]) * args.latency_us * 1e-3 * math.log2(P)
             extra = scaling_ms / P + r1["walk_ms"] + comm
             shares[P] = extra / (interval * r1["ms_step"] / P + extra)
         meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
@@ -219,7 +221,8 @@ def cost_model(rows, args):
               f"{r1['rounds']:6.0f} {r1['ms_extra']:9.2f} {100 * shares[1]:7.1f}% "
               f"{100 * shares[2]:7.1f}% {100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
               + (f"   (measured at 2 ranks: {100 * meas2:.1f} %)" if r2 else ""))
-    print(f"  ({interval:.1f} steps per evaluation: sample_dt / dt)")
+    if model:
+        print(f"  ({model[-1]['interval']:.1f} steps per evaluation: sample_dt / dt)")
     return model
 
 
