@@ -36,12 +36,18 @@ Example:
 
 import argparse
 import json
+import math
 import os
+import re
+import resource
 import statistics
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import _harness as h
+from intruder.runs import run_stage
 
 DECK = h.HERE / "in.bench_chains"
 VARIANTS = ("none", "store", "chains", "chains10")
@@ -53,10 +59,223 @@ TARGET_MS = 50.0
 TARGET_OVERHEAD = 1.05
 
 
+
+
+
 def calls_in(path):
     """Invocations of the compute = data lines fix ave/time wrote."""
     with open(path) as f:
         return sum(1 for line in f if line.strip() and not line.startswith("#"))
+
+
+TILE_BASE = {"setup": "parametric", "n_cells_x": 10, "n_cells_y": 10, "y_start": 5,
+             "seed": 10007, "seed_sizes": 10009}
+SUMMARY = re.compile(
+    r"compute force/chains \S+: (\d+) evaluations on (\d+) rank\(s\); rank 0: local pass "
+    r"([0-9.eE+-]+) s, reduction and rounds ([0-9.eE+-]+) s, walk ([0-9.eE+-]+) s "
+    r"\(([0-9.eE+-]+) ms per evaluation\); last: ([0-9.eE+-]+) rounds, ([0-9.eE+-]+) contacts walked")
+OFF_EVERY = 10 ** 7  # chains "off": the compute evaluates at step 0 only
+
+
+def tiled_beds(args):
+    """The 10 x 10 packing (settled or reused) and its 2 x 2 and 4 x 4 tilings."""
+    base = Path(args.outdir) / "chains_tile_10x10"
+    meta_file = base / "meta.json"
+    ok = meta_file.exists() and json.loads(meta_file.read_text()).get("status") == "ok"
+    if not ok:
+        print(f"# settling the 10 x 10 bed on {args.settle_ranks} rank(s) ...", flush=True)
+        meta = run_stage("settle", base, TILE_BASE, ranks=args.settle_ranks,
+                         driver=Path(args.exe), inputs=Path(args.inputs))
+        if meta["status"] != "ok":
+            sys.exit(f"settling {base} failed: {meta.get('error')}")
+    meta = json.loads(meta_file.read_text())
+    beds = {}
+    for t in args.tiles:
+        if t == 1:
+            beds[t] = base / "packing.restart"
+            continue
+        out = Path(args.outdir) / f"chains_tile_{10 * t}x{10 * t}.restart"
+        if not out.exists():
+            cmd = [args.exe, "-in", str(h.HERE / "in.bench_tile"), "-var", "inputs",
+                   args.inputs, "-var", "packing", str(base / "packing.restart"), "-var",
+                   "tiles", str(t), "-var", "out", str(out), "-log", str(out) + ".log",
+                   "-screen", str(out) + ".screen"]
+            r = subprocess.run(cmd, cwd=args.outdir, capture_output=True, text=True)
+            if r.returncode != 0 or not out.exists():
+                sys.exit(f"tiling failed: {out}.screen")
+        beds[t] = out
+    return meta, beds
+
+
+def drag_run(args, bed, tiles, ranks, on, name):
+    out = Path(args.outdir) / name
+    variables = {"setup": "parametric", "packing": str(bed), "K": 1000, "V": args.rate,
+                 "x_stop_d": args.x_stop_d, "n_cells_x": 10 * tiles, "n_cells_y": 10 * tiles,
+                 "chains_every": 1 if on else OFF_EVERY}
+    if args.max_wait > 0:
+        h.wait_for_quiet(args.max_wait)
+    load0 = os.getloadavg()[0]
+    own0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.monotonic()
+    meta = run_stage("drag", out, variables, ranks=ranks, driver=Path(args.exe),
+                     inputs=Path(args.inputs))
+    wall = time.monotonic() - t0
+    own1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (own1.ru_utime - own0.ru_utime) + (own1.ru_stime - own0.ru_stime)
+    text = (out / "log.liggghts").read_text(errors="replace")
+    if meta["status"] != "ok":
+        sys.exit(f"{name} failed: {meta.get('error')}")
+    loops = [float(x) for x in re.findall(r"^Loop time of ([-+0-9.eE]+)", text, re.M)]
+    steps = [int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps", text, re.M)]
+    atoms = int(re.findall(r"with (\d+) atoms", text)[-1])
+    m = SUMMARY.search(text)
+    res = {"wall": wall, "cpu": cpu, "loop": sum(loops), "steps": sum(steps), "atoms": atoms,
+           "load": (load0 + os.getloadavg()[0]) / 2}
+    if m:
+        res.update(evals=int(m.group(1)), local=float(m.group(3)), rounds_s=float(m.group(4)),
+                   walk=float(m.group(5)), rounds=float(m.group(7)), walked=float(m.group(8)))
+    return res
+
+
+def cost_model(rows, args):
+    """Chain share at 1, 2, 16 and 64 ranks from the 1-rank measurements.
+
+    Per evaluation, from the compute's own timers (rank 0, wall): the local pass
+    (a pass over the rank's contacts: it shrinks as 1/P, like the step) times
+    (1 + store), where `store` is the pair style's per-contact store on the
+    evaluated step relative to the local pass (not timed by the compute; from
+    the CPU profile: --store-factor); the walk (the same on every rank, tens of
+    contacts: it does not shrink); the collectives (one MPI_Allreduce, then two
+    per round) at latency x log2(P) each. The step scales as 1/P (optimistic
+    for the step; a step that scales worse makes the share smaller). Timers and
+    step are wall times under the same load, so their ratio is what counts.
+    The loop-time difference on - off is printed beside it (noisy under load)."""
+    print()
+    print("cost model: share = extra / (steps per evaluation x step + extra), per evaluation")
+    print(f"  extra(P) = local pass x (1 + {args.store_factor} store) / P + walk + "
+          "(1 + rounds) x latency x log2(P)")
+    print(f"  step(P) = step at 1 rank / P; latency {args.latency_us} us per collective per log2(P) "
+          "(a shared-memory MPI figure: stated, not measured here)")
+    hdr = (f"{'grains':>7s} {'ms/step':>8s} {'local ms':>8s} {'walk ms':>7s} {'rounds':>6s} "
+           f"{'on-off ms':>9s} {'share@1':>8s} {'share@2':>8s} {'share@16':>8s} {'share@64':>8s}")
+    print(hdr)
+    print("-" * len(hdr))
+    model = []
+    for t in args.tiles:
+        r1 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 1), None)
+        if r1 is None:
+            continue  # no 1-rank runs of this bed: no model
+        r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
+        interval = r1["steps"] / max(1, r1["evals"])
+        scaling_ms = r1["local_ms"] * (1 + args.store_factor)
+        shares = {}
+        for P in (1, 2, 16, 64):
+            comm = (1 + r1["rounds"]) * args.latency_us * 1e-3 * math.log2(P)
+            extra = scaling_ms / P + r1["walk_ms"] + comm
+            shares[P] = extra / (interval * r1["ms_step"] / P + extra)
+        meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
+        model.append({"atoms": r1["atoms"], "interval": interval, "measured_share2": meas2,
+                      **{f"share{P}": v for P, v in shares.items()}})
+        print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['local_ms']:8.2f} {r1['walk_ms']:7.3f} "
+              f"{r1['rounds']:6.0f} {r1['ms_extra']:9.2f} {100 * shares[1]:7.1f}% "
+              f"{100 * shares[2]:7.1f}% {100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
+              + (f"   (measured at 2 ranks: {100 * meas2:.1f} %)" if r2 else ""))
+    if model:
+        print(f"  ({model[-1]['interval']:.1f} steps per evaluation: sample_dt / dt)")
+    return model
+
+
+def scaling(args):
+    if args.reuse_json:
+        saved = json.loads(Path(args.reuse_json).read_text())
+        rows = saved["rows"]
+        args.tiles = sorted({r["tiles"] for r in rows})
+        cost_model(rows, args)
+        return 0
+    meta, beds = tiled_beds(args)
+    print(f"# 10 x 10 bed: {meta.get('grain_count')} grains, settled in "
+          f"{meta['wall_time_s']:.0f} s on {meta['ranks']} rank(s); tiles {args.tiles}")
+    results = {}  # (tiles, ranks, on) -> [res]
+    for t in args.tiles:
+        repeats = args.repeats if t == args.target_tiles else args.model_repeats
+        for r in range(repeats):
+            order = args.ranks if r % 2 == 0 else args.ranks[::-1]
+            for ranks in order:
+                for on in ((True, False) if (r + ranks) % 2 == 0 else (False, True)):
+                    name = f"scale_t{t}_np{ranks}_{'on' if on else 'off'}_r{r}"
+                    res = drag_run(args, beds[t], t, ranks, on, name)
+                    results.setdefault((t, ranks, on), []).append(res)
+                    print(f"#   {name}: {res['atoms']} grains, {res['steps']} steps, loop "
+                          f"{res['loop']:.2f} s, wall {res['wall']:.2f} s, load {res['load']:.1f}"
+                          + (f", chains: {res['evals']} evals, local {res['local']:.3f} s, "
+                             f"rounds {res['rounds_s']:.3f} s, walk {res['walk']:.3f} s"
+                             if on and 'evals' in res else ""), flush=True)
+    med = statistics.median
+    print()
+    print(f"drag.in defaults (K = 1000 N/m, V = {args.rate} m/s, sample_dt 0.5 ms) from x = 2 to "
+          f"{args.x_stop_d} diameters; chains every sample (on) vs chains_every {OFF_EVERY} (off); "
+          f"medians over repeats; load = 1-min load average during the run (2 cores)")
+    hdr = (f"{'grains':>7s} {'ranks':>5s} {'steps':>5s} {'loop on':>8s} {'loop off':>8s} "
+           f"{'paired':>7s} {'wall on':>8s} {'wall off':>8s} {'ms/step':>8s} {'evals':>5s} "
+           f"{'local':>7s} {'rounds':>7s} {'walk':>7s} {'ms/eval':>8s} {'rnds':>5s} "
+           f"{'walked':>6s} {'load':>5s}")
+    print(hdr)
+    print("-" * len(hdr))
+    rows = []
+    for t in args.tiles:
+        for ranks in args.ranks:
+            on, off = results[(t, ranks, True)], results[(t, ranks, False)]
+            ev = on[0].get("evals", 1)
+            row = {"tiles": t, "ranks": ranks, "atoms": on[0]["atoms"], "steps": on[0]["steps"],
+                   "loop_on": med(x["loop"] for x in on), "loop_off": med(x["loop"] for x in off),
+                   "paired": med(a["loop"] / b["loop"] for a, b in zip(on, off)),
+                   "wall_on": med(x["wall"] for x in on), "wall_off": med(x["wall"] for x in off),
+                   "cpu_on": med(x["cpu"] for x in on), "cpu_off": med(x["cpu"] for x in off),
+                   "cpu_paired": med(a["cpu"] / b["cpu"] for a, b in zip(on, off)),
+                   "evals": ev,
+                   "local_ms": 1e3 * med(x["local"] for x in on) / ev,
+                   "rounds_ms": 1e3 * med(x["rounds_s"] for x in on) / ev,
+                   "walk_ms": 1e3 * med(x["walk"] for x in on) / ev,
+                   "rounds": med(x["rounds"] for x in on), "walked": med(x["walked"] for x in on),
+                   "load": med(x["load"] for x in on + off)}
+            row["ms_step"] = 1e3 * row["loop_off"] / row["steps"]
+            row["ms_eval"] = row["local_ms"] + row["rounds_ms"] + row["walk_ms"]
+            # the whole extra cost per evaluation, from the loop times (includes the
+            # pair style's per-contact store on the evaluated step)
+            row["ms_extra"] = 1e3 * (row["loop_on"] - row["loop_off"]) / ev
+            rows.append(row)
+            print(f"{row['atoms']:7d} {ranks:5d} {row['steps']:5d} {row['loop_on']:8.2f} "
+                  f"{row['loop_off']:8.2f} {row['paired']:7.3f} {row['wall_on']:8.2f} "
+                  f"{row['wall_off']:8.2f} {row['ms_step']:8.2f} {ev:5d} {row['local_ms']:7.2f} "
+                  f"{row['rounds_ms']:7.2f} {row['walk_ms']:7.2f} {row['ms_eval']:8.2f} "
+                  f"{row['rounds']:5.0f} {row['walked']:6.0f} {row['load']:5.1f}")
+    print()
+    tgt = [r for r in rows if r["tiles"] == args.target_tiles]
+    print("CPU time of the runs (user + system of the whole mpirun, start-up included; less "
+          "sensitive to other load than wall time, but MPI's busy waiting counts at 2 ranks):")
+    for r in rows:
+        print(f"  {r['atoms']:7d} grains, {r['ranks']} rank(s): on {r['cpu_on']:.2f} s, off "
+              f"{r['cpu_off']:.2f} s, on/off {r['cpu_on'] / r['cpu_off']:.3f} (medians), "
+              f"{r['cpu_paired']:.3f} (paired)")
+    print()
+    for r in tgt:
+        print(f"target: chains every sample <= 10 % over chains off, {r['ranks']} rank(s), "
+              f"{r['atoms']} grains: {100 * (r['loop_on'] / r['loop_off'] - 1):+.1f} % (medians), "
+              f"{100 * (r['paired'] - 1):+.1f} % (paired): "
+              f"{'MET' if r['loop_on'] / r['loop_off'] <= 1.10 else 'NOT MET'}")
+    one = {r["ranks"]: r for r in tgt}
+    if 1 in one and 2 in one:
+        sp_on = one[1]["loop_on"] / one[2]["loop_on"]
+        sp_off = one[1]["loop_off"] / one[2]["loop_off"]
+        spw = one[1]["wall_on"] / one[2]["wall_on"]
+        print(f"target: 2-rank speedup of the default drag >= 1.6: {sp_on:.2f} from the loop "
+              f"times, {spw:.2f} from the wall times (chains off: {sp_off:.2f}): "
+              f"{'MET' if sp_on >= 1.6 else 'NOT MET'}")
+    model = cost_model(rows, args)
+    with open(os.path.join(args.outdir, "bench_force_chains_scaling.json"), "w") as f:
+        json.dump({"rows": rows, "model": model,
+                   "runs": {f"{k[0]}_{k[1]}_{k[2]}": v for k, v in results.items()}}, f, indent=1)
+    return 0
 
 
 def main():
@@ -67,8 +286,38 @@ def main():
                    help="MPI ranks for settling the beds (default 1)")
     p.add_argument("--sizes", default=",".join(f"{a}x{b}" for a, b in SIZES),
                    help="footprints in diameters (default 15x15,21x21,30x30)")
+    p.add_argument("--mode", choices=("calls", "scaling"), default="calls",
+                   help="calls: per-call cost on the bench_chains deck (below); scaling: the "
+                        "default drag deck with chains on/off on tiled beds, 1 and 2 ranks, "
+                        "timings per part and the cost model")
+    p.add_argument("--tiles", default="1,2,4",
+                   help="scaling: tilings of the 10 x 10 bed (1: 6 887, 2: 27 548, 4: 110 192 grains)")
+    p.add_argument("--target-tiles", type=int, default=2,
+                   help="scaling: the tiling standing for the parametric bed (20 x 20 diameters)")
+    p.add_argument("--model-repeats", type=int, default=1,
+                   help="scaling: repeats on the other beds (cost model only)")
+    p.add_argument("--rate", type=float, default=4.0, help="scaling: drag rate V [m/s]")
+    p.add_argument("--ranks", default="1,2", help="scaling: rank counts (default 1,2)")
+    p.add_argument("--store-factor", type=float, default=0.3,
+                   help="scaling: the pair style's store per evaluation relative to the local pass "
+                        "(CPU profile, 27 545 grains: add_partner 0.55 %% of the samples against "
+                        "0.55 + 1.53 %% in closest_image and the compute; has_partner, inlined in "
+                        "the pair loop, is not separable)")
+    p.add_argument("--reuse-json", default="",
+                   help="scaling: print the cost model again from a saved bench_force_chains_scaling.json")
+    p.add_argument("--x-stop-d", type=float, default=8.0,
+                   help="scaling: stop the drag at this x [diameters] (the deck's default 18)")
+    p.add_argument("--latency-us", type=float, default=3.0,
+                   help="scaling: cost model's MPI latency per collective per log2(ranks) [us]")
     args = p.parse_args()
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
+    if args.mode == "scaling":
+        h.resolve(args, "compute force/chains scaling benchmark (default drag deck)")
+        args.tiles = [int(t) for t in args.tiles.split(",")]
+        args.ranks = [int(r) for r in args.ranks.split(",")]
+        rc = scaling(args)
+        print(f"# load avg {h.loadavg()} (at end)")
+        return rc
     h.resolve(args, "compute force/chains cost benchmark")
 
     beds = []
