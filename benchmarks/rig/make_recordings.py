@@ -1,0 +1,265 @@
+#!/usr/bin/python3
+"""Make a set of independent-rig recordings of the calibration drag (docs/rig.md).
+
+    make_recordings.py --out DIR [--profile full|ci] [--nulls N] [--per-effect M] [--jobs J]
+
+Layout of DIR (the truth is kept apart from the recordings):
+
+    DIR/tension/rig_NN.csv     time_s,tension_N                          (what a diagnosis gets)
+    DIR/positions/rig_NN.csv   time_s,tension_N,tether_x_m,intruder_x_m  (the same drag, with encoders)
+    DIR/setup.json             what a diagnosis may be told (box, --set values): no truth in it
+    DIR/truth/manifest.json    per recording: effect, magnitude, nuisance values, seeds
+    DIR/sim/rig_NN/            the rig's deck output (wire.csv, logs)
+
+Resumable: a recording whose CSVs exist is skipped; a finished drag whose CSVs are missing
+only goes through the measuring chain again. The plan (which recording hides what) is drawn
+from `--plan-seed` and written once; a rerun reuses it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import chain  # noqa: E402
+
+LIGGGHTS = "/usr/bin/liggghts"
+DECK = HERE / "rig.in"
+
+# the rig's material and fixed geometry (Table 1, Section 2.1)
+E, NU, RHO_NOMINAL, D_NOM = 1e8, 0.3, 2650.0, 0.025
+MU_GW = math.tan(math.radians(16.6))
+
+# rig seeds: primes above 900000 (the project's packings use the primes just above 10000,
+# packing n -> the (2n)-th and (2n+1)-th; its own proof 100+: all below ~12000)
+SEED_BASE = 900000
+
+PROFILES = {
+    # box length, stop, nulls, recordings per effect and strength, effects
+    "full": {"box_x": 1.0, "x_stop": 0.9, "nulls": 20, "per_effect": 1,
+             "effects": ["chain_compliance", "drag_ramp", "pulley_friction", "rolling_resistance",
+                         "wall_friction", "sensor_lowpass"]},
+    "ci": {"box_x": 0.6, "x_stop": 0.5, "nulls": 2, "per_effect": 1,
+           "effects": ["chain_compliance", "sensor_lowpass"], "strengths": ["plain"]},
+}
+
+# magnitude ranges per strength: plain = clearly visible, subtle = near what a lab barely sees.
+# The issue's ranges: K/K_chain 0.5-2, ramp 0.05-0.3 s, pulley mu 0.1-0.3, rolling mu_r 0.1-0.3,
+# wall mu 0.4-0.8, low-pass 5-50 Hz.
+MAGNITUDES = {
+    "chain_compliance":   {"parameter": "K_over_K_chain", "plain": (1.5, 2.0), "subtle": (0.5, 0.6)},
+    "drag_ramp":          {"parameter": "ramp_time_s", "plain": (0.2, 0.3), "subtle": (0.05, 0.07)},
+    "pulley_friction":    {"parameter": "mu_pulley", "plain": (0.25, 0.3), "subtle": (0.1, 0.12)},
+    "rolling_resistance": {"parameter": "mu_roll", "plain": (0.2, 0.3), "subtle": (0.1, 0.12)},
+    "wall_friction":      {"parameter": "mu_wall", "plain": (0.65, 0.8), "subtle": (0.4, 0.45)},
+    "sensor_lowpass":     {"parameter": "cutoff_hz", "plain": (5.0, 10.0), "subtle": (40.0, 50.0)},
+}
+
+
+def is_prime(n: int) -> bool:
+    if n < 2 or n % 2 == 0:
+        return n == 2
+    return all(n % d for d in range(3, int(n ** 0.5) + 1, 2))
+
+
+def primes_above(base: int, count: int) -> list[int]:
+    out, n = [], base
+    while len(out) < count:
+        n += 1
+        if is_prime(n):
+            out.append(n)
+    return out
+
+
+def rayleigh_time(rho: float, r: float) -> float:
+    g = E / (2 * (1 + NU))
+    return math.pi * r * math.sqrt(rho / g) / (0.1631 * NU + 0.8766)
+
+
+def draw_nuisance(rng: np.random.Generator) -> dict:
+    """Per recording: differences from the model that no effect names."""
+    rho = RHO_NOMINAL * (1 + rng.uniform(-0.05, 0.05))
+    t_r = rayleigh_time(rho, 0.45 * D_NOM)          # smallest grain: 0.9 x 25 mm
+    dt_frac = rng.uniform(0.10, 0.20)
+    return {"weighting": str(rng.choice(["number", "volume"])),
+            "dwell_s": float(rng.uniform(0.05, 0.4)),
+            "rho": float(rho), "dt": float(dt_frac * t_r), "dt_over_rayleigh": float(dt_frac),
+            "lead_in_s": float(rng.uniform(0.05, 0.3)), "zero_N": float(rng.uniform(-10.0, 10.0)),
+            "phase_s": float(rng.uniform(0.0, 1e-3))}
+
+
+def make_plan(profile: str, nulls: int, per_effect: int, plan_seed: int) -> dict:
+    cfg = PROFILES[profile]
+    rng = np.random.default_rng(plan_seed)
+    items = [{"effect": "none", "strength": "", "parameter": "", "value": None} for _ in range(nulls)]
+    for e in cfg["effects"]:
+        m = MAGNITUDES[e]
+        for strength in cfg.get("strengths", ["plain", "subtle"]):
+            for _ in range(per_effect):
+                lo, hi = m[strength]
+                items.append({"effect": e, "strength": strength, "parameter": m["parameter"],
+                              "value": float(rng.uniform(lo, hi))})
+    order = rng.permutation(len(items))          # blind names: rig_NN in a random order
+    seeds = primes_above(SEED_BASE + 1000 * (plan_seed % 97), 3 * len(items))
+    recs = {}
+    for k, i in enumerate(order):
+        it = dict(items[i])
+        it["nuisance"] = draw_nuisance(rng)
+        it["seeds"] = {"fill1": seeds[3 * k], "fill2": seeds[3 * k + 1], "sizes": seeds[3 * k + 2],
+                       "noise": int(rng.integers(1, 2 ** 31))}
+        recs[f"rig_{k:02d}"] = it
+    return {"profile": profile, "plan_seed": plan_seed, "box_x": cfg["box_x"], "x_stop": cfg["x_stop"],
+            "K_N_per_m": 20000.0, "V_m_per_s": 1.0, "rate_hz": 1000.0, "noise_N": 0.3,
+            "pulley_wrap_rad": chain.WRAP, "recordings": recs}
+
+
+def deck_variables(plan: dict, it: dict) -> dict:
+    n = it["nuisance"]
+    v = {"seed_fill1": it["seeds"]["fill1"], "seed_fill2": it["seeds"]["fill2"],
+         "seed_size": it["seeds"]["sizes"], "rho": n["rho"], "dt": n["dt"], "weighting": n["weighting"],
+         "dwell": n["dwell_s"], "box_x": plan["box_x"], "x_stop": plan["x_stop"],
+         "K": plan["K_N_per_m"], "V": plan["V_m_per_s"]}
+    e, x = it["effect"], it["value"]
+    if e == "chain_compliance":
+        v["kc_ratio"] = x
+    elif e == "drag_ramp":
+        v["ramp"] = x
+    elif e == "rolling_resistance":
+        v["mu_roll"] = x
+    elif e == "wall_friction":
+        v["mu_wall"] = x
+    return v
+
+
+def chain_settings(plan: dict, it: dict) -> chain.ChainSettings:
+    n = it["nuisance"]
+    s = chain.ChainSettings(rate_hz=plan["rate_hz"], noise_N=plan["noise_N"], zero_N=n["zero_N"],
+                            lead_in_s=n["lead_in_s"], phase_s=n["phase_s"], seed=it["seeds"]["noise"])
+    if it["effect"] == "pulley_friction":
+        s.mu_pulley = it["value"]
+    if it["effect"] == "sensor_lowpass":
+        s.cutoff_hz = it["value"]
+    return s
+
+
+def run_deck(folder: Path, variables: dict, log) -> dict:
+    folder = folder.resolve()
+    folder.mkdir(parents=True, exist_ok=True)
+    done = folder / "done.txt"
+    if not done.exists():
+        # the deck is copied next to its output: what ran stays with what it made, and an edit
+        # of rig.in never reaches a running drag (LIGGGHTS rereads its input at every jump)
+        deck = folder / "rig.in"
+        deck.write_text(DECK.read_text())
+        args = ["nice", "-n", "10", LIGGGHTS, "-in", str(deck), "-log", str(folder / "log.lammps"),
+                "-screen", str(folder / "screen.txt"), "-var", "out", str(folder)]
+        for k, val in variables.items():
+            args += ["-var", k, str(val)]
+        t0 = time.monotonic()
+        with open(folder / "stdout.txt", "w") as so:
+            rc = subprocess.run(args, stdout=so, stderr=subprocess.STDOUT, cwd=folder,
+                                start_new_session=True).returncode
+        wall = time.monotonic() - t0
+        if rc != 0 or not done.exists():
+            raise RuntimeError(f"{folder}: LIGGGHTS exited with {rc}; see {folder}/log.lammps")
+        (folder / "wall_s.txt").write_text(f"{wall:.1f}\n")
+        log(f"  {folder.name}: drag done in {wall:.0f} s")
+    out = {}
+    for name in ("fill.txt", "done.txt"):
+        for line in (folder / name).read_text().splitlines():
+            if "=" in line:
+                k, val = (x.strip() for x in line.split("=", 1))
+                try:
+                    out[k] = float(val)
+                except ValueError:
+                    out[k] = val
+    return out
+
+
+def make_one(out: Path, name: str, plan: dict, log) -> dict:
+    it = plan["recordings"][name]
+    t_csv, p_csv = out / "tension" / f"{name}.csv", out / "positions" / f"{name}.csv"
+    sim = out / "sim" / name
+    if t_csv.exists() and p_csv.exists() and (sim / "result.json").exists():
+        return json.loads((sim / "result.json").read_text())
+    res = run_deck(sim, deck_variables(plan, it), log)
+    rec = chain.record(chain.read_wire(sim / "wire.csv"), chain_settings(plan, it))
+    chain.write_csv(rec, p_csv, positions=True)
+    chain.write_csv(rec, t_csv, positions=False)
+    res["samples"] = len(rec["time_s"])
+    wall = sim / "wall_s.txt"
+    res["wall_s"] = float(wall.read_text()) if wall.exists() else None
+    (sim / "result.json").write_text(json.dumps(res, indent=1))
+    return res
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--profile", choices=sorted(PROFILES), default="full")
+    p.add_argument("--nulls", type=int, help="effect-free recordings (default: the profile's)")
+    p.add_argument("--per-effect", type=int, help="recordings per effect and strength (default 1)")
+    p.add_argument("--jobs", type=int, default=1, help="LIGGGHTS processes at once (1 rank each)")
+    p.add_argument("--plan-seed", type=int, default=20260)
+    p.add_argument("--only", help="comma-separated recording names to make (default: all)")
+    a = p.parse_args(argv)
+    if a.jobs < 1:
+        p.error(f"--jobs must be at least 1, got {a.jobs}")
+    cfg = PROFILES[a.profile]
+    nulls = cfg["nulls"] if a.nulls is None else a.nulls
+    per = cfg["per_effect"] if a.per_effect is None else a.per_effect
+    if nulls < 0 or per < 0:
+        p.error("--nulls and --per-effect must be >= 0")
+    a.out.mkdir(parents=True, exist_ok=True)
+    manifest = a.out / "truth" / "manifest.json"
+    plan = make_plan(a.profile, nulls, per, a.plan_seed)
+    if manifest.exists():
+        old = json.loads(manifest.read_text())
+        if old["recordings"].keys() != plan["recordings"].keys() or old["plan_seed"] != a.plan_seed:
+            p.error(f"{manifest} holds another plan (seed {old['plan_seed']}, "
+                    f"{len(old['recordings'])} recordings); use another --out")
+        plan = old
+    else:
+        manifest.parent.mkdir(parents=True, exist_ok=True)
+        manifest.write_text(json.dumps(plan, indent=1))
+    setup = {"setup": "calibration", "diagnose_set": ["wire_guide=0"] + (
+        [f"box_x={plan['box_x']}", f"x_stop_m={plan['x_stop']}"] if plan["box_x"] != 1.0 else []),
+        "rate_hz": plan["rate_hz"], "noise_N": plan["noise_N"], "K_N_per_m": plan["K_N_per_m"],
+        "V_m_per_s": plan["V_m_per_s"]}
+    (a.out / "setup.json").write_text(json.dumps(setup, indent=1))
+    names = list(plan["recordings"])
+    if a.only:
+        names = [n for n in a.only.split(",") if n in plan["recordings"]]
+    print(f"make_recordings: {len(names)} recordings into {a.out} ({a.profile}, {a.jobs} at a time)",
+          flush=True)
+    t0 = time.monotonic()
+    failed = []
+
+    def one(name):
+        try:
+            r = make_one(a.out, name, plan, lambda m: print(m, flush=True))
+            print(f"{name}: {r.get('stop')} at x = {r.get('intruder_x_end_m', float('nan')):.3f} m, "
+                  f"{r['samples']} samples", flush=True)
+        except Exception as e:  # one failed drag must not stop the set
+            failed.append(name)
+            print(f"{name}: FAILED: {e}", flush=True)
+
+    with ThreadPoolExecutor(a.jobs) as pool:
+        list(pool.map(one, names))
+    print(f"make_recordings: done in {time.monotonic() - t0:.0f} s; {len(failed)} failed "
+          f"{' '.join(failed)}", flush=True)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

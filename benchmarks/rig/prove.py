@@ -1,0 +1,219 @@
+#!/usr/bin/python3
+"""Blind proof of `intruder-diagnose` on independent-rig recordings (docs/rig.md).
+
+    prove.py --recordings DIR --out OUT [--channels tension|positions] [--jobs 1] [--cache C]
+
+Stage 1 (blind): every DIR/<channels>/rig_NN.csv goes through
+`scripts/intruder-diagnose REC --out OUT/diag/rig_NN --setup calibration --set wire_guide=0
+[--set ...from DIR/setup.json] --jobs J`; nothing of the truth is read, and a recording whose
+diagnosis.json exists is not diagnosed again. Stage 2: DIR/truth/manifest.json is read and
+OUT/proof.md written: the confusion matrix, every recording with its fitted value and error,
+and the targets of issue #12.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+DIAGNOSE = REPO / "scripts" / "intruder-diagnose"
+
+NOT_NAMED = {"none", "unidentified"}
+
+# does the rig's parameter mean the same as the model's? (and the model value it should fit)
+SAME_MEANING = {
+    "chain_compliance": (True, "K/K_chain of a series spring: the same quasi-static K_eff = K K_c/(K + K_c); "
+                               "the rig's chain also has a 4 g node and a damper (its own mode near 400 Hz)"),
+    "drag_ramp": (True, "time to full speed; the rig's start is a cosine in velocity, the model's uniform "
+                        "acceleration: both lag the step by V t_r / 2 once at speed"),
+    "pulley_friction": (True, "mu of a capstan, after converting the wrap angle: the rig's pulley turns "
+                              "the wire by 120 deg, the model assumes 90 deg, so the model should fit "
+                              "mu x (2 pi/3)/(pi/2) = 4/3 mu (the truth column shows that equivalent)"),
+    "rolling_resistance": (False, "the rig uses LIGGGHTS' epsd2 (elastic-plastic spring, limit torque mu_r R F_n), "
+                                  "the model cdt (constant torque mu_r R F_n): the same limit, a different "
+                                  "model; scored, but not a target"),
+    "wall_friction": (True, "Coulomb coefficient grain-wall (and intruder-wall)"),
+    "sensor_lowpass": (False, "the rig's load cell is a 2nd-order Butterworth, the model's a 1st-order RC: "
+                              "the same -3 dB point is not the same response (an RC with the same delay at "
+                              "low frequency has f_c / sqrt 2); scored against f_c, not a target"),
+}
+
+
+def model_equivalent(effect: str, value: float, manifest: dict) -> float:
+    if effect == "pulley_friction":
+        return value * manifest.get("pulley_wrap_rad", 2 * math.pi / 3) / (math.pi / 2)
+    return value
+
+
+def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path | None,
+                 only: list[str] | None) -> None:
+    setup = json.loads((rec_dir / "setup.json").read_text())
+    recs = sorted((rec_dir / channels).glob("rig_*.csv"))
+    if only:
+        recs = [r for r in recs if r.stem in only]
+    for i, rec in enumerate(recs):
+        d = out / "diag" / rec.stem
+        if (d / "diagnosis.json").exists():
+            continue
+        args = [str(DIAGNOSE), str(rec), "--out", str(d), "--setup", setup["setup"], "--jobs", str(jobs)]
+        for s in setup["diagnose_set"]:
+            args += ["--set", s]
+        if cache:
+            args += ["--cache", str(cache)]
+        d.mkdir(parents=True, exist_ok=True)
+        t0 = time.monotonic()
+        print(f"prove: [{i + 1}/{len(recs)}] {rec.name} ...", flush=True)
+        with open(d / "diagnose.log", "w") as log:
+            rc = subprocess.run(args, stdout=log, stderr=subprocess.STDOUT, cwd=REPO).returncode
+        wall = time.monotonic() - t0
+        (d / "wall_s.txt").write_text(f"{wall:.1f}\n{rc}\n")
+        tail = (d / "diagnose.log").read_text().strip().splitlines()[-1:] or [""]
+        print(f"prove: {rec.name}: exit {rc}, {wall:.0f} s: {tail[0]}", flush=True)
+
+
+def fitted_value(diag: dict) -> float | None:
+    for k, v in (diag.get("fitted") or {}).items():
+        if isinstance(v, dict) and "value" in v and k != "K_chain_N_per_m":
+            return float(v["value"])
+    return None
+
+
+def fmt(x, nd=3) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, float) and not math.isfinite(x):
+        return "inf"
+    return f"{x:.{nd}g}"
+
+
+def score(rec_dir: Path, out: Path, channels: str) -> str:
+    manifest = json.loads((rec_dir / "truth" / "manifest.json").read_text())
+    rows, conf = [], Counter()
+    for name, truth in sorted(manifest["recordings"].items()):
+        d = out / "diag" / name
+        diag = json.loads((d / "diagnosis.json").read_text()) if (d / "diagnosis.json").exists() else None
+        wall = (d / "wall_s.txt").read_text().split() if (d / "wall_s.txt").exists() else []
+        got = diag["diagnosis"] if diag else ("failed" if wall else "not run")
+        conf[(truth["effect"], got)] += 1
+        fv = fitted_value(diag) if diag and got not in NOT_NAMED else None
+        true_eq = (model_equivalent(truth["effect"], truth["value"], manifest)
+                   if truth["value"] is not None else None)
+        err = (fv - true_eq) / true_eq if (fv is not None and true_eq and got == truth["effect"]) else None
+        fb, fa = (diag or {}).get("fit_before"), (diag or {}).get("fit_after")
+        rows.append({"name": name, "truth": truth, "got": got, "fitted": fv, "true_eq": true_eq,
+                     "error": err, "chi2": (fb["chi2"], fa["chi2"]) if fb and fa else None,
+                     "wall": float(wall[0]) if wall else None,
+                     "mismatch": (diag or {}).get("mismatch")})
+
+    effects = sorted({r["truth"]["effect"] for r in rows} - {"none"})
+    columns = sorted({r["got"] for r in rows} | {"none"})
+    lines = [f"# Independent rig: blind proof of intruder-diagnose ({channels} channel)", "",
+             f"Recordings: `{rec_dir}` ({manifest['profile']} profile, {len(rows)} recordings, box "
+             f"{manifest['box_x']} m, stop at x = {manifest['x_stop']} m), made by `benchmarks/rig/` "
+             f"(stock LIGGGHTS, its own pour, sizes, spring and measuring chain; docs/rig.md). "
+             f"Diagnosed with `--setup calibration --set wire_guide=0`; the truth was read only "
+             f"after every diagnosis had been written.", ""]
+
+    def frac(a, b):
+        return f"{a} of {b}" + (f" ({100 * a / b:.0f} %)" if b else "")
+
+    plain = [r for r in rows if r["truth"]["strength"] == "plain"]
+    subtle = [r for r in rows if r["truth"]["strength"] == "subtle"]
+    nulls = [r for r in rows if r["truth"]["effect"] == "none"]
+    p_ok = sum(r["got"] == r["truth"]["effect"] for r in plain)
+    s_wrong = sum(r["got"] not in NOT_NAMED and r["got"] != r["truth"]["effect"] for r in subtle)
+    s_right = sum(r["got"] == r["truth"]["effect"] for r in subtle)
+    n_ok = sum(r["got"] in NOT_NAMED for r in nulls)
+    named_right = [r for r in rows if r["truth"]["effect"] != "none" and r["got"] == r["truth"]["effect"]]
+    same = [r for r in named_right if SAME_MEANING[r["truth"]["effect"]][0]]
+    within = sum(abs(r["error"]) <= 0.25 for r in same if r["error"] is not None)
+    better = sum(r["chi2"] is not None and r["chi2"][1] < r["chi2"][0]
+                 for r in rows if r["got"] not in NOT_NAMED | {"failed", "not run"})
+    named = sum(r["got"] not in NOT_NAMED | {"failed", "not run"} for r in rows)
+    failed = [r["name"] for r in rows if r["got"] in ("failed", "not run")]
+
+    def verdict(ok):
+        return "**met**" if ok else "**not met**"
+
+    lines += ["## Targets (issue #12)", "",
+              "| target | measured | |", "| --- | --- | --- |",
+              f"| plain magnitudes: right effect named in >= 5 of 6 | {frac(p_ok, len(plain))} | "
+              f"{verdict(len(plain) > 0 and p_ok >= math.ceil(5 / 6 * len(plain)))} |",
+              f"| subtle magnitudes: a wrong name on <= 10 % | {frac(s_wrong, len(subtle))} wrong "
+              f"({s_right} right, the rest not named) | "
+              f"{verdict(len(subtle) > 0 and s_wrong <= 0.10 * len(subtle))} |",
+              f"| effect-free: no effect named on >= 95 % | {frac(n_ok, len(nulls))} | "
+              f"{verdict(len(nulls) > 0 and n_ok >= 0.95 * len(nulls))} |",
+              f"| named effects fit better on held-out packings than the baseline | "
+              f"{frac(better, named)} (chi2 after < before) | {verdict(named > 0 and better == named)} |",
+              f"| fitted within 25 % where the parameter means the same | {frac(within, len(same))} "
+              f"of those named right | {verdict(len(same) > 0 and within == len(same))} |", ""]
+    if failed:
+        lines += [f"Not diagnosed (failed or not run): {', '.join(failed)}.", ""]
+    lines += ["`unidentified` and `none` both count as \"not named\".", "",
+              "## Confusion matrix (rows: concealed; columns: diagnosed)", "",
+              "| concealed \\ diagnosed | " + " | ".join(columns) + " |",
+              "| --- |" + " --- |" * len(columns)]
+    for e in ["none"] + effects:
+        lines.append(f"| {e} | " + " | ".join(str(conf[(e, c)]) for c in columns) + " |")
+    lines += ["", "## Every recording", "",
+              "| recording | concealed | strength | true value (model-equivalent) | diagnosed | fitted | "
+              "error | chi2 before -> after (held-out) | s |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    order = sorted(rows, key=lambda r: (r["truth"]["effect"] != "none", r["truth"]["effect"],
+                                        r["truth"]["strength"], r["name"]))
+    for r in order:
+        t = r["truth"]
+        tv = "" if t["value"] is None else (fmt(t["value"]) + (f" ({fmt(r['true_eq'])})"
+                                                               if r["true_eq"] != t["value"] else ""))
+        chi = f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r["chi2"] else ""
+        err = f"{100 * r['error']:+.0f} %" if r["error"] is not None else ""
+        lines.append(f"| {r['name']} | {t['effect']} | {t['strength']} | {tv} | {r['got']} | "
+                     f"{fmt(r['fitted'])} | {err} | {chi} | {fmt(r['wall'], 3)} |")
+    lines += ["", "## Does the rig's parameter mean the same as the model's?", "",
+              "| effect | same | why |", "| --- | --- | --- |"]
+    for e in effects:
+        s, why = SAME_MEANING[e]
+        lines.append(f"| {e} | {'yes' if s else 'no'} | {why} |")
+    lines += ["", "## Nuisance values of every recording", "",
+              "| recording | weighting | dwell s | rho kg/m3 | dt / T_Rayleigh | lead-in s | zero N | seeds |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in sorted(rows, key=lambda r: r["name"]):
+        n, sd = r["truth"]["nuisance"], r["truth"]["seeds"]
+        lines.append(f"| {r['name']} | {n['weighting']} | {n['dwell_s']:.2f} | {n['rho']:.0f} | "
+                     f"{n['dt_over_rayleigh']:.3f} | {n['lead_in_s']:.3f} | {n['zero_N']:+.2f} | "
+                     f"{sd['fill1']}, {sd['fill2']}, {sd['sizes']} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--recordings", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--channels", choices=["tension", "positions"], default="tension")
+    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--cache", type=Path, help="diagnosis cache (default: the diagnosis's own)")
+    p.add_argument("--only", help="comma-separated recording names")
+    p.add_argument("--score-only", action="store_true", help="write the table from what is diagnosed")
+    a = p.parse_args(argv)
+    for need in ("setup.json", a.channels):
+        if not (a.recordings / need).exists():
+            p.error(f"{a.recordings / need}: missing (make it with make_recordings.py)")
+    a.out.mkdir(parents=True, exist_ok=True)
+    if not a.score_only:
+        diagnose_all(a.recordings, a.out, a.channels, a.jobs, a.cache,
+                     a.only.split(",") if a.only else None)
+    table = score(a.recordings, a.out, a.channels)
+    (a.out / "proof.md").write_text(table)
+    print(f"prove: {a.out / 'proof.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,156 @@
+"""Tests of the independent rig's own measuring chain and spring (docs/rig.md).
+
+    /usr/bin/python3 -m pytest -q -p no:cacheprovider benchmarks/rig/test_rig.py
+
+The spring tests run the rig's deck (`rig.in`, stock /usr/bin/liggghts) without a bed:
+one anchored grain, the piston pulling slowly (1 cm/s) for 0.05 s, well below the chain's
+own mode (~400 Hz), so the pull is quasi-static.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import chain  # noqa: E402
+import make_recordings as mk  # noqa: E402
+
+LIGGGHTS = "/usr/bin/liggghts"
+
+
+# ------------------------------------------------------------------ load cell low-pass
+
+def steady_gain(f_hz: float, fc: float, fs: float = chain.FINE_HZ) -> float:
+    t = np.arange(0, 40 / f_hz + 1.0, 1 / fs)
+    y = chain.lowpass(np.sin(2 * math.pi * f_hz * t), fc, fs)
+    tail = t > t[-1] - 10 / f_hz             # steady state: the last 10 periods
+    return float(np.sqrt(2 * np.mean(y[tail] ** 2)))
+
+
+@pytest.mark.parametrize("fc", [5.0, 20.0, 50.0])
+def test_butterworth_minus_3db_at_cutoff(fc):
+    # |H(fc)| = 1/sqrt(2) (pre-warped bilinear transform: exact at fc); rms of a sine over whole
+    # periods, so the tolerance is the discretisation of the rms only
+    assert steady_gain(fc, fc) == pytest.approx(1 / math.sqrt(2), rel=2e-3)
+
+
+def test_butterworth_second_order_rolloff_and_dc():
+    fc = 10.0
+    assert steady_gain(0.5, fc) == pytest.approx(1.0, abs=1e-3)          # flat: 1 - (f/fc)^4 / 2
+    # 2nd-order Butterworth: |H| = 1 / sqrt(1 + (f/fc)^4) -> 1/100.005 at 10 fc
+    assert steady_gain(10 * fc, fc) == pytest.approx(1 / math.sqrt(1 + 10 ** 4), rel=0.02)
+
+
+def test_butterworth_rejects_cutoff_above_nyquist():
+    with pytest.raises(ValueError, match="cut-off"):
+        chain.butterworth2_coefficients(12000.0, 20000.0)
+
+
+# ------------------------------------------------------------------ pulley
+
+def test_capstan_factor():
+    mu = 0.2
+    assert chain.capstan_factor(mu, 1.0) == pytest.approx(math.exp(mu * 2 * math.pi / 3), rel=1e-9)
+    assert chain.capstan_factor(mu, 0.0) == pytest.approx(1.0)          # a wire at rest: no friction
+    # Euler-Eytelwein for the rig's 120 deg wrap: T_cell / T = e^(0.2 x 2.094) = 1.5203
+    assert chain.capstan_factor(mu, 1.0) == pytest.approx(1.5203, abs=1e-4)
+
+
+def synthetic_wire(t_end=1.0, tension=50.0, v=1.0):
+    t = np.arange(1e-4, t_end, 1e-4)
+    return {"t_s": t, "T_wire_N": np.full_like(t, tension), "tether_x_m": 0.1 + v * t,
+            "intruder_x_m": 0.1 + v * t - tension / 20000.0, "tether_v_m_s": np.full_like(t, v)}
+
+
+def test_record_applies_capstan_offset_noise_and_lead_in():
+    s = chain.ChainSettings(zero_N=3.0, lead_in_s=0.2, mu_pulley=0.25, seed=7)
+    rec = chain.record(synthetic_wire(), s)
+    dt = np.diff(rec["time_s"])
+    assert np.allclose(dt, 1e-3, atol=1e-9)                               # 1 kHz
+    idle = rec["time_s"] < 0.19
+    loaded = rec["time_s"] > 0.25
+    # idle: the zero offset and 0.3 N of noise (sd of 190 samples: +-0.05 N at 3 sigma)
+    assert np.mean(rec["tension_N"][idle]) == pytest.approx(3.0, abs=0.1)
+    assert np.std(rec["tension_N"][idle]) == pytest.approx(0.3, abs=0.05)
+    assert np.mean(rec["tension_N"][loaded]) - 3.0 == pytest.approx(50 * math.exp(0.25 * chain.WRAP),
+                                                                    abs=0.05)
+    # encoders: tether within its noise of the truth
+    x_true = 0.1 + (rec["time_s"][loaded] - 0.2)
+    assert np.std(rec["tether_x_m"][loaded] - x_true) < 5e-5
+
+
+# ------------------------------------------------------------------ nuisance draws
+
+def test_nuisance_timestep_within_a_fifth_of_rayleigh_and_seeds_prime():
+    plan = mk.make_plan("full", 20, 1, 20260)
+    assert len(plan["recordings"]) == 32
+    for it in plan["recordings"].values():
+        n = it["nuisance"]
+        t_r = mk.rayleigh_time(n["rho"], 0.45 * mk.D_NOM)
+        assert n["dt"] <= 0.2 * t_r * (1 + 1e-12)
+        assert abs(n["rho"] / 2650 - 1) <= 0.05
+        for k in ("fill1", "fill2", "sizes"):
+            assert it["seeds"][k] > 900000 and mk.is_prime(it["seeds"][k])
+    seeds = [it["seeds"][k] for it in plan["recordings"].values() for k in ("fill1", "fill2", "sizes")]
+    assert len(set(seeds)) == len(seeds)
+
+
+# ------------------------------------------------------------------ the deck's spring (LIGGGHTS)
+
+def run_no_bed(tmp: Path, **variables) -> dict:
+    args = [LIGGGHTS, "-in", str(HERE / "rig.in"), "-log", str(tmp / "log.lammps"),
+            "-screen", str(tmp / "screen.txt"), "-var", "out", str(tmp), "-var", "bed", "0",
+            "-var", "hold", "1", "-var", "V", "0.01", "-var", "t_drag_max", "0.05", "-var", "dt", "5e-5"]
+    for k, v in variables.items():
+        args += ["-var", k, str(v)]
+    with open(tmp / "stdout.txt", "w") as out:
+        rc = subprocess.run(args, stdout=out, stderr=subprocess.STDOUT, cwd=tmp).returncode
+    assert rc == 0, (tmp / "log.lammps").read_text()[-2000:]
+    return chain.read_wire(tmp / "wire.csv")
+
+
+needs_liggghts = pytest.mark.skipif(shutil.which(LIGGGHTS) is None, reason="no stock LIGGGHTS")
+
+
+def loading_slope(w: dict) -> float:
+    ext = w["tether_x_m"] - w["intruder_x_m"]
+    half = len(ext) // 2                        # after the chain's start-up transient
+    return float(np.polyfit(ext[half:], w["T_wire_N"][half:], 1)[0])
+
+
+@needs_liggghts
+@pytest.mark.parametrize("ratio", [0.5, 2.0])
+def test_series_spring_effective_stiffness(tmp_path, ratio):
+    # the load cell reads K_c (x_t - x_n) + damper; quasi-statically T = K K_c / (K + K_c) (x_t - x_i).
+    # Tolerance 0.5 %: the damper adds c (v_t - v_n) ~ 0.02 N, constant, which the slope ignores;
+    # the node's inertia at 1 cm/s is below 1e-6 N.
+    K = 20000.0
+    kc = K / ratio
+    w = run_no_bed(tmp_path, kc_ratio=ratio)
+    assert loading_slope(w) == pytest.approx(K * kc / (K + kc), rel=5e-3)
+
+
+@needs_liggghts
+def test_rigid_chain_reads_the_spring(tmp_path):
+    w = run_no_bed(tmp_path)
+    assert loading_slope(w) == pytest.approx(20000.0, rel=1e-6)
+
+
+@needs_liggghts
+def test_piston_cosine_start(tmp_path):
+    # cosine start over t_r: v = V/2 (1 - cos(pi t / t_r)); after t_r the tether lags the
+    # step start by V t_r / 2
+    tr, V = 0.02, 0.01
+    w = run_no_bed(tmp_path, ramp=tr)
+    t, x, v = w["t_s"], w["tether_x_m"], w["tether_v_m_s"]
+    mid = np.argmin(abs(t - tr / 2))
+    assert v[mid] == pytest.approx(V / 2 * (1 - math.cos(math.pi * t[mid] / tr)), rel=1e-6)
+    late = t > 1.5 * tr
+    assert np.allclose(x[late] - x[0], V * (t[late] - tr / 2), atol=1e-9)
