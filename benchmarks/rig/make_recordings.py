@@ -161,7 +161,8 @@ def run_deck(folder: Path, variables: dict, log) -> dict:
         # of rig.in never reaches a running drag (LIGGGHTS rereads its input at every jump)
         deck = folder / "rig.in"
         deck.write_text(DECK.read_text())
-        args = ["nice", "-n", "10", LIGGGHTS, "-in", str(deck), "-log", str(folder / "log.lammps"),
+        args = ["/usr/bin/time", "-f", "%e %U %S", "-o", str(folder / "time.txt"),
+                "nice", "-n", "10", LIGGGHTS, "-in", str(deck), "-log", str(folder / "log.lammps"),
                 "-screen", str(folder / "screen.txt"), "-var", "out", str(folder)]
         for k, val in variables.items():
             args += ["-var", k, str(val)]
@@ -197,8 +198,10 @@ def make_one(out: Path, name: str, plan: dict, log) -> dict:
     chain.write_csv(rec, p_csv, positions=True)
     chain.write_csv(rec, t_csv, positions=False)
     res["samples"] = len(rec["time_s"])
-    wall = sim / "wall_s.txt"
-    res["wall_s"] = float(wall.read_text()) if wall.exists() else None
+    timing = sim / "time.txt"
+    if timing.exists():   # /usr/bin/time: wall, user, system seconds of the LIGGGHTS run
+        wall, user, system = (float(x) for x in timing.read_text().split()[-3:])
+        res["wall_s"], res["cpu_s"] = wall, user + system
     (sim / "result.json").write_text(json.dumps(res, indent=1))
     return res
 
@@ -249,7 +252,7 @@ def main(argv=None) -> int:
         try:
             r = make_one(a.out, name, plan, lambda m: print(m, flush=True))
             print(f"{name}: {r.get('stop')} at x = {r.get('intruder_x_end_m', float('nan')):.3f} m, "
-                  f"{r['samples']} samples", flush=True)
+                  f"{r['samples']} samples, CPU {r.get('cpu_s') or float('nan'):.0f} s", flush=True)
         except Exception as e:  # one failed drag must not stop the set
             failed.append(name)
             print(f"{name}: FAILED: {e}", flush=True)
