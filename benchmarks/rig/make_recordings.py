@@ -206,6 +206,32 @@ def make_one(out: Path, name: str, plan: dict, log) -> dict:
     return res
 
 
+def write_summary(out: Path, plan: dict) -> Path:
+    """DIR/truth/summary.md: each recording's truth and what its deck measured (kept with the truth)."""
+    lines = ["| recording | effect | value | weighting | rho | dt/T_R | dwell s | phi_core | intruder z m | "
+             "surfaced at x m | stop | CPU s | wall s |", "|" + " --- |" * 13]
+    cpu = []
+    for name, it in plan["recordings"].items():
+        f = out / "sim" / name / "result.json"
+        r = json.loads(f.read_text()) if f.exists() else {}
+        n = it["nuisance"]
+        if r.get("cpu_s"):
+            cpu.append(r["cpu_s"])
+        val = "" if it["value"] is None else f"{it['value']:.3g}"
+        sx = r.get("surfaced_at_x_m")
+        lines.append(f"| {name} | {it['effect']} {it['strength']} | {val} | {n['weighting']} | {n['rho']:.0f} | "
+                     f"{n['dt_over_rayleigh']:.3f} | {n['dwell_s']:.2f} | {r.get('phi_core', float('nan')):.3f} | "
+                     f"{r.get('intruder_z_m', float('nan')):.4f} | "
+                     f"{'no' if sx is None or sx < 0 else f'{sx:.2f}'} | {r.get('stop', 'not made')} | "
+                     f"{r.get('cpu_s') or float('nan'):.0f} | {r.get('wall_s') or float('nan'):.0f} |")
+    head = [f"# Rig recordings {out}: truth and deck measurements", "",
+            f"{len(cpu)} recordings made; CPU per recording: median {np.median(cpu) if cpu else float('nan'):.0f} s, "
+            f"total {sum(cpu) / 60:.1f} min (LIGGGHTS, 1 rank, /usr/bin/time).", ""]
+    path = out / "truth" / "summary.md"
+    path.write_text("\n".join(head + lines) + "\n")
+    return path
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, required=True)
@@ -260,7 +286,7 @@ def main(argv=None) -> int:
     with ThreadPoolExecutor(a.jobs) as pool:
         list(pool.map(one, names))
     print(f"make_recordings: done in {time.monotonic() - t0:.0f} s; {len(failed)} failed "
-          f"{' '.join(failed)}", flush=True)
+          f"{' '.join(failed)}; summary {write_summary(a.out, plan)}", flush=True)
     return 1 if failed else 0
 
 
