@@ -154,3 +154,43 @@ def test_piston_cosine_start(tmp_path):
     assert v[mid] == pytest.approx(V / 2 * (1 - math.cos(math.pi * t[mid] / tr)), rel=1e-6)
     late = t > 1.5 * tr
     assert np.allclose(x[late] - x[0], V * (t[late] - tr / 2), atol=1e-9)
+
+
+# ------------------------------------------------------------------ the proof's scoring
+
+def test_prove_scores_unidentified_as_not_named_and_converts_the_wrap_angle(tmp_path):
+    import json
+    import prove
+    plan = mk.make_plan("full", 20, 1, 20260)
+    rec, out = tmp_path / "rec", tmp_path / "out"
+    (rec / "truth").mkdir(parents=True)
+    (rec / "truth" / "manifest.json").write_text(json.dumps(plan))
+    names = {}
+    for name, t in plan["recordings"].items():
+        names.setdefault((t["effect"], t["strength"]), name)
+    answers = {}
+    for (effect, strength), name in names.items():
+        if effect == "none":
+            answers[name] = ("unidentified", None)
+        elif effect == "pulley_friction" and strength == "plain":
+            mu = plan["recordings"][name]["value"]
+            answers[name] = (effect, mu * 4 / 3 * 1.1)     # 10 % above the 90-degree equivalent
+        else:
+            answers[name] = ("grain_friction", 0.5)
+    for name, (got, value) in answers.items():
+        d = out / "diag" / name
+        d.mkdir(parents=True)
+        fitted = {} if value is None else {"p": {"value": value}}
+        (d / "diagnosis.json").write_text(json.dumps({"diagnosis": got, "fitted": fitted,
+                                                      "fit_before": {"chi2": 50.0},
+                                                      "fit_after": {"chi2": 10.0}}))
+        (d / "wall_s.txt").write_text("1\n0\n")
+    table = prove.score(rec, out, "tension")
+    # one null diagnosed, unidentified: counted as not named
+    assert "| effect-free: no effect named on >= 95 % | 1 of 1 (100.0 %) | **met** |" in table
+    # plain: only the pulley named right, of 6
+    assert "right effect named in >= 5 of 6 | 1 of 6 (16.7 %) | **not met** |" in table
+    # the pulley's fitted value is scored against mu x (2 pi/3)/(pi/2)
+    assert "| +10 % |" in table
+    # 6 subtle, all named wrong
+    assert "| 6 of 6 (100.0 %) wrong" in table
