@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -52,9 +53,9 @@ def model_equivalent(effect: str, value: float, manifest: dict) -> float:
 
 
 def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path | None,
-                 only: list[str] | None, retry: bool = False) -> None:
+                 only: list[str] | None, retry: bool = False, reverse: bool = False) -> None:
     setup = json.loads((rec_dir / "setup.json").read_text())
-    recs = sorted((rec_dir / channels).glob("rig_*.csv"))
+    recs = sorted((rec_dir / channels).glob("rig_*.csv"), reverse=reverse)
     if only:
         recs = [r for r in recs if r.stem in only]
     for i, rec in enumerate(recs):
@@ -69,6 +70,11 @@ def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path
         if cache:
             args += ["--cache", str(cache)]
         d.mkdir(parents=True, exist_ok=True)
+        try:   # claimed: two proofs on one set (disjoint or not) never diagnose one recording twice
+            os.close(os.open(d / "claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            if not retry:
+                continue
         t0 = time.monotonic()
         print(f"prove: [{i + 1}/{len(recs)}] {rec.name} ...", flush=True)
         with open(d / "diagnose.log", "w") as log:
@@ -207,7 +213,10 @@ def main(argv=None) -> int:
     p.add_argument("--cache", type=Path, help="diagnosis cache (default: the diagnosis's own)")
     p.add_argument("--only", help="comma-separated recording names")
     p.add_argument("--score-only", action="store_true", help="write the table from what is diagnosed")
-    p.add_argument("--retry", action="store_true", help="diagnose again the recordings whose diagnosis failed")
+    p.add_argument("--retry", action="store_true",
+                   help="diagnose again the recordings whose diagnosis failed or was interrupted")
+    p.add_argument("--reverse", action="store_true",
+                   help="take the recordings in reverse order (a second proof process on the same set)")
     a = p.parse_args(argv)
     for need in ("setup.json", a.channels):
         if not (a.recordings / need).exists():
@@ -215,7 +224,7 @@ def main(argv=None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     if not a.score_only:
         diagnose_all(a.recordings, a.out, a.channels, a.jobs, a.cache,
-                     a.only.split(",") if a.only else None, a.retry)
+                     a.only.split(",") if a.only else None, a.retry, a.reverse)
     table = score(a.recordings, a.out, a.channels)
     (a.out / "proof.md").write_text(table)
     print(f"prove: {a.out / 'proof.md'}")
