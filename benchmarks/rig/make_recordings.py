@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Make a set of independent-rig recordings of the calibration drag (docs/rig.md).
 
-    make_recordings.py --out DIR [--profile full|ci] [--nulls N] [--per-effect M] [--jobs J]
+    make_recordings.py --out DIR [--profile full|ci] [--nulls N] [--per-effect M] [--count C] [--jobs J]
 
 Layout of DIR (the truth is kept apart from the recordings):
 
@@ -241,6 +241,8 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="LIGGGHTS processes at once (1 rank each)")
     p.add_argument("--plan-seed", type=int, default=20260)
     p.add_argument("--only", help="comma-separated recording names to make (default: all)")
+    p.add_argument("--count", type=int, help="make only the first COUNT recordings of the plan "
+                                            "(e.g. 1 to time one before making the set)")
     a = p.parse_args(argv)
     if a.jobs < 1:
         p.error(f"--jobs must be at least 1, got {a.jobs}")
@@ -268,7 +270,14 @@ def main(argv=None) -> int:
     (a.out / "setup.json").write_text(json.dumps(setup, indent=1))
     names = list(plan["recordings"])
     if a.only:
-        names = [n for n in a.only.split(",") if n in plan["recordings"]]
+        unknown = [n for n in a.only.split(",") if n not in plan["recordings"]]
+        if unknown:
+            p.error(f"--only: unknown recording(s) {', '.join(unknown)}")
+        names = a.only.split(",")
+    if a.count is not None:
+        if a.count < 1:
+            p.error(f"--count must be at least 1, got {a.count}")
+        names = names[:a.count]
     print(f"make_recordings: {len(names)} recordings into {a.out} ({a.profile}, {a.jobs} at a time)",
           flush=True)
     t0 = time.monotonic()
