@@ -172,7 +172,11 @@ def run_deck(folder: Path, variables: dict, log) -> dict:
                                 start_new_session=True).returncode
         wall = time.monotonic() - t0
         if rc != 0 or not done.exists():
-            raise RuntimeError(f"{folder}: LIGGGHTS exited with {rc}; see {folder}/log.lammps")
+            log_file = folder / "log.lammps"
+            why = [ln for ln in (log_file.read_text(errors="replace").splitlines() if log_file.exists() else [])
+                   if ln.startswith("rig.in: FAILED")]
+            raise RuntimeError(f"{folder}: LIGGGHTS exited with {rc}"
+                               + (f": {why[-1]}" if why else "") + f"; see {log_file}")
         (folder / "wall_s.txt").write_text(f"{wall:.1f}\n")
         log(f"  {folder.name}: drag done in {wall:.0f} s")
     out = {}
