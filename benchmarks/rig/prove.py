@@ -148,24 +148,24 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
     named = sum(r["got"] not in NOT_NAMED for r in done)
     failed = [r["name"] for r in rows if r["got"] in ("failed", "not run")]
 
-    def verdict(ok):
-        return "**met**" if ok else "**not met**"
+    def verdict(ok, n=1):
+        return "n/a (none in the set)" if n == 0 else ("**met**" if ok else "**not met**")
 
     lines += ["## Targets (issue #12)", "",
               f"Diagnosed: {len(done)} of {len(rows)} recordings ({len(plain)} plain, {len(subtle)} subtle, "
               f"{len(nulls)} effect-free).", "",
               "| target | measured | |", "| --- | --- | --- |",
               f"| plain magnitudes: right effect named in >= 5 of 6 | {frac(p_ok, len(plain))} | "
-              f"{verdict(len(plain) > 0 and p_ok >= math.ceil(5 / 6 * len(plain)))} |",
+              f"{verdict(p_ok >= math.ceil(5 / 6 * len(plain)), len(plain))} |",
               f"| subtle magnitudes: a wrong name on <= 10 % | {frac(s_wrong, len(subtle))} wrong "
               f"({s_right} right, the rest not named) | "
-              f"{verdict(len(subtle) > 0 and s_wrong <= 0.10 * len(subtle))} |",
+              f"{verdict(s_wrong <= 0.10 * len(subtle), len(subtle))} |",
               f"| effect-free: no effect named on >= 95 % | {frac(n_ok, len(nulls))} | "
-              f"{verdict(len(nulls) > 0 and n_ok >= 0.95 * len(nulls))} |",
+              f"{verdict(n_ok >= 0.95 * len(nulls), len(nulls))} |",
               f"| named effects fit better on held-out packings than the baseline | "
-              f"{frac(better, named)} (chi2 after < before) | {verdict(named > 0 and better == named)} |",
+              f"{frac(better, named)} (chi2 after < before) | {verdict(better == named, named)} |",
               f"| fitted within 25 % where the parameter means the same | {frac(within, len(same))} "
-              f"of those named right | {verdict(len(same) > 0 and within == len(same))} |", ""]
+              f"of those named right | {verdict(within == len(same), len(same))} |", ""]
     if failed:
         lines += [f"Not diagnosed (failed or not run): {', '.join(failed)}.", ""]
     lines += ["`unidentified` and `none` both count as \"not named\".", "",
