@@ -12,5 +12,5 @@ cmake --build build -j"$(nproc)"
 status=0
 ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 600 || status=$?
 bash scripts/install-python.sh   # quick when installed; picks up a changed pyproject.toml
-.venv/bin/python -m pytest -q -p no:cacheprovider tests/python "$@" || status=$?
+.venv/bin/python -m pytest -q -p no:cacheprovider tests/python benchmarks/rig/test_rig.py "$@" || status=$?
 exit $status

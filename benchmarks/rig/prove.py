@@ -4,7 +4,7 @@
     prove.py --recordings DIR --out OUT [--channels tension|positions] [--jobs 1] [--cache C]
 
 Stage 1 (blind): every DIR/<channels>/rig_NN.csv goes through
-`scripts/intruder-diagnose REC --out OUT/diag/rig_NN --setup calibration --set wire_guide=0
+`intruder-diagnose REC --out OUT/diag/rig_NN --setup calibration --set wire_guide=0
 [--set ...from DIR/setup.json] --jobs J`; nothing of the truth is read, and a recording whose
 diagnosis.json exists is not diagnosed again. Stage 2: DIR/truth/manifest.json is read and
 OUT/proof.md written: the confusion matrix, every recording with its fitted value and error,
@@ -17,12 +17,14 @@ import json
 import math
 import os
 import subprocess
+import sys
 import time
 from collections import Counter
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-DIAGNOSE = REPO / "scripts" / "intruder-diagnose"
+# the installed package's diagnosis, run by this interpreter (a venv's python runs the venv's)
+DIAGNOSE = [sys.executable, "-m", "intruder.diagnosis"]
 
 NOT_NAMED = {"none", "unidentified"}
 
@@ -52,7 +54,8 @@ def model_equivalent(effect: str, value: float, manifest: dict) -> float:
 
 
 def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path | None,
-                 only: list[str] | None, retry: bool = False, reverse: bool = False) -> None:
+                 only: list[str] | None, retry: bool = False, reverse: bool = False,
+                 extra: list[str] | None = None) -> None:
     setup = json.loads((rec_dir / "setup.json").read_text())
     recs = sorted((rec_dir / channels).glob("rig_*.csv"), reverse=reverse)
     if only:
@@ -63,11 +66,12 @@ def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path
             continue
         if (d / "wall_s.txt").exists() and not retry:   # failed before: reported, not retried
             continue
-        args = [str(DIAGNOSE), str(rec), "--out", str(d), "--setup", setup["setup"], "--jobs", str(jobs)]
+        args = DIAGNOSE + [str(rec), "--out", str(d), "--setup", setup["setup"], "--jobs", str(jobs)]
         for s in setup["diagnose_set"]:
             args += ["--set", s]
         if cache:
             args += ["--cache", str(cache)]
+        args += extra or []
         d.mkdir(parents=True, exist_ok=True)
         try:   # claimed: two proofs on one set (disjoint or not) never diagnose one recording twice
             os.close(os.open(d / "claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
@@ -214,6 +218,8 @@ def main(argv=None) -> int:
     p.add_argument("--score-only", action="store_true", help="write the table from what is diagnosed")
     p.add_argument("--retry", action="store_true",
                    help="diagnose again the recordings whose diagnosis failed or was interrupted")
+    p.add_argument("--diagnose-arg", action="append", default=[], metavar="ARG",
+                   help="passed on to intruder-diagnose (repeat; e.g. --diagnose-arg=--seeds --diagnose-arg=8)")
     p.add_argument("--reverse", action="store_true",
                    help="take the recordings in reverse order (a second proof process on the same set)")
     a = p.parse_args(argv)
@@ -223,7 +229,7 @@ def main(argv=None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     if not a.score_only:
         diagnose_all(a.recordings, a.out, a.channels, a.jobs, a.cache,
-                     a.only.split(",") if a.only else None, a.retry, a.reverse)
+                     a.only.split(",") if a.only else None, a.retry, a.reverse, a.diagnose_arg)
     table = score(a.recordings, a.out, a.channels)
     (a.out / "proof.md").write_text(table)
     print(f"prove: {a.out / 'proof.md'}")

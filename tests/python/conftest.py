@@ -24,3 +24,10 @@ def pytest_collection_modifyitems(config, items):
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: a test of tens of seconds (whole studies under stress); "
                                        "deselect with -m 'not slow'")
+
+
+@pytest.fixture(scope="session")
+def ci_diagnose_cache(tmp_path_factory):
+    """One diagnosis cache for the session's reduced proofs (the model's ci box): the own
+    generator's proof fills the baseline and fingerprints, the independent rig's reuses them."""
+    return tmp_path_factory.mktemp("diagnose-cache-ci")

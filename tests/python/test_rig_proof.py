@@ -1,0 +1,52 @@
+"""The reduced independent proof: recordings of the rig of benchmarks/rig/ (stock LIGGGHTS,
+its own pour, sizes, spring and measuring chain; docs/rig.md), diagnosed blind against the
+model's ci box (0.6 m, the same baseline cache as test_diagnose_proof.py).
+
+The rig's ci profile: two effect-free recordings, a chain compliance and a low-pass at their
+plain magnitudes. Targets (issue #12 at CI scale): no effect named on an effect-free recording,
+no wrong name on any recording, at least one of the two plain effects named, and the chain
+compliance (the one whose parameter means the same in rig and model) within 25 % if named.
+Measured when this test was written: 4 of 4 right, K/K_chain 1.58 against 1.63."""
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+RIG = REPO / "benchmarks" / "rig"
+pytestmark = [pytest.mark.driver, pytest.mark.slow]
+SEARCHED = "sensor_lowpass,pulley_friction,drag_ramp,chain_compliance"  # as bench_diagnose's ci profile
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="the rig runs Debian's stock liggghts")
+def test_rig_ci_recordings_diagnosed_blind(tmp_path, ci_diagnose_cache):
+    recs = tmp_path / "rig"
+    p = subprocess.run([sys.executable, str(RIG / "make_recordings.py"), "--out", str(recs), "--profile", "ci",
+                        "--jobs", "2"], capture_output=True, text=True, timeout=1800)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    extra = [f"--diagnose-arg={a}" for a in ("--seeds", "8", "--max-seeds", "8", "--effects", SEARCHED)]
+    p = subprocess.run([sys.executable, str(RIG / "prove.py"), "--recordings", str(recs), "--out",
+                        str(tmp_path / "proof"), "--cache", str(ci_diagnose_cache), "--jobs", "2", *extra],
+                       capture_output=True, text=True, timeout=2400)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    truth = json.loads((recs / "truth" / "manifest.json").read_text())["recordings"]
+    got = {name: json.loads((tmp_path / "proof" / "diag" / name / "diagnosis.json").read_text())
+           for name in truth}
+    not_named = {"none", "unidentified"}
+    for name, t in truth.items():
+        d = got[name]["diagnosis"]
+        if t["effect"] == "none":
+            assert d in not_named, (name, d)
+        else:
+            assert d in not_named | {t["effect"]}, (name, t["effect"], d)  # never a wrong name
+    named = [n for n, t in truth.items() if t["effect"] != "none" and got[n]["diagnosis"] == t["effect"]]
+    assert len(named) >= 1, {n: got[n]["diagnosis"] for n in truth}
+    for n in named:
+        assert got[n]["fit_after"]["chi2"] < got[n]["fit_before"]["chi2"], n
+        if truth[n]["effect"] == "chain_compliance":
+            fitted = got[n]["fitted"]["K_over_K_chain"]["value"]
+            assert abs(fitted - truth[n]["value"]) <= 0.25 * truth[n]["value"], (fitted, truth[n]["value"])
+    assert "confusion" in (tmp_path / "proof" / "proof.md").read_text().lower()
