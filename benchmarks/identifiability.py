@@ -9,8 +9,10 @@ effects' paired drags on packings 0-2; chain effects applied exactly to the base
 each effect's predicted shift of the features at its larger fingerprint magnitude, standardised
 by the baseline's packing-to-packing sd, is a direction in feature space. Two effects whose
 directions are nearly parallel move the signature the same way: only their size along it tells
-them apart, and a recording cannot say which one it is. The table gives |cos| between every
-pair of effects, with the tension features only and with the position features
+them apart, and a recording cannot say which one it is. Every effect's parameter moves one way
+from its absent value (a ratio, a time, a friction), so anti-parallel shifts (cos < 0) are told
+apart by their sign; the confusable pairs are those with cos near +1. The table gives cos
+between every pair of effects, with the tension features only and with the position features
 (K_eff directly, the tether's lag) added, and the length of each shift in units of the
 packing-to-packing scatter (how visible the effect is at that magnitude).
 
@@ -80,7 +82,7 @@ def main(argv=None) -> int:
     def cos(u, v, mask):
         u, v = np.nan_to_num(u[mask]), np.nan_to_num(v[mask])
         nu, nv = np.linalg.norm(u), np.linalg.norm(v)
-        return float(abs(u @ v) / (nu * nv)) if nu > 0 and nv > 0 else float("nan")
+        return float(u @ v / (nu * nv)) if nu > 0 and nv > 0 else float("nan")
 
     eff = list(shifts)
     lines = [f"# Identifiability of the effects (model fingerprints, {a.setup} {sim.settings})", "",
@@ -95,15 +97,15 @@ def main(argv=None) -> int:
         lines.append(f"| {k} | {m:g} | {np.linalg.norm(np.nan_to_num(d[~pos])):.1f} | "
                      f"{np.linalg.norm(np.nan_to_num(d)):.1f} |")
     for title, mask in (("tension features only", ~pos), ("tension and position features", np.ones_like(pos))):
-        lines += ["", f"## |cos| between effects, {title}", "",
+        lines += ["", f"## cos between effects, {title}", "",
                   "| | " + " | ".join(eff) + " |", "| --- |" + " --- |" * len(eff)]
         for k in eff:
-            lines.append(f"| {k} | " + " | ".join(f"{cos(shifts[k][1], shifts[j][1], mask):.2f}" for j in eff) + " |")
+            lines.append(f"| {k} | " + " | ".join(f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff) + " |")
     worst = sorted(((cos(shifts[i][1], shifts[j][1], ~pos), cos(shifts[i][1], shifts[j][1], np.ones_like(pos)), i, j)
                     for i, j in itertools.combinations(eff, 2)), reverse=True)
     lines += ["", "## The most alike pairs", "", "| pair | tension only | with positions |", "| --- | --- | --- |"]
     for c1, c2, i, j in worst[:8]:
-        lines.append(f"| {i} / {j} | {c1:.2f} | {c2:.2f} |")
+        lines.append(f"| {i} / {j} | {c1:+.2f} | {c2:+.2f} |")
     text = "\n".join(lines) + "\n"
     if a.out:
         a.out.write_text(text)
