@@ -88,8 +88,9 @@ def main(argv=None) -> int:
     lines = [f"# Identifiability of the effects (model fingerprints, {a.setup} {sim.settings})", "",
              f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
              f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
-             f"{NOISE} N noise. |cos| of the standardised shifts: near 1, the two effects move the "
-             f"signature the same way.", "",
+             f"{NOISE} N noise. cos of the standardised shifts: near +1, the two effects move the "
+             f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
+             f"told apart by its sign).", "",
              "## Size of each shift (units of the packing-to-packing scatter)", "",
              "| effect | magnitude | length, tension features | with positions |", "| --- | --- | --- | --- |"]
     for k in eff:

@@ -144,12 +144,15 @@ void ComputeIntruderWindow::compute_vector() {
   for (int d = 0; d < 2; d++)
     if (domain->periodicity[d] && prd[d] < 2.0 * half + 2.0 * delta)
       error->all(FLERR, "Compute intruder/window: the periodic box is too narrow for the window");
-  // a walled (non-periodic) side: the window must stay inside the box, or its
-  // volume would count empty space beyond the wall and dilute the solid fraction
+  // a walled (non-periodic) side: the window must lie inside the box, or its volume
+  // would count empty space beyond the wall and dilute the solid fraction. A window
+  // wider than the box is refused; one that would cross a wall as the intruder drifts
+  // (a 6 delta window in the calibration box's 8 delta width) is moved along that side
+  // to touch the wall instead, so it keeps its volume inside the box.
+  double centre[2] = {intr[0], intr[1]};
   for (int d = 0; d < 2; d++) {
     if (domain->periodicity[d]) continue;
-    const double wlo = intr[d] - half, whi = intr[d] + half;
-    if (wlo < domain->boxlo[d] - 1e-12 * prd[d] || whi > domain->boxhi[d] + 1e-12 * prd[d]) {
+    if (2.0 * half > domain->boxhi[d] - domain->boxlo[d] + 1e-12 * prd[d]) {
       char msg[512];
       snprintf(msg, sizeof msg,
                "Compute intruder/window: the window (width %g delta = %g m, centred on the intruder "
@@ -158,6 +161,7 @@ void ComputeIntruderWindow::compute_vector() {
                width_, 2.0 * half, "xy"[d], intr[d], domain->boxlo[d], domain->boxhi[d], "xy"[d]);
       error->all(FLERR, msg);
     }
+    centre[d] = std::min(std::max(intr[d], domain->boxlo[d] + half), domain->boxhi[d] - half);
   }
 
   // window volume, grains in it, free-surface cells
@@ -166,7 +170,7 @@ void ComputeIntruderWindow::compute_vector() {
   double local[3] = {0.0, 0.0, 0.0};  // solid volume, grains touching, stress sum
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    double c[3] = {x[i][0] - intr[0], x[i][1] - intr[1], x[i][2]};
+    double c[3] = {x[i][0] - centre[0], x[i][1] - centre[1], x[i][2]};
     for (int d = 0; d < 2; d++)
       if (domain->periodicity[d]) c[d] -= prd[d] * std::round(c[d] / prd[d]);
     const double r = radius[i];
