@@ -199,15 +199,17 @@ class Diagnosis:
         self.log(f"diagnose: gate, {best['effect']} rerun on held-out packings {self.heldout}")
         after = self._heldout([(fx.EFFECTS[best["effect"]], best["value"])])
         self.after = {best["effect"]: after}
-        first = stats.paired_improvement(gate.distances(self.r, before, self.sd_fit),
-                                         gate.distances(self.r, after, self.sd_fit))
         run_rows = None
-        if runner is not None and runner["explained"] > 0 and first["significant"]:
+        if runner is not None and runner["explained"] > 0:
             self.log(f"diagnose: gate, runner-up {runner['effect']} rerun on the held-out packings")
             run_rows = self._heldout([(fx.EFFECTS[runner["effect"]], runner["value"])])
             self.after[runner["effect"]] = run_rows
+            # the held-out packings arbitrate between the two: the fit packings ranked them,
+            # the packings the fit never saw decide which one is the candidate
+            if gate.log_distance(self.r, run_rows, self.sd_fit) < gate.log_distance(self.r, after, self.sd_fit):
+                best, runner, after, run_rows = runner, best, run_rows, after
         single = gate.judge(self.r, self.sd_fit, before, after, run_rows, loo)
-        single["effect"] = best["effect"]
+        single["effect"], single["value"] = best["effect"], best["value"]
         single["margin"]["runner_up"] = runner["effect"] if run_rows is not None else None
         out = {"single": single, "pairs": [], "pair": None}
         if gate.needs_pair(single):
@@ -267,7 +269,7 @@ class Diagnosis:
             result["gate"] = g
             before = self.X[-HELDOUT:]
             result["fit_before"] = self._quality(before)
-            best = ranking[0]
+            best = next(x for x in ranking if x["effect"] == g["single"]["effect"])
             if g["outcome"] == "single":
                 result["diagnosis"] = best["effect"]
                 result["fitted"] = best["parameters"]

@@ -6,9 +6,11 @@ An effect is *named* only when three things hold, all judged on packings the fit
 1. **It fits significantly better than the baseline.** Per held-out packing p,
    d(p) = sum over features of ((r - x(p)) / sd)^2 for the baseline drag and for the drag with
    the effect; a one-sided paired t-test on log(d_before / d_after) at alpha.
-2. **It beats the runner-up by a margin** (:data:`MARGIN`): the runner-up (the next effect of
-   the ranking) is rerun the same way and the mean of log(d_runner / d_best) must exceed
-   log(MARGIN). A runner-up that explains nothing on the fit packings is beaten by default.
+2. **It beats the runner-up by a margin** (:data:`MARGIN`): the two best effects of the
+   ranking (made on the fit packings) are both rerun on the held-out packings, the one with
+   the smaller held-out distance is the candidate, and the mean of log(d_other / d_candidate)
+   must exceed log(MARGIN). A runner-up that explains nothing on the fit packings is beaten by
+   default.
 3. **What remains lies within the null spread**: the recording against the held-out drags
    with the effect is no longer a mismatch (:func:`intruder.diagnosis.stats.residual_within_null`).
 
@@ -33,6 +35,11 @@ def distances(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> np.ndarray:
     """d(p) = sum_f ((r_f - X[p, f]) / sd_f)^2 over features finite in both."""
     D = (np.asarray(r)[None, :] - X) / sd[None, :]
     return np.nansum(D * D, axis=1)
+
+
+def log_distance(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> float:
+    """Mean over the held-out packings of log d(p): the held-out evidence of one candidate."""
+    return float(np.mean(np.log(np.fmax(distances(r, X, sd), 1e-9))))
 
 
 def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,

@@ -69,7 +69,7 @@ def _figures(d, result: dict, out: Path) -> None:
         if g["outcome"] == "pair":
             items = list(zip(g["pair"]["effects"], g["pair"]["values"]))
         else:
-            items = [(r[0]["effect"], r[0]["value"])]
+            items = [(g["single"]["effect"], g["single"]["value"])]
         deck, chain = d._candidate([(fx.EFFECTS[n], v) for n, v in items])
         traces("recording_vs_fitted.png", d.heldout, "tab:orange",
                f"model with {' + '.join(n for n, _ in items)} (held-out packings)",
