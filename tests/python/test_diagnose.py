@@ -350,7 +350,6 @@ def test_cli_out_that_is_a_file_exits_2(tmp_path):
 def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
     """SIGTERM while the baseline is being simulated: exit 130, no LIGGGHTS process of this
     cache left, and the interrupted run is not taken as finished by the next diagnosis."""
-    import os
     import signal
     import time
     from intruder.diagnosis.simulator import Simulator
