@@ -654,7 +654,7 @@ def test_a_live_run_folder_is_refused_and_a_dead_one_cleared(tmp_path):
 @needs_driver
 def test_sigterm_to_a_diagnosis_leaves_no_liggghts_and_its_cache_resumes(tmp_path):
     """The diagnosis starts its runs through runs.run_stage too: SIGTERM ends its LIGGGHTS, and
-    the half-made cache folder is found dead (and cleared) by the next diagnosis."""
+    the half-made cache folder is not taken as finished by the next diagnosis."""
     cache = tmp_path / "cache"
     env = dict(os.environ, PYTHONPATH=str(POSTPROC))
     proc = subprocess.Popen([PY, "-m", "intruder.diagnosis", str(_valid_recording(tmp_path)), "--out",
@@ -669,7 +669,11 @@ def test_sigterm_to_a_diagnosis_leaves_no_liggghts_and_its_cache_resumes(tmp_pat
     proc.wait(timeout=60)
     assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} outlived the diagnosis"
     assert _processes_in(cache) == []
-    assert "dead run" in runs.check_run_folder(meta.parent)
+    # the half-made folder is never taken as finished: either marked failed by the diagnosis
+    # (its SIGTERM handler ends the child, run_stage records the exit) or found dead
+    status = json.loads(meta.read_text())["status"]
+    assert status != "ok"
+    assert status == "failed" or "dead run" in (runs.check_run_folder(meta.parent) or ""), status
 
 
 @needs_driver
