@@ -559,7 +559,9 @@ def _alive(pid: int) -> bool:
 
 
 def _processes_in(root: Path) -> list[int]:
-    """PIDs whose working directory lies inside `root` (a LIGGGHTS run works in its folder)."""
+    """PIDs whose working directory lies inside `root` (a LIGGGHTS run works in its folder).
+    A one-rank run is an Open MPI singleton with an `orted` of its own in the same folder; it
+    exits when it sees the singleton die, a moment later: callers wait for the list to empty."""
     found = []
     for proc in Path("/proc").iterdir():
         if proc.name.isdigit():
@@ -599,7 +601,7 @@ def test_sigterm_ends_every_liggghts_and_the_study_resumes(tmp_path):
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 128 + signal.SIGTERM
     assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} still running"
-    assert _processes_in(root) == []
+    assert _wait_for(lambda: _processes_in(root) == [], timeout=10), _processes_in(root)
     meta = json.loads(settle_meta.read_text())
     assert meta["status"] == "failed" and "SIGTERM" in meta["error"], meta
     assert s.manifest() == {}  # nothing partial accepted
@@ -621,7 +623,7 @@ def test_kill_minus_nine_during_a_drag_loses_nothing_and_accepts_nothing_partial
     proc.kill()  # the runner alone: its LIGGGHTS must not live on
     proc.wait()
     assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} outlived its runner"
-    assert _processes_in(root) == []
+    assert _wait_for(lambda: _processes_in(root) == [], timeout=10), _processes_in(root)
     assert json.loads(drag_meta.read_text())["status"] == "running"  # died half-way
     assert "k1000_v1/p00" not in s.manifest()
     assert [r.key for r in s.pending()] == ["k1000_v1/p00", "k1000_v2/p00"]
@@ -668,7 +670,7 @@ def test_sigterm_to_a_diagnosis_leaves_no_liggghts_and_its_cache_resumes(tmp_pat
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)
     assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} outlived the diagnosis"
-    assert _processes_in(cache) == []
+    assert _wait_for(lambda: _processes_in(cache) == [], timeout=10), _processes_in(cache)
     # the half-made folder is never taken as finished: either marked failed by the diagnosis
     # (its SIGTERM handler ends the child, run_stage records the exit) or found dead
     status = json.loads(meta.read_text())["status"]
