@@ -35,11 +35,13 @@ namespace {
 
 const int kSizeVector = 8;
 // Restart record: a version tag, then the fields below in this order.
-const double kRestartVersion = 2.0;
+// Version 3 appended the tether3d fields; version 2 records (without them) are read.
+const double kRestartVersion = 3.0;
 enum RestartField {
   R_VERSION, R_AXIS, R_K, R_VELOCITY, R_CABLE,
   R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER,
-  R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_SIZE
+  R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_SIZE_V2 = R_RAMP + 1,
+  R_T3D = R_SIZE_V2, R_PX, R_PY, R_PZ, R_SIZE
 };
 
 
@@ -49,11 +51,12 @@ enum RestartField {
 
 FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), axis_(0), natoms_(0), xcm_(0.0), vcm_(0.0), mass_(0.0),
-      tension_(0.0), tmax_(0.0), guide_(false), q_(0.0), wire_(0.0) {
-  for (int d = 0; d < 3; d++) guide_pt_[d] = rcm_[d] = dir_[d] = 0.0;
+      tension_(0.0), tmax_(0.0), guide_(false), tether3d_(false), q_(0.0), wire_(0.0) {
+  for (int d = 0; d < 3; d++) guide_pt_[d] = tether_pt_[d] = rcm_[d] = dir_[d] = 0.0;
   const std::string usage =
       "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
-      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ] [ramp TR]";
+      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ] [ramp TR] "
+      "[tether3d no|yes]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
   bool have_k = false, have_v = false, tether_auto = true;
@@ -99,6 +102,10 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     } else if (strcmp(key, "tmax") == 0) {
       if (!intruder::parse_double(val, &tmax_) || !(tmax_ > 0.0))
         fail("Fix virtual/spring: tmax must be a positive number (N), got " + quoted(val));
+    } else if (strcmp(key, "tether3d") == 0) {
+      if (strcmp(val, "yes") == 0) tether3d_ = true;
+      else if (strcmp(val, "no") == 0) tether3d_ = false;
+      else fail("Fix virtual/spring: tether3d must be yes or no, got " + quoted(val));
     } else if (strcmp(key, "cable") == 0) {
       if (strcmp(val, "yes") == 0) params_.cable = true;
       else if (strcmp(val, "no") == 0) params_.cable = false;
@@ -112,6 +119,9 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
   if (!have_v) fail("Fix virtual/spring: missing keyword 'velocity'; " + usage);
   if (axis_ == 2 && domain->dimension == 2)
     fail("Fix virtual/spring: axis z is not allowed in a 2d simulation");
+  if (guide_ && tether3d_)
+    fail("Fix virtual/spring: 'guide' and 'tether3d yes' exclude each other (a wire through a "
+         "guide point, or a spring to a moving tether point)");
 
   natoms_ = group->count(igroup);
   if (natoms_ == 0)
@@ -119,8 +129,12 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
 
   dir_[axis_] = 1.0;
   find_members();
-  reduce_position();
-  state_.tether = tether_auto ? q_ : tether_pos;
+  reduce_position(0.0);  // the centre of mass (and q_ without tether3d)
+  // tether3d: P starts at the centre of mass (tether auto) or at POS along the axis, at the
+  // centre's other two coordinates, and keeps those
+  for (int d = 0; d < 3; d++) tether_pt_[d] = rcm_[d];
+  state_.tether = tether_auto ? (tether3d_ ? rcm_[axis_] : q_) : tether_pos;
+  reduce_position(state_.tether);
   intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
 
@@ -147,6 +161,14 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
              params_.k, params_.velocity, params_.ramp, params_.cable ? "yes" : "no");
     if (screen) fputs(line, screen);
     if (logfile) fputs(line, logfile);
+    if (tether3d_) {
+      snprintf(line, sizeof line,
+               "Fix virtual/spring %s: tether3d: T = K |P - r_cm| toward the tether point P, "
+               "which moves along %c at (%g %g %g) m across it\n", id, "xyz"[axis_],
+               tether_pt_[0], tether_pt_[1], tether_pt_[2]);
+      if (screen) fputs(line, screen);
+      if (logfile) fputs(line, logfile);
+    }
     if (guide_) {
       snprintf(line, sizeof line,
                "Fix virtual/spring %s: the wire runs through the guide (%g %g %g) m, "
@@ -193,7 +215,7 @@ void FixVirtualSpring::setup(int /*vflag*/) {
   if (natoms_ == 0)
     error->all(FLERR, "Fix virtual/spring: the intruder group has no atoms at the start of the run");
   find_members();
-  reduce_position();
+  reduce_position(state_.tether);
   tension_ = intruder::spring_prime(params_, state_, q_);
   apply_force();
   reduce_velocity();
@@ -219,9 +241,31 @@ void FixVirtualSpring::pre_neighbor() { find_members(); }
 
 /* ---------------------------------------------------------------------- */
 
+double FixVirtualSpring::tether_step(double dt) const {
+  return params_.ramp > 0.0
+      ? intruder::tether_travel(params_, state_.elapsed + dt) - intruder::tether_travel(params_, state_.elapsed)
+      : params_.velocity * dt;
+}
+
+/* ----------------------------------------------------------------------
+   tether3d: the core integrates W_spring = int T dq and W_puller = int T ds
+   (s the tether's position along the axis), with q = s - |P - r|. Since
+   dq = ds (1 - u_a) + u.dr (u the unit vector toward P, u_a its axial part),
+   both exceed the true works int T u.dr and int T u_a ds by int T (1 - u_a) ds;
+   subtracting that (trapezoid, u_a averaged over the step) from both keeps
+   W_puller - W_spring = E_el exact and makes each the work of its end.
+------------------------------------------------------------------------- */
+
 void FixVirtualSpring::post_force(int /*vflag*/) {
-  reduce_position();
+  const double ds = tether_step(update->dt);
+  const double t_old = state_.t_prev, ua_old = dir_[axis_];
+  reduce_position(state_.tether + ds);
   tension_ = intruder::spring_advance(params_, state_, update->dt, q_);
+  if (tether3d_) {
+    const double excess = 0.5 * (t_old + tension_) * (1.0 - 0.5 * (ua_old + dir_[axis_])) * ds;
+    state_.w_spring -= excess;
+    state_.w_puller -= excess;
+  }
   if (tmax_ > 0.0 && std::fabs(tension_) > tmax_) {
     char msg[256];
     snprintf(msg, sizeof msg,
@@ -244,7 +288,7 @@ void FixVirtualSpring::end_of_step() { reduce_velocity(); }
    the spring coordinate q and the direction of the force
 ------------------------------------------------------------------------- */
 
-void FixVirtualSpring::reduce_position() {
+void FixVirtualSpring::reduce_position(double tether) {
   double **x = atom->x;
   tagint *image = atom->image;
   double *rmass = atom->rmass;
@@ -280,6 +324,20 @@ void FixVirtualSpring::reduce_position() {
   mass_ = global[0];
   for (int d = 0; d < 3; d++) rcm_[d] = global[1 + d] / global[0];
   xcm_ = rcm_[axis_];
+  if (tether3d_) {
+    tether_pt_[axis_] = tether;
+    double d2 = 0.0, u[3];
+    for (int d = 0; d < 3; d++) {
+      u[d] = tether_pt_[d] - rcm_[d];
+      d2 += u[d] * u[d];
+    }
+    const double dist = std::sqrt(d2);
+    // at the tether point itself (the start) T = 0 and the direction is that of the drag
+    for (int d = 0; d < 3; d++) dir_[d] = dist > 1e-12 ? u[d] / dist : (d == axis_ ? 1.0 : 0.0);
+    if (!(dist > 1e-12) && tether < rcm_[axis_]) dir_[axis_] = -1.0;
+    q_ = tether - dist;
+    return;
+  }
   if (!guide_) {
     q_ = xcm_;
     return;
@@ -380,6 +438,8 @@ void FixVirtualSpring::write_restart(FILE *fp) {
   list[R_GUIDE] = guide_ ? 1.0 : 0.0;
   list[R_RAMP] = params_.ramp;
   for (int d = 0; d < 3; d++) list[R_GX + d] = guide_pt_[d];
+  list[R_T3D] = tether3d_ ? 1.0 : 0.0;
+  for (int d = 0; d < 3; d++) list[R_PX + d] = tether_pt_[d];
   if (comm->me == 0) {
     int size = R_SIZE * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -394,10 +454,13 @@ void FixVirtualSpring::write_restart(FILE *fp) {
 
 void FixVirtualSpring::restart(char *buf) {
   double list[R_SIZE];
-  memcpy(list, buf, sizeof list);
-  if (list[R_VERSION] != kRestartVersion)
+  for (int i = 0; i < R_SIZE; i++) list[i] = 0.0;
+  memcpy(list, buf, sizeof(double));
+  const bool v2 = list[R_VERSION] == 2.0;
+  if (list[R_VERSION] != kRestartVersion && !v2)
     error->all(FLERR, "Fix virtual/spring: restart data of an unknown version "
                       "(written by another version of this package)");
+  memcpy(list, buf, (v2 ? R_SIZE_V2 : R_SIZE) * sizeof(double));
   if (static_cast<int>(list[R_AXIS]) != axis_)
     error->all(FLERR, "Fix virtual/spring: axis differs from the one in the restart file");
   if (list[R_K] != params_.k || list[R_VELOCITY] != params_.velocity ||
@@ -413,6 +476,12 @@ void FixVirtualSpring::restart(char *buf) {
   if (!same_guide)
     error->warning(FLERR, "Fix virtual/spring: the guide differs from the restart file; "
                           "the tension jumps to that of the new wire path");
+  if ((list[R_T3D] != 0.0) != tether3d_)
+    error->all(FLERR, "Fix virtual/spring: tether3d differs from the restart file");
+  if (tether3d_)
+    for (int d = 0; d < 3; d++)
+      if (d != axis_) tether_pt_[d] = list[R_PX + d];
+  reduce_position(state_.tether);
   intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
 }

@@ -56,6 +56,8 @@ class FixVirtualSpring : public Fix {
   double tmax_;                     // stop when |T| exceeds it (0: never)
   bool guide_;                      // the wire runs through guide_pt_
   double guide_pt_[3];
+  bool tether3d_;                   // T = K |P - r_cm| toward the tether point P (tether3d yes)
+  double tether_pt_[3];             // P: the tether along the axis, the start centre across it
   double rcm_[3];                   // centre of mass (unwrapped)
   double dir_[3];                   // unit direction of the force on the intruder
   double q_;                        // spring coordinate: T = K (tether - q_)
@@ -64,7 +66,9 @@ class FixVirtualSpring : public Fix {
   std::vector<int> members_;        // local indices of the group's atoms (since the last
                                     // reneighboring: atoms only move between ranks then)
   void find_members();
-  void reduce_position();           // sets xcm_, mass_; checks the atom count
+  void reduce_position(double tether);  // sets xcm_, mass_, q_, dir_ (tether: the tether position
+                                       // the force is evaluated with); checks the atom count
+  double tether_step(double dt) const;  // how far the tether moves in the next step
   void reduce_velocity();           // sets vcm_
   void apply_force();
 };

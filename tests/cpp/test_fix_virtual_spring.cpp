@@ -486,6 +486,155 @@ TEST(Guide, FixedTetherConservesEnergy) {
   EXPECT_GT(y_span, 0.003);  // it really swung off the line (closed form: ~4.6 mm)
 }
 
+// tether3d on the line of the drag changes nothing: P - r is parallel to the axis and
+// |P - r| = tether - x while the intruder stays behind the tether point.
+TEST(Tether3d, OnTheAxisLineGivesTheSameTrajectory) {
+  const double K = 1000.0, V = 0.1, dt = 1e-6;
+  const int steps = 3000;
+  Session a("t3d_line_off"), b("t3d_line_on");
+  free_intruder(a, "k " + num(K) + " velocity " + num(V), dt, steps, "t3d_line_off.txt");
+  free_intruder(b, "k " + num(K) + " velocity " + num(V) + " tether3d yes", dt, steps, "t3d_line_on.txt");
+  const auto ra = read_table("t3d_line_off.txt"), rb = read_table("t3d_line_on.txt");
+  ASSERT_EQ(ra.size(), rb.size());
+  double worst = 0.0;
+  for (size_t n = 0; n < ra.size(); n++)
+    for (size_t c = 0; c < ra[n].size(); c++)
+      worst = std::max(worst, std::fabs(ra[n][c] - rb[n][c]) / (std::fabs(ra[n][c]) + 1e-30));
+  RecordProperty("worst_relative_difference", sci(worst));
+  EXPECT_LT(worst, 1e-9);
+}
+
+// Off the line the force points at the moving tether point P = (tether, y0, z0):
+// F = K (P - r), |F| = T = K |P - r| (the paper's "distance between the centroid and
+// the tether point"). The grain is thrown sideways and upward while the tether runs
+// ahead; after 2000 steps the force of the last step is checked against the closed
+// form from the state it was evaluated at (no other force acts).
+TEST(Tether3d, ForcePointsAtTheTetherPointWithKTimesTheDistance) {
+  const double K = 2000.0, V = 0.3, dt = 1e-6;
+  Session s("t3d_force");
+  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.05 0.05 0.05",
+          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+          "velocity all set 0 0.4 0.3", "fix integr all nve/sphere",
+          "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V) + " tether 0.055 tether3d yes",
+          "run 2000", "variable fx equal fx[1]", "variable fy equal fy[1]", "variable fz equal fz[1]",
+          "variable x equal x[1]", "variable y equal y[1]", "variable z equal z[1]",
+          "variable T equal f_pull[1]", "variable ext equal f_pull[2]", "variable P equal f_pull[3]",
+          "run 0"});
+  const double px = s.equal("P"), x = s.equal("x"), y = s.equal("y"), z = s.equal("z");
+  EXPECT_NEAR(px, 0.055 + V * 2000 * dt, 1e-12);
+  const double ux = px - x, uy = 0.05 - y, uz = 0.05 - z;
+  const double L = std::sqrt(ux * ux + uy * uy + uz * uz);
+  ASSERT_GT(std::fabs(uy), 1e-4);  // it really left the line (y moved ~0.8 mm)
+  ASSERT_GT(std::fabs(uz), 1e-4);
+  const double T = K * L;
+  EXPECT_NEAR(s.equal("T"), T, 1e-10 * T);
+  EXPECT_NEAR(s.equal("ext"), L, 1e-12);
+  EXPECT_NEAR(s.equal("fx"), K * ux, 1e-10 * T);
+  EXPECT_NEAR(s.equal("fy"), K * uy, 1e-10 * T);
+  EXPECT_NEAR(s.equal("fz"), K * uz, 1e-10 * T);
+}
+
+// With the tether fixed (V = 0) the 3D spring is a central force: KE + E_el is
+// constant to the velocity-Verlet shadow bound, W_spring is the KE gained, W_puller 0.
+TEST(Tether3d, FixedTetherConservesEnergy) {
+  const double K = 1000.0, dt = 5e-7;
+  const int steps = 40000;
+  Session s("t3d_energy");
+  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.05 0.05 0.05",
+          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+          "velocity all set 0 0.2 -0.1", "fix integr all nve/sphere",
+          "fix pull intr virtual/spring k " + num(K) + " velocity 0 tether 0.052 tether3d yes",
+          "variable ws equal f_pull[6]", "variable wp equal f_pull[7]", "variable ee equal f_pull[8]",
+          "variable ke equal 0.5*mass[1]*(vx[1]^2+vy[1]^2+vz[1]^2)", "variable yc equal y[1]",
+          "fix out all print 1 \"${ws} ${wp} ${ee} ${ke} ${yc}\" file t3d_energy.txt screen no title none",
+          "run " + std::to_string(steps)});
+  const auto rows = read_table("t3d_energy.txt");
+  ASSERT_EQ(rows.size(), static_cast<size_t>(steps));
+  const double m = sphere_mass(kD, kRho);
+  const double ke0 = 0.5 * m * (0.2 * 0.2 + 0.1 * 0.1);
+  const double e0 = 0.5 * K * 0.002 * 0.002;  // P = (0.052, 0.05, 0.05): |P - r| = 2 mm at the start
+  double worst = 0.0, y_span = 0.0;
+  for (const auto &r : rows) {
+    EXPECT_EQ(r[1], 0.0);
+    worst = std::max(worst, std::fabs(r[3] + r[2] - ke0 - e0) / (ke0 + e0));
+    EXPECT_NEAR(r[0], r[3] - ke0, 1e-6 * (ke0 + e0));
+    y_span = std::max(y_span, std::fabs(r[4] - 0.05));
+  }
+  const double w = std::sqrt(K / m), wdt = w * dt;
+  RecordProperty("worst_relative_energy_error", sci(worst));
+  EXPECT_LT(worst, wdt * wdt);
+  // F = K (P - r) is linear (zero rest length), so across the axis the grain
+  // oscillates harmonically: y = y0 + (v_y / w) sin(w t), amplitude 0.24 mm
+  EXPECT_NEAR(y_span, 0.2 / w, 0.01 * 0.2 / w);
+}
+
+// With the tether moving, the work of each end is its own: W_spring (the spring on the
+// intruder) equals the KE the intruder gains, and W_puller = KE + E_el, although the
+// tether moves along x while the spring points off it (the core's integral of T ds alone
+// would count the part of the tether's motion across the spring as work).
+TEST(Tether3d, MovingTetherWorkIsTheKineticEnergyGained) {
+  const double K = 1000.0, V = 0.2, dt = 5e-7;
+  const int steps = 40000;
+  Session s("t3d_work");
+  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.03 0.05 0.05",
+          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+          "velocity all set 0 0.3 0.2", "fix integr all nve/sphere",
+          "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V) + " tether3d yes",
+          "variable ws equal f_pull[6]", "variable wp equal f_pull[7]", "variable ee equal f_pull[8]",
+          "variable ke equal 0.5*mass[1]*(vx[1]^2+vy[1]^2+vz[1]^2)", "variable yc equal y[1]",
+          "fix out all print 1 \"${ws} ${wp} ${ee} ${ke} ${yc}\" file t3d_work.txt screen no title none",
+          "run " + std::to_string(steps)});
+  const auto rows = read_table("t3d_work.txt");
+  ASSERT_EQ(rows.size(), static_cast<size_t>(steps));
+  const double m = sphere_mass(kD, kRho);
+  const double ke0 = 0.5 * m * (0.3 * 0.3 + 0.2 * 0.2);
+  double worst_spring = 0.0, worst_puller = 0.0, scale = 0.0, y_span = 0.0;
+  for (const auto &r : rows) scale = std::max(scale, r[3] + r[2]);
+  for (const auto &r : rows) {
+    worst_spring = std::max(worst_spring, std::fabs(r[0] - (r[3] - ke0)) / scale);
+    worst_puller = std::max(worst_puller, std::fabs(r[1] - (r[3] - ke0 + r[2])) / scale);
+    y_span = std::max(y_span, std::fabs(r[4] - 0.05));
+  }
+  const double w = std::sqrt(K / m), wdt = w * dt;
+  RecordProperty("worst_relative_spring_work_error", sci(worst_spring));
+  RecordProperty("worst_relative_puller_work_error", sci(worst_puller));
+  EXPECT_LT(worst_spring, wdt * wdt);
+  EXPECT_LT(worst_puller, wdt * wdt);
+  // the spring pointed off the axis: y = y0 + (v_y / w) sin(w t) (F = K (P - r) is linear)
+  EXPECT_NEAR(y_span, 0.3 / w, 0.01 * 0.3 / w);
+}
+
+// A restart carries tether3d's tether point: two runs of 2000 steps with a restart
+// between them end where one run of 4000 steps does.
+TEST(Tether3d, RestartContinuesTheSameTrajectory) {
+  const double K = 1000.0, V = 0.2, dt = 1e-6;
+  auto setup = [&](Session &s) {
+    s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
+    s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.03 0.05 0.05",
+            "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
+            "velocity all set 0 0.3 0.2", "fix integr all nve/sphere",
+            "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V) + " tether3d yes"});
+  };
+  Session one("t3d_one");
+  setup(one);
+  one.cmds({"run 4000", "variable y equal y[1]", "variable ws equal f_pull[6]"});
+  Session a("t3d_a");
+  setup(a);
+  a.cmds({"run 2000", "write_restart t3d.restart"});
+  Session b("t3d_b");
+  b.cmds(read_restart_commands("t3d.restart"));
+  const auto pre = granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5);
+  b.cmds(std::vector<std::string>(pre.begin() + 8, pre.end()));  // neighbor, materials, pair style
+  b.cmds({"timestep " + num(dt), "group intr id 1", "fix integr all nve/sphere",
+          "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V) + " tether3d yes",
+          "run 2000", "variable y equal y[1]", "variable ws equal f_pull[6]"});
+  EXPECT_NEAR(b.equal("y"), one.equal("y"), 1e-12);
+  EXPECT_NEAR(b.equal("ws"), one.equal("ws"), 1e-9 * std::fabs(one.equal("ws")));
+}
+
 // ramp TR: the tether accelerates uniformly from rest to V over TR, so it has
 // moved V t^2 / (2 TR) at t < TR and V (t - TR / 2) after (the piston of the
 // experiment does not reach its speed at once). Checked every step; and the

@@ -88,6 +88,10 @@ INSTANTIATE_TEST_SUITE_P(
                  "guide y must be a number (m), got 'wall'"},
         BadInput{"guide_on_intruder", "k 100 velocity 1 guide 0.05 0.05 0.05",
                  "the intruder reached the guide point"},
+        BadInput{"tether3d_word", "k 100 velocity 1 tether3d maybe",
+                 "tether3d must be yes or no, got 'maybe'"},
+        BadInput{"tether3d_and_guide", "k 100 velocity 1 tether3d yes guide 0.09 0.05 0.05",
+                 "'guide' and 'tether3d yes' exclude each other"},
         // a resting grain pulled at 1 m/s by 100 N/m: |T| = 100 * 1e-5 * n after n steps of
         // 1e-5 s (the grain hardly moves), so tmax 1e-4 N is exceeded within the 10 steps
         BadInput{"tmax_exceeded", "k 100 velocity 1 tmax 1e-4", "|T| = "}),

@@ -1,0 +1,168 @@
+"""Compact results of finished runs, small enough to commit (docs/study/<study>/).
+
+A study's run folders (restart files, full series, logs) are large and stay out of git.
+When a run finishes, :func:`save` writes ``<archive>/<run key>.json.gz``: its ``meta.json``
+(parameters, seeds, wall time, ranks, grain count), its summary (``drag.txt`` or
+``settle.txt``), for a drag the measures of :func:`intruder.paper.analysis.run_measures`
+computed from the *full* series plus a few point readings (the spring extension at given
+times, Fig. 5), and the series downsampled to at most ``MAX_ROWS`` rows at 6 significant
+digits. A drag's archive is 10-40 kB.
+
+The runners resume from the archives: a run whose archive exists is not rerun (it need not
+exist on disk at all), and a packing is settled again only while a drag that reads it is
+missing. :func:`study_measures` rebuilds the measures table of a study from the archives
+alone, so the report can be re-made without any run folder. Measures are those stored at
+archive time; re-deriving them from the downsampled series is approximate (stick
+intervals shorter than the stride are lost) and is not done.
+"""
+from __future__ import annotations
+
+import gzip
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import runs
+
+MAX_ROWS = 400
+SUFFIX = ".json.gz"
+FORMAT = 1
+# Fig. 5: snapshots of the 8 m/s, 1 kN/m drag at these times [s]
+EXTENSION_TIMES = (0.22, 0.26)
+
+
+def path_for(archive_dir: Path, key: str) -> Path:
+    return Path(archive_dir) / (key + SUFFIX)
+
+
+def keys(archive_dir: Path) -> set[str]:
+    """Run keys (e.g. ``k1000_v0.25/p00``) with an archive under `archive_dir`."""
+    root = Path(archive_dir)
+    if not root.exists():
+        return set()
+    return {str(p.relative_to(root))[: -len(SUFFIX)] for p in root.rglob("*" + SUFFIX)}
+
+
+def has(archive_dir: Path, key: str) -> bool:
+    return path_for(archive_dir, key).exists()
+
+
+def downsample(series: pd.DataFrame, max_rows: int = MAX_ROWS) -> pd.DataFrame:
+    """Every n-th row (first and last kept) so that at most `max_rows` remain."""
+    n = len(series)
+    if n <= max_rows:
+        return series
+    idx = np.unique(np.concatenate([np.linspace(0, n - 1, max_rows).round().astype(int), [n - 1]]))
+    return series.iloc[idx]
+
+
+def extension_at(series: pd.DataFrame, t: float) -> float:
+    """Spring extension T/K... as tether - intruder position at time t (nan if the drag ended earlier)."""
+    time = series["time_s"].to_numpy()
+    if len(time) == 0 or t > time[-1]:
+        return float("nan")
+    e = (series["tether_x_m"] - series["intruder_x_m"]).to_numpy()
+    return float(np.interp(t, time, e))
+
+
+def drag_extras(series: pd.DataFrame) -> dict:
+    out = {f"extension_at_{t:g}_s_m": extension_at(series, t) for t in EXTENSION_TIMES}
+    e = (series["tether_x_m"] - series["intruder_x_m"]).to_numpy()
+    out["max_extension_m"] = float(e.max()) if len(e) else float("nan")
+    out["drag_end_s"] = float(series["time_s"].iloc[-1]) if len(series) else float("nan")
+    # the F_intr readings of compute intruder/work (docs/reconciliation.md), where the run has them
+    for col in ("f_damp_x_N", "f_neigh_x_N"):
+        if col in series:
+            out[f"mean_{col}"] = float(series[col].mean())
+            out[f"max_abs_{col}"] = float(series[col].abs().max())
+    for col in ("d_visc_J", "d_fric_J"):
+        if col in series:
+            out[f"{col}"] = float(series[col].iloc[-1])
+    return out
+
+
+def _csv(df: pd.DataFrame) -> str:
+    buf = io.StringIO()
+    df.to_csv(buf, index=False, float_format="%.6g")
+    return buf.getvalue()
+
+
+def _clean(obj):
+    """JSON without NaN/inf (strict parsers reject them): those become null."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return _clean(obj.item())
+    return obj
+
+
+def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -> Path:
+    """Archive the finished run in `folder` under `key`; returns the file written."""
+    folder = Path(folder)
+    meta = json.loads((folder / "meta.json").read_text())
+    if meta.get("status") != "ok":
+        raise ValueError(f"{folder}: only finished runs are archived (status {meta.get('status')!r})")
+    record = {"format": FORMAT, "key": key, "meta": meta, "extra": extra or {}}
+    if meta.get("stage") == "drag":
+        from ..paper.analysis import run_measures  # the paper package reads series, not runs
+        series = pd.read_csv(folder / "series.csv")
+        summary = runs.read_summary(folder / "drag.txt")
+        measures = run_measures(series, summary)
+        measures.update(drag_extras(series))
+        record.update(summary=summary, measures=measures, series_rows=len(series),
+                      series=_csv(downsample(series)))
+    else:
+        record["summary"] = runs.read_summary(folder / "settle.txt")
+    out = path_for(archive_dir, key)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    with gzip.open(tmp, "wt", compresslevel=9) as f:
+        json.dump(_clean(record), f, sort_keys=True)
+    tmp.replace(out)
+    return out
+
+
+def load(archive_dir: Path, key: str) -> dict:
+    """The archived record; ``record["series"]`` as a DataFrame for drags."""
+    with gzip.open(path_for(archive_dir, key), "rt") as f:
+        record = json.load(f)
+    if record.get("format") != FORMAT:
+        raise ValueError(f"{key}: archive format {record.get('format')} (expected {FORMAT})")
+    if "series" in record:
+        record["series"] = pd.read_csv(io.StringIO(record["series"]))
+    return record
+
+
+def core_hours(record: dict) -> float:
+    meta = record["meta"]
+    return float(meta.get("wall_time_s", float("nan"))) * int(meta.get("ranks", 1)) / 3600.0
+
+
+def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
+    """One row per archived drag whose key starts with `prefix` (the same columns as
+    intruder.paper.analysis.study_measures, plus the extras, wall time and core-h)."""
+    rows = []
+    for key in sorted(keys(archive_dir)):
+        if not key.startswith(prefix):
+            continue
+        with gzip.open(path_for(archive_dir, key), "rt") as f:
+            record = json.load(f)
+        if record["meta"].get("stage") != "drag":
+            continue
+        row = {k: (np.nan if v is None else v) for k, v in record["measures"].items()}
+        row["packing"] = key.rsplit("/", 1)[-1]
+        row["key"] = key
+        row["wall_time_s"] = record["meta"].get("wall_time_s")
+        row["ranks"] = record["meta"].get("ranks", 1)
+        row["core_h"] = core_hours(record)
+        row.update({f"x_{k}": v for k, v in record.get("extra", {}).items()})
+        rows.append(row)
+    return pd.DataFrame(rows)

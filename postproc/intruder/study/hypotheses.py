@@ -1,0 +1,232 @@
+"""The reconciliation study (docs/reconciliation.md): the paper's three cases under each
+hypothesis that could explain why its forces are 6-24 times the model's.
+
+A hypothesis is a set of deck variables for the settle (the packing) and for the drag.
+Packings are shared between hypotheses whose settle variables agree (common random
+numbers: the tether and damping hypotheses read the very packings of their baseline)::
+
+    runs/<root>/packings/<packing set>/pNN/          one settle per packing set and packing
+    runs/<root>/<hypothesis>/k<K>_v<V>/pNN/          one drag
+
+Every finished run is archived at once, compressed, under ``docs/study/<name>/``
+(:mod:`intruder.study.archive`); a run whose archive exists is not run again, and a
+packing is settled only while a drag that reads it is still missing. So the study goes
+on over several sittings from the committed archives alone.
+
+    /usr/bin/python3 -m intruder.study.hypotheses run --root ../runs/reconcile \
+        --archive ../docs/study/reconcile --packings 3 [--only d25,d25_dense] [--ranks 1] [--jobs 2]
+    /usr/bin/python3 -m intruder.study.hypotheses status --archive ../docs/study/reconcile
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import runs
+from . import archive
+
+# The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
+# Fig. 5 drag at 8 m/s, 1 kN/m); the fourth, (8 m/s, 100 kN/m), costs little and completes
+# the 2 x 2 design.
+CASES = [(1000.0, 0.25), (100000.0, 0.25), (1000.0, 8.0), (100000.0, 8.0)]
+
+# packing sets: the settle variables of each
+PACKING_SETS = {
+    "d10": {},                                            # the paper's defaults (delta 10 mm)
+    "d25": {"delta": 0.025},                              # the calibration's grain size
+    "d25_dense": {"delta": 0.025, "dense": 1, "phi_fill": 0.65},   # initial solid fraction 0.65
+    "d10_dense": {"dense": 1, "phi_fill": 0.65},
+    "d25_E1e9": {"delta": 0.025, "E": 1e9},               # a 10x stiffer grain (dt follows)
+}
+
+# hypotheses: (packing set, drag variables); the drag also gets the packing set's variables
+HYPOTHESES = {
+    "paper": ("d10", {}),
+    "d25": ("d25", {}),
+    "d25_dense": ("d25_dense", {}),
+    "d25_tether3d": ("d25", {"tether3d": 1}),
+    "paper_tether3d": ("d10", {"tether3d": 1}),
+    "d25_no_tdamp": ("d25", {"tangential_damping": 0}),
+    "d25_limit_force": ("d25", {"limit_force": 1}),
+    "d25_hooke": ("d25", {"hooke": 1}),
+    "d25_E1e9": ("d25_E1e9", {}),
+    "d25_dense_tether3d": ("d25_dense", {"tether3d": 1}),
+    "paper_dense": ("d10_dense", {}),
+}
+
+# cheapest informative first: the 25 mm bed has ~11 000 grains and a 2.5x longer timestep
+ORDER = ["d25", "d25_tether3d", "d25_dense", "d25_no_tdamp", "d25_hooke", "d25_limit_force",
+         "d25_E1e9", "d25_dense_tether3d", "paper", "paper_tether3d", "paper_dense"]
+
+
+@dataclass(frozen=True)
+class Job:
+    hypothesis: str | None   # None: a settle
+    packing_set: str
+    packing: int
+    k: float | None = None
+    v: float | None = None
+
+    @property
+    def key(self) -> str:
+        p = f"p{self.packing:02d}"
+        if self.hypothesis is None:
+            return f"packings/{self.packing_set}/{p}"
+        return f"{self.hypothesis}/k{self.k:g}_v{self.v:g}/{p}"
+
+    @property
+    def stage(self) -> str:
+        return "settle" if self.hypothesis is None else "drag"
+
+
+def settle_job(pset: str, p: int) -> Job:
+    return Job(None, pset, p)
+
+
+def jobs_for(hypotheses: list[str], packings: int, archived: set[str],
+             cases: list[tuple[float, float]] = CASES) -> list[Job]:
+    """Missing drags, and before them the settles they need (packing by packing, so the
+    first packing of every hypothesis comes before the second of any)."""
+    out: list[Job] = []
+    for p in range(packings):
+        for h in hypotheses:
+            pset, _ = HYPOTHESES[h]
+            drags = [Job(h, pset, p, k, v) for k, v in cases]
+            drags = [d for d in drags if d.key not in archived]
+            if not drags:
+                continue
+            s = settle_job(pset, p)
+            if s not in out:
+                out.append(s)
+            out.extend(drags)
+    return out
+
+
+class Reconcile:
+    def __init__(self, root: Path, archive_dir: Path, ranks: int = 1):
+        self.root = Path(root).resolve()
+        self.archive = Path(archive_dir).resolve()
+        self.ranks = ranks
+        self._settle_locks: dict[str, threading.Lock] = {}
+        self._lock = threading.Lock()
+
+    def variables(self, job: Job) -> dict:
+        pset_vars = dict(PACKING_SETS[job.packing_set])
+        v = {"setup": "parametric", **pset_vars}
+        if job.hypothesis is None:
+            v.update(runs.packing_seeds(job.packing))
+            return v
+        _, drag_vars = HYPOTHESES[job.hypothesis]
+        v.update(drag_vars)
+        v.update({"K": job.k, "V": job.v,
+                  "packing": self.root / settle_job(job.packing_set, job.packing).key / "packing.restart"})
+        return v
+
+    def settled(self, job: Job) -> bool:
+        import json
+        folder = self.root / job.key
+        path = folder / "meta.json"
+        meta = json.loads(path.read_text()) if path.exists() else {}
+        return meta.get("status") == "ok" and (folder / "packing.restart").exists()
+
+    def execute(self, job: Job) -> dict:
+        folder = self.root / job.key
+        if job.hypothesis is None:
+            with self._lock:
+                lock = self._settle_locks.setdefault(job.key, threading.Lock())
+            with lock:
+                if self.settled(job):
+                    return {"status": "ok", "skipped": True}
+                return self._run(job, folder)
+        settle = settle_job(job.packing_set, job.packing)
+        with self._lock:
+            lock = self._settle_locks.setdefault(settle.key, threading.Lock())
+        with lock:  # wait for a settle another worker is running
+            if not self.settled(settle):
+                self._run(settle, self.root / settle.key)
+        if not self.settled(settle):
+            return {"status": "failed", "error": f"packing {settle.key} failed"}
+        return self._run(job, folder)
+
+    def _run(self, job: Job, folder: Path) -> dict:
+        import shutil
+        if folder.exists():
+            shutil.rmtree(folder)
+        meta = runs.run_stage(job.stage, folder, self.variables(job), ranks=self.ranks)
+        if meta["status"] == "ok":
+            archive.save(self.archive, job.key, folder, extra={"hypothesis": job.hypothesis,
+                                                               "packing_set": job.packing_set,
+                                                               "packing": job.packing})
+        return meta
+
+    def run(self, hypotheses: list[str], packings: int, jobs: int = 1, out=sys.stdout,
+            settle_only: bool = False) -> int:
+        todo = jobs_for(hypotheses, packings, archive.keys(self.archive))
+        if settle_only:  # only the packings the missing drags need (while the drags wait for a build)
+            todo = [j for j in todo if j.hypothesis is None]
+            print(f"{len(todo)} packings to settle", file=out, flush=True)
+            t0 = time.monotonic()
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                metas = list(pool.map(self.execute, todo))
+            for j, m in zip(todo, metas):
+                print(f"{j.key}: {m.get('status')} {m.get('error', '')} ({m.get('wall_time_s', 0):.0f} s)", file=out)
+            print(f"{(time.monotonic() - t0) / 60:.1f} min", file=out, flush=True)
+            return sum(m.get("status") != "ok" for m in metas)
+        # a settle whose archive exists but whose packing.restart is gone must be rerun only
+        # if drags still need it: jobs_for lists it only then; drags call it themselves
+        drags = [j for j in todo if j.hypothesis is not None]
+        print(f"{len(drags)} drags to run ({len(todo) - len(drags)} packings they read)", file=out, flush=True)
+        t0 = time.monotonic()
+        failed = 0
+        done = 0
+
+        def one(job: Job):
+            nonlocal failed, done
+            meta = self.execute(job)
+            with self._lock:
+                done += 1
+                failed += meta.get("status") != "ok"
+                status = meta.get("status") if meta.get("status") == "ok" else f"FAILED: {meta.get('error')}"
+                print(f"[{done}/{len(drags)}] {(time.monotonic() - t0) / 60:6.1f} min  {job.key}: {status}"
+                      f"  ({meta.get('wall_time_s', 0):.0f} s x {self.ranks} rank(s))", file=out, flush=True)
+
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            list(pool.map(one, drags))
+        return failed
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description="the reconciliation study: hypotheses x the paper's cases")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--root", type=Path, required=True, help="working folder (runs/..., not committed)")
+    r.add_argument("--archive", type=Path, required=True, help="compact results (docs/study/..., committed)")
+    r.add_argument("--packings", type=int, default=3)
+    r.add_argument("--only", help="comma-separated hypotheses (default: all, cheapest first)")
+    r.add_argument("--ranks", type=int, default=1)
+    r.add_argument("--jobs", type=int, default=1)
+    r.add_argument("--settle-only", action="store_true", help="only the packings the missing drags read")
+    s = sub.add_parser("status")
+    s.add_argument("--archive", type=Path, required=True)
+    a = p.parse_args(argv)
+    if a.command == "status":
+        keys = archive.keys(a.archive)
+        for h in ORDER:
+            n = sum(k.startswith(h + "/") for k in keys)
+            print(f"{h:22s} {n} drags archived")
+        return 0
+    hyps = a.only.split(",") if a.only else ORDER
+    for h in hyps:
+        if h not in HYPOTHESES:
+            p.error(f"unknown hypothesis {h!r}; known: {', '.join(ORDER)}")
+    return 1 if Reconcile(a.root, a.archive, a.ranks).run(hyps, a.packings, a.jobs,
+                                                          settle_only=a.settle_only) else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
