@@ -29,10 +29,10 @@ using intruder::quoted;
 
 ComputeIntruderWork::ComputeIntruderWork(LAMMPS *lmp, int &iarg, int narg, char **arg)
     : Compute(lmp, iarg, narg, arg), id_state_(nullptr), state_(nullptr),
-      definition_(intruder::WorkDefinition::Energy), audit_(false) {
+      definition_(intruder::WorkDefinition::Energy), audit_(false), readings_(false) {
   const std::string usage =
       "Compute intruder/work: usage: compute ID intruder-group intruder/work spring FIX-ID "
-      "[work energy|literal] [audit no|yes]";
+      "[work energy|literal] [audit no|yes] [readings no|yes]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
   const char *spring_id = nullptr;
@@ -51,6 +51,10 @@ ComputeIntruderWork::ComputeIntruderWork(LAMMPS *lmp, int &iarg, int narg, char 
       if (strcmp(val, "yes") == 0) audit_ = true;
       else if (strcmp(val, "no") == 0) audit_ = false;
       else fail("Compute intruder/work: audit must be yes or no, got " + quoted(val));
+    } else if (strcmp(key, "readings") == 0) {
+      if (strcmp(val, "yes") == 0) readings_ = true;
+      else if (strcmp(val, "no") == 0) readings_ = false;
+      else fail("Compute intruder/work: readings must be yes or no, got " + quoted(val));
     } else {
       fail("Compute intruder/work: unknown keyword " + quoted(key) + "; " + usage);
     }
@@ -73,15 +77,15 @@ ComputeIntruderWork::ComputeIntruderWork(LAMMPS *lmp, int &iarg, int narg, char 
   id_state_ = new char[state_id.size() + 1];
   strcpy(id_state_, state_id.c_str());
   if (modify->find_fix_id(id_state_) == nullptr) {
-    const char *fixarg[5] = {id_state_, group->names[igroup], "intruder/work/state", spring_id,
-                             audit_ ? "1" : "0"};
-    modify->add_fix(5, const_cast<char **>(fixarg));
+    const char *fixarg[6] = {id_state_, group->names[igroup], "intruder/work/state", spring_id,
+                             audit_ ? "1" : "0", readings_ ? "1" : "0"};
+    modify->add_fix(6, const_cast<char **>(fixarg));
   }
   state_ = dynamic_cast<FixIntruderWork *>(modify->find_fix_id(id_state_));
   if (!state_) fail("Compute intruder/work: could not create its internal fix " + state_id);
 
   vector_flag = 1;
-  size_vector = audit_ ? kSizeAudit : kSizeBasic;
+  size_vector = readings_ ? kSizeReadings : audit_ ? kSizeAudit : kSizeBasic;
   extvector = 0;  // a mixture of quantities; nothing is normalised by atom count
   vector = new double[size_vector];
   for (int i = 0; i < size_vector; i++) vector[i] = 0.0;
@@ -122,6 +126,16 @@ void ComputeIntruderWork::compute_vector() {
   vector[8] = w.fraction(definition_);
   vector[9] = w.w_intruder_energy;
   vector[10] = w.w_intruder_literal;
+  if (readings_) {
+    const int axis = s->axis();
+    double fn[3], count = 0.0;
+    state_->neighbour_force(fn, &count);
+    vector[21] = state_->damping_force()[axis];
+    vector[22] = state_->viscous_dissipation();
+    vector[23] = state_->friction_dissipation();
+    vector[24] = fn[axis];
+    vector[25] = count;
+  }
   if (!audit_) return;
 
   intruder::EnergyAudit a;

@@ -27,12 +27,14 @@ class ComputeIntruderWork : public Compute {
 
   static const int kSizeBasic = 11;
   static const int kSizeAudit = 21;
+  static const int kSizeReadings = 26;  // readings yes: elements 22-26 (12-21 are 0 without audit)
 
  private:
   char *id_state_;
   class FixIntruderWork *state_;
   intruder::WorkDefinition definition_;
   bool audit_;
+  bool readings_;
 };
 
 }  // namespace LAMMPS_NS

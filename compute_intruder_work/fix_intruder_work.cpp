@@ -56,11 +56,12 @@ using namespace FixConst;
 
 namespace {
 
-const double kRestartVersion = 1.0;
+// version 2 appended the two dissipation integrals of the readings; version 1 is read
+const double kRestartVersion = 2.0;
 enum RestartField {
   R_VERSION, R_AUDIT, R_REFERENCED,
   R_KE_INTR, R_PE_INTR, R_KE_ALL, R_PE_ALL, R_E_CONTACT, R_W_SPRING, R_W_PULLER, R_E_SPRING,
-  R_LITERAL, R_CONTACT_WORK, R_SIZE
+  R_LITERAL, R_CONTACT_WORK, R_SIZE_V1, R_D_VISC = R_SIZE_V1, R_D_FRIC, R_SIZE
 };
 
 // LIGGGHTS' nve/sphere uses the solid-sphere moment of inertia
@@ -71,13 +72,16 @@ const double kInertiaFactor = 0.4;
 /* ---------------------------------------------------------------------- */
 
 FixIntruderWork::FixIntruderWork(LAMMPS *lmp, int narg, char **arg)
-    : Fix(lmp, narg, arg), spring_id_(nullptr), audit_(false), spring_(nullptr), pair_(nullptr),
-      gravity_groupbit_(0), referenced_(false), n_contacts_(0.0), f_wall_(0.0) {
-  if (narg != 5) error->all(FLERR, "Fix intruder/work/state is internal to compute intruder/work");
+    : Fix(lmp, narg, arg), spring_id_(nullptr), audit_(false), readings_(false), spring_(nullptr),
+      pair_(nullptr), gravity_groupbit_(0), referenced_(false), n_contacts_(0.0), f_wall_(0.0) {
+  if (narg != 5 && narg != 6)
+    error->all(FLERR, "Fix intruder/work/state is internal to compute intruder/work");
   spring_id_ = new char[strlen(arg[3]) + 1];
   strcpy(spring_id_, arg[3]);
   audit_ = strcmp(arg[4], "1") == 0;
+  readings_ = narg == 6 && strcmp(arg[5], "1") == 0;
   f_intr_[0] = f_intr_[1] = f_intr_[2] = 0.0;
+  f_damp_[0] = f_damp_[1] = f_damp_[2] = 0.0;
   gravity_[0] = gravity_[1] = gravity_[2] = 0.0;
 
   if (!atom->sphere_flag || !atom->omega_flag || !atom->torque_flag)
@@ -92,7 +96,7 @@ FixIntruderWork::FixIntruderWork(LAMMPS *lmp, int narg, char **arg)
 
 FixIntruderWork::~FixIntruderWork() { delete[] spring_id_; }
 
-int FixIntruderWork::setmask() { return PRE_NEIGHBOR | END_OF_STEP; }
+int FixIntruderWork::setmask() { return PRE_NEIGHBOR | POST_FORCE | END_OF_STEP; }
 
 /* ---------------------------------------------------------------------- */
 
@@ -127,10 +131,10 @@ void FixIntruderWork::init() {
     gravity_groupbit_ = modify->fix[i]->groupbit;
   }
 
-  if (audit_) {
+  if (audit_ || readings_) {
     if (pair_->dnum_pair() != 3)
-      error->all(FLERR, "Compute intruder/work audit yes supports contact models whose only "
-                        "history is the tangential shear (hertz or hooke, tangential history)");
+      error->all(FLERR, "Compute intruder/work audit yes and readings yes support contact models "
+                        "whose only history is the tangential shear (hertz, tangential history)");
     setup_materials();
   }
 }
@@ -221,6 +225,175 @@ void FixIntruderWork::setup_materials() {
       y_eff_[i * (nt + 1) + j] = intruder::effective_young(ei, ni, ej, nj);
       g_eff_[i * (nt + 1) + j] = intruder::effective_shear(ei, ni, ej, nj);
     }
+  if (!readings_) return;
+  Fix *fe = modify->find_fix_property("coefficientRestitution", "property/global", "peratomtypepair",
+                                      nt, nt, style);
+  Fix *fm = modify->find_fix_property("coefficientFriction", "property/global", "peratomtypepair",
+                                      nt, nt, style);
+  FixPropertyGlobal *cr = dynamic_cast<FixPropertyGlobal *>(fe);
+  FixPropertyGlobal *cf = dynamic_cast<FixPropertyGlobal *>(fm);
+  if (!cr || !cf)
+    error->all(FLERR, "Compute intruder/work readings yes needs fix property/global "
+                      "coefficientRestitution and coefficientFriction (peratomtypepair)");
+  beta_.assign((nt + 1) * (nt + 1), 0.0);
+  mu_.assign((nt + 1) * (nt + 1), 0.0);
+  for (int i = 1; i <= nt; i++)
+    for (int j = 1; j <= nt; j++) {
+      const double e = cr->compute_array(i - 1, j - 1), le = std::log(e);
+      beta_[i * (nt + 1) + j] = le / std::sqrt(le * le + M_PI * M_PI);
+      mu_[i * (nt + 1) + j] = cf->compute_array(i - 1, j - 1);
+    }
+}
+
+/* ----------------------------------------------------------------------
+   the stored tangential shear of the contact of local atom i with atom j
+   (local or ghost), from the pair style's history: a pair sits in the list
+   of i, or (j local) in that of j; nullptr if neither holds it
+------------------------------------------------------------------------- */
+
+const double *FixIntruderWork::stored_shear(int i, int j) const {
+  NeighList *list = pair_->list;
+  NeighList *history = pair_->listgranhistory;
+  if (!list || !history) return nullptr;
+  const int dnum = pair_->dnum();
+  auto find = [&](int a, int b) -> const double * {
+    const int *jlist = list->firstneigh[a];
+    for (int jj = 0; jj < list->numneigh[a]; jj++)
+      if ((jlist[jj] & NEIGHMASK) == b) return &history->firstdouble[a][dnum * jj];
+    return nullptr;
+  };
+  const double *s = find(i, j);
+  if (!s && j < atom->nlocal) s = find(j, i);
+  return s;
+}
+
+/* ----------------------------------------------------------------------
+   readings: the dashpot part of the contact force on the intruder and the
+   power dissipated at its contacts, from the state the pair style used in
+   this step (post_force: x_{n+1}, v_{n+1/2}), with LIGGGHTS 3.8's
+   model hertz tangential history (normal_model_hertz.h,
+   tangential_model_history.h, surface_model_default.h):
+     k_n = 4/3 Y* sqrt(R* d), S_n = 2 Y* sqrt(R* d), S_t = 8 G* sqrt(R* d)
+     gamma_n,t = -2 sqrt(5/6) beta sqrt(S_n,t m*),  beta = ln e / sqrt(ln^2 e + pi^2)
+     F_n,damp = -gamma_n v_n   (along n, always)
+     F_t,damp = -gamma_t v_tr  (only while the contact sticks: k_t |s| < mu |F_n|)
+   dissipated power: gamma_n v_n^2 + gamma_t |v_tr|^2 (sticking), and the
+   sliding friction -F_t . v_tr while it slides. Contacts with walls are not
+   counted (the intruder runs far from the base).
+------------------------------------------------------------------------- */
+
+void FixIntruderWork::measure_damping(double *p_visc, double *p_fric) {
+  double **x = atom->x;
+  double **v = atom->v;
+  double **omega = atom->omega;
+  double *radius = atom->radius;
+  double *rmass = atom->rmass;
+  int *type = atom->type;
+  const int nt = atom->ntypes;
+  const double sqrt56 = std::sqrt(5.0 / 6.0);
+  double local[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+  for (const int i : intruder_local_)
+    for (const int j : candidates_) {
+      if (j == i || (atom->mask[j] & groupbit)) continue;  // contacts within the intruder are not its load
+      const double d[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      const double rsq = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      const double radsum = radius[i] + radius[j];
+      if (rsq >= radsum * radsum) continue;
+      const double r = std::sqrt(rsq), rinv = 1.0 / r, overlap = radsum - r;
+      const double en[3] = {d[0] * rinv, d[1] * rinv, d[2] * rinv};
+      const int k = type[i] * (nt + 1) + type[j];
+      const double r_eff = radius[i] * radius[j] / radsum;
+      const double m_eff = rmass[i] * rmass[j] / (rmass[i] + rmass[j]);
+      const double sq = std::sqrt(r_eff * overlap);
+      const double kn = 4.0 / 3.0 * y_eff_[k] * sq, sn = 2.0 * y_eff_[k] * sq, st = 8.0 * g_eff_[k] * sq;
+      const double gn = -2.0 * sqrt56 * beta_[k] * std::sqrt(sn * m_eff);
+      const double gt = -2.0 * sqrt56 * beta_[k] * std::sqrt(st * m_eff);
+      const double vr[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
+      const double vn = vr[0] * en[0] + vr[1] * en[1] + vr[2] * en[2];
+      const double cri = radius[i] - 0.5 * overlap, crj = radius[j] - 0.5 * overlap;
+      double wr[3];
+      for (int c = 0; c < 3; c++) wr[c] = (cri * omega[i][c] + crj * omega[j][c]) * rinv;
+      const double vtr[3] = {vr[0] - vn * en[0] - (d[2] * wr[1] - d[1] * wr[2]),
+                             vr[1] - vn * en[1] - (d[0] * wr[2] - d[2] * wr[0]),
+                             vr[2] - vn * en[2] - (d[1] * wr[0] - d[0] * wr[1])};
+      const double fn_damp = -gn * vn;
+      const double fn = kn * overlap + fn_damp;
+      for (int c = 0; c < 3; c++) local[c] += fn_damp * en[c];
+      local[3] += gn * vn * vn;
+      const double vt2 = vtr[0] * vtr[0] + vtr[1] * vtr[1] + vtr[2] * vtr[2];
+      const double *s = stored_shear(i, j);
+      const double smag = s ? std::sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) : 0.0;
+      const double ft_el = st * smag, ft_fric = mu_[k] * std::fabs(fn);
+      if (ft_el < ft_fric * (1.0 - 1e-9)) {  // sticking: the dashpot acts
+        for (int c = 0; c < 3; c++) local[c] += -gt * vtr[c];
+        local[3] += gt * vt2;
+      } else {  // sliding: |F_t| = mu |F_n| against the slip; it dissipates mu |F_n| |v_tr|
+        local[4] += ft_fric * std::sqrt(vt2);
+      }
+    }
+  double global[5];
+  MPI_Allreduce(local, global, 5, MPI_DOUBLE, MPI_SUM, world);
+  for (int c = 0; c < 3; c++) f_damp_[c] = global[c];
+  *p_visc = global[3];
+  *p_fric = global[4];
+}
+
+void FixIntruderWork::post_force(int /*vflag*/) {
+  if (!readings_) return;
+  double pv = 0.0, pf = 0.0;
+  measure_damping(&pv, &pf);
+  d_visc_.add(pv, update->dt);
+  d_fric_.add(pf, update->dt);
+}
+
+/* ----------------------------------------------------------------------
+   the net contact force on the grains that touch the intruder (every
+   contact of theirs, with the intruder, other grains and walls): the total
+   force minus gravity (springs act on their own groups only), summed on the
+   ranks that own them; collective
+------------------------------------------------------------------------- */
+
+void FixIntruderWork::neighbour_force(double fout[3], double *count) {
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  double **f = atom->f;
+  double *radius = atom->radius;
+  double *rmass = atom->rmass;
+  int *mask = atom->mask;
+  // every rank needs the intruder's atoms: gather (x, y, z, r) of the local ones
+  std::vector<double> mine;
+  for (const int i : intruder_local_) mine.insert(mine.end(), {x[i][0], x[i][1], x[i][2], radius[i]});
+  int nmine = static_cast<int>(mine.size());
+  std::vector<int> counts(comm->nprocs), offsets(comm->nprocs, 0);
+  MPI_Allgather(&nmine, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  for (int p = 1; p < comm->nprocs; p++) offsets[p] = offsets[p - 1] + counts[p - 1];
+  std::vector<double> all(offsets.back() + counts.back());
+  MPI_Allgatherv(mine.data(), nmine, MPI_DOUBLE, all.data(), counts.data(), offsets.data(),
+                 MPI_DOUBLE, world);
+  double local[4] = {0.0, 0.0, 0.0, 0.0};
+  for (int j = 0; j < nlocal; j++) {
+    if (mask[j] & groupbit) continue;
+    bool touches = false;
+    for (size_t q = 0; q + 3 < all.size() && !touches; q += 4) {
+      double dx = x[j][0] - all[q], dy = x[j][1] - all[q + 1], dz = x[j][2] - all[q + 2];
+      domain->minimum_image(dx, dy, dz);
+      const double reach = radius[j] + all[q + 3];
+      touches = dx * dx + dy * dy + dz * dz < reach * reach;
+    }
+    if (!touches) continue;
+    const double mg = (mask[j] & gravity_groupbit_) ? rmass[j] : 0.0;
+    double fs[3];
+    for (int c = 0; c < 3; c++) local[c] += f[j][c] - mg * gravity_[c];
+    for (const FixVirtualSpring *s : springs_) {
+      s->force_on(j, fs);
+      for (int c = 0; c < 3; c++) local[c] -= fs[c];
+    }
+    local[3] += 1.0;
+  }
+  double global[4];
+  MPI_Allreduce(local, global, 4, MPI_DOUBLE, MPI_SUM, world);
+  for (int c = 0; c < 3; c++) fout[c] = global[c];
+  *count = global[3];
 }
 
 /* ----------------------------------------------------------------------
@@ -379,6 +552,12 @@ void FixIntruderWork::setup(int /*vflag*/) {
   }
   literal_.prime(f_intr_[spring_->axis()], spring_->intruder_position());
   contact_work_.prime(power);
+  if (readings_) {
+    double pv = 0.0, pf = 0.0;
+    measure_damping(&pv, &pf);
+    d_visc_.prime(pv);
+    d_fric_.prime(pf);
+  }
 }
 
 /* ---------------------------------------------------------------------- */
@@ -407,6 +586,8 @@ void FixIntruderWork::write_restart(FILE *fp) {
   list[R_E_SPRING] = ref_.e_spring;
   list[R_LITERAL] = literal_.value;
   list[R_CONTACT_WORK] = contact_work_.value;
+  list[R_D_VISC] = d_visc_.value;
+  list[R_D_FRIC] = d_fric_.value;
   if (comm->me == 0) {
     int size = R_SIZE * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -416,9 +597,12 @@ void FixIntruderWork::write_restart(FILE *fp) {
 
 void FixIntruderWork::restart(char *buf) {
   double list[R_SIZE];
-  memcpy(list, buf, sizeof list);
-  if (list[R_VERSION] != kRestartVersion)
+  for (int i = 0; i < R_SIZE; i++) list[i] = 0.0;
+  memcpy(list, buf, sizeof(double));
+  const bool v1 = list[R_VERSION] == 1.0;
+  if (list[R_VERSION] != kRestartVersion && !v1)
     error->all(FLERR, "Compute intruder/work: restart data of an unknown version");
+  memcpy(list, buf, (v1 ? R_SIZE_V1 : R_SIZE) * sizeof(double));
   if ((list[R_AUDIT] != 0.0) != audit_)
     error->all(FLERR, "Compute intruder/work: the audit keyword differs from the restart file");
   referenced_ = list[R_REFERENCED] != 0.0;
@@ -432,4 +616,6 @@ void FixIntruderWork::restart(char *buf) {
   ref_.e_spring = list[R_E_SPRING];
   literal_.value = list[R_LITERAL];
   contact_work_.value = list[R_CONTACT_WORK];
+  d_visc_.value = list[R_D_VISC];
+  d_fric_.value = list[R_D_FRIC];
 }

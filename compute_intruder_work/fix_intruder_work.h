@@ -24,7 +24,7 @@ namespace LAMMPS_NS {
 
 class FixIntruderWork : public Fix {
  public:
-  // arg: ID group intruder/work/state SPRING-FIX-ID audit(0|1)
+  // arg: ID group intruder/work/state SPRING-FIX-ID audit(0|1) [readings(0|1)]
   FixIntruderWork(class LAMMPS *, int, char **);
   ~FixIntruderWork();
   int setmask();
@@ -32,6 +32,7 @@ class FixIntruderWork : public Fix {
   void setup(int);
   void setup_pre_neighbor();
   void pre_neighbor();
+  void post_force(int);
   void end_of_step();
   void write_restart(FILE *);
   void restart(char *);
@@ -42,6 +43,13 @@ class FixIntruderWork : public Fix {
   double wall_force() const { return f_wall_; }              // along the axis [N]
   double literal_work() const { return literal_.value; }     // int F_intr dx [J]
   double contact_work() const { return contact_work_.value; } // int sum(F.v + tau.w) dt [J]
+
+  // the F_intr readings (readings 1), docs: compute_intruder_work.txt
+  const double *damping_force() const { return f_damp_; }    // dashpot part of F_intr [N]
+  double viscous_dissipation() const { return d_visc_.value; }   // int dashpot power [J]
+  double friction_dissipation() const { return d_fric_.value; }  // int sliding power [J]
+  // net contact force on the grains touching the intruder, and their number (collective)
+  void neighbour_force(double f[3], double *count);
 
   // the state at the start of the accounting
   struct Reference {
@@ -61,6 +69,7 @@ class FixIntruderWork : public Fix {
  private:
   char *spring_id_;
   bool audit_;
+  bool readings_;
   class FixVirtualSpring *spring_;
   class PairGran *pair_;
   std::vector<class FixVirtualSpring *> springs_;    // every spring: their forces are not contacts
@@ -68,12 +77,17 @@ class FixIntruderWork : public Fix {
   double gravity_[3];
   int gravity_groupbit_;              // the atoms fix gravity acts on
   std::vector<double> y_eff_, g_eff_;  // (ntypes+1)^2, row-major
+  std::vector<double> beta_, mu_;      // damping ratio ln e / sqrt(ln^2 e + pi^2), friction
 
   bool referenced_;
   Reference ref_;
   intruder::PathIntegral literal_;
   intruder::TimeIntegral contact_work_;
   double f_intr_[3], n_contacts_, f_wall_;
+  double f_damp_[3];
+  intruder::TimeIntegral d_visc_, d_fric_;
+  void measure_damping(double *p_visc, double *p_fric);
+  const double *stored_shear(int i, int j) const;
 
   void measure(double *power);
   double contact_energy_local();

@@ -235,3 +235,115 @@ TEST(IntruderWork, RestartContinuesTheIntegrals) {
   for (size_t i = 0; i < split.size(); i++)
     EXPECT_NEAR(resumed[i], split[i], 1e-12 * std::fabs(split[i]) + 1e-300) << "element " << i + 1;
 }
+
+namespace {
+
+// elements 22-26 (0-based 21-25) with readings yes
+enum { FDAMP = 21, DVISC, DFRIC, FNEIGH, NNEIGH };
+
+// Two grains collide in free space: the intruder (at rest or moving) and grain 2,
+// at relative speed 2 v0 along x, grain 2 offset by `b` across it (0: head-on).
+std::vector<double> collision(const std::string &name, double v0, double b, double *ke_lost) {
+  Session s(name);
+  s.cmds(granular_preamble("p p p", 0, 0.2, 0, 0.05, 0, 0.05, 0.3));
+  s.cmds({"timestep 1e-6", "create_atoms 1 single 0.05 0.025 0.025",
+          "create_atoms 1 single 0.062 " + num(0.025 + b) + " 0.025",
+          "set atom * diameter 0.01 density 2650", "group intr id 1", "group other id 2",
+          "fix integr all nve/sphere", "velocity intr set " + num(v0) + " 0 0",
+          "velocity other set " + num(-v0) + " 0 0",
+          "fix pull intr virtual/spring k 1e-12 velocity 0",
+          "compute w intr intruder/work spring pull readings yes audit yes",
+          "thermo_style custom step c_w[1]", "run 8000"});
+  LAMMPS_NS::Atom *a = s.lmp()->atom;
+  const double m = sphere_mass(kD, kRho), inertia = 0.4 * m * 0.25 * kD * kD;
+  double ke = 0.0;
+  for (int t = 1; t <= 2; t++) {
+    const int i = a->map(t);
+    for (int c = 0; c < 3; c++)
+      ke += 0.5 * m * a->v[i][c] * a->v[i][c] + 0.5 * inertia * a->omega[i][c] * a->omega[i][c];
+  }
+  *ke_lost = m * v0 * v0 - ke;
+  return s.compute_vector("w");
+}
+
+}  // namespace
+
+// Head-on, there is no tangential force: all the kinetic energy lost goes into the
+// normal dashpots, so the viscous dissipation at the intruder's contacts equals it,
+// and nothing slides. The readings take the power from the half-step velocities the
+// pair style used (post_force), not the integrator's full-step ones (which ghost atoms
+// lack there), a first-order error of order dt / t_c: the Hertz contact lasts
+// t_c ~ 2.87 (m*^2 / (R* Y*^2 v))^(1/5) ~ 4e-4 s here, dt = 1e-6 s, so the tolerance is
+// 2 dt / t_c = 5e-3 (measured: 1.5e-3; the audit's full-step accounting is exact).
+TEST(Readings, HeadOnCollisionViscousDissipationIsTheKineticEnergyLost) {
+  double ke_lost = 0.0;
+  const auto w = collision("read_headon", 0.5, 0.0, &ke_lost);
+  ASSERT_EQ(w.size(), 26u);
+  ASSERT_GT(ke_lost, 0.0);
+  EXPECT_NEAR(w[DVISC], ke_lost, 5e-3 * ke_lost);
+  EXPECT_NEAR(w[DFRIC], 0.0, 1e-12 * ke_lost);
+  EXPECT_NEAR(w[DISSIPATION], ke_lost, 1e-9 * ke_lost);  // the audit measures the same, exactly
+  EXPECT_EQ(w[FDAMP], 0.0);  // apart again: no force
+  EXPECT_EQ(w[NNEIGH], 0.0);
+  RecordProperty("viscous_over_ke_lost", sci(w[DVISC] / ke_lost));
+}
+
+// Off-centre (impact parameter 4 mm of the 10 mm contact distance) the contact also
+// sticks and slides tangentially: the viscous and the friction dissipation together
+// are the energy lost, translation and rotation (the tangential spring's energy is
+// returned when the grains part; LIGGGHTS' k_t changes with the overlap, so that is
+// not exact: 2 %).
+TEST(Readings, ObliqueCollisionDissipationSplitsIntoDashpotsAndSliding) {
+  double ke_lost = 0.0;
+  const auto w = collision("read_oblique", 0.5, 0.004, &ke_lost);
+  ASSERT_GT(ke_lost, 0.0);
+  EXPECT_GT(w[DFRIC], 0.0);   // it slid
+  EXPECT_GT(w[DVISC], 0.0);
+  EXPECT_NEAR(w[DVISC] + w[DFRIC], ke_lost, 0.02 * ke_lost);
+  RecordProperty("viscous_over_ke_lost", sci(w[DVISC] / ke_lost));
+  RecordProperty("friction_over_ke_lost", sci(w[DFRIC] / ke_lost));
+}
+
+// The slow push of QuasiStaticPushStoresTheHertzEnergy: the contact is elastic
+// within 0.1 % (the dashpot part of the force vanishes quasi-statically), and the
+// little it dissipates is the audit's dissipation.
+TEST(Readings, QuasiStaticPushDampingPartVanishes) {
+  Session s("read_push");
+  s.cmds(granular_preamble("p p p", 0, 0.2, 0, 0.05, 0, 0.05, 0.3));
+  s.cmds({"timestep 2e-6", "create_atoms 1 single 0.05 0.025 0.025",
+          "create_atoms 1 single 0.0605 0.025 0.025", "set atom * diameter 0.01 density 2650",
+          "group intr id 1", "fix integr intr nve/sphere",
+          "fix pull intr virtual/spring k 1000 velocity 0.01",
+          "compute w intr intruder/work spring pull audit yes readings yes",
+          "thermo_style custom step c_w[1]", "run 100000"});
+  const auto w = s.compute_vector("w");
+  const double T = s.spring("pull")->compute_vector(0);
+  ASSERT_GT(T, 0.1);
+  EXPECT_EQ(w[NCONTACT], 1.0);
+  EXPECT_LT(std::fabs(w[FDAMP]), 1e-3 * T);
+  EXPECT_GT(w[DVISC], 0.0);
+  EXPECT_NEAR(w[DVISC] + w[DFRIC], w[DISSIPATION], 0.02 * w[DISSIPATION]);
+  RecordProperty("damping_over_tension", sci(w[FDAMP] / T));
+}
+
+// A column at rest on a held intruder (not integrated): grain 2 on it, grain 3 on
+// grain 2, gravity along -z, the spring's axis z. The contact force on the intruder
+// carries both weights, F_intr,z = -(m2 + m3) g; the net contact force on its only
+// neighbour, grain 2, balances grain 2's weight alone, +m2 g.
+TEST(Readings, NeighbourForceOfAColumnIsItsOwnWeight) {
+  Session s("read_column");
+  s.cmds(granular_preamble("p p f", 0, 0.05, 0, 0.05, 0, 0.2, 0.3));
+  s.cmds({"timestep 2e-6", "create_atoms 1 single 0.025 0.025 0.02",
+          "create_atoms 1 single 0.025 0.025 0.03", "create_atoms 1 single 0.025 0.025 0.04",
+          "set atom * diameter 0.01 density 2650", "group intr id 1", "group grains id 2 3",
+          "fix grav all gravity 9.81 vector 0 0 -1", "fix integr grains nve/sphere",
+          "fix pull intr virtual/spring k 1e-12 velocity 0 axis z",
+          "compute w intr intruder/work spring pull readings yes",
+          "thermo_style custom step c_w[1]", "run 50000"});
+  const auto w = s.compute_vector("w");
+  const double mg = sphere_mass(kD, kRho) * 9.81;
+  EXPECT_NEAR(w[FZ], -2 * mg, 1e-4 * mg);
+  EXPECT_NEAR(w[FNEIGH], mg, 1e-4 * mg);
+  EXPECT_EQ(w[NNEIGH], 1.0);
+  EXPECT_LT(std::fabs(w[FDAMP]), 1e-4 * mg);  // at rest: no dashpot force
+}
