@@ -68,6 +68,50 @@ def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK
         "short_chains_stick": float(short[stuck].mean()) if stuck.any() else float("nan"),
     }
     out["stick_slip"] = bool(out["stick_count"] >= 2 and out["stick_fraction"] >= 0.05)
+    out.update(reading_measures(series, w, stuck))
+    return out
+
+
+def reading_measures(series: pd.DataFrame, w: pd.DataFrame, stuck: np.ndarray) -> dict:
+    """The F_intr readings (docs/reconciliation.md) and the chain measures of Fig. 6c.
+
+    Shares of T are means over the averaging window: <|F|> / <T> (Fig. 6b compares the
+    magnitudes of the force on the intruder and the tension). The normalised work under
+    a reading R is 1 - <R> / <T> for the force readings (the paper's W_bulk / W_spring with
+    W_intruder = int F_R dx, F_R and T averaged over the same path) and 1 - D / W_spring
+    for the dissipation at the intruder's own contacts. Missing columns give NaN.
+    """
+    nan = float("nan")
+    out: dict = {}
+    mean_t = float(w["tension_N"].mean()) if len(w) else nan
+    readings = {"eq4": "f_intr_x_N", "damping": "f_damp_x_N", "neighbours": "f_neigh_x_N"}
+    for name, col in readings.items():
+        if col in w and len(w) and mean_t:
+            share = float(w[col].abs().mean()) / mean_t
+        else:
+            share = nan
+        out[f"share_{name}"] = share
+        out[f"w_bulk_fraction_{name}"] = 1.0 - share if np.isfinite(share) else nan
+    if "d_visc_J" in series and len(series) and series["w_spring_J"].iloc[-1] != 0:
+        d = float(series["d_visc_J"].iloc[-1] + series["d_fric_J"].iloc[-1])
+        out["dissipation_intruder_J"] = d
+        out["w_bulk_fraction_dissipation"] = 1.0 - d / float(series["w_spring_J"].iloc[-1])
+    else:
+        out["dissipation_intruder_J"] = nan
+        out["w_bulk_fraction_dissipation"] = nan
+    long_ = w["chains_long"].to_numpy() if "chains_long" in w else np.array([])
+    out["mean_long_chains"] = float(long_.mean()) if len(long_) else nan
+    out["long_chains_slip"] = float(long_[~stuck].mean()) if len(long_) and (~stuck).any() else nan
+    out["long_chains_stick"] = float(long_[stuck].mean()) if len(long_) and stuck.any() else nan
+    short_all = series["chains_short"].to_numpy() if "chains_short" in series else np.array([])
+    if len(short_all) > 10:
+        n0 = max(1, len(short_all) // 20)  # the first 5 % of the drag
+        first = float(short_all[0]) if short_all[0] > 0 else float(np.mean(short_all[:3]))
+        out["short_chains_initial"] = first
+        out["short_chains_early_peak"] = float(short_all[: max(n0, 3) * 4].max())
+        out["short_chains_window_mean"] = float(w["chains_short"].mean()) if len(w) else nan
+    else:
+        out["short_chains_initial"] = out["short_chains_early_peak"] = out["short_chains_window_mean"] = nan
     return out
 
 

@@ -142,6 +142,10 @@ def load(archive_dir: Path, key: str) -> dict:
 
 
 def core_hours(record: dict) -> float:
+    """CPU time (user + system, all ranks) where the run recorded it, else wall x ranks."""
+    cpu = record.get("extra", {}).get("cpu_time_s")
+    if cpu:
+        return float(cpu) / 3600.0
     meta = record["meta"]
     return float(meta.get("wall_time_s", float("nan"))) * int(meta.get("ranks", 1)) / 3600.0
 

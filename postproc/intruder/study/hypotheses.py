@@ -33,7 +33,12 @@ from . import archive
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
 # Fig. 5 drag at 8 m/s, 1 kN/m); the fourth, (8 m/s, 100 kN/m), costs little and completes
 # the 2 x 2 design.
-CASES = [(1000.0, 0.25), (100000.0, 0.25), (1000.0, 8.0), (100000.0, 8.0)]
+CASES = [(1000.0, 8.0), (100000.0, 8.0), (1000.0, 0.25), (100000.0, 0.25)]  # cheapest first
+# the force chains (Fig. 6c) are not what this study compares: every 4th sample saves CPU
+DRAG_DEFAULTS = {"chains_every": 4}
+# records each run's CPU time (user + system, all ranks): on a shared machine wall x ranks
+# overstates the cost (docs/reconciliation.md)
+CPU_WRAPPER = runs.REPO / "scripts" / "cpu-time-wrapper.sh"
 
 # packing sets: the settle variables of each
 PACKING_SETS = {
@@ -122,6 +127,7 @@ class Reconcile:
             v.update(runs.packing_seeds(job.packing))
             return v
         _, drag_vars = HYPOTHESES[job.hypothesis]
+        v.update(DRAG_DEFAULTS)
         v.update(drag_vars)
         v.update({"K": job.k, "V": job.v,
                   "packing": self.root / settle_job(job.packing_set, job.packing).key / "packing.restart"})
@@ -157,11 +163,18 @@ class Reconcile:
         import shutil
         if folder.exists():
             shutil.rmtree(folder)
-        meta = runs.run_stage(job.stage, folder, self.variables(job), ranks=self.ranks)
+        meta = runs.run_stage(job.stage, folder, self.variables(job), ranks=self.ranks,
+                              driver=CPU_WRAPPER)
+        cpu = 0.0
+        for f in folder.glob("cpu_time_rank*.txt"):
+            t = runs.read_summary(f)
+            cpu += float(t.get("user_s", 0.0)) + float(t.get("system_s", 0.0))
+        meta["cpu_time_s"] = cpu
         if meta["status"] == "ok":
             archive.save(self.archive, job.key, folder, extra={"hypothesis": job.hypothesis,
                                                                "packing_set": job.packing_set,
-                                                               "packing": job.packing})
+                                                               "packing": job.packing,
+                                                               "cpu_time_s": cpu})
         return meta
 
     def run(self, hypotheses: list[str], packings: int, jobs: int = 1, out=sys.stdout,

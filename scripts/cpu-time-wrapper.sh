@@ -1,0 +1,19 @@
+#!/bin/bash
+# Runs the package's LIGGGHTS driver and records the CPU time it used (user + system,
+# seconds, per MPI rank) in cpu_time_rank<N>.txt in the working directory, the run
+# folder: on a shared machine wall time x ranks overstates a run's cost.
+# Usage (intruder.study.hypotheses --cpu-time): as the driver of runs.run_stage.
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+driver="${INTRUDER_DRIVER:-$here/build/liggghts-intruder}"
+rank="${OMPI_COMM_WORLD_RANK:-0}"
+exec /usr/bin/python3 - "$driver" "$rank" "$@" <<'PY'
+import os, sys
+driver, rank, args = sys.argv[1], sys.argv[2], sys.argv[3:]
+pid = os.fork()
+if pid == 0:
+    os.execv(driver, [driver] + args)
+_, status, ru = os.wait4(pid, 0)
+with open(f"cpu_time_rank{rank}.txt", "w") as f:
+    f.write(f"user_s = {ru.ru_utime}\nsystem_s = {ru.ru_stime}\n")
+sys.exit(os.waitstatus_to_exitcode(status) if hasattr(os, "waitstatus_to_exitcode") else status >> 8)
+PY
