@@ -2,6 +2,8 @@
 
     /usr/bin/python3 -m intruder.paper.report --study runs/ci --out docs/study/ci
         [--calibration runs/calibration/drag]
+    /usr/bin/python3 -m intruder.paper.report --archive docs/study/laptop --out docs/study/laptop
+        (re-analyse the committed compact results, no run folder needed)
 
 Writes fig6_cases, fig7_froude_solid_fraction, fig8_maxima, fig9_work (PNG and
 PDF), fig3_calibration (with --calibration), measures.csv (one row per drag),
@@ -15,6 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from . import analysis, claims, figures
+from ..study import archive as compact
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
 
@@ -26,7 +29,10 @@ def _save(fig, out: Path, name: str):
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--study", type=Path, required=True)
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--study", type=Path, help="a study folder (run folders with series.csv)")
+    src.add_argument("--archive", type=Path, help="a study's compact results (intruder.study.archive)")
+    p.add_argument("--prefix", default="", help="with --archive: only runs whose key starts so")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--calibration", type=Path, help="folder of a calibration drag (series.csv)")
     a = p.parse_args(argv)
@@ -36,9 +42,13 @@ def main(argv=None) -> int:
     import matplotlib.pyplot as plt
 
     a.out.mkdir(parents=True, exist_ok=True)
-    measures = analysis.study_measures(a.study)
+    source = a.study or a.archive
+    measures = analysis.study_measures(a.study) if a.study else compact.study_measures(a.archive, a.prefix)
     if measures.empty:
-        raise SystemExit(f"{a.study}: no finished drag")
+        raise SystemExit(f"{source}: no finished drag")
+    if a.archive:  # the archive's extra columns are not measures to average
+        measures = measures.drop(columns=[c for c in measures.columns
+                                          if c.startswith("x_") or c in ("key", "ranks", "core_h")])
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
@@ -59,22 +69,26 @@ def main(argv=None) -> int:
     fig, axes = plt.subplots(3, len(present), figsize=(4.2 * len(present), 8), squeeze=False,
                              layout="constrained")
     for col, (k, v) in enumerate(present):
-        series = pd.read_csv(a.study / f"{'k%g_v%g' % (k, v)}" / "p00" / "series.csv")
+        key = f"{a.prefix}{'k%g_v%g' % (k, v)}/p00"
+        series = (pd.read_csv(a.study / key / "series.csv") if a.study
+                  else compact.load(a.archive, key)["series"])
         figures.fig6_case(axes[:, col], series, f"v = {v:g} m/s, k = {k / 1000:g} kN/m")
     _save(fig, a.out, "fig6_cases")
     plt.close(fig)
 
-    if a.calibration:
+    calibration = pd.read_csv(a.calibration / "series.csv") if a.calibration else None
+    if calibration is not None:
         fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
-        figures.fig3_trace(ax, pd.read_csv(a.calibration / "series.csv"))
+        figures.fig3_trace(ax, calibration)
         _save(fig, a.out, "fig3_calibration")
         plt.close(fig)
 
-    table = claims.check_all(agg)
+    table = claims.check_all(agg, calibration)
     (a.out / "claims.md").write_text(
-        f"# Claims of the paper against the study `{a.study}`\n\n"
-        f"{len(measures)} drags, {agg['n'].max()} packing(s) per case. Values: mean ± sd over packings.\n"
-        "Definitions: docs/study.md.\n\n" + claims.to_markdown(table))
+        f"# Claims of the paper against the study `{source.name}{'/' + a.prefix if a.prefix else ''}`\n\n"
+        f"{len(measures)} drags, {agg['n'].min()}-{agg['n'].max()} packing(s) per case. Values: mean ± sd over packings.\n"
+        "Definitions: docs/study.md; rules and the spread column: intruder/paper/claims.py.\n\n"
+        + claims.summary(table) + "\n\n" + claims.to_markdown(table))
     print(f"wrote {a.out}: {len(measures)} drags, {len(table)} claims")
     return 0
 

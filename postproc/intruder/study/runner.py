@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import runs
+from . import archive as compact
 
 # Table 2 of the paper
 PAPER_RATES = [0.25, 0.5, 1, 2, 4, 8, 16, 32]   # m/s
@@ -128,8 +129,11 @@ def outputs(run: Run) -> list[str]:
 class Study:
     """A study folder: its programme, its manifest, and how to run its runs."""
 
-    def __init__(self, root: Path, programme: dict | None = None):
+    def __init__(self, root: Path, programme: dict | None = None, archive: Path | None = None):
         self.root = Path(root).resolve()
+        # compact results (intruder.study.archive), committed: a run archived there is
+        # finished even when its folder is gone, and is not run again
+        self.archive = Path(archive).resolve() if archive else None
         stored = self.root / "study.json"
         if programme is None:
             if not stored.exists():
@@ -195,6 +199,8 @@ class Study:
             shutil.rmtree(folder)
         meta = runs.run_stage("settle" if run.is_settle else "drag", folder, self.variables(run),
                               ranks=ranks, driver=driver, launcher=launcher)
+        if meta["status"] == "ok" and self.archive is not None:
+            compact.save(self.archive, run.key, folder, extra={"packing": run.packing})
         if meta["status"] == "ok":
             digests = {name: sha256(folder / name) for name in outputs(run)}
             self._update_manifest(run.key, {"status": "ok", "sha256": digests,
@@ -204,6 +210,11 @@ class Study:
     def pending(self, packings: list[int] | None = None) -> list[Run]:
         manifest = self.manifest()
         todo = [r for r in expand(self.programme) if not self.is_done(r, manifest)]
+        if self.archive is not None:  # archived drags are done; settle only what a drag reads
+            archived = compact.keys(self.archive)
+            todo = [r for r in todo if r.is_settle or r.key not in archived]
+            need = {r.packing for r in todo if not r.is_settle}
+            todo = [r for r in todo if not r.is_settle or r.packing in need]
         if packings is not None:
             todo = [r for r in todo if r.packing in packings]
         return todo
@@ -303,11 +314,14 @@ def main(argv=None) -> int:
             s.add_argument("--jobs", type=int, default=1, help="runs at once")
             s.add_argument("--packing", type=int, action="append", help="only this packing (repeatable)")
             s.add_argument("--launcher", choices=["mpirun", "srun"], default="mpirun")
+            s.add_argument("--archive", type=Path,
+                           help="compact results (docs/study/<study>): archive every finished run "
+                                "there and skip the runs archived already")
         if name == "slurm":
             s.add_argument("--time", default="24:00:00")
             s.add_argument("--partition")
     a = p.parse_args(argv)
-    study = Study(a.study, PROFILES[a.profile] if a.profile else None)
+    study = Study(a.study, PROFILES[a.profile] if a.profile else None, getattr(a, "archive", None))
     if a.command == "run":
         return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
     if a.command == "slurm":
