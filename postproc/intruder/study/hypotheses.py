@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+
+import numpy as np
+import pandas as pd
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -213,6 +216,129 @@ class Reconcile:
         return failed
 
 
+PAPER = {"mean_T_N": 400.0, "traverse_ratio": 0.5, "extension_m": 1.9}
+
+
+def _ms(values) -> tuple[float, float, int]:
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    if len(v) == 0:
+        return float("nan"), float("nan"), 0
+    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else float("nan"), len(v)
+
+
+def _f(t, scale=1.0, digits=3):
+    m, s, n = t
+    if not np.isfinite(m):
+        return "—"
+    out = f"{m * scale:.{digits}g}"
+    if np.isfinite(s):
+        out += f" ± {s * scale:.2g}"
+    return out + f" ({n})"
+
+
+def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
+    """The measured hypothesis table (markdown) from the archive: per hypothesis the three
+    statements of the paper (mean T, traverse ratio, Fig. 5 extension), the F_intr readings
+    and the measured cost; mean ± sd (number of packings)."""
+    df = archive.study_measures(archive_dir)
+    if df.empty:
+        return "(no archived drag)\n"
+    df["hypothesis"] = df["key"].str.split("/").str[0]
+    keys = archive.keys(archive_dir)
+    lines = ["| hypothesis | mean T (0.25 m/s, 1 kN/m) [N] | traverse ratio t(100)/t(1) at 0.25 m/s | "
+             "8 m/s, 1 kN/m: traverse [s] / max T/k [m] / T/k at 0.22 s [m] | mean T at 8 m/s, 1 / 100 kN/m [N] | "
+             "share of T (0.25 m/s, 1 kN/m): Eq. 4 / dashpot / neighbours | W_bulk/W_spring by the dissipation reading, 0.25 / 8 m/s (1 kN/m) | "
+             "drags | core-h (CPU) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+             f"| the paper | {PAPER['mean_T_N']:.0f} | {PAPER['traverse_ratio']} | ≥ 0.26 / ~1.9 / ~1.9 | — | small / — / — | 60-100 % | — | — |"]
+    for h in (hypotheses or ORDER):
+        g = df[df["hypothesis"] == h]
+        if g.empty:
+            continue
+        def case(k, v):
+            return g[(g["K"] == k) & (g["V"] == v)]
+        c1, c100, f1, f100 = case(1000, 0.25), case(100000, 0.25), case(1000, 8.0), case(100000, 8.0)
+        # the traverse ratio per packing (same packing for both stiffnesses), then mean +- sd
+        both = c1.set_index("packing")["traverse_time_s"].to_frame("t1").join(
+            c100.set_index("packing")["traverse_time_s"].to_frame("t100"), how="inner")
+        ratio = _ms((both["t100"] / both["t1"]).tolist())
+        ext22 = [x for x in f1.get("extension_at_0.22_s_m", pd.Series(dtype=float)).tolist()]
+        ext_txt = _f(_ms(ext22)) if any(np.isfinite(x) for x in ext22 if x is not None) else "drag over"
+        share = " / ".join(_f(_ms(c1[c].tolist()), digits=2) if c in c1 else "—"
+                           for c in ("share_eq4", "share_damping", "share_neighbours"))
+        wdis = " / ".join(_f(_ms(c[col].tolist()), 100, 2) if col in c else "—"
+                          for c, col in ((c1, "w_bulk_fraction_dissipation"), (f1, "w_bulk_fraction_dissipation")))
+        pset = HYPOTHESES[h][0]
+        settle_keys = [k for k in keys if k.startswith(f"packings/{pset}/")]
+        settle_ch = 0.0
+        for k in settle_keys:
+            settle_ch += archive.core_hours(archive.load(archive_dir, k))
+        lines.append(
+            f"| {h} | {_f(_ms(c1['mean_tension_N'].tolist()))} | {_f(ratio, digits=2)} | "
+            f"{_f(_ms(f1['traverse_time_s'].tolist()), digits=2)} / {_f(_ms(f1['max_extension_m'].tolist()), digits=2)} / {ext_txt} | "
+            f"{_f(_ms(f1['mean_tension_N'].tolist()))} / {_f(_ms(f100['mean_tension_N'].tolist()))} | {share} | {wdis} | "
+            f"{len(g)} | {g['core_h'].sum():.3f} drags + {settle_ch:.3f} for {len(settle_keys)} packing(s) |")
+    return "\n".join(lines) + "\n"
+
+
+def packing_table(archive_dir: Path) -> str:
+    """Settled packings: grains, solid fraction, stress at the intruder, cost."""
+    lines = ["| packing | grains | solid fraction (window) | σ_zz at the intruder [Pa] | depth [m] | settle [s simulated] | core-h (CPU) | wall [s] |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for k in sorted(archive.keys(archive_dir)):
+        if not k.startswith("packings/"):
+            continue
+        r = archive.load(archive_dir, k)
+        s = r["summary"]
+        lines.append(f"| {k[len('packings/'):]} | {s.get('grains', float('nan')):.0f} | {s.get('solid_fraction_window', float('nan')):.3f} | "
+                     f"{s.get('vertical_stress_at_intruder_Pa', float('nan')):.0f} | {s.get('intruder_depth_m', float('nan')):.3f} | "
+                     f"{s.get('settle_time_s', float('nan')):.2f} | {archive.core_hours(r):.3f} | {r['meta'].get('wall_time_s', float('nan')):.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(archive_dir: Path, out: Path) -> Path | None:
+    """Bars of the three statements per hypothesis (mean ± sd over packings, the number of
+    packings on each bar) against the paper's values (dashed)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    df = archive.study_measures(archive_dir)
+    if df.empty:
+        return None
+    df["hypothesis"] = df["key"].str.split("/").str[0]
+    hyps = [h for h in ORDER if (df["hypothesis"] == h).any()]
+    stats = {"T": [], "ratio": [], "ext": []}
+    for h in hyps:
+        g = df[df["hypothesis"] == h]
+        c1 = g[(g["K"] == 1000) & (g["V"] == 0.25)]
+        c100 = g[(g["K"] == 100000) & (g["V"] == 0.25)]
+        f1 = g[(g["K"] == 1000) & (g["V"] == 8.0)]
+        both = c1.set_index("packing")["traverse_time_s"].to_frame("a").join(
+            c100.set_index("packing")["traverse_time_s"].to_frame("b"), how="inner")
+        stats["T"].append(_ms(c1["mean_tension_N"].tolist()))
+        stats["ratio"].append(_ms((both["b"] / both["a"]).tolist()))
+        stats["ext"].append(_ms(f1["max_extension_m"].tolist()))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), layout="constrained")
+    for ax, (key, label, paper) in zip(axes, (("T", "mean T at (0.25 m/s, 1 kN/m) (N)", PAPER["mean_T_N"]),
+                                             ("ratio", "traverse time 100 / 1 kN/m at 0.25 m/s", PAPER["traverse_ratio"]),
+                                             ("ext", "8 m/s, 1 kN/m: max T/k (m)", PAPER["extension_m"]))):
+        m = [x[0] for x in stats[key]]
+        sd = [x[1] if np.isfinite(x[1]) else 0.0 for x in stats[key]]
+        ax.bar(range(len(hyps)), [x if np.isfinite(x) else 0 for x in m], yerr=sd, capsize=3, color="tab:blue")
+        for i, x in enumerate(stats[key]):
+            if np.isfinite(x[0]):
+                ax.text(i, x[0], f"n={x[2]}", ha="center", va="bottom", fontsize=7)
+        ax.axhline(paper, ls="--", color="k", lw=1, label="the paper")
+        ax.set_xticks(range(len(hyps)), hyps, rotation=60, ha="right", fontsize=7)
+        ax.set_ylabel(label, fontsize=8)
+        ax.legend(fontsize=7)
+    axes[0].set_yscale("log")
+    out = Path(out)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="the reconciliation study: hypotheses x the paper's cases")
     sub = p.add_subparsers(dest="command", required=True)
@@ -226,7 +352,16 @@ def main(argv=None) -> int:
     r.add_argument("--settle-only", action="store_true", help="only the packings the missing drags read")
     s = sub.add_parser("status")
     s.add_argument("--archive", type=Path, required=True)
+    t = sub.add_parser("table", help="the measured hypothesis table (markdown) from the archive")
+    t.add_argument("--archive", type=Path, required=True)
+    t.add_argument("--figure", type=Path, help="also draw the three statements per hypothesis (PNG)")
     a = p.parse_args(argv)
+    if a.command == "table":
+        print(table(a.archive))
+        print(packing_table(a.archive))
+        if a.figure:
+            figure(a.archive, a.figure)
+        return 0
     if a.command == "status":
         keys = archive.keys(a.archive)
         for h in ORDER:

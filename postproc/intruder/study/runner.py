@@ -53,6 +53,9 @@ PROFILES = {
     # all 32 cases on one packing of the paper's domain (measured cost: docs/study.md)
     "laptop": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
                "packings": 1, "variables": {}},
+    # the laptop profile on four packings: every figure with error bars (docs/reconciliation.md)
+    "laptop4": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
+                "packings": 4, "variables": {}},
     # exactly Table 2 on the paper's domain: 640 drags, for a cluster
     "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
               "packings": 20, "variables": {}},
