@@ -145,6 +145,8 @@ class Reconcile:
 
     def execute(self, job: Job) -> dict:
         folder = self.root / job.key
+        if job.hypothesis is not None and archive.has(self.archive, job.key):
+            return {"status": "ok", "skipped": True}  # another runner finished it meanwhile
         if job.hypothesis is None:
             with self._lock:
                 lock = self._settle_locks.setdefault(job.key, threading.Lock())
@@ -181,8 +183,8 @@ class Reconcile:
         return meta
 
     def run(self, hypotheses: list[str], packings: int, jobs: int = 1, out=sys.stdout,
-            settle_only: bool = False) -> int:
-        todo = jobs_for(hypotheses, packings, archive.keys(self.archive))
+            settle_only: bool = False, cases: list[tuple[float, float]] = CASES) -> int:
+        todo = jobs_for(hypotheses, packings, archive.keys(self.archive), cases)
         if settle_only:  # only the packings the missing drags need (while the drags wait for a build)
             todo = [j for j in todo if j.hypothesis is None]
             print(f"{len(todo)} packings to settle", file=out, flush=True)
@@ -350,6 +352,7 @@ def main(argv=None) -> int:
     r.add_argument("--ranks", type=int, default=1)
     r.add_argument("--jobs", type=int, default=1)
     r.add_argument("--settle-only", action="store_true", help="only the packings the missing drags read")
+    r.add_argument("--rates", help="comma-separated drag rates: only the cases at these (e.g. 8)")
     s = sub.add_parser("status")
     s.add_argument("--archive", type=Path, required=True)
     t = sub.add_parser("table", help="the measured hypothesis table (markdown) from the archive")
@@ -372,8 +375,9 @@ def main(argv=None) -> int:
     for h in hyps:
         if h not in HYPOTHESES:
             p.error(f"unknown hypothesis {h!r}; known: {', '.join(ORDER)}")
+    cases = CASES if not a.rates else [c for c in CASES if c[1] in {float(r) for r in a.rates.split(",")}]
     return 1 if Reconcile(a.root, a.archive, a.ranks).run(hyps, a.packings, a.jobs,
-                                                          settle_only=a.settle_only) else 0
+                                                          settle_only=a.settle_only, cases=cases) else 0
 
 
 if __name__ == "__main__":
