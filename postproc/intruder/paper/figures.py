@@ -7,6 +7,9 @@ import pandas as pd
 
 
 def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
+    """One line per stiffness: the mean over packings with ± 1 sd error bars."""
+    if column not in agg:
+        return
     for k, g in agg.groupby("K"):
         g = g.sort_values("V")
         sd = g.get(column + "_sd")
@@ -17,6 +20,10 @@ def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
         ax.set_yscale("log")
     ax.set_xlabel("drag rate $v_{drag}$ (m/s)")
     ax.set_ylabel(ylabel)
+    n = agg["n"] if "n" in agg else None
+    if n is not None:
+        ax.set_title(f"mean ± sd over {int(n.min())}-{int(n.max())} packing(s)" if n.max() > n.min()
+                     else f"mean ± sd over {int(n.max())} packing(s)", fontsize=7, loc="right")
     ax.legend(fontsize=7)
 
 
@@ -43,6 +50,11 @@ def fig6_case(axes, series: pd.DataFrame, title: str):
     b.plot(d, series["tension_N"] / 1000, lw=0.8, label="T")
     b.plot(d, -series["f_intr_x_N"] / 1000, lw=0.8, label="$-F_{intr,x}$ (Eq. 4)")
     b.plot(d, series["f_sf_N"] / 1000, lw=0.8, label="$F_{SF}$ (Eq. 5)")
+    # the F_intr readings of compute intruder/work (docs/reconciliation.md), where present
+    for col, label in (("f_damp_x_N", "$-F_{damp,x}$ (dashpot part)"), ("f_neigh_x_N", "$F_{neigh,x}$ (on its neighbours)")):
+        if col in series and series[col].abs().max() > 0:
+            sign = -1 if col == "f_damp_x_N" else 1
+            b.plot(d, sign * series[col] / 1000, lw=0.8, label=label)
     b.set_xlabel("displacement (m)")
     b.set_ylabel("force (kN)")
     b.legend(fontsize=7)
