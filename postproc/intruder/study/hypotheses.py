@@ -344,6 +344,31 @@ def figure(archive_dir: Path, out: Path) -> Path | None:
     return out
 
 
+def partial(root: Path) -> str:
+    """Drags still running (meta.json "running"): how far they got and the tension so far.
+    Not results (not archived, not used by any table): a progress reading for the notes."""
+    import json
+    lines = ["| drag (running) | simulated [s] | tether [m] | intruder x [m] | travel in the averaging window [m] | "
+             "mean T there [N] | max T [N] |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for meta_path in sorted(Path(root).glob("*/k*_v*/p*/meta.json")):
+        meta = json.loads(meta_path.read_text())
+        series = meta_path.parent / "series.csv"
+        if meta.get("status") != "running" or not series.exists():
+            continue
+        df = pd.read_csv(series)
+        if df.empty:
+            continue
+        v = meta["variables"]
+        delta = float(v.get("delta", 0.01))
+        x0 = float(df["intruder_x_m"].iloc[0])
+        w = df[df["intruder_x_m"] >= x0 + 2 * delta]
+        travel = float(w["intruder_x_m"].iloc[-1] - (x0 + 2 * delta)) if len(w) else 0.0
+        lines.append(f"| {meta_path.parent.relative_to(root)} | {df['time_s'].iloc[-1]:.3f} | "
+                     f"{df['tether_x_m'].iloc[-1]:.3f} | {df['intruder_x_m'].iloc[-1]:.3f} | {travel:.3f} | "
+                     f"{w['tension_N'].mean() if len(w) else float('nan'):.0f} | {df['tension_N'].max():.0f} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="the reconciliation study: hypotheses x the paper's cases")
     sub = p.add_subparsers(dest="command", required=True)
@@ -361,12 +386,15 @@ def main(argv=None) -> int:
     t = sub.add_parser("table", help="the measured hypothesis table (markdown) from the archive")
     t.add_argument("--archive", type=Path, required=True)
     t.add_argument("--figure", type=Path, help="also draw the three statements per hypothesis (PNG)")
+    t.add_argument("--root", type=Path, help="also list the drags still running there (progress only)")
     a = p.parse_args(argv)
     if a.command == "table":
         print(table(a.archive))
         print(packing_table(a.archive))
         if a.figure:
             figure(a.archive, a.figure)
+        if a.root:
+            print(partial(a.root))
         return 0
     if a.command == "status":
         keys = archive.keys(a.archive)
