@@ -69,7 +69,15 @@ def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK
     }
     out["stick_slip"] = bool(out["stick_count"] >= 2 and out["stick_fraction"] >= 0.05)
     out.update(reading_measures(series, w, stuck))
+    if summary.get("readings", 1) == 0:  # drag.in switched the readings off (other contact models)
+        for key in READING_KEYS:
+            out[key] = float("nan")
     return out
+
+
+# the measures of reading_measures that exist only with compute intruder/work readings yes
+READING_KEYS = ("share_damping", "w_bulk_fraction_damping", "share_neighbours",
+                "w_bulk_fraction_neighbours", "dissipation_intruder_J", "w_bulk_fraction_dissipation")
 
 
 def reading_measures(series: pd.DataFrame, w: pd.DataFrame, stuck: np.ndarray) -> dict:

@@ -76,7 +76,7 @@ def drag_extras(series: pd.DataFrame) -> dict:
     out["drag_end_s"] = float(series["time_s"].iloc[-1]) if len(series) else float("nan")
     # the F_intr readings of compute intruder/work (docs/reconciliation.md), where the run has them
     for col in ("f_damp_x_N", "f_neigh_x_N"):
-        if col in series:
+        if col in series and series[col].abs().max() > 0:
             out[f"mean_{col}"] = float(series[col].mean())
             out[f"max_abs_{col}"] = float(series[col].abs().max())
     for col in ("d_visc_J", "d_fric_J"):
@@ -162,6 +162,10 @@ def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
         if record["meta"].get("stage") != "drag":
             continue
         row = {k: (np.nan if v is None else v) for k, v in record["measures"].items()}
+        if record.get("summary", {}).get("readings", 1) == 0:  # archived before analysis knew it
+            from ..paper.analysis import READING_KEYS
+            for k in READING_KEYS:
+                row[k] = np.nan
         row["packing"] = key.rsplit("/", 1)[-1]
         row["key"] = key
         row["wall_time_s"] = record["meta"].get("wall_time_s")
