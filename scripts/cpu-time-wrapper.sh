@@ -7,12 +7,20 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 driver="${INTRUDER_DRIVER:-$here/build/liggghts-intruder}"
 rank="${OMPI_COMM_WORLD_RANK:-0}"
 exec /usr/bin/python3 - "$driver" "$rank" "$@" <<'PY'
-import os, sys
+import os, signal, sys
 driver, rank, args = sys.argv[1], sys.argv[2], sys.argv[3:]
 pid = os.fork()
 if pid == 0:
     os.execv(driver, [driver] + args)
-_, status, ru = os.wait4(pid, 0)
+# a signal to the wrapper (the runner stopping the run) goes on to the run itself
+for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+    signal.signal(sig, lambda s, f: os.kill(pid, s))
+while True:
+    try:
+        _, status, ru = os.wait4(pid, 0)
+        break
+    except InterruptedError:
+        continue
 with open(f"cpu_time_rank{rank}.txt", "w") as f:
     f.write(f"user_s = {ru.ru_utime}\nsystem_s = {ru.ru_stime}\n")
 sys.exit(os.waitstatus_to_exitcode(status) if hasattr(os, "waitstatus_to_exitcode") else status >> 8)

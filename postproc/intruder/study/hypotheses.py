@@ -48,10 +48,12 @@ PACKING_SETS = {
     "d10": {},                                            # the paper's defaults (delta 10 mm)
     "d25": {"delta": 0.025},                              # the calibration's grain size
     # initial solid fraction 0.65. A frictionless bed creeps for seconds at a kinetic energy
-    # 1e4-1e5 times the settled limit (measured: 0.02-0.1 J at 1.7 s, 11 937 grains), so
-    # the viscous damping comes on as soon as the pour has collapsed below 1e5 x the limit
-    "d25_dense": {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e5},
-    "d10_dense": {"dense": 1, "phi_fill": 0.65, "damp_from": 1e5},
+    # 40-200 times the settled limit (measured: 0.02-0.1 J at 1.7 s against a limit of 5.2e-4 J,
+    # 11 937 grains), so the viscous damping comes on below 1e3 x the limit, once the pour has
+    # collapsed (1e5 x the limit switched it on during the pour, whose grains then fell at the
+    # damped terminal speed g / 20 s^-1 = 0.5 m/s: too slow to settle within settle_max)
+    "d25_dense": {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e3},
+    "d10_dense": {"dense": 1, "phi_fill": 0.65, "damp_from": 1e3},
     "d25_E1e9": {"delta": 0.025, "E": 1e9},               # a 10x stiffer grain (dt follows)
 }
 
