@@ -296,7 +296,8 @@ class Study:
             "set -euo pipefail",
             f"cd {runs.REPO / 'postproc'}",
             f"exec {python} -m intruder.study run --study {self.root.resolve()} "
-            f"--packing $SLURM_ARRAY_TASK_ID --jobs 1 --ranks {ranks} --launcher srun",
+            f"--packing $SLURM_ARRAY_TASK_ID --jobs 1 --ranks {ranks} --launcher srun"
+            + (f" --archive {self.archive}" if self.archive is not None else ""),
         ]
         script = folder / "array.sh"
         script.write_text("\n".join(lines) + "\n")
@@ -321,6 +322,7 @@ def main(argv=None) -> int:
                            help="compact results (docs/study/<study>): archive every finished run "
                                 "there and skip the runs archived already")
         if name == "slurm":
+            s.add_argument("--archive", type=Path, help="the tasks archive their runs there (intruder.study.archive)")
             s.add_argument("--time", default="24:00:00")
             s.add_argument("--partition")
     a = p.parse_args(argv)
