@@ -224,6 +224,9 @@ class Reconcile:
 
 
 PAPER = {"mean_T_N": 400.0, "traverse_ratio": 0.5, "extension_m": 1.9}
+# the default deck (delta = 10 mm), laptop study, packing 0 (docs/study.md): mean T 25 N,
+# traverse ratio 0.89, the 8 m/s, 1 kN/m drag's largest T about 80 N (T/k 0.08 m)
+DEFAULT_DECK = {"mean_T_N": 25.0, "traverse_ratio": 0.89, "extension_m": 0.08}
 
 
 def _ms(values) -> tuple[float, float, int]:
@@ -325,10 +328,15 @@ def figure(archive_dir: Path, out: Path) -> Path | None:
         stats["T"].append(_ms(c1["mean_tension_N"].tolist()))
         stats["ratio"].append(_ms((both["b"] / both["a"]).tolist()))
         stats["ext"].append(_ms(f1["max_extension_m"].tolist()))
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), layout="constrained")
-    for ax, (key, label, paper) in zip(axes, (("T", "mean T at (0.25 m/s, 1 kN/m) (N)", PAPER["mean_T_N"]),
-                                             ("ratio", "traverse time 100 / 1 kN/m at 0.25 m/s", PAPER["traverse_ratio"]),
-                                             ("ext", "8 m/s, 1 kN/m: max T/k (m)", PAPER["extension_m"]))):
+    panels = [(key, label, PAPER[pk], DEFAULT_DECK[pk]) for key, label, pk in (
+        ("T", "mean T at (0.25 m/s, 1 kN/m) (N)", "mean_T_N"),
+        ("ratio", "traverse time 100 / 1 kN/m at 0.25 m/s", "traverse_ratio"),
+        ("ext", "8 m/s, 1 kN/m: max T/k (m)", "extension_m")) if any(np.isfinite(x[0]) for x in stats[key])]
+    if not panels:
+        return None
+    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.6), layout="constrained", squeeze=False)
+    axes = axes[0]
+    for ax, (key, label, paper, default) in zip(axes, panels):
         m = [x[0] for x in stats[key]]
         sd = [x[1] if np.isfinite(x[1]) else 0.0 for x in stats[key]]
         ax.bar(range(len(hyps)), [x if np.isfinite(x) else 0 for x in m], yerr=sd, capsize=3, color="tab:blue")
@@ -336,10 +344,10 @@ def figure(archive_dir: Path, out: Path) -> Path | None:
             if np.isfinite(x[0]):
                 ax.text(i, x[0], f"n={x[2]}", ha="center", va="bottom", fontsize=7)
         ax.axhline(paper, ls="--", color="k", lw=1, label="the paper")
+        ax.axhline(default, ls=":", color="tab:red", lw=1, label="default deck (δ = 10 mm, packing 0)")
         ax.set_xticks(range(len(hyps)), hyps, rotation=60, ha="right", fontsize=7)
         ax.set_ylabel(label, fontsize=8)
         ax.legend(fontsize=7)
-    axes[0].set_yscale("log")
     out = Path(out)
     fig.savefig(out, dpi=90)
     plt.close(fig)
