@@ -73,3 +73,18 @@ def test_hypothesis_jobs_skip_archived_drags_and_unneeded_settles():
     assert all(j.hypothesis in (None, "d25_tether3d") for j in left)
     done |= {j.key for j in left if j.hypothesis is not None}
     assert hypotheses.jobs_for(["d25", "d25_tether3d"], 1, done) == []
+
+
+def test_hypothesis_table_pairs_the_traverse_ratio_by_packing(tmp_path):
+    arch = tmp_path / "arch"
+    # two packings; the stiff spring traverses in half the time on p00, in 0.8 of it on p01
+    for p, (t1, t100) in enumerate(((2.0, 1.0), (2.0, 1.6))):
+        for k, t in ((1000.0, t1), (100000.0, t100)):
+            key = f"d25/k{k:g}_v0.25/p{p:02d}"
+            n = int(t / 5e-4) + 1
+            fake_drag(tmp_path / "src" / key, n=n, k=k, v=0.25)
+            archive.save(arch, key, tmp_path / "src" / key)
+    text = hypotheses.table(arch)
+    row = next(line for line in text.splitlines() if line.startswith("| d25 |"))
+    # per packing 0.5 and 0.8: mean 0.65, sd 0.21, two packings
+    assert "0.65 ± 0.21 (2)" in row
