@@ -258,7 +258,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
     lines = ["| hypothesis | mean T (0.25 m/s, 1 kN/m) [N] | traverse ratio t(100)/t(1) at 0.25 m/s | "
              "8 m/s, 1 kN/m: traverse [s] / max T/k [m] / T/k at 0.22 s [m] | mean T at 8 m/s, 1 / 100 kN/m [N] | "
              "share of T (0.25 m/s, 1 kN/m): Eq. 4 / dashpot / neighbours | W_bulk/W_spring by the dissipation reading, 0.25 / 8 m/s (1 kN/m) | "
-             "drags | core-h (CPU) |",
+             "drags | core-h (CPU): its drags + the packings of its set (shared with the set's other hypotheses) |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
              f"| the paper | {PAPER['mean_T_N']:.0f} | {PAPER['traverse_ratio']} | ≥ 0.26 / ~1.9 / ~1.9 | — | small / — / — | 60-100 % | — | — |"]
     for h in (hypotheses or ORDER):
@@ -365,7 +365,10 @@ def partial(root: Path) -> str:
         series = meta_path.parent / "series.csv"
         if meta.get("status") != "running" or not series.exists():
             continue
-        df = pd.read_csv(series)
+        try:
+            df = pd.read_csv(series)
+        except pd.errors.EmptyDataError:  # just started
+            continue
         if df.empty:
             continue
         v = meta["variables"]
