@@ -84,6 +84,15 @@ def _ratio(a, b):
     return r, sr, min(na, nb)
 
 
+def _pooled_sd(rows, col, scale):
+    """The packing spread of a mean of col / scale over several cases: the root mean square of
+    the cases' own sds (NaN with one packing)."""
+    if col + "_sd" not in rows:
+        return NAN
+    sd = (rows[col + "_sd"] / scale).to_numpy(dtype=float)
+    return float(np.sqrt(np.mean(sd ** 2))) if np.isfinite(sd).all() else NAN
+
+
 def _band(ok_lo, ok_hi, partly_lo, partly_hi):
     def rule(x):
         if ok_lo <= x <= ok_hi:
@@ -306,14 +315,16 @@ def check_all(agg: pd.DataFrame, calibration: pd.DataFrame | None = None) -> pd.
     if not slow.empty and "mean_intruder_speed_m_s" in slow:
         r = slow["mean_intruder_speed_m_s"] / slow["V"]
         value_row("4.2", "at ≤ 1 m/s the intruder matches the drag rate (mean speed / V; rule: 0.9-1.1; partly 0.75-1.25)",
-                  (float(r.mean()), float(r.std(ddof=1)) if len(r) > 1 else NAN, int(slow["n"].min())), _band(0.9, 1.1, 0.75, 1.25), digits=2)
+                  (float(r.mean()), _pooled_sd(slow, "mean_intruder_speed_m_s", slow["V"]), int(slow["n"].min())),
+                  _band(0.9, 1.1, 0.75, 1.25), digits=2)
     else:
         add("4.2", "at ≤ 1 m/s the intruder matches the drag rate", "—", "not tested")
     fast_soft = agg[(agg["V"] >= 8) & (agg["K"] <= 1000)]
     if not fast_soft.empty and "mean_intruder_speed_m_s" in fast_soft:
         r = fast_soft["mean_intruder_speed_m_s"] / fast_soft["V"]
         value_row("4.2", "at ≥ 8 m/s soft springs (k ≤ 1 kN/m) do not bring the intruder to the drag rate (mean speed / V; rule: < 0.8; partly < 0.95)",
-                  (float(r.mean()), float(r.std(ddof=1)) if len(r) > 1 else NAN, int(fast_soft["n"].min())),
+                  (float(r.mean()), _pooled_sd(fast_soft, "mean_intruder_speed_m_s", fast_soft["V"]),
+                   int(fast_soft["n"].min())),
                   lambda x: "reproduced" if x < 0.8 else "partly" if x < 0.95 else "not reproduced", digits=2)
     else:
         add("4.2", "at ≥ 8 m/s soft springs do not bring the intruder to the drag rate", "—", "not tested")
