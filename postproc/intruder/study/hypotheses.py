@@ -394,6 +394,8 @@ def main(argv=None) -> int:
     r.add_argument("--jobs", type=int, default=1)
     r.add_argument("--settle-only", action="store_true", help="only the packings the missing drags read")
     r.add_argument("--rates", help="comma-separated drag rates: only the cases at these (e.g. 8)")
+    r.add_argument("--cases", help="comma-separated K:V pairs instead of the paper's cases "
+                                   "(e.g. 1000:32,100000:32: the 32 m/s end of Figs. 6b and 9b)")
     s = sub.add_parser("status")
     s.add_argument("--archive", type=Path, required=True)
     t = sub.add_parser("table", help="the measured hypothesis table (markdown) from the archive")
@@ -420,6 +422,8 @@ def main(argv=None) -> int:
         if h not in HYPOTHESES:
             p.error(f"unknown hypothesis {h!r}; known: {', '.join(ORDER)}")
     cases = CASES if not a.rates else [c for c in CASES if c[1] in {float(r) for r in a.rates.split(",")}]
+    if a.cases:
+        cases = [(float(k), float(v)) for k, v in (c.split(":") for c in a.cases.split(","))]
     return 1 if Reconcile(a.root, a.archive, a.ranks).run(hyps, a.packings, a.jobs,
                                                           settle_only=a.settle_only, cases=cases) else 0
 
