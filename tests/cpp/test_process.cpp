@@ -307,10 +307,10 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
   std::vector<std::string> d = intruder_test::read_small_bed("mpi_bed.bin", 2e-5, true);
   d.insert(d.begin() + 2, "processors * 1 1");  // before read_restart
   std::string values;
-  for (int i = 1; i <= 21; i++) values += " ${w" + std::to_string(i) + "}";
+  for (int i = 1; i <= 26; i++) values += " ${w" + std::to_string(i) + "}";
   d.insert(d.end(), {"fix pull intr virtual/spring k 1000 velocity 0.5",
-                     "compute w intr intruder/work spring pull audit yes"});
-  for (int i = 1; i <= 21; i++)
+                     "compute w intr intruder/work spring pull audit yes readings yes"});
+  for (int i = 1; i <= 26; i++)
     d.push_back("variable w" + std::to_string(i) + " equal c_w[" + std::to_string(i) + "]");
   d.insert(d.end(), {"fix out all print 1 \"" + values + "\" file ${out} screen no title none",
                      "run 300"});
@@ -319,6 +319,7 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
   ASSERT_EQ(a.size(), 300u);
   ASSERT_EQ(b.size(), 300u);
   ASSERT_GT(a.back()[3], 0.0);  // the intruder has grain contacts
+  ASSERT_GT(a.back()[22], 0.0);  // and its dashpots have dissipated: the readings are not trivial
   // Each value relative to its largest magnitude over the run; the residual
   // (element 19) is a difference of terms the size of the puller's work, so
   // it is measured against that; its ratio to W_puller (20) is left out (it
@@ -329,7 +330,7 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
     return scale;
   };
   double worst = 0.0;
-  for (size_t c = 0; c < 21; c++) {
+  for (size_t c = 0; c < 26; c++) {  // 22-26: the F_intr readings
     if (c == 19) continue;
     const double scale = column_scale(c == 18 ? 11 : c);
     if (scale == 0.0) continue;
