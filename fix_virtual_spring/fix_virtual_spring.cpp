@@ -35,14 +35,16 @@ namespace {
 
 const int kSizeVector = 8;
 // Restart record: a version tag, then the fields below in this order.
-// Version 2 ended at R_RAMP; version 3 adds tmax (0: none).
-const double kRestartVersion = 3.0;
+// Version 2 ended at R_RAMP; version 3 added tmax (0: none); version 4 the tether3d fields.
+// Versions 2 and 3 are read (without tether3d).
+const double kRestartVersion = 4.0;
 enum RestartField {
   R_VERSION, R_AXIS, R_K, R_VELOCITY, R_CABLE,
   R_TETHER, R_ELAPSED, R_WSPRING, R_WPULLER,
-  R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_TMAX, R_SIZE
+  R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_TMAX, R_T3D, R_PX, R_PY, R_PZ, R_SIZE
 };
 const int kSizeVersion2 = R_TMAX;
+const int kSizeVersion3 = R_T3D;
 
 
 }  // namespace
@@ -52,17 +54,19 @@ const int kSizeVersion2 = R_TMAX;
 FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), axis_(0), natoms_(0), xcm_(0.0), vcm_(0.0), mass_(0.0),
       tension_(0.0), tmax_(0.0), tmax_given_(false), tether_given_(false), tether_arg_(0.0), guide_(false),
-      q_(0.0), wire_(0.0) {
-  for (int d = 0; d < 3; d++) guide_pt_[d] = rcm_[d] = dir_[d] = 0.0;
+      tether3d_(false), q_(0.0), wire_(0.0) {
+  for (int d = 0; d < 3; d++) guide_pt_[d] = tether_pt_[d] = rcm_[d] = dir_[d] = 0.0;
   const std::string usage =
       "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
-      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ] [ramp TR]";
+      "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ] [ramp TR] "
+      "[tether3d no|yes]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
   intruder::Keywords kw("Fix virtual/spring", usage,
                         {{"k", 1, nullptr}, {"velocity", 1, nullptr}, {"axis", 1, nullptr},
                          {"tether", 1, nullptr}, {"cable", 1, nullptr}, {"tmax", 1, nullptr},
-                         {"guide", 3, "three coordinates GX GY GZ (m)"}, {"ramp", 1, nullptr}});
+                         {"guide", 3, "three coordinates GX GY GZ (m)"}, {"ramp", 1, nullptr},
+                         {"tether3d", 1, nullptr}});
   try {
     kw.parse(narg, arg, 3);
     params_.k = kw.number("k");
@@ -83,6 +87,7 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
       tmax_given_ = true;
     }
     if (kw.has("cable")) params_.cable = kw.yes_no("cable");
+    if (kw.has("tether3d")) tether3d_ = kw.yes_no("tether3d");
     if (kw.has("guide")) {
       for (int d = 0; d < 3; d++)
         if (!intruder::parse_double(kw.value("guide", d), &guide_pt_[d]))
@@ -95,6 +100,9 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
   }
   if (axis_ == 2 && domain->dimension == 2)
     fail("Fix virtual/spring: axis z is not allowed in a 2d simulation");
+  if (guide_ && tether3d_)
+    fail("Fix virtual/spring: 'guide' and 'tether3d yes' exclude each other (a wire through a "
+         "guide point, or a spring to a moving tether point)");
 
   natoms_ = group->count(igroup);
   if (natoms_ == 0)
@@ -102,8 +110,12 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
 
   dir_[axis_] = 1.0;
   find_members();
-  reduce_position();
-  state_.tether = tether_given_ ? tether_arg_ : q_;
+  reduce_position(0.0);  // the centre of mass (and q_ without tether3d)
+  // tether3d: P starts at the centre of mass (tether auto) or at POS along the axis, at the
+  // centre's other two coordinates, and keeps those
+  for (int d = 0; d < 3; d++) tether_pt_[d] = rcm_[d];
+  state_.tether = tether_given_ ? tether_arg_ : (tether3d_ ? rcm_[axis_] : q_);
+  reduce_position(state_.tether);
   intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
 
@@ -130,6 +142,14 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
              params_.k, params_.velocity, params_.ramp, params_.cable ? "yes" : "no");
     if (screen) fputs(line, screen);
     if (logfile) fputs(line, logfile);
+    if (tether3d_) {
+      snprintf(line, sizeof line,
+               "Fix virtual/spring %s: tether3d: T = K |P - r_cm| toward the tether point P, "
+               "which moves along %c at (%g %g %g) m across it\n", id, "xyz"[axis_],
+               tether_pt_[0], tether_pt_[1], tether_pt_[2]);
+      if (screen) fputs(line, screen);
+      if (logfile) fputs(line, logfile);
+    }
     if (guide_) {
       snprintf(line, sizeof line,
                "Fix virtual/spring %s: the wire runs through the guide (%g %g %g) m, "
@@ -176,7 +196,7 @@ void FixVirtualSpring::setup(int /*vflag*/) {
   if (natoms_ == 0)
     error->all(FLERR, "Fix virtual/spring: the intruder group has no atoms at the start of the run");
   find_members();
-  reduce_position();
+  reduce_position(state_.tether);
   tension_ = intruder::spring_prime(params_, state_, q_);
   apply_force();
   reduce_velocity();
@@ -202,9 +222,31 @@ void FixVirtualSpring::pre_neighbor() { find_members(); }
 
 /* ---------------------------------------------------------------------- */
 
+double FixVirtualSpring::tether_step(double dt) const {
+  return params_.ramp > 0.0
+      ? intruder::tether_travel(params_, state_.elapsed + dt) - intruder::tether_travel(params_, state_.elapsed)
+      : params_.velocity * dt;
+}
+
+/* ----------------------------------------------------------------------
+   tether3d: the core integrates W_spring = int T dq and W_puller = int T ds
+   (s the tether's position along the axis), with q = s - |P - r|. Since
+   dq = ds (1 - u_a) + u.dr (u the unit vector toward P, u_a its axial part),
+   both exceed the true works int T u.dr and int T u_a ds by int T (1 - u_a) ds;
+   subtracting that (trapezoid, u_a averaged over the step) from both keeps
+   W_puller - W_spring = E_el exact and makes each the work of its end.
+------------------------------------------------------------------------- */
+
 void FixVirtualSpring::post_force(int /*vflag*/) {
-  reduce_position();
+  const double ds = tether_step(update->dt);
+  const double t_old = state_.t_prev, ua_old = dir_[axis_];
+  reduce_position(state_.tether + ds);
   tension_ = intruder::spring_advance(params_, state_, update->dt, q_);
+  if (tether3d_) {
+    const double excess = 0.5 * (t_old + tension_) * (1.0 - 0.5 * (ua_old + dir_[axis_])) * ds;
+    state_.w_spring -= excess;
+    state_.w_puller -= excess;
+  }
   if (tmax_ > 0.0 && std::fabs(tension_) > tmax_) {
     char msg[256];
     snprintf(msg, sizeof msg,
@@ -227,7 +269,7 @@ void FixVirtualSpring::end_of_step() { reduce_velocity(); }
    the spring coordinate q and the direction of the force
 ------------------------------------------------------------------------- */
 
-void FixVirtualSpring::reduce_position() {
+void FixVirtualSpring::reduce_position(double tether) {
   double **x = atom->x;
   tagint *image = atom->image;
   double *rmass = atom->rmass;
@@ -263,6 +305,20 @@ void FixVirtualSpring::reduce_position() {
   mass_ = global[0];
   for (int d = 0; d < 3; d++) rcm_[d] = global[1 + d] / global[0];
   xcm_ = rcm_[axis_];
+  if (tether3d_) {
+    tether_pt_[axis_] = tether;
+    double d2 = 0.0, u[3];
+    for (int d = 0; d < 3; d++) {
+      u[d] = tether_pt_[d] - rcm_[d];
+      d2 += u[d] * u[d];
+    }
+    const double dist = std::sqrt(d2);
+    // at the tether point itself (the start) T = 0 and the direction is that of the drag
+    for (int d = 0; d < 3; d++) dir_[d] = dist > 1e-12 ? u[d] / dist : (d == axis_ ? 1.0 : 0.0);
+    if (!(dist > 1e-12) && tether < rcm_[axis_]) dir_[axis_] = -1.0;
+    q_ = tether - dist;
+    return;
+  }
   if (!guide_) {
     q_ = xcm_;
     return;
@@ -364,6 +420,8 @@ void FixVirtualSpring::write_restart(FILE *fp) {
   list[R_RAMP] = params_.ramp;
   list[R_TMAX] = tmax_;
   for (int d = 0; d < 3; d++) list[R_GX + d] = guide_pt_[d];
+  list[R_T3D] = tether3d_ ? 1.0 : 0.0;
+  for (int d = 0; d < 3; d++) list[R_PX + d] = tether_pt_[d];
   if (comm->me == 0) {
     int size = R_SIZE * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -384,12 +442,13 @@ void FixVirtualSpring::restart(char *buf) {
   memcpy(&version, buf, sizeof version);
   int fields = 0;
   if (version == kRestartVersion) fields = R_SIZE;
+  else if (version == 3.0) fields = kSizeVersion3;
   else if (version == 2.0) fields = kSizeVersion2;
   else {
     char msg[256];
     snprintf(msg, sizeof msg,
              "Fix virtual/spring: restart data of an unknown version %g (this package reads "
-             "versions 2 and %g): the restart file was written by another version of the package",
+             "versions 2, 3 and %g): the restart file was written by another version of the package",
              version, kRestartVersion);
     error->all(FLERR, msg);
   }
@@ -426,6 +485,12 @@ void FixVirtualSpring::restart(char *buf) {
   if (!same_guide)
     error->warning(FLERR, "Fix virtual/spring: the guide differs from the restart file; "
                           "the tension jumps to that of the new wire path");
+  if ((list[R_T3D] != 0.0) != tether3d_)
+    error->all(FLERR, "Fix virtual/spring: tether3d differs from the restart file");
+  if (tether3d_)
+    for (int d = 0; d < 3; d++)
+      if (d != axis_) tether_pt_[d] = list[R_PX + d];
+  reduce_position(state_.tether);
   intruder::spring_prime(params_, state_, q_);
   tension_ = state_.t_prev;
   if (comm->me == 0) {

@@ -88,6 +88,10 @@ INSTANTIATE_TEST_SUITE_P(
                  "guide y must be a number (m), got 'wall'"},
         BadInput{"guide_on_intruder", "k 100 velocity 1 guide 0.05 0.05 0.05",
                  "the intruder reached the guide point"},
+        BadInput{"tether3d_word", "k 100 velocity 1 tether3d maybe",
+                 "tether3d must be yes or no, got 'maybe'"},
+        BadInput{"tether3d_and_guide", "k 100 velocity 1 tether3d yes guide 0.09 0.05 0.05",
+                 "'guide' and 'tether3d yes' exclude each other"},
         // a resting grain pulled at 1 m/s by 100 N/m: |T| = 100 * 1e-5 * n after n steps of
         // 1e-5 s (the grain hardly moves), so tmax 1e-4 N is exceeded within the 10 steps
         BadInput{"tmax_exceeded", "k 100 velocity 1 tmax 1e-4", "|T| = "}),
@@ -303,10 +307,10 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
   std::vector<std::string> d = intruder_test::read_small_bed("mpi_bed.bin", 2e-5, true);
   d.insert(d.begin() + 2, "processors * 1 1");  // before read_restart
   std::string values;
-  for (int i = 1; i <= 21; i++) values += " ${w" + std::to_string(i) + "}";
+  for (int i = 1; i <= 26; i++) values += " ${w" + std::to_string(i) + "}";
   d.insert(d.end(), {"fix pull intr virtual/spring k 1000 velocity 0.5",
-                     "compute w intr intruder/work spring pull audit yes"});
-  for (int i = 1; i <= 21; i++)
+                     "compute w intr intruder/work spring pull audit yes readings yes"});
+  for (int i = 1; i <= 26; i++)
     d.push_back("variable w" + std::to_string(i) + " equal c_w[" + std::to_string(i) + "]");
   d.insert(d.end(), {"fix out all print 1 \"" + values + "\" file ${out} screen no title none",
                      "run 300"});
@@ -315,6 +319,7 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
   ASSERT_EQ(a.size(), 300u);
   ASSERT_EQ(b.size(), 300u);
   ASSERT_GT(a.back()[3], 0.0);  // the intruder has grain contacts
+  ASSERT_GT(a.back()[22], 0.0);  // and its dashpots have dissipated: the readings are not trivial
   // Each value relative to its largest magnitude over the run; the residual
   // (element 19) is a difference of terms the size of the puller's work, so
   // it is measured against that; its ratio to W_puller (20) is left out (it
@@ -325,7 +330,7 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
     return scale;
   };
   double worst = 0.0;
-  for (size_t c = 0; c < 21; c++) {
+  for (size_t c = 0; c < 26; c++) {  // 22-26: the F_intr readings
     if (c == 19) continue;
     const double scale = column_scale(c == 18 ? 11 : c);
     if (scale == 0.0) continue;

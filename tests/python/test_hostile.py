@@ -217,14 +217,14 @@ def _version_7(path: Path) -> None:
     """Make the spring's restart record claim version 7 (its first double; then axis 0, k 100, V 1)."""
     import struct
     data = path.read_bytes()
-    record = struct.pack("4d", 3.0, 0.0, 100.0, 1.0)
+    record = struct.pack("4d", 4.0, 0.0, 100.0, 1.0)
     assert data.count(record) == 1
     path.write_bytes(data.replace(record, struct.pack("4d", 7.0, 0.0, 100.0, 1.0)))
 
 
 STYLE_ROWS += [
     Row("restart_unknown_version", "style", restart_deck("k 100 velocity 1"), 1,
-        "ERROR: Fix virtual/spring: restart data of an unknown version 7 (this package reads versions 2 and 3)",
+        "ERROR: Fix virtual/spring: restart data of an unknown version 7 (this package reads versions 2, 3 and 4)",
         {"first": RESTART_FIRST, "patch": _version_7}),
     Row("restart_explicit_tether_wins", "style", restart_deck("k 100 velocity 1 tether 0.07 tmax 10"), 0,
         "WARNING: Fix virtual/spring: tether 0.07 m given explicitly replaces the restart file's tether",

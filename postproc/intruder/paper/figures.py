@@ -10,6 +10,9 @@ from .. import plotstyle
 
 
 def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
+    """One line per stiffness: the mean over packings with ± 1 sd error bars."""
+    if column not in agg:
+        return
     ks = sorted(agg["K"].unique())
     for colour, k in zip(plotstyle.ordered_colours(len(ks)), ks):
         g = agg[agg["K"] == k].sort_values("V")
@@ -21,6 +24,10 @@ def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
         plotstyle.log_axis(ax, "y")
     ax.set_xlabel("drag rate $v_{drag}$ (m/s)")
     ax.set_ylabel(ylabel)
+    n = agg["n"] if "n" in agg else None
+    if n is not None:
+        ax.set_title(f"mean ± sd, {int(n.min())}-{int(n.max())} packings" if n.max() > n.min()
+                     else f"mean ± sd, {int(n.max())} packing{'s' if n.max() > 1 else ''}", loc="right")
     ax.legend()
 
 
@@ -47,6 +54,11 @@ def fig6_case(axes, series: pd.DataFrame, title: str):
     b.plot(d, series["tension_N"], lw=0.8, label="T")
     b.plot(d, -series["f_intr_x_N"], lw=0.8, label="$-F_{intr,x}$ (Eq. 4)")
     b.plot(d, series["f_sf_N"], lw=0.8, label="$F_{SF}$ (Eq. 5)")
+    # the F_intr readings of compute intruder/work (docs/reconciliation.md), where present
+    for col, sign, label in (("f_damp_x_N", -1, "$-F_{damp,x}$ (dashpot part)"),
+                             ("f_neigh_x_N", 1, "$F_{neigh,x}$ (on its neighbours)")):
+        if col in series and series[col].abs().max() > 0:
+            b.plot(d, sign * series[col], lw=0.8, label=label)
     b.set_xlabel("displacement (m)")
     b.set_ylabel("force (N)")
     b.legend()

@@ -2,6 +2,8 @@
 
     intruder-report --study runs/ci --out docs/study/ci
         [--calibration runs/calibration/drag]
+    /usr/bin/python3 -m intruder.paper.report --archive docs/study/laptop --out docs/study/laptop
+        (re-analyse the committed compact results, no run folder needed)
 
 Writes fig6_cases, fig7_froude_solid_fraction, fig8_maxima, fig9_work (PNG and
 PDF), fig3_calibration (with --calibration), measures.csv (one row per drag),
@@ -18,6 +20,7 @@ import pandas as pd
 
 from . import analysis, claims, figures
 from .. import plotstyle, runs
+from ..study import archive as compact
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
 
@@ -32,7 +35,10 @@ def main(argv=None) -> int:
 
 def _main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--study", type=Path, required=True)
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--study", type=Path, help="a study folder (run folders with series.csv)")
+    src.add_argument("--archive", type=Path, help="a study's compact results (intruder.study.archive)")
+    p.add_argument("--prefix", default="", help="with --archive: only runs whose key starts so")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--calibration", type=Path, help="folder of a calibration drag (series.csv)")
     a = p.parse_args(argv)
@@ -48,11 +54,17 @@ def _main(argv=None) -> int:
         raise runs.RunFileError(f"--out {a.out}: cannot be made a folder ({e.strerror})") from None
     if not os.access(a.out, os.W_OK):
         raise runs.RunFileError(f"--out {a.out}: not writable")
-    if not a.study.is_dir():
+    if a.study and not a.study.is_dir():
         raise runs.RunFileError(f"--study {a.study}: no such study folder")
-    measures = analysis.study_measures(a.study)
+    if a.archive and not a.archive.is_dir():
+        raise runs.RunFileError(f"--archive {a.archive}: no such folder of compact results")
+    source = a.study or a.archive
+    measures = analysis.study_measures(a.study) if a.study else compact.study_measures(a.archive, a.prefix)
     if measures.empty:
-        raise SystemExit(f"{a.study}: no finished drag")
+        raise runs.RunFileError(f"{source}: no finished drag")
+    if a.archive:  # the archive's extra columns are not measures to average
+        measures = measures.drop(columns=[c for c in measures.columns
+                                          if c.startswith("x_") or c in ("key", "ranks", "core_h")])
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
@@ -72,23 +84,27 @@ def _main(argv=None) -> int:
     fig, axes = plt.subplots(3, len(present), figsize=(plotstyle.DOUBLE, 6.5), squeeze=False,
                              layout="constrained")
     for col, (k, v) in enumerate(present):
-        series = runs.read_series(a.study / runs.case_folder(k, v) / runs.packing_folder(0) / "series.csv")
+        key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
+        series = (runs.read_series(a.study / key / "series.csv") if a.study
+                  else compact.load(a.archive, key)["series"])
         figures.fig6_case(axes[:, col], series, f"{v:g} m/s, {k / 1000:g} kN/m")
     plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
     plotstyle.save(fig, a.out / "fig6_cases")
     plt.close(fig)
 
-    if a.calibration:
+    calibration = pd.read_csv(a.calibration / "series.csv") if a.calibration else None
+    if calibration is not None:
         fig, ax = plt.subplots(figsize=plotstyle.size("single", 0.6), layout="constrained")
-        figures.fig3_trace(ax, pd.read_csv(a.calibration / "series.csv"))
+        figures.fig3_trace(ax, calibration)
         plotstyle.save(fig, a.out / "fig3_calibration")
         plt.close(fig)
 
-    table = claims.check_all(agg)
+    table = claims.check_all(agg, calibration)
     (a.out / "claims.md").write_text(
-        f"# Claims of the paper against the study `{a.study}`\n\n"
-        f"{len(measures)} drags, {agg['n'].max()} packing(s) per case. Values: mean ± sd over packings.\n"
-        "Definitions: docs/study.md.\n\n" + claims.to_markdown(table))
+        f"# Claims of the paper against the study `{source.name}{'/' + a.prefix if a.prefix else ''}`\n\n"
+        f"{len(measures)} drags, {agg['n'].min()}-{agg['n'].max()} packing(s) per case. Values: mean ± sd over packings.\n"
+        "Definitions: docs/study.md; rules and the spread column: intruder/paper/claims.py.\n\n"
+        + claims.summary(table) + "\n\n" + claims.to_markdown(table))
     print(f"wrote {a.out}: {len(measures)} drags, {len(table)} claims")
     return 0
 
