@@ -2,58 +2,66 @@
 
 Stick-slip traces cannot be compared point by point once their events fall out
 of phase, so a recording and simulations are compared through these numbers
-and the spread of the simulated ones over packings (:func:`zscores`).
+(:mod:`intruder.diagnosis.features` adds the measuring chain's own and names the
+compared list).
 
 Features of T(t), t measured from the drag start (see recording.detect_start):
 
 - level: mean, 10/50/90/99th percentiles of T;
-- slips: a drop is a fall of T from a local maximum by at least `drop_min`
-  (default 5 % of the 99th percentile); drop count per second, mean, median
-  and 90th percentile of the drop sizes; waiting time between drops (mean,
-  median); the loading slope = median over stick phases of the least-squares
-  slope dT/dt from the trough after one drop to the peak before the next;
+- slips (:func:`find_drops`): a drop is a fall of T from a local maximum by at
+  least `drop_min` (default 5 % of the 99th percentile); drop count per second,
+  mean, median and 90th percentile of the drop sizes; waiting time between drops
+  (mean, median); the loading slope = median over stick phases of the
+  least-squares slope dT/dt from the trough after one drop to the peak before the
+  next;
 - first peak: height and time of the first drop's peak;
 - trend: slope of the drop peaks' heights against time, relative to their mean
   (the paper sees the peaks decay along the box);
-- spectrum: shares of the detrended trace's power in 0-10, 10-50, 50-200 Hz.
+- spectrum: shares of the linearly detrended trace's power (``scipy.signal.periodogram``,
+  the DC bin excluded from the total) in the bands 0-10, 10-50, 50-200 Hz.
 """
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
+from scipy import signal as sps
 
-FEATURES = [
-    "mean", "p10", "p50", "p90", "p99", "drop_rate_hz", "drop_mean", "drop_median", "drop_p90",
-    "wait_mean", "wait_median", "loading_slope", "first_peak", "first_peak_time", "peak_trend",
-    "power_0_10", "power_10_50", "power_50_200",
-]
+BANDS_HZ = ((0, 10), (10, 50), (50, 200))
 
 
 def find_drops(t: np.ndarray, f: np.ndarray, drop_min: float) -> list[tuple[int, int]]:
-    """(peak index, trough index) of every fall of at least drop_min from a running maximum."""
+    """(peak index, trough index) of every fall of at least `drop_min` from a local maximum.
+
+    A peak is a local maximum (the last sample of a flat top) that the trace reached by a
+    rise of more than `drop_min` from the lowest point since the nearest higher sample
+    before it (or that is the highest so far), and that it then leaves by a fall of at least
+    `drop_min` before regaining its height; the trough is the lowest sample (the first of
+    equals) between it and the next peak, or the end of the trace. Peaks and their left bases
+    come from ``scipy.signal.find_peaks`` with ``prominence=drop_min`` on the trace padded
+    with a sample far below its start (so the first sample, or a new highest value, needs no
+    rise before it) and one far above its end (so the last sample can be a trough). Small
+    wiggles (of less than `drop_min`) inside a fall are part of it. `t` is unused (kept for
+    the interface)."""
+    f = np.asarray(f, float)
+    if len(f) == 0:
+        return []
+    pad = float(np.ptp(f)) + abs(drop_min) + 1.0
+    padded = np.concatenate([[f.min() - pad], f, [f.max() + pad]])
+    _, props = sps.find_peaks(padded, prominence=drop_min, plateau_size=1)
+    # find_peaks' prominence takes the smaller of the two sides at >= drop_min; the rise into
+    # a peak must exceed drop_min (a rebound of exactly drop_min stays inside the fall)
+    risen = padded[props["left_edges"]] > padded[props["left_bases"]] + drop_min
+    peaks = props["right_edges"][risen] - 1
+    ends = np.append(peaks[1:], len(f))
     drops = []
-    i, n = 0, len(f)
-    while i < n - 1:
-        peak = i
-        while i + 1 < n and f[i + 1] >= f[peak]:
-            i += 1
-            peak = i
-        trough = peak
-        while i + 1 < n and f[i + 1] < f[peak]:
-            i += 1
-            if f[i] < f[trough]:
-                trough = i
-            if f[i] > f[trough] + drop_min:  # it rises again: the fall has ended
-                break
-        if f[peak] - f[trough] >= drop_min:
-            drops.append((peak, trough))
-        i = max(i, trough)
-        if i == peak:
-            i += 1
+    for p, e in zip(peaks, ends):
+        q = int(p + np.argmin(f[p:e]))
+        if f[p] - f[q] >= drop_min:  # two equal peaks with a shallow dip: only the later one
+            drops.append((int(p), q))
     return drops
 
 
 def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> dict:
+    """The features of the module docstring for T = `f` sampled (uniformly) at times `t`."""
     t = np.asarray(t, float)
     f = np.asarray(f, float)
     p99 = float(np.percentile(f, 99))
@@ -83,19 +91,11 @@ def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> di
         "peak_trend": (float(np.polyfit(peaks_t, peaks_f, 1)[0] / peaks_f.mean())
                        if len(drops) >= 3 and peaks_f.mean() != 0 else np.nan),
     }
-    dt = float(np.median(np.diff(t)))
-    detrended = f - np.polyval(np.polyfit(t, f, 1), t)
-    power = np.abs(np.fft.rfft(detrended)) ** 2
-    freq = np.fft.rfftfreq(len(f), dt)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    freq, power = sps.periodogram(f, fs=fs, window="boxcar", detrend="linear", scaling="spectrum")
     total = power[1:].sum() or 1.0
-    for lo, hi in ((0, 10), (10, 50), (50, 200)):
+    for lo, hi in BANDS_HZ:
         band = (freq > lo) & (freq <= hi)
         out[f"power_{lo}_{hi}"] = float(power[band].sum() / total)
     return out
 
-
-def zscores(recording: dict, ensemble: pd.DataFrame) -> pd.Series:
-    """(recording - ensemble mean) / ensemble sd per feature; NaN where the ensemble has no spread."""
-    mean = ensemble[FEATURES].mean()
-    sd = ensemble[FEATURES].std(ddof=1).replace(0, np.nan)
-    return (pd.Series(recording)[FEATURES] - mean) / sd
