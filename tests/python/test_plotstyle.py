@@ -78,3 +78,24 @@ def test_short_log_axis_labels_minor_ticks():
     shown += [t.get_text() for t in ax.get_yticklabels() if t.get_text()]
     assert {"5", "10", "20", "30"} <= set(shown)  # more than the one decade label
     plt.close(fig)
+
+
+def test_fig3_draws_tension_in_newtons_and_the_free_surface_above_the_intruder():
+    """fig3_trace as intruder-report draws it: (a) T in N, not kN; (b) the intruder's centre and
+    the free surface at intruder z + depth below the surface."""
+    plotstyle.use_style()
+    fig, axes = plt.subplots(2, 1, figsize=plotstyle.size("single", 1.05), sharex=True,
+                             layout="constrained")
+    t = np.linspace(0, 0.8, 50)
+    z = 0.09 + 0.1 * t
+    series = pd.DataFrame({"time_s": t, "tension_N": 100 * t, "intruder_z_m": z, "depth_m": 0.24 - z})
+    figures.fig3_trace(axes, series)
+    plotstyle.panel_letters(axes)
+    assert axes[0].get_ylabel() == "tension T (N)"
+    np.testing.assert_allclose(axes[0].get_lines()[0].get_ydata(), 100 * t)
+    by_label = {ln.get_label(): ln.get_ydata() for ln in axes[1].get_lines()}
+    np.testing.assert_allclose(by_label["free surface above it"], 0.24)
+    np.testing.assert_allclose(by_label["intruder centre"], z)
+    assert [ax.get_title(loc="left") for ax in axes] == ["(a)", "(b)"]
+    assert min(t.get_fontsize() for t in texts(fig)) >= plotstyle.FONT_PT
+    plt.close(fig)

@@ -24,12 +24,26 @@ def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
     ax.legend()
 
 
-def fig3_trace(ax, series: pd.DataFrame, title: str = "DEM calibration"):
-    """Fig. 3: tension in the spring against time."""
-    ax.plot(series["time_s"], series["tension_N"], lw=0.8)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("tension T (N)")
-    ax.set_title(title)
+def fig3_trace(axes, series: pd.DataFrame, title: str = "DEM calibration"):
+    """Fig. 3: (a) the tension in the spring against the time since the drag start; (b) the
+    height of the intruder's centre and of the free surface above it (intruder z + depth_m),
+    which shows whether the intruder rises through the bed. One Axes: (a) only."""
+    import numpy as np
+    axes = np.ravel(axes)
+    a = axes[0]
+    a.plot(series["time_s"], series["tension_N"], lw=0.8, color=plotstyle.ordered_colours(2)[0])
+    a.set_ylabel("tension T (N)")
+    a.set_title(title, loc="right")  # the left is the panel letter's
+    if len(axes) < 2:
+        a.set_xlabel("time since the drag start (s)")
+        return
+    b = axes[1]
+    b.plot(series["time_s"], series["intruder_z_m"] + series["depth_m"], lw=0.8,
+           color=plotstyle.ordered_colours(3)[1], label="free surface above it")
+    b.plot(series["time_s"], series["intruder_z_m"], lw=0.8, color="k", label="intruder centre")
+    b.set_xlabel("time since the drag start (s)")
+    b.set_ylabel("height z (m)")
+    b.legend(loc="lower right")
 
 
 def fig6_case(axes, series: pd.DataFrame, title: str):

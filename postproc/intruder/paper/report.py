@@ -79,8 +79,10 @@ def _main(argv=None) -> int:
     plt.close(fig)
 
     if a.calibration:
-        fig, ax = plt.subplots(figsize=plotstyle.size("single", 0.6), layout="constrained")
-        figures.fig3_trace(ax, pd.read_csv(a.calibration / "series.csv"))
+        fig, axes = plt.subplots(2, 1, figsize=plotstyle.size("single", 1.05), sharex=True,
+                                 layout="constrained")
+        figures.fig3_trace(axes, pd.read_csv(a.calibration / "series.csv"))
+        plotstyle.panel_letters(axes)
         plotstyle.save(fig, a.out / "fig3_calibration")
         plt.close(fig)
 
