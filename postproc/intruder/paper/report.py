@@ -94,8 +94,10 @@ def _main(argv=None) -> int:
 
     calibration = pd.read_csv(a.calibration / "series.csv") if a.calibration else None
     if calibration is not None:
-        fig, ax = plt.subplots(figsize=plotstyle.size("single", 0.6), layout="constrained")
-        figures.fig3_trace(ax, calibration)
+        fig, axes = plt.subplots(2, 1, figsize=plotstyle.size("single", 1.05), sharex=True,
+                                 layout="constrained")
+        figures.fig3_trace(axes, calibration)
+        plotstyle.panel_letters(axes)
         plotstyle.save(fig, a.out / "fig3_calibration")
         plt.close(fig)
 
