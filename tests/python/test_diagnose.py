@@ -98,6 +98,62 @@ def test_null_recordings_are_called_mismatched_at_most_at_the_stated_rate(minori
     assert false / trials <= stats.ALPHA + 0.03
 
 
+def _sequential_call(rng, record_row, draw, F, dirs, start=12, step=4, budget=20):
+    """The diagnosis's loop (diagnose.Diagnosis._test): add `step` members while the call is
+    borderline, up to `budget`, then decide by the lean."""
+    members = draw(start)
+    while True:
+        res = stats.mismatch_test(record_row, members, np.zeros(F), dirs)
+        if res["verdict"] != "borderline":
+            return res["verdict"], len(members)
+        if len(members) >= budget:
+            return res["lean"], len(members)
+        members = np.vstack([members, draw(step)])
+
+
+@pytest.mark.slow
+def test_the_sequential_call_keeps_the_stated_false_alarm_rate_and_its_band_is_symmetric():
+    """Null recordings (exchangeable with the members, a 30 % surfaced minority): adding
+    packings while p lies within a factor 4 of alpha, on either side, keeps the false-alarm
+    rate of the whole sequential procedure within alpha + 0.03; and the band holds on both
+    sides: every call made on 12 members with p in [alpha/4, alpha) was deferred."""
+    rng = np.random.default_rng(23)
+    F, trials, false, deferred_low, low = 30, 300, 0, 0, 0
+    dirs = {"a": rng.normal(size=F), "b": np.r_[np.zeros(F - F // 3), np.ones(F // 3)]}
+    for _ in range(trials):
+        record = mixture(rng, 1, F, 0.3)[0]
+        first = stats.mismatch_test(record, mixture(np.random.default_rng(rng.integers(1 << 30)), 12, F, 0.3),
+                                    np.zeros(F), dirs)
+        if stats.ALPHA / stats.BORDERLINE <= first["p"] < stats.ALPHA:
+            low += 1
+            deferred_low += first["verdict"] == "borderline" and first["lean"] == "mismatch"
+        verdict, _ = _sequential_call(rng, record, lambda m: mixture(rng, m, F, 0.3), F, dirs)
+        false += verdict == "mismatch"
+    assert false / trials <= stats.ALPHA + 0.03
+    assert deferred_low == low
+
+
+def test_a_call_just_under_alpha_is_deferred_and_a_clear_one_is_not():
+    """p between alpha/4 and alpha: borderline, leaning to a mismatch; p below alpha/4: a
+    mismatch at once; the lean decides once the budget is spent."""
+    rng = np.random.default_rng(8)
+    F = 30
+    X = rng.normal(size=(12, F))
+    seen = set()
+    for shift in np.linspace(3.0, 9.0, 61):
+        record = rng.normal(size=F) * 0.1
+        record[7] += shift
+        res = stats.mismatch_test(record, X, np.zeros(F), {})
+        p = res["p"]
+        if p < stats.ALPHA / stats.BORDERLINE:
+            assert res["verdict"] == "mismatch"
+            seen.add("clear")
+        elif p < stats.ALPHA:
+            assert res["verdict"] == "borderline" and res["lean"] == "mismatch"
+            seen.add("low")
+    assert seen == {"clear", "low"}  # the scan crossed both bands
+
+
 def test_one_outlying_member_does_not_hide_a_shift_in_another_feature():
     rng = np.random.default_rng(8)
     F = 30

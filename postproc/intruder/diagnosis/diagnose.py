@@ -154,8 +154,12 @@ class Diagnosis:
                 self._fingerprints()
             test = stats.mismatch_test(self.r, self.X, self.floor, self._directions(), names=self.names)
             self.log(f"diagnose: n = {self.n}, p = {test['p']:.3g} ({test['deciding']}): {test['verdict']}")
-            if test["verdict"] != "borderline" or self.n >= self.max_seeds:
+            if test["verdict"] != "borderline":
                 return test
+            if self.n >= self.max_seeds:  # the budget is spent: the call goes by its lean
+                self.log(f"diagnose: still borderline at the budget of {self.max_seeds} packings; "
+                         f"decided by p against alpha: {test['lean']}")
+                return {**test, "verdict": test["lean"], "borderline_at_budget": True}
             self.n = min(self.n + GROW_STEP, self.max_seeds)
             self._baseline()
             del self.tables  # the fit packings changed: the chain tables follow them

@@ -21,10 +21,13 @@ such a member. This module calibrates every test on the ensemble itself, by leav
 3. A feature, direction or z.z counts only if the recording also lies beyond every member's
    LOO value of it: a recording like one of the members is never off, however few they are.
 
-Verdict: ``mismatch`` when the Bonferroni p of the counted features (times F), of the
-counted directions (times D) or of z.z, times 3 for the three families, is below alpha; ``borderline``
-when that p over all features and directions is below 4 alpha without a mismatch (the
-caller adds packings until the call is clear or its budget is spent); ``null`` otherwise.
+Verdict, with p the Bonferroni p of the counted features (times F), of the counted
+directions (times D) or of z.z, times 3 for the three families: ``mismatch`` when p is below
+alpha / 4; ``borderline`` when p lies between alpha / 4 and alpha (``lean`` mismatch), or p is
+at least alpha but the p over all features and directions is below 4 alpha (``lean`` null):
+the caller adds packings until the call is clear or its budget is spent, and then decides by
+the lean; ``null`` otherwise. The band is symmetric about alpha on a log scale: a p of 0.047
+is no clearer a call than one of 0.053.
 """
 from __future__ import annotations
 
@@ -38,7 +41,7 @@ ALPHA = 0.05
 # no feature is compared more finely than this share of its value: a load cell's calibration
 # is good to about 1-2 %, and a model is not expected to reproduce a statistic more closely
 RELATIVE_FLOOR = 0.02
-BORDERLINE = 4.0  # p below BORDERLINE * alpha, not a mismatch: add packings
+BORDERLINE = 4.0  # p within a factor BORDERLINE of alpha (either side): add packings
 
 
 def colmean(X: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -167,12 +170,16 @@ def mismatch_test(x: np.ndarray, X: np.ndarray, floor: np.ndarray, dirs_shift: d
     families = 3 if dirs else 2
     p = min(1.0, families * min(pf, pd_, ps))
     p_all = min(1.0, families * min(pf_all, pd_all, ps_all))
-    if p < alpha:
-        verdict = "mismatch"
+    # the band is symmetric about alpha (on a log scale): a p just under alpha is as unsure a
+    # call as one just over it, and both get more packings before the call is made
+    if p < alpha / BORDERLINE:
+        verdict, lean = "mismatch", "mismatch"
+    elif p < alpha:
+        verdict, lean = "borderline", "mismatch"
     elif p_all < BORDERLINE * alpha:
-        verdict = "borderline"
+        verdict, lean = "borderline", "null"
     else:
-        verdict = "null"
+        verdict, lean = "null", "null"
     tests = {}
     if bf or feats:
         b = bf or min(feats, key=lambda q: q["p"])
@@ -183,7 +190,7 @@ def mismatch_test(x: np.ndarray, X: np.ndarray, floor: np.ndarray, dirs_shift: d
         tests["direction"] = {**b, "p_bonferroni": min(1.0, len(dirs) * b["p"])}
     tests["sumsq"] = {**ss, "p_bonferroni": ss["p"]}
     deciding = min((pf, "feature"), (pd_, "direction"), (ps, "sumsq"))[1]
-    return {"verdict": verdict, "p": p, "p_all": p_all, "deciding": deciding, "tests": tests, "n": n,
+    return {"verdict": verdict, "lean": lean, "p": p, "p_all": p_all, "deciding": deciding, "tests": tests, "n": n,
             "z": z, "mean": mean, "sd": sd, "Zloo": Zloo}
 
 
