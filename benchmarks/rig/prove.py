@@ -41,9 +41,10 @@ SAME_MEANING = {
                                   "the model cdt (constant torque mu_r R F_n): the same limit, a different "
                                   "model; scored, but not a target"),
     "wall_friction": (True, "Coulomb coefficient grain-wall (and intruder-wall)"),
-    "sensor_lowpass": (False, "the rig's load cell is a 2nd-order Butterworth, the model's a 1st-order RC: "
-                              "the same -3 dB point is not the same response (an RC with the same delay at "
-                              "low frequency has f_c / sqrt 2); scored against f_c, not a target"),
+    "sensor_lowpass": ("2nd order", "the rig's load cell is a 2nd-order Butterworth; the model's low-pass has a "
+                                    "1st-order (RC) and a 2nd-order (Butterworth) variant, and the fit picks "
+                                    "one: f_c means the same (the -3 dB point of the same response) when the "
+                                    "2nd-order variant is fitted, and is a target only then"),
 }
 
 
@@ -117,7 +118,9 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
                    if truth["value"] is not None else None)
         err = (fv - true_eq) / true_eq if (fv is not None and true_eq and got == truth["effect"]) else None
         fb, fa = (diag or {}).get("fit_before"), (diag or {}).get("fit_after")
+        variant = (diag or {}).get("variant")
         rows.append({"name": name, "truth": truth, "got": got, "fitted": fv, "true_eq": true_eq,
+                     "variant": variant if variant and variant != got else None,
                      "error": err, "chi2": (fb["chi2"], fa["chi2"]) if fb and fa else None,
                      "wall": float(wall[0]) if wall else None,
                      "mismatch": (diag or {}).get("mismatch")})
@@ -144,7 +147,8 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
     s_right = sum(r["got"] == r["truth"]["effect"] for r in subtle)
     n_ok = sum(r["got"] in NOT_NAMED for r in nulls)
     named_right = [r for r in done if r["truth"]["effect"] != "none" and r["got"] == r["truth"]["effect"]]
-    same = [r for r in named_right if SAME_MEANING[r["truth"]["effect"]][0]]
+    same = [r for r in named_right if SAME_MEANING[r["truth"]["effect"]][0] is True
+            or (r["truth"]["effect"] == "sensor_lowpass" and r["variant"] == "sensor_lowpass_2nd")]
     within = sum(abs(r["error"]) <= 0.25 for r in same if r["error"] is not None)
     better = sum(r["chi2"] is not None and r["chi2"][1] < r["chi2"][0]
                  for r in done if r["got"] not in NOT_NAMED)
@@ -189,13 +193,14 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
                                                                if r["true_eq"] != t["value"] else ""))
         chi = f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r["chi2"] else ""
         err = f"{100 * r['error']:+.0f} %" if r["error"] is not None else ""
-        lines.append(f"| {r['name']} | {t['effect']} | {t['strength']} | {tv} | {r['got']} | "
+        got = r["got"] + (f" ({r['variant']})" if r["variant"] else "")
+        lines.append(f"| {r['name']} | {t['effect']} | {t['strength']} | {tv} | {got} | "
                      f"{fmt(r['fitted'])} | {err} | {chi} | {fmt(r['wall'], 3)} |")
     lines += ["", "## Does the rig's parameter mean the same as the model's?", "",
               "| effect | same | why |", "| --- | --- | --- |"]
     for e in effects:
         s, why = SAME_MEANING[e]
-        lines.append(f"| {e} | {'yes' if s else 'no'} | {why} |")
+        lines.append(f"| {e} | {s if isinstance(s, str) else ('yes' if s else 'no')} | {why} |")
     lines += ["", "## Nuisance values of every recording", "",
               "| recording | weighting | dwell s | rho kg/m3 | dt / T_Rayleigh | lead-in s | zero N | seeds |",
               "| --- | --- | --- | --- | --- | --- | --- | --- |"]

@@ -1,8 +1,10 @@
 """The diagnosis's stages on their own, and the whole pipeline on a toy simulator whose
 answers are known (a spring-block stick-slip: exact chain and ramp effects, a bimodal bed)."""
+import math
 import subprocess
 import sys
 from pathlib import Path
+
 
 import numpy as np
 import pandas as pd
@@ -303,12 +305,16 @@ def test_toy_null_recording_claims_nothing(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name,value", [("sensor_lowpass", 20.0), ("pulley_friction", 0.3)])
+@pytest.mark.parametrize("name,value", [("sensor_lowpass", 20.0), ("sensor_lowpass_2nd", 20.0),
+                                        ("pulley_friction", 0.3)])
 def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
     path = write_recording(tmp_path / "rec.csv", toy_drag(501), [(fx.EFFECTS[name], value)])
     r = run_toy(path, tmp_path)
     assert r["mismatch"] is True
-    assert r["diagnosis"] == name, (r["diagnosis"], r["gate"])
+    # the physics is named (a low-pass of either order is the load cell's low-pass), and the
+    # variant the fit picked is the one concealed
+    assert r["diagnosis"] == fx.EFFECTS[name].physics, (r["diagnosis"], r["gate"])
+    assert r["variant"] == name
     par = fx.EFFECTS[name].parameter
     assert r["fitted"][par]["value"] == pytest.approx(value, rel=0.25)
     assert r["fit_after"]["chi2"] < r["fit_before"]["chi2"]
@@ -342,6 +348,36 @@ def test_toy_two_effects_at_once_are_named_as_a_pair(tmp_path):
                 effects=["sensor_lowpass", "pulley_friction", "chain_compliance"])
     assert r["diagnosis"] in ("pulley_friction+sensor_lowpass", "sensor_lowpass+pulley_friction"), \
         (r["diagnosis"], r["gate"])
+
+
+def test_second_order_lowpass_is_exact_for_a_ramp_and_minus_3_dB_at_its_cutoff():
+    """The Butterworth's ramp response from rest, in closed form (damping ratio 1/sqrt 2,
+    w_n = 2 pi f_c): y = t - 2z/w_n + exp(-z w_n t) (2z/w_n cos w_d t + (2z^2 - 1)/w_d sin w_d t);
+    the steady gain of a sine at f_c is 1/sqrt 2; evenly and unevenly sampled."""
+    fc = 20.0
+    wn, z = 2 * math.pi * fc, 1 / math.sqrt(2)
+    wd = wn * math.sqrt(1 - z * z)
+
+    def exact(t):
+        return t - 2 * z / wn + np.exp(-z * wn * t) * ((2 * z / wn) * np.cos(wd * t)
+                                                       + ((2 * z * z - 1) / wd) * np.sin(wd * t))
+    t = np.arange(0.0, 0.5, 1e-3)
+    assert np.max(np.abs(fx.lowpass2(t, t, fc) - exact(t))) < 1e-12
+    tu = np.sort(np.r_[0.0, np.random.default_rng(1).uniform(0, 0.5, 600), 0.5])
+    assert np.max(np.abs(fx.lowpass2(tu, tu, fc) - exact(tu))) < 1e-5  # through the even grid
+    t = np.arange(0.0, 3.0, 1e-4)
+    y = fx.lowpass2(t, np.sin(2 * math.pi * fc * t), fc)
+    assert np.max(np.abs(y[t > 2.0])) == pytest.approx(1 / math.sqrt(2), rel=1e-3)
+    # the first-order filter at the same cut-off has the same -3 dB point but a different shape
+    y1 = fx.lowpass(t, np.sin(2 * math.pi * fc * t), fc)
+    assert np.max(np.abs(y1[t > 2.0])) == pytest.approx(1 / math.sqrt(2), rel=1e-3)
+    assert np.max(np.abs(fx.lowpass(t[:5000], t[:5000], fc) - fx.lowpass2(t[:5000], t[:5000], fc))) > 1e-3
+
+
+def test_a_family_name_selects_its_variants():
+    names = [e.name for e in fx.select(["sensor_lowpass", "drag_ramp"])]
+    assert names == ["drag_ramp", "sensor_lowpass", "sensor_lowpass_2nd"]
+    assert {e.physics for e in fx.select(None)} == {e.name for e in fx.EFFECTS.values() if not e.family}
 
 
 def test_recording_in_kilonewtons_is_refused(tmp_path):

@@ -56,7 +56,7 @@ class Diagnosis:
         self.sim = sim
         self.n = seeds
         self.max_seeds = max(max_seeds, seeds)
-        self.effects = [fx.EFFECTS[n] for n in (effect_names or list(fx.EFFECTS))]
+        self.effects = fx.select(effect_names)
         self.log = log
         self.positions = bool(use_positions and recording.has_positions)
         self.names = feature_names(self.positions)
@@ -175,8 +175,46 @@ class Diagnosis:
                     return stats.colmean(self._matrix(self.fit_packings, [(e, v)]), axis=0)
             entry = fit.fit_single(e, self.r, self.mean_fit, self.sd_fit, self.tables[e.name], exact)
             entry["parameters"].update(fit.k_chain(e, entry["value"], self.base["K"]))
+            entry["physics"] = e.physics
+            entry["parameters"].update({k: {"value": v, "unit": ""} for k, v in e.shape.items()})
             ranking.append(entry)
-        return sorted(ranking, key=lambda x: x["explained"], reverse=True)
+        ranking.sort(key=lambda x: x["explained"], reverse=True)
+        # one entry per piece of physics: its best variant on the fit packings (the low-pass's
+        # order is a property of the load cell that the fit picks, not a rival explanation)
+        best = {}
+        for x in ranking:
+            best.setdefault(x["physics"], x)
+        kept = [x for x in ranking if best[x["physics"]] is x]
+        self.variant_entries = {}
+        for x in kept:
+            family = [y for y in ranking if y["physics"] == x["physics"]]
+            if len(family) > 1:
+                self.variant_entries[x["physics"]] = family
+                x["variants"] = [{"effect": y["effect"], "value": y["value"], "explained": y["explained"]}
+                                 for y in family]
+        return kept
+
+    def _pick_variant(self, entry: dict, loo: np.ndarray) -> tuple[dict, np.ndarray]:
+        """The variant of `entry`'s physics that the held-out packings support: each variant,
+        fitted on the fit packings, is rerun on the held-out ones (chain variants: no drag);
+        the one whose residual lies within the null spread wins, then the one nearer the
+        recording. The fit packings' chi2 cannot choose: variants of one physics fit the
+        level and the spread alike and differ in a feature or two (a 2nd-order filter's
+        drop shape), which the residual test is made to see."""
+        family = getattr(self, "variant_entries", {}).get(entry.get("physics"))
+        if not family:
+            return entry, self._heldout([(fx.EFFECTS[entry["effect"]], entry["value"])])
+        scored = []
+        for y in family:
+            rows = self._heldout([(fx.EFFECTS[y["effect"]], y["value"])])
+            within = stats.residual_within_null(self.r, rows, self.sd_fit, loo)["within"]
+            scored.append((not within, gate.log_distance(self.r, rows, self.sd_fit), y, rows))
+            self.log(f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
+                     f"null spread {'yes' if within else 'no'}, held-out log distance {scored[-1][1]:.2f}")
+        scored.sort(key=lambda q: (q[0], q[1]))
+        chosen = scored[0][2]
+        chosen["variants"] = entry.get("variants")
+        return chosen, scored[0][3]
 
     def _pair_mean(self, pair: dict):
         """mean_at(v1, v2) for a pair: chain effects applied exactly to the fit packings' traces,
@@ -201,12 +239,12 @@ class Diagnosis:
         before = self.X[-HELDOUT:]
         best, runner = ranking[0], (ranking[1] if len(ranking) > 1 else None)
         self.log(f"diagnose: gate, {best['effect']} rerun on held-out packings {self.heldout}")
-        after = self._heldout([(fx.EFFECTS[best["effect"]], best["value"])])
+        best, after = self._pick_variant(best, loo)
         self.after = {best["effect"]: after}
         run_rows = None
         if runner is not None and runner["explained"] > 0:
             self.log(f"diagnose: gate, runner-up {runner['effect']} rerun on the held-out packings")
-            run_rows = self._heldout([(fx.EFFECTS[runner["effect"]], runner["value"])])
+            runner, run_rows = self._pick_variant(runner, loo)
             self.after[runner["effect"]] = run_rows
             # the held-out packings arbitrate between the two: the fit packings ranked them,
             # the packings the fit never saw decide which one is the candidate
@@ -273,21 +311,27 @@ class Diagnosis:
             result["gate"] = g
             before = self.X[-HELDOUT:]
             result["fit_before"] = self._quality(before)
-            best = next(x for x in ranking if x["effect"] == g["single"]["effect"])
+            best = next(x for x in ranking + [y for f in self.variant_entries.values() for y in f]
+                        if x["effect"] == g["single"]["effect"])
             if g["outcome"] == "single":
-                result["diagnosis"] = best["effect"]
+                result["diagnosis"] = best["physics"]
+                result["variant"] = best["effect"]
                 result["fitted"] = best["parameters"]
                 result["fit_after"] = self._quality(self.after[best["effect"]])
             elif g["outcome"] == "pair":
                 pj = g["pair"]
-                result["diagnosis"] = "+".join(pj["effects"])
-                result["fitted"] = {f"{n}.{fx.EFFECTS[n].parameter or 'on'}": {
+                result["diagnosis"] = "+".join(fx.EFFECTS[n].physics for n in pj["effects"])
+                result["variant"] = "+".join(pj["effects"])
+                result["fitted"] = {f"{fx.EFFECTS[n].physics}.{fx.EFFECTS[n].parameter or 'on'}": {
                     "value": v, "unit": fx.EFFECTS[n].unit} for n, v in zip(pj["effects"], pj["values"])}
+                for n in pj["effects"]:
+                    result["fitted"].update({f"{fx.EFFECTS[n].physics}.{k}": {"value": v, "unit": ""}
+                                             for k, v in fx.EFFECTS[n].shape.items()})
                 result["fit_after"] = self._quality(self.after["+".join(pj["effects"])])
             else:
                 result["diagnosis"] = "unidentified"
                 result["fit_after"] = self._quality(self.after[best["effect"]])
-                result["candidates"] = [{"effect": x["effect"], "value": x["value"],
+                result["candidates"] = [{"effect": x["physics"], "variant": x["effect"], "value": x["value"],
                                          "explained": x["explained"]} for x in ranking[:4]]
         self.timing["total_s"] = time.monotonic() - t0
         result["timing"] = self.timing
@@ -410,7 +454,8 @@ def main(argv=None) -> int:
     p.add_argument("--max-seeds", type=int, default=20,
                    help="packings the ensemble may grow to while the call is borderline (default 20)")
     p.add_argument("--jobs", type=int, default=1)
-    p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS))
+    p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS)
+                   + " (a family name selects its variants: sensor_lowpass both orders)")
     p.add_argument("--cache", type=Path)
     p.add_argument("--no-positions", action="store_true",
                    help="ignore tether_x_m/intruder_x_m even when the recording has them")

@@ -40,6 +40,15 @@ class Effect:
     words: str                     # what it is, in plain words
     deck: object = field(default=None, compare=False, repr=False)   # value -> {deck variable: value}
     chain: object = field(default=None, compare=False, repr=False)  # (t, T, value) -> T seen
+    # the physics named when this effect is diagnosed: variants of one piece of physics (the
+    # load cell's low-pass of order 1 or 2) share it, and the ranking keeps the best variant of
+    # each family only, so a variant never competes with its sibling for the claim
+    family: str = ""
+    shape: dict = field(default_factory=dict, compare=False)  # what tells the variant apart
+
+    @property
+    def physics(self) -> str:
+        return self.family or self.name
 
     def variables(self, value: float, base: dict) -> dict:
         return self.deck(value, base) if self.deck else {}
@@ -65,6 +74,28 @@ def lowpass(t: np.ndarray, f: np.ndarray, cutoff_hz: float) -> np.ndarray:
         slope = (f[n] - f[n - 1]) / dt
         y[n] = f[n] - slope / w + a[n - 1] * (y[n - 1] - f[n - 1] + slope / w)
     return y
+
+
+def lowpass2(t: np.ndarray, f: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """Second-order Butterworth low-pass (a strain-gauge amplifier's usual anti-aliasing
+    filter: damping ratio 1/sqrt 2, -3 dB at f_c), exact for a piecewise-linear input: the
+    continuous filter discretised with a first-order hold (scipy.signal.cont2discrete, 'foh')
+    and run by scipy.signal.lfilter from rest at the first value. An unevenly sampled trace is
+    filtered on an even grid of its median step and read back by linear interpolation."""
+    from scipy import signal
+    f = np.asarray(f, float)
+    if not np.isfinite(cutoff_hz) or cutoff_hz <= 0 or len(f) < 3:
+        return f.copy()
+    t = np.asarray(t, float)
+    dt = float(np.median(np.diff(t)))
+    even = np.allclose(np.diff(t), dt, rtol=1e-6, atol=0.0)
+    tg = t if even else t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 2)
+    xg = f if even else np.interp(tg, t, f)
+    b, a = signal.butter(2, 2 * math.pi * cutoff_hz, analog=True)
+    bd, ad, _ = signal.cont2discrete((b, a), dt, method="foh")
+    bd = np.ravel(bd)
+    y, _ = signal.lfilter(bd, ad, xg, zi=signal.lfilter_zi(bd, ad) * xg[0])
+    return y if even else np.interp(t, tg, y)
 
 
 def _friction_angle(mu: float) -> float:
@@ -110,8 +141,21 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in [
     Effect("sensor_lowpass", "chain", "cutoff_hz", "Hz", math.inf, (5.0, 500.0), (30.0, 100.0),
            "the load cell and its amplifier cannot follow fast changes: a first-order low-pass "
            "of cut-off f_c",
-           chain=lambda t, f, v: lowpass(t, f, v)),
+           chain=lambda t, f, v: lowpass(t, f, v), shape={"order": 1}),
+    Effect("sensor_lowpass_2nd", "chain", "cutoff_hz", "Hz", math.inf, (5.0, 500.0), (30.0, 100.0),
+           "the load cell and its amplifier cannot follow fast changes: a second-order "
+           "(Butterworth) low-pass of cut-off f_c, the usual anti-aliasing filter of a "
+           "strain-gauge amplifier",
+           chain=lambda t, f, v: lowpass2(t, f, v), family="sensor_lowpass", shape={"order": 2}),
 ]}
+
+
+def select(names: list[str] | None) -> list[Effect]:
+    """The effects searched for `names` (all when None): a name selects its family's variants
+    too (``sensor_lowpass``: both orders)."""
+    if not names:
+        return list(EFFECTS.values())
+    return [e for e in EFFECTS.values() if e.name in names or e.physics in names]
 
 
 def fit_coordinate(effect: Effect, value: float) -> float:
@@ -120,7 +164,7 @@ def fit_coordinate(effect: Effect, value: float) -> float:
     V t^2 / 2 t_r puts the time to reach a given load at sqrt(2 t_r x / V)); the chain
     compliance as 1 - K_eff / K = x / (1 + x) (the loading slope is K_eff V); every other
     parameter as its change."""
-    if effect.name == "sensor_lowpass":
+    if effect.physics == "sensor_lowpass":
         return 0.0 if not np.isfinite(value) else 1.0 / value
     if effect.name == "drag_ramp":
         return math.sqrt(max(value, 0.0))
@@ -130,7 +174,7 @@ def fit_coordinate(effect: Effect, value: float) -> float:
 
 
 def from_coordinate(effect: Effect, u: float) -> float:
-    if effect.name == "sensor_lowpass":
+    if effect.physics == "sensor_lowpass":
         return math.inf if u <= 0 else 1.0 / u
     if effect.name == "drag_ramp":
         return u * u

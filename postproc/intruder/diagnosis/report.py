@@ -152,7 +152,8 @@ def plain_words(r: dict) -> str:
                 f"is probably outside the library, or several effects act at once. Candidates, with "
                 f"the share of the mismatch each explains on the fit packings: {c}.")
     names = r["diagnosis"].split("+")
-    words = "; ".join(f"**{n}**: {fx.EFFECTS[n].words}" for n in names)
+    variants = r.get("variant", r["diagnosis"]).split("+")  # the fitted variant of each (its words)
+    words = "; ".join(f"**{n}**: {fx.EFFECTS[v].words}" for n, v in zip(names, variants))
     par = "; ".join(f"{k} ≈ {v['value']:.3g}{' ' + v['unit'] if v.get('unit') not in ('', '-', None) else ''}"
                     for k, v in r["fitted"].items())
     both = "two effects at once" if len(names) > 1 else "the effect"
