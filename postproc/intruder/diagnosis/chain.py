@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import median_abs_deviation
 
 from . import recording as rec
 
@@ -58,7 +59,8 @@ class Recording:
             raise rec.RecordingError(f"{path}: fewer than 10 samples before the drag start at "
                                      f"{self.start:.4f} s; the noise and zero cannot be measured")
         self.zero = float(np.median(f[before]))
-        self.noise = 1.4826 * float(np.median(np.abs(f[before] - self.zero)))
+        # the normal-consistent MAD, about the median (the zero)
+        self.noise = float(median_abs_deviation(f[before], scale="normal"))
         self.rate = 1.0 / float(np.median(np.diff(t)))
         keep = t >= self.start
         pos = {}
@@ -69,7 +71,7 @@ class Recording:
                 x0 = float(np.median(x[before]))
                 pos[c] = x[keep] - x0
                 self.position_noise = max(self.position_noise,
-                                          1.4826 * float(np.median(np.abs(x[before] - x0))))
+                                          float(median_abs_deviation(x[before], scale="normal")))
         self.trace = Trace(t[keep] - self.start, f[keep] - self.zero,
                            pos.get("tether_x_m"), pos.get("intruder_x_m"))
 

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import median_abs_deviation
 
 REQUIRED = ("time_s", "tension_N")
 OPTIONAL = ("tether_x_m", "intruder_x_m")
@@ -113,7 +114,7 @@ def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, thresh
     if q.sum() < 10:
         raise RecordingError("the recording has too few samples before the drag to measure the noise")
     offset = float(np.median(f[q]))
-    sigma = 1.4826 * float(np.median(np.abs(f[q] - offset))) or 1e-12
+    sigma = float(median_abs_deviation(f[q], scale="normal")) or 1e-12  # about the median, `offset`
     above = f > offset + threshold * sigma
     n_hold = max(1, int(round(hold / np.median(np.diff(t)))))
     run = np.convolve(above.astype(int), np.ones(n_hold, int), mode="valid")
