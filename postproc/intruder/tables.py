@@ -17,7 +17,8 @@ from tabulate import tabulate
 
 def markdown(table: pd.DataFrame | list[dict], index: str | None = None, floatfmt: str = "g") -> str:
     """`table` as a Markdown pipe table ending in a newline. With `index`, the
-    DataFrame's index is the first column, headed `index`; without, it is left out."""
+    DataFrame's index is the first column, headed `index`; without, it is left out. A
+    DataFrame without rows gives the header and the separator line."""
     df = pd.DataFrame(table)
     if index is not None:
         df = df.rename_axis(index).reset_index()
@@ -27,8 +28,9 @@ def markdown(table: pd.DataFrame | list[dict], index: str | None = None, floatfm
     # what DataFrame.to_markdown does, row by row so that an integer column stays integer
     # in a row of floats; text cells stay as written ("4.10" is not re-read as 4.1)
     rows = [list(r) for r in df.itertuples(index=False, name=None)]
+    # (tabulate's per-column disable_numparse fails on a table without rows: nothing to parse)
     return tabulate(rows, headers=list(df.columns), tablefmt="pipe", floatfmt=floatfmt,
-                    disable_numparse=text or False) + "\n"
+                    disable_numparse=(text or False) if rows else True) + "\n"
 
 
 def _escape(cell):

@@ -21,3 +21,10 @@ def test_pivot_index_becomes_the_first_column():
     assert [c.strip() for c in lines[0].strip("|").split("|")] == ["K \\ V", "1"]
     assert [c.strip() for c in lines[2].strip("|").split("|")] == ["100", "3.0"]
     assert [c.strip() for c in lines[3].strip("|").split("|")] == ["1000", "1.5"]
+
+
+def test_a_table_without_rows_is_its_header():
+    lines = markdown(pd.DataFrame([], columns=["effect", "fitted"])).splitlines()
+    assert len(lines) == 2
+    assert [c.strip() for c in lines[0].strip("|").split("|")] == ["effect", "fitted"]
+    assert set(lines[1]) <= set("|:- ") and lines[1].count("|") == 3
