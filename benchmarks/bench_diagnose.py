@@ -38,6 +38,7 @@ from intruder.diagnosis import diagnose as dg
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis.chain import as_recorded
 from intruder.diagnosis.simulator import Simulator
+from intruder.tables import markdown
 
 NOISE_N = 0.3
 
@@ -100,6 +101,48 @@ def relative_error(effect: str, fitted: dict, truth: float) -> float | None:
     if not e.parameter or e.parameter not in fitted:
         return None
     return abs(fitted[e.parameter]["value"] - truth) / abs(truth)
+
+
+def tables(rows: list[dict], scan: dict) -> list[str]:
+    """The proof's tables as lines: the confusion table (recordings named scan_* left out),
+    every recording, and with `scan` the smallest magnitude still detected."""
+    df = pd.DataFrame(rows)
+    main_rows = df[~df["recording"].str.startswith("scan_")]
+    labels = sorted(set(main_rows["truth"]) | set(main_rows["diagnosis"]))
+    confusion = []
+    for tr in sorted(set(main_rows["truth"])):
+        sub = main_rows[main_rows["truth"] == tr]
+        confusion.append([tr] + [str(int((sub["diagnosis"] == c).sum())) for c in labels])
+
+    def fmt(v, spec):
+        return "" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+    every = []
+    for r in rows:
+        e = fx.EFFECTS.get(r["diagnosis"])
+        fitted = r["fitted"].get(e.parameter, {}).get("value") if e and e.parameter else None
+        chi = "" if r["chi2_before"] is None else f"{r['chi2_before']:.0f} -> {r['chi2_after']:.0f}"
+        every.append([r["recording"], f"{r['truth']} {fmt(r['value'], 'g')}", r["diagnosis"], f"{r['features_off']}",
+                      fmt(r["explained"], ".2f"), fmt(fitted, ".3g"), fmt(r["rel_error"], ".0%"), chi,
+                      f"{r['wall_s']:.0f}"])
+    lines = [_table(confusion, ["concealed \\ diagnosed"] + labels), "", "## Every recording", "",
+             _table(every, ["recording", "concealed", "diagnosed", "features off", "explained", "fitted", "error",
+                            "chi2 before -> after", "s"])]
+    if scan:
+        found = []
+        for e in scan:
+            sub = df[(df["truth"] == e)]
+            hit = sorted(sub[sub["diagnosis"] == e]["value"])
+            miss = sorted(sub[sub["diagnosis"] != e]["value"])
+            found.append([e, ", ".join(f"{v:g}" for v in hit) or "-", ", ".join(f"{v:g}" for v in miss) or "-"])
+        lines += ["", "## Smallest magnitude still detected (one packing per effect)", "",
+                  _table(found, ["effect", "magnitudes diagnosed right", "missed"])]
+    return lines
+
+
+def _table(rows: list[list[str]], columns: list[str]) -> str:
+    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
+    return markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def main(argv=None) -> int:
@@ -191,34 +234,7 @@ def main(argv=None) -> int:
              f"{df['wall_s'].median():.0f} s, max {df['wall_s'].max():.0f} s; simulating the recordings "
              f"{t_recordings:.0f} s", "",
              "## Confusion table (rows: concealed effect; columns: diagnosis)", ""]
-    labels = sorted(set(main_rows["truth"]) | set(main_rows["diagnosis"]))
-    lines.append("| concealed \\ diagnosed | " + " | ".join(labels) + " |")
-    lines.append("| --- |" + " --- |" * len(labels))
-    for tr in sorted(set(main_rows["truth"])):
-        sub = main_rows[main_rows["truth"] == tr]
-        lines.append(f"| {tr} | " + " | ".join(str(int((sub["diagnosis"] == c).sum())) for c in labels) + " |")
-    lines += ["", "## Every recording", "",
-              "| recording | concealed | diagnosed | features off | explained | fitted | error | chi2 before -> after | s |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    def fmt(v, spec):
-        return "" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
-
-    for r in rows:
-        e = fx.EFFECTS.get(r["diagnosis"])
-        fitted = r["fitted"].get(e.parameter, {}).get("value") if e and e.parameter else None
-        chi = "" if r["chi2_before"] is None else f"{r['chi2_before']:.0f} -> {r['chi2_after']:.0f}"
-        lines.append(f"| {r['recording']} | {r['truth']} {fmt(r['value'], 'g')} | {r['diagnosis']} | "
-                     f"{r['features_off']} | {fmt(r['explained'], '.2f')} | {fmt(fitted, '.3g')} | "
-                     f"{fmt(r['rel_error'], '.0%')} | {chi} | {r['wall_s']:.0f} |")
-    if prof["scan"]:
-        lines += ["", "## Smallest magnitude still detected (one packing per effect)", "",
-                  "| effect | magnitudes diagnosed right | missed |", "| --- | --- | --- |"]
-        for e in prof["scan"]:
-            sub = df[(df["truth"] == e)]
-            hit = sorted(sub[sub["diagnosis"] == e]["value"])
-            miss = sorted(sub[sub["diagnosis"] != e]["value"])
-            lines.append(f"| {e} | {', '.join(f'{v:g}' for v in hit) or '-'} | "
-                         f"{', '.join(f'{v:g}' for v in miss) or '-'} |")
+    lines += tables(rows, prof["scan"])
     cost = fresh_cost(sim, prof["seeds"], prof["effects"])
     lines += ["", "## Cost of one diagnosis with an empty cache (measured run times)", "",
               f"{prof['seeds']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline drags "

@@ -26,6 +26,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis import stats
@@ -34,8 +35,48 @@ from intruder.diagnosis.diagnose import parse_settings
 from intruder.diagnosis.features import POSITION_FEATURES, feature_names, features, resolution
 from intruder.diagnosis.simulator import Simulator, deck_variables
 from intruder import runs
+from intruder.tables import markdown
 
 RATE, NOISE, POS_NOISE = 1000.0, 0.3, 2e-5
+
+
+def cos(u: np.ndarray, v: np.ndarray, mask: np.ndarray) -> float:
+    """cos of the angle between u and v over the features in `mask` (a missing feature counts 0)."""
+    u, v = np.nan_to_num(u[mask]), np.nan_to_num(v[mask])
+    nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+    return float(u @ v / (nu * nv)) if nu > 0 and nv > 0 else float("nan")
+
+
+def report(setup: str, settings: dict, have: list[int], shifts: dict, pos: np.ndarray) -> str:
+    """The Markdown report: `shifts` maps each effect to (magnitude, standardised shift of the
+    features); `pos` marks the position features."""
+    eff = list(shifts)
+    everything = np.ones_like(pos)
+    lines = [f"# Identifiability of the effects (model fingerprints, {setup} {settings})", "",
+             f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
+             f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
+             f"{NOISE} N noise. cos of the standardised shifts: near +1, the two effects move the "
+             f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
+             f"told apart by its sign).", "",
+             "## Size of each shift (units of the packing-to-packing scatter)", "",
+             _table([[k, f"{m:g}", f"{np.linalg.norm(np.nan_to_num(d[~pos])):.1f}",
+                      f"{np.linalg.norm(np.nan_to_num(d)):.1f}"] for k, (m, d) in shifts.items()],
+                    ["effect", "magnitude", "length, tension features", "with positions"])]
+    for title, mask in (("tension features only", ~pos), ("tension and position features", everything)):
+        lines += ["", f"## cos between effects, {title}", "",
+                  _table([[k] + [f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff] for k in eff],
+                         [""] + eff)]
+    worst = sorted(((cos(shifts[i][1], shifts[j][1], ~pos), cos(shifts[i][1], shifts[j][1], everything), i, j)
+                    for i, j in itertools.combinations(eff, 2)), reverse=True)
+    lines += ["", "## The most alike pairs", "",
+              _table([[f"{i} / {j}", f"{c1:+.2f}", f"{c2:+.2f}"] for c1, c2, i, j in worst[:8]],
+                     ["pair", "tension only", "with positions"])]
+    return "\n".join(lines) + "\n"
+
+
+def _table(rows: list[list[str]], columns: list[str]) -> str:
+    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
+    return markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def main(argv=None) -> int:
@@ -78,36 +119,7 @@ def main(argv=None) -> int:
             rows = [vec(series[q], q, [(e, m)]) for q in fp]
         shifts[e.name] = (m, stats.colmean(np.array(rows) - X[:3]) / sd)
     pos = np.array([n in POSITION_FEATURES for n in names])
-
-    def cos(u, v, mask):
-        u, v = np.nan_to_num(u[mask]), np.nan_to_num(v[mask])
-        nu, nv = np.linalg.norm(u), np.linalg.norm(v)
-        return float(u @ v / (nu * nv)) if nu > 0 and nv > 0 else float("nan")
-
-    eff = list(shifts)
-    lines = [f"# Identifiability of the effects (model fingerprints, {a.setup} {sim.settings})", "",
-             f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
-             f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
-             f"{NOISE} N noise. cos of the standardised shifts: near +1, the two effects move the "
-             f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
-             f"told apart by its sign).", "",
-             "## Size of each shift (units of the packing-to-packing scatter)", "",
-             "| effect | magnitude | length, tension features | with positions |", "| --- | --- | --- | --- |"]
-    for k in eff:
-        m, d = shifts[k]
-        lines.append(f"| {k} | {m:g} | {np.linalg.norm(np.nan_to_num(d[~pos])):.1f} | "
-                     f"{np.linalg.norm(np.nan_to_num(d)):.1f} |")
-    for title, mask in (("tension features only", ~pos), ("tension and position features", np.ones_like(pos))):
-        lines += ["", f"## cos between effects, {title}", "",
-                  "| | " + " | ".join(eff) + " |", "| --- |" + " --- |" * len(eff)]
-        for k in eff:
-            lines.append(f"| {k} | " + " | ".join(f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff) + " |")
-    worst = sorted(((cos(shifts[i][1], shifts[j][1], ~pos), cos(shifts[i][1], shifts[j][1], np.ones_like(pos)), i, j)
-                    for i, j in itertools.combinations(eff, 2)), reverse=True)
-    lines += ["", "## The most alike pairs", "", "| pair | tension only | with positions |", "| --- | --- | --- |"]
-    for c1, c2, i, j in worst[:8]:
-        lines.append(f"| {i} / {j} | {c1:+.2f} | {c2:+.2f} |")
-    text = "\n".join(lines) + "\n"
+    text = report(a.setup, sim.settings, have, shifts, pos)
     if a.out:
         a.out.write_text(text)
     print(text)

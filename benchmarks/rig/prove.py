@@ -22,6 +22,10 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import pandas as pd
+
+from intruder.tables import markdown
+
 REPO = Path(__file__).resolve().parents[2]
 # the installed package's diagnosis, run by this interpreter (a venv's python runs the venv's)
 DIAGNOSE = [sys.executable, "-m", "intruder.diagnosis"]
@@ -161,30 +165,25 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
     lines += ["## Targets (issue #12)", "",
               f"Diagnosed: {len(done)} of {len(rows)} recordings ({len(plain)} plain, {len(subtle)} subtle, "
               f"{len(nulls)} effect-free).", "",
-              "| target | measured | |", "| --- | --- | --- |",
-              f"| plain magnitudes: right effect named in >= 5 of 6 | {frac(p_ok, len(plain))} | "
-              f"{verdict(p_ok >= math.ceil(5 / 6 * len(plain)), len(plain))} |",
-              f"| subtle magnitudes: a wrong name on <= 10 % | {frac(s_wrong, len(subtle))} wrong "
-              f"({s_right} right, the rest not named) | "
-              f"{verdict(s_wrong <= 0.10 * len(subtle), len(subtle))} |",
-              f"| effect-free: no effect named on >= 95 % | {frac(n_ok, len(nulls))} | "
-              f"{verdict(n_ok >= 0.95 * len(nulls), len(nulls))} |",
-              f"| named effects fit better on held-out packings than the baseline | "
-              f"{frac(better, named)} (chi2 after < before) | {verdict(better == named, named)} |",
-              f"| fitted within 25 % where the parameter means the same | {frac(within, len(same))} "
-              f"of those named right | {verdict(within == len(same), len(same))} |", ""]
+              _table([["plain magnitudes: right effect named in >= 5 of 6", frac(p_ok, len(plain)),
+                      verdict(p_ok >= math.ceil(5 / 6 * len(plain)), len(plain))],
+                     ["subtle magnitudes: a wrong name on <= 10 %",
+                      f"{frac(s_wrong, len(subtle))} wrong ({s_right} right, the rest not named)",
+                      verdict(s_wrong <= 0.10 * len(subtle), len(subtle))],
+                     ["effect-free: no effect named on >= 95 %", frac(n_ok, len(nulls)),
+                      verdict(n_ok >= 0.95 * len(nulls), len(nulls))],
+                     ["named effects fit better on held-out packings than the baseline",
+                      f"{frac(better, named)} (chi2 after < before)", verdict(better == named, named)],
+                     ["fitted within 25 % where the parameter means the same",
+                      f"{frac(within, len(same))} of those named right", verdict(within == len(same), len(same))]],
+                    ["target", "measured", ""]), ""]
     if failed:
         lines += [f"Not diagnosed (failed or not run): {', '.join(failed)}.", ""]
     lines += ["`unidentified` and `none` both count as \"not named\".", "",
               "## Confusion matrix (rows: concealed; columns: diagnosed)", "",
-              "| concealed \\ diagnosed | " + " | ".join(columns) + " |",
-              "| --- |" + " --- |" * len(columns)]
-    for e in ["none"] + effects:
-        lines.append(f"| {e} | " + " | ".join(str(conf[(e, c)]) for c in columns) + " |")
-    lines += ["", "## Every recording", "",
-              "| recording | concealed | strength | true value (model-equivalent) | diagnosed | fitted | "
-              "error | chi2 before -> after (held-out) | s |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              _table([[e] + [str(conf[(e, c)]) for c in columns] for e in ["none"] + effects],
+                    ["concealed \\ diagnosed"] + columns)]
+    every = []
     order = sorted(rows, key=lambda r: (r["truth"]["effect"] != "none", r["truth"]["effect"],
                                         r["truth"]["strength"], r["name"]))
     for r in order:
@@ -194,22 +193,32 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
         chi = f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r["chi2"] else ""
         err = f"{100 * r['error']:+.0f} %" if r["error"] is not None else ""
         got = r["got"] + (f" ({r['variant']})" if r["variant"] else "")
-        lines.append(f"| {r['name']} | {t['effect']} | {t['strength']} | {tv} | {got} | "
-                     f"{fmt(r['fitted'])} | {err} | {chi} | {fmt(r['wall'], 3)} |")
-    lines += ["", "## Does the rig's parameter mean the same as the model's?", "",
-              "| effect | same | why |", "| --- | --- | --- |"]
+        every.append([r["name"], t["effect"], t["strength"], tv, got, fmt(r["fitted"]), err, chi,
+                      fmt(r["wall"], 3)])
+    lines += ["", "## Every recording", "",
+              _table(every, ["recording", "concealed", "strength", "true value (model-equivalent)", "diagnosed",
+                            "fitted", "error", "chi2 before -> after (held-out)", "s"])]
+    meaning = []
     for e in effects:
         s, why = SAME_MEANING[e]
-        lines.append(f"| {e} | {s if isinstance(s, str) else ('yes' if s else 'no')} | {why} |")
-    lines += ["", "## Nuisance values of every recording", "",
-              "| recording | weighting | dwell s | rho kg/m3 | dt / T_Rayleigh | lead-in s | zero N | seeds |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        meaning.append([e, s if isinstance(s, str) else ("yes" if s else "no"), why])
+    nuisance = []
     for r in sorted(rows, key=lambda r: r["name"]):
         n, sd = r["truth"]["nuisance"], r["truth"]["seeds"]
-        lines.append(f"| {r['name']} | {n['weighting']} | {n['dwell_s']:.2f} | {n['rho']:.0f} | "
-                     f"{n['dt_over_rayleigh']:.3f} | {n['lead_in_s']:.3f} | {n['zero_N']:+.2f} | "
-                     f"{sd['fill1']}, {sd['fill2']}, {sd['sizes']} |")
+        nuisance.append([r["name"], f"{n['weighting']}", f"{n['dwell_s']:.2f}", f"{n['rho']:.0f}",
+                         f"{n['dt_over_rayleigh']:.3f}", f"{n['lead_in_s']:.3f}", f"{n['zero_N']:+.2f}",
+                         f"{sd['fill1']}, {sd['fill2']}, {sd['sizes']}"])
+    lines += ["", "## Does the rig's parameter mean the same as the model's?", "",
+              _table(meaning, ["effect", "same", "why"]),
+              "", "## Nuisance values of every recording", "",
+              _table(nuisance, ["recording", "weighting", "dwell s", "rho kg/m3", "dt / T_Rayleigh", "lead-in s",
+                               "zero N", "seeds"])]
     return "\n".join(lines) + "\n"
+
+
+def _table(rows: list[list[str]], columns: list[str]) -> str:
+    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
+    return markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def main(argv=None) -> int:

@@ -186,11 +186,13 @@ def test_prove_scores_unidentified_as_not_named_and_converts_the_wrap_angle(tmp_
                                                       "fit_after": {"chi2": 10.0}}))
         (d / "wall_s.txt").write_text("1\n0\n")
     table = prove.score(rec, out, "tension")
+    rows = [[c.strip() for c in line.strip()[1:-1].split("|")] for line in table.splitlines()
+            if line.startswith("|")]
     # one null diagnosed, unidentified: counted as not named
-    assert "| effect-free: no effect named on >= 95 % | 1 of 1 (100.0 %) | **met** |" in table
+    assert ["effect-free: no effect named on >= 95 %", "1 of 1 (100.0 %)", "**met**"] in rows
     # plain: only the pulley named right, of 6
-    assert "right effect named in >= 5 of 6 | 1 of 6 (16.7 %) | **not met** |" in table
+    assert ["plain magnitudes: right effect named in >= 5 of 6", "1 of 6 (16.7 %)", "**not met**"] in rows
     # the pulley's fitted value is scored against mu x (2 pi/3)/(pi/2)
-    assert "| +10 % |" in table
+    assert any("+10 %" in r for r in rows)
     # 6 subtle, all named wrong
-    assert "| 6 of 6 (100.0 %) wrong" in table
+    assert any(r[1].startswith("6 of 6 (100.0 %) wrong") for r in rows)

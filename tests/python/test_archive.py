@@ -85,6 +85,6 @@ def test_hypothesis_table_pairs_the_traverse_ratio_by_packing(tmp_path):
             fake_drag(tmp_path / "src" / key, n=n, k=k, v=0.25)
             archive.save(arch, key, tmp_path / "src" / key)
     text = hypotheses.table(arch)
-    row = next(line for line in text.splitlines() if line.startswith("| d25 |"))
+    row = next(line for line in text.splitlines() if line.split("|")[1:2] and line.split("|")[1].strip() == "d25")
     # per packing 0.5 and 0.8: mean 0.65, sd 0.21, two packings
     assert "0.65 ± 0.21 (2)" in row

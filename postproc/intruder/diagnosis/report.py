@@ -5,10 +5,11 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from . import effects as fx
 from .chain import as_recorded
-from .. import runs
+from .. import runs, tables
 
 
 def _json(o):
@@ -87,33 +88,33 @@ def markdown(r: dict) -> str:
              f"position channels {'used' if r['positions_used'] else 'not used'}.", "",
              "## In plain words", "", plain_words(r), "",
              "![recording vs baseline](recording_vs_baseline.png)", "",
-             "## Mismatch test (calibrated on the ensemble, leave-one-out)", "",
-             "| test | most telling | recording | members' LOO max | inflation | p (Bonferroni) |",
-             "| --- | --- | --- | --- | --- | --- |"]
+             "## Mismatch test (calibrated on the ensemble, leave-one-out)", ""]
+    tests = []
     f, dd = t["tests"].get("feature"), t["tests"].get("direction")
     if f:
-        lines.append(f"| feature | {f['feature']} | z = {f['z']:+.2f} | {f['loo_max']:.2f} | "
-                     f"{f['inflation']:.2f} | {f['p_bonferroni']:.3g} |")
+        tests.append(["feature", f["feature"], f"z = {f['z']:+.2f}", f"{f['loo_max']:.2f}",
+                      f"{f['inflation']:.2f}", f"{f['p_bonferroni']:.3g}"])
     if dd:
-        lines.append(f"| effect direction | {dd['direction']} | t = {dd['t']:+.2f} | {dd['loo_max']:.2f} | - | "
-                     f"{dd['p_bonferroni']:.3g} |")
+        tests.append(["effect direction", dd["direction"], f"t = {dd['t']:+.2f}", f"{dd['loo_max']:.2f}", "-",
+                      f"{dd['p_bonferroni']:.3g}"])
     ss = t["tests"]["sumsq"]
-    lines.append(f"| z.z | all features | {ss['statistic']:.1f} | {ss['loo_max']:.1f} | - | {ss['p']:.3g} |")
-    lines += ["", f"Verdict: **{t['verdict']}** (p = {t['p']:.3g} over the tests on which the recording lies "
+    tests.append(["z.z", "all features", f"{ss['statistic']:.1f}", f"{ss['loo_max']:.1f}", "-", f"{ss['p']:.3g}"])
+    lines += [_table(tests, ["test", "most telling", "recording", "members' LOO max", "inflation",
+                             "p (Bonferroni)"]),
+              "", f"Verdict: **{t['verdict']}** (p = {t['p']:.3g} over the tests on which the recording lies "
               f"beyond every member, times the three families; a mismatch needs p < 0.05).", "",
-              "## Features that differ most", "", "| feature | recording | baseline mean | sd | z | off |",
-              "| --- | --- | --- | --- | --- | --- |"]
-    for f in r["located"]["features"][:12]:
-        lines.append(f"| {f['feature']} | {f['recording']:.4g} | {f['ensemble_mean']:.4g} | "
-                     f"{f['ensemble_sd']:.3g} | {f['z']:+.1f} | {'**yes**' if f['off'] else ''} |")
+              "## Features that differ most", "",
+              _table([[f["feature"], f"{f['recording']:.4g}", f"{f['ensemble_mean']:.4g}", f"{f['ensemble_sd']:.3g}",
+                       f"{f['z']:+.1f}", "**yes**" if f["off"] else ""] for f in r["located"]["features"][:12]],
+                     ["feature", "recording", "baseline mean", "sd", "z", "off"])]
     if r["ranking"]:
-        lines += ["", "## Ranking of the effects (fit packings)", "", "| effect | fitted | explained | chi2 |",
-                  "| --- | --- | --- | --- |"]
+        ranking = []
         for x in r["ranking"]:
             par = "; ".join(f"{k} = {v['value']:.3g}" + (f" ± {v['sd']:.2g}" if "sd" in v else "")
                             for k, v in x["parameters"].items())
-            lines.append(f"| {x['effect']} | {par or '-'} | {x['explained']:.2f} | "
-                         f"{x['evidence']['chi2_fitted']:.1f} |")
+            ranking.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}"])
+        lines += ["", "## Ranking of the effects (fit packings)", "",
+                  _table(ranking, ["effect", "fitted", "explained", "chi2"])]
         g = r["gate"]
         s = g["single"]
         lines += ["", "![ranking](ranking.png)", "", "## Claim gate (held-out packings)", "",
@@ -129,6 +130,11 @@ def markdown(r: dict) -> str:
                          f"{pj['margin']['ratio']:.2f}; residual within: {'yes' if pj['residual']['within'] else 'no'}.")
         lines += [f"- outcome: **{r['diagnosis']}**", "", "![fitted](recording_vs_fitted.png)"]
     return "\n".join(lines)
+
+
+def _table(rows: list[list[str]], columns: list[str]) -> str:
+    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
+    return tables.markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def plain_words(r: dict) -> str:

@@ -30,7 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import runs
+from .. import runs, tables
 from . import archive
 
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
@@ -255,12 +255,13 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
         return "(no archived drag)\n"
     df["hypothesis"] = df["key"].str.split("/").str[0]
     keys = archive.keys(archive_dir)
-    lines = ["| hypothesis | mean T (0.25 m/s, 1 kN/m) [N] | traverse ratio t(100)/t(1) at 0.25 m/s | "
-             "8 m/s, 1 kN/m: traverse [s] / max T/k [m] / T/k at 0.22 s [m] | mean T at 8 m/s, 1 / 100 kN/m [N] | "
-             "share of T (0.25 m/s, 1 kN/m): Eq. 4 / dashpot / neighbours | W_bulk/W_spring by the dissipation reading, 0.25 / 8 m/s (1 kN/m) | "
-             "drags | core-h (CPU): its drags + the packings of its set (shared with the set's other hypotheses) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-             f"| the paper | {PAPER['mean_T_N']:.0f} | {PAPER['traverse_ratio']} | ≥ 0.26 / ~1.9 / ~1.9 | — | small / — / — | 60-100 % | — | — |"]
+    columns = ["hypothesis", "mean T (0.25 m/s, 1 kN/m) [N]", "traverse ratio t(100)/t(1) at 0.25 m/s",
+               "8 m/s, 1 kN/m: traverse [s] / max T/k [m] / T/k at 0.22 s [m]", "mean T at 8 m/s, 1 / 100 kN/m [N]",
+               "share of T (0.25 m/s, 1 kN/m): Eq. 4 / dashpot / neighbours",
+               "W_bulk/W_spring by the dissipation reading, 0.25 / 8 m/s (1 kN/m)", "drags",
+               "core-h (CPU): its drags + the packings of its set (shared with the set's other hypotheses)"]
+    rows = [["the paper", f"{PAPER['mean_T_N']:.0f}", f"{PAPER['traverse_ratio']}", "≥ 0.26 / ~1.9 / ~1.9", "—",
+             "small / — / —", "60-100 %", "—", "—"]]
     for h in (hypotheses or ORDER):
         g = df[df["hypothesis"] == h]
         if g.empty:
@@ -283,27 +284,34 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
         settle_ch = 0.0
         for k in settle_keys:
             settle_ch += archive.core_hours(archive.load(archive_dir, k))
-        lines.append(
-            f"| {h} | {_f(_ms(c1['mean_tension_N'].tolist()))} | {_f(ratio, digits=2)} | "
-            f"{_f(_ms(f1['traverse_time_s'].tolist()), digits=2)} / {_f(_ms(f1['max_extension_m'].tolist()), digits=2)} / {ext_txt} | "
-            f"{_f(_ms(f1['mean_tension_N'].tolist()))} / {_f(_ms(f100['mean_tension_N'].tolist()))} | {share} | {wdis} | "
-            f"{len(g)} | {g['core_h'].sum():.3f} drags + {settle_ch:.3f} for {len(settle_keys)} packing(s) |")
-    return "\n".join(lines) + "\n"
+        rows.append([
+            h, _f(_ms(c1['mean_tension_N'].tolist())), _f(ratio, digits=2),
+            f"{_f(_ms(f1['traverse_time_s'].tolist()), digits=2)} / {_f(_ms(f1['max_extension_m'].tolist()), digits=2)} / {ext_txt}",
+            f"{_f(_ms(f1['mean_tension_N'].tolist()))} / {_f(_ms(f100['mean_tension_N'].tolist()))}", share, wdis,
+            f"{len(g)}", f"{g['core_h'].sum():.3f} drags + {settle_ch:.3f} for {len(settle_keys)} packing(s)"])
+    return _table(rows, columns)
 
 
 def packing_table(archive_dir: Path) -> str:
     """Settled packings: grains, solid fraction, stress at the intruder, cost."""
-    lines = ["| packing | grains | solid fraction (window) | σ_zz at the intruder [Pa] | depth [m] | settle [s simulated] | core-h (CPU) | wall [s] |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    rows = []
     for k in sorted(archive.keys(archive_dir)):
         if not k.startswith("packings/"):
             continue
         r = archive.load(archive_dir, k)
         s = r["summary"]
-        lines.append(f"| {k[len('packings/'):]} | {s.get('grains', float('nan')):.0f} | {s.get('solid_fraction_window', float('nan')):.3f} | "
-                     f"{s.get('vertical_stress_at_intruder_Pa', float('nan')):.0f} | {s.get('intruder_depth_m', float('nan')):.3f} | "
-                     f"{s.get('settle_time_s', float('nan')):.2f} | {archive.core_hours(r):.3f} | {r['meta'].get('wall_time_s', float('nan')):.0f} |")
-    return "\n".join(lines) + "\n"
+        rows.append([k[len('packings/'):], f"{s.get('grains', float('nan')):.0f}",
+                     f"{s.get('solid_fraction_window', float('nan')):.3f}",
+                     f"{s.get('vertical_stress_at_intruder_Pa', float('nan')):.0f}",
+                     f"{s.get('intruder_depth_m', float('nan')):.3f}", f"{s.get('settle_time_s', float('nan')):.2f}",
+                     f"{archive.core_hours(r):.3f}", f"{r['meta'].get('wall_time_s', float('nan')):.0f}"])
+    return _table(rows, ["packing", "grains", "solid fraction (window)", "σ_zz at the intruder [Pa]", "depth [m]",
+                         "settle [s simulated]", "core-h (CPU)", "wall [s]"])
+
+
+def _table(rows: list[list[str]], columns: list[str]) -> str:
+    """The package's Markdown table of text cells (ending in a newline)."""
+    return tables.markdown(pd.DataFrame(rows, columns=columns, dtype=object))
 
 
 def figure(archive_dir: Path, out: Path) -> Path | None:
@@ -358,8 +366,7 @@ def partial(root: Path) -> str:
     """Drags still running (meta.json "running"): how far they got and the tension so far.
     Not results (not archived, not used by any table): a progress reading for the notes."""
     import json
-    lines = ["| drag (running) | simulated [s] | tether [m] | intruder x [m] | travel in the averaging window [m] | "
-             "mean T there [N] | max T [N] |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    rows = []
     for meta_path in sorted(Path(root).glob("*/k*_v*/p*/meta.json")):
         meta = json.loads(meta_path.read_text())
         series = meta_path.parent / "series.csv"
@@ -376,10 +383,11 @@ def partial(root: Path) -> str:
         x0 = float(df["intruder_x_m"].iloc[0])
         w = df[df["intruder_x_m"] >= x0 + 2 * delta]
         travel = float(w["intruder_x_m"].iloc[-1] - (x0 + 2 * delta)) if len(w) else 0.0
-        lines.append(f"| {meta_path.parent.relative_to(root)} | {df['time_s'].iloc[-1]:.3f} | "
-                     f"{df['tether_x_m'].iloc[-1]:.3f} | {df['intruder_x_m'].iloc[-1]:.3f} | {travel:.3f} | "
-                     f"{w['tension_N'].mean() if len(w) else float('nan'):.0f} | {df['tension_N'].max():.0f} |")
-    return "\n".join(lines) + "\n"
+        rows.append([f"{meta_path.parent.relative_to(root)}", f"{df['time_s'].iloc[-1]:.3f}",
+                     f"{df['tether_x_m'].iloc[-1]:.3f}", f"{df['intruder_x_m'].iloc[-1]:.3f}", f"{travel:.3f}",
+                     f"{w['tension_N'].mean() if len(w) else float('nan'):.0f}", f"{df['tension_N'].max():.0f}"])
+    return _table(rows, ["drag (running)", "simulated [s]", "tether [m]", "intruder x [m]",
+                         "travel in the averaging window [m]", "mean T there [N]", "max T [N]"])
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,153 @@
+"""The Markdown tables of the diagnosis report, the reconciliation study and the proofs go
+through the one table writer (intruder.tables.markdown): each is a pipe table whose cells
+hold the numbers the inputs fix (counts, cosines of known vectors, distances travelled)."""
+import importlib.util
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from intruder.diagnosis import report
+from intruder.study import hypotheses
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def script(path):
+    spec = importlib.util.spec_from_file_location(Path(path).stem, REPO / path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def tables(text):
+    """{first header cell: [header, row, ...]} of every pipe table in `text`, cells stripped; a
+    later table with the same first header cell is under (first cell, second cell). The
+    separator line is checked and left out."""
+    out, cur = {}, []
+    for line in text.splitlines() + [""]:
+        if line.startswith("|"):
+            cur.append(line)
+            continue
+        if cur:
+            assert set(cur[1]) <= set("|:- ") and cur[1].count("|") == cur[0].count("|"), cur[:2]
+            rows = [[c.strip() for c in re.split(r"(?<!\\)\|", r.strip()[1:-1])] for r in cur[:1] + cur[2:]]
+            assert all(len(r) == len(rows[0]) for r in rows), rows
+            out[rows[0][0] if rows[0][0] not in out else tuple(rows[0][:2])] = rows
+            cur = []
+    return out
+
+
+def result(features, ranking=()):
+    """A diagnosis result as Diagnosis.run returns it, no mismatch found."""
+    return {"recording": "rec.csv", "setup": "calibration", "settings": {}, "model_hash": "abc",
+            "ensemble": {"n": 12, "heldout": [9, 10, 11]}, "start_s": 0.12, "zero_N": 1.3, "noise_N": 0.3,
+            "rate_hz": 1000.0, "compared_duration_s": 0.8, "positions_used": False, "mismatch": False,
+            "test": {"verdict": "no mismatch", "p": 0.26,
+                     "tests": {"feature": {"feature": "p90_w3", "z": 2.344, "loo_max": 2.9, "inflation": 1.0,
+                                           "p_bonferroni": 0.5},
+                               "sumsq": {"statistic": 40.04, "loo_max": 61.0, "p": 0.26}}},
+            "located": {"features": features}, "ranking": list(ranking)}
+
+
+def test_the_diagnosis_report_tables():
+    feats = [{"feature": "mean", "recording": 31.234, "ensemble_mean": 30.0, "ensemble_sd": 0.5, "z": 2.468,
+              "off": True}, {"feature": "p90", "recording": 70.0, "ensemble_mean": 71.0, "ensemble_sd": 2.0,
+                             "z": -0.5, "off": False}]
+    t = tables(report.markdown(result(feats)))
+    assert t["test"][1:] == [["feature", "p90_w3", "z = +2.34", "2.90", "1.00", "0.5"],
+                             ["z.z", "all features", "40.0", "61.0", "-", "0.26"]]
+    assert t["feature"] == [["feature", "recording", "baseline mean", "sd", "z", "off"],
+                            ["mean", "31.23", "30", "0.5", "+2.5", "**yes**"],
+                            ["p90", "70", "71", "2", "-0.5", ""]]
+    # no feature located: the table is its header
+    assert tables(report.markdown(result([])))["feature"] == [["feature", "recording", "baseline mean", "sd",
+                                                                "z", "off"]]
+
+
+def test_partial_reads_the_travel_in_the_averaging_window(tmp_path):
+    # a running drag: the intruder from 0.1 m to 0.2 m; the window starts 2 delta = 0.02 m on,
+    # so 0.08 m of travel in it; T = 5 N throughout, 9 N once
+    folder = tmp_path / "d25" / "k1000_v0.25" / "p00"
+    folder.mkdir(parents=True)
+    t = np.linspace(0, 0.4, 401)
+    x = 0.1 + 0.25 * t
+    f = np.full_like(t, 5.0)
+    f[7] = 9.0
+    pd.DataFrame({"time_s": t, "tether_x_m": 0.05 + 0.25 * t, "intruder_x_m": x, "tension_N": f}).to_csv(
+        folder / "series.csv", index=False)
+    (folder / "meta.json").write_text(json.dumps({"status": "running", "variables": {"delta": 0.01}}))
+    t = tables(hypotheses.partial(tmp_path))["drag (running)"]
+    assert t[1] == ["d25/k1000_v0.25/p00", "0.400", "0.150", "0.200", "0.080", "5", "9"]
+
+
+def test_prove_scores_into_tables(tmp_path):
+    prove = script("benchmarks/rig/prove.py")
+    rec, out = tmp_path / "rec", tmp_path / "out"
+    nuis = {"weighting": "volume", "dwell_s": 0.5, "rho": 2500.0, "dt_over_rayleigh": 0.1, "lead_in_s": 0.1,
+            "zero_N": 1.0}
+    seeds = {"fill1": 10007, "fill2": 10009, "sizes": 10037}
+    truth = {"rig_00": ("none", None, "null", "none", None),
+             "rig_01": ("drag_ramp", 0.2, "plain", "drag_ramp", 0.25),
+             "rig_02": ("pulley_friction", 0.3, "plain", "unidentified", None)}
+    manifest = {"profile": "test", "box_x": 1.0, "x_stop": 0.9, "pulley_wrap_rad": math.pi / 2, "recordings": {}}
+    for name, (effect, value, strength, got, fitted) in truth.items():
+        manifest["recordings"][name] = {"effect": effect, "value": value, "strength": strength,
+                                        "nuisance": nuis, "seeds": seeds}
+        d = out / "diag" / name
+        d.mkdir(parents=True)
+        (d / "diagnosis.json").write_text(json.dumps({
+            "diagnosis": got, "fitted": {"ramp_time": {"value": fitted}} if fitted else {},
+            "fit_before": {"chi2": 100.0} if fitted else None, "fit_after": {"chi2": 40.0} if fitted else None}))
+        (d / "wall_s.txt").write_text("12.5\n")
+    (rec / "truth").mkdir(parents=True)
+    (rec / "truth" / "manifest.json").write_text(json.dumps(manifest))
+    t = tables(prove.score(rec, out, "tension"))
+    assert t["concealed \\ diagnosed"] == [["concealed \\ diagnosed", "drag_ramp", "none", "unidentified"],
+                                          ["none", "0", "1", "0"], ["drag_ramp", "1", "0", "0"],
+                                          ["pulley_friction", "0", "0", "1"]]
+    assert t["target"][1] == ["plain magnitudes: right effect named in >= 5 of 6", "1 of 2 (50.0 %)",
+                              "**not met**"]
+    ramp = next(r for r in t["recording"][1:] if r[0] == "rig_01")
+    assert ramp == ["rig_01", "drag_ramp", "plain", "0.2", "drag_ramp", "0.25", "+25 %", "100 -> 40", "12.5"]
+    assert t["recording"][0][:3] == ["recording", "concealed", "strength"]
+    assert t[("recording", "weighting")][1] == ["rig_00", "volume", "0.50", "2500", "0.100", "0.100", "+1.00", "10007, 10009, 10037"]
+
+
+def test_identifiability_tables_of_known_directions():
+    ident = script("benchmarks/identifiability.py")
+    pos = np.array([False, False, True])
+    # a and b parallel in the tension features, c opposite to a there; b has a position part
+    shifts = {"a": (0.5, np.array([3.0, 4.0, 0.0])), "b": (2.0, np.array([6.0, 8.0, 10.0])),
+              "c": (1e5, np.array([-3.0, -4.0, np.nan]))}
+    t = tables(ident.report("calibration", {}, [0, 1, 2, 3], shifts, pos))
+    assert t["effect"][1:] == [["a", "0.5", "5.0", "5.0"], ["b", "2", "10.0", "14.1"], ["c", "100000", "5.0", "5.0"]]
+    assert t[""][0] == ["", "a", "b", "c"]
+    assert t[""][1:] == [["a", "+1.00", "+1.00", "-1.00"], ["b", "+1.00", "+1.00", "-1.00"],
+                         ["c", "-1.00", "-1.00", "+1.00"]]
+    # with positions, cos(a, b) = 50 / (5 * sqrt(200)) = 0.71
+    assert t["pair"][1:] == [["a / b", "+1.00", "+0.71"], ["b / c", "-1.00", "-0.71"], ["a / c", "-1.00", "-1.00"]]
+
+
+def test_bench_diagnose_tables_count_the_confusions():
+    bench = script("benchmarks/bench_diagnose.py")
+    base = {"value": None, "explained": None, "features_off": 0, "fitted": {}, "rel_error": None,
+            "chi2_before": None, "chi2_after": None, "wall_s": 5.4}
+    rows = [{**base, "recording": "null_0", "truth": "none", "diagnosis": "none"},
+            {**base, "recording": "null_1", "truth": "none", "diagnosis": "unidentified"},
+            {**base, "recording": "drag_ramp_0.2", "truth": "drag_ramp", "value": 0.2, "diagnosis": "drag_ramp",
+             "explained": 0.812, "features_off": 4, "fitted": {"ramp_time": {"value": 0.16}}, "rel_error": 0.2,
+             "chi2_before": 500.0, "chi2_after": 50.0, "wall_s": 12.6},
+            {**base, "recording": "scan_drag_ramp_0.05", "truth": "drag_ramp", "value": 0.05, "diagnosis": "none"}]
+    t = tables("\n".join(bench.tables(rows, {"drag_ramp": [0.05]})))
+    # the scan recording is left out of the confusion table, kept in the others
+    assert t["concealed \\ diagnosed"] == [["concealed \\ diagnosed", "drag_ramp", "none", "unidentified"],
+                                          ["drag_ramp", "1", "0", "0"], ["none", "0", "1", "1"]]
+    assert t["recording"][3] == ["drag_ramp_0.2", "drag_ramp 0.2", "drag_ramp", "4", "0.81", "0.16", "20%",
+                                 "500 -> 50", "13"]
+    assert t["recording"][1][1] == "none"
+    assert t["effect"] == [["effect", "magnitudes diagnosed right", "missed"], ["drag_ramp", "0.2", "0.05"]]
