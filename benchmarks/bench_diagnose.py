@@ -125,9 +125,10 @@ def tables(rows: list[dict], scan: dict) -> list[str]:
         every.append([r["recording"], f"{r['truth']} {fmt(r['value'], 'g')}", r["diagnosis"], f"{r['features_off']}",
                       fmt(r["explained"], ".2f"), fmt(fitted, ".3g"), fmt(r["rel_error"], ".0%"), chi,
                       f"{r['wall_s']:.0f}"])
-    lines = [_table(confusion, ["concealed \\ diagnosed"] + labels), "", "## Every recording", "",
-             _table(every, ["recording", "concealed", "diagnosed", "features off", "explained", "fitted", "error",
-                            "chi2 before -> after", "s"])]
+    lines = [*markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
+             "", "## Every recording", "",
+             *markdown(every, columns=["recording", "concealed", "diagnosed", "features off", "explained", "fitted",
+                                       "error", "chi2 before -> after", "s"]).splitlines()]
     if scan:
         found = []
         for e in scan:
@@ -136,13 +137,8 @@ def tables(rows: list[dict], scan: dict) -> list[str]:
             miss = sorted(sub[sub["diagnosis"] != e]["value"])
             found.append([e, ", ".join(f"{v:g}" for v in hit) or "-", ", ".join(f"{v:g}" for v in miss) or "-"])
         lines += ["", "## Smallest magnitude still detected (one packing per effect)", "",
-                  _table(found, ["effect", "magnitudes diagnosed right", "missed"])]
+                  *markdown(found, columns=["effect", "magnitudes diagnosed right", "missed"]).splitlines()]
     return lines
-
-
-def _table(rows: list[list[str]], columns: list[str]) -> str:
-    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
-    return markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def main(argv=None) -> int:

@@ -26,7 +26,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis import stats
@@ -52,6 +51,8 @@ def report(setup: str, settings: dict, have: list[int], shifts: dict, pos: np.nd
     features); `pos` marks the position features."""
     eff = list(shifts)
     everything = np.ones_like(pos)
+    sizes = [[k, f"{m:g}", f"{np.linalg.norm(np.nan_to_num(d[~pos])):.1f}", f"{np.linalg.norm(np.nan_to_num(d)):.1f}"]
+             for k, (m, d) in shifts.items()]
     lines = [f"# Identifiability of the effects (model fingerprints, {setup} {settings})", "",
              f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
              f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
@@ -59,24 +60,17 @@ def report(setup: str, settings: dict, have: list[int], shifts: dict, pos: np.nd
              f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
              f"told apart by its sign).", "",
              "## Size of each shift (units of the packing-to-packing scatter)", "",
-             _table([[k, f"{m:g}", f"{np.linalg.norm(np.nan_to_num(d[~pos])):.1f}",
-                      f"{np.linalg.norm(np.nan_to_num(d)):.1f}"] for k, (m, d) in shifts.items()],
-                    ["effect", "magnitude", "length, tension features", "with positions"])]
+             *markdown(sizes, columns=["effect", "magnitude", "length, tension features",
+                                       "with positions"]).splitlines()]
     for title, mask in (("tension features only", ~pos), ("tension and position features", everything)):
-        lines += ["", f"## cos between effects, {title}", "",
-                  _table([[k] + [f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff] for k in eff],
-                         [""] + eff)]
+        between = [[k] + [f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff] for k in eff]
+        lines += ["", f"## cos between effects, {title}", "", *markdown(between, columns=[""] + eff).splitlines()]
     worst = sorted(((cos(shifts[i][1], shifts[j][1], ~pos), cos(shifts[i][1], shifts[j][1], everything), i, j)
                     for i, j in itertools.combinations(eff, 2)), reverse=True)
+    alike = [[f"{i} / {j}", f"{c1:+.2f}", f"{c2:+.2f}"] for c1, c2, i, j in worst[:8]]
     lines += ["", "## The most alike pairs", "",
-              _table([[f"{i} / {j}", f"{c1:+.2f}", f"{c2:+.2f}"] for c1, c2, i, j in worst[:8]],
-                     ["pair", "tension only", "with positions"])]
+              *markdown(alike, columns=["pair", "tension only", "with positions"]).splitlines()]
     return "\n".join(lines) + "\n"
-
-
-def _table(rows: list[list[str]], columns: list[str]) -> str:
-    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
-    return markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def main(argv=None) -> int:

@@ -22,8 +22,6 @@ import time
 from collections import Counter
 from pathlib import Path
 
-import pandas as pd
-
 from intruder.tables import markdown
 
 REPO = Path(__file__).resolve().parents[2]
@@ -162,27 +160,27 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
     def verdict(ok, n=1):
         return "n/a (none in the set)" if n == 0 else ("**met**" if ok else "**not met**")
 
+    targets = [["plain magnitudes: right effect named in >= 5 of 6", frac(p_ok, len(plain)),
+                verdict(p_ok >= math.ceil(5 / 6 * len(plain)), len(plain))],
+               ["subtle magnitudes: a wrong name on <= 10 %",
+                f"{frac(s_wrong, len(subtle))} wrong ({s_right} right, the rest not named)",
+                verdict(s_wrong <= 0.10 * len(subtle), len(subtle))],
+               ["effect-free: no effect named on >= 95 %", frac(n_ok, len(nulls)),
+                verdict(n_ok >= 0.95 * len(nulls), len(nulls))],
+               ["named effects fit better on held-out packings than the baseline",
+                f"{frac(better, named)} (chi2 after < before)", verdict(better == named, named)],
+               ["fitted within 25 % where the parameter means the same",
+                f"{frac(within, len(same))} of those named right", verdict(within == len(same), len(same))]]
     lines += ["## Targets (issue #12)", "",
               f"Diagnosed: {len(done)} of {len(rows)} recordings ({len(plain)} plain, {len(subtle)} subtle, "
               f"{len(nulls)} effect-free).", "",
-              _table([["plain magnitudes: right effect named in >= 5 of 6", frac(p_ok, len(plain)),
-                      verdict(p_ok >= math.ceil(5 / 6 * len(plain)), len(plain))],
-                     ["subtle magnitudes: a wrong name on <= 10 %",
-                      f"{frac(s_wrong, len(subtle))} wrong ({s_right} right, the rest not named)",
-                      verdict(s_wrong <= 0.10 * len(subtle), len(subtle))],
-                     ["effect-free: no effect named on >= 95 %", frac(n_ok, len(nulls)),
-                      verdict(n_ok >= 0.95 * len(nulls), len(nulls))],
-                     ["named effects fit better on held-out packings than the baseline",
-                      f"{frac(better, named)} (chi2 after < before)", verdict(better == named, named)],
-                     ["fitted within 25 % where the parameter means the same",
-                      f"{frac(within, len(same))} of those named right", verdict(within == len(same), len(same))]],
-                    ["target", "measured", ""]), ""]
+              *markdown(targets, columns=["target", "measured", ""]).splitlines(), ""]
     if failed:
         lines += [f"Not diagnosed (failed or not run): {', '.join(failed)}.", ""]
     lines += ["`unidentified` and `none` both count as \"not named\".", "",
               "## Confusion matrix (rows: concealed; columns: diagnosed)", "",
-              _table([[e] + [str(conf[(e, c)]) for c in columns] for e in ["none"] + effects],
-                    ["concealed \\ diagnosed"] + columns)]
+              *markdown([[e] + [str(conf[(e, c)]) for c in columns] for e in ["none"] + effects],
+                        columns=["concealed \\ diagnosed"] + columns).splitlines()]
     every = []
     order = sorted(rows, key=lambda r: (r["truth"]["effect"] != "none", r["truth"]["effect"],
                                         r["truth"]["strength"], r["name"]))
@@ -196,8 +194,9 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
         every.append([r["name"], t["effect"], t["strength"], tv, got, fmt(r["fitted"]), err, chi,
                       fmt(r["wall"], 3)])
     lines += ["", "## Every recording", "",
-              _table(every, ["recording", "concealed", "strength", "true value (model-equivalent)", "diagnosed",
-                            "fitted", "error", "chi2 before -> after (held-out)", "s"])]
+              *markdown(every, columns=["recording", "concealed", "strength", "true value (model-equivalent)",
+                                        "diagnosed", "fitted", "error", "chi2 before -> after (held-out)",
+                                        "s"]).splitlines()]
     meaning = []
     for e in effects:
         s, why = SAME_MEANING[e]
@@ -209,16 +208,11 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
                          f"{n['dt_over_rayleigh']:.3f}", f"{n['lead_in_s']:.3f}", f"{n['zero_N']:+.2f}",
                          f"{sd['fill1']}, {sd['fill2']}, {sd['sizes']}"])
     lines += ["", "## Does the rig's parameter mean the same as the model's?", "",
-              _table(meaning, ["effect", "same", "why"]),
+              *markdown(meaning, columns=["effect", "same", "why"]).splitlines(),
               "", "## Nuisance values of every recording", "",
-              _table(nuisance, ["recording", "weighting", "dwell s", "rho kg/m3", "dt / T_Rayleigh", "lead-in s",
-                               "zero N", "seeds"])]
+              *markdown(nuisance, columns=["recording", "weighting", "dwell s", "rho kg/m3", "dt / T_Rayleigh",
+                                           "lead-in s", "zero N", "seeds"]).splitlines()]
     return "\n".join(lines) + "\n"
-
-
-def _table(rows: list[list[str]], columns: list[str]) -> str:
-    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
-    return markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def main(argv=None) -> int:

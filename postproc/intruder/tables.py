@@ -4,6 +4,7 @@ reports): the tabulate library behind pandas' ``DataFrame.to_markdown``, "pipe" 
     from intruder.tables import markdown
     markdown(df)                         # every column, no index, numbers as `floatfmt`
     markdown(pivot, index="K \\\\ V")     # a pivot table: its index becomes the first column
+    markdown(rows, columns=["a", "b"])   # rows as lists of cells under these headers
 
 Text cells are written as they are (format numbers into strings first for per-column
 formats: "4.10" stays "4.10"), numbers with `floatfmt`; a ``|`` inside a cell is escaped
@@ -15,11 +16,13 @@ import pandas as pd
 from tabulate import tabulate
 
 
-def markdown(table: pd.DataFrame | list[dict], index: str | None = None, floatfmt: str = "g") -> str:
+def markdown(table: pd.DataFrame | list[dict] | list[list], index: str | None = None, floatfmt: str = "g",
+             columns: list[str] | None = None) -> str:
     """`table` as a Markdown pipe table ending in a newline. With `index`, the
-    DataFrame's index is the first column, headed `index`; without, it is left out. A
-    DataFrame without rows gives the header and the separator line."""
-    df = pd.DataFrame(table)
+    DataFrame's index is the first column, headed `index`; without, it is left out.
+    `columns` heads a table given as rows of cells (lists). A table without rows gives
+    the header and the separator line."""
+    df = pd.DataFrame(table, columns=columns)
     if index is not None:
         df = df.rename_axis(index).reset_index()
     df.columns = [_escape(str(c)) for c in df.columns]

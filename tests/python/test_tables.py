@@ -24,7 +24,14 @@ def test_pivot_index_becomes_the_first_column():
 
 
 def test_a_table_without_rows_is_its_header():
-    lines = markdown(pd.DataFrame([], columns=["effect", "fitted"])).splitlines()
+    lines = markdown([], columns=["effect", "fitted"]).splitlines()
     assert len(lines) == 2
     assert [c.strip() for c in lines[0].strip("|").split("|")] == ["effect", "fitted"]
     assert set(lines[1]) <= set("|:- ") and lines[1].count("|") == 3
+
+
+def test_rows_of_cells_under_given_headers():
+    lines = markdown([["a", "0.50"], ["b", "12"]], columns=["effect", "value"]).splitlines()
+    assert [c.strip() for c in lines[0].strip("|").split("|")] == ["effect", "value"]
+    assert [c.strip() for c in lines[2].strip("|").split("|")] == ["a", "0.50"]  # text as written
+    assert [c.strip() for c in lines[3].strip("|").split("|")] == ["b", "12"]

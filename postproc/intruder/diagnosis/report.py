@@ -5,7 +5,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from . import effects as fx
 from .chain import as_recorded
@@ -99,14 +98,15 @@ def markdown(r: dict) -> str:
                       f"{dd['p_bonferroni']:.3g}"])
     ss = t["tests"]["sumsq"]
     tests.append(["z.z", "all features", f"{ss['statistic']:.1f}", f"{ss['loo_max']:.1f}", "-", f"{ss['p']:.3g}"])
-    lines += [_table(tests, ["test", "most telling", "recording", "members' LOO max", "inflation",
-                             "p (Bonferroni)"]),
+    differ = [[f["feature"], f"{f['recording']:.4g}", f"{f['ensemble_mean']:.4g}", f"{f['ensemble_sd']:.3g}",
+               f"{f['z']:+.1f}", "**yes**" if f["off"] else ""] for f in r["located"]["features"][:12]]
+    lines += [*tables.markdown(tests, columns=["test", "most telling", "recording", "members' LOO max", "inflation",
+                                               "p (Bonferroni)"]).splitlines(),
               "", f"Verdict: **{t['verdict']}** (p = {t['p']:.3g} over the tests on which the recording lies "
               f"beyond every member, times the three families; a mismatch needs p < 0.05).", "",
               "## Features that differ most", "",
-              _table([[f["feature"], f"{f['recording']:.4g}", f"{f['ensemble_mean']:.4g}", f"{f['ensemble_sd']:.3g}",
-                       f"{f['z']:+.1f}", "**yes**" if f["off"] else ""] for f in r["located"]["features"][:12]],
-                     ["feature", "recording", "baseline mean", "sd", "z", "off"])]
+              *tables.markdown(differ, columns=["feature", "recording", "baseline mean", "sd", "z",
+                                                "off"]).splitlines()]
     if r["ranking"]:
         ranking = []
         for x in r["ranking"]:
@@ -114,7 +114,7 @@ def markdown(r: dict) -> str:
                             for k, v in x["parameters"].items())
             ranking.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}"])
         lines += ["", "## Ranking of the effects (fit packings)", "",
-                  _table(ranking, ["effect", "fitted", "explained", "chi2"])]
+                  *tables.markdown(ranking, columns=["effect", "fitted", "explained", "chi2"]).splitlines()]
         g = r["gate"]
         s = g["single"]
         lines += ["", "![ranking](ranking.png)", "", "## Claim gate (held-out packings)", "",
@@ -131,10 +131,6 @@ def markdown(r: dict) -> str:
         lines += [f"- outcome: **{r['diagnosis']}**", "", "![fitted](recording_vs_fitted.png)"]
     return "\n".join(lines)
 
-
-def _table(rows: list[list[str]], columns: list[str]) -> str:
-    """The package's Markdown table of text cells, without its final newline (a block of lines)."""
-    return tables.markdown(pd.DataFrame(rows, columns=columns, dtype=object)).rstrip("\n")
 
 
 def plain_words(r: dict) -> str:

@@ -289,7 +289,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
             f"{_f(_ms(f1['traverse_time_s'].tolist()), digits=2)} / {_f(_ms(f1['max_extension_m'].tolist()), digits=2)} / {ext_txt}",
             f"{_f(_ms(f1['mean_tension_N'].tolist()))} / {_f(_ms(f100['mean_tension_N'].tolist()))}", share, wdis,
             f"{len(g)}", f"{g['core_h'].sum():.3f} drags + {settle_ch:.3f} for {len(settle_keys)} packing(s)"])
-    return _table(rows, columns)
+    return tables.markdown(rows, columns=columns)
 
 
 def packing_table(archive_dir: Path) -> str:
@@ -305,13 +305,9 @@ def packing_table(archive_dir: Path) -> str:
                      f"{s.get('vertical_stress_at_intruder_Pa', float('nan')):.0f}",
                      f"{s.get('intruder_depth_m', float('nan')):.3f}", f"{s.get('settle_time_s', float('nan')):.2f}",
                      f"{archive.core_hours(r):.3f}", f"{r['meta'].get('wall_time_s', float('nan')):.0f}"])
-    return _table(rows, ["packing", "grains", "solid fraction (window)", "σ_zz at the intruder [Pa]", "depth [m]",
-                         "settle [s simulated]", "core-h (CPU)", "wall [s]"])
+    return tables.markdown(rows, columns=["packing", "grains", "solid fraction (window)", "σ_zz at the intruder [Pa]",
+                                          "depth [m]", "settle [s simulated]", "core-h (CPU)", "wall [s]"])
 
-
-def _table(rows: list[list[str]], columns: list[str]) -> str:
-    """The package's Markdown table of text cells (ending in a newline)."""
-    return tables.markdown(pd.DataFrame(rows, columns=columns, dtype=object))
 
 
 def figure(archive_dir: Path, out: Path) -> Path | None:
@@ -386,8 +382,8 @@ def partial(root: Path) -> str:
         rows.append([f"{meta_path.parent.relative_to(root)}", f"{df['time_s'].iloc[-1]:.3f}",
                      f"{df['tether_x_m'].iloc[-1]:.3f}", f"{df['intruder_x_m'].iloc[-1]:.3f}", f"{travel:.3f}",
                      f"{w['tension_N'].mean() if len(w) else float('nan'):.0f}", f"{df['tension_N'].max():.0f}"])
-    return _table(rows, ["drag (running)", "simulated [s]", "tether [m]", "intruder x [m]",
-                         "travel in the averaging window [m]", "mean T there [N]", "max T [N]"])
+    return tables.markdown(rows, columns=["drag (running)", "simulated [s]", "tether [m]", "intruder x [m]",
+                                          "travel in the averaging window [m]", "mean T there [N]", "max T [N]"])
 
 
 def main(argv=None) -> int:
