@@ -222,7 +222,32 @@ def _version_7(path: Path) -> None:
     path.write_bytes(data.replace(record, struct.pack("4d", 7.0, 0.0, 100.0, 1.0)))
 
 
+def _older_record(version: float, doubles: int):
+    """A patch making the spring's restart record an older one: `version` and only its first
+    `doubles` fields (version 3: up to tmax, without the tether3d fields; version 2: without
+    tmax), with the record's byte count before it changed to match."""
+    def patch(path: Path) -> None:
+        import struct
+        data = path.read_bytes()
+        head = struct.pack("4d", 4.0, 0.0, 100.0, 1.0)
+        at = data.index(head)
+        (size,) = struct.unpack("i", data[at - 4:at])
+        assert size == 19 * 8, size  # version 4: 19 fields
+        record = struct.pack("d", version) + data[at + 8:at + doubles * 8]
+        path.write_bytes(data[:at - 4] + struct.pack("i", doubles * 8) + record + data[at + size:])
+    return patch
+
+
 STYLE_ROWS += [
+    Row("restart_version3_read", "style", restart_deck("k 100 velocity 1"), 0,
+        "continues from the restart file: tether 0.0501 m, 0.0001 s elapsed, W_spring",
+        {"first": RESTART_FIRST, "patch": _older_record(3.0, 15)}),
+    Row("restart_version3_keeps_tmax", "style", restart_deck("k 100 velocity 1"), 0, ", tmax 0.2 N",
+        {"first": RESTART_FIRST, "patch": _older_record(3.0, 15)}),
+    Row("restart_version2_has_no_tmax", "style", restart_deck("k 100 velocity 1"), 0, ", tmax none",
+        {"first": RESTART_FIRST, "patch": _older_record(2.0, 14)}),
+    Row("restart_tether3d_differs", "style", restart_deck("k 100 velocity 1 tether3d yes"), 1,
+        "ERROR: Fix virtual/spring: tether3d differs from the restart file", {"first": RESTART_FIRST}),
     Row("restart_unknown_version", "style", restart_deck("k 100 velocity 1"), 1,
         "ERROR: Fix virtual/spring: restart data of an unknown version 7 (this package reads versions 2, 3 and 4)",
         {"first": RESTART_FIRST, "patch": _version_7}),
