@@ -11,6 +11,12 @@ import os, signal, sys
 driver, rank, args = sys.argv[1], sys.argv[2], sys.argv[3:]
 pid = os.fork()
 if pid == 0:
+    # the run ends with the wrapper, however the wrapper ends (kill -9 included): Linux's
+    # PR_SET_PDEATHSIG (1) sends it SIGTERM when its parent dies
+    import ctypes
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)
+    if os.getppid() == 1:  # the wrapper died before prctl took effect
+        os._exit(128 + signal.SIGTERM)
     os.execv(driver, [driver] + args)
 # a signal to the wrapper (the runner stopping the run) goes on to the run itself
 for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):

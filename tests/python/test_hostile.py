@@ -732,3 +732,34 @@ def test_ctrl_c_to_a_running_study_ends_its_liggghts_without_a_traceback(tmp_pat
     text = (tmp_path / "run.log").read_text()
     assert "Traceback" not in text and "interrupted (SIGINT)" in text, text
     assert s.manifest() == {}
+
+
+@needs_driver
+def test_cpu_time_wrapper_takes_its_run_along_when_killed(tmp_path):
+    """scripts/cpu-time-wrapper.sh (the reconciliation's driver) forks the LIGGGHTS run; a
+    kill -9 of the wrapper must end the run too (PR_SET_PDEATHSIG), not leave it running."""
+    deck = tmp_path / "long.in"
+    deck.write_text("\n".join(grain_deck([], run=200_000_000)) + "\n")
+    wrapper = REPO / "scripts" / "cpu-time-wrapper.sh"
+    with open(tmp_path / "screen.txt", "w") as screen:
+        p = subprocess.Popen(["bash", str(wrapper), "-in", str(deck), "-log", str(tmp_path / "log")],
+                             cwd=tmp_path, stdout=screen, stderr=subprocess.STDOUT,
+                             env=dict(os.environ, INTRUDER_DRIVER=str(DRIVER)), start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and "Step" not in (tmp_path / "screen.txt").read_text():
+            time.sleep(0.2)  # the run is stepping
+        run = [int(x) for x in subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True,
+                                              text=True).stdout.split()]
+        assert len(run) == 1, run
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait(10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and os.path.exists(f"/proc/{run[0]}"):
+            time.sleep(0.1)
+        assert not os.path.exists(f"/proc/{run[0]}"), "the LIGGGHTS run outlived its wrapper"
+    finally:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass

@@ -49,4 +49,8 @@ def test_rig_ci_recordings_diagnosed_blind(tmp_path, ci_diagnose_cache):
         if truth[n]["effect"] == "chain_compliance":
             fitted = got[n]["fitted"]["K_over_K_chain"]["value"]
             assert abs(fitted - truth[n]["value"]) <= 0.25 * truth[n]["value"], (fitted, truth[n]["value"])
+        if truth[n]["effect"] == "sensor_lowpass" and got[n].get("variant") == "sensor_lowpass_2nd":
+            # the rig's filter is a 2nd-order Butterworth: the same f_c when that variant is fitted
+            fitted = got[n]["fitted"]["cutoff_hz"]["value"]
+            assert abs(fitted - truth[n]["value"]) <= 0.25 * truth[n]["value"], (fitted, truth[n]["value"])
     assert "confusion" in (tmp_path / "proof" / "proof.md").read_text().lower()

@@ -52,7 +52,11 @@ PACKING_SETS = {
     # 11 937 grains), so the viscous damping comes on below 1e3 x the limit, once the pour has
     # collapsed (1e5 x the limit switched it on during the pour, whose grains then fell at the
     # damped terminal speed g / 20 s^-1 = 0.5 m/s: too slow to settle within settle_max)
-    "d25_dense": {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e3},
+    # settle_max 8 s, damp_rate 40 /s: with the defaults (4 s, 20 /s) the frictionless settle of
+    # packing 0 failed once (its message was not kept) and in the retry its KE was still 4x the
+    # limit after ~1.5 s of simulated time
+    "d25_dense": {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e3, "settle_max": 8,
+                  "damp_rate": 40},
     "d10_dense": {"dense": 1, "phi_fill": 0.65, "damp_from": 1e3},
     "d25_E1e9": {"delta": 0.025, "E": 1e9},               # a 10x stiffer grain (dt follows)
 }
@@ -126,6 +130,7 @@ class Reconcile:
         self.archive = Path(archive_dir).resolve()
         self.ranks = ranks
         self._settle_locks: dict[str, threading.Lock] = {}
+        self._settle_failed: dict[str, str] = {}  # packing key -> why its settle failed
         self._lock = threading.Lock()
 
     def variables(self, job: Job) -> dict:
@@ -163,8 +168,15 @@ class Reconcile:
         with self._lock:
             lock = self._settle_locks.setdefault(settle.key, threading.Lock())
         with lock:  # wait for a settle another worker is running
-            if not self.settled(settle):
-                self._run(settle, self.root / settle.key)
+            failed = self._settle_failed.get(settle.key)
+            if failed is None and not self.settled(settle):
+                meta = self._run(settle, self.root / settle.key)
+                if meta.get("status") != "ok":
+                    # said once, with LIGGGHTS' own message; the packing's other drags are not
+                    # run (they would settle the same packing again, and fail the same way)
+                    failed = self._settle_failed[settle.key] = meta.get("error") or meta.get("status")
+        if failed is not None:
+            return {"status": "failed", "error": f"packing {settle.key} failed: {failed}"}
         if not self.settled(settle):
             return {"status": "failed", "error": f"packing {settle.key} failed"}
         return self._run(job, folder)
@@ -428,8 +440,16 @@ def main(argv=None) -> int:
     cases = CASES if not a.rates else [c for c in CASES if c[1] in {float(r) for r in a.rates.split(",")}]
     if a.cases:
         cases = [(float(k), float(v)) for k, v in (c.split(":") for c in a.cases.split(","))]
-    return 1 if Reconcile(a.root, a.archive, a.ranks).run(hyps, a.packings, a.jobs,
-                                                          settle_only=a.settle_only, cases=cases) else 0
+    # SIGTERM/SIGINT/SIGHUP end the LIGGGHTS runs it started (their process groups) before it
+    # exits, as the study runner does: a stopped reconciliation leaves no run behind
+    runs.end_children_on_signals()
+    try:
+        return 1 if Reconcile(a.root, a.archive, a.ranks).run(hyps, a.packings, a.jobs,
+                                                              settle_only=a.settle_only, cases=cases) else 0
+    except KeyboardInterrupt:
+        print("intruder.study.hypotheses: interrupted; every run it started was ended, the archive "
+              "keeps what finished", file=sys.stderr)
+        return 128 + 2
 
 
 if __name__ == "__main__":
