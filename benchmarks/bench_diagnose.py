@@ -89,7 +89,7 @@ def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> di
     drags = [wall(sim.drag_folder(p, {})) for p in range(seeds)]
     fps = [wall(sim.drag_folder(p, e.variables(m, base)))
            for e in (fx.EFFECTS[n] for n in (effect_names or fx.EFFECTS)) if e.kind == "deck"
-           for m in e.magnitudes for p in range(dg.FINGERPRINT_PACKINGS)]
+           for m in e.magnitudes + e.prior_edges for p in range(dg.FINGERPRINT_PACKINGS)]
     refit = 3 * dg.HELDOUT * (sum(drags) / len(drags))
     total = sum(settles) + sum(drags) + sum(fps) + refit
     return {"settles_s": sum(settles), "baseline_drags_s": sum(drags), "fingerprint_drags_s": sum(fps),

@@ -467,3 +467,17 @@ def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
     sim = Simulator(cache, "calibration", {"box_x": "0.6", "x_stop_m": "0.5"}, log=lambda *a: None)
     folder = sim.root / "packings" / "p000"
     assert folder.exists() and not sim._done(folder)
+
+
+def test_deck_fingerprints_reach_both_ends_of_the_prior():
+    """A deck effect's fingerprint magnitudes plus its prior's edges span the whole prior (no
+    fit extrapolates beyond a simulated magnitude); chain effects are tabulated exactly over
+    the prior and need none."""
+    for e in fx.EFFECTS.values():
+        if e.kind != "deck" or len(set(e.prior)) < 2:
+            assert e.prior_edges == ()
+            continue
+        points = set(e.magnitudes) | set(e.prior_edges) | {e.absent}
+        assert min(points) <= min(e.prior) and max(points) >= max(e.prior), e.name
+    assert fx.EFFECTS["drag_ramp"].prior_edges == (0.4,)
+    assert fx.EFFECTS["wall_friction"].prior_edges == (0.05, 0.8)

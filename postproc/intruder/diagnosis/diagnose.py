@@ -125,9 +125,22 @@ class Diagnosis:
         fp = self.packings[:FINGERPRINT_PACKINGS]
         jobs = [(p, e.variables(m, self.base)) for e in self.effects if e.kind == "deck"
                 for m in e.magnitudes for p in fp]
+        edges = [(e, m) for e in self.effects for m in e.prior_edges]
         if jobs:
-            self.log(f"diagnose: fingerprints, {len(jobs)} drags (cached after the first time)")
+            self.log(f"diagnose: fingerprints, {len(jobs)} drags, and {len(edges) * len(fp)} at the "
+                     f"priors' edges (cached after the first time)")
             self.sim.drags(jobs)
+        # the priors' edges: a drag there may fail (a bed that jams under the strongest
+        # friction or cohesion); that magnitude is then left out of the table, and said
+        reached = {}
+        for e, m in edges:
+            try:
+                self.sim.drags([(p, e.variables(m, self.base)) for p in fp])
+                reached.setdefault(e.name, []).append(m)
+            except CacheError as err:
+                self.log(f"diagnose: fingerprint of {e.name} at its prior's edge {m:g} failed ({err}); "
+                         f"its shift there is extrapolated from the inner magnitudes")
+                self.timing.setdefault("fingerprint_edges_failed", []).append(f"{e.name} {m:g}")
         base_fp = self.X[:FINGERPRINT_PACKINGS]
         base_fit = self.X[:len(self.fit_packings)]
         self.tables = {}
@@ -136,7 +149,7 @@ class Diagnosis:
                 self.tables[e.name] = [
                     (fx.fit_coordinate(e, m),
                      stats.colmean(self._matrix(fp, deck=e.variables(m, self.base)) - base_fp, axis=0))
-                    for m in e.magnitudes]
+                    for m in sorted(list(e.magnitudes) + reached.get(e.name, []))]
             else:
                 self.tables[e.name] = fit.chain_table(
                     e, lambda v, e=e: stats.colmean(self._matrix(self.fit_packings, [(e, v)]) - base_fit, axis=0))

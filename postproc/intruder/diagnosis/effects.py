@@ -50,6 +50,17 @@ class Effect:
     def physics(self) -> str:
         return self.family or self.name
 
+    @property
+    def prior_edges(self) -> tuple[float, ...]:
+        """The ends of the prior a deck effect's fingerprint must also reach (those that are
+        not the absent value and lie beyond its magnitudes): without them a fit near the
+        prior's edge extrapolates the shift linearly from the inner magnitudes (a 0.28 s
+        ramp was fitted at 0.12 s from fingerprints at 0.05 and 0.15 s)."""
+        if self.kind != "deck" or len(set(self.prior)) < 2:
+            return ()
+        lo, hi = min(self.magnitudes), max(self.magnitudes)
+        return tuple(v for v in self.prior if v != self.absent and (v < lo or v > hi))
+
     def variables(self, value: float, base: dict) -> dict:
         return self.deck(value, base) if self.deck else {}
 
