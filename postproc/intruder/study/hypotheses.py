@@ -350,24 +350,28 @@ def figure(archive_dir: Path, out: Path) -> Path | None:
         ("ext", "8 m/s, 1 kN/m: max T/k (m)", "extension_m")) if any(np.isfinite(x[0]) for x in stats[key])]
     if not panels:
         return None
-    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.6), layout="constrained", squeeze=False)
+    from .. import plotstyle
+    plotstyle.use_style()
+    fig, axes = plt.subplots(1, len(panels), figsize=plotstyle.size("double", 0.5), layout="constrained",
+                             squeeze=False)
     axes = axes[0]
+    colour = plotstyle.ordered_colours(4)[1]
     for ax, (key, label, paper, default) in zip(axes, panels):
         m = [x[0] for x in stats[key]]
         sd = [x[1] if np.isfinite(x[1]) else 0.0 for x in stats[key]]
-        ax.bar(range(len(hyps)), [x if np.isfinite(x) else 0 for x in m], yerr=sd, capsize=3, color="tab:blue")
+        ax.bar(range(len(hyps)), [x if np.isfinite(x) else 0 for x in m], yerr=sd, capsize=2, color=colour)
         for i, x in enumerate(stats[key]):
             if np.isfinite(x[0]):
-                ax.text(i, x[0], f"n={x[2]}", ha="center", va="bottom", fontsize=7)
+                ax.text(i, x[0] + sd[i], f"n={x[2]}", ha="center", va="bottom")
         ax.axhline(paper, ls="--", color="k", lw=1, label="the paper")
-        ax.axhline(default, ls=":", color="tab:red", lw=1, label="default deck (δ = 10 mm, packing 0)")
-        ax.set_xticks(range(len(hyps)), hyps, rotation=60, ha="right", fontsize=7)
-        ax.set_ylabel(label, fontsize=8)
-        ax.legend(fontsize=7)
-    out = Path(out)
-    fig.savefig(out, dpi=90)
+        ax.axhline(default, ls=":", color="0.4", lw=1, label="default deck (δ = 10 mm)")
+        ax.set_xticks(range(len(hyps)), hyps, rotation=60, ha="right")
+        ax.set_ylabel(label)
+    axes[-1].legend(loc="center right")
+    plotstyle.panel_letters(axes)
+    written = plotstyle.save(fig, Path(out))
     plt.close(fig)
-    return out
+    return written[0]
 
 
 def partial(root: Path) -> str:
