@@ -30,7 +30,7 @@ import numpy as np
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis import stats
 from intruder.diagnosis.chain import virtual
-from intruder.diagnosis.diagnose import parse_settings
+from intruder.diagnosis.diagnose import UsageError, parse_settings
 from intruder.diagnosis.features import POSITION_FEATURES, feature_names, features, resolution
 from intruder.diagnosis.simulator import Simulator, deck_variables
 from intruder import runs
@@ -77,11 +77,16 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cache", type=Path, default=runs.REPO / "runs" / "diagnose-cache")
     p.add_argument("--setup", default="calibration")
-    p.add_argument("--set", action="append", default=["wire_guide=0"])
+    p.add_argument("--set", action="append", default=None,
+                   help="a deck variable NAME=VALUE of the baseline (repeatable; default wire_guide=0)")
     p.add_argument("--packings", type=int, default=12, help="baseline packings for the scatter")
     p.add_argument("--out", type=Path)
     a = p.parse_args(argv)
-    sim = Simulator(a.cache, a.setup, parse_settings(a.set, deck_variables()), log=lambda *x: None)
+    try:
+        settings = parse_settings(a.set or ["wire_guide=0"], deck_variables())
+    except UsageError as e:
+        p.error(str(e))
+    sim = Simulator(a.cache, a.setup, settings, log=lambda *x: None)
     base = sim.base_settings()
     have = [q for q in range(a.packings) if sim._done(sim.drag_folder(q, {}))]
     if len(have) < 4 or any(q not in have for q in range(3)):
