@@ -346,9 +346,10 @@ TEST(Mpi, IntruderWorkIsTheSameOnOneAndTwoRanks) {
 
 namespace {
 
-// compute force/chains gathers the contacts on rank 0 and the walk sorts its
-// input: 1 and 2 ranks find the same chains (counts exactly, forces to
-// round-off) while the intruder is dragged for 100 steps.
+// compute force/chains shares only the strong contacts a walk can reach (rounds of
+// one MPI_Allgather each) and the walk sorts its input: 1 and 2 ranks find the same
+// chains (counts exactly, forces to round-off) while the intruder is dragged for
+// 100 steps.
 TEST(Mpi, ForceChainsAreTheSameOnOneAndTwoRanks) {
   intruder_test::settle_small_bed("mpi_chain_bed.bin");
   std::vector<std::string> d = intruder_test::read_small_bed("mpi_chain_bed.bin", 2e-5, false);
