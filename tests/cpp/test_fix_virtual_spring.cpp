@@ -403,6 +403,19 @@ TEST(Energy, FixModifyEnergyAddsTheElasticEnergyToPe) {
   EXPECT_DOUBLE_EQ(f->compute_scalar(), f->compute_vector(0));
 }
 
+// The largest relative difference, element by element, between two tables of the same
+// shape (two runs that should agree); records it as a test property.
+static double worst_relative_difference(const std::string &a, const std::string &b) {
+  const auto ra = read_table(a), rb = read_table(b);
+  EXPECT_EQ(ra.size(), rb.size());
+  double worst = ra.size() == rb.size() ? 0.0 : 1.0;
+  for (size_t n = 0; n < std::min(ra.size(), rb.size()); n++)
+    for (size_t c = 0; c < ra[n].size(); c++)
+      worst = std::max(worst, std::fabs(ra[n][c] - rb[n][c]) / (std::fabs(ra[n][c]) + 1e-30));
+  ::testing::Test::RecordProperty("worst_relative_difference", sci(worst));
+  return worst;
+}
+
 // A guide point on the line of the drag changes nothing: the wire from the
 // intruder to the guide is then parallel to the axis and q = g_x - |g - r| = x.
 TEST(Guide, OnTheAxisLineGivesTheSameTrajectory) {
@@ -412,13 +425,7 @@ TEST(Guide, OnTheAxisLineGivesTheSameTrajectory) {
   free_intruder(a, "k " + num(K) + " velocity " + num(V), dt, steps, "guide_line_off.txt");
   free_intruder(b, "k " + num(K) + " velocity " + num(V) + " guide 0.09 0.05 0.05", dt, steps,
                 "guide_line_on.txt");
-  const auto ra = read_table("guide_line_off.txt"), rb = read_table("guide_line_on.txt");
-  ASSERT_EQ(ra.size(), rb.size());
-  double worst = 0.0;
-  for (size_t n = 0; n < ra.size(); n++)
-    for (size_t c = 0; c < ra[n].size(); c++)
-      worst = std::max(worst, std::fabs(ra[n][c] - rb[n][c]) / (std::fabs(ra[n][c]) + 1e-30));
-  RecordProperty("worst_relative_difference", sci(worst));
+  const double worst = worst_relative_difference("guide_line_off.txt", "guide_line_on.txt");
   EXPECT_LT(worst, 1e-12);
   b.cmds({"variable yc equal y[1]", "variable zc equal z[1]"});
   EXPECT_EQ(b.equal("yc"), 0.05);  // nothing pulls it off the line
@@ -450,40 +457,54 @@ TEST(Guide, ForcePointsAtTheGuideWithTheWireTension) {
   EXPECT_EQ(s.equal("fy"), 0.0);
 }
 
-// With the tether fixed (V = 0) a guided spring is conservative: the intruder
-// swings about the wire line with KE + E_el constant to the velocity-Verlet
-// shadow bound, W_spring = KE gained, and W_puller stays 0.
-TEST(Guide, FixedTetherConservesEnergy) {
+// A grain swinging on the spring with the tether fixed (V = 0, tether 0.052 m; the grain at
+// the box centre with velocity (0, 0.2, -0.1) m/s; 40 000 steps of 5e-7 s): the largest
+// relative error of KE + E_el, how far it swung across the line (|y - 0.05|), and w dt.
+// Every step: W_puller = 0 and W_spring = the KE gained (to 1e-6 of the energy).
+struct Swing {
+  double worst, y_span, w, wdt;
+};
+
+static Swing swing_with_fixed_tether(const std::string &name, const std::string &spring_options) {
   const double K = 1000.0, dt = 5e-7;
   const int steps = 40000;
-  Session s("guide_energy");
+  Session s(name);
   s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
   s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.05 0.05 0.05",
           "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
           "velocity all set 0 0.2 -0.1", "fix integr all nve/sphere",
-          "fix pull intr virtual/spring k " + num(K) + " velocity 0 tether 0.052 guide 0.09 0.05 0.05",
+          "fix pull intr virtual/spring k " + num(K) + " velocity 0 tether 0.052 " + spring_options,
           "variable ws equal f_pull[6]", "variable wp equal f_pull[7]", "variable ee equal f_pull[8]",
           "variable ke equal 0.5*mass[1]*(vx[1]^2+vy[1]^2+vz[1]^2)", "variable yc equal y[1]",
-          "fix out all print 1 \"${ws} ${wp} ${ee} ${ke} ${yc}\" file guide_energy.txt screen no title none",
+          "fix out all print 1 \"${ws} ${wp} ${ee} ${ke} ${yc}\" file " + name + ".txt screen no title none",
           "run " + std::to_string(steps)});
-  const auto rows = read_table("guide_energy.txt");
-  ASSERT_EQ(rows.size(), static_cast<size_t>(steps));
+  const auto rows = read_table(name + ".txt");
+  EXPECT_EQ(rows.size(), static_cast<size_t>(steps));
   const double m = sphere_mass(kD, kRho);
   const double ke0 = 0.5 * m * (0.2 * 0.2 + 0.1 * 0.1);
-  const double e0 = 0.5 * K * 0.002 * 0.002;  // q = 0.09 - 0.04 = 0.05: e = 0.052 - q = 0.002 m at the start
-  double worst = 0.0, y_span = 0.0;
+  // the spring starts 2 mm long: guide at x = 0.09 puts q = 0.09 - 0.04 = 0.05 against the
+  // tether's 0.052; tether3d puts P = (0.052, 0.05, 0.05) 2 mm from the grain
+  const double e0 = 0.5 * K * 0.002 * 0.002;
+  Swing out{0.0, 0.0, std::sqrt(K / m), std::sqrt(K / m) * dt};
   for (const auto &r : rows) {
     EXPECT_EQ(r[1], 0.0);
-    worst = std::max(worst, std::fabs(r[3] + r[2] - ke0 - e0) / (ke0 + e0));
+    out.worst = std::max(out.worst, std::fabs(r[3] + r[2] - ke0 - e0) / (ke0 + e0));
     EXPECT_NEAR(r[0], r[3] - ke0, 1e-6 * (ke0 + e0));  // the spring's work is the KE gained
-    y_span = std::max(y_span, std::fabs(r[4] - 0.05));
+    out.y_span = std::max(out.y_span, std::fabs(r[4] - 0.05));
   }
+  ::testing::Test::RecordProperty("worst_relative_energy_error", sci(out.worst));
+  ::testing::Test::RecordProperty("omega_dt_squared", sci(out.wdt * out.wdt));
+  return out;
+}
+
+// With the tether fixed (V = 0) a guided spring is conservative: the intruder
+// swings about the wire line with KE + E_el constant to the velocity-Verlet
+// shadow bound, W_spring = KE gained, and W_puller stays 0.
+TEST(Guide, FixedTetherConservesEnergy) {
+  const Swing sw = swing_with_fixed_tether("guide_energy", "guide 0.09 0.05 0.05");
   // velocity-Verlet: energy error O((w dt)^2) of the oscillation energy, not growing
-  const double wdt = std::sqrt(K / m) * dt;
-  RecordProperty("worst_relative_energy_error", sci(worst));
-  RecordProperty("omega_dt_squared", sci(wdt * wdt));
-  EXPECT_LT(worst, wdt * wdt);
-  EXPECT_GT(y_span, 0.003);  // it really swung off the line (closed form: ~4.6 mm)
+  EXPECT_LT(sw.worst, sw.wdt * sw.wdt);
+  EXPECT_GT(sw.y_span, 0.003);  // it really swung off the line (closed form: ~4.6 mm)
 }
 
 // tether3d on the line of the drag changes nothing: P - r is parallel to the axis and
@@ -494,13 +515,7 @@ TEST(Tether3d, OnTheAxisLineGivesTheSameTrajectory) {
   Session a("t3d_line_off"), b("t3d_line_on");
   free_intruder(a, "k " + num(K) + " velocity " + num(V), dt, steps, "t3d_line_off.txt");
   free_intruder(b, "k " + num(K) + " velocity " + num(V) + " tether3d yes", dt, steps, "t3d_line_on.txt");
-  const auto ra = read_table("t3d_line_off.txt"), rb = read_table("t3d_line_on.txt");
-  ASSERT_EQ(ra.size(), rb.size());
-  double worst = 0.0;
-  for (size_t n = 0; n < ra.size(); n++)
-    for (size_t c = 0; c < ra[n].size(); c++)
-      worst = std::max(worst, std::fabs(ra[n][c] - rb[n][c]) / (std::fabs(ra[n][c]) + 1e-30));
-  RecordProperty("worst_relative_difference", sci(worst));
+  const double worst = worst_relative_difference("t3d_line_off.txt", "t3d_line_on.txt");
   EXPECT_LT(worst, 1e-9);
 }
 
@@ -538,36 +553,11 @@ TEST(Tether3d, ForcePointsAtTheTetherPointWithKTimesTheDistance) {
 // With the tether fixed (V = 0) the 3D spring is a central force: KE + E_el is
 // constant to the velocity-Verlet shadow bound, W_spring is the KE gained, W_puller 0.
 TEST(Tether3d, FixedTetherConservesEnergy) {
-  const double K = 1000.0, dt = 5e-7;
-  const int steps = 40000;
-  Session s("t3d_energy");
-  s.cmds(granular_preamble("p p p", 0, 0.1, 0, 0.1, 0, 0.1, 0.5));
-  s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.05 0.05 0.05",
-          "set atom 1 diameter " + num(kD) + " density " + num(kRho), "group intr id 1",
-          "velocity all set 0 0.2 -0.1", "fix integr all nve/sphere",
-          "fix pull intr virtual/spring k " + num(K) + " velocity 0 tether 0.052 tether3d yes",
-          "variable ws equal f_pull[6]", "variable wp equal f_pull[7]", "variable ee equal f_pull[8]",
-          "variable ke equal 0.5*mass[1]*(vx[1]^2+vy[1]^2+vz[1]^2)", "variable yc equal y[1]",
-          "fix out all print 1 \"${ws} ${wp} ${ee} ${ke} ${yc}\" file t3d_energy.txt screen no title none",
-          "run " + std::to_string(steps)});
-  const auto rows = read_table("t3d_energy.txt");
-  ASSERT_EQ(rows.size(), static_cast<size_t>(steps));
-  const double m = sphere_mass(kD, kRho);
-  const double ke0 = 0.5 * m * (0.2 * 0.2 + 0.1 * 0.1);
-  const double e0 = 0.5 * K * 0.002 * 0.002;  // P = (0.052, 0.05, 0.05): |P - r| = 2 mm at the start
-  double worst = 0.0, y_span = 0.0;
-  for (const auto &r : rows) {
-    EXPECT_EQ(r[1], 0.0);
-    worst = std::max(worst, std::fabs(r[3] + r[2] - ke0 - e0) / (ke0 + e0));
-    EXPECT_NEAR(r[0], r[3] - ke0, 1e-6 * (ke0 + e0));
-    y_span = std::max(y_span, std::fabs(r[4] - 0.05));
-  }
-  const double w = std::sqrt(K / m), wdt = w * dt;
-  RecordProperty("worst_relative_energy_error", sci(worst));
-  EXPECT_LT(worst, wdt * wdt);
+  const Swing sw = swing_with_fixed_tether("t3d_energy", "tether3d yes");
+  EXPECT_LT(sw.worst, sw.wdt * sw.wdt);
   // F = K (P - r) is linear (zero rest length), so across the axis the grain
   // oscillates harmonically: y = y0 + (v_y / w) sin(w t), amplitude 0.24 mm
-  EXPECT_NEAR(y_span, 0.2 / w, 0.01 * 0.2 / w);
+  EXPECT_NEAR(sw.y_span, 0.2 / sw.w, 0.01 * 0.2 / sw.w);
 }
 
 // With the tether moving, the work of each end is its own: W_spring (the spring on the
