@@ -614,18 +614,25 @@ def test_two_runners_at_once_the_second_is_refused_and_nothing_is_lost(tmp_path)
     assert {e["status"] for e in s.manifest().values()} == {"ok"} and len(s.manifest()) == 3
 
 
-@pytest.mark.slow
-@needs_driver
-def test_sigterm_ends_every_liggghts_and_the_study_resumes(tmp_path):
+def _signal_study_during_the_settle(tmp_path, sig, exit_status):
+    """Start the TINY study, send `sig` to the runner while packing 0 settles; the runner must
+    exit with `exit_status` and its LIGGGHTS settle be gone within 10 s."""
     root = tmp_path / "s"
     s = study.Study(root, TINY)
     proc = _start(root, tmp_path / "run.log")
     settle_meta = root / "packings" / "p00" / "meta.json"
     assert _wait_for(lambda: _running_pid(settle_meta) is not None), (tmp_path / "run.log").read_text()
     child = _running_pid(settle_meta)
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    proc.send_signal(sig)
+    assert proc.wait(timeout=60) == exit_status
     assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} still running"
+    return root, s, settle_meta
+
+
+@pytest.mark.slow
+@needs_driver
+def test_sigterm_ends_every_liggghts_and_the_study_resumes(tmp_path):
+    root, s, settle_meta = _signal_study_during_the_settle(tmp_path, signal.SIGTERM, 128 + signal.SIGTERM)
     assert _wait_for(lambda: _processes_in(root) == [], timeout=10), _processes_in(root)
     meta = json.loads(settle_meta.read_text())
     assert meta["status"] == "failed" and "SIGTERM" in meta["error"], meta
@@ -720,15 +727,7 @@ def test_meta_json_carries_liggghts_own_error_line(tmp_path):
 @needs_driver
 def test_ctrl_c_to_a_running_study_ends_its_liggghts_without_a_traceback(tmp_path):
     """A child in its own process group does not get the terminal's SIGINT: the runner ends it."""
-    root = tmp_path / "s"
-    s = study.Study(root, TINY)
-    proc = _start(root, tmp_path / "run.log")
-    settle_meta = root / "packings" / "p00" / "meta.json"
-    assert _wait_for(lambda: _running_pid(settle_meta) is not None), (tmp_path / "run.log").read_text()
-    child = _running_pid(settle_meta)
-    proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=60) == 130
-    assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} still running"
+    root, s, _ = _signal_study_during_the_settle(tmp_path, signal.SIGINT, 130)
     text = (tmp_path / "run.log").read_text()
     assert "Traceback" not in text and "interrupted (SIGINT)" in text, text
     assert s.manifest() == {}
