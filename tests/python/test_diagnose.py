@@ -216,6 +216,19 @@ def test_paired_improvement_and_the_gate():
     assert g3["improvement"]["significant"] and not g3["residual"]["within"] and gate.needs_pair(g3)
 
 
+def test_the_held_out_packings_only_veto_the_fit_packings_variant():
+    # both variants pass the residual test: the fit packings' choice stands, even when the
+    # other is nearer the recording on the held-out packings (the own generator's 1st-order
+    # low-pass, 5.70 vs 5.43)
+    assert gate.choose_variant([True, True], [5.70, 5.43]) == 0
+    # the fit packings' variant leaves a residual outside the null, another does not: vetoed
+    # (the rig's 2nd-order Butterworth), and among several passing the nearest is taken
+    assert gate.choose_variant([False, True], [4.0, 6.0]) == 1
+    assert gate.choose_variant([False, True, True], [4.0, 6.0, 5.0]) == 2
+    # nothing passes: there is nothing to veto with, the fit packings' variant goes to the gate
+    assert gate.choose_variant([False, False], [6.0, 4.0]) == 0
+
+
 def test_pair_fit_recovers_two_additive_shifts():
     e1, e2 = fx.EFFECTS["pulley_friction"], fx.EFFECTS["sensor_lowpass"]
     F = 8

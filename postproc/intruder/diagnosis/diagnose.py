@@ -210,24 +210,25 @@ class Diagnosis:
     def _pick_variant(self, entry: dict, loo: np.ndarray) -> tuple[dict, np.ndarray]:
         """The variant of `entry`'s physics that the held-out packings support: each variant,
         fitted on the fit packings, is rerun on the held-out ones (chain variants: no drag);
-        the one whose residual lies within the null spread wins, then the one nearer the
-        recording. The fit packings' chi2 cannot choose: variants of one physics fit the
-        level and the spread alike and differ in a feature or two (a 2nd-order filter's
-        drop shape), which the residual test is made to see."""
+        the fit packings' best variant stands unless its residual there lies outside the null
+        spread while another's lies within (:func:`gate.choose_variant`). The fit packings'
+        chi2 ranks the variants but cannot veto one: variants of one physics fit the level and
+        the spread alike and differ in a feature or two (a 2nd-order filter's drop shape),
+        which the residual test is made to see."""
         family = getattr(self, "variant_entries", {}).get(entry.get("physics"))
         if not family:
             return entry, self._heldout([(fx.EFFECTS[entry["effect"]], entry["value"])])
-        scored = []
-        for y in family:
-            rows = self._heldout([(fx.EFFECTS[y["effect"]], y["value"])])
-            within = stats.residual_within_null(self.r, rows, self.sd_fit, loo)["within"]
-            scored.append((not within, gate.log_distance(self.r, rows, self.sd_fit), y, rows))
+        within, distance, rows = [], [], []
+        for y in family:  # the fit packings' order: family[0] is `entry`
+            rows.append(self._heldout([(fx.EFFECTS[y["effect"]], y["value"])]))
+            within.append(bool(stats.residual_within_null(self.r, rows[-1], self.sd_fit, loo)["within"]))
+            distance.append(gate.log_distance(self.r, rows[-1], self.sd_fit))
             self.log(f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
-                     f"null spread {'yes' if within else 'no'}, held-out log distance {scored[-1][1]:.2f}")
-        scored.sort(key=lambda q: (q[0], q[1]))
-        chosen = scored[0][2]
+                     f"null spread {'yes' if within[-1] else 'no'}, held-out log distance {distance[-1]:.2f}")
+        i = gate.choose_variant(within, distance)
+        chosen = family[i]
         chosen["variants"] = entry.get("variants")
-        return chosen, scored[0][3]
+        return chosen, rows[i]
 
     def _pair_mean(self, pair: dict):
         """mean_at(v1, v2) for a pair: chain effects applied exactly to the fit packings' traces,

@@ -61,6 +61,18 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
             "passed": bool(improvement["significant"] and margin["passed"] and residual["within"])}
 
 
+def choose_variant(within: list[bool], distance: list[float]) -> int:
+    """The variant of one piece of physics to carry into the gate, from the variants in the
+    fit packings' order (index 0 fitted best there): each one's held-out residual (within
+    the null spread or not) and held-out log distance. The fit packings' choice stands unless
+    the held-out packings veto it: its residual lies outside the null spread while another
+    variant's lies within (then the nearest such variant). The held-out distance alone does
+    not overrule the fit packings: two variants that both pass differ by noise there."""
+    if within[0] or not any(within):
+        return 0
+    return min((i for i, w in enumerate(within) if w), key=lambda i: distance[i])
+
+
 def outcome(single: dict, pair: dict | None) -> str:
     """'single', 'pair' or 'unidentified' from the gate records of the best single effect and,
     if tried, the best pair."""
