@@ -74,6 +74,8 @@ SUMMARY = re.compile(
     r"compute force/chains \S+: (\d+) evaluations on (\d+) rank\(s\); rank 0: local pass "
     r"([0-9.eE+-]+) s, reduction and rounds ([0-9.eE+-]+) s, walk ([0-9.eE+-]+) s "
     r"\(([0-9.eE+-]+) ms per evaluation\); last: ([0-9.eE+-]+) rounds, ([0-9.eE+-]+) contacts walked")
+TAP = re.compile(r"fix contact/tap \S+: (\d+) dry runs of the pair evaluation on \d+ rank\(s\); "
+                 r"rank 0: ([0-9.eE+-]+) s")
 OFF_EVERY = 10 ** 7  # chains "off": the compute evaluates at step 0 only
 
 
@@ -107,11 +109,11 @@ def tiled_beds(args):
     return meta, beds
 
 
-def drag_run(args, bed, tiles, ranks, on, name):
+def drag_run(args, bed, tiles, ranks, on, name, contacts="recompute"):
     out = Path(args.outdir) / name
     variables = {"setup": "parametric", "packing": str(bed), "K": 1000, "V": args.rate,
                  "x_stop_d": args.x_stop_d, "n_cells_x": 10 * tiles, "n_cells_y": 10 * tiles,
-                 "chains_every": 1 if on else OFF_EVERY}
+                 "chains_every": 1 if on else OFF_EVERY, "chain_contacts": contacts}
     if args.max_wait > 0:
         h.wait_for_quiet(args.max_wait)
     load0 = os.getloadavg()[0]
@@ -129,22 +131,26 @@ def drag_run(args, bed, tiles, ranks, on, name):
     steps = [int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps", text, re.M)]
     atoms = int(re.findall(r"with (\d+) atoms", text)[-1])
     m = SUMMARY.search(text)
+    comm = sum(float(x) for x in re.findall(r"^Comm\s+time \(%\) = ([-+0-9.eE]+)", text, re.M))
     res = {"wall": wall, "cpu": cpu, "loop": sum(loops), "steps": sum(steps), "atoms": atoms,
-           "load": (load0 + os.getloadavg()[0]) / 2}
+           "load": (load0 + os.getloadavg()[0]) / 2, "comm_share": comm / max(sum(loops), 1e-12)}
     if m:
         res.update(evals=int(m.group(1)), local=float(m.group(3)), rounds_s=float(m.group(4)),
                    walk=float(m.group(5)), rounds=float(m.group(7)), walked=float(m.group(8)))
+    tap = TAP.search(text)
+    if tap and on:
+        res.update(dry_runs=int(tap.group(1)), dry_s=float(tap.group(2)))
     return res
 
 
 def cost_model(rows, args):
     """Chain share at 1, 2, 16 and 64 ranks from the 1-rank measurements.
 
-    Per evaluation, from the compute's own timers (rank 0, wall): the local pass
-    (a pass over the rank's contacts: it shrinks as 1/P, like the step) times
-    (1 + store), where `store` is the pair style's per-contact store on the
-    evaluated step relative to the local pass (not timed by the compute; from
-    the CPU profile: --store-factor); the walk (the same on every rank, tens of
+    Per evaluation, from the timers of the compute and of its contact tap (rank
+    0, wall): the local pass (a pass over the rank's contacts) plus the tap's
+    dry run of the pair evaluation (contacts recompute), both shrinking as 1/P
+    like the step (where the dry run was not timed, the store of contacts
+    store: the local pass times --store-factor, from the CPU profile); the walk (the same on every rank, tens of
     contacts: it does not shrink); the collectives (one MPI_Allreduce, then two
     per round) at latency x log2(P) each. The step scales as 1/P (optimistic
     for the step; a step that scales worse makes the share smaller). Timers and
@@ -152,11 +158,10 @@ def cost_model(rows, args):
     The loop-time difference on - off is printed beside it (noisy under load)."""
     print()
     print("cost model: share = extra / (steps per evaluation x step + extra), per evaluation")
-    print(f"  extra(P) = local pass x (1 + {args.store_factor} store) / P + walk + "
-          "(1 + rounds) x latency x log2(P)")
+    print("  extra(P) = (local pass + dry run) / P + walk + (1 + rounds) x latency x log2(P)")
     print(f"  step(P) = step at 1 rank / P; latency {args.latency_us} us per collective per log2(P) "
           "(a shared-memory MPI figure: stated, not measured here)")
-    hdr = (f"{'grains':>7s} {'ms/step':>8s} {'local ms':>8s} {'walk ms':>7s} {'rounds':>6s} "
+    hdr = (f"{'grains':>7s} {'ms/step':>8s} {'local ms':>8s} {'dry ms':>7s} {'walk ms':>7s} {'rounds':>6s} "
            f"{'on-off ms':>9s} {'share@1':>8s} {'share@2':>8s} {'share@16':>8s} {'share@64':>8s}")
     print(hdr)
     print("-" * len(hdr))
@@ -167,16 +172,18 @@ def cost_model(rows, args):
             continue  # no 1-rank runs of this bed: no model
         r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
         interval = r1["steps"] / max(1, r1["evals"])
-        scaling_ms = r1["local_ms"] * (1 + args.store_factor)
+        dry_ms = r1.get("dry_ms")
+        scaling_ms = r1["local_ms"] + (dry_ms if dry_ms is not None else args.store_factor * r1["local_ms"])
         shares = {}
         for P in (1, 2, 16, 64):
             comm = (1 + r1["rounds"]) * args.latency_us * 1e-3 * math.log2(P)
             extra = scaling_ms / P + r1["walk_ms"] + comm
             shares[P] = extra / (interval * r1["ms_step"] / P + extra)
         meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
-        model.append({"atoms": r1["atoms"], "interval": interval, "measured_share2": meas2,
+        model.append({"atoms": r1["atoms"], "interval": interval, "measured_share2": meas2, "dry_ms": dry_ms,
                       **{f"share{P}": v for P, v in shares.items()}})
-        print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['local_ms']:8.2f} {r1['walk_ms']:7.3f} "
+        print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['local_ms']:8.2f} "
+              f"{dry_ms if dry_ms is not None else float('nan'):7.2f} {r1['walk_ms']:7.3f} "
               f"{r1['rounds']:6.0f} {r1['ms_extra']:9.2f} {100 * shares[1]:7.1f}% "
               f"{100 * shares[2]:7.1f}% {100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
               + (f"   (measured at 2 ranks: {100 * meas2:.1f} %)" if r2 else ""))
@@ -201,9 +208,13 @@ def scaling(args):
         for r in range(repeats):
             order = args.ranks if r % 2 == 0 else args.ranks[::-1]
             for ranks in order:
-                for on in ((True, False) if (r + ranks) % 2 == 0 else (False, True)):
-                    name = f"scale_t{t}_np{ranks}_{'on' if on else 'off'}_r{r}"
-                    res = drag_run(args, beds[t], t, ranks, on, name)
+                variants = [True, False] + (["store"] if args.with_store else [])
+                shift = (r + ranks) % len(variants)  # rotated: each variant in each place
+                for on in variants[shift:] + variants[:shift]:
+                    label = "store" if on == "store" else ("on" if on else "off")
+                    name = f"scale_t{t}_np{ranks}_{label}_r{r}"
+                    res = drag_run(args, beds[t], t, ranks, bool(on), name,
+                                   "store" if on == "store" else "recompute")
                     results.setdefault((t, ranks, on), []).append(res)
                     print(f"#   {name}: {res['atoms']} grains, {res['steps']} steps, loop "
                           f"{res['loop']:.2f} s, wall {res['wall']:.2f} s, load {res['load']:.1f}"
@@ -237,7 +248,16 @@ def scaling(args):
                    "rounds_ms": 1e3 * med(x["rounds_s"] for x in on) / ev,
                    "walk_ms": 1e3 * med(x["walk"] for x in on) / ev,
                    "rounds": med(x["rounds"] for x in on), "walked": med(x["walked"] for x in on),
+                   # the contact tap's dry run of the pair evaluation (contacts recompute)
+                   "dry_ms": (1e3 * med(x["dry_s"] for x in on) / ev
+                              if all("dry_s" in x for x in on) else None),
                    "load": med(x["load"] for x in on + off)}
+            # the chains' own share of the "on" loop, from rank 0's timers in the same run (the
+            # tap's dry runs + the compute's local pass, rounds and walk): a ratio within one
+            # run, which a machine whose speed drifts between runs leaves alone
+            if all("dry_s" in x for x in on):
+                row["own_share"] = med((x["dry_s"] + x["local"] + x["rounds_s"] + x["walk"]) / x["loop"]
+                                       for x in on)
             row["ms_step"] = 1e3 * row["loop_off"] / row["steps"]
             row["ms_eval"] = row["local_ms"] + row["rounds_ms"] + row["walk_ms"]
             # the whole extra cost per evaluation, from the loop times (includes the
@@ -249,6 +269,23 @@ def scaling(args):
                   f"{row['wall_off']:8.2f} {row['ms_step']:8.2f} {ev:5d} {row['local_ms']:7.2f} "
                   f"{row['rounds_ms']:7.2f} {row['walk_ms']:7.2f} {row['ms_eval']:8.2f} "
                   f"{row['rounds']:5.0f} {row['walked']:6.0f} {row['load']:5.1f}")
+    if args.with_store:
+        print()
+        print("the same drag with chains every sample through LIGGGHTS' per-contact store "
+              "(contacts store), run beside the two above:")
+        for row in rows:
+            st = results[(row["tiles"], row["ranks"], "store")]
+            on = results[(row["tiles"], row["ranks"], True)]
+            off = results[(row["tiles"], row["ranks"], False)]
+            row["loop_store"] = med(x["loop"] for x in st)
+            row["store_paired"] = med(a["loop"] / b["loop"] for a, b in zip(st, off))
+            row["on_store_paired"] = med(a["loop"] / b["loop"] for a, b in zip(on, st))
+            cs = {k: med(x["comm_share"] for x in v) for k, v in (("off", off), ("on", on), ("store", st))}
+            print(f"  {row['atoms']:7d} grains, {row['ranks']} rank(s): loop store {row['loop_store']:.2f} s, "
+                  f"store/off {row['loop_store'] / row['loop_off']:.3f} (medians), "
+                  f"{row['store_paired']:.3f} (paired); recompute/store {row['on_store_paired']:.3f} (paired); "
+                  f"LIGGGHTS' Comm share of the loop (in-run): off {100 * cs['off']:.1f} %, "
+                  f"recompute {100 * cs['on']:.1f} %, store {100 * cs['store']:.1f} %")
     print()
     tgt = [r for r in rows if r["tiles"] == args.target_tiles]
     print("CPU time of the runs (user + system of the whole mpirun, start-up included; less "
@@ -258,11 +295,19 @@ def scaling(args):
               f"{r['cpu_off']:.2f} s, on/off {r['cpu_on'] / r['cpu_off']:.3f} (medians), "
               f"{r['cpu_paired']:.3f} (paired)")
     print()
+    for r in rows:
+        if "own_share" in r:
+            f = r["own_share"]
+            print(f"  in-run share of the chains, {r['atoms']} grains, {r['ranks']} rank(s): {100 * f:.1f} % "
+                  f"of the loop (dry run {r['dry_ms']:.2f} ms + compute {r['ms_eval']:.2f} ms per "
+                  f"evaluation, rank 0): overhead {100 * f / (1 - f):+.1f} % over the same run without them")
     for r in tgt:
+        own = (f"; in-run timers {100 * r['own_share'] / (1 - r['own_share']):+.1f} %"
+               if "own_share" in r else "")
         print(f"target: chains every sample <= 10 % over chains off, {r['ranks']} rank(s), "
               f"{r['atoms']} grains: {100 * (r['loop_on'] / r['loop_off'] - 1):+.1f} % (medians), "
-              f"{100 * (r['paired'] - 1):+.1f} % (paired): "
-              f"{'MET' if r['loop_on'] / r['loop_off'] <= 1.10 else 'NOT MET'}")
+              f"{100 * (r['paired'] - 1):+.1f} % (paired){own}: "
+              f"{'MET' if r['loop_on'] / r['loop_off'] <= 1.10 else 'NOT MET'} (by the medians)")
     one = {r["ranks"]: r for r in tgt}
     if 1 in one and 2 in one:
         sp_on = one[1]["loop_on"] / one[2]["loop_on"]
@@ -297,6 +342,9 @@ def main():
     p.add_argument("--model-repeats", type=int, default=1,
                    help="scaling: repeats on the other beds (cost model only)")
     p.add_argument("--rate", type=float, default=4.0, help="scaling: drag rate V [m/s]")
+    p.add_argument("--with-store", action="store_true",
+                   help="scaling: also run the drag with chains every sample through LIGGGHTS' "
+                        "per-contact store (contacts store), interleaved with the others")
     p.add_argument("--ranks", default="1,2", help="scaling: rank counts (default 1,2)")
     p.add_argument("--store-factor", type=float, default=0.3,
                    help="scaling: the pair style's store per evaluation relative to the local pass "

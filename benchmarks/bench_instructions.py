@@ -38,6 +38,12 @@ CASES = [
     ("in.bench_chains", {"packing": "{out}/chains_bed_30x30/packing.restart", "inputs": "{inputs}",
                          "chainsfile": "{tmp}/chains.txt"},
      "none", [("chains", "compute force/chains every 100 steps (30 482 grains)", 1.05)]),
+    # the drag deck's sampling (sample_dt / dt = 25 steps per evaluation) on the 27 545-grain
+    # tiling of benchmarks/bench_force_chains.py --mode scaling, both sources of the contacts
+    ("in.bench_chains", {"packing": "{out}/chains_tile_20x20.restart", "inputs": "{inputs}",
+                         "n_cells_x": "20", "n_cells_y": "20", "chainsfile": "{tmp}/chains.txt"},
+     "none", [("chains25", "compute force/chains every 25 steps, contacts recompute (27 545 grains)", 1.10),
+              ("chains25store", "compute force/chains every 25 steps, contacts store (27 545 grains)", None)]),
 ]
 
 
@@ -59,6 +65,8 @@ def main() -> int:
     p.add_argument("--exe", type=Path, default=None, help="the driver (default: as intruder.runs.find_driver)")
     p.add_argument("--outdir", type=Path, default=HERE / "out")
     p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--only", default=None,
+                   help="only the variants whose name starts with this (e.g. chains25), with their baseline")
     a = p.parse_args()
     a.exe = runs.find_driver(a.exe)
     inputs = runs.find_inputs(driver=a.exe)
@@ -66,6 +74,10 @@ def main() -> int:
     print(f"# instructions per step, {a.steps} steps, {a.exe}")
     print(f"{'variant':58s} {'per step':>12s} {'ratio':>8s}  target")
     for deck, variables, base, variants in CASES:
+        if a.only:
+            variants = [x for x in variants if x[0].startswith(a.only)]
+            if not variants:
+                continue
         var = {k: v.format(out=a.outdir, tmp=tmp, inputs=inputs) for k, v in variables.items()}
         start = instructions(a.exe, HERE / deck, {**var, "variant": base, "nsteps": "0"}, tmp, f"{deck}.0")
 

@@ -32,6 +32,7 @@
 #include "command_error.h"
 
 #include "compute_force_chains.h"
+#include "contact_tap.h"
 #include "compute_intruder_window.h"
 #include "compute_intruder_work.h"
 #include "fix_intruder_work.h"
@@ -100,6 +101,7 @@ struct FixEntry {
 const FixEntry kFixes[] = {
     {"virtual/spring", &create_fix<LAMMPS_NS::FixVirtualSpring>},
     {"intruder/work/state", &create_fix<LAMMPS_NS::FixIntruderWork>},  // internal
+    {"contact/tap", &create_fix<LAMMPS_NS::FixContactTap>},            // internal
 };
 
 struct ComputeEntry {

@@ -1,13 +1,15 @@
 /* ----------------------------------------------------------------------
    compute force/chains
 
-   Contacts: the per-contact forces PairGran stores on each atom (switched on
-   here, as compute intruder/work does). A contact is taken once, from the
-   grain with the smaller atom id, with the branch vector to the closest
-   image of its partner (periodic boundaries), on the rank that owns that
-   grain. The pair style stores the contacts only on steps that are
-   multiples of `every` (storing them costs ~80 % of a step), and the compute
-   evaluates on those steps only.
+   Contacts (`contacts`): `recompute` (the default) runs the step's own pair
+   evaluation once more, as a dry run just before it, through the internal
+   fix contact/tap (contact_tap.h: one pair loop, nothing on the other
+   steps); `store` reads the per-contact forces PairGran stores on each atom
+   (contact_store.h; dearer at 2 ranks: it communicates the partner lists).
+   Both give the step's forces, bit for bit. A contact is taken once, from
+   the grain with the smaller atom id, with the branch vector to the image of
+   its partner the pair style used (the closest one), on the rank that owns
+   that grain. The compute evaluates on multiples of `every` only.
 
    An evaluation, on every rank at once:
      1. the rank's own contacts, the exact sum of their |F| (ExactSum) and
@@ -52,6 +54,8 @@
 #include "update.h"
 
 #include "contact_store.h"
+#include "contact_tap.h"
+#include "modify.h"
 #include "parse.h"
 
 using namespace LAMMPS_NS;
@@ -65,12 +69,14 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
       rounds_(0), gathered_(0), t_local_(0), t_rounds_(0), t_walk_(0) {
   const std::string usage =
       "Compute force/chains: usage: compute ID group-ID force/chains intruder GROUP "
-      "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N] [verify yes|no]";
+      "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N] [verify yes|no] "
+      "[contacts recompute|store]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
   intruder::Keywords kw("Compute force/chains", usage,
                         {{"intruder", 1, nullptr}, {"strong", 1, nullptr}, {"angle", 1, nullptr},
                          {"loops", 1, nullptr}, {"seed", 1, nullptr}, {"every", 1, nullptr},
-                         {"axis", 1, nullptr}, {"max_loops", 1, nullptr}, {"verify", 1, nullptr}});
+                         {"axis", 1, nullptr}, {"max_loops", 1, nullptr}, {"verify", 1, nullptr},
+                         {"contacts", 1, nullptr}});
   try {
     kw.parse(narg, arg, iarg);
     iarg = narg;
@@ -105,6 +111,7 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
     }
     if (kw.has("axis")) params_.axis = kw.axis("axis");
     if (kw.has("verify")) verify_ = kw.yes_no("verify");
+    if (kw.has("contacts")) use_store_ = kw.choice("contacts", {"recompute", "store"}) == 1;
   } catch (const intruder::ParseError &e) {
     fail(e.what());
   }
@@ -115,12 +122,26 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
 
   pair_ = dynamic_cast<PairGran *>(force->pair_match("gran", 0));
   if (!pair_) fail("Compute force/chains requires pair_style gran to be defined before it");
-  // the pair style keeps every contact's force only on the steps evaluated
-  // (storing them costs ~80 % of a step)
-  if (pair_->storeContactForces() && pair_->storeContactForcesEvery() != every_)
-    fail("Compute force/chains: contact forces are already stored every " +
-         std::to_string(pair_->storeContactForcesEvery()) + " steps by another compute; use that every");
-  pair_->do_store_contact_forces_every(static_cast<int>(every_));
+  if (use_store_) {
+    // the pair style keeps every contact's force only on the steps evaluated
+    if (pair_->storeContactForces() && pair_->storeContactForcesEvery() != every_)
+      fail("Compute force/chains: contact forces are already stored every " +
+           std::to_string(pair_->storeContactForcesEvery()) + " steps by another compute; use that every");
+    pair_->do_store_contact_forces_every(static_cast<int>(every_));
+  } else {
+    // the internal fix that collects the contacts in pre_force (contact_tap.h)
+    const std::string tap_id = std::string(id) + "_tap";
+    id_tap_ = new char[tap_id.size() + 1];
+    strcpy(id_tap_, tap_id.c_str());
+    if (modify->find_fix_id(id_tap_) == nullptr) {
+      const std::string every = std::to_string(every_);
+      const char *fixarg[5] = {id_tap_, group->names[igroup], "contact/tap", every.c_str(),
+                               "Compute force/chains (contacts recompute)"};
+      modify->add_fix(5, const_cast<char **>(fixarg));
+    }
+    tap_ = dynamic_cast<FixContactTap *>(modify->find_fix_id(id_tap_));
+    if (!tap_) fail("Compute force/chains: could not create its internal fix " + tap_id);
+  }
 
   vector_flag = 1;
   size_vector = kSizeVector;
@@ -146,12 +167,17 @@ ComputeForceChains::~ComputeForceChains() {
     if (screen) fputs(line, screen);
     if (logfile) fputs(line, logfile);
   }
+  // the fixes may already be gone when LIGGGHTS shuts down
+  if (modify->nfix && id_tap_ && modify->find_fix_id(id_tap_)) modify->delete_fix(id_tap_);
+  delete[] id_tap_;
   delete[] vector;
 }
 
 void ComputeForceChains::init() {
-  contact_forces_ = pair_->fix_contact_forces();
-  if (!contact_forces_) error->all(FLERR, "Compute force/chains: pair gran does not store contact forces");
+  if (!tap_) {
+    contact_forces_ = pair_->fix_contact_forces();
+    if (!contact_forces_) error->all(FLERR, "Compute force/chains: pair gran does not store contact forces");
+  }
   // the intruder's atom id, known on every rank
   tagint mine = 0;
   for (int i = 0; i < atom->nlocal; i++)
@@ -162,8 +188,9 @@ void ComputeForceChains::init() {
 /* ---------------------------------------------------------------------- */
 
 void ComputeForceChains::evaluate() {
-  // the contact forces exist only on multiples of every: elsewhere the results
-  // of the last evaluation stand (zeros before the first)
+  // evaluated on multiples of every only (the contacts are collected or
+  // stored only there): elsewhere the results of the last evaluation stand
+  // (zeros before the first)
   if (update->ntimestep == last_step_ || update->ntimestep % every_ != 0) return;
   last_step_ = update->ntimestep;
   if (intruder_id_ <= 0) error->all(FLERR, "Compute force/chains: the intruder atom was not found");
@@ -177,7 +204,7 @@ void ComputeForceChains::evaluate() {
   intruder::ExactSum sum;
   int64_t bad = 0;
   Contact first_bad;
-  intruder::for_each_contact_once(lmp, contact_forces_, [&](int i, int j, const double *f_on_i) {
+  auto take = [&](int i, int j, const double *f_on_i) {
     if (!(mask[i] & groupbit) || !(mask[j] & groupbit)) return;
     Contact c;
     c.id1 = tag[i];
@@ -195,7 +222,12 @@ void ComputeForceChains::evaluate() {
     }
     sum.add(f);
     owned_.push_back(c);
-  });
+  };
+  if (tap_) {
+    for (const intruder::TapContact &c : tap_->contacts(update->ntimestep)) take(c.i, c.j, c.f_on_i);
+  } else {
+    intruder::for_each_contact_once(lmp, contact_forces_, take);
+  }
   sum.normalize();
   const int kRed = intruder::ExactSum::kLimbs + 2;
   int64_t red[kRed], all[kRed];

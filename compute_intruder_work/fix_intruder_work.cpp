@@ -147,8 +147,10 @@ void FixIntruderWork::init() {
 void FixIntruderWork::check_forces() {
   const int force_stages = PRE_FORCE | POST_FORCE | POST_FORCE_RESPA | MIN_POST_FORCE;
   // fixes that touch the force stages without adding forces other than contacts
+  // (contact/tap, of compute force/chains, puts the forces and torques back
+  // bit for bit after its dry run of the pair evaluation)
   const char *harmless[] = {"gravity", "virtual/spring", "intruder/work/state", "contactproperty/atom",
-                            "contacthistory", "property/atom", "property/global"};
+                            "contacthistory", "property/atom", "property/global", "contact/tap"};
   for (int i = 0; i < modify->nfix; i++) {
     if (!(modify->fmask[i] & force_stages)) continue;
     const char *st = modify->fix[i]->style;

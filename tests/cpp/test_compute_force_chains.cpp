@@ -169,3 +169,85 @@ TEST(ForceChains, BadVerifyValueIsNamed) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(screen.output.find("verify must be yes or no, got 'maybe'"), std::string::npos) << screen.output;
 }
+
+namespace {
+
+// The small bed dragged for 300 steps on `ranks` ranks; `chains` are the
+// compute lines, `values` the fix print columns (every 10 steps).
+std::vector<std::vector<double>> drag_rows(int ranks, const std::string &tag,
+                                           const std::vector<std::string> &chains, const std::string &values) {
+  std::vector<std::string> d = intruder_test::read_small_bed("mpi_chain_bed.bin", 2e-5, false);
+  d.insert(d.begin() + 2, "processors * * 1");
+  d.push_back("fix pull intr virtual/spring k 1000 velocity 0.5");
+  d.insert(d.end(), chains.begin(), chains.end());
+  d.insert(d.end(), {"compute pr all pressure thermo_temp", "variable xi equal xcm(intr,x)",
+                     "variable vi equal vcm(intr,x)", "variable ke equal ke", "variable pr equal c_pr",
+                     "fix out all print 10 \"" + values + "\" file ${out} screen no title none", "run 300"});
+  intruder_test::write_lines("in." + tag, d);
+  const auto r = intruder_test::run_command(intruder_test::mpirun(ranks) + kDriver + " -in in." + tag +
+                                            " -var out " + tag + ".txt -log " + tag + ".log -screen " + tag +
+                                            ".screen");
+  const auto screen = intruder_test::run_command("cat " + tag + ".screen");
+  EXPECT_EQ(r.exit_code, 0) << screen.output;
+  return intruder_test::read_table(tag + ".txt");
+}
+
+}  // namespace
+
+// contacts recompute (the default: a dry run of the step's own pair
+// evaluation, contact_tap.h) gives the contact forces of LIGGGHTS'
+// per-contact store bit for bit, during a drag (velocities and sliding
+// contacts: the damping and the Coulomb cap enter), on 1 and 2 ranks; and
+// the dry run leaves the simulation as it was: the intruder's x and v, the
+// kinetic energy and the pressure (the pair's virial) are bit for bit those
+// of the same drag without any chain compute.
+TEST(ForceChains, RecomputedContactsAreTheStoredOnesBitForBitAndLeaveTheRunAlone) {
+  intruder_test::settle_small_bed("mpi_chain_bed.bin");
+  std::string both;
+  for (int i = 1; i <= 10; i++) both += " ${a" + std::to_string(i) + "} ${b" + std::to_string(i) + "}";
+  std::vector<std::string> chains = {"compute a all force/chains intruder intr every 10 contacts store",
+                                     "compute b all force/chains intruder intr every 10"};
+  for (int i = 1; i <= 10; i++)
+    for (const char *c : {"a", "b"})
+      chains.push_back(std::string("variable ") + c + std::to_string(i) + " equal c_" + c + "[" +
+                       std::to_string(i) + "]");
+  const std::string state = "${xi} ${vi} ${ke} ${pr}";
+  for (int ranks : {1, 2}) {
+    const auto with = drag_rows(ranks, "tap_both" + std::to_string(ranks), chains, state + both);
+    const auto without = drag_rows(ranks, "tap_none" + std::to_string(ranks), {}, state);
+    ASSERT_EQ(with.size(), 30u);
+    ASSERT_EQ(without.size(), 30u);
+    double strong = 0;
+    for (size_t n = 0; n < 30; n++) {
+      for (int c = 0; c < 4; c++) EXPECT_EQ(with[n][c], without[n][c]) << ranks << " ranks, row " << n << ", state " << c;
+      for (int i = 0; i < 10; i++)
+        EXPECT_EQ(with[n][4 + 2 * i + 1], with[n][4 + 2 * i]) << ranks << " ranks, row " << n << ", element " << i + 1;
+      strong += with[n][4 + 2 * 8];
+    }
+    EXPECT_GT(strong / 30, 50.0);  // a real network was compared (~200 strong contacts)
+    EXPECT_GT(with[29][0], with[0][0] + 5e-4);  // and the intruder was dragged (1.1 mm; the tether 3 mm)
+  }
+}
+
+// contacts: a bad value names itself; a compute pair/gran/local already
+// holding the pair style's only slot is named (separate processes: LIGGGHTS exits).
+TEST(ForceChains, BadContactsValueAndATakenPairLocalSlotAreNamed) {
+  intruder_test::settle_small_bed("mpi_chain_bed.bin");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"compute ch all force/chains intruder intr contacts sometimes",
+       "contacts must be recompute or store, got 'sometimes'"},
+      {"compute pgl all pair/gran/local id force\ncompute ch all force/chains intruder intr",
+       "the granular pair style serves one compute pair/gran/local and another one holds it"}};
+  int k = 0;
+  for (const auto &c : cases) {
+    std::vector<std::string> d = intruder_test::read_small_bed("mpi_chain_bed.bin", 2e-5, false);
+    d.push_back(c.first);
+    const std::string tag = "chains_contacts_bad" + std::to_string(k++);
+    intruder_test::write_lines("in." + tag, d);
+    const auto r = intruder_test::run_command(kDriver + " -in in." + tag + " -log " + tag + ".log -screen " + tag +
+                                              ".screen");
+    const auto screen = intruder_test::run_command("cat " + tag + ".screen");
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(screen.output.find(c.second), std::string::npos) << screen.output;
+  }
+}

@@ -154,7 +154,14 @@ STYLE_ROWS += [Row(f"chains_{i}", "style", grain_deck([CHAINS + a]), 1, CC + f) 
     ("intruder intr max_loops -1", "max_loops must be >= 0, got '-1'"),
     ("intruder intr axis q", "axis must be x, y or z, got 'q'"),
     ("intruder intr every 10 every 20", "keyword 'every' is given twice (every 10 ... every 20)"),
-])]
+    ("intruder intr contacts sometimes", "contacts must be recompute or store, got 'sometimes'"),
+])] + [
+    # contacts recompute needs the pair style's one compute pair/gran/local slot
+    Row("chains_pair_local_taken", "style",
+        grain_deck(["compute pgl all pair/gran/local id force", CHAINS + "intruder intr"]), 1,
+        "ERROR: Compute force/chains (contacts recompute): the granular pair style serves one "
+        "compute pair/gran/local and another one holds it; remove that compute"),
+]
 
 WIN = "compute win all intruder/window "
 CI = "ERROR: Compute intruder/window: "
