@@ -127,6 +127,10 @@ FixContactTap::FixContactTap(LAMMPS *lmp, int narg, char **arg)
   if (!pair) error->all(FLERR, (owner + " requires a granular pair style defined before it").c_str());
   if (modify->n_fixes_style("rigid") > 0)  // PairGran::compute() updates the rigid masses first
     error->all(FLERR, (owner + ": contacts recompute does not support fix rigid (use contacts store)").c_str());
+  if (dynamic_cast<intruder::ContactTap *>(pair->cpl()))
+    error->all(FLERR, (owner + ": another compute force/chains with contacts recompute holds the granular "
+                               "pair style's one compute pair/gran/local slot; give this one contacts store")
+                          .c_str());
   if (pair->cpl())
     error->all(FLERR, (owner + ": the granular pair style serves one compute pair/gran/local and another "
                                "one holds it; remove that compute").c_str());

@@ -161,6 +161,11 @@ STYLE_ROWS += [Row(f"chains_{i}", "style", grain_deck([CHAINS + a]), 1, CC + f) 
         grain_deck(["compute pgl all pair/gran/local id force", CHAINS + "intruder intr"]), 1,
         "ERROR: Compute force/chains (contacts recompute): the granular pair style serves one "
         "compute pair/gran/local and another one holds it; remove that compute"),
+    Row("chains_two_recompute", "style",
+        grain_deck([CHAINS + "intruder intr", "compute c2 all force/chains intruder intr"]), 1,
+        "ERROR: Compute force/chains (contacts recompute): another compute force/chains with contacts "
+        "recompute holds the granular pair style's one compute pair/gran/local slot; give this one "
+        "contacts store"),
 ]
 
 WIN = "compute win all intruder/window "
