@@ -58,8 +58,8 @@ void ContactTap::save_state() {
   const int nall = atom->nlocal + atom->nghost;
   ft_.resize(6 * static_cast<size_t>(nall));
   for (int i = 0; i < nall; i++) {
-    std::copy(atom->f[i], atom->f[i] + 3, &ft_[6 * i]);
-    std::copy(atom->torque[i], atom->torque[i] + 3, &ft_[6 * i + 3]);
+    std::copy(atom->f[i], atom->f[i] + 3, ft_.data() + 6 * i);
+    std::copy(atom->torque[i], atom->torque[i] + 3, ft_.data() + 6 * i + 3);
   }
 }
 
@@ -70,15 +70,15 @@ void ContactTap::restore_state() {
     size_t k = 0;
     for (int ii = 0; ii < list->inum; ii++) {
       const int i = list->ilist[ii], n = list->numneigh[i];
-      std::copy(&hist_[k * dnum], &hist_[k * dnum] + n * dnum, hist->firstdouble[i]);
-      std::copy(&flags_[k], &flags_[k] + n, hist->firstneigh[i]);
+      std::copy(hist_.data() + k * dnum, hist_.data() + (k + n) * dnum, hist->firstdouble[i]);
+      std::copy(flags_.data() + k, flags_.data() + k + n, hist->firstneigh[i]);
       k += static_cast<size_t>(n);
     }
   }
   const int nall = atom->nlocal + atom->nghost;
   for (int i = 0; i < nall; i++) {
-    std::copy(&ft_[6 * i], &ft_[6 * i] + 3, atom->f[i]);
-    std::copy(&ft_[6 * i + 3], &ft_[6 * i] + 6, atom->torque[i]);
+    std::copy(ft_.data() + 6 * i, ft_.data() + 6 * i + 3, atom->f[i]);
+    std::copy(ft_.data() + 6 * i + 3, ft_.data() + 6 * i + 6, atom->torque[i]);
   }
 }
 
