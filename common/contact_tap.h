@@ -11,8 +11,8 @@
    loop and a forward communication of the lists, and the fix's per-atom
    arrays travel with the atoms on every step. With chains every sample on
    the 27 545-grain parametric bed that made the drag +8 % slower at 1 rank
-   and +16 % at 2 ranks, where the list communication grows (Comm 13-21 % of
-   the loop against 4.5 %); this fix: +5 % (docs/performance.md).
+   and +16 % at 2 ranks, where the list communication grows (Comm 19 % of
+   the loop, median, against 4.5 %); this fix: +5 % (docs/performance.md).
 
    This fix instead runs the step's own force evaluation one more time, as a
    dry run, on the steps it is needed: in pre_force, just before the pair
