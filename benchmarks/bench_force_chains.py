@@ -150,9 +150,10 @@ def cost_model(rows, args):
     0, wall): the local pass (a pass over the rank's contacts) plus the tap's
     dry run of the pair evaluation (contacts recompute), both shrinking as 1/P
     like the step (where the dry run was not timed, the store of contacts
-    store: the local pass times --store-factor, from the CPU profile); the walk (the same on every rank, tens of
-    contacts: it does not shrink); the collectives (one MPI_Allreduce, then two
-    per round) at latency x log2(P) each. The step scales as 1/P (optimistic
+    store: the local pass times --store-factor, from the CPU profile); the
+    walk (the same on every rank, tens of contacts: it does not shrink); the
+    collectives (one MPI_Allreduce, then one MPI_Allgather per round) at
+    latency x log2(P) each. The step scales as 1/P (optimistic
     for the step; a step that scales worse makes the share smaller). Timers and
     step are wall times under the same load, so their ratio is what counts.
     The loop-time difference on - off is printed beside it (noisy under load)."""

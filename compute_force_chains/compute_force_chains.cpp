@@ -72,6 +72,7 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
       "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N] [verify yes|no] "
       "[contacts recompute|store]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
+  bool use_store = false;  // contacts store (else recompute, through the internal fix tap_)
   intruder::Keywords kw("Compute force/chains", usage,
                         {{"intruder", 1, nullptr}, {"strong", 1, nullptr}, {"angle", 1, nullptr},
                          {"loops", 1, nullptr}, {"seed", 1, nullptr}, {"every", 1, nullptr},
@@ -111,7 +112,7 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
     }
     if (kw.has("axis")) params_.axis = kw.axis("axis");
     if (kw.has("verify")) verify_ = kw.yes_no("verify");
-    if (kw.has("contacts")) use_store_ = kw.choice("contacts", {"recompute", "store"}) == 1;
+    if (kw.has("contacts")) use_store = kw.choice("contacts", {"recompute", "store"}) == 1;
   } catch (const intruder::ParseError &e) {
     fail(e.what());
   }
@@ -122,7 +123,7 @@ ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **
 
   pair_ = dynamic_cast<PairGran *>(force->pair_match("gran", 0));
   if (!pair_) fail("Compute force/chains requires pair_style gran to be defined before it");
-  if (use_store_) {
+  if (use_store) {
     // the pair style keeps every contact's force only on the steps evaluated
     if (pair_->storeContactForces() && pair_->storeContactForcesEvery() != every_)
       fail("Compute force/chains: contact forces are already stored every " +

@@ -42,10 +42,9 @@ class ComputeForceChains : public Compute {
   tagint intruder_id_;
   intruder::ForceChainParams params_;
   class PairGran *pair_;
-  bool use_store_ = false;                      // contacts store (else recompute, through tap_)
   class FixContactPropertyAtom *contact_forces_;
   char *id_tap_ = nullptr;                      // the internal fix contact/tap (contacts recompute)
-  class FixContactTap *tap_ = nullptr;
+  class FixContactTap *tap_ = nullptr;         // null with contacts store
   std::vector<double> rows_;  // local array storage, rank 0 only
   std::vector<double *> row_ptrs_;
   // kept between evaluations, so that an evaluation allocates nothing new
