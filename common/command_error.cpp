@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 
 #include <cstring>
+#include <sstream>
 #include <string>
 
 #include "error.h"
@@ -25,10 +26,19 @@ bool is_writable_dir(const char *path) {
   return stat(path, &st) == 0 && S_ISDIR(st.st_mode) && access(path, W_OK | X_OK) == 0;
 }
 
+// is `value` one of the blank-separated words of `words`?
+bool is_one_of(const char *value, const char *words) {
+  std::istringstream in(words);
+  std::string w;
+  while (in >> w)
+    if (w == value) return true;
+  return false;
+}
+
 }  // namespace
 
 void CommandError::command(int narg, char **arg) {
-  // error unless_file PATH text ... / error unless_dir PATH text ...: a check
+  // error unless_file PATH text ... / unless_dir PATH text ... / unless_in VALUE WORDS text ...
   int first = 0;
   if (narg >= 1 && (strcmp(arg[0], "unless_file") == 0 || strcmp(arg[0], "unless_dir") == 0)) {
     if (narg < 3)
@@ -40,6 +50,11 @@ void CommandError::command(int narg, char **arg) {
     MPI_Bcast(&ok, 1, MPI_INT, 0, world);
     if (ok) return;
     first = 2;
+  } else if (narg >= 1 && strcmp(arg[0], "unless_in") == 0) {
+    if (narg < 4)
+      error->all(FLERR, "error: usage: error unless_in VALUE \"WORD ...\" \"message\"");
+    if (is_one_of(arg[1], arg[2])) return;  // the same words on every rank: no broadcast
+    first = 3;
   }
 
   std::string message;

@@ -8,9 +8,12 @@
      error "text ..."
      error unless_file PATH "text ..."   stop unless PATH is a readable file
      error unless_dir PATH "text ..."    stop unless PATH is a writable folder
+     error unless_in VALUE "A B ..." "text ..."
+                                         stop unless VALUE is one of the words A B ...
 
    The checks let a deck test its input paths first and name them, instead
-   of LIGGGHTS' own "Cannot open ..." later (Error::one, on one rank).
+   of LIGGGHTS' own "Cannot open ..." later (Error::one, on one rank), and
+   test a word-valued variable (LIGGGHTS 3.8's `if` compares numbers only).
 ------------------------------------------------------------------------- */
 
 #ifdef COMMAND_CLASS

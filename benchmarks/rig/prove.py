@@ -39,11 +39,14 @@ SAME_MEANING = {
     "pulley_friction": (True, "mu of a capstan, after converting the wrap angle: the rig's pulley turns "
                               "the wire by 120 deg, the model assumes 90 deg, so the model should fit "
                               "mu x (2 pi/3)/(pi/2) = 4/3 mu (the truth column shows that equivalent)"),
-    "rolling_resistance": (False, "the rig uses LIGGGHTS' epsd2 (elastic-plastic spring, limit torque mu_r R F_n), "
-                                  "the model cdt (constant torque mu_r R F_n): the same limit, a different "
-                                  "model; scored, but not a target"),
+    "rolling_resistance": ("rolling_resistance_epsd2",
+                           "the rig uses LIGGGHTS' epsd2 (elastic rolling spring, torque capped at mu_r R F_n) "
+                           "from the pour on; the model's rolling resistance has a cdt (constant torque "
+                           "mu_r R F_n) and an epsd2 variant, switched on for the drag only, and the fit "
+                           "picks one: mu_r means the same (the same law and cap) when the epsd2 variant "
+                           "is fitted, and is a target only then"),
     "wall_friction": (True, "Coulomb coefficient grain-wall (and intruder-wall)"),
-    "sensor_lowpass": ("2nd order", "the rig's load cell is a 2nd-order Butterworth; the model's low-pass has a "
+    "sensor_lowpass": ("sensor_lowpass_2nd", "the rig's load cell is a 2nd-order Butterworth; the model's low-pass has a "
                                     "1st-order (RC) and a 2nd-order (Butterworth) variant, and the fit picks "
                                     "one: f_c means the same (the -3 dB point of the same response) when the "
                                     "2nd-order variant is fitted, and is a target only then"),
@@ -93,7 +96,7 @@ def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path
 
 def fitted_value(diag: dict) -> float | None:
     for k, v in (diag.get("fitted") or {}).items():
-        if isinstance(v, dict) and "value" in v and k != "K_chain_N_per_m":
+        if isinstance(v, dict) and isinstance(v.get("value"), (int, float)) and k != "K_chain_N_per_m":
             return float(v["value"])
     return None
 
@@ -149,8 +152,8 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
     s_right = sum(r["got"] == r["truth"]["effect"] for r in subtle)
     n_ok = sum(r["got"] in NOT_NAMED for r in nulls)
     named_right = [r for r in done if r["truth"]["effect"] != "none" and r["got"] == r["truth"]["effect"]]
-    same = [r for r in named_right if SAME_MEANING[r["truth"]["effect"]][0] is True
-            or (r["truth"]["effect"] == "sensor_lowpass" and r["variant"] == "sensor_lowpass_2nd")]
+    # a parameter means the same always (True) or only when the named variant was fitted
+    same = [r for r in named_right if SAME_MEANING[r["truth"]["effect"]][0] in (True, r["variant"])]
     within = sum(abs(r["error"]) <= 0.25 for r in same if r["error"] is not None)
     better = sum(r["chi2"] is not None and r["chi2"][1] < r["chi2"][0]
                  for r in done if r["got"] not in NOT_NAMED)
@@ -200,7 +203,7 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
     meaning = []
     for e in effects:
         s, why = SAME_MEANING[e]
-        meaning.append([e, s if isinstance(s, str) else ("yes" if s else "no"), why])
+        meaning.append([e, f"as {s}" if isinstance(s, str) else ("yes" if s else "no"), why])
     nuisance = []
     for r in sorted(rows, key=lambda r: r["name"]):
         n, sd = r["truth"]["nuisance"], r["truth"]["seeds"]

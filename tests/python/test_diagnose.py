@@ -390,6 +390,12 @@ def test_second_order_lowpass_is_exact_for_a_ramp_and_minus_3_dB_at_its_cutoff()
 def test_a_family_name_selects_its_variants():
     names = [e.name for e in fx.select(["sensor_lowpass", "drag_ramp"])]
     assert names == ["drag_ramp", "sensor_lowpass", "sensor_lowpass_2nd"]
+    roll = fx.select(["rolling_resistance"])
+    assert [e.name for e in roll] == ["rolling_resistance", "rolling_resistance_epsd2"]
+    assert {e.physics for e in roll} == {"rolling_resistance"}
+    # the two laws differ in the deck's roll_model only: the same coefficient, the same cap
+    assert roll[0].variables(0.2, {}) == {"mu_roll": 0.2}
+    assert roll[1].variables(0.2, {}) == {"mu_roll": 0.2, "roll_model": "epsd2"}
     assert {e.physics for e in fx.select(None)} == {e.name for e in fx.EFFECTS.values() if not e.family}
 
 

@@ -69,6 +69,14 @@ def test_the_diagnosis_report_tables():
                                                                 "z", "off"]]
 
 
+def test_a_variants_law_is_printed_as_a_word_in_the_ranking():
+    # a deck variant's shape parameter is a word (the rolling law), the fitted one a number
+    ranking = [{"effect": "rolling_resistance_epsd2", "explained": 0.81, "evidence": {"chi2_fitted": 12.34},
+                "parameters": {"mu_roll": {"value": 0.2134, "unit": "-"}, "law": {"value": "epsd2", "unit": ""}}}]
+    assert report.ranking_rows(ranking) == [["rolling_resistance_epsd2", "mu_roll = 0.213; law = epsd2",
+                                             "0.81", "12.3"]]
+
+
 def test_partial_reads_the_travel_in_the_averaging_window(tmp_path):
     # a running drag: the intruder from 0.1 m to 0.2 m; the window starts 2 delta = 0.02 m on,
     # so 0.08 m of travel in it; T = 5 N throughout, 9 N once

@@ -41,7 +41,7 @@ class Effect:
     deck: object = field(default=None, compare=False, repr=False)   # value -> {deck variable: value}
     chain: object = field(default=None, compare=False, repr=False)  # (t, T, value) -> T seen
     # the physics named when this effect is diagnosed: variants of one piece of physics (the
-    # load cell's low-pass of order 1 or 2) share it, and the ranking keeps the best variant of
+    # load cell's low-pass of order 1 or 2, the rolling resistance's law) share it, and the ranking keeps the best variant of
     # each family only, so a variant never competes with its sibling for the claim
     family: str = ""
     shape: dict = field(default_factory=dict, compare=False)  # what tells the variant apart
@@ -120,9 +120,14 @@ def _stiffness_in_series(value: float, base: dict) -> dict:
 
 EFFECTS: dict[str, Effect] = {e.name: e for e in [
     Effect("rolling_resistance", "deck", "mu_roll", "-", 0.0, (0.0, 0.3), (0.05, 0.2),
-           "the grains resist rolling (rough or non-spherical grains): LIGGGHTS' CDT rolling "
-           "friction, grain-grain and grain-wall",
-           deck=lambda v, b: {"mu_roll": v}),
+           "the grains resist rolling (rough or non-spherical grains): a constant torque "
+           "mu_r R F_n against any rotation (LIGGGHTS' cdt), grain-grain and grain-wall",
+           deck=lambda v, b: {"mu_roll": v}, shape={"law": "cdt"}),
+    Effect("rolling_resistance_epsd2", "deck", "mu_roll", "-", 0.0, (0.0, 0.3), (0.05, 0.2),
+           "the grains resist rolling (rough or non-spherical grains): an elastic rolling spring "
+           "whose torque is capped at mu_r R F_n (LIGGGHTS' epsd2), grain-grain and grain-wall",
+           deck=lambda v, b: {"mu_roll": v, "roll_model": "epsd2"}, family="rolling_resistance",
+           shape={"law": "epsd2"}),
     Effect("wall_friction", "deck", "mu_wall", "-", MU_GW, (0.05, 0.8), (0.15, 0.5),
            "sliding friction between the grains and the box's walls and base",
            deck=lambda v, b: {"phi_gw": _friction_angle(v)}),

@@ -11,6 +11,23 @@ from .chain import as_recorded
 from .. import runs, tables
 
 
+
+def _g(value) -> str:
+    """A fitted parameter as the report prints it: a number to 3 digits, a word (a variant's
+    law) as it is."""
+    return f"{value:.3g}" if isinstance(value, (int, float)) else str(value)
+
+def ranking_rows(ranking: list[dict]) -> list[list[str]]:
+    """The ranking table's rows: effect, its fitted parameters (a variant's law as a word),
+    the share of the mismatch it explains, its chi2 on the fit packings."""
+    rows = []
+    for x in ranking:
+        par = "; ".join(f"{k} = {_g(v['value'])}" + (f" ± {v['sd']:.2g}" if "sd" in v else "")
+                        for k, v in x["parameters"].items())
+        rows.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}"])
+    return rows
+
+
 def _json(o):
     if isinstance(o, (np.floating, np.integer)):
         return o.item()
@@ -108,13 +125,9 @@ def markdown(r: dict) -> str:
               *tables.markdown(differ, columns=["feature", "recording", "baseline mean", "sd", "z",
                                                 "off"]).splitlines()]
     if r["ranking"]:
-        ranking = []
-        for x in r["ranking"]:
-            par = "; ".join(f"{k} = {v['value']:.3g}" + (f" ± {v['sd']:.2g}" if "sd" in v else "")
-                            for k, v in x["parameters"].items())
-            ranking.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}"])
         lines += ["", "## Ranking of the effects (fit packings)", "",
-                  *tables.markdown(ranking, columns=["effect", "fitted", "explained", "chi2"]).splitlines()]
+                  *tables.markdown(ranking_rows(r["ranking"]),
+                                   columns=["effect", "fitted", "explained", "chi2"]).splitlines()]
         g = r["gate"]
         s = g["single"]
         lines += ["", "![ranking](ranking.png)", "", "## Claim gate (held-out packings)", "",
@@ -156,7 +169,7 @@ def plain_words(r: dict) -> str:
     names = r["diagnosis"].split("+")
     variants = r.get("variant", r["diagnosis"]).split("+")  # the fitted variant of each (its words)
     words = "; ".join(f"**{n}**: {fx.EFFECTS[v].words}" for n, v in zip(names, variants))
-    par = "; ".join(f"{k} ≈ {v['value']:.3g}{' ' + v['unit'] if v.get('unit') not in ('', '-', None) else ''}"
+    par = "; ".join(f"{k} ≈ {_g(v['value'])}{' ' + v['unit'] if v.get('unit') not in ('', '-', None) else ''}"
                     for k, v in r["fitted"].items())
     both = "two effects at once" if len(names) > 1 else "the effect"
     return (f"The recording differs from the model {what}. The best explanation is {both} {words} "
