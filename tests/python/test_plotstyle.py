@@ -60,7 +60,10 @@ def test_forces_are_in_newtons(agg):
     t = np.linspace(0, 1, 50)
     series = pd.DataFrame({"time_s": t, "tension_N": 5 * t, "intruder_x_m": t, "f_intr_x_N": -5 * t,
                            "f_sf_N": 4 * t, "chains_short": 1, "chains_long": 0})
-    figures.fig6_case(axes, series, "1 m/s, 1 kN/m")
+    figures.fig6_case(axes, series)
+    figures.fig6_legend(fig, np.array(axes)[:, None])
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "T", "$-F_{intr,x}$ (Eq. 4)", "$F_{SF}$ (Eq. 5)", "short chains (3-5 grains)", "long chains (6+ grains)"]
     assert axes[0].get_ylabel() == "T (N)" and axes[1].get_ylabel() == "force (N)"
     np.testing.assert_allclose(axes[0].get_lines()[0].get_ydata(), 5 * t)  # not divided by 1000
     assert min(t.get_fontsize() for t in texts(fig)) >= plotstyle.FONT_PT

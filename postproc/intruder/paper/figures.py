@@ -53,14 +53,14 @@ def fig3_trace(axes, series: pd.DataFrame, title: str = "DEM calibration"):
     b.legend(loc="lower right")
 
 
-def fig6_case(axes, series: pd.DataFrame, title: str):
+def fig6_case(axes, series: pd.DataFrame):
     """Fig. 6, one column: (a) T and intruder x vs time, (b) T, F_intr and F_SF vs
-    displacement, (c) short and long chains vs displacement."""
+    displacement, (c) short and long chains vs displacement. No legends: every column draws
+    the same lines, so the figure carries one shared legend (:func:`fig6_legend`)."""
     a, b, c = axes
     a.plot(series["time_s"], series["tension_N"], lw=0.8, label="T")
     a.set_xlabel("time (s)")
     a.set_ylabel("T (N)")
-    a.set_title(title, loc="right")  # the left is the panel letter's
     a2 = a.twinx()
     a2.plot(series["time_s"], series["intruder_x_m"], color="k", lw=0.8, ls="--")
     a2.set_ylabel("intruder x (m), dashed")
@@ -75,12 +75,25 @@ def fig6_case(axes, series: pd.DataFrame, title: str):
             b.plot(d, sign * series[col], lw=0.8, label=label)
     b.set_xlabel("displacement (m)")
     b.set_ylabel("force (N)")
-    b.legend()
-    c.plot(d, series["chains_short"], lw=0.8, label="short (3-5)")
-    c.plot(d, series["chains_long"], lw=0.8, label="long (6+)")
+    # colours of their own: row (b) takes the first five of the default cycle
+    c.plot(d, series["chains_short"], lw=0.8, color="tab:brown", label="short chains (3-5 grains)")
+    c.plot(d, series["chains_long"], lw=0.8, color="tab:cyan", label="long chains (6+ grains)")
     c.set_xlabel("displacement (m)")
     c.set_ylabel("strong chains")
-    c.legend()
+    from matplotlib.ticker import MaxNLocator
+    c.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts
+
+
+def fig6_legend(fig, axes) -> None:
+    """One legend for rows (b) and (c), in `fig` (a strip of its own under the panels): the
+    lines of the column that has the most (a run without the F_intr readings draws fewer)."""
+    col = max(range(axes.shape[1]), key=lambda j: len(axes[1, j].get_lines()))
+    handles, labels = [], []
+    for ax in (axes[1, col], axes[2, col]):
+        h, lab = ax.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    fig.legend(handles, labels, loc="center", ncol=4)
 
 
 def fig7(axes, agg: pd.DataFrame):

@@ -16,6 +16,7 @@ import os
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from . import analysis, claims, figures
@@ -81,13 +82,17 @@ def _main(argv=None) -> int:
     if not present:  # a reduced study: its extreme cases instead
         ks, vs = sorted(measures["K"].unique()), sorted(measures["V"].unique())
         present = list(dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])]))
-    fig, axes = plt.subplots(3, len(present), figsize=(plotstyle.DOUBLE, 6.5), squeeze=False,
-                             layout="constrained")
+    fig = plt.figure(figsize=(plotstyle.DOUBLE, 6.8), layout="constrained")
+    panels, strip = fig.subfigures(2, 1, height_ratios=[1, 0.07])
+    columns = panels.subfigures(1, len(present), squeeze=False)[0]
+    axes = np.array([col.subplots(3, 1) for col in columns]).T  # axes[row, case]
     for col, (k, v) in enumerate(present):
         key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
         series = (runs.read_series(a.study / key / "series.csv") if a.study
                   else compact.load(a.archive, key)["series"])
-        figures.fig6_case(axes[:, col], series, f"{v:g} m/s, {k / 1000:g} kN/m")
+        figures.fig6_case(axes[:, col], series)
+        columns[col].suptitle(f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT)
+    figures.fig6_legend(strip, axes)
     plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
     plotstyle.save(fig, a.out / "fig6_cases")
     plt.close(fig)
