@@ -45,6 +45,19 @@ def test_measures_of_a_stick_slip_drag():
     assert m["traverse_time_s"] == pytest.approx(np.flatnonzero(x >= 0.18)[0] * 1e-3)
 
 
+def test_an_arrival_between_samples_is_interpolated_to_the_end_of_the_drag():
+    # sampled every 1 ms at 2 m/s from x = 0.02 m: the last sample (t = 0.079 s) at 0.178 m;
+    # the drag ended at t = 0.0805 s at x = 0.181 m (drag.txt), so x_stop = 0.18 m was
+    # reached at 0.079 + 0.002 / 0.003 * 0.0015 = 0.080 s
+    s = synthetic(np.zeros(80, bool))
+    assert s["intruder_x_m"].iloc[-1] == pytest.approx(0.178) and s["time_s"].iloc[-1] == pytest.approx(0.079)
+    m = analysis.run_measures(s, {**SUMMARY, "drag_time_s": 0.0805, "x_final_m": 0.181})
+    assert m["traverse_time_s"] == pytest.approx(0.080)
+    # a drag that ended short of x_stop has no traverse time
+    m = analysis.run_measures(s, {**SUMMARY, "drag_time_s": 0.0805, "x_final_m": 0.1795})
+    assert np.isnan(m["traverse_time_s"])
+
+
 def test_steady_motion_is_not_stick_slip():
     m = analysis.run_measures(synthetic(np.zeros(100, bool)), SUMMARY)
     assert not m["stick_slip"] and m["stick_count"] == 0 and m["stick_fraction"] == 0.0
@@ -57,4 +70,8 @@ def test_aggregate_gives_mean_sd_and_count_per_case():
     assert a.loc[(1, 1), "max_tension_N"] == 2.0
     assert a.loc[(1, 1), "max_tension_N_sd"] == pytest.approx(np.sqrt(2.0))
     assert a.loc[(1, 1), "n"] == 2 and a.loc[(2, 1), "n"] == 1
+    # a measure undefined in one drag: its own count says from how many packings it is
+    rows["traverse_time_s"] = [0.5, np.nan, 0.7]
+    a = analysis.aggregate(rows).set_index(["K", "V"])
+    assert a.loc[(1, 1), "traverse_time_s_n"] == 1 and a.loc[(1, 1), "n"] == 2
     assert a.loc[(1, 1), "stick_slip"] == 0.5

@@ -33,6 +33,23 @@ def stick_intervals(stuck: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
+def arrival_time(t: np.ndarray, x: np.ndarray, summary: dict) -> float:
+    """When the intruder reached x_stop: the first sample at or past it; else, when the drag
+    ended there between two samples (drag.txt: x_final >= x_stop after drag_time; at 8 m/s and
+    more the last sample often falls before the arrival), interpolated linearly between the
+    last sample and that end. NaN when the drag did not arrive."""
+    x_stop = summary["x_stop_m"]
+    arrived = np.flatnonzero(x >= x_stop)
+    if len(arrived):
+        return float(t[arrived[0]])
+    t_end, x_end = summary.get("drag_time_s"), summary.get("x_final_m")
+    if t_end is None or x_end is None or not len(t) or x_end < x_stop or t_end <= t[-1]:
+        return float("nan")
+    if x_end <= x[-1]:
+        return float(t_end)
+    return float(t[-1] + (x_stop - x[-1]) / (x_end - x[-1]) * (t_end - t[-1]))
+
+
 def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK_SPEED) -> dict:
     """The measures of one drag. `summary` is drag.txt (delta, x_start, x_stop, K, V)."""
     delta, x0, x_stop = summary["delta_m"], summary["x_start_m"], summary["x_stop_m"]
@@ -49,7 +66,7 @@ def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK
     short = w["chains_short"].to_numpy()
     out = {
         "K": summary["K_N_per_m"], "V": v_drag,
-        "traverse_time_s": float(t[arrived[0]]) if len(arrived) else float("nan"),
+        "traverse_time_s": arrival_time(t, x, summary),
         "window_samples": int(in_window.sum()),
         "mean_tension_N": float(w["tension_N"].mean()),
         "max_tension_N": float(series["tension_N"].max()),
@@ -141,7 +158,10 @@ def study_measures(root: Path) -> pd.DataFrame:
 
 
 def aggregate(measures: pd.DataFrame) -> pd.DataFrame:
-    """Mean, standard deviation and count over packings of every measure, per (K, V)."""
+    """Mean, standard deviation and count over packings of every measure, per (K, V): `n` the
+    drags of the case, `<measure>_n` those in which the measure is defined (a drag that never
+    arrived has no traverse time)."""
     numeric = measures.drop(columns=["packing"]).astype({"stick_slip": float})
     g = numeric.groupby(["K", "V"])
-    return g.mean().join(g.std(ddof=1).add_suffix("_sd")).join(g.size().rename("n")).reset_index()
+    return (g.mean().join(g.std(ddof=1).add_suffix("_sd")).join(g.count().add_suffix("_n"))
+            .join(g.size().rename("n")).reset_index())

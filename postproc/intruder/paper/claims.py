@@ -49,11 +49,13 @@ def _case(agg, k, v):
 
 
 def _get(row, col):
-    """(mean, sd, n) of a column of an aggregate row; NaN where absent."""
+    """(mean, sd, n) of a column of an aggregate row; NaN where absent. n counts the packings
+    in which the measure is defined (`<col>_n`), where the aggregate says so."""
     if row is None or col not in row.index:
         return NAN, NAN, 0
     sd = row[col + "_sd"] if col + "_sd" in row.index else NAN
-    return float(row[col]), float(sd), int(row.get("n", 1))
+    n = row[col + "_n"] if col + "_n" in row.index else row.get("n", 1)
+    return float(row[col]), float(sd), int(n)
 
 
 def _fmt(mean, sd, n, scale=1.0, unit="", digits=3):

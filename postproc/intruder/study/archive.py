@@ -162,6 +162,13 @@ def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
         if record["meta"].get("stage") != "drag":
             continue
         row = {k: (np.nan if v is None else v) for k, v in record["measures"].items()}
+        if not np.isfinite(row.get("traverse_time_s", 0.0)) and "series" in record:
+            # archived before the arrival between two samples was interpolated: the archived
+            # series keeps the last row, which is all arrival_time reads besides drag.txt
+            from ..paper.analysis import arrival_time
+            s = pd.read_csv(io.StringIO(record["series"]), usecols=["time_s", "intruder_x_m"])
+            row["traverse_time_s"] = arrival_time(s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(),
+                                                  record["summary"])
         if record.get("summary", {}).get("readings", 1) == 0:  # archived before analysis knew it
             from ..paper.analysis import READING_KEYS
             for k in READING_KEYS:
