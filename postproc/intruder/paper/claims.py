@@ -189,7 +189,10 @@ def fig3_peaks(series: pd.DataFrame) -> dict:
     t = series["tension_N"].to_numpy()
     x = series["intruder_x_m"].to_numpy()
     thr = t.mean() + t.std()
-    idx = [i for i in range(1, len(t) - 1) if t[i] >= t[i - 1] and t[i] > t[i + 1] and t[i] > thr]
+    from scipy.signal import find_peaks
+    idx, _ = find_peaks(t, height=thr)  # local maxima above the threshold (a plateau: its middle)
+    # find_peaks' `distance` counts samples; the separation rule is in travel, which the
+    # intruder covers unevenly (stick-slip): merge maxima closer than 2 cm, keeping the higher
     peaks = []
     for i in idx:
         if peaks and x[i] - x[peaks[-1]] < 0.02:
