@@ -500,3 +500,42 @@ def test_deck_fingerprints_reach_both_ends_of_the_prior():
         assert min(points) <= min(e.prior) and max(points) >= max(e.prior), e.name
     assert fx.EFFECTS["drag_ramp"].prior_edges == (0.4,)
     assert fx.EFFECTS["wall_friction"].prior_edges == (0.05, 0.8)
+
+
+def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_baseline_packing(
+        tmp_path, monkeypatch):
+    """A drag whose variables say prepare=yes (the epsd2 rolling law: LIGGGHTS refuses to
+    restart a packing written with another contact-history layout) reads a packing settled
+    with those variables, in a folder of its own; every other drag reads the baseline's."""
+    import json
+    from intruder.diagnosis import simulator as simmod
+    from intruder.diagnosis.simulator import Simulator
+    calls = []
+
+    def fake_run_stage(stage, folder, variables):
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        calls.append((stage, folder, dict(variables)))
+        if stage == "settle":
+            (folder / "packing.restart").write_text("packing")
+        else:
+            t = np.linspace(0, 1, 11)
+            pd.DataFrame({"time_s": t, "tension_N": t, "tether_x_m": t, "intruder_x_m": t}).to_csv(
+                folder / "series.csv", index=False)
+        meta = {"status": "ok", "stage": stage}
+        (folder / "meta.json").write_text(json.dumps(meta))
+        return meta
+
+    monkeypatch.setattr(simmod.runs, "run_stage", fake_run_stage)
+    sim = Simulator(tmp_path, "calibration", {}, log=lambda *a: None, model="m")
+    e = fx.EFFECTS["rolling_resistance_epsd2"]
+    sim.drags([(3, e.variables(0.2, {})), (3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))])
+    settles = {str(f.relative_to(sim.root)): v for s, f, v in calls if s == "settle"}
+    drags = {str(f.relative_to(sim.root)): v for s, f, v in calls if s == "drag"}
+    assert set(settles) == {"packings/p003", "packings/mu_roll=0.2_roll_model=epsd2/p003"}
+    assert settles["packings/mu_roll=0.2_roll_model=epsd2/p003"]["roll_model"] == "epsd2"
+    assert "mu_roll" not in settles["packings/p003"]
+    epsd2 = drags["drags/mu_roll=0.2_prepare=yes_roll_model=epsd2/p003"]
+    assert epsd2["packing"] == sim.root / "packings/mu_roll=0.2_roll_model=epsd2/p003/packing.restart"
+    assert "prepare" not in epsd2  # not a deck variable
+    assert drags["drags/mu_roll=0.2/p003"]["packing"] == sim.root / "packings/p003/packing.restart"

@@ -30,6 +30,11 @@ from .. import runs
 # surface (the segregation the paper reports) and a recording would show that, not stop
 DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
 SERIES_COLUMNS = ["time_s", "tension_N", "tether_x_m", "intruder_x_m"]
+# a drag's variables with PREPARE: "yes" act from the pour on: its packing is settled with them
+# too (packings/<variables>/pNNN), not read from the baseline's. An effect that changes what
+# the contact history holds needs that: LIGGGHTS refuses a restart written with another
+# history layout (epsd2's rolling spring), and grains that resist rolling also pour so.
+PREPARE = "prepare"
 
 
 class CacheError(RuntimeError):
@@ -44,6 +49,11 @@ def _value_name(v) -> str:
     if isinstance(v, float):
         return "inf" if not np.isfinite(v) else f"{v:.6g}"
     return str(v)
+
+
+def _name(variables: dict) -> str:
+    """A folder name for a set of deck variables: name=value joined by _ in name order."""
+    return "_".join(f"{k}={_value_name(v)}" for k, v in sorted(variables.items()))
 
 
 def model_files(inputs: Path | None = None, driver: Path | None = None) -> list[Path]:
@@ -131,30 +141,31 @@ class Simulator:
                 fcntl.flock(lock, fcntl.LOCK_UN)
 
     # ------------------------------------------------------------------ runs
-    def packing(self, p: int) -> Path:
-        folder = self.root / "packings" / f"p{p:03d}"
+    def packing(self, p: int, variables: dict | None = None) -> Path:
+        """Packing p settled by the baseline deck, or with `variables` (a prepared effect)."""
+        folder = self.root / "packings" / (f"{_name(variables)}/" if variables else "") / f"p{p:03d}"
         with self._locked(folder):
             if not self._done(folder) or not (folder / "packing.restart").exists():
                 self.ran += 1
                 meta = runs.run_stage("settle", folder, {"setup": self.setup, **self.settings,
-                                                         **runs.packing_seeds(p)})
+                                                         **(variables or {}), **runs.packing_seeds(p)})
                 if meta["status"] != "ok":
                     raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
         return folder / "packing.restart"
 
     def drag_folder(self, p: int, variables: dict) -> Path:
-        name = "baseline" if not variables else "_".join(
-            f"{k}={_value_name(v)}" for k, v in sorted(variables.items()))
-        return self.root / "drags" / name / f"p{p:03d}"
+        return self.root / "drags" / (_name(variables) if variables else "baseline") / f"p{p:03d}"
 
     def drag(self, p: int, variables: dict) -> pd.DataFrame:
         """The drag's series (time, tension, tether and intruder positions) of packing p."""
         folder = self.drag_folder(p, variables)
         for attempt in (0, 1):
             if not self._done(folder):
-                packing = self.packing(p)  # outside this folder's lock (it takes its own)
+                prepared = {k: v for k, v in variables.items() if k != PREPARE}
+                # outside this folder's lock (the packing takes its own)
+                packing = self.packing(p, prepared if variables.get(PREPARE) == "yes" else None)
                 with self._locked(folder):
-                    self._drag(p, variables, folder, packing)
+                    self._drag(p, prepared, folder, packing)
             try:
                 s = pd.read_csv(folder / "series.csv", usecols=SERIES_COLUMNS)
                 if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
