@@ -393,9 +393,9 @@ def test_a_family_name_selects_its_variants():
     roll = fx.select(["rolling_resistance"])
     assert [e.name for e in roll] == ["rolling_resistance", "rolling_resistance_epsd2"]
     assert {e.physics for e in roll} == {"rolling_resistance"}
-    # the two laws differ in the deck's roll_model only: the same coefficient, the same cap
+    # the two laws: the same coefficient and cap; epsd2 also from the pour on (prepared)
     assert roll[0].variables(0.2, {}) == {"mu_roll": 0.2}
-    assert roll[1].variables(0.2, {}) == {"mu_roll": 0.2, "roll_model": "epsd2"}
+    assert roll[1].variables(0.2, {}) == {"mu_roll": 0.2, "roll_model": "epsd2", "prepare": "yes"}
     assert {e.physics for e in fx.select(None)} == {e.name for e in fx.EFFECTS.values() if not e.family}
 
 
