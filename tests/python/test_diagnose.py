@@ -76,6 +76,44 @@ def test_k_direct_is_the_chain_stiffness_whatever_the_bed_does():
     assert out["k_direct"] == pytest.approx(12000.0, rel=1e-6)
 
 
+def test_k_direct_is_not_attenuated_by_the_encoders_noise_and_the_model_gets_each_channels_own(tmp_path):
+    """A drag with T = 20 kN/m x extension exactly, the extension 1.5-3.5 mm (stick-slip
+    sawtooth), recorded with a quiet tether encoder (1e-5 m) and a noisy intruder one (3e-4 m).
+    The slope of T against the noisy extension is attenuated (errors in the regressor: by
+    var(ext) / (var(ext) + var(noise)) = 0.79 here); k_direct, the inverse slope of the extension
+    against T, reads 20 kN/m within 6 % (3 sd of the estimator on its 300 points: 2.2 % over 20
+    noise draws), from the recording and from the same drag seen as the model sees it (each
+    channel with the recording's own noise)."""
+    from scipy import stats as sst
+    from intruder.diagnosis.chain import LEAD_S, virtual
+    rng = np.random.default_rng(20261219)
+    ts = np.arange(0, 0.8, 5e-4)
+    ext = 2.5e-3 + 1e-3 * (2 * ((ts * 12) % 1.0) - 1)
+    tether = 0.1 + ts
+    sim = pd.DataFrame({"time_s": ts, "tension_N": 20000.0 * ext, "tether_x_m": tether,
+                        "intruder_x_m": tether - ext})
+    rate = 1000.0
+    t = np.arange(0.0, LEAD_S + 0.8, 1.0 / rate)
+    quiet = t < LEAD_S  # before the drag: nothing loaded, nothing moving
+    seen = lambda c: np.where(quiet, sim[c].iloc[0] if c != "tension_N" else 0.0,
+                              np.interp(t - LEAD_S, ts, sim[c]))
+    path = tmp_path / "rec.csv"
+    pd.DataFrame({"time_s": t, "tension_N": seen("tension_N") + rng.normal(0, 0.3, len(t)),
+                  "tether_x_m": seen("tether_x_m") + rng.normal(0, 1e-5, len(t)),
+                  "intruder_x_m": seen("intruder_x_m") + rng.normal(0, 3e-4, len(t))}).to_csv(path, index=False)
+    r = Recording(path)
+    assert r.position_noise["intruder_x_m"] == pytest.approx(3e-4, rel=0.15)
+    assert r.position_noise["tether_x_m"] == pytest.approx(1e-5, rel=0.3)
+    tr = r.trace
+    forward = sst.theilslopes(tr.f, tr.tether - tr.intruder)[0]
+    assert forward < 0.9 * 20000.0  # the attenuated slope the estimator avoids
+    assert position_features(tr, 1.0)["k_direct"] == pytest.approx(20000.0, rel=0.06)
+    t_end = float(r.t[-1]) - 0.02
+    k_model = [position_features(virtual(sim, r.rate, r.noise, t_end, s, (), r.position_noise), 1.0)["k_direct"]
+               for s in range(5)]
+    assert np.median(k_model) == pytest.approx(20000.0, rel=0.06)
+
+
 # ----------------------------------------------------------------------------- null model
 
 def mixture(rng, n, F, minority=0.3, jump=4.0):

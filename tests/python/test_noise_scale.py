@@ -38,7 +38,9 @@ def test_the_noise_of_a_recording_is_the_gaussian_sd(long_quiet_recording):
     before = (pd.read_csv(long_quiet_recording)["time_s"] < r.start).sum()
     assert before >= 199_000  # the start is found at the end of the 20 s of noise
     assert r.noise == pytest.approx(0.3, rel=0.01)
-    assert r.position_noise == pytest.approx(5e-4, rel=0.01)  # the larger of the two channels
+    # each encoder's own noise
+    assert r.position_noise["intruder_x_m"] == pytest.approx(5e-4, rel=0.01)
+    assert r.position_noise["tether_x_m"] == pytest.approx(2e-4, rel=0.01)
 
 
 def test_the_noise_is_the_old_hand_written_estimate(long_quiet_recording):
@@ -50,7 +52,7 @@ def test_the_noise_is_the_old_hand_written_estimate(long_quiet_recording):
     # the same quantity: exactly with the exact constant, and to the 1.5e-6 relative by
     # which the old code's truncated constant 1.4826 differs from 1 / Phi^-1(3/4)
     assert r.noise == pytest.approx(old_formula(f, NORMAL_SCALE), rel=1e-12)
-    assert r.position_noise == pytest.approx(old_formula(x, NORMAL_SCALE), rel=1e-12)
+    assert r.position_noise["intruder_x_m"] == pytest.approx(old_formula(x, NORMAL_SCALE), rel=1e-12)
     assert r.noise == pytest.approx(old_formula(f), rel=2e-6)
     assert abs(NORMAL_SCALE / 1.4826 - 1) == pytest.approx(1.4958e-6, rel=1e-3)
 

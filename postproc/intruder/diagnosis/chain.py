@@ -64,14 +64,17 @@ class Recording:
         self.rate = 1.0 / float(np.median(np.diff(t)))
         keep = t >= self.start
         pos = {}
-        self.position_noise = 0.0
+        # each encoder's own noise: the model's positions get the same per channel (one level
+        # for both, the larger, gave the model's extension twice the rig's noise variance, and
+        # its T-extension slope k_direct read 16.2 kN/m for a 20 kN/m spring against the rig's
+        # 19.9, which a gain effect then "explained")
+        self.position_noise = {}
         if all(c in df.columns for c in rec.OPTIONAL):
             for c in rec.OPTIONAL:
                 x = df[c].to_numpy(float)
                 x0 = float(np.median(x[before]))
                 pos[c] = x[keep] - x0
-                self.position_noise = max(self.position_noise,
-                                          float(median_abs_deviation(x[before], scale="normal")))
+                self.position_noise[c] = float(median_abs_deviation(x[before], scale="normal"))
         self.trace = Trace(t[keep] - self.start, f[keep] - self.zero,
                            pos.get("tether_x_m"), pos.get("intruder_x_m"))
 
@@ -103,10 +106,11 @@ def as_recorded(sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int
 
 
 def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: int,
-            chain: list | tuple = (), position_noise: float | None = None) -> Trace:
+            chain: list | tuple = (), position_noise: dict | float | None = None) -> Trace:
     """A simulated drag seen exactly as the recording was: a quiet lead-in, the recording's rate
     and noise, the chain's effects, the same start detection and zeroing; cut at `t_end`.
-    With `position_noise` (not None) the tether and intruder positions are kept too."""
+    With `position_noise` (not None) the tether and intruder positions are kept too, each with
+    its channel's noise ({channel: sd}, or one sd for both)."""
     t = np.arange(0.0, LEAD_S + t_end + 0.02, 1.0 / rate)
     ts = np.clip(t - LEAD_S, 0.0, None)
     f = as_recorded(sim, ts, noise, seed, chain)
@@ -125,7 +129,8 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
         for c in ("tether_x_m", "intruder_x_m"):
             x = np.interp(ts, np.concatenate([[0.0], st]),
                           np.concatenate([[sim[c].iloc[0]], sim[c].to_numpy(float)]))
-            x = x + rng.normal(0.0, position_noise, len(x)) if position_noise > 0 else x
+            sd = position_noise.get(c, 0.0) if isinstance(position_noise, dict) else position_noise
+            x = x + rng.normal(0.0, sd, len(x)) if sd > 0 else x
             x0 = float(np.median(x[before])) if before.sum() else float(x[0])
             out.append(x[keep] - x0)
         tether, intruder = out

@@ -29,8 +29,13 @@ in series with the bed's own compliance around the intruder. So:
   itself is one feature: the last time the 50 ms running mean of T exceeds 15 % of the
   trace's 90th percentile (a rule the same for recording and model, gain-free);
 - with position channels (``tether_x_m``, ``intruder_x_m``): ``k_direct`` [N/m], the
-  Theil-Sen slope of T against the extension (tether - intruder): the chain's stiffness
-  measured directly, whatever the bed does; and ``tether_lag`` [s], how far the tether is
+  chain's stiffness measured directly, whatever the bed does: the inverse of the Theil-Sen
+  slope of the extension (tether - intruder) against T. The extension is the noisy variable
+  (the encoders' noise, ~0.3 mm on the independent rig's intruder channel, against extensions
+  of a few mm; the load cell's 0.3 N against tensions of tens of N), so it is the response:
+  noise in the regressor attenuates a slope (T against the extension read 16-17 kN/m for a
+  20 kN/m spring on the model's drags seen with the rig's noise, 18.6-18.9 on the rig's own
+  effect-free recordings; this estimator reads 19.4-21.2 and 19.6-20.3); and ``tether_lag`` [s], how far the tether is
   behind V t late in the drag (a ramp of t_r leaves it t_r / 2 behind).
 """
 from __future__ import annotations
@@ -105,7 +110,8 @@ def position_features(tr: Trace, v: float) -> dict:
         return {n: np.nan for n in POSITION_FEATURES}
     ext = tr.tether - tr.intruder
     late = tr.t >= 0.5 * tr.t[-1]
-    return {"k_direct": _theil_sen(ext, tr.f, 300),
+    compliance = _theil_sen(tr.f, ext, 300)  # d(extension)/dT [m/N]
+    return {"k_direct": 1.0 / compliance if compliance > 0 else np.nan,
             "tether_lag": float(np.median(tr.t[late] - tr.tether[late] / v)) if late.any() else np.nan}
 
 
