@@ -61,7 +61,6 @@ def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     stuck = (w["intruder_vx_m_s"].to_numpy() < stick_speed * v_drag)
     sticks = stick_intervals(stuck)
-    arrived = np.flatnonzero(x >= x_stop)
     slip = ~stuck
     short = w["chains_short"].to_numpy()
     out = {
