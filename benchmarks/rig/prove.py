@@ -42,8 +42,8 @@ SAME_MEANING = {
     "rolling_resistance": ("rolling_resistance_epsd2",
                            "the rig uses LIGGGHTS' epsd2 (elastic rolling spring, torque capped at mu_r R F_n) "
                            "from the pour on; the model's rolling resistance has a cdt (constant torque "
-                           "mu_r R F_n) and an epsd2 variant, switched on for the drag only, and the fit "
-                           "picks one: mu_r means the same (the same law and cap) when the epsd2 variant "
+                           "mu_r R F_n, switched on for the drag only) and an epsd2 variant (settled "
+                           "with it, as the rig's bed), and the fit picks one: mu_r means the same (the same law and cap) when the epsd2 variant "
                            "is fitted, and is a target only then"),
     "wall_friction": (True, "Coulomb coefficient grain-wall (and intruder-wall)"),
     "sensor_lowpass": ("sensor_lowpass_2nd", "the rig's load cell is a 2nd-order Butterworth; the model's low-pass has a "

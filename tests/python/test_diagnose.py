@@ -433,7 +433,7 @@ def test_a_family_name_selects_its_variants():
     assert {e.physics for e in roll} == {"rolling_resistance"}
     # the two laws: the same coefficient and cap; epsd2 also from the pour on (prepared)
     assert roll[0].variables(0.2, {}) == {"mu_roll": 0.2}
-    assert roll[1].variables(0.2, {}) == {"mu_roll": 0.2, "roll_model": "epsd2", "prepare": "yes"}
+    assert roll[1].variables(0.2, {}) == {"mu_roll": 0.2, "roll_model": "epsd2", "prepare": "mu_roll,roll_model"}
     assert {e.physics for e in fx.select(None)} == {e.name for e in fx.EFFECTS.values() if not e.family}
 
 
@@ -542,9 +542,10 @@ def test_deck_fingerprints_reach_both_ends_of_the_prior():
 
 def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_baseline_packing(
         tmp_path, monkeypatch):
-    """A drag whose variables say prepare=yes (the epsd2 rolling law: LIGGGHTS refuses to
-    restart a packing written with another contact-history layout) reads a packing settled
-    with those variables, in a folder of its own; every other drag reads the baseline's."""
+    """A drag whose variables name some as prepared (the epsd2 rolling law: LIGGGHTS refuses
+    to restart a packing written with another contact-history layout) reads a packing settled
+    with those variables, in a folder of its own, and the drag-only ones (a ramp) stay out of
+    the settle; every other drag reads the baseline's."""
     import json
     from intruder.diagnosis import simulator as simmod
     from intruder.diagnosis.simulator import Simulator
@@ -567,13 +568,16 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     monkeypatch.setattr(simmod.runs, "run_stage", fake_run_stage)
     sim = Simulator(tmp_path, "calibration", {}, log=lambda *a: None, model="m")
     e = fx.EFFECTS["rolling_resistance_epsd2"]
-    sim.drags([(3, e.variables(0.2, {})), (3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))])
+    sim.drags([(3, {**e.variables(0.2, {}), "ramp": 0.1}),
+               (3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))])
     settles = {str(f.relative_to(sim.root)): v for s, f, v in calls if s == "settle"}
     drags = {str(f.relative_to(sim.root)): v for s, f, v in calls if s == "drag"}
     assert set(settles) == {"packings/p003", "packings/mu_roll=0.2_roll_model=epsd2/p003"}
     assert settles["packings/mu_roll=0.2_roll_model=epsd2/p003"]["roll_model"] == "epsd2"
     assert "mu_roll" not in settles["packings/p003"]
-    epsd2 = drags["drags/mu_roll=0.2_prepare=yes_roll_model=epsd2/p003"]
+    assert "ramp" not in settles["packings/mu_roll=0.2_roll_model=epsd2/p003"]
+    epsd2 = drags["drags/mu_roll=0.2_prepare=mu_roll,roll_model_ramp=0.1_roll_model=epsd2/p003"]
+    assert epsd2["ramp"] == 0.1
     assert epsd2["packing"] == sim.root / "packings/mu_roll=0.2_roll_model=epsd2/p003/packing.restart"
     assert "prepare" not in epsd2  # not a deck variable
     assert drags["drags/mu_roll=0.2/p003"]["packing"] == sim.root / "packings/p003/packing.restart"

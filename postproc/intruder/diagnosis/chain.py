@@ -64,10 +64,9 @@ class Recording:
         self.rate = 1.0 / float(np.median(np.diff(t)))
         keep = t >= self.start
         pos = {}
-        # each encoder's own noise: the model's positions get the same per channel (one level
-        # for both, the larger, gave the model's extension twice the rig's noise variance, and
-        # its T-extension slope k_direct read 16.2 kN/m for a 20 kN/m spring against the rig's
-        # 19.9, which a gain effect then "explained")
+        # each encoder's own noise, so that the model's positions get it channel by channel
+        # (one level for both, the larger, put the rig's 0.15-0.45 mm intruder noise on the
+        # model's tether too, whose encoder reads 0.015 mm)
         self.position_noise = {}
         if all(c in df.columns for c in rec.OPTIONAL):
             for c in rec.OPTIONAL:

@@ -127,7 +127,7 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in [
            "the grains resist rolling (rough or non-spherical grains): an elastic rolling spring "
            "whose torque is capped at mu_r R F_n (LIGGGHTS' epsd2), grain-grain and grain-wall, "
            "from the pour on (the bed is settled with it)",
-           deck=lambda v, b: {"mu_roll": v, "roll_model": "epsd2", "prepare": "yes"},
+           deck=lambda v, b: {"mu_roll": v, "roll_model": "epsd2", "prepare": "mu_roll,roll_model"},
            family="rolling_resistance", shape={"law": "epsd2"}),
     Effect("wall_friction", "deck", "mu_wall", "-", MU_GW, (0.05, 0.8), (0.15, 0.5),
            "sliding friction between the grains and the box's walls and base",

@@ -35,8 +35,9 @@ in series with the bed's own compliance around the intruder. So:
   of a few mm; the load cell's 0.3 N against tensions of tens of N), so it is the response:
   noise in the regressor attenuates a slope (T against the extension read 16-17 kN/m for a
   20 kN/m spring on the model's drags seen with the rig's noise, 18.1-18.9 on the rig's own
-  effect-free recordings; this estimator reads 19.4-21.2 and 19.6-20.3); and ``tether_lag`` [s], how far the tether is
-  behind V t late in the drag (a ramp of t_r leaves it t_r / 2 behind).
+  effect-free recordings; this estimator reads 19.4-21.2 and 19.6-20.3); and
+  ``tether_lag`` [s], how far the tether is behind V t late in the drag (a ramp of t_r
+  leaves it t_r / 2 behind).
 """
 from __future__ import annotations
 

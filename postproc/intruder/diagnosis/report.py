@@ -11,11 +11,11 @@ from .chain import as_recorded
 from .. import runs, tables
 
 
-
 def _g(value) -> str:
     """A fitted parameter as the report prints it: a number to 3 digits, a word (a variant's
     law) as it is."""
     return f"{value:.3g}" if isinstance(value, (int, float)) else str(value)
+
 
 def ranking_rows(ranking: list[dict]) -> list[list[str]]:
     """The ranking table's rows: effect, its fitted parameters (a variant's law as a word),

@@ -30,10 +30,11 @@ from .. import runs
 # surface (the segregation the paper reports) and a recording would show that, not stop
 DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
 SERIES_COLUMNS = ["time_s", "tension_N", "tether_x_m", "intruder_x_m"]
-# a drag's variables with PREPARE: "yes" act from the pour on: its packing is settled with them
-# too (packings/<variables>/pNNN), not read from the baseline's. An effect that changes what
-# the contact history holds needs that: LIGGGHTS refuses a restart written with another
-# history layout (epsd2's rolling spring), and grains that resist rolling also pour so.
+# PREPARE: "a,b" in a drag's variables names those of them that act from the pour on: its
+# packing is settled with them too (packings/<a=..._b=...>/pNNN), not read from the baseline's.
+# An effect that changes what the contact history holds needs that: LIGGGHTS refuses a
+# restart written with another history layout (epsd2's rolling spring), and grains that
+# resist rolling also pour so. The drag's other variables (K, ramp, ...) stay drag-only.
 PREPARE = "prepare"
 
 
@@ -161,11 +162,12 @@ class Simulator:
         folder = self.drag_folder(p, variables)
         for attempt in (0, 1):
             if not self._done(folder):
-                prepared = {k: v for k, v in variables.items() if k != PREPARE}
+                deck = {k: v for k, v in variables.items() if k != PREPARE}
+                names = [n for n in str(variables.get(PREPARE, "")).split(",") if n]
                 # outside this folder's lock (the packing takes its own)
-                packing = self.packing(p, prepared if variables.get(PREPARE) == "yes" else None)
+                packing = self.packing(p, {n: deck[n] for n in names} or None)
                 with self._locked(folder):
-                    self._drag(p, prepared, folder, packing)
+                    self._drag(p, deck, folder, packing)
             try:
                 s = pd.read_csv(folder / "series.csv", usecols=SERIES_COLUMNS)
                 if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
