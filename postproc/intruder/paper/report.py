@@ -34,6 +34,12 @@ def main(argv=None) -> int:
         return 2
 
 
+def per_case(n) -> str:
+    """'4 packings' or '3-4 packings' from the per-case packing counts."""
+    lo, hi = int(n.min()), int(n.max())
+    return f"{lo} packing{'s' if lo != 1 else ''}" if lo == hi else f"{lo}-{hi} packings"
+
+
 def _main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     src = p.add_mutually_exclusive_group(required=True)
@@ -109,7 +115,7 @@ def _main(argv=None) -> int:
     table = claims.check_all(agg, calibration)
     (a.out / "claims.md").write_text(
         f"# Claims of the paper against the study `{source.name}{'/' + a.prefix if a.prefix else ''}`\n\n"
-        f"{len(measures)} drags, {agg['n'].min()}-{agg['n'].max()} packing(s) per case. Values: mean ± sd over packings.\n"
+        f"{len(measures)} drags, {per_case(agg['n'])} per case. Values: mean ± sd over packings.\n"
         "Definitions: docs/study.md; rules and the spread column: intruder/paper/claims.py.\n\n"
         + claims.summary(table) + "\n\n" + claims.to_markdown(table))
     print(f"wrote {a.out}: {len(measures)} drags, {len(table)} claims")
