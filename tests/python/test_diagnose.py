@@ -249,9 +249,66 @@ def test_paired_improvement_and_the_gate():
     assert not g2["margin"]["passed"] and not g2["passed"]
     assert gate.outcome(g2, None) == "unidentified"
     # an improvement that leaves a residual far outside the null: pairs are needed
-    half = rng.normal(2.5, 1.0, size=(4, F))
+    half = rng.normal(2.2, 1.0, size=(4, F))  # d falls by ~half: significant at the look level
     g3 = gate.judge(r, sd, before, half, None, loo)
     assert g3["improvement"]["significant"] and not g3["residual"]["within"] and gate.needs_pair(g3)
+
+
+def test_two_looks_keep_the_false_claim_rate_at_alpha():
+    """Pocock's constant level for the paired t at 4 and 8 held-out packings: a claim at
+    either look for an effect that improves nothing has probability <= 0.05; the level of one
+    look (0.05) or the normal-theory constant (0.0304) used at both looks would exceed it."""
+    assert gate.LOOKS == (4, 8)
+    assert 0.045 < gate.sequential_level(gate.LOOK_ALPHA) <= 0.05
+    assert gate.sequential_level(0.0304) > 0.05
+    assert gate.sequential_level(0.05) > 0.075
+    # one look at its own level is the plain t-test: its rate is the level
+    assert gate.sequential_level(0.05, looks=(4,)) == pytest.approx(0.05, abs=0.002)
+
+
+def _record(t_mean, significant, margin, within, p_res):
+    return {"passed": bool(significant and margin >= gate.MARGIN and within),
+            "improvement": {"mean_log_ratio": t_mean, "significant": significant},
+            "margin": {"ratio": margin, "passed": margin > gate.MARGIN},
+            "residual": {"within": within, "p_bonferroni": p_res}}
+
+
+def test_only_a_narrowly_failed_gate_is_borderline():
+    # rig_00 with positions on 4 packings: improving (t 1.76 < 3.0), margin 1.43, residual within
+    assert gate.borderline(_record(0.49, False, 1.43, True, 0.4))
+    assert gate.borderline(_record(0.49, True, 1.3, False, 0.01))
+    assert not gate.borderline(_record(1.2, True, 3.0, True, 0.4))        # passed: decided
+    assert not gate.borderline(_record(-0.1, False, 3.0, True, 0.4))      # fits worse: decided
+    assert not gate.borderline(_record(0.49, True, 1.16, True, 0.4))      # margin far short
+    assert not gate.borderline(_record(0.49, True, 3.0, False, 0.001))    # residual far out
+
+
+class _Looks(dg.Diagnosis):
+    """The gate's loop with scripted looks: each look returns the next record."""
+
+    def __init__(self, records):
+        self.sim, self.n, self.grown, self.series, self.timing = ToySimulator(), 12, [], {}, {}
+        self.log, self.records, self.seen = (lambda *a: None), list(records), []
+
+    def _look(self, ranking, loo):
+        self.seen.append(self.heldout)
+        s = {**self.records.pop(0), "effect": "drag_ramp", "value": 0.2}
+        s["improvement"] = {**s["improvement"], "t": 1.0, "critical": 3.0}
+        return {"single": s, "pair": None, "pairs": [], "outcome": gate.outcome(s, None)}
+
+
+def test_a_borderline_gate_looks_again_on_new_packings_and_stops_at_the_budget():
+    narrow, clear = _record(0.49, False, 1.43, True, 0.4), _record(1.5, True, 4.0, True, 0.5)
+    d = _Looks([narrow, clear])
+    out = d._gate([], None)
+    assert d.seen == [[8, 9, 10, 11], [8, 9, 10, 11, 12, 13, 14, 15]]
+    assert sorted(d.series) == [12, 13, 14, 15]  # baseline drags of the new packings
+    assert out["outcome"] == "single" and [x["outcome"] for x in out["looks"]] == ["unidentified", "single"]
+    d = _Looks([narrow, narrow, narrow])
+    out = d._gate([], None)
+    assert len(d.seen) == 2 and out["outcome"] == "unidentified"  # the budget: two looks
+    d = _Looks([_record(-0.2, False, 1.43, True, 0.4)])
+    assert d._gate([], None)["outcome"] == "unidentified" and d.seen == [[8, 9, 10, 11]]
 
 
 def test_the_held_out_packings_only_veto_the_fit_packings_variant():

@@ -16,7 +16,7 @@
    packings added while the call is borderline (up to ``--max-seeds``); where it differs;
 5. :mod:`.fit` -- fingerprints of the effects of :mod:`.effects`, single fits, ranking, pairs;
 6. :mod:`.gate` -- the claim gate on held-out packings: a named effect, a pair, or
-   ``unidentified``;
+   ``unidentified``; a narrow call is looked at again on more held-out packings;
 7. :mod:`.report` -- diagnosis.json and report.md.
 """
 from __future__ import annotations
@@ -41,7 +41,7 @@ from .simulator import CacheError, Simulator, deck_variables
 from .. import runs
 
 FINGERPRINT_PACKINGS = 3
-HELDOUT = 4          # held-out packings: the last HELDOUT of the ensemble
+HELDOUT = gate.LOOKS[0]  # held-out packings: the last HELDOUT of the ensemble, more if borderline
 GROW_STEP = 4        # packings added while the mismatch call is borderline
 PAIR_CANDIDATES = 4  # pairs are formed from the best this many single effects
 RESERVED = {"setup", "inputs", "out", "packing", "seed", "seed_sizes"}
@@ -63,6 +63,7 @@ class Diagnosis:
         self.base = sim.base_settings()
         self.timing: dict[str, float] = {}
         self.series: dict[int, object] = {}
+        self.grown: list[int] = []  # held-out packings added by the gate's later looks
 
     # --------------------------------------------------------------- helpers
     @property
@@ -71,7 +72,9 @@ class Diagnosis:
 
     @property
     def heldout(self) -> list[int]:
-        return self.packings[-HELDOUT:]
+        """The last HELDOUT packings of the ensemble and those the gate's later looks added
+        (numbered after the ensemble: the mismatch test and the fit never saw them)."""
+        return self.packings[-HELDOUT:] + self.grown
 
     @property
     def fit_packings(self) -> list[int]:
@@ -244,13 +247,55 @@ class Diagnosis:
             return mu
         return mean_at
 
+    def _before(self) -> np.ndarray:
+        """The baseline's features on the held-out packings."""
+        rows = self.X[-HELDOUT:]
+        if self.grown:
+            rows = np.vstack([rows, self._matrix(self.grown)])
+        return rows
+
+    def _grow_heldout(self) -> None:
+        """The gate's next look: held-out packings up to the next of :data:`gate.LOOKS`, numbered
+        after every packing used so far, with their baseline drags."""
+        h = len(self.heldout)
+        nxt = next(n for n in gate.LOOKS if n > h)
+        first = self.n + len(self.grown)
+        new = list(range(first, first + nxt - h))
+        self.log(f"diagnose: gate borderline on {h} held-out packings; adding packings {new[0]}-{new[-1]}")
+        for p, s in zip(new, self.sim.drags([(p, {}) for p in new])):
+            self.series[p] = s
+        self.grown += new
+
     def _heldout(self, items) -> np.ndarray:
         deck, chain = self._candidate(items)
         return self._matrix(self.heldout, chain, deck)
 
     def _gate(self, ranking: list[dict], loo: np.ndarray) -> dict:
+        """The claim gate, judged at the looks of :data:`gate.LOOKS`: a narrowly failed call on
+        the first look's held-out packings is judged again with more (:func:`gate.borderline`)."""
         t0 = time.monotonic()
-        before = self.X[-HELDOUT:]
+        looks = []
+        while True:
+            out = self._look(ranking, loo)
+            s = out["single"]
+            looks.append({"heldout": self.heldout, "outcome": out["outcome"], "effect": s["effect"],
+                          "t": s["improvement"]["t"], "critical": s["improvement"]["critical"],
+                          "margin": s["margin"]["ratio"], "residual_p": s["residual"]["p_bonferroni"]})
+            last = len(self.heldout) >= gate.LOOKS[-1]
+            narrow = out["outcome"] == "unidentified" and (
+                gate.borderline(s) or (out["pair"] is not None and gate.borderline(out["pair"])))
+            if last or not narrow:
+                if narrow:
+                    self.log(f"diagnose: gate still borderline at the budget of {gate.LOOKS[-1]} held-out packings")
+                break
+            self._grow_heldout()
+        out["looks"] = looks
+        self.timing["gate_s"] = time.monotonic() - t0
+        return out
+
+    def _look(self, ranking: list[dict], loo: np.ndarray) -> dict:
+        """One look of the gate on the present held-out packings."""
+        before = self._before()
         best, runner = ranking[0], (ranking[1] if len(ranking) > 1 else None)
         self.log(f"diagnose: gate, {best['effect']} rerun on held-out packings {self.heldout}")
         best, after = self._pick_variant(best, loo)
@@ -284,7 +329,6 @@ class Diagnosis:
                 pj["effects"], pj["values"] = pb["effects"], pb["values"]
                 out["pair"] = pj
         out["outcome"] = gate.outcome(single, out["pair"])
-        self.timing["gate_s"] = time.monotonic() - t0
         return out
 
     def _quality(self, rows: np.ndarray) -> dict:
@@ -323,8 +367,8 @@ class Diagnosis:
             result["ranking"] = ranking
             g = self._gate(ranking, loo)
             result["gate"] = g
-            before = self.X[-HELDOUT:]
-            result["fit_before"] = self._quality(before)
+            result["ensemble"]["heldout"] = self.heldout
+            result["fit_before"] = self._quality(self._before())
             best = next(x for x in ranking + [y for f in self.variant_entries.values() for y in f]
                         if x["effect"] == g["single"]["effect"])
             if g["outcome"] == "single":

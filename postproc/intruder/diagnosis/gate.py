@@ -14,6 +14,15 @@ An effect is *named* only when three things hold, all judged on packings the fit
 3. **What remains lies within the null spread**: the recording against the held-out drags
    with the effect is no longer a mismatch (:func:`intruder.diagnosis.stats.residual_within_null`).
 
+**Sequential looks.** A call that fails only narrowly (:func:`borderline`) is not decided on
+four packings: four more packings the fit never saw are added and the gate is judged again on
+all eight (:data:`LOOKS`); that is the budget. Because the claim may then be made at either of
+two looks, the improvement test of each look runs at the nominal level :data:`LOOK_ALPHA`
+(Pocock's design, with the level set for the paired t-test at 4 and 8 packings), so that the
+chance of a claim for an effect that does not improve the fit stays at most alpha = 0.05 over
+both looks (:func:`sequential_level`). Margin and residual carry no level to spend: more
+packings only measure them better.
+
 When 1 and 2 hold but 3 does not, pairs of the top effects are tried (the pair must pass 1,
 beat the best single effect by the margin, and pass 3). Otherwise the outcome is
 ``unidentified``: the mismatch is located and the candidates are listed with their evidence,
@@ -29,6 +38,16 @@ import numpy as np
 from . import stats
 
 MARGIN = 1.5  # held-out distance of the runner-up over the best's, at least
+LOOKS = (4, 8)  # held-out packings at the first look and at the last (the budget)
+# nominal one-sided level of each look's paired t-test; sequential_level(LOOK_ALPHA) <= 0.05
+# (Pocock's constant level, found for the t-test at 4 and 8 packings: 0.0485 at 0.028, 0.0502
+# at 0.029, 1e6 draws; the normal-theory value 0.0304 would give 0.0527 with the t-test)
+LOOK_ALPHA = 0.028
+# a failed condition is narrow when: the effect improves the held-out fit on average (log
+# ratio > 0), the margin reaches at least the square root of MARGIN (half of its log), the
+# residual's p at least a tenth of alpha
+NARROW_MARGIN = math.sqrt(MARGIN)
+NARROW_RESIDUAL = stats.ALPHA / 10
 
 
 def distances(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> np.ndarray:
@@ -43,10 +62,11 @@ def log_distance(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> float:
 
 
 def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
-          runner: np.ndarray | None, loo: np.ndarray, alpha: float = stats.ALPHA) -> dict:
+          runner: np.ndarray | None, loo: np.ndarray, alpha: float = LOOK_ALPHA) -> dict:
     """The three conditions for one candidate (module docstring). `before`, `after`, `runner`:
     feature rows on the same held-out packings (baseline, candidate, runner-up or None); `loo`
-    the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`)."""
+    the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of
+    the improvement test (each look's, :data:`LOOK_ALPHA`)."""
     d_before, d_after = distances(r, before, sd), distances(r, after, sd)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
     if runner is None:
@@ -59,6 +79,32 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
     return {"improvement": improvement, "margin": margin, "residual": residual,
             "d_before": d_before.tolist(), "d_after": d_after.tolist(),
             "passed": bool(improvement["significant"] and margin["passed"] and residual["within"])}
+
+
+def sequential_level(alpha: float = LOOK_ALPHA, looks: tuple = LOOKS, draws: int = 400_000,
+                     seed: int = 20261219) -> float:
+    """The chance that an effect which does not improve the fit is claimed at any look: the
+    paired t-test of each look at nominal `alpha`, on log ratios that are normal with mean 0,
+    the later looks reusing the earlier packings (Monte Carlo, `draws` sequences)."""
+    rng = np.random.default_rng(seed)
+    y = rng.standard_normal((draws, looks[-1]))
+    hit = np.zeros(draws, bool)
+    for h in looks:
+        x = y[:, :h]
+        t = x.mean(axis=1) / (x.std(axis=1, ddof=1) / math.sqrt(h))
+        hit |= t > stats.t_critical(alpha, h - 1)
+    return float(hit.mean())
+
+
+def borderline(record: dict) -> bool:
+    """A failed gate record that more held-out packings could turn: every failed condition
+    fails narrowly (the thresholds above); a clearly failed one ends the call."""
+    if record["passed"]:
+        return False
+    imp, mar, res = record["improvement"], record["margin"], record["residual"]
+    return bool((imp["significant"] or imp["mean_log_ratio"] > 0)
+                and (mar["passed"] or mar["ratio"] >= NARROW_MARGIN)
+                and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL))
 
 
 def choose_variant(within: list[bool], distance: list[float]) -> int:

@@ -141,6 +141,13 @@ def markdown(r: dict) -> str:
             lines.append(f"- pair {' + '.join(pj['effects'])}: ratio {pj['improvement']['ratio']:.2f} "
                          f"(t {pj['improvement']['t']:.2f}); over the best single effect "
                          f"{pj['margin']['ratio']:.2f}; residual within: {'yes' if pj['residual']['within'] else 'no'}.")
+        looks = g.get("looks", [])
+        if len(looks) > 1:
+            lines.append("- looks (a narrow call is judged again with more held-out packings; each look's "
+                         "improvement test at the level that keeps two looks at alpha = 0.05): " + "; ".join(
+                             f"{len(x['heldout'])} packings: {x['effect']}, t {x['t']:.2f} (needs > "
+                             f"{x['critical']:.2f}), margin {x['margin']:.2f}, residual p "
+                             f"{x['residual_p']:.3g}: {x['outcome']}" for x in looks) + ".")
         lines += [f"- outcome: **{r['diagnosis']}**", "", "![fitted](recording_vs_fitted.png)"]
     return "\n".join(lines)
 

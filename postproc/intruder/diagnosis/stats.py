@@ -206,6 +206,11 @@ def located(names: list[str], z: np.ndarray, Zloo: np.ndarray) -> list[dict]:
     return out
 
 
+def t_critical(alpha: float, dof: int) -> float:
+    """One-sided critical value of Student's t at level `alpha` with `dof` degrees of freedom."""
+    return float(stats.t.ppf(1 - alpha, dof))
+
+
 def paired_improvement(d_before: np.ndarray, d_after: np.ndarray, alpha: float = ALPHA) -> dict:
     """Is d_after smaller than d_before, packing by packing? One-sided paired t on
     log(d_before / d_after) over the held-out packings."""
@@ -214,8 +219,8 @@ def paired_improvement(d_before: np.ndarray, d_after: np.ndarray, alpha: float =
     mean = float(np.mean(y))
     sd = float(np.std(y, ddof=1)) if h > 1 else 0.0
     t = mean / (sd / math.sqrt(h)) if sd > 0 else (math.inf if mean > 0 else 0.0)
-    crit = float(stats.t.ppf(1 - alpha, max(h - 1, 1)))
-    return {"mean_log_ratio": mean, "t": t, "critical": crit, "significant": bool(t > crit),
+    crit = t_critical(alpha, max(h - 1, 1))
+    return {"alpha": alpha, "mean_log_ratio": mean, "t": t, "critical": crit, "significant": bool(t > crit),
             "ratio": float(math.exp(mean))}
 
 
