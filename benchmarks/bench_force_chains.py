@@ -74,6 +74,7 @@ SUMMARY = re.compile(
     r"compute force/chains \S+: (\d+) evaluations on (\d+) rank\(s\); rank 0: local pass "
     r"([0-9.eE+-]+) s, reduction and rounds ([0-9.eE+-]+) s, walk ([0-9.eE+-]+) s "
     r"\(([0-9.eE+-]+) ms per evaluation\); last: ([0-9.eE+-]+) rounds, ([0-9.eE+-]+) contacts walked")
+ROUNDS_MEAN = re.compile(r"; ([0-9.eE+-]+) rounds per evaluation \(mean\)")
 TAP = re.compile(r"fix contact/tap \S+: (\d+) dry runs of the pair evaluation on \d+ rank\(s\); "
                  r"rank 0: ([0-9.eE+-]+) s")
 OFF_EVERY = 10 ** 7  # chains "off": the compute evaluates at step 0 only
@@ -109,10 +110,10 @@ def tiled_beds(args):
     return meta, beds
 
 
-def drag_run(args, bed, tiles, ranks, on, name, contacts="recompute"):
+def drag_run(args, bed, tiles, ranks, on, name, contacts="recompute", x_stop_d=None):
     out = Path(args.outdir) / name
     variables = {"setup": "parametric", "packing": str(bed), "K": 1000, "V": args.rate,
-                 "x_stop_d": args.x_stop_d, "n_cells_x": 10 * tiles, "n_cells_y": 10 * tiles,
+                 "x_stop_d": args.x_stop_d if x_stop_d is None else x_stop_d, "n_cells_x": 10 * tiles, "n_cells_y": 10 * tiles,
                  "chains_every": 1 if on else OFF_EVERY, "chain_contacts": contacts}
     if args.max_wait > 0:
         h.wait_for_quiet(args.max_wait)
@@ -137,10 +138,26 @@ def drag_run(args, bed, tiles, ranks, on, name, contacts="recompute"):
     if m:
         res.update(evals=int(m.group(1)), local=float(m.group(3)), rounds_s=float(m.group(4)),
                    walk=float(m.group(5)), rounds=float(m.group(7)), walked=float(m.group(8)))
+        mm = ROUNDS_MEAN.search(text)
+        if mm:
+            res["rounds_mean"] = float(mm.group(1))
     tap = TAP.search(text)
     if tap and on:
         res.update(dry_runs=int(tap.group(1)), dry_s=float(tap.group(2)))
     return res
+
+
+def rounds_at(rows, tiles):
+    """Mean rounds per evaluation measured at each rank count on one bed: the rounds-only
+    runs (--rounds-ranks) where there are any, else the pairs' runs; {} when not recorded.
+    The rounds (one collective each) depend on how the ranks cut the bed, so the model
+    takes them at P ranks, not at 1."""
+    out = {}
+    for r in rows:
+        if r["tiles"] == tiles and r.get("rounds_mean") is not None:
+            if r.get("rounds_only") or r["ranks"] not in out:
+                out[r["ranks"]] = r["rounds_mean"]
+    return {int(k): v for k, v in out.items()}
 
 
 def cost_model(rows, args):
@@ -159,7 +176,8 @@ def cost_model(rows, args):
     The loop-time difference on - off is printed beside it (noisy under load)."""
     print()
     print("cost model: share = extra / (steps per evaluation x step + extra), per evaluation")
-    print("  extra(P) = (local pass + dry run) / P + walk + (1 + rounds) x latency x log2(P)")
+    print("  extra(P) = (local pass + dry run) / P + walk + (1 + rounds(P)) x latency x log2(P), "
+          "rounds(P) measured at P ranks where run (else the 1-rank value)")
     print(f"  step(P) = step at 1 rank / P; latency {args.latency_us} us per collective per log2(P) "
           "(a shared-memory MPI figure: stated, not measured here)")
     hdr = (f"{'grains':>7s} {'ms/step':>8s} {'local ms':>8s} {'dry ms':>7s} {'walk ms':>7s} {'rounds':>6s} "
@@ -176,21 +194,49 @@ def cost_model(rows, args):
         dry_ms = r1.get("dry_ms")
         scaling_ms = r1["local_ms"] + (dry_ms if dry_ms is not None else args.store_factor * r1["local_ms"])
         shares = {}
+        at = rounds_at(rows, t)
         for P in (1, 2, 16, 64):
-            comm = (1 + r1["rounds"]) * args.latency_us * 1e-3 * math.log2(P)
+            comm = (1 + at.get(P, r1["rounds"])) * args.latency_us * 1e-3 * math.log2(P)
             extra = scaling_ms / P + r1["walk_ms"] + comm
             shares[P] = extra / (interval * r1["ms_step"] / P + extra)
         meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
         model.append({"atoms": r1["atoms"], "interval": interval, "measured_share2": meas2, "dry_ms": dry_ms,
+                      "rounds_at": at,
                       **{f"share{P}": v for P, v in shares.items()}})
         print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['local_ms']:8.2f} "
               f"{dry_ms if dry_ms is not None else float('nan'):7.2f} {r1['walk_ms']:7.3f} "
               f"{r1['rounds']:6.0f} {r1['ms_extra']:9.2f} {100 * shares[1]:7.1f}% "
               f"{100 * shares[2]:7.1f}% {100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
               + (f"   (measured at 2 ranks: {100 * meas2:.1f} %)" if r2 else ""))
+        if at:
+            print("        rounds per evaluation used at P ranks (measured there): "
+                  + ", ".join(f"{P}: {v:.2f}" for P, v in sorted(at.items())))
     if model:
         print(f"  ({model[-1]['interval']:.1f} steps per evaluation: sample_dt / dt)")
     return model
+
+
+def rounds_runs(args, beds):
+    """The rounds at more ranks than the machine has cores (oversubscribed: the times of these
+    runs mean nothing, the rounds are a property of the decomposition and the contacts): one
+    short drag with chains every sample per bed and rank count of --rounds-ranks."""
+    rows = []
+    if not args.rounds_ranks:
+        return rows
+    print()
+    print(f"rounds per evaluation at more ranks (chains every sample, drag to x = "
+          f"{args.rounds_x_stop_d} diameters, oversubscribed; rounds only; driver {args.exe}):")
+    for t in args.tiles:
+        for P in args.rounds_ranks:
+            res = drag_run(args, beds[t], t, P, True, f"rounds_t{t}_np{P}", x_stop_d=args.rounds_x_stop_d)
+            rows.append({"tiles": t, "ranks": P, "atoms": res["atoms"], "rounds_only": True,
+                         "evals": res.get("evals"), "rounds_mean": res.get("rounds_mean"),
+                         "walked": res.get("walked")})
+            print(f"  {res['atoms']:7d} grains, {P:3d} ranks: {res.get('evals')} evaluations, "
+                  f"{res.get('rounds_mean', float('nan')):.2f} rounds per evaluation (mean), "
+                  f"last walked {res.get('walked', float('nan')):.0f} contacts, wall {res['wall']:.0f} s",
+                  flush=True)
+    return rows
 
 
 def scaling(args):
@@ -201,6 +247,11 @@ def scaling(args):
         cost_model(rows, args)
         return 0
     meta, beds = tiled_beds(args)
+    if args.rounds_only:
+        rows = rounds_runs(args, beds)
+        with open(os.path.join(args.outdir, "bench_force_chains_rounds.json"), "w") as f:
+            json.dump({"exe": str(args.exe), "rows": rows}, f, indent=1)
+        return 0
     print(f"# 10 x 10 bed: {meta.get('grain_count')} grains, settled in "
           f"{meta['wall_time_s']:.0f} s on {meta['ranks']} rank(s); tiles {args.tiles}")
     results = {}  # (tiles, ranks, on) -> [res]
@@ -249,6 +300,8 @@ def scaling(args):
                    "rounds_ms": 1e3 * med(x["rounds_s"] for x in on) / ev,
                    "walk_ms": 1e3 * med(x["walk"] for x in on) / ev,
                    "rounds": med(x["rounds"] for x in on), "walked": med(x["walked"] for x in on),
+                   "rounds_mean": (med(x["rounds_mean"] for x in on)
+                                   if all("rounds_mean" in x for x in on) else None),
                    # the contact tap's dry run of the pair evaluation (contacts recompute)
                    "dry_ms": (1e3 * med(x["dry_s"] for x in on) / ev
                               if all("dry_s" in x for x in on) else None),
@@ -317,7 +370,9 @@ def scaling(args):
         print(f"target: 2-rank speedup of the default drag >= 1.6: {sp_on:.2f} from the loop "
               f"times, {spw:.2f} from the wall times (chains off: {sp_off:.2f}): "
               f"{'MET' if sp_on >= 1.6 else 'NOT MET'}")
-    model = cost_model(rows, args)
+    rows += rounds_runs(args, beds)
+    model = cost_model([r for r in rows if not r.get("rounds_only")] +
+                       [r for r in rows if r.get("rounds_only")], args)
     with open(os.path.join(args.outdir, "bench_force_chains_scaling.json"), "w") as f:
         json.dump({"rows": rows, "model": model,
                    "runs": {f"{k[0]}_{k[1]}_{k[2]}": v for k, v in results.items()}}, f, indent=1)
@@ -356,6 +411,13 @@ def main():
                    help="scaling: print the cost model again from a saved bench_force_chains_scaling.json")
     p.add_argument("--x-stop-d", type=float, default=8.0,
                    help="scaling: stop the drag at this x [diameters] (the deck's default 18)")
+    p.add_argument("--rounds-ranks", default="",
+                   help="scaling: rank counts (e.g. 4,16,64) at which one short run per bed measures "
+                        "the rounds per evaluation for the cost model (oversubscribed; default none)")
+    p.add_argument("--rounds-only", action="store_true",
+                   help="scaling: only the rounds-only runs of --rounds-ranks (no timed pairs, no model)")
+    p.add_argument("--rounds-x-stop-d", type=float, default=3.0,
+                   help="scaling: where the rounds-only runs stop, in diameters (default 3)")
     p.add_argument("--latency-us", type=float, default=3.0,
                    help="scaling: cost model's MPI latency per collective per log2(ranks) [us]")
     args = p.parse_args()
@@ -364,6 +426,12 @@ def main():
         h.resolve(args, "compute force/chains scaling benchmark (default drag deck)")
         args.tiles = [int(t) for t in args.tiles.split(",")]
         args.ranks = [int(r) for r in args.ranks.split(",")]
+        try:
+            args.rounds_ranks = [int(r) for r in args.rounds_ranks.split(",") if r.strip()]
+        except ValueError:
+            p.error(f"--rounds-ranks must be a comma-separated list of integers, got {args.rounds_ranks!r}")
+        if any(r < 1 for r in args.rounds_ranks):
+            p.error(f"--rounds-ranks must be >= 1, got {args.rounds_ranks}")
         rc = scaling(args)
         print(f"# load avg {h.loadavg()} (at end)")
         return rc

@@ -20,10 +20,19 @@
      3. rounds of StrongFrontier: the grains a walk can enter whose strong
         contacts are not known yet (the intruder first) are looked up by
         every rank, and the strong contacts found are shared with all;
-        until no new grain is reachable (a few rounds: a walk
-        turns by <= 45 degrees at every grain, so few contacts qualify); one
-        MPI_Allgather of a fixed-size block per rank and round (a second one
-        only when a rank has more than kRoundBlock contacts to share);
+        until no new grain is reachable (a walk turns by <= 45 degrees at
+        every grain, so few contacts qualify). Each rank also looks ahead
+        within its own contacts (look_ahead()): from what all ranks know
+        and its own strong contacts of the requested grains, it follows the
+        walk's states as far as its own contacts reach and shares those
+        contacts in the same round. Every grain it so reaches is one a walk
+        can enter (each state is a real strong contact that passes the
+        angle test), so it shares nothing a round would not have asked for
+        later; a chain of levels inside one subdomain then costs one round,
+        not one per level. One MPI_Allgather of a fixed-size block per rank
+        and round, and one MPI_Allgatherv of the rest when a rank has more
+        than kRoundBlock contacts to share (each collective counts as a
+        round);
      4. every rank walks those contacts (find_force_chains_strong()), the
         same input on every rank, so no broadcast is needed.
    Only the strong contacts near the intruder travel, not every contact of
@@ -37,6 +46,7 @@
 #include "compute_force_chains.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -66,7 +76,7 @@ using intruder::Contact;
 ComputeForceChains::ComputeForceChains(LAMMPS *lmp, int &iarg, int narg, char **arg)
     : Compute(lmp, iarg, narg, arg), intruder_group_(-1), every_(1), last_step_(-1),
       verify_(false), intruder_id_(0), pair_(nullptr), contact_forces_(nullptr), evaluations_(0),
-      rounds_(0), gathered_(0), t_local_(0), t_rounds_(0), t_walk_(0) {
+      rounds_(0), rounds_sum_(0), gathered_(0), t_local_(0), t_rounds_(0), t_walk_(0) {
   const std::string usage =
       "Compute force/chains: usage: compute ID group-ID force/chains intruder GROUP "
       "[strong f] [angle theta] [loops n] [seed S] [every N] [axis x|y|z] [max_loops N] [verify yes|no] "
@@ -162,9 +172,10 @@ ComputeForceChains::~ComputeForceChains() {
     snprintf(line, sizeof line,
              "compute force/chains %s: %lld evaluations on %d rank(s); rank 0: local pass %.4f s, "
              "reduction and rounds %.4f s, walk %.4f s (%.3f ms per evaluation); last: %g rounds, "
-             "%g contacts walked\n",
+             "%g contacts walked; %.3f rounds per evaluation (mean)\n",
              id, static_cast<long long>(evaluations_), comm->nprocs, t_local_, t_rounds_, t_walk_,
-             1e3 * (t_local_ + t_rounds_ + t_walk_) / static_cast<double>(evaluations_), rounds_, gathered_);
+             1e3 * (t_local_ + t_rounds_ + t_walk_) / static_cast<double>(evaluations_), rounds_, gathered_,
+             rounds_sum_ / static_cast<double>(evaluations_));
     if (screen) fputs(line, screen);
     if (logfile) fputs(line, logfile);
   }
@@ -274,59 +285,69 @@ void ComputeForceChains::evaluate() {
 
   // 3. rounds: share the strong contacts of the grains a walk can reach
   frontier_.reset(intruder_id_, params_.theta_deg);
+  expanded_.clear();
   int64_t n_strong = ns;
   int round = 0;
   const int nprocs = comm->nprocs;
-  for (;; round++) {
+  for (;;) {
     request_ = frontier_.next();
     if (request_.empty()) break;
     send_.clear();
-    for (const int64_t id : request_) {
-      if (id < 1 || id > atom->map_tag_max) continue;
-      const int m = atom->map(static_cast<int>(id));
-      if (m < 0 || m >= nall) continue;
-      for (int e = at_start_[m]; e < at_start_[m + 1]; e++)
-        if (!sent_[at_[e]]) {
-          sent_[at_[e]] = 1;
-          send_.push_back(owned_[strong_[at_[e]]]);
-        }
-    }
+    for (const int64_t id : request_) share_own(id);
     try {
+      intruder::look_ahead(ahead_, frontier_, intruder_id_, params_.theta_deg, expanded_, request_, send_,
+                           [this](int64_t id) { share_own(id); });
       if (nprocs == 1) {
+        round++;
         for (const Contact &c : send_) frontier_.add(c);
       } else {
         // one MPI_Allgather of a fixed-size block per rank: a header (id1 = contacts in
         // the block, id2 = contacts still to come, branch[0] = the rank's strong count
-        // in round 0) and up to kRoundBlock contacts; while any rank has more, again
+        // in round 0) and up to kRoundBlock contacts; when any rank has more, one
+        // MPI_Allgatherv of every rank's rest, sized by the headers: a round is one or two
+        // collectives however many contacts the look ahead found
         const size_t per = kRoundBlock + 1;
         block_.resize(per);
         recv_.resize(per * nprocs);
-        if (round == 0) n_strong = 0;
-        size_t pos = 0;
-        for (int part = 0;; part++) {
-          const size_t n = std::min(static_cast<size_t>(kRoundBlock), send_.size() - pos);
-          block_[0] = Contact();
-          block_[0].id1 = static_cast<int64_t>(n);
-          block_[0].id2 = static_cast<int64_t>(send_.size() - pos - n);
-          block_[0].branch[0] = (round == 0 && part == 0) ? static_cast<double>(ns) : 0.0;
-          std::copy(send_.begin() + pos, send_.begin() + pos + n, block_.begin() + 1);
-          pos += n;
-          MPI_Allgather(block_.data(), static_cast<int>(per * sizeof(Contact)), MPI_BYTE, recv_.data(),
-                        static_cast<int>(per * sizeof(Contact)), MPI_BYTE, world);
-          bool more = false;
-          for (int r = 0; r < nprocs; r++) {
-            const Contact &head = recv_[r * per];
-            for (int64_t k = 0; k < head.id1; k++) frontier_.add(recv_[r * per + 1 + k]);
-            more = more || head.id2 > 0;
-            n_strong += static_cast<int64_t>(head.branch[0]);
-          }
-          if (!more) break;
+        const bool first = round == 0;
+        if (first) n_strong = 0;
+        const size_t n = std::min(static_cast<size_t>(kRoundBlock), send_.size());
+        block_[0] = Contact();
+        block_[0].id1 = static_cast<int64_t>(n);
+        block_[0].id2 = static_cast<int64_t>(send_.size() - n);
+        block_[0].branch[0] = first ? static_cast<double>(ns) : 0.0;
+        std::copy(send_.begin(), send_.begin() + n, block_.begin() + 1);
+        MPI_Allgather(block_.data(), static_cast<int>(per * sizeof(Contact)), MPI_BYTE, recv_.data(),
+                      static_cast<int>(per * sizeof(Contact)), MPI_BYTE, world);
+        round++;
+        counts_.assign(nprocs, 0);
+        displs_.assign(nprocs, 0);
+        int64_t rest = 0;
+        for (int r = 0; r < nprocs; r++) {
+          const Contact &head = recv_[r * per];
+          for (int64_t k = 0; k < head.id1; k++) frontier_.add(recv_[r * per + 1 + k]);
+          n_strong += static_cast<int64_t>(head.branch[0]);
+          if (rest + head.id2 > static_cast<int64_t>(INT_MAX / sizeof(Contact)))
+            error->all(FLERR, "Compute force/chains: too many contacts to share in one round");
+          counts_[r] = static_cast<int>(head.id2 * static_cast<int64_t>(sizeof(Contact)));
+          displs_[r] = static_cast<int>(rest * static_cast<int64_t>(sizeof(Contact)));
+          rest += head.id2;
+        }
+        if (rest > 0) {
+          rest_.resize(rest);
+          MPI_Allgatherv(send_.data() + n, static_cast<int>((send_.size() - n) * sizeof(Contact)), MPI_BYTE,
+                         rest_.data(), counts_.data(), displs_.data(), MPI_BYTE, world);
+          round++;
+          for (const Contact &c : rest_) frontier_.add(c);
         }
       }
     } catch (const std::invalid_argument &e) {
       error->all(FLERR, (std::string("Compute force/chains: ") + e.what()).c_str());
     }
-    for (const int64_t id : request_) frontier_.expanded(id);
+    for (const int64_t id : request_) {
+      frontier_.expanded(id);
+      expanded_.push_back(id);
+    }
   }
   const double t4 = MPI_Wtime();
 
@@ -345,6 +366,7 @@ void ComputeForceChains::evaluate() {
   const double t5 = MPI_Wtime();
   evaluations_++;
   rounds_ = round;
+  rounds_sum_ += round;
   gathered_ = static_cast<double>(reach.size());
   t_local_ += (t1 - t0) + (t3 - t2);
   t_rounds_ += (t2 - t1) + (t4 - t3);
@@ -386,6 +408,22 @@ void ComputeForceChains::evaluate() {
   array_local = size_local_rows ? row_ptrs_.data() : nullptr;
 
   if (verify_) verify(r, p);
+}
+
+/* ----------------------------------------------------------------------
+   this rank's strong contacts at grain `id` (a local or ghost atom here) that
+   it has not shared yet, into send_
+------------------------------------------------------------------------- */
+
+void ComputeForceChains::share_own(int64_t id) {
+  if (id < 1 || id > atom->map_tag_max) return;
+  const int m = atom->map(static_cast<int>(id));
+  if (m < 0 || m >= atom->nlocal + atom->nghost) return;
+  for (int e = at_start_[m]; e < at_start_[m + 1]; e++)
+    if (!sent_[at_[e]]) {
+      sent_[at_[e]] = 1;
+      send_.push_back(owned_[strong_[at_[e]]]);
+    }
 }
 
 /* ----------------------------------------------------------------------
@@ -457,5 +495,5 @@ double ComputeForceChains::memory_usage() {
   auto cap = [](const auto &v) { return static_cast<double>(v.capacity() * sizeof(v[0])); };
   return cap(rows_) + cap(row_ptrs_) + cap(owned_) + cap(strong_) + cap(at_start_) + cap(at_) +
          cap(sent_) + cap(send_) + cap(recv_) + cap(block_) + cap(request_) +
-         static_cast<double>(frontier_.bytes() + workspace_.bytes());
+         static_cast<double>(frontier_.bytes() + ahead_.bytes() + workspace_.bytes());
 }

@@ -52,16 +52,20 @@ class ComputeForceChains : public Compute {
   std::vector<int> strong_;                // indices into owned_ of the strong ones
   std::vector<int> at_start_, at_;         // strong contacts at each local/ghost index (CSR)
   std::vector<char> sent_;                 // per strong_ entry: already sent in a round
-  std::vector<intruder::Contact> send_, recv_, block_;
+  std::vector<intruder::Contact> send_, recv_, block_, rest_;
+  std::vector<int> counts_, displs_;       // the rest of a round: bytes per rank and offsets
   std::vector<std::int64_t> request_;
-  intruder::StrongFrontier frontier_;
+  std::vector<std::int64_t> expanded_;     // grains whose contacts every rank has shared
+  intruder::StrongFrontier frontier_;      // what every rank knows: the same on all ranks
+  intruder::StrongFrontier ahead_;         // this rank's look ahead within its own contacts
   intruder::ForceChainWorkspace workspace_;
   // diagnostics (vector elements 11-16): this rank's cumulative seconds
   bigint evaluations_;
-  double rounds_, gathered_;
+  double rounds_, rounds_sum_, gathered_;
   double t_local_, t_rounds_, t_walk_;
 
   void evaluate();
+  void share_own(std::int64_t id);
   void verify(const intruder::ForceChainResult &r, const intruder::ForceChainParams &p);
 };
 

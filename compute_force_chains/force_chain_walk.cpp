@@ -586,10 +586,10 @@ const std::vector<std::int64_t> &StrongFrontier::next() {
     const bool forward = d.queue[qi] & 1u;
     const Contact &u = d.contacts[c];
     const std::int64_t tail = forward ? u.id1 : u.id2, head = forward ? u.id2 : u.id1;
-    if (!d.expanded.count(head)) {
-      d.frontier.push_back(head);
-      continue;
-    }
+    // a grain whose contacts are not all known yet is asked for; the walk's
+    // states still go on through the contacts of it that are known (each is a
+    // real strong contact, so every grain reached is one a walk can enter)
+    if (!d.expanded.count(head)) d.frontier.push_back(head);
     const double su = forward ? 1.0 : -1.0;
     for (const std::uint32_t c2 : at(head)) {
       if (c2 == c) continue;
@@ -605,6 +605,26 @@ const std::vector<std::int64_t> &StrongFrontier::next() {
   std::sort(d.frontier.begin(), d.frontier.end());
   d.frontier.erase(std::unique(d.frontier.begin(), d.frontier.end()), d.frontier.end());
   return d.frontier;
+}
+
+void look_ahead(StrongFrontier &ahead, const StrongFrontier &known, std::int64_t intruder_id,
+                double theta_deg, const std::vector<std::int64_t> &expanded,
+                const std::vector<std::int64_t> &request, std::vector<Contact> &send,
+                const std::function<void(std::int64_t)> &share_own) {
+  ahead.reset(intruder_id, theta_deg);
+  for (const Contact &c : known.contacts()) ahead.add(c);
+  for (const Contact &c : send) ahead.add(c);
+  for (const std::int64_t id : expanded) ahead.expanded(id);
+  for (const std::int64_t id : request) ahead.expanded(id);
+  std::vector<std::int64_t> ids;
+  for (;;) {
+    ids = ahead.next();  // a copy: next() reuses its buffer
+    if (ids.empty()) return;
+    const std::size_t before = send.size();
+    for (const std::int64_t id : ids) share_own(id);
+    for (std::size_t k = before; k < send.size(); k++) ahead.add(send[k]);
+    for (const std::int64_t id : ids) ahead.expanded(id);
+  }
 }
 
 }  // namespace intruder

@@ -76,6 +76,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <random>
 #include <vector>
@@ -211,8 +212,9 @@ class ExactSum {
 // contact is a state, and from a state a -> b every strong contact b -> c
 // (c != a) that passes the walk's angle test (the same arithmetic) is one.
 // Revisits are allowed here, so the states are a superset of every walk's
-// steps.  Usage: reset(); then repeatedly next() gives the grains whose
-// contacts are not known yet (ascending id); the caller adds every strong
+// steps; the states also go on through the known contacts of a grain not yet
+// expanded.  Usage: reset(); then repeatedly next() gives the reachable
+// grains whose contacts are not all known yet (ascending id); the caller adds every strong
 // contact of those grains (each contact once) and marks each grain
 // expanded(); when next() is empty, contacts() holds every strong contact
 // of every grain any walk can enter: the input of find_force_chains_strong().
@@ -232,6 +234,21 @@ class StrongFrontier {
   struct Data;
   std::unique_ptr<Data> data;
 };
+
+// One rank's look ahead in a round of the distributed evaluation.  `known`
+// is what every rank knows (the shared contacts; `expanded`: the grains
+// every rank has shared), `request` the grains asked for in this round and
+// `send` this rank's contacts of them.  `ahead` (a scratch frontier) follows
+// the walk's states from there as far as this rank's own strong contacts go:
+// share_own(id) appends this rank's not yet shared strong contacts at grain
+// id to `send`, and the loop ends when no new grain is reached.  `ahead`
+// takes the requested grains as complete although other ranks may hold more
+// of their contacts, so it can miss grains but never reach one a walk cannot
+// enter: `send` only gains contacts that a later round would have asked for.
+void look_ahead(StrongFrontier &ahead, const StrongFrontier &known, std::int64_t intruder_id,
+                double theta_deg, const std::vector<std::int64_t> &expanded,
+                const std::vector<std::int64_t> &request, std::vector<Contact> &send,
+                const std::function<void(std::int64_t)> &share_own);
 
 // Class of a chain of n_contacts contacts under params.short_min / long_min.
 ChainClass classify_chain(std::size_t n_contacts, const ForceChainParams &params);

@@ -756,14 +756,24 @@ struct Distributed {
   int rounds = 0;
 };
 
-// What compute force/chains does on `ranks` ranks, each contact owned by a
-// random rank: exact partial sums merged limb by limb, strong filter per
-// rank, rounds of StrongFrontier, the walk on the gathered contacts.
+// What compute force/chains does on `ranks` ranks: exact partial sums merged
+// limb by limb, strong filter per rank, rounds of StrongFrontier (with each
+// rank's look ahead when `ahead`), the walk on the gathered contacts. Each
+// contact is owned by a random rank, or with `slabs` by the rank of its first
+// grain's x (the lattice cut into `ranks` slabs, as a domain decomposition).
 Distributed distributed(const std::vector<Contact> &all, const ForceChainParams &p, int ranks,
-                        std::uint64_t seed) {
+                        std::uint64_t seed, bool ahead = true, const Network *slabs = nullptr,
+                        double x_extent = 1.0) {
   std::mt19937_64 rng(seed);
   std::vector<std::vector<Contact>> owned(ranks);
-  for (const Contact &c : all) owned[rng() % ranks].push_back(c);
+  for (const Contact &c : all) {
+    int r = static_cast<int>(rng() % ranks);
+    if (slabs) {
+      const double x = slabs->pos[c.id1].x / x_extent;
+      r = std::min(ranks - 1, std::max(0, static_cast<int>(x * ranks)));
+    }
+    owned[r].push_back(c);
+  }
   std::vector<ExactSum> parts(ranks);
   for (int r = 0; r < ranks; r++)
     for (const Contact &c : owned[r]) parts[r].add(force_magnitude(c));
@@ -777,24 +787,33 @@ Distributed distributed(const std::vector<Contact> &all, const ForceChainParams 
     sent[r].assign(strong[r].size(), 0);
     n_strong += strong[r].size();
   }
-  StrongFrontier f;
+  StrongFrontier f, scratch;
   f.reset(p.intruder_id, p.theta_deg);
   Distributed d;
+  std::vector<std::int64_t> done;
   for (;;) {
     const std::vector<std::int64_t> req = f.next();
     if (req.empty()) break;
     d.rounds++;
-    for (int r = 0; r < ranks; r++)
-      for (std::size_t k = 0; k < strong[r].size(); k++) {
-        const Contact &c = strong[r][k];
-        if (sent[r][k]) continue;
-        if (std::binary_search(req.begin(), req.end(), c.id1) ||
-            std::binary_search(req.begin(), req.end(), c.id2)) {
-          sent[r][k] = 1;
-          f.add(c);
-        }
-      }
-    for (const std::int64_t id : req) f.expanded(id);
+    std::vector<Contact> round;  // every rank's block of the round, in rank order
+    for (int r = 0; r < ranks; r++) {
+      std::vector<Contact> send;
+      auto share_own = [&](std::int64_t id) {
+        for (std::size_t k = 0; k < strong[r].size(); k++)
+          if (!sent[r][k] && (strong[r][k].id1 == id || strong[r][k].id2 == id)) {
+            sent[r][k] = 1;
+            send.push_back(strong[r][k]);
+          }
+      };
+      for (const std::int64_t id : req) share_own(id);
+      if (ahead) look_ahead(scratch, f, p.intruder_id, p.theta_deg, done, req, send, share_own);
+      round.insert(round.end(), send.begin(), send.end());
+    }
+    for (const Contact &c : round) f.add(c);
+    for (const std::int64_t id : req) {
+      f.expanded(id);
+      done.push_back(id);
+    }
   }
   ForceChainWorkspace ws;
   d.gathered = f.contacts().size();
@@ -859,6 +878,43 @@ TEST(StrongFrontier, DistributedWalkGivesTheSerialChains) {
         }
       }
     }
+  }
+}
+
+// Each rank's look ahead (the grains its own contacts reach, shared in the
+// same round) leaves the chains bit for bit those of the serial walk and of
+// the level-by-level rounds, and cuts the rounds: on one rank the whole
+// reachable set travels in the first round (a second finds nothing new); on
+// the lattice cut into 2 and 4 slabs (a domain decomposition), fewer rounds
+// than one per level; with random owners (the worst case: every grain's
+// contacts on every rank) never more.
+TEST(StrongFrontier, LookAheadKeepsTheChainsAndCutsTheRounds) {
+  const Network big = lattice(20, 10009);
+  const std::int64_t centre = 1 + 10 + 20 * 10 + 400 * 10;
+  ForceChainParams p = params_for(centre);
+  p.max_loops = 3000;
+  const ForceChainResult ref = find_force_chains(big.contacts, p);
+  ASSERT_GE(ref.n_unique, 2u);
+  const Distributed levels = distributed(big.contacts, p, 1, 3, false);
+  expect_same_chains(levels.result, ref);
+  ASSERT_GE(levels.rounds, 4);  // the reachable set is several levels deep
+  const Distributed one = distributed(big.contacts, p, 1, 3, true);
+  expect_same_chains(one.result, ref);
+  EXPECT_EQ(one.gathered, levels.gathered);
+  EXPECT_EQ(one.rounds, 2);
+  for (int ranks : {2, 4}) {
+    SCOPED_TRACE(std::to_string(ranks) + " slabs");
+    const Distributed slab = distributed(big.contacts, p, ranks, 3, true, &big, 20.0);
+    const Distributed slab_levels = distributed(big.contacts, p, ranks, 3, false, &big, 20.0);
+    expect_same_chains(slab.result, ref);
+    expect_same_chains(slab_levels.result, ref);
+    EXPECT_EQ(slab.gathered, levels.gathered);
+    EXPECT_LT(slab.rounds, slab_levels.rounds);
+    RecordProperty("rounds_" + std::to_string(ranks) + "_slabs",
+                   std::to_string(slab.rounds) + " with look ahead, " + std::to_string(slab_levels.rounds) + " without");
+    const Distributed random = distributed(big.contacts, p, ranks, 5, true);
+    expect_same_chains(random.result, ref);
+    EXPECT_LE(random.rounds, distributed(big.contacts, p, ranks, 5, false).rounds);
   }
 }
 
