@@ -125,16 +125,27 @@ def drag_run(args, bed, tiles, ranks, on, name, contacts="recompute", x_stop_d=N
     wall = time.monotonic() - t0
     own1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (own1.ru_utime - own0.ru_utime) + (own1.ru_stime - own0.ru_stime)
-    text = (out / "log.liggghts").read_text(errors="replace")
     if meta["status"] != "ok":
         sys.exit(f"{name} failed: {meta.get('error')}")
+    res = read_run(out, on)
+    res.update(wall=wall, cpu=cpu, load=(load0 + os.getloadavg()[0]) / 2)
+    return res
+
+
+def read_run(out, on=True):
+    """What the model needs from a finished run's folder (its log): loop time, steps, atoms,
+    the compute's and the contact tap's summaries. (Wall, CPU time and load are measured by
+    the harness around the run, not stored: NaN for a run read back with --reuse-runs.)"""
+    out = Path(out)
+    text = (out / "log.liggghts").read_text(errors="replace")
     loops = [float(x) for x in re.findall(r"^Loop time of ([-+0-9.eE]+)", text, re.M)]
     steps = [int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps", text, re.M)]
     atoms = int(re.findall(r"with (\d+) atoms", text)[-1])
     m = SUMMARY.search(text)
     comm = sum(float(x) for x in re.findall(r"^Comm\s+time \(%\) = ([-+0-9.eE]+)", text, re.M))
-    res = {"wall": wall, "cpu": cpu, "loop": sum(loops), "steps": sum(steps), "atoms": atoms,
-           "load": (load0 + os.getloadavg()[0]) / 2, "comm_share": comm / max(sum(loops), 1e-12)}
+    nan = float("nan")
+    res = {"wall": nan, "cpu": nan, "load": nan, "loop": sum(loops), "steps": sum(steps), "atoms": atoms,
+           "comm_share": comm / max(sum(loops), 1e-12)}
     if m:
         res.update(evals=int(m.group(1)), local=float(m.group(3)), rounds_s=float(m.group(4)),
                    walk=float(m.group(5)), rounds=float(m.group(7)), walked=float(m.group(8)))
@@ -186,10 +197,11 @@ def cost_model(rows, args):
     print("-" * len(hdr))
     model = []
     for t in args.tiles:
-        r1 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 1), None)
+        timed = [r for r in rows if not r.get("rounds_only")]
+        r1 = next((r for r in timed if r["tiles"] == t and r["ranks"] == 1), None)
         if r1 is None:
             continue  # no 1-rank runs of this bed: no model
-        r2 = next((r for r in rows if r["tiles"] == t and r["ranks"] == 2), None)
+        r2 = next((r for r in timed if r["tiles"] == t and r["ranks"] == 2), None)
         interval = r1["steps"] / max(1, r1["evals"])
         dry_ms = r1.get("dry_ms")
         scaling_ms = r1["local_ms"] + (dry_ms if dry_ms is not None else args.store_factor * r1["local_ms"])
@@ -228,7 +240,9 @@ def rounds_runs(args, beds):
           f"{args.rounds_x_stop_d} diameters, oversubscribed; rounds only; driver {args.exe}):")
     for t in args.tiles:
         for P in args.rounds_ranks:
-            res = drag_run(args, beds[t], t, P, True, f"rounds_t{t}_np{P}", x_stop_d=args.rounds_x_stop_d)
+            name = f"rounds_t{t}_np{P}"
+            res = (read_run(Path(args.outdir) / name) if args.reuse_runs else
+                   drag_run(args, beds[t], t, P, True, name, x_stop_d=args.rounds_x_stop_d))
             rows.append({"tiles": t, "ranks": P, "atoms": res["atoms"], "rounds_only": True,
                          "evals": res.get("evals"), "rounds_mean": res.get("rounds_mean"),
                          "walked": res.get("walked")})
@@ -265,8 +279,9 @@ def scaling(args):
                 for on in variants[shift:] + variants[:shift]:
                     label = "store" if on == "store" else ("on" if on else "off")
                     name = f"scale_t{t}_np{ranks}_{label}_r{r}"
-                    res = drag_run(args, beds[t], t, ranks, bool(on), name,
-                                   "store" if on == "store" else "recompute")
+                    res = (read_run(Path(args.outdir) / name, bool(on)) if args.reuse_runs else
+                           drag_run(args, beds[t], t, ranks, bool(on), name,
+                                    "store" if on == "store" else "recompute"))
                     results.setdefault((t, ranks, on), []).append(res)
                     print(f"#   {name}: {res['atoms']} grains, {res['steps']} steps, loop "
                           f"{res['loop']:.2f} s, wall {res['wall']:.2f} s, load {res['load']:.1f}"
@@ -414,6 +429,9 @@ def main():
     p.add_argument("--rounds-ranks", default="",
                    help="scaling: rank counts (e.g. 4,16,64) at which one short run per bed measures "
                         "the rounds per evaluation for the cost model (oversubscribed; default none)")
+    p.add_argument("--reuse-runs", action="store_true",
+                   help="scaling: read the runs of these options back from --outdir's run folders "
+                        "instead of running them (loop times and summaries; wall and CPU not stored)")
     p.add_argument("--rounds-only", action="store_true",
                    help="scaling: only the rounds-only runs of --rounds-ranks (no timed pairs, no model)")
     p.add_argument("--rounds-x-stop-d", type=float, default=3.0,
