@@ -362,12 +362,14 @@ def figure(archive_dir: Path, out: Path) -> Path | None:
         ax.bar(range(len(hyps)), [x if np.isfinite(x) else 0 for x in m], yerr=sd, capsize=2, color=colour)
         for i, x in enumerate(stats[key]):
             if np.isfinite(x[0]):
-                ax.text(i, x[0] + sd[i], f"n={x[2]}", ha="center", va="bottom")
+                ax.text(i, x[0] + sd[i], f"{x[2]}", ha="center", va="bottom", fontsize="x-small")
         ax.axhline(paper, ls="--", color="k", lw=1, label="the paper")
         ax.axhline(default, ls=":", color="0.4", lw=1, label="default deck (δ = 10 mm)")
         ax.set_xticks(range(len(hyps)), hyps, rotation=60, ha="right")
         ax.set_ylabel(label)
+        ax.set_ylim(0, 1.12 * max([paper, default] + [a + b for a, b in zip(m, sd) if np.isfinite(a)]))
     axes[-1].legend(loc="center right")
+    fig.suptitle("mean ± sd over packings; the number over a bar: packings", fontsize="small")
     plotstyle.panel_letters(axes)
     written = plotstyle.save(fig, Path(out))
     plt.close(fig)
