@@ -188,7 +188,7 @@ def cost_model(rows, args):
     print()
     print("cost model: share = extra / (steps per evaluation x step + extra), per evaluation")
     print("  extra(P) = (local pass + dry run) / P + walk + (1 + rounds(P)) x latency x log2(P), "
-          "rounds(P) measured at P ranks where run (else the 1-rank value)")
+          "rounds(P) measured at P ranks where run (else see '*')")
     print(f"  step(P) = step at 1 rank / P; latency {args.latency_us} us per collective per log2(P) "
           "(a shared-memory MPI figure: stated, not measured here)")
     hdr = (f"{'grains':>7s} {'ms/step':>8s} {'local ms':>8s} {'dry ms':>7s} {'walk ms':>7s} {'rounds':>6s} "
@@ -207,22 +207,32 @@ def cost_model(rows, args):
         scaling_ms = r1["local_ms"] + (dry_ms if dry_ms is not None else args.store_factor * r1["local_ms"])
         shares = {}
         at = rounds_at(rows, t)
+        assumed = []
         for P in (1, 2, 16, 64):
-            comm = (1 + at.get(P, r1["rounds"])) * args.latency_us * 1e-3 * math.log2(P)
+            # rounds not measured at P: the largest measured at fewer ranks, a lower bound (the
+            # rounds grow with the subdomains a path crosses); flagged with '*'
+            fewer = [v for q, v in at.items() if q <= P]
+            R = at[P] if P in at else (max(fewer) if fewer else r1["rounds"])
+            if P not in at:
+                assumed.append(P)
+            comm = (1 + R) * args.latency_us * 1e-3 * math.log2(P)
             extra = scaling_ms / P + r1["walk_ms"] + comm
             shares[P] = extra / (interval * r1["ms_step"] / P + extra)
         meas2 = (r2["loop_on"] - r2["loop_off"]) / r2["loop_on"] if r2 else float("nan")
         model.append({"atoms": r1["atoms"], "interval": interval, "measured_share2": meas2, "dry_ms": dry_ms,
-                      "rounds_at": at,
+                      "rounds_at": at, "rounds_assumed_at": assumed,
                       **{f"share{P}": v for P, v in shares.items()}})
         print(f"{r1['atoms']:7d} {r1['ms_step']:8.2f} {r1['local_ms']:8.2f} "
               f"{dry_ms if dry_ms is not None else float('nan'):7.2f} {r1['walk_ms']:7.3f} "
-              f"{r1['rounds']:6.0f} {r1['ms_extra']:9.2f} {100 * shares[1]:7.1f}% "
-              f"{100 * shares[2]:7.1f}% {100 * shares[16]:7.1f}% {100 * shares[64]:7.1f}%"
+              f"{r1['rounds']:6.0f} {r1['ms_extra']:9.2f} "
+              + " ".join(f"{100 * shares[P]:7.1f}%{'*' if P in assumed else ''}" for P in (1, 2, 16, 64))
               + (f"   (measured at 2 ranks: {100 * meas2:.1f} %)" if r2 else ""))
         if at:
-            print("        rounds per evaluation used at P ranks (measured there): "
+            print("        rounds per evaluation measured at P ranks: "
                   + ", ".join(f"{P}: {v:.2f}" for P, v in sorted(at.items())))
+        if assumed:
+            print(f"        * rounds not measured at {assumed} ranks: the largest measured at fewer "
+                  "ranks used (a lower bound; --rounds-ranks measures them)")
     if model:
         print(f"  ({model[-1]['interval']:.1f} steps per evaluation: sample_dt / dt)")
     return model
