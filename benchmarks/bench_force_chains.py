@@ -396,8 +396,7 @@ def scaling(args):
               f"times, {spw:.2f} from the wall times (chains off: {sp_off:.2f}): "
               f"{'MET' if sp_on >= 1.6 else 'NOT MET'}")
     rows += rounds_runs(args, beds)
-    model = cost_model([r for r in rows if not r.get("rounds_only")] +
-                       [r for r in rows if r.get("rounds_only")], args)
+    model = cost_model(rows, args)
     with open(os.path.join(args.outdir, "bench_force_chains_scaling.json"), "w") as f:
         json.dump({"rows": rows, "model": model,
                    "runs": {f"{k[0]}_{k[1]}_{k[2]}": v for k, v in results.items()}}, f, indent=1)

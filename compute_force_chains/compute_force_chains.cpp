@@ -22,7 +22,7 @@
         every rank, and the strong contacts found are shared with all;
         until no new grain is reachable (a walk turns by <= 45 degrees at
         every grain, so few contacts qualify). Each rank also looks ahead
-        within its own contacts (look_ahead()): from what all ranks know
+        within its own contacts (intruder::look_ahead()): from what all ranks know
         and its own strong contacts of the requested grains, it follows the
         walk's states as far as its own contacts reach and shares those
         contacts in the same round. Every grain it so reaches is one a walk

@@ -267,7 +267,7 @@ def test_two_looks_keep_the_false_claim_rate_at_alpha():
 
 
 def _record(t_mean, significant, margin, within, p_res):
-    return {"passed": bool(significant and margin >= gate.MARGIN and within),
+    return {"passed": bool(significant and margin > gate.MARGIN and within),
             "improvement": {"mean_log_ratio": t_mean, "significant": significant},
             "margin": {"ratio": margin, "passed": margin > gate.MARGIN},
             "residual": {"within": within, "p_bonferroni": p_res}}

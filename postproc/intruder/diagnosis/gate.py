@@ -102,7 +102,7 @@ def borderline(record: dict) -> bool:
     if record["passed"]:
         return False
     imp, mar, res = record["improvement"], record["margin"], record["residual"]
-    return bool((imp["significant"] or imp["mean_log_ratio"] > 0)
+    return bool(imp["mean_log_ratio"] > 0  # significant or not, it improves on average
                 and (mar["passed"] or mar["ratio"] >= NARROW_MARGIN)
                 and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL))
 
