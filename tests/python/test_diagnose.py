@@ -254,6 +254,34 @@ def test_paired_improvement_and_the_gate():
     assert g3["improvement"]["significant"] and not g3["residual"]["within"] and gate.needs_pair(g3)
 
 
+def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
+    """The held-out packings choose the candidate and measure its lead, so the lead is tested:
+    the mean log ratio over the runner-up above log(MARGIN) and its paired t above the look's
+    critical value. Distances built to give per-packing ratios d_runner / d_candidate."""
+    r, sd = np.zeros(1), np.ones(1)
+    before, after = np.full((4, 1), 10.0), np.ones((4, 1))  # d_before 100, d_after 1
+    loo = stats.loo_z(np.random.default_rng(5).normal(size=(12, 1)), np.zeros(1))
+
+    def margin(ratios):
+        runner = np.sqrt(np.asarray(ratios, float))[:, None]  # d_runner = ratio
+        return gate.judge(r, sd, before, after, runner, loo)["margin"]
+    # the own generator's subtle rolling resistance named pulley friction: 1.84, 3.10, 0.83,
+    # 1.98 on the four packings; the geometric mean 1.75 clears 1.5, the lead is not consistent
+    m = margin([1.84, 3.10, 0.83, 1.98])
+    assert m["ratio"] == pytest.approx(1.75, abs=0.01) and not m["significant"] and not m["passed"]
+    assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(3.04, abs=0.01)
+    # the rig's subtle chain compliance with positions: a lead on every packing
+    m = margin([2.54, 2.09, 2.60, 6.34])
+    assert m["significant"] and m["passed"] and m["t"] == pytest.approx(4.5, abs=0.1)
+    # consistent but small: significant, short of the margin
+    m = margin([1.2, 1.25, 1.3, 1.22])
+    assert m["significant"] and not m["passed"]
+    # a borderline record keeps going to the second look when the lead is only inconsistent
+    rec = {"passed": False, "improvement": {"mean_log_ratio": 1.0, "significant": True},
+           "margin": margin([1.84, 3.10, 0.83, 1.98]), "residual": {"within": True, "p_bonferroni": 1.0}}
+    assert gate.borderline(rec)
+
+
 def test_two_looks_keep_the_false_claim_rate_at_alpha():
     """Pocock's constant level for the paired t at 4 and 8 held-out packings: a claim at
     either look for an effect that improves nothing has probability <= 0.05; the level of one

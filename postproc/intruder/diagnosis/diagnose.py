@@ -280,7 +280,8 @@ class Diagnosis:
             s = out["single"]
             looks.append({"heldout": self.heldout, "outcome": out["outcome"], "effect": s["effect"],
                           "t": s["improvement"]["t"], "critical": s["improvement"]["critical"],
-                          "margin": s["margin"]["ratio"], "residual_p": s["residual"]["p_bonferroni"]})
+                          "margin": s["margin"]["ratio"], "margin_t": s["margin"].get("t"),
+                          "residual_p": s["residual"]["p_bonferroni"]})
             last = len(self.heldout) >= gate.LOOKS[-1]
             narrow = out["outcome"] == "unidentified" and (
                 gate.borderline(s) or (out["pair"] is not None and gate.borderline(out["pair"])))

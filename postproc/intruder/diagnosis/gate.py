@@ -6,11 +6,15 @@ An effect is *named* only when three things hold, all judged on packings the fit
 1. **It fits significantly better than the baseline.** Per held-out packing p,
    d(p) = sum over features of ((r - x(p)) / sd)^2 for the baseline drag and for the drag with
    the effect; a one-sided paired t-test on log(d_before / d_after) at alpha.
-2. **It beats the runner-up by a margin** (:data:`MARGIN`): the two best effects of the
+2. **It beats the runner-up, by a margin and significantly**: the two best effects of the
    ranking (made on the fit packings) are both rerun on the held-out packings, the one with
-   the smaller held-out distance is the candidate, and the mean of log(d_other / d_candidate)
-   must exceed log(MARGIN). A runner-up that explains nothing on the fit packings is beaten by
-   default.
+   the smaller held-out distance is the candidate; the mean of log(d_other / d_candidate)
+   must exceed log(:data:`MARGIN`), and a one-sided paired t-test of it against 0 must pass at
+   the look's level, as the improvement's does. The held-out packings both choose the
+   candidate and measure its lead, so a lead carried by one or two of four packings (the own
+   generator's subtle rolling resistance, to which the gain was nearer than the rolling
+   resistance by 1.84, 3.10, 0.83 and 1.98 on its four) is not evidence for the name. A runner-up that explains nothing on the
+   fit packings is beaten by default.
 3. **What remains lies within the null spread**: the recording against the held-out drags
    with the effect is no longer a mismatch (:func:`intruder.diagnosis.stats.residual_within_null`).
 
@@ -20,8 +24,9 @@ all eight (:data:`LOOKS`); that is the budget. Because the claim may then be mad
 two looks, the improvement test of each look runs at the nominal level :data:`LOOK_ALPHA`
 (Pocock's design, with the level set for the paired t-test at 4 and 8 packings), so that the
 chance of a claim for an effect that does not improve the fit stays at most alpha = 0.05 over
-both looks (:func:`sequential_level`). Margin and residual carry no level to spend: more
-packings only measure them better.
+both looks (:func:`sequential_level`); the margin's test runs at the same level (a wrong
+name, the runner-up really as good, is then claimed at most as often). The residual
+carries no level to spend: more packings only measure it better.
 
 When 1 and 2 hold but 3 does not, pairs of the top effects are tried (the pair must pass 1,
 beat the best single effect by the margin, and pass 3). Otherwise the outcome is
@@ -72,9 +77,10 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
     if runner is None:
         margin = {"ratio": math.inf, "passed": True, "runner_up": None}
     else:
-        d_run = distances(r, runner, sd)
-        m = float(np.mean(np.log(np.fmax(d_run, 1e-9) / np.fmax(d_after, 1e-9))))
-        margin = {"ratio": math.exp(m), "passed": bool(m > math.log(MARGIN))}
+        lead = stats.paired_improvement(distances(r, runner, sd), d_after, alpha)
+        margin = {"ratio": lead["ratio"], "t": lead["t"], "critical": lead["critical"],
+                  "significant": lead["significant"],
+                  "passed": bool(lead["mean_log_ratio"] > math.log(MARGIN) and lead["significant"])}
     residual = stats.residual_within_null(r, after, sd, loo, alpha)
     return {"improvement": improvement, "margin": margin, "residual": residual,
             "d_before": d_before.tolist(), "d_after": d_after.tolist(),

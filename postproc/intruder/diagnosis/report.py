@@ -134,7 +134,7 @@ def markdown(r: dict) -> str:
                   f"- {s['effect']}: held-out distance ratio before/after {s['improvement']['ratio']:.2f} "
                   f"(paired t {s['improvement']['t']:.2f}, needs > {s['improvement']['critical']:.2f}); "
                   f"margin over the runner-up {s['margin'].get('runner_up') or '-'}: "
-                  f"{s['margin']['ratio']:.2f} (needs > 1.5); residual within the null spread: "
+                  f"{s['margin']['ratio']:.2f} (needs > 1.5{_lead(s['margin'])}); residual within the null spread: "
                   f"{'yes' if s['residual']['within'] else 'no'}."]
         if g["pair"]:
             pj = g["pair"]
@@ -144,13 +144,24 @@ def markdown(r: dict) -> str:
         looks = g.get("looks", [])
         if len(looks) > 1:
             lines.append("- looks (a narrow call is judged again with more held-out packings; each look's "
-                         "improvement test at the level that keeps two looks at alpha = 0.05): " + "; ".join(
+                         "improvement and margin tests at the level that keeps two looks at alpha = 0.05): " + "; ".join(
                              f"{len(x['heldout'])} packings: {x['effect']}, t {x['t']:.2f} (needs > "
-                             f"{x['critical']:.2f}), margin {x['margin']:.2f}, residual p "
+                             f"{x['critical']:.2f}), margin {_look_margin(x)}, residual p "
                              f"{x['residual_p']:.3g}: {x['outcome']}" for x in looks) + ".")
         lines += [f"- outcome: **{r['diagnosis']}**", "", "![fitted](recording_vs_fitted.png)"]
     return "\n".join(lines)
 
+
+def _lead(margin: dict) -> str:
+    """The margin's paired t, when the record has it (diagnoses before it was added do not)."""
+    if "t" not in margin:
+        return ""
+    return f" and a paired t above {margin['critical']:.2f}: {margin['t']:.2f}"
+
+
+def _look_margin(look: dict) -> str:
+    t = look.get("margin_t")
+    return f"{look['margin']:.2f}" + ("" if t is None else f" (t {t:.2f})")
 
 
 def plain_words(r: dict) -> str:
