@@ -269,6 +269,7 @@ def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
     # 1.98 on the four packings; the geometric mean 1.75 clears 1.5, the lead is not consistent
     m = margin([1.84, 3.10, 0.83, 1.98])
     assert m["ratio"] == pytest.approx(1.75, abs=0.01) and not m["significant"] and not m["passed"]
+    assert m["d_runner"] == pytest.approx([1.84, 3.10, 0.83, 1.98])  # per packing, in diagnosis.json
     assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(3.04, abs=0.01)
     # the rig's subtle chain compliance with positions: a lead on every packing
     m = margin([2.54, 2.09, 2.60, 6.34])

@@ -77,9 +77,10 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
     if runner is None:
         margin = {"ratio": math.inf, "passed": True, "runner_up": None}
     else:
-        lead = stats.paired_improvement(distances(r, runner, sd), d_after, alpha)
+        d_run = distances(r, runner, sd)
+        lead = stats.paired_improvement(d_run, d_after, alpha)
         margin = {"ratio": lead["ratio"], "t": lead["t"], "critical": lead["critical"],
-                  "significant": lead["significant"],
+                  "significant": lead["significant"], "d_runner": d_run.tolist(),
                   "passed": bool(lead["mean_log_ratio"] > math.log(MARGIN) and lead["significant"])}
     residual = stats.residual_within_null(r, after, sd, loo, alpha)
     return {"improvement": improvement, "margin": margin, "residual": residual,
