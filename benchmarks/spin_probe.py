@@ -32,8 +32,8 @@ import numpy as np
 import pandas as pd
 
 REPO = Path(__file__).resolve().parents[1]
-# case name -> the cache's drag folder; the effect at the fitted values of the rig's rolling
-# recording (rig_00: epsd2 mu_r 0.153, grain friction 0.586 in docs/diagnosis_proof.md)
+# case name -> the cache's drag folder: the fingerprints nearest to what the diagnosis fitted to
+# the rig's rolling recording (rig_00: epsd2 mu_r 0.153, grain friction 0.586; docs/diagnosis_proof.md)
 CASES = {"baseline": "baseline", "grain friction 0.59": "phi_gg=30.4555",
          "rolling cdt 0.2": "mu_roll=0.2", "rolling epsd2 0.2": "mu_roll=0.2_prepare=yes_roll_model=epsd2"}
 SPIN_LINES = ("compute spin_a intruder property/atom omegay\n"
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--cache", type=Path, required=True, help="a diagnosis cache folder (calibration-<key>)")
     p.add_argument("--out", type=Path, default=Path("runs/spin-probe"))
-    p.add_argument("--packings", default="0,1,2,8,9,10",
+    p.add_argument("--packings", default="0,1,2,8,9,10,11,12",
                    help="comma-separated packings; a case is run on those its cache folder holds")
     p.add_argument("--radius", type=float, default=0.0125,
                    help="intruder radius [m] (the calibration box's 25 mm intruder)")
