@@ -21,15 +21,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from intruder import runs
 
 REPO = Path(__file__).resolve().parents[1]
 # case name -> the cache's drag folder: the fingerprints nearest to what the diagnosis fitted to
@@ -59,23 +59,17 @@ def spin_decks(out: Path) -> Path:
 
 
 def rerun(meta: Path, cache: Path, decks: Path, out: Path) -> Path:
-    """Rerun the cached drag of `meta` with `decks`, into `out`; returns its series.csv."""
+    """Rerun the cached drag of `meta` with `decks`, into `out` (intruder.runs.run_stage, the
+    cache's own runner); returns its series.csv."""
     series = out / "series.csv"
     if (out / "drag.txt").exists():
         return series
-    out.mkdir(parents=True, exist_ok=True)
-    cmd = json.loads(meta.read_text())["command"]
-    # the command names the cache folder it was first run in (caches are carried over)
-    cmd = [re.sub(r"/[^ ]*/diagnose-cache/calibration-[0-9a-f]+", str(cache), c) for c in cmd]
-    cmd[cmd.index("-log") + 1] = str(out / "log.liggghts")
-    cmd[cmd.index("out", cmd.index("-in")) + 1] = str(out)
-    cmd[cmd.index("inputs") + 1] = str(decks)
-    cmd[cmd.index("-in") + 1] = str(decks / "drag.in")
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    with open(out / "screen.txt", "wb") as f:
-        code = subprocess.run(cmd, cwd=out, stdout=f, stderr=subprocess.STDOUT, env=env).returncode
-    if code != 0 or not (out / "drag.txt").exists():
-        sys.exit(f"spin_probe: the drag in {out} failed (exit {code}); see {out / 'screen.txt'}")
+    variables = {k: v for k, v in json.loads(meta.read_text())["variables"].items() if k not in ("inputs", "out")}
+    # the variables name the cache folder the drag was first run in (caches are carried over)
+    variables = {k: re.sub(r"^.*/diagnose-cache/calibration-[0-9a-f]+", str(cache), v) for k, v in variables.items()}
+    done = runs.run_stage("drag", out, variables, inputs=decks)
+    if done["status"] != "ok":
+        sys.exit(f"spin_probe: the drag in {out} failed: {done.get('error')}")
     return series
 
 

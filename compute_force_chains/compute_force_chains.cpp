@@ -494,6 +494,7 @@ void ComputeForceChains::compute_local() {
 double ComputeForceChains::memory_usage() {
   auto cap = [](const auto &v) { return static_cast<double>(v.capacity() * sizeof(v[0])); };
   return cap(rows_) + cap(row_ptrs_) + cap(owned_) + cap(strong_) + cap(at_start_) + cap(at_) +
-         cap(sent_) + cap(send_) + cap(recv_) + cap(block_) + cap(request_) +
+         cap(sent_) + cap(send_) + cap(recv_) + cap(block_) + cap(rest_) + cap(counts_) + cap(displs_) +
+         cap(request_) + cap(expanded_) +
          static_cast<double>(frontier_.bytes() + ahead_.bytes() + workspace_.bytes());
 }
