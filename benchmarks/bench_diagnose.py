@@ -103,6 +103,18 @@ def relative_error(effect: str, fitted: dict, truth: float) -> float | None:
     return abs(fitted[e.parameter]["value"] - truth) / abs(truth)
 
 
+def fit_z(r: dict) -> float | None:
+    """(fitted - truth) / reported sd of a recording diagnosed right, else None."""
+    e = fx.EFFECTS.get(r["truth"])
+    if r["rel_error"] is None or not e or not e.parameter:
+        return None
+    par = r["fitted"].get(e.parameter, {})
+    sd = par.get("sd")
+    if not isinstance(sd, (int, float)) or not math.isfinite(sd) or sd <= 0:
+        return None
+    return (par["value"] - r["value"]) / sd
+
+
 def tables(rows: list[dict], scan: dict) -> list[str]:
     """The proof's tables as lines: the confusion table (recordings named scan_* left out),
     every recording, and with `scan` the smallest magnitude still detected."""
@@ -121,14 +133,18 @@ def tables(rows: list[dict], scan: dict) -> list[str]:
     for r in rows:
         e = fx.EFFECTS.get(r["diagnosis"])
         fitted = r["fitted"].get(e.parameter, {}).get("value") if e and e.parameter else None
+        sd = r["fitted"].get(e.parameter, {}).get("sd") if fitted is not None else None
+        z = fit_z(r)
         chi = "" if r["chi2_before"] is None else f"{r['chi2_before']:.0f} -> {r['chi2_after']:.0f}"
         every.append([r["recording"], f"{r['truth']} {fmt(r['value'], 'g')}", r["diagnosis"], f"{r['features_off']}",
-                      fmt(r["explained"], ".2f"), fmt(fitted, ".3g"), fmt(r["rel_error"], ".0%"), chi,
-                      f"{r['wall_s']:.0f}"])
+                      fmt(r["explained"], ".2f"), fmt(fitted, ".3g") + (f" ± {sd:.2g}" if sd is not None else ""),
+                      fmt(r["rel_error"], ".0%"), fmt(z, "+.1f"), chi, f"{r['wall_s']:.0f}"])
     lines = [*markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
              "", "## Every recording", "",
+             "`fitted`: the value ± its reported sd (the chi2 interval and the fingerprint's sampling noise "
+             "combined); `(fit - truth) / sd` where the right effect was named.", "",
              *markdown(every, columns=["recording", "concealed", "diagnosed", "features off", "explained", "fitted",
-                                       "error", "chi2 before -> after", "s"]).splitlines()]
+                                       "error", "(fit - truth) / sd", "chi2 before -> after", "s"]).splitlines()]
     if scan:
         found = []
         for e in scan:
@@ -217,6 +233,7 @@ def main(argv=None) -> int:
     right = int((cases["diagnosis"] == cases["truth"]).sum())
     null_ok = int(nulls["diagnosis"].isin(["none", "unidentified"]).sum())
     rec_ok = cases["rel_error"].dropna()
+    zs = [z for z in (fit_z(r) for r in rows if not r["recording"].startswith("scan_")) if z is not None]
     lines = [f"# Mismatch diagnosis: proof ({a.profile} profile)", "",
              f"Baseline: calibration setup {prof['settings'] or '(paper defaults)'}, {prof['seeds']} packings; "
              f"effects searched: {', '.join(prof['effects'] or fx.EFFECTS)}. Recordings from packings the "
@@ -226,6 +243,8 @@ def main(argv=None) -> int:
              f"- null recordings with no effect named (none or unidentified): **{null_ok} of {len(nulls)}**",
              f"- parameters within 25 % of the truth: **{int((rec_ok <= 0.25).sum())} of {len(cases)}** "
              f"(of those diagnosed right: {int((rec_ok <= 0.25).sum())} of {len(rec_ok)})",
+             f"- the truth within 2 reported sd of the fitted value (not a target): "
+             f"**{sum(abs(z) <= 2 for z in zs)} of {len(zs)}** diagnosed right",
              f"- wall time per diagnosis (simulations cached, {a.jobs} jobs): median "
              f"{df['wall_s'].median():.0f} s, max {df['wall_s'].max():.0f} s; simulating the recordings "
              f"{t_recordings:.0f} s", "",

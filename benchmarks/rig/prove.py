@@ -101,6 +101,15 @@ def fitted_value(diag: dict) -> float | None:
     return None
 
 
+def fitted_sd(diag: dict) -> float | None:
+    """The reported uncertainty of the fitted value (sd_chi2 and sd_fingerprint combined)."""
+    for k, v in (diag.get("fitted") or {}).items():
+        if isinstance(v, dict) and isinstance(v.get("value"), (int, float)) and k != "K_chain_N_per_m":
+            sd = v.get("sd")
+            return float(sd) if isinstance(sd, (int, float)) and math.isfinite(sd) else None
+    return None
+
+
 def fmt(x, nd=3) -> str:
     if x is None:
         return ""
@@ -119,12 +128,14 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
         got = diag["diagnosis"] if diag else ("failed" if wall else "not run")
         conf[(truth["effect"], got)] += 1
         fv = fitted_value(diag) if diag and got not in NOT_NAMED else None
+        fsd = fitted_sd(diag) if fv is not None else None
         true_eq = (model_equivalent(truth["effect"], truth["value"], manifest)
                    if truth["value"] is not None else None)
         err = (fv - true_eq) / true_eq if (fv is not None and true_eq and got == truth["effect"]) else None
         fb, fa = (diag or {}).get("fit_before"), (diag or {}).get("fit_after")
         variant = (diag or {}).get("variant")
         rows.append({"name": name, "truth": truth, "got": got, "fitted": fv, "true_eq": true_eq,
+                     "sd": fsd, "z": (fv - true_eq) / fsd if err is not None and fsd else None,
                      "variant": variant if variant and variant != got else None,
                      "error": err, "chi2": (fb["chi2"], fa["chi2"]) if fb and fa else None,
                      "wall": float(wall[0]) if wall else None,
@@ -155,6 +166,8 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
     # a parameter means the same always (True) or only when the named variant was fitted
     same = [r for r in named_right if SAME_MEANING[r["truth"]["effect"]][0] in (True, r["variant"])]
     within = sum(abs(r["error"]) <= 0.25 for r in same if r["error"] is not None)
+    with_sd = [r for r in same if r["z"] is not None]
+    covered = sum(abs(r["z"]) <= 2 for r in with_sd)
     better = sum(r["chi2"] is not None and r["chi2"][1] < r["chi2"][0]
                  for r in done if r["got"] not in NOT_NAMED)
     named = sum(r["got"] not in NOT_NAMED for r in done)
@@ -173,7 +186,9 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
                ["named effects fit better on held-out packings than the baseline",
                 f"{frac(better, named)} (chi2 after < before)", verdict(better == named, named)],
                ["fitted within 25 % where the parameter means the same",
-                f"{frac(within, len(same))} of those named right", verdict(within == len(same), len(same))]]
+                f"{frac(within, len(same))} of those named right", verdict(within == len(same), len(same))],
+               ["(not a target) the truth within 2 reported sd of the fitted value",
+                f"{frac(covered, len(with_sd))} of those named right", ""]]
     lines += ["## Targets (issue #12)", "",
               f"Diagnosed: {len(done)} of {len(rows)} recordings ({len(plain)} plain, {len(subtle)} subtle, "
               f"{len(nulls)} effect-free).", "",
@@ -194,12 +209,15 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
         chi = f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r["chi2"] else ""
         err = f"{100 * r['error']:+.0f} %" if r["error"] is not None else ""
         got = r["got"] + (f" ({r['variant']})" if r["variant"] else "")
-        every.append([r["name"], t["effect"], t["strength"], tv, got, fmt(r["fitted"]), err, chi,
-                      fmt(r["wall"], 3)])
+        fitted = fmt(r["fitted"]) + (f" ± {fmt(r['sd'], 2)}" if r["sd"] is not None else "")
+        every.append([r["name"], t["effect"], t["strength"], tv, got, fitted, err,
+                      f"{r['z']:+.1f}" if r["z"] is not None else "", chi, fmt(r["wall"], 3)])
     lines += ["", "## Every recording", "",
+              "`fitted`: the value ± its reported sd (the chi2 interval and the fingerprint's sampling "
+              "noise combined); `(fit - truth) / sd`: where the parameter means the same as the rig's.", "",
               *markdown(every, columns=["recording", "concealed", "strength", "true value (model-equivalent)",
-                                        "diagnosed", "fitted", "error", "chi2 before -> after (held-out)",
-                                        "s"]).splitlines()]
+                                        "diagnosed", "fitted", "error", "(fit - truth) / sd",
+                                        "chi2 before -> after (held-out)", "s"]).splitlines()]
     meaning = []
     for e in effects:
         s, why = SAME_MEANING[e]

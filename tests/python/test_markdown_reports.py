@@ -75,6 +75,11 @@ def test_a_variants_law_is_printed_as_a_word_in_the_ranking():
                 "parameters": {"mu_roll": {"value": 0.2134, "unit": "-"}, "law": {"value": "epsd2", "unit": ""}}}]
     assert report.ranking_rows(ranking) == [["rolling_resistance_epsd2", "mu_roll = 0.213; law = epsd2",
                                              "0.81", "12.3"]]
+    # a fitted value's sd, with its two parts when both are known
+    ranking[0]["parameters"]["mu_roll"].update({"sd": 0.0326, "sd_chi2": 0.0255, "sd_packing": 0.0251,
+                                                "sd_fingerprint": 0.0208})
+    assert report.ranking_rows(ranking)[0][1] == ("mu_roll = 0.213 ± 0.033 (packing 0.025, fingerprint 0.021); "
+                                                  "law = epsd2")
 
 
 def test_partial_reads_the_travel_in_the_averaging_window(tmp_path):
@@ -109,7 +114,7 @@ def test_prove_scores_into_tables(tmp_path):
         d = out / "diag" / name
         d.mkdir(parents=True)
         (d / "diagnosis.json").write_text(json.dumps({
-            "diagnosis": got, "fitted": {"ramp_time": {"value": fitted}} if fitted else {},
+            "diagnosis": got, "fitted": {"ramp_time": {"value": fitted, "sd": 0.05}} if fitted else {},
             "fit_before": {"chi2": 100.0} if fitted else None, "fit_after": {"chi2": 40.0} if fitted else None}))
         (d / "wall_s.txt").write_text("12.5\n")
     (rec / "truth").mkdir(parents=True)
@@ -121,7 +126,11 @@ def test_prove_scores_into_tables(tmp_path):
     assert t["target"][1] == ["plain magnitudes: right effect named in >= 5 of 6", "1 of 2 (50.0 %)",
                               "**not met**"]
     ramp = next(r for r in t["recording"][1:] if r[0] == "rig_01")
-    assert ramp == ["rig_01", "drag_ramp", "plain", "0.2", "drag_ramp", "0.25", "+25 %", "100 -> 40", "12.5"]
+    # the fitted value with its reported sd, and the truth's distance from it in that sd
+    assert ramp == ["rig_01", "drag_ramp", "plain", "0.2", "drag_ramp", "0.25 ± 0.05", "+25 %", "+1.0",
+                    "100 -> 40", "12.5"]
+    assert t["target"][6] == ["(not a target) the truth within 2 reported sd of the fitted value",
+                              "1 of 1 (100.0 %) of those named right", ""]
     assert t["recording"][0][:3] == ["recording", "concealed", "strength"]
     assert t[("recording", "weighting")][1] == ["rig_00", "volume", "0.50", "2500", "0.100", "0.100", "+1.00", "10007, 10009, 10037"]
 
@@ -148,14 +157,16 @@ def test_bench_diagnose_tables_count_the_confusions():
     rows = [{**base, "recording": "null_0", "truth": "none", "diagnosis": "none"},
             {**base, "recording": "null_1", "truth": "none", "diagnosis": "unidentified"},
             {**base, "recording": "drag_ramp_0.2", "truth": "drag_ramp", "value": 0.2, "diagnosis": "drag_ramp",
-             "explained": 0.812, "features_off": 4, "fitted": {"ramp_time": {"value": 0.16}}, "rel_error": 0.2,
+             "explained": 0.812, "features_off": 4, "fitted": {"ramp_time": {"value": 0.16, "sd": 0.02}},
+             "rel_error": 0.2,
              "chi2_before": 500.0, "chi2_after": 50.0, "wall_s": 12.6},
             {**base, "recording": "scan_drag_ramp_0.05", "truth": "drag_ramp", "value": 0.05, "diagnosis": "none"}]
     t = tables("\n".join(bench.tables(rows, {"drag_ramp": [0.05]})))
     # the scan recording is left out of the confusion table, kept in the others
     assert t["concealed \\ diagnosed"] == [["concealed \\ diagnosed", "drag_ramp", "none", "unidentified"],
                                           ["drag_ramp", "1", "0", "0"], ["none", "0", "1", "1"]]
-    assert t["recording"][3] == ["drag_ramp_0.2", "drag_ramp 0.2", "drag_ramp", "4", "0.81", "0.16", "20%",
-                                 "500 -> 50", "13"]
+    # the fitted value with its reported sd; (0.16 - 0.2) / 0.02 = -2
+    assert t["recording"][3] == ["drag_ramp_0.2", "drag_ramp 0.2", "drag_ramp", "4", "0.81", "0.16 ± 0.02", "20%",
+                                 "-2.0", "500 -> 50", "13"]
     assert t["recording"][1][1] == "none"
     assert t["effect"] == [["effect", "magnitudes diagnosed right", "missed"], ["drag_ramp", "0.2", "0.05"]]

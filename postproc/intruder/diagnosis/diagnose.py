@@ -146,16 +146,18 @@ class Diagnosis:
                 self.timing.setdefault("fingerprint_edges_failed", []).append(f"{e.name} {m:g}")
         base_fp = self.X[:FINGERPRINT_PACKINGS]
         base_fit = self.X[:len(self.fit_packings)]
-        self.tables = {}
+        # each point of a table: the mean of the paired differences, kept with the differences
+        # themselves (their scatter is the fit's sd_fingerprint, fit.fingerprint_spread)
+        self.tables, self.table_rows = {}, {}
         for e in self.effects:
             if e.kind == "deck":
-                self.tables[e.name] = [
-                    (fx.fit_coordinate(e, m),
-                     stats.colmean(self._matrix(fp, deck=e.variables(m, self.base)) - base_fp, axis=0))
-                    for m in sorted(list(e.magnitudes) + reached.get(e.name, []))]
+                points = [(fx.fit_coordinate(e, m), self._matrix(fp, deck=e.variables(m, self.base)) - base_fp)
+                          for m in sorted(list(e.magnitudes) + reached.get(e.name, []))]
             else:
-                self.tables[e.name] = fit.chain_table(
-                    e, lambda v, e=e: stats.colmean(self._matrix(self.fit_packings, [(e, v)]) - base_fit, axis=0))
+                points = [(u, self._matrix(self.fit_packings, [(e, fx.from_coordinate(e, u))]) - base_fit)
+                          for u in fit.chain_coordinates(e)]
+            self.tables[e.name] = [(u, stats.colmean(D, axis=0)) for u, D in points]
+            self.table_rows[e.name] = [D for _, D in points]
         self.timing["fingerprints_s"] = time.monotonic() - t0
 
     def _directions(self) -> dict:
@@ -185,11 +187,15 @@ class Diagnosis:
         self.mean_fit, self.sd_fit = stats.scale(self.X[:k], self.floor)
         ranking = []
         for e in self.effects:
-            exact = None
+            exact = rows = None
             if e.kind == "chain":
-                def exact(v, e=e):
-                    return stats.colmean(self._matrix(self.fit_packings, [(e, v)]), axis=0)
-            entry = fit.fit_single(e, self.r, self.mean_fit, self.sd_fit, self.tables[e.name], exact)
+                def rows(v, e=e):
+                    return self._matrix(self.fit_packings, [(e, v)])
+
+                def exact(v, rows=rows):
+                    return stats.colmean(rows(v), axis=0)
+            entry = fit.fit_single(e, self.r, self.mean_fit, self.sd_fit, self.tables[e.name], exact,
+                                   self.table_rows[e.name], self.X[:k], rows)
             entry["parameters"].update(fit.k_chain(e, entry["value"], self.base["K"]))
             entry["physics"] = e.physics
             entry["parameters"].update({k: {"value": v, "unit": ""} for k, v in e.shape.items()})
@@ -225,7 +231,7 @@ class Diagnosis:
         for y in family:  # the fit packings' order: family[0] is `entry`
             rows.append(self._heldout([(fx.EFFECTS[y["effect"]], y["value"])]))
             within.append(bool(stats.residual_within_null(self.r, rows[-1], self.sd_fit, loo)["within"]))
-            distance.append(gate.log_distance(self.r, rows[-1], self.sd_fit))
+            distance.append(gate.log_distance(self.r, rows[-1], gate.units(self.sd_fit, loo)))
             self.log(f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
                      f"null spread {'yes' if within[-1] else 'no'}, held-out log distance {distance[-1]:.2f}")
         i = gate.choose_variant(within, distance)
@@ -308,7 +314,8 @@ class Diagnosis:
             self.after[runner["effect"]] = run_rows
             # the held-out packings arbitrate between the two: the fit packings ranked them,
             # the packings the fit never saw decide which one is the candidate
-            if gate.log_distance(self.r, run_rows, self.sd_fit) < gate.log_distance(self.r, after, self.sd_fit):
+            u = gate.units(self.sd_fit, loo)
+            if gate.log_distance(self.r, run_rows, u) < gate.log_distance(self.r, after, u):
                 best, runner, after, run_rows = runner, best, run_rows, after
         single = gate.judge(self.r, self.sd_fit, before, after, run_rows, loo)
         single["effect"], single["value"] = best["effect"], best["value"]

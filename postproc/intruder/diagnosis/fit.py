@@ -13,6 +13,26 @@ prior range; ``explained`` = 1 - chi2(fit) / chi2(absent). A pair is fitted the 
 two-dimensional grid with the two shifts added (the effects act on different parts of the
 chain or the bed, so to first order their shifts add; the held-out rerun of the pair, in the
 gate, runs both together and so checks the approximation).
+
+A fitted parameter carries two uncertainties, both reported:
+
+- the recording's own scatter (the recording is one packing): ``sd_packing``, the sd of the
+  fits of the fit packings themselves taken as recordings (each one's features plus the fitted
+  shift, against the mean of the others; :func:`packing_spread`). Its features move together
+  (a stronger packing raises every force statistic), which the chi2 interval, ``sd_chi2`` =
+  half the width of chi2 <= chi2_min + max(1, reduced chi2), takes as independent; sd_chi2 is
+  kept beside it, and used when the packings are too few;
+- ``sd_fingerprint``: the spread that the table's own sampling noise gives the fit. A deck
+  effect's shift is a mean of paired differences over FINGERPRINT_PACKINGS (3) packings, and
+  stick-slip drags decorrelate, so each point of the table carries a sampling noise as large
+  as the recording's deviation itself, correlated across features (a packing whose intruder
+  surfaces early moves a dozen features at once) and across the points (measured on the same
+  packings). :func:`fingerprint_spread` draws tables with that noise, its covariance taken
+  from the packings' own rows, and refits each on the grid; half the 16-84 % range of the
+  refitted values is the spread. A chain effect's table is a mean over the fit packings, with
+  the same treatment.
+
+``sd`` = sqrt(sd_packing^2 + sd_fingerprint^2) is what the report prints after the value.
 """
 from __future__ import annotations
 
@@ -23,10 +43,26 @@ import numpy as np
 from scipy import optimize
 
 from . import effects as fx
+from .stats import colmean
 
 GRID_1D = 401
 GRID_2D = 61
 CHAIN_POINTS = 10  # fit coordinates at which a chain effect's shift is tabulated
+SPREAD_DRAWS = 400  # tables drawn by fingerprint_spread
+SPREAD_SEED = 20261220
+
+
+def _segment(us: np.ndarray, u: float) -> tuple[int, int, float]:
+    """The points (i, j) of the sorted coordinates `us` that u is interpolated between (the
+    outermost two beyond either end) and its weight w on j."""
+    if u <= us[0]:
+        i, j = 0, 1
+    elif u >= us[-1]:
+        i, j = len(us) - 2, len(us) - 1
+    else:
+        j = int(np.searchsorted(us, u))
+        i = j - 1
+    return i, j, (u - us[i]) / (us[j] - us[i]) if us[j] != us[i] else 0.0
 
 
 def interp_shift(table: list[tuple[float, np.ndarray]], u: float) -> np.ndarray:
@@ -36,15 +72,109 @@ def interp_shift(table: list[tuple[float, np.ndarray]], u: float) -> np.ndarray:
     us = np.array([p[0] for p in pts])
     F = len(table[0][1])
     Y = np.array([np.zeros(F) if p[1] is None else np.nan_to_num(p[1]) for p in pts])
-    if u <= us[0]:
-        i, j = 0, 1
-    elif u >= us[-1]:
-        i, j = len(us) - 2, len(us) - 1
-    else:
-        j = int(np.searchsorted(us, u))
-        i = j - 1
-    w = (u - us[i]) / (us[j] - us[i]) if us[j] != us[i] else 0.0
+    i, j, w = _segment(us, u)
     return Y[i] + w * (Y[j] - Y[i])
+
+
+def interp_matrix(us_table: list[float], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The linear map of :func:`interp_shift`: A (len(grid) x (P + 1)) with shift(grid) = A Y,
+    Y the table's shifts in coordinate order with u = 0 (shift 0) added; and that order (the
+    index into the table of each row of Y, -1 for the added zero)."""
+    order = sorted([(0.0, -1)] + [(u, k) for k, u in enumerate(us_table)])
+    us = np.array([u for u, _ in order])
+    A = np.zeros((len(grid), len(us)))
+    for g, u in enumerate(grid):
+        i, j, w = _segment(us, u)
+        A[g, i] += 1.0 - w
+        A[g, j] += w
+    return A, np.array([k for _, k in order])
+
+
+def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
+                       table: list[tuple[float, np.ndarray]], rows: list[np.ndarray],
+                       draws: int = SPREAD_DRAWS, seed: int = SPREAD_SEED) -> dict:
+    """How far the table's sampling noise moves the fit (module docstring). `rows[k]`: the
+    paired differences behind `table[k]`'s shift, one row per packing, the packings in the
+    same order for every point. A drawn table is the table plus
+    sum_j z_j (D_j - mean D) / sqrt(n (n - 1)), z_j ~ N(0, 1) per packing j and shared by
+    every point: the sampling noise of a mean of n rows, with the covariance of the rows, so
+    the features of one packing (its intruder surfacing early moves a dozen of them at once)
+    and the points measured on one packing move together; each draw is scaled by
+    sqrt((n - 1) / chi2_{n-1}), because that covariance is itself estimated from n rows (the
+    draws are then Student-t with n - 1 degrees of freedom, the predictive law of a mean whose
+    variance is estimated). Each table is refitted on the grid
+    of :func:`fit_single`; returns the refitted values' median and half their 16-84 % range,
+    in the parameter's units."""
+    lo, hi = prior_coordinates(e)
+    n = min((len(R) for R in rows), default=0)
+    if lo == hi or not table or n < 2:
+        return {"sd": math.nan if n < 2 else 0.0, "median": math.nan, "draws": 0}
+    grid = np.linspace(lo, hi, GRID_1D)
+    A, order = interp_matrix([u for u, _ in table], grid)
+    ok = np.isfinite(r) & np.isfinite(mean) & np.isfinite(sd)
+    R = (r[ok] - mean[ok]) / sd[ok]
+    F = int(ok.sum())
+    Y = np.zeros((len(order), F))
+    W = np.zeros((len(order), n, F))  # per point: the rows' deviations, scaled to the mean's noise
+    for p, k in enumerate(order):
+        if k >= 0:
+            Y[p] = np.nan_to_num(np.asarray(table[k][1], float)[ok]) / sd[ok]
+            D = np.asarray(rows[k], float)[:n][:, ok] / sd[ok]
+            W[p] = np.nan_to_num(D - colmean(D)) / math.sqrt(n * (n - 1))
+    rng = np.random.default_rng(seed)
+    values = []
+    for chunk in np.array_split(np.arange(draws), max(1, draws // 100)):
+        # the covariance is itself estimated from n rows: each draw's scale from its posterior
+        # (sqrt((n - 1) / chi2_{n-1})), so that a draw is Student-t with n - 1 degrees of freedom
+        scale = np.sqrt((n - 1) / rng.chisquare(n - 1, size=len(chunk)))
+        z = rng.standard_normal((len(chunk), n)) * scale[:, None]
+        Yd = Y[None] + np.einsum("dj,pjf->dpf", z, W)
+        shifts = np.einsum("gp,dpf->dgf", A, Yd)
+        chi = ((R[None, None, :] - shifts) ** 2).sum(axis=2)
+        values += [fx.from_coordinate(e, float(grid[i])) for i in np.argmin(chi, axis=1)]
+    v = np.array(values, float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return {"sd": math.nan, "median": math.nan, "draws": draws}
+    p16, p50, p84 = np.percentile(v, [16, 50, 84])
+    return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws}
+
+
+def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
+                   table: list[tuple[float, np.ndarray]], u_fit: float,
+                   X_effect: np.ndarray | None = None) -> dict:
+    """How far the fit would move were the recording another packing (module docstring):
+    each fit packing j in turn is a pseudo-recording, fitted on the grid of :func:`fit_single`
+    against the mean of the other packings (leave-one-out), on the features the recording's
+    fit uses. The pseudo-recording is `X_effect[j]`, packing j with the effect applied at its
+    fitted value (chain effects: exactly, so that a gain also scales the packing's own
+    deviation), or else X[j] plus the fitted shift. Returns the sd (ddof 1) of those fits, in
+    the parameter's units, and their median."""
+    lo, hi = prior_coordinates(e)
+    X = np.asarray(X, float)
+    n = len(X)
+    if lo == hi or n < 3:
+        return {"sd": math.nan, "median": math.nan, "n": n}
+    grid = np.linspace(lo, hi, GRID_1D)
+    A, order = interp_matrix([u for u, _ in table], grid)
+    ok = np.isfinite(r) & np.isfinite(sd)  # the features the recording's fit uses
+    Y = np.array([np.zeros(int(ok.sum())) if k < 0 else np.nan_to_num(np.asarray(table[k][1], float)[ok])
+                  for k in order]) / sd[ok]
+    shifts = A @ Y  # grid x features, in sd
+    s_fit = np.nan_to_num(interp_shift(table, u_fit)[ok]) / sd[ok]
+    values = []
+    for j in range(n):
+        rest = colmean(np.delete(X[:, ok], j, axis=0))
+        R = ((np.asarray(X_effect, float)[j, ok] - rest) / sd[ok] if X_effect is not None
+             else (X[j, ok] - rest) / sd[ok] + s_fit)
+        use = np.isfinite(R)  # a feature this packing or the others lack stays out
+        chi = ((np.nan_to_num(R)[None, :] - shifts) ** 2 * use[None, :]).sum(axis=1)
+        values.append(fx.from_coordinate(e, float(grid[int(np.argmin(chi))])))
+    v = np.array(values, float)
+    v = v[np.isfinite(v)]
+    if len(v) < 3:
+        return {"sd": math.nan, "median": math.nan, "n": n}
+    return {"sd": float(np.std(v, ddof=1)), "median": float(np.median(v)), "n": n}
 
 
 def chi2(r: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> float:
@@ -57,19 +187,27 @@ def prior_coordinates(e: fx.Effect) -> tuple[float, float]:
     return min(lo, hi), max(lo, hi)
 
 
-def chain_table(e: fx.Effect, shift_at) -> list[tuple[float, np.ndarray]]:
-    """A chain effect's shift tabulated at CHAIN_POINTS coordinates across its prior;
-    shift_at(value) -> shift vector."""
+def chain_coordinates(e: fx.Effect) -> list[float]:
+    """The CHAIN_POINTS fit coordinates across a chain effect's prior at which its shift is
+    tabulated (from the baseline traces passed through the effect): geometric where the
+    prior's coordinate is bounded away from 0 (the low-pass, 1/f_c), else evenly spaced
+    without the absent end."""
     lo, hi = prior_coordinates(e)
-    # geometric where the prior's coordinate is bounded away from 0 (the low-pass: 1/f_c)
     us = np.geomspace(lo, hi, CHAIN_POINTS) if lo > 0 else np.linspace(lo, hi, CHAIN_POINTS + 1)[1:]
-    return [(float(u), shift_at(fx.from_coordinate(e, float(u)))) for u in us]
+    return [float(u) for u in us]
 
 
 def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
-               table: list[tuple[float, np.ndarray]], exact=None) -> dict:
+               table: list[tuple[float, np.ndarray]], exact=None,
+               table_rows: list[np.ndarray] | None = None, X_fit: np.ndarray | None = None,
+               effect_rows=None) -> dict:
     """The best coordinate of one effect. `exact(value) -> mean vector`, when given (chain
-    effects), refines the tabulated minimum with the effect applied exactly."""
+    effects), refines the tabulated minimum with the effect applied exactly. `table_rows`, the
+    paired differences behind each point of the table, give the fit's ``sd_fingerprint``
+    (:func:`fingerprint_spread`); `X_fit`, the fit packings' features, gives ``sd_packing``
+    (:func:`packing_spread`), with `effect_rows(value)` -> those packings' features with the
+    effect applied exactly (chain effects) when given; without them only the chi2 interval is
+    known."""
     lo, hi = prior_coordinates(e)
     chi0 = chi2(r, mean, sd)
     grid = np.array([lo]) if lo == hi else np.linspace(lo, hi, GRID_1D)
@@ -100,9 +238,21 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
              "explained": float(1 - chi_best / chi0) if chi0 > 0 else 0.0, "parameters": {}}
     if e.parameter:
         v_lo, v_hi = sorted([fx.from_coordinate(e, u_lo), fx.from_coordinate(e, u_hi)])
-        entry["parameters"] = {e.parameter: {
-            "value": value, "low": v_lo, "high": v_hi, "sd": 0.5 * (v_hi - v_lo), "unit": e.unit,
-            "at_prior_edge": bool(len(grid) > 1 and (u_best <= grid[0] or u_best >= grid[-1]))}}
+        sd_chi2 = 0.5 * (v_hi - v_lo)
+        par = {"value": value, "low": v_lo, "high": v_hi, "sd": sd_chi2, "sd_chi2": sd_chi2, "unit": e.unit,
+               "at_prior_edge": bool(len(grid) > 1 and (u_best <= grid[0] or u_best >= grid[-1]))}
+        recording_sd = sd_chi2
+        if X_fit is not None:
+            rows = effect_rows(value) if effect_rows is not None else None
+            par["sd_packing"] = packing_spread(e, r, X_fit, sd, table, u_best, rows)["sd"]
+            if math.isfinite(par["sd_packing"]):
+                recording_sd = par["sd_packing"]
+        par["sd"] = recording_sd
+        if table_rows is not None:
+            par["sd_fingerprint"] = fingerprint_spread(e, r, mean, sd, table, table_rows)["sd"]
+            if math.isfinite(par["sd_fingerprint"]) and math.isfinite(recording_sd):
+                par["sd"] = math.hypot(recording_sd, par["sd_fingerprint"])
+        entry["parameters"] = {e.parameter: par}
     return entry
 
 

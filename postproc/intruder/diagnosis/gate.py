@@ -4,8 +4,16 @@ An effect is *named* only when three things hold, all judged on packings the fit
 (the held-out packings), with the effect rerun there at its fitted value:
 
 1. **It fits significantly better than the baseline.** Per held-out packing p,
-   d(p) = sum over features of ((r - x(p)) / sd)^2 for the baseline drag and for the drag with
-   the effect; a one-sided paired t-test on log(d_before / d_after) at alpha.
+   d(p) = sum over features of ((r - x(p)) / (sd s_f))^2 for the baseline drag and for the
+   drag with the effect; a one-sided paired t-test on log(d_before / d_after) at alpha. The
+   unit of a feature (:func:`units`) is the fit packings' sd times its inflation s_f, the
+   factor by which the baseline's leave-one-out sample of it is wider than Student's t
+   (:func:`intruder.diagnosis.stats.inflation`): the scale on which the mismatch test and
+   the residual test judge it. A heavy-tailed feature (the first loading's exponent, whose
+   fit on a short first rise is ill-conditioned in some packings) then weighs in the distance
+   as it does in those tests, instead of deciding it: with the plain sd, one such feature of
+   one held-out packing gave d = 1270 of which 1132 was that feature (the rig's plain ramp on
+   the tension channel).
 2. **It beats the runner-up, by a margin and significantly**: the two best effects of the
    ranking (made on the fit packings) are both rerun on the held-out packings, the one with
    the smaller held-out distance is the candidate; the mean of log(d_other / d_candidate)
@@ -55,8 +63,15 @@ NARROW_MARGIN = math.sqrt(MARGIN)
 NARROW_RESIDUAL = stats.ALPHA / 10
 
 
+def units(sd: np.ndarray, loo: np.ndarray) -> np.ndarray:
+    """The gate's unit of each feature: `sd` (the fit packings') times the feature's inflation
+    in the baseline's LOO sample `loo` (:func:`intruder.diagnosis.stats.inflation`, >= 1)."""
+    return np.asarray(sd, float) * stats.inflation(loo)
+
+
 def distances(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> np.ndarray:
-    """d(p) = sum_f ((r_f - X[p, f]) / sd_f)^2 over features finite in both."""
+    """d(p) = sum_f ((r_f - X[p, f]) / sd_f)^2 over features finite in both; `sd` the unit
+    of each feature (:func:`units`)."""
     D = (np.asarray(r)[None, :] - X) / sd[None, :]
     return np.nansum(D * D, axis=1)
 
@@ -71,13 +86,15 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
     """The three conditions for one candidate (module docstring). `before`, `after`, `runner`:
     feature rows on the same held-out packings (baseline, candidate, runner-up or None); `loo`
     the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of
-    the improvement test (each look's, :data:`LOOK_ALPHA`)."""
-    d_before, d_after = distances(r, before, sd), distances(r, after, sd)
+    the improvement test (each look's, :data:`LOOK_ALPHA`). Distances are in :func:`units`;
+    the residual test standardises by `sd` itself and applies the inflation in its tests."""
+    u = units(sd, loo)
+    d_before, d_after = distances(r, before, u), distances(r, after, u)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
     if runner is None:
         margin = {"ratio": math.inf, "passed": True, "runner_up": None}
     else:
-        d_run = distances(r, runner, sd)
+        d_run = distances(r, runner, u)
         lead = stats.paired_improvement(d_run, d_after, alpha)
         margin = {"ratio": lead["ratio"], "t": lead["t"], "critical": lead["critical"],
                   "significant": lead["significant"], "d_runner": d_run.tolist(),

@@ -18,12 +18,18 @@ def _g(value) -> str:
 
 
 def ranking_rows(ranking: list[dict]) -> list[list[str]]:
-    """The ranking table's rows: effect, its fitted parameters (a variant's law as a word),
-    the share of the mismatch it explains, its chi2 on the fit packings."""
+    """The ranking table's rows: effect, its fitted parameters (a variant's law as a word) with
+    their sd (and its two parts, the chi2 interval's and the fingerprint's, when both are
+    known), the share of the mismatch it explains, its chi2 on the fit packings."""
+    def sd(v):
+        if "sd" not in v:
+            return ""
+        parts = (f" (packing {v['sd_packing']:.2g}, fingerprint {v['sd_fingerprint']:.2g})"
+                 if "sd_packing" in v and "sd_fingerprint" in v else "")
+        return f" ± {v['sd']:.2g}{parts}"
     rows = []
     for x in ranking:
-        par = "; ".join(f"{k} = {_g(v['value'])}" + (f" ± {v['sd']:.2g}" if "sd" in v else "")
-                        for k, v in x["parameters"].items())
+        par = "; ".join(f"{k} = {_g(v['value'])}{sd(v)}" for k, v in x["parameters"].items())
         rows.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}"])
     return rows
 
