@@ -17,8 +17,9 @@ gate, runs both together and so checks the approximation).
 A fitted parameter carries two uncertainties, both reported:
 
 - the recording's own scatter (the recording is one packing): ``sd_packing``, the sd of the
-  fits of the fit packings themselves taken as recordings (each one's features plus the fitted
-  shift, against the mean of the others; :func:`packing_spread`). Its features move together
+  fits of the fit packings themselves taken as recordings (each one with the fitted effect, a
+  chain effect applied exactly, a deck effect's fitted shift added; against the mean of the
+  others; :func:`packing_spread`). Its features move together
   (a stronger packing raises every force statistic), which the chi2 interval, ``sd_chi2`` =
   half the width of chi2 <= chi2_min + max(1, reduced chi2), takes as independent; sd_chi2 is
   kept beside it, and used when the packings are too few;
