@@ -53,15 +53,11 @@ CASES = [("pulley_friction", 0.3, range(12, 20)), ("sensor_lowpass", 20.0, range
 SEEDS = 12  # the ensemble, held (no growth): fit packings 0-7
 
 
-def cached(sim: Simulator, p: int, variables: dict) -> bool:
-    return (sim.drag_folder(p, variables) / "meta.json").exists()
-
-
 def fit_case(sim: Simulator, name: str, value: float, p: int, out: Path) -> dict | None:
     e = fx.EFFECTS[name]
     base = sim.base_settings()
     variables = e.variables(value, base) if e.kind == "deck" else {}
-    if not cached(sim, p, variables):
+    if not sim.cached(p, variables):
         return None
     series = sim.drags([(p, variables)])[0]
     chain = (e, value) if e.kind == "chain" else (None, None)

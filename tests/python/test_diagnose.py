@@ -782,3 +782,5 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     assert epsd2["packing"] == sim.root / "packings/mu_roll=0.2_roll_model=epsd2/p003/packing.restart"
     assert "prepare" not in epsd2  # not a deck variable
     assert drags["drags/mu_roll=0.2/p003"]["packing"] == sim.root / "packings/p003/packing.restart"
+    assert sim.cached(3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))  # finished: status ok
+    assert not sim.cached(4, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))

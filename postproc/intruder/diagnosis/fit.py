@@ -240,7 +240,7 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
     if e.parameter:
         v_lo, v_hi = sorted([fx.from_coordinate(e, u_lo), fx.from_coordinate(e, u_hi)])
         sd_chi2 = 0.5 * (v_hi - v_lo)
-        par = {"value": value, "low": v_lo, "high": v_hi, "sd": sd_chi2, "sd_chi2": sd_chi2, "unit": e.unit,
+        par = {"value": value, "low": v_lo, "high": v_hi, "sd_chi2": sd_chi2, "unit": e.unit,
                "at_prior_edge": bool(len(grid) > 1 and (u_best <= grid[0] or u_best >= grid[-1]))}
         recording_sd = sd_chi2
         if X_fit is not None:

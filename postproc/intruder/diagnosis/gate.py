@@ -21,8 +21,8 @@ An effect is *named* only when three things hold, all judged on packings the fit
    the look's level, as the improvement's does. The held-out packings both choose the
    candidate and measure its lead, so a lead carried by one or two of four packings (the own
    generator's subtle rolling resistance, to which the gain was nearer than the rolling
-   resistance by 1.84, 3.10, 0.83 and 1.98 on its four) is not evidence for the name. A runner-up that explains nothing on the
-   fit packings is beaten by default.
+   resistance by 1.84, 3.10, 0.83 and 1.98 on its four) is not evidence for the name. A
+   runner-up that explains nothing on the fit packings is beaten by default.
 3. **What remains lies within the null spread**: the recording against the held-out drags
    with the effect is no longer a mismatch (:func:`intruder.diagnosis.stats.residual_within_null`).
 

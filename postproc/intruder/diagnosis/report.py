@@ -19,7 +19,7 @@ def _g(value) -> str:
 
 def ranking_rows(ranking: list[dict]) -> list[list[str]]:
     """The ranking table's rows: effect, its fitted parameters (a variant's law as a word) with
-    their sd (and its two parts, the chi2 interval's and the fingerprint's, when both are
+    their sd (and its two parts, the packing scatter's and the fingerprint's, when both are
     known), the share of the mismatch it explains, its chi2 on the fit packings."""
     def sd(v):
         if "sd" not in v:

@@ -154,6 +154,10 @@ class Simulator:
                     raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
         return folder / "packing.restart"
 
+    def cached(self, p: int, variables: dict) -> bool:
+        """Whether the drag of packing `p` with `variables` is in the cache, finished."""
+        return self._done(self.drag_folder(p, variables))
+
     def drag_folder(self, p: int, variables: dict) -> Path:
         return self.root / "drags" / (_name(variables) if variables else "baseline") / f"p{p:03d}"
 
