@@ -3,6 +3,7 @@
 
     .venv/bin/python benchmarks/bench_diagnose.py --profile full --out runs/diagnose-proof [--jobs 2]
     .venv/bin/python benchmarks/bench_diagnose.py --profile ci   --out runs/diagnose-proof-ci
+    (--spin: the recordings also carry the intruder's spin, as from a gyroscope in it)
 
 Each recording is made from a drag of a packing the diagnosis never sees
 (packings 100 and up; its baseline uses packings 0 .. seeds-1), with one
@@ -13,7 +14,10 @@ at a rate drawn from 500 / 1000 / 2000 Hz, Gaussian load-cell noise of 0.3 N
 (sd), a zero offset drawn in 0.5 .. 3 N and a quiet lead-in drawn in
 0.05 .. 0.3 s before the drag starts. The diagnosis gets only the CSV file
 (time_s, tension_N) and the setup: not the effect, its magnitude, the packing,
-the start, the rate or the noise.
+the start, the rate or the noise. With ``--spin`` the recordings have a third column,
+``intruder_wy_rad_s``: the drag's own spin of the intruder (zero in the lead-in) with a bias
+drawn in -0.5 .. 0.5 rad/s and 0.6 rad/s of noise, drawn after the tension's (so the tension
+columns are those of the same recording without ``--spin``).
 
 Prints and writes (OUT/proof.md, OUT/proof.json): the confusion table (true
 effect -> diagnosed effect), the parameter recovery (relative error against
@@ -37,10 +41,11 @@ import pandas as pd
 from intruder.diagnosis import diagnose as dg
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis.chain import as_recorded
-from intruder.diagnosis.simulator import Simulator
+from intruder.diagnosis.simulator import SPIN_COLUMN, Simulator
 from intruder.tables import markdown
 
 NOISE_N = 0.3
+SPIN_NOISE = 0.6  # [rad/s]
 
 PROFILES = {
     # the paper's calibration box pulled along x (the independent rig's set-up, benchmarks/rig/,
@@ -61,7 +66,7 @@ PROFILES = {
 
 
 def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
-                   effect: fx.Effect | None = None, value: float | None = None) -> dict:
+                   effect: fx.Effect | None = None, value: float | None = None, spin: bool = False) -> dict:
     rate = float(rng.choice([500.0, 1000.0, 2000.0]))
     lead = float(rng.uniform(0.05, 0.3))
     zero = float(rng.uniform(0.5, 3.0))
@@ -71,9 +76,16 @@ def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
     drag = as_recorded(series, np.clip(t - lead, 0.0, None), 0.0, 0, chain)
     drag[t < lead] = 0.0
     f = zero + drag + rng.normal(0.0, NOISE_N, len(t))
+    columns = {"time_s": t, "tension_N": f}
+    cond = {"rate_hz": rate, "lead_s": lead, "zero_N": zero}
+    if spin:
+        bias = float(rng.uniform(-0.5, 0.5))
+        w = np.where(t < lead, 0.0, np.interp(t - lead, series["time_s"], series[SPIN_COLUMN], left=0.0))
+        columns[SPIN_COLUMN] = w + bias + rng.normal(0.0, SPIN_NOISE, len(t))
+        cond["spin_bias_rad_s"] = bias
     path.parent.mkdir(parents=True, exist_ok=True)
-    pd.DataFrame({"time_s": t, "tension_N": f}).to_csv(path, index=False, float_format="%.6g")
-    return {"rate_hz": rate, "lead_s": lead, "zero_N": zero}
+    pd.DataFrame(columns).to_csv(path, index=False, float_format="%.6g")
+    return cond
 
 
 def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> dict:
@@ -85,7 +97,7 @@ def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> di
         m = json.loads((folder / "meta.json").read_text())
         return float(m["wall_time_s"]) * int(m.get("ranks", 1))
     base = sim.base_settings()
-    settles = [wall(sim.root / "packings" / f"p{p:03d}") for p in range(seeds)]
+    settles = [wall(sim.packing_folder(p)) for p in range(seeds)]
     drags = [wall(sim.drag_folder(p, {})) for p in range(seeds)]
     fps = [wall(sim.drag_folder(p, e.variables(m, base)))
            for e in (fx.EFFECTS[n] for n in (effect_names or fx.EFFECTS)) if e.kind == "deck"
@@ -165,6 +177,7 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed", type=int, default=20261213, help="random seed of the recording conditions")
     p.add_argument("--only", help="comma-separated recording names (a part of the plan)")
+    p.add_argument("--spin", action="store_true", help="the recordings carry the intruder's spin too")
     a = p.parse_args(argv)
     prof = PROFILES[a.profile]
     cache = a.cache or a.out / "cache"
@@ -196,7 +209,7 @@ def main(argv=None) -> int:
             cond = json.loads(side.read_text())
         else:  # the recording conditions drawn per recording name: the same with --only
             cond = make_recording(s, path, np.random.default_rng([a.seed, zlib.crc32(name.encode())]),
-                                  effect, v)
+                                  effect, v, a.spin)
             side.write_text(json.dumps(cond))
         t1 = time.monotonic()
         done = a.out / "diagnoses" / name / "diagnosis.json"
@@ -238,7 +251,8 @@ def main(argv=None) -> int:
              f"Baseline: calibration setup {prof['settings'] or '(paper defaults)'}, {prof['seeds']} packings; "
              f"effects searched: {', '.join(prof['effects'] or fx.EFFECTS)}. Recordings from packings the "
              f"diagnosis does not use, sampled at 500-2000 Hz with {NOISE_N} N noise, a zero offset and an "
-             f"unknown lead-in.", "",
+             f"unknown lead-in" + (f"; with the intruder's spin ({SPIN_NOISE} rad/s noise, a bias)" if a.spin
+                                  else "") + ".", "",
              f"- right effect diagnosed: **{right} of {len(cases)}** recordings with a concealed effect",
              f"- null recordings with no effect named (none or unidentified): **{null_ok} of {len(nulls)}**",
              f"- parameters within 25 % of the truth: **{int((rec_ok <= 0.25).sum())} of {len(cases)}** "

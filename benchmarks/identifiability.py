@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Which effects can the tension trace alone tell apart, and which need a position channel?
+"""Which effects can the tension trace alone tell apart, and which need a position or spin channel?
 
     /usr/bin/python3 benchmarks/identifiability.py [--cache runs/diagnose-cache] [--set wire_guide=0]
                      [--out docs/identifiability.md]
@@ -12,9 +12,11 @@ directions are nearly parallel move the signature the same way: only their size 
 them apart, and a recording cannot say which one it is. Every effect's parameter moves one way
 from its absent value (a ratio, a time, a friction), so anti-parallel shifts (cos < 0) are told
 apart by their sign; the confusable pairs are those with cos near +1. The table gives cos
-between every pair of effects, with the tension features only and with the position features
-(K_eff directly, the tether's lag) added, and the length of each shift in units of the
-packing-to-packing scatter (how visible the effect is at that magnitude).
+between every pair of effects, with the tension features only, with the position features
+(K_eff directly, the tether's lag) added, and with the spin features (the intruder's mean
+omega_y and |omega_y|) added too when the cache's drags have the spin column; and the length of
+each shift in units of the packing-to-packing scatter (how visible the effect is at that
+magnitude).
 
 The measured counterpart is the confusion matrix of the independent proof (docs/diagnosis_proof.md).
 """
@@ -31,12 +33,13 @@ from intruder.diagnosis import effects as fx
 from intruder.diagnosis import stats
 from intruder.diagnosis.chain import virtual
 from intruder.diagnosis.diagnose import UsageError, parse_settings
-from intruder.diagnosis.features import POSITION_FEATURES, feature_names, features, resolution
-from intruder.diagnosis.simulator import Simulator, deck_variables
+from intruder.diagnosis.features import (POSITION_FEATURES, SPIN_FEATURES, feature_names, features,
+                                         resolution)
+from intruder.diagnosis.simulator import SPIN_COLUMN, Simulator, deck_variables
 from intruder import runs
 from intruder.tables import markdown
 
-RATE, NOISE, POS_NOISE = 1000.0, 0.3, 2e-5
+RATE, NOISE, POS_NOISE, SPIN_NOISE = 1000.0, 0.3, 2e-5, 0.6
 
 
 def cos(u: np.ndarray, v: np.ndarray, mask: np.ndarray) -> float:
@@ -46,12 +49,12 @@ def cos(u: np.ndarray, v: np.ndarray, mask: np.ndarray) -> float:
     return float(u @ v / (nu * nv)) if nu > 0 and nv > 0 else float("nan")
 
 
-def report(setup: str, settings: dict, have: list[int], shifts: dict, pos: np.ndarray) -> str:
+def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: dict) -> str:
     """The Markdown report: `shifts` maps each effect to (magnitude, standardised shift of the
-    features); `pos` marks the position features."""
+    features); `groups` maps a channel set's title to the mask of its features."""
     eff = list(shifts)
-    everything = np.ones_like(pos)
-    sizes = [[k, f"{m:g}", f"{np.linalg.norm(np.nan_to_num(d[~pos])):.1f}", f"{np.linalg.norm(np.nan_to_num(d)):.1f}"]
+    titles = list(groups)
+    sizes = [[k, f"{m:g}"] + [f"{np.linalg.norm(np.nan_to_num(d[mask])):.1f}" for mask in groups.values()]
              for k, (m, d) in shifts.items()]
     lines = [f"# Identifiability of the effects (model fingerprints, {setup} {settings})", "",
              f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
@@ -60,16 +63,14 @@ def report(setup: str, settings: dict, have: list[int], shifts: dict, pos: np.nd
              f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
              f"told apart by its sign).", "",
              "## Size of each shift (units of the packing-to-packing scatter)", "",
-             *markdown(sizes, columns=["effect", "magnitude", "length, tension features",
-                                       "with positions"]).splitlines()]
-    for title, mask in (("tension features only", ~pos), ("tension and position features", everything)):
+             *markdown(sizes, columns=["effect", "magnitude"] + titles).splitlines()]
+    for title, mask in groups.items():
         between = [[k] + [f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff] for k in eff]
         lines += ["", f"## cos between effects, {title}", "", *markdown(between, columns=[""] + eff).splitlines()]
-    worst = sorted(((cos(shifts[i][1], shifts[j][1], ~pos), cos(shifts[i][1], shifts[j][1], everything), i, j)
-                    for i, j in itertools.combinations(eff, 2)), reverse=True)
-    alike = [[f"{i} / {j}", f"{c1:+.2f}", f"{c2:+.2f}"] for c1, c2, i, j in worst[:8]]
-    lines += ["", "## The most alike pairs", "",
-              *markdown(alike, columns=["pair", "tension only", "with positions"]).splitlines()]
+    worst = sorted(([cos(shifts[i][1], shifts[j][1], mask) for mask in groups.values()] + [i, j]
+                    for i, j in itertools.combinations(eff, 2)), key=lambda r: r[:-2], reverse=True)
+    alike = [[f"{r[-2]} / {r[-1]}"] + [f"{c:+.2f}" for c in r[:-2]] for r in worst[:8]]
+    lines += ["", "## The most alike pairs", "", *markdown(alike, columns=["pair"] + titles).splitlines()]
     return "\n".join(lines) + "\n"
 
 
@@ -96,10 +97,12 @@ def main(argv=None) -> int:
     series = {q: sim.drag(q, {}) for q in have}
     t_end = min(float(s["time_s"].iloc[-1]) for s in series.values()) - 0.02
     drop_min = 0.05 * float(np.median([np.percentile(s["tension_N"], 99) for s in series.values()]))
-    names = feature_names(True)
+    spin = all(SPIN_COLUMN in s.columns for s in series.values())
+    names = feature_names(True, spin)
 
     def vec(s, q, chain=()):
-        f = features(virtual(s, RATE, NOISE, t_end, 1000 + q, chain, POS_NOISE), drop_min, base["V"])
+        tr = virtual(s, RATE, NOISE, t_end, 1000 + q, chain, POS_NOISE, SPIN_NOISE if spin else None)
+        f = features(tr, drop_min, base["V"])
         return np.array([f.get(n, np.nan) for n in names])
 
     X = np.array([vec(series[q], q) for q in have])
@@ -118,7 +121,11 @@ def main(argv=None) -> int:
             rows = [vec(series[q], q, [(e, m)]) for q in fp]
         shifts[e.name] = (m, stats.colmean(np.array(rows) - X[:3]) / sd)
     pos = np.array([n in POSITION_FEATURES for n in names])
-    text = report(a.setup, sim.settings, have, shifts, pos)
+    rot = np.array([n in SPIN_FEATURES for n in names])
+    groups = {"tension features only": ~pos & ~rot, "with positions": ~rot}
+    if spin:
+        groups["with positions and spin"] = np.ones_like(pos)
+    text = report(a.setup, sim.settings, have, shifts, groups)
     if a.out:
         a.out.write_text(text)
     print(text)

@@ -9,99 +9,62 @@ physics says they act on the intruder's rotation in opposite directions: a rolli
 is a torque against the relative rotation at every contact, so it slows the intruder's spin;
 a higher sliding friction passes more tangential force, and more torque, to it.
 
-This reruns drags that the diagnosis cache holds (the same packings, variables and driver)
-with a copy of the decks whose series.csv gains one column, ``spin_y`` (the intruder's
-angular velocity about the axis normal to the drag plane, stock `compute property/atom
-omegay`), and prints per case, over the part of the drag where the intruder has moved 2 cm
-and is still buried (the window's depth > 2 cm): the mean of |omega_y| R (a speed, m/s, to
-compare with the drag rate) and the mean tension. The decks in the repository are not
-changed, so the cache stays valid. Each drag is ~20-30 s on one core.
+This reads the drags that the diagnosis cache holds for the cases below (``drag.in`` writes
+the intruder's angular velocity about the axis normal to the drag plane, ``intruder_wy_rad_s``,
+stock `compute property/atom omegay`) and prints per case, over the part of the drag where the
+intruder has moved 2 cm and is still buried (the window's depth > 2 cm): the mean of
+|omega_y| R (a speed, m/s, to compare with the drag rate) and the mean tension. Nothing is
+run: a case is shown on the packings its cache folder holds (a diagnosis that needed it ran
+it). Until 2026-12-20 the decks did not write the spin and this probe reran the drags with a
+copy of them; the figures in docs/diagnosis_proof.md of that day came so.
 """
 from __future__ import annotations
 
 import argparse
-import json
-import re
-import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from intruder import runs
-
 REPO = Path(__file__).resolve().parents[1]
 # case name -> the cache's drag folder: the fingerprints nearest to what the diagnosis fitted to
 # the rig's rolling recording (rig_00: epsd2 mu_r 0.153, grain friction 0.586; docs/diagnosis_proof.md)
 CASES = {"baseline": "baseline", "grain friction 0.59": "phi_gg=30.4555",
          "rolling cdt 0.2": "mu_roll=0.2", "rolling epsd2 0.2": "mu_roll=0.2_prepare=yes_roll_model=epsd2"}
-SPIN_LINES = ("compute spin_a intruder property/atom omegay\n"
-              "compute spin_s intruder reduce sum c_spin_a\n"
-              "variable s_spin_y equal c_spin_s\n")
-
-
-def spin_decks(out: Path) -> Path:
-    """A copy of inputs/ whose drag.in writes the column spin_y; fails loudly if drag.in changed."""
-    decks = out / "inputs"
-    if decks.exists():
-        shutil.rmtree(decks)
-    shutil.copytree(REPO / "inputs", decks)
-    drag = decks / "drag.in"
-    s = drag.read_text()
-    anchor = "variable s_extension_m          equal f_pull[2]\n"
-    last = " neighbours extension_m\n"
-    if anchor not in s or last not in s:
-        sys.exit("spin_probe: inputs/drag.in no longer has the series lines this probe extends")
-    s = s.replace(anchor, anchor + SPIN_LINES, 1).replace(last, " neighbours extension_m spin_y\n", 1)
-    drag.write_text(s)
-    return decks
-
-
-def rerun(meta: Path, cache: Path, decks: Path, out: Path) -> Path:
-    """Rerun the cached drag of `meta` with `decks`, into `out` (intruder.runs.run_stage, the
-    cache's own runner); returns its series.csv."""
-    series = out / "series.csv"
-    if (out / "drag.txt").exists():
-        return series
-    variables = {k: v for k, v in json.loads(meta.read_text())["variables"].items() if k not in ("inputs", "out")}
-    # the variables name the cache folder the drag was first run in (caches are carried over)
-    variables = {k: re.sub(r"^.*/diagnose-cache/calibration-[0-9a-f]+", str(cache), v) for k, v in variables.items()}
-    done = runs.run_stage("drag", out, variables, inputs=decks)
-    if done["status"] != "ok":
-        sys.exit(f"spin_probe: the drag in {out} failed: {done.get('error')}")
-    return series
 
 
 def spin_statistics(series: Path, radius: float) -> dict:
     s = pd.read_csv(series)
     part = s[((s.intruder_x_m - s.intruder_x_m.iloc[0]) > 0.02) & (s.depth_m > 0.02)]
-    return {"spin_speed_m_s": float(np.mean(np.abs(part.spin_y))) * radius,
+    return {"spin_speed_m_s": float(np.mean(np.abs(part.intruder_wy_rad_s))) * radius,
             "mean_T_N": float(part.tension_N.mean()), "buried_samples": len(part)}
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--cache", type=Path, required=True, help="a diagnosis cache folder (calibration-<key>)")
-    p.add_argument("--out", type=Path, default=Path("runs/spin-probe"))
     p.add_argument("--packings", default="0,1,2,8,9,10,11,12",
-                   help="comma-separated packings; a case is run on those its cache folder holds")
+                   help="comma-separated packings; a case is shown on those its cache folder holds")
     p.add_argument("--radius", type=float, default=0.0125,
                    help="intruder radius [m] (the calibration box's 25 mm intruder)")
     a = p.parse_args(argv)
     cache = a.cache.resolve()
-    decks = spin_decks(a.out.resolve())
     radius = a.radius
     rows = []
     for case, folder in CASES.items():
         for pk in (int(x) for x in a.packings.split(",")):
-            meta = cache / "drags" / folder / f"p{pk:03d}" / "meta.json"
-            if not meta.exists():
+            series = cache / "drags" / folder / f"p{pk:03d}" / "series.csv"
+            if not (series.parent / "drag.txt").exists():
                 continue
-            series = rerun(meta, cache, decks, a.out.resolve() / folder / f"p{pk:03d}")
+            if "intruder_wy_rad_s" not in pd.read_csv(series, nrows=0).columns:
+                sys.exit(f"spin_probe: {series} has no intruder_wy_rad_s: a cache of decks older "
+                         "than the column")
             rows.append({"case": case, "packing": pk, **spin_statistics(series, radius)})
             print(f"spin_probe: {case} p{pk:03d}: |omega| R {rows[-1]['spin_speed_m_s']:.3f} m/s, "
                   f"T {rows[-1]['mean_T_N']:.1f} N", flush=True)
+    if not rows:
+        sys.exit(f"spin_probe: {cache} holds none of the cases' drags")
     df = pd.DataFrame(rows)
     print(df.groupby("case")[["spin_speed_m_s", "mean_T_N"]].agg(["mean", "std", "count"]).round(3).to_string())
     base = df[df.case == "baseline"].set_index("packing")

@@ -16,10 +16,14 @@ Order of the chain, as in the lab:
    grid (`FINE_HZ`), applied to the continuous signal before it is sampled;
 3. logger: samples at `rate_hz` with a random phase, adds a zero offset, Gaussian
    noise of `noise_N` and rounds to the ADC's step `ADC_STEP_N`;
-4. encoders (second copy of the recording only): the piston's linear encoder
+4. encoders (second and third copies of the recording): the piston's linear encoder
    (resolution `TETHER_STEP_M`, noise `TETHER_SD_M`) and a tracking camera on the
    intruder (resolution `INTRUDER_STEP_M`, noise `INTRUDER_SD_M`), both in box
-   coordinates.
+   coordinates;
+5. gyroscope (third copy only): a MEMS rate sensor inside the intruder, axis along y,
+   with its own first-order bandwidth `GYRO_BANDWIDTH_HZ`, a constant bias `GYRO_BIAS`,
+   white noise `GYRO_SD` and a 16-bit step over +-350 rad/s (the recording carries the bias:
+   the reader must take its zero from the idle lead-in).
 """
 from __future__ import annotations
 
@@ -38,6 +42,10 @@ TETHER_STEP_M = 1e-5         # piston encoder resolution [m]
 TETHER_SD_M = 2e-5           # piston encoder noise [m]
 INTRUDER_STEP_M = 1e-4       # tracking camera resolution [m]
 INTRUDER_SD_M = 3e-4         # tracking camera noise [m]
+GYRO_BANDWIDTH_HZ = 100.0    # gyroscope bandwidth (first order) [Hz]
+GYRO_BIAS = 0.35             # gyroscope zero-rate offset [rad/s]
+GYRO_SD = 0.6                # gyroscope noise at the logger's rate [rad/s]
+GYRO_STEP = 700.0 / 65536    # gyroscope resolution [rad/s] (16 bits over +-350 rad/s)
 
 
 def capstan_factor(mu: float, v_wire: np.ndarray | float, theta: float = WRAP) -> np.ndarray:
@@ -100,6 +108,9 @@ def record(wire: dict, s: ChainSettings) -> dict:
         tension = lowpass(tension, s.cutoff_hz, FINE_HZ)
     xt = np.interp(td, t, wire["tether_x_m"])
     xi = np.interp(td, t, wire["intruder_x_m"])
+    # rows written before the gyroscope column existed have none: the recording then has no spin
+    wy = (first_order(np.interp(td, t, wire["omega_y_rad_s"], left=0.0), GYRO_BANDWIDTH_HZ, FINE_HZ)
+          if "omega_y_rad_s" in wire else None)
     # the logger
     ts = np.arange(s.phase_s, tf[-1], 1.0 / s.rate_hz)
     rng = np.random.default_rng(s.seed)
@@ -107,14 +118,29 @@ def record(wire: dict, s: ChainSettings) -> dict:
     seen = np.round(seen / ADC_STEP_N) * ADC_STEP_N
     x_t = np.interp(ts, tf, xt) + rng.normal(0.0, TETHER_SD_M, len(ts))
     x_i = np.interp(ts, tf, xi) + rng.normal(0.0, INTRUDER_SD_M, len(ts))
-    return {"time_s": ts - ts[0], "tension_N": seen,
-            "tether_x_m": np.round(x_t / TETHER_STEP_M) * TETHER_STEP_M,
-            "intruder_x_m": np.round(x_i / INTRUDER_STEP_M) * INTRUDER_STEP_M}
+    out = {"time_s": ts - ts[0], "tension_N": seen,
+           "tether_x_m": np.round(x_t / TETHER_STEP_M) * TETHER_STEP_M,
+           "intruder_x_m": np.round(x_i / INTRUDER_STEP_M) * INTRUDER_STEP_M}
+    if wy is not None:
+        g = np.interp(ts, tf, wy) + GYRO_BIAS + rng.normal(0.0, GYRO_SD, len(ts))
+        out["intruder_wy_rad_s"] = np.round(g / GYRO_STEP) * GYRO_STEP
+    return out
 
 
-def write_csv(rec: dict, path: Path, positions: bool) -> None:
-    cols = ["time_s", "tension_N"] + (["tether_x_m", "intruder_x_m"] if positions else [])
-    fmts = {"time_s": "%.4f", "tension_N": "%.2f", "tether_x_m": "%.5f", "intruder_x_m": "%.4f"}
+def first_order(x: np.ndarray, fc: float, fs: float) -> np.ndarray:
+    """A first-order low-pass wc / (s + wc) of cut-off `fc` on a grid of rate `fs` (bilinear
+    transform, pre-warped: wc = 2 fs tan(pi fc / fs)), from zero state."""
+    wc = 2 * fs * math.tan(math.pi * fc / fs)
+    b = np.array([wc, wc]) / (2 * fs + wc)
+    a = np.array([1.0, (wc - 2 * fs) / (2 * fs + wc)])
+    return signal.lfilter(b, a, np.asarray(x, float))
+
+
+def write_csv(rec: dict, path: Path, positions: bool, spin: bool = False) -> None:
+    cols = (["time_s", "tension_N"] + (["tether_x_m", "intruder_x_m"] if positions else [])
+            + (["intruder_wy_rad_s"] if spin else []))
+    fmts = {"time_s": "%.4f", "tension_N": "%.2f", "tether_x_m": "%.5f", "intruder_x_m": "%.4f",
+            "intruder_wy_rad_s": "%.4f"}
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     np.savetxt(tmp, np.column_stack([rec[c] for c in cols]), delimiter=",",

@@ -7,6 +7,7 @@ Layout of DIR (the truth is kept apart from the recordings):
 
     DIR/tension/rig_NN.csv     time_s,tension_N                          (what a diagnosis gets)
     DIR/positions/rig_NN.csv   time_s,tension_N,tether_x_m,intruder_x_m  (the same drag, with encoders)
+    DIR/spin/rig_NN.csv        ... and intruder_wy_rad_s                 (and a gyroscope in the intruder)
     DIR/setup.json             what a diagnosis may be told (box, --set values): no truth in it
     DIR/truth/manifest.json    per recording: effect, magnitude, nuisance values, seeds
     DIR/sim/rig_NN/            the rig's deck output (wire.csv, logs)
@@ -192,12 +193,13 @@ def run_deck(folder: Path, variables: dict, log) -> dict:
 
 def make_one(out: Path, name: str, plan: dict, log) -> dict:
     it = plan["recordings"][name]
-    t_csv, p_csv = out / "tension" / f"{name}.csv", out / "positions" / f"{name}.csv"
+    t_csv, p_csv, s_csv = (out / c / f"{name}.csv" for c in ("tension", "positions", "spin"))
     sim = out / "sim" / name
-    if t_csv.exists() and p_csv.exists() and (sim / "result.json").exists():
+    if t_csv.exists() and p_csv.exists() and s_csv.exists() and (sim / "result.json").exists():
         return json.loads((sim / "result.json").read_text())
     res = run_deck(sim, deck_variables(plan, it), log)
     rec = chain.record(chain.read_wire(sim / "wire.csv"), chain_settings(plan, it))
+    chain.write_csv(rec, s_csv, positions=True, spin=True)
     chain.write_csv(rec, p_csv, positions=True)
     chain.write_csv(rec, t_csv, positions=False)
     res["samples"] = len(rec["time_s"])

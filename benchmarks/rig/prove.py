@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Blind proof of `intruder-diagnose` on independent-rig recordings (docs/rig.md).
 
-    prove.py --recordings DIR --out OUT [--channels tension|positions] [--jobs 1] [--cache C]
+    prove.py --recordings DIR --out OUT [--channels tension|positions|spin] [--jobs 1] [--cache C]
 
 Stage 1 (blind): every DIR/<channels>/rig_NN.csv goes through
 `intruder-diagnose REC --out OUT/diag/rig_NN --setup calibration --set wire_guide=0
@@ -240,7 +240,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--recordings", type=Path, required=True)
     p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--channels", choices=["tension", "positions"], default="tension")
+    p.add_argument("--channels", choices=["tension", "positions", "spin"], default="tension",
+                   help="which copy of the recordings: the tension alone, with the encoders, or with the encoders and the gyroscope")
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--cache", type=Path, help="diagnosis cache (default: the diagnosis's own)")
     p.add_argument("--only", help="comma-separated recording names")

@@ -86,6 +86,27 @@ def test_record_applies_capstan_offset_noise_and_lead_in():
     assert np.std(rec["tether_x_m"][loaded] - x_true) < 5e-5
 
 
+def test_gyroscope_first_order_step_response_bias_and_noise():
+    """The gyroscope's first-order low-pass answers a step with 1 - exp(-2 pi fc t) (within the
+    bilinear transform's error at 200 samples per time constant), and the recording's spin
+    channel carries the bias and the noise: idle mean GYRO_BIAS and sd GYRO_SD within 3 sd of
+    their estimators on 190 samples; once spinning at a steady 30 rad/s, 30 + bias."""
+    fs, fc = chain.FINE_HZ, chain.GYRO_BANDWIDTH_HZ
+    t = np.arange(0, 0.02, 1 / fs)
+    y = chain.first_order(np.ones_like(t), fc, fs)
+    assert np.max(np.abs(y - (1 - np.exp(-2 * math.pi * fc * (t + 0.5 / fs))))) < 2e-3
+    w = synthetic_wire()
+    w["omega_y_rad_s"] = np.full_like(w["t_s"], 30.0)
+    s = chain.ChainSettings(lead_in_s=0.2, seed=11)
+    rec = chain.record(w, s)
+    idle, spinning = rec["time_s"] < 0.19, rec["time_s"] > 0.3
+    n = idle.sum()
+    assert np.mean(rec["intruder_wy_rad_s"][idle]) == pytest.approx(chain.GYRO_BIAS, abs=3 * chain.GYRO_SD / n ** 0.5)
+    assert np.std(rec["intruder_wy_rad_s"][idle]) == pytest.approx(chain.GYRO_SD, rel=3 / (2 * n) ** 0.5)
+    assert np.mean(rec["intruder_wy_rad_s"][spinning]) == pytest.approx(30.0 + chain.GYRO_BIAS, abs=0.1)
+    assert "intruder_wy_rad_s" not in chain.record(synthetic_wire(), s)  # a deck output without it
+
+
 # ------------------------------------------------------------------ nuisance draws
 
 def test_nuisance_timestep_within_a_fifth_of_rayleigh_and_seeds_prime():

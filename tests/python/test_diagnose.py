@@ -115,6 +115,88 @@ def test_k_direct_is_not_attenuated_by_the_encoders_noise_and_the_model_gets_eac
     assert np.median(k_model) == pytest.approx(20000.0, rel=0.06)
 
 
+def test_spin_features_average_from_the_first_slip_and_the_recording_takes_the_gyroscope_bias(tmp_path):
+    """The spin features are the mean of omega_y and of |omega_y| from the first slip on: a
+    trace that spins at -40 rad/s before its first drop and alternates +60/-20 rad/s after it
+    gives 20 and 40 rad/s exactly. A recording's spin channel is zeroed on its idle samples as
+    the load cell is: a 0.35 rad/s bias with 0.6 rad/s of noise leaves a mean within 3 sd of
+    the mean (0.6 / sqrt(n)) of the true 20 rad/s, the model's drag seen with the recording's
+    noise the same, and a drag without the column is refused by name."""
+    from intruder.diagnosis.chain import LEAD_S, virtual
+    from intruder.diagnosis.features import spin_features
+    t = np.arange(0, 0.4, 1e-3)
+    w = np.where(np.arange(len(t)) < 100, -40.0, np.where(np.arange(len(t)) % 2, 60.0, -20.0))
+    tr = Trace(t, np.ones_like(t), spin=w)
+    out = spin_features(tr, [(100, 110), (200, 210)])
+    assert out == {"spin_mean": pytest.approx(20.0), "spin_abs_mean": pytest.approx(40.0)}
+    assert all(np.isnan(v) for v in spin_features(Trace(t, t), [(1, 2)]).values())
+    # a recording: a loading ramp after LEAD_S, spin 20 rad/s once the drag runs
+    rng = np.random.default_rng(20261220)
+    rate = 1000.0
+    tt = np.arange(0.0, LEAD_S + 0.5, 1.0 / rate)
+    moving = tt >= LEAD_S
+    f = np.where(moving, 2000.0 * (tt - LEAD_S), 0.0) + rng.normal(0, 0.3, len(tt))
+    spin = np.where(moving, 20.0, 0.0) + 0.35 + rng.normal(0, 0.6, len(tt))
+    path = tmp_path / "rec.csv"
+    pd.DataFrame({"time_s": tt, "tension_N": f, "intruder_wy_rad_s": spin}).to_csv(path, index=False)
+    r = Recording(path)
+    assert r.has_spin and not r.has_positions
+    assert r.spin_noise == pytest.approx(0.6, rel=0.25)
+    late = r.t > 0.01
+    assert np.mean(r.trace.spin[late]) == pytest.approx(20.0, abs=3 * 0.6 / np.sqrt(late.sum()))
+    ts = np.arange(0, 0.5, 5e-4)
+    sim = pd.DataFrame({"time_s": ts, "tension_N": 2000.0 * ts, "tether_x_m": ts, "intruder_x_m": ts,
+                        "intruder_wy_rad_s": np.full_like(ts, 20.0)})
+    v = virtual(sim, r.rate, r.noise, 0.45, 3, (), None, r.spin_noise)
+    late = v.t > 0.01
+    assert np.mean(v.spin[late]) == pytest.approx(20.0, abs=3 * 0.6 / np.sqrt(late.sum()))
+    with pytest.raises(ValueError, match="intruder_wy_rad_s"):
+        virtual(sim.drop(columns="intruder_wy_rad_s"), r.rate, r.noise, 0.45, 3, (), None, r.spin_noise)
+
+
+def test_the_packings_key_ignores_the_drag_deck_and_nothing_else(tmp_path):
+    """A change of drag.in gives the drags a new key and keeps the packings'; a change of any
+    other deck (settle.in, material.in) or a new deck gives both new keys. settle.in, and every
+    deck it includes, never reads drag.in (so it can stay out of the packings' key)."""
+    import re
+    import shutil
+    from intruder import runs
+    from intruder.diagnosis.simulator import DRAG_ONLY_DECKS, model_hash
+    src = runs.find_inputs()
+    inputs = tmp_path / "inputs"
+    shutil.copytree(src, inputs)
+    driver = tmp_path / "driver"
+    driver.write_text("binary")
+    keys = lambda: (model_hash(inputs, driver), model_hash(inputs, driver, "settle"))
+    drag0, settle0 = keys()
+    (inputs / "drag.in").write_text((inputs / "drag.in").read_text() + "# a new column\n")
+    drag1, settle1 = keys()
+    assert drag1 != drag0 and settle1 == settle0
+    for name in ("settle.in", "material.in", "new.in"):
+        f = inputs / name
+        f.write_text((f.read_text() if f.exists() else "") + "# changed\n")
+        drag2, settle2 = keys()
+        assert drag2 != drag1 and settle2 != settle1, name
+        drag1, settle1 = drag2, settle2
+    with pytest.raises(ValueError, match="stage"):
+        model_hash(inputs, driver, "pour")
+    # what settle.in reads: itself and its includes (${setup} stands for either setup)
+    seen, todo = set(), ["settle.in"]
+    while todo:
+        name = todo.pop()
+        seen.add(name)
+        text = (src / name).read_text()
+        for inc in re.findall(r"^\s*include\s+\$\{inputs\}/(\S+)", text, re.M):
+            for setup in ("calibration", "parametric"):
+                n = inc.replace("${setup}", setup)
+                if n not in seen:
+                    todo.append(n)
+    assert len(seen) >= 5
+    for name in seen:  # no command names it (comments may)
+        code = [ln.split("#", 1)[0] for ln in (src / name).read_text().splitlines()]
+        assert not any(d in ln for ln in code for d in DRAG_ONLY_DECKS), name
+
+
 # ----------------------------------------------------------------------------- null model
 
 def mixture(rng, n, F, minority=0.3, jump=4.0):
@@ -723,7 +805,7 @@ def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
     assert children() == [], "a LIGGGHTS child outlived the diagnosis"
     assert "interrupted" in (tmp_path / "stderr").read_text()
     sim = Simulator(cache, "calibration", {"box_x": "0.6", "x_stop_m": "0.5"}, log=lambda *a: None)
-    folder = sim.root / "packings" / "p000"
+    folder = sim.packing_folder(0)
     assert folder.exists() and not sim._done(folder)
 
 
@@ -771,7 +853,7 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     e = fx.EFFECTS["rolling_resistance_epsd2"]
     sim.drags([(3, {**e.variables(0.2, {}), "ramp": 0.1}),
                (3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))])
-    settles = {str(f.relative_to(sim.root)): v for s, f, v in calls if s == "settle"}
+    settles = {str(f.relative_to(sim.settle_root)): v for s, f, v in calls if s == "settle"}
     drags = {str(f.relative_to(sim.root)): v for s, f, v in calls if s == "drag"}
     assert set(settles) == {"packings/p003", "packings/mu_roll=0.2_roll_model=epsd2/p003"}
     assert settles["packings/mu_roll=0.2_roll_model=epsd2/p003"]["roll_model"] == "epsd2"
@@ -779,8 +861,8 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     assert "ramp" not in settles["packings/mu_roll=0.2_roll_model=epsd2/p003"]
     epsd2 = drags["drags/mu_roll=0.2_prepare=mu_roll,roll_model_ramp=0.1_roll_model=epsd2/p003"]
     assert epsd2["ramp"] == 0.1
-    assert epsd2["packing"] == sim.root / "packings/mu_roll=0.2_roll_model=epsd2/p003/packing.restart"
+    assert epsd2["packing"] == sim.settle_root / "packings/mu_roll=0.2_roll_model=epsd2/p003/packing.restart"
     assert "prepare" not in epsd2  # not a deck variable
-    assert drags["drags/mu_roll=0.2/p003"]["packing"] == sim.root / "packings/p003/packing.restart"
+    assert drags["drags/mu_roll=0.2/p003"]["packing"] == sim.settle_root / "packings/p003/packing.restart"
     assert sim.cached(3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))  # finished: status ok
     assert not sim.cached(4, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))

@@ -137,17 +137,23 @@ def test_prove_scores_into_tables(tmp_path):
 
 def test_identifiability_tables_of_known_directions():
     ident = script("benchmarks/identifiability.py")
-    pos = np.array([False, False, True])
-    # a and b parallel in the tension features, c opposite to a there; b has a position part
-    shifts = {"a": (0.5, np.array([3.0, 4.0, 0.0])), "b": (2.0, np.array([6.0, 8.0, 10.0])),
-              "c": (1e5, np.array([-3.0, -4.0, np.nan]))}
-    t = tables(ident.report("calibration", {}, [0, 1, 2, 3], shifts, pos))
-    assert t["effect"][1:] == [["a", "0.5", "5.0", "5.0"], ["b", "2", "10.0", "14.1"], ["c", "100000", "5.0", "5.0"]]
+    pos, rot = np.array([False, False, True, False]), np.array([False, False, False, True])
+    groups = {"tension features only": ~pos & ~rot, "with positions": ~rot, "with positions and spin": ~pos | pos}
+    # a and b parallel in the tension features, c opposite to a there; b has a position part,
+    # c a spin part
+    shifts = {"a": (0.5, np.array([3.0, 4.0, 0.0, 0.0])), "b": (2.0, np.array([6.0, 8.0, 10.0, 0.0])),
+              "c": (1e5, np.array([-3.0, -4.0, np.nan, 5.0]))}
+    t = tables(ident.report("calibration", {}, [0, 1, 2, 3], shifts, groups))
+    assert t["effect"][0] == ["effect", "magnitude", *groups]
+    assert t["effect"][1:] == [["a", "0.5", "5.0", "5.0", "5.0"], ["b", "2", "10.0", "14.1", "14.1"],
+                               ["c", "100000", "5.0", "5.0", "7.1"]]
     assert t[""][0] == ["", "a", "b", "c"]
     assert t[""][1:] == [["a", "+1.00", "+1.00", "-1.00"], ["b", "+1.00", "+1.00", "-1.00"],
                          ["c", "-1.00", "-1.00", "+1.00"]]
-    # with positions, cos(a, b) = 50 / (5 * sqrt(200)) = 0.71
-    assert t["pair"][1:] == [["a / b", "+1.00", "+0.71"], ["b / c", "-1.00", "-0.71"], ["a / c", "-1.00", "-1.00"]]
+    # with positions, cos(a, b) = 50 / (5 * sqrt(200)) = 0.71; with the spin, cos(b, c) =
+    # -50 / (sqrt(200) * sqrt(50)) = -0.50 and cos(a, c) = -25 / (5 * sqrt(50)) = -0.71
+    assert t["pair"][1:] == [["a / b", "+1.00", "+0.71", "+0.71"], ["b / c", "-1.00", "-0.71", "-0.50"],
+                             ["a / c", "-1.00", "-1.00", "-0.71"]]
 
 
 def test_bench_diagnose_tables_count_the_confusions():

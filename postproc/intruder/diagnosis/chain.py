@@ -5,7 +5,8 @@ recording was seen.
 (:func:`intruder.diagnosis.recording.read_recording`), finds the drag start
 (:func:`~intruder.diagnosis.recording.detect_start`), takes the load-cell zero and the noise
 from the samples before the start, and keeps the optional position channels
-(``tether_x_m``, ``intruder_x_m``) referred to their values before the start.
+(``tether_x_m``, ``intruder_x_m``) and spin channel (``intruder_wy_rad_s``) referred to their
+values before the start.
 
 :func:`virtual` turns a simulated drag into a virtual recording: an unloaded lead-in, the
 recording's sampling rate and noise, the effects of the measuring chain under test, then the
@@ -28,21 +29,26 @@ LEAD_S = 0.05  # the lead-in of a virtual recording [s]
 
 @dataclass
 class Trace:
-    """A trace from its drag start: t [s], tension [N] zeroed, positions [m] (or None) relative
-    to their values before the start."""
+    """A trace from its drag start: t [s], tension [N] zeroed, positions [m] and spin [rad/s]
+    (or None) relative to their values before the start."""
     t: np.ndarray
     f: np.ndarray
     tether: np.ndarray | None = None
     intruder: np.ndarray | None = None
+    spin: np.ndarray | None = None
 
     def cut(self, t_end: float) -> "Trace":
         k = self.t <= t_end
-        return Trace(self.t[k], self.f[k], None if self.tether is None else self.tether[k],
-                     None if self.intruder is None else self.intruder[k])
+        return Trace(self.t[k], self.f[k], *(None if x is None else x[k]
+                                             for x in (self.tether, self.intruder, self.spin)))
 
     @property
     def has_positions(self) -> bool:
         return self.tether is not None and self.intruder is not None
+
+    @property
+    def has_spin(self) -> bool:
+        return self.spin is not None
 
 
 class Recording:
@@ -74,8 +80,15 @@ class Recording:
                 x0 = float(np.median(x[before]))
                 pos[c] = x[keep] - x0
                 self.position_noise[c] = float(median_abs_deviation(x[before], scale="normal"))
+        # the spin channel, zeroed as the load cell is (a gyroscope's bias)
+        self.spin_noise = None
+        spin = None
+        if rec.SPIN in df.columns:
+            w = df[rec.SPIN].to_numpy(float)
+            spin = w[keep] - float(np.median(w[before]))
+            self.spin_noise = float(median_abs_deviation(w[before], scale="normal"))
         self.trace = Trace(t[keep] - self.start, f[keep] - self.zero,
-                           pos.get("tether_x_m"), pos.get("intruder_x_m"))
+                           pos.get("tether_x_m"), pos.get("intruder_x_m"), spin)
 
     @property
     def t(self) -> np.ndarray:
@@ -88,6 +101,10 @@ class Recording:
     @property
     def has_positions(self) -> bool:
         return self.trace.has_positions
+
+    @property
+    def has_spin(self) -> bool:
+        return self.trace.has_spin
 
 
 def as_recorded(sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int,
@@ -105,11 +122,13 @@ def as_recorded(sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int
 
 
 def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: int,
-            chain: list | tuple = (), position_noise: dict | float | None = None) -> Trace:
+            chain: list | tuple = (), position_noise: dict | float | None = None,
+            spin_noise: float | None = None) -> Trace:
     """A simulated drag seen exactly as the recording was: a quiet lead-in, the recording's rate
     and noise, the chain's effects, the same start detection and zeroing; cut at `t_end`.
     With `position_noise` (not None) the tether and intruder positions are kept too, each with
-    its channel's noise ({channel: sd}, or one sd for both)."""
+    its channel's noise ({channel: sd}, or one sd for both); with `spin_noise` (not None) the
+    intruder's spin (the drag's ``intruder_wy_rad_s``) with that noise."""
     t = np.arange(0.0, LEAD_S + t_end + 0.02, 1.0 / rate)
     ts = np.clip(t - LEAD_S, 0.0, None)
     f = as_recorded(sim, ts, noise, seed, chain)
@@ -133,4 +152,16 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
             x0 = float(np.median(x[before])) if before.sum() else float(x[0])
             out.append(x[keep] - x0)
         tether, intruder = out
-    return Trace(t[keep] - start, f[keep] - zero, tether, intruder)
+    spin = None
+    if spin_noise is not None:
+        if rec.SPIN not in sim.columns:
+            raise ValueError(f"the recording has the spin channel {rec.SPIN}, the simulated drag "
+                             "does not (a drag of decks older than the channel)")
+        st = sim["time_s"].to_numpy(float)
+        # before the drag the intruder rests in the settled bed: no spin in the lead-in
+        w = np.where(t < LEAD_S, 0.0, np.interp(ts, st, sim[rec.SPIN].to_numpy(float), left=0.0))
+        if spin_noise > 0:
+            w = w + np.random.default_rng(seed + 104729).normal(0.0, spin_noise, len(w))
+        w0 = float(np.median(w[before])) if before.sum() else 0.0
+        spin = w[keep] - w0
+    return Trace(t[keep] - start, f[keep] - zero, tether, intruder, spin)

@@ -2,7 +2,7 @@
 
     intruder-diagnose RECORDING.csv --out DIR [--setup calibration|parametric]
                       [--set NAME=VALUE ...] [--seeds N] [--max-seeds N] [--jobs J]
-                      [--effects a,b,...] [--cache DIR] [--no-positions]
+                      [--effects a,b,...] [--cache DIR] [--no-positions] [--no-spin]
 
 :class:`Diagnosis.run` is a sequence of stage calls, one module each:
 
@@ -11,7 +11,7 @@
    measuring chain (rate, noise, start detection, zero);
 3. :mod:`.features` -- the signature, with the measuring chain's own statistics (stick
    stiffness, its ratio to the force level, the first loading's shape; K_eff directly when the
-   recording has position channels);
+   recording has position channels; the intruder's spin when it has the spin channel);
 4. :mod:`.stats` -- mismatch or not, calibrated on the ensemble itself (leave-one-out), with
    packings added while the call is borderline (up to ``--max-seeds``); where it differs;
 5. :mod:`.fit` -- fingerprints of the effects of :mod:`.effects`, single fits, ranking, pairs;
@@ -49,7 +49,8 @@ RESERVED = {"setup", "inputs", "out", "packing", "seed", "seed_sizes"}
 
 class Diagnosis:
     def __init__(self, recording: Recording, sim: Simulator, seeds: int = 12, max_seeds: int = 20,
-                 effect_names: list[str] | None = None, log=print, use_positions: bool = True):
+                 effect_names: list[str] | None = None, log=print, use_positions: bool = True,
+                 use_spin: bool = True):
         if seeds < FINGERPRINT_PACKINGS + HELDOUT + 1:
             raise ValueError(f"--seeds must be at least {FINGERPRINT_PACKINGS + HELDOUT + 1}, got {seeds}")
         self.rec = recording
@@ -59,7 +60,8 @@ class Diagnosis:
         self.effects = fx.select(effect_names)
         self.log = log
         self.positions = bool(use_positions and recording.has_positions)
-        self.names = feature_names(self.positions)
+        self.spin = bool(use_spin and recording.has_spin)
+        self.names = feature_names(self.positions, self.spin)
         self.base = sim.base_settings()
         self.timing: dict[str, float] = {}
         self.series: dict[int, object] = {}
@@ -82,7 +84,8 @@ class Diagnosis:
 
     def _vec(self, sim, p: int, chain=()) -> np.ndarray:
         tr = virtual(sim, self.rec.rate, self.rec.noise, self.t_end, 1000 + p, chain,
-                     self.rec.position_noise if self.positions else None)
+                     self.rec.position_noise if self.positions else None,
+                     self.rec.spin_noise if self.spin else None)
         f = features(tr, self.drop_min, self.base["V"])
         return np.array([f.get(n, np.nan) for n in self.names], float)
 
@@ -362,7 +365,7 @@ class Diagnosis:
             "recording": str(self.rec.path), "setup": self.sim.setup, "settings": self.sim.settings,
             "model_hash": self.sim.model, "start_s": self.rec.start, "zero_N": self.rec.zero,
             "noise_N": self.rec.noise, "rate_hz": self.rec.rate, "compared_duration_s": self.t_end,
-            "positions_used": self.positions, "features": self.names,
+            "positions_used": self.positions, "spin_used": self.spin, "features": self.names,
             "ensemble": {"packings": self.packings, "n": self.n, "heldout": self.heldout},
             "test": {k: v for k, v in test.items() if k not in ("z", "mean", "sd", "Zloo")},
             "mismatch": test["verdict"] == "mismatch",
@@ -486,11 +489,11 @@ def expected_peak(sim: Simulator) -> float:
 def diagnose(recording_path: Path, out: Path, setup: str = "calibration", settings: dict | None = None,
              seeds: int = 12, jobs: int = 1, effect_names: list[str] | None = None,
              cache: Path | None = None, log=print, max_seeds: int = 20, use_positions: bool = True,
-             sim: Simulator | None = None) -> dict:
+             sim: Simulator | None = None, use_spin: bool = True) -> dict:
     from . import report
     sim = sim or Simulator(cache or runs.REPO / "runs" / "diagnose-cache", setup, settings, jobs, log)
     recording = Recording(recording_path, expected_peak(sim))
-    d = Diagnosis(recording, sim, seeds, max_seeds, effect_names, log, use_positions)
+    d = Diagnosis(recording, sim, seeds, max_seeds, effect_names, log, use_positions, use_spin)
     result = d.run()
     out.mkdir(parents=True, exist_ok=True)
     report.write(d, result, out)
@@ -525,6 +528,8 @@ def main(argv=None) -> int:
     p.add_argument("--cache", type=Path)
     p.add_argument("--no-positions", action="store_true",
                    help="ignore tether_x_m/intruder_x_m even when the recording has them")
+    p.add_argument("--no-spin", action="store_true",
+                   help="ignore intruder_wy_rad_s even when the recording has it")
     a = p.parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)
     signal.signal(signal.SIGINT, _terminate)
@@ -553,7 +558,8 @@ def main(argv=None) -> int:
         # the recording, its scale and its drag start, before any simulation
         Recording(a.recording, expected_peak(sim))
         result = diagnose(a.recording, a.out, a.setup, settings, a.seeds, a.jobs, names,
-                          max_seeds=a.max_seeds, use_positions=not a.no_positions, sim=sim)
+                          max_seeds=a.max_seeds, use_positions=not a.no_positions, sim=sim,
+                          use_spin=not a.no_spin)
     except (UsageError, rec.RecordingError) as e:
         print(f"intruder-diagnose: {e}", file=sys.stderr)
         return 2

@@ -38,6 +38,14 @@ in series with the bed's own compliance around the intruder. So:
   effect-free recordings; this estimator reads 19.4-21.2 and 19.6-20.3); and
   ``tether_lag`` [s], how far the tether is behind V t late in the drag (a ramp of t_r
   leaves it t_r / 2 behind).
+- with the spin channel (``intruder_wy_rad_s``, a gyroscope in the intruder, or a marked
+  intruder on video): ``spin_mean`` and ``spin_abs_mean`` [rad/s], the mean of omega_y and of
+  |omega_y| from the first slip (the first drop's peak) to the end of the buried part. They
+  tell apart two effects that both make the bed stronger and that the tension and the
+  positions confuse: a rolling resistance is a torque against each contact's relative
+  rotation and lowers the intruder's spin, a higher sliding friction passes more tangential
+  force, and torque, to it and raises it (docs/diagnosis_proof.md: 0.27 m/s of omega R apart
+  against a spread of 0.05-0.10 m/s between packings).
 """
 from __future__ import annotations
 
@@ -55,6 +63,7 @@ WINDOW_FEATURES = [f"{q}_w{i + 1}" for i in range(N_WINDOWS) for q in ("mean", "
 CHAIN_FEATURES = ["stick_stiffness", "stiffness_over_level", "first_rise_stiffness",
                   "first_rise_exponent"]
 POSITION_FEATURES = ["k_direct", "tether_lag"]
+SPIN_FEATURES = ["spin_mean", "spin_abs_mean"]
 FEATURES = (BASE_FEATURES + ["rise_time", "drop_duration", "min", "buried_time"] + WINDOW_FEATURES
             + CHAIN_FEATURES)
 BURIED_WINDOW_S = 0.05
@@ -65,9 +74,10 @@ TIME_FEATURES = {"drop_duration", "first_peak_time", "rise_time", "wait_median",
 COUNT_FEATURES = {f"drops_w{i + 1}" for i in range(N_WINDOWS)}
 
 
-def feature_names(positions: bool) -> list[str]:
-    """The features compared: with position channels also :data:`POSITION_FEATURES`."""
-    return FEATURES + (POSITION_FEATURES if positions else [])
+def feature_names(positions: bool, spin: bool = False) -> list[str]:
+    """The features compared: with position channels also :data:`POSITION_FEATURES`, with the
+    spin channel also :data:`SPIN_FEATURES`."""
+    return FEATURES + (POSITION_FEATURES if positions else []) + (SPIN_FEATURES if spin else [])
 
 
 def resolution(rate_hz: float) -> dict:
@@ -116,6 +126,16 @@ def position_features(tr: Trace, v: float) -> dict:
             "tether_lag": float(np.median(tr.t[late] - tr.tether[late] / v)) if late.any() else np.nan}
 
 
+def spin_features(tr: Trace, drops: list[tuple[int, int]]) -> dict:
+    """Mean spin and mean |spin| from the first slip on (NaN without the channel)."""
+    if not tr.has_spin:
+        return {n: np.nan for n in SPIN_FEATURES}
+    w = np.asarray(tr.spin, float)[drops[0][0] if drops else 0:]
+    if len(w) == 0:
+        return {n: np.nan for n in SPIN_FEATURES}
+    return {"spin_mean": float(w.mean()), "spin_abs_mean": float(np.abs(w).mean())}
+
+
 def buried_until(t: np.ndarray, f: np.ndarray) -> float:
     """The last time the BURIED_WINDOW_S running mean of f exceeds BURIED_LEVEL times its
     90th percentile (the end of the trace if it never falls below)."""
@@ -151,4 +171,5 @@ def features(tr: Trace, drop_min: float, v: float = 1.0) -> dict:
         out[f"drops_w{i + 1}"] = float(sum(1 for p, _ in drops if edges[i] <= t[p] < edges[i + 1]))
     out.update(chain_features(t, f, drops, v))
     out.update(position_features(tr, v))
+    out.update(spin_features(tr, drops))
     return out

@@ -1,8 +1,10 @@
 """Load-cell recordings of one drag: reading, validation, drag-start detection.
 
-A recording is a CSV with columns ``time_s, tension_N`` and optionally
-``tether_x_m, intruder_x_m``, sampled at >= 200 Hz, with noise and an unknown
-delay before the drag starts. :func:`read_recording` refuses anything that is
+A recording is a CSV with columns ``time_s, tension_N``, optionally
+``tether_x_m, intruder_x_m`` (both or neither) and ``intruder_wy_rad_s`` (the
+intruder's spin about y, e.g. a gyroscope in it; its zero taken from the idle
+samples), sampled at >= 200 Hz, with noise and an unknown delay before the drag
+starts. :func:`read_recording` refuses anything that is
 not such a recording with a :class:`RecordingError` whose message says what is
 wrong (the CLI turns it into exit status 2).
 
@@ -26,6 +28,7 @@ from scipy.stats import median_abs_deviation
 
 REQUIRED = ("time_s", "tension_N")
 OPTIONAL = ("tether_x_m", "intruder_x_m")
+SPIN = "intruder_wy_rad_s"
 MIN_RATE_HZ = 200.0
 MIN_SAMPLES = 100
 MAX_GAP_STEPS = 5.0  # a step longer than this many median steps is a gap in the recording
@@ -54,7 +57,7 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
     except OSError as e:
         raise RecordingError(f"{path}: cannot be read ({e.strerror})") from None
     names = [h.strip() for h in header]
-    repeated = sorted({n for n in names if names.count(n) > 1 and n in REQUIRED + OPTIONAL})
+    repeated = sorted({n for n in names if names.count(n) > 1 and n in REQUIRED + OPTIONAL + (SPIN,)})
     if repeated:
         raise RecordingError(f"{path}: column(s) {', '.join(repeated)} appear more than once in the "
                              "header; which one is meant? Keep one column of each name")
@@ -66,7 +69,7 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
     if missing:
         raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}; "
                              f"required: {', '.join(REQUIRED)}; found: {', '.join(df.columns)}")
-    cols = [c for c in REQUIRED + OPTIONAL if c in df.columns]
+    cols = [c for c in REQUIRED + OPTIONAL + (SPIN,) if c in df.columns]
     df = df[cols]
     if len(df) == 0:
         raise RecordingError(f"{path}: no samples (a header only); at least {MIN_SAMPLES} are needed")

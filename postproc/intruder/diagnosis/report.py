@@ -107,7 +107,8 @@ def markdown(r: dict) -> str:
              f"{r['ensemble']['heldout']}).  ",
              f"Drag start at {r['start_s']:.4f} s; load-cell zero {r['zero_N']:.3g} N; noise "
              f"{r['noise_N']:.3g} N (sd); {r['rate_hz']:.0f} Hz; {r['compared_duration_s']:.3f} s compared; "
-             f"position channels {'used' if r['positions_used'] else 'not used'}.", "",
+             f"position channels {'used' if r['positions_used'] else 'not used'}; spin channel "
+             f"{'used' if r.get('spin_used') else 'not used'}.", "",
              "## In plain words", "", plain_words(r), "",
              "![recording vs baseline](recording_vs_baseline.png)", "",
              "## Mismatch test (calibrated on the ensemble, leave-one-out)", ""]

@@ -1,9 +1,16 @@
 """Stage 1 of the diagnosis: the model's drags, settled and dragged by LIGGGHTS, cached on disk.
 
-A cache folder is ``<cache>/<setup>-<key>/`` where the key hashes the setup, the ``--set``
-values **and the model itself**: the content of every deck in ``inputs/`` and of the driver
-binary and styles library. A changed deck or a rebuilt driver therefore never serves stale
-drags; it gets a new folder. ``setup.json`` there records what the key was made of.
+The drags of a setup live in ``<cache>/<setup>-<key>/drags/``, where the key hashes the setup,
+the ``--set`` values **and the model itself**: the content of every deck in ``inputs/`` and of
+the driver binary and styles library. A changed deck or a rebuilt driver therefore never
+serves stale drags; it gets a new folder. ``setup.json`` there records what the key was made of.
+
+The packings (the settles: 119 of them made 1.4 of the 6.4 h of run time that the proofs'
+cache held on 2026-12-20) live in
+``<cache>/<setup>-settle-<key>/packings/``, keyed the same way over the files a settle can
+read: every deck but :data:`DRAG_ONLY_DECKS` (``drag.in``, which ``settle.in`` never reads),
+the driver and the styles library. A change of what the drag writes or does then reruns the
+drags on the packings already settled; any other deck change, a new deck included, resettles.
 
 Each run is one folder (:func:`intruder.runs.run_stage`) holding ``meta.json``. A folder whose
 ``meta.json`` or ``series.csv`` cannot be read is a corrupt cache entry: it is named in the
@@ -24,12 +31,16 @@ import numpy as np
 import pandas as pd
 
 from .. import runs
+from .recording import SPIN
 
 # drag-stage variables of every diagnosis drag: no force chains (not used, and they cost);
 # the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
 # surface (the segregation the paper reports) and a recording would show that, not stop
 DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
 SERIES_COLUMNS = ["time_s", "tension_N", "tether_x_m", "intruder_x_m"]
+SPIN_COLUMN = SPIN  # the intruder's spin about y (the drag's rolling axis), when the deck writes it
+# decks only the drag stage reads: they do not enter the packings' key
+DRAG_ONLY_DECKS = ("drag.in",)
 # PREPARE: "a,b" in a drag's variables names those of them that act from the pour on: its
 # packing is settled with them too (packings/<a=..._b=...>/pNNN), not read from the baseline's.
 # An effect that changes what the contact history holds needs that: LIGGGHTS refuses a
@@ -57,21 +68,28 @@ def _name(variables: dict) -> str:
     return "_".join(f"{k}={_value_name(v)}" for k, v in sorted(variables.items()))
 
 
-def model_files(inputs: Path | None = None, driver: Path | None = None) -> list[Path]:
-    """The files whose content defines the model: the decks, the driver and its styles library."""
+def model_files(inputs: Path | None = None, driver: Path | None = None,
+                stage: str = "drag") -> list[Path]:
+    """The files whose content defines the model: the decks, the driver and its styles library.
+    `stage` "settle": without :data:`DRAG_ONLY_DECKS` (what a packing can depend on)."""
+    if stage not in ("drag", "settle"):
+        raise ValueError(f"model_files: stage must be drag or settle (got {stage!r})")
     inputs = Path(inputs or runs.find_inputs())
     driver = Path(driver or runs.find_driver())
-    files = sorted(inputs.glob("*.in")) + [driver]
+    decks = sorted(inputs.glob("*.in"))
+    if stage == "settle":
+        decks = [f for f in decks if f.name not in DRAG_ONLY_DECKS]
+    files = decks + [driver]
     lib = driver.parent / "libintruder_styles.so"
     if lib.exists():
         files.append(lib)
     return files
 
 
-def model_hash(inputs: Path | None = None, driver: Path | None = None) -> str:
+def model_hash(inputs: Path | None = None, driver: Path | None = None, stage: str = "drag") -> str:
     """SHA-256 (first 16 hex digits) over the names and contents of :func:`model_files`."""
     h = hashlib.sha256()
-    for f in model_files(inputs, driver):
+    for f in model_files(inputs, driver, stage):
         h.update(f.name.encode())
         h.update(f.read_bytes() if f.exists() else b"<missing>")
     return h.hexdigest()[:16]
@@ -92,15 +110,24 @@ class Simulator:
     """Settles and drags of one setup, cached in `cache`/<setup>-<key>/."""
 
     def __init__(self, cache: Path, setup: str = "calibration", settings: dict | None = None,
-                 jobs: int = 1, log=print, model: str | None = None):
+                 jobs: int = 1, log=print, model: str | None = None, settle_model: str | None = None):
+        """`model`, `settle_model`: the hashes of the drag's and the settle's model files
+        (default: :func:`model_hash` of the present decks and driver; given, e.g. in tests,
+        `settle_model` defaults to `model`)."""
         self.setup = setup
         self.settings = dict(settings or {})
         self.model = model or model_hash()
+        self.settle_model = settle_model or (model if model else model_hash(stage="settle"))
         self.root = Path(cache) / f"{setup}-{_key({'setup': setup, **self.settings, 'model': self.model})}"
-        self.root.mkdir(parents=True, exist_ok=True)
-        runs.write_json_atomic(self.root / "setup.json", {
-            "setup": setup, "settings": self.settings, "model_hash": self.model,
-            "model_files": [str(f) for f in model_files()], "package_version": runs.package_version()})
+        self.settle_root = Path(cache) / (
+            f"{setup}-settle-{_key({'setup': setup, **self.settings, 'model': self.settle_model})}")
+        for root, stage, h in ((self.root, "drag", self.model),
+                               (self.settle_root, "settle", self.settle_model)):
+            root.mkdir(parents=True, exist_ok=True)
+            runs.write_json_atomic(root / "setup.json", {
+                "setup": setup, "settings": self.settings, "stage": stage, "model_hash": h,
+                "model_files": [str(f) for f in model_files(stage=stage)],
+                "package_version": runs.package_version()})
         self.jobs = jobs
         self.log = log
         self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
@@ -144,7 +171,7 @@ class Simulator:
     # ------------------------------------------------------------------ runs
     def packing(self, p: int, variables: dict | None = None) -> Path:
         """Packing p settled by the baseline deck, or with `variables` (a prepared effect)."""
-        folder = self.root / "packings" / (f"{_name(variables)}/" if variables else "") / f"p{p:03d}"
+        folder = self.packing_folder(p, variables)
         with self._locked(folder):
             if not self._done(folder) or not (folder / "packing.restart").exists():
                 self.ran += 1
@@ -154,6 +181,9 @@ class Simulator:
                     raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
         return folder / "packing.restart"
 
+    def packing_folder(self, p: int, variables: dict | None = None) -> Path:
+        return self.settle_root / "packings" / (f"{_name(variables)}/" if variables else "") / f"p{p:03d}"
+
     def cached(self, p: int, variables: dict) -> bool:
         """Whether the drag of packing `p` with `variables` is in the cache, finished."""
         return self._done(self.drag_folder(p, variables))
@@ -162,7 +192,8 @@ class Simulator:
         return self.root / "drags" / (_name(variables) if variables else "baseline") / f"p{p:03d}"
 
     def drag(self, p: int, variables: dict) -> pd.DataFrame:
-        """The drag's series (time, tension, tether and intruder positions) of packing p."""
+        """The drag's series (time, tension, tether and intruder positions, and the intruder's
+        spin when the deck writes it) of packing p."""
         folder = self.drag_folder(p, variables)
         for attempt in (0, 1):
             if not self._done(folder):
@@ -173,7 +204,11 @@ class Simulator:
                 with self._locked(folder):
                     self._drag(p, deck, folder, packing)
             try:
-                s = pd.read_csv(folder / "series.csv", usecols=SERIES_COLUMNS)
+                s = pd.read_csv(folder / "series.csv",
+                                usecols=lambda c: c in SERIES_COLUMNS or c == SPIN_COLUMN)
+                missing = [c for c in SERIES_COLUMNS if c not in s.columns]
+                if missing:
+                    raise ValueError(f"no column(s) {', '.join(missing)}")
                 if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
                     raise ValueError(f"{len(s)} rows, or non-finite values")
                 return s
