@@ -372,8 +372,8 @@ def test_the_gate_weighs_a_heavy_tailed_feature_by_its_null_spread():
 
 def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
     """The held-out packings choose the candidate and measure its lead, so the lead is tested:
-    the mean log ratio over the runner-up above log(MARGIN) and its paired t above the look's
-    critical value. Distances built to give per-packing ratios d_runner / d_candidate."""
+    its paired t on log(d_runner / d_candidate) above the look's critical value. Distances
+    built (one feature) to give per-packing ratios d_runner / d_candidate."""
     r, sd = np.zeros(1), np.ones(1)
     before, after = np.full((4, 1), 10.0), np.ones((4, 1))  # d_before 100, d_after 1
     loo = stats.loo_z(np.random.default_rng(5).normal(size=(12, 1)), np.zeros(1))
@@ -382,21 +382,66 @@ def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
         runner = np.sqrt(np.asarray(ratios, float))[:, None]  # d_runner = ratio
         return gate.judge(r, sd, before, after, runner, loo)["margin"]
     # the own generator's subtle rolling resistance named pulley friction: 1.84, 3.10, 0.83,
-    # 1.98 on the four packings; the geometric mean 1.75 clears 1.5, the lead is not consistent
+    # 1.98 on the four packings; the recording lies beyond the candidate on the axis (position
+    # 8.6, by hand: (1.3588^2 - 1) / (0.35883^2 - 0.12146 / 4)), the lead is not consistent
     m = margin([1.84, 3.10, 0.83, 1.98])
     assert m["ratio"] == pytest.approx(1.75, abs=0.01) and not m["significant"] and not m["passed"]
+    assert m["position"] == pytest.approx(8.60, abs=0.02)
     assert m["d_runner"] == pytest.approx([1.84, 3.10, 0.83, 1.98])  # per packing, in diagnosis.json
     assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(3.04, abs=0.01)
     # the rig's subtle chain compliance with positions: a lead on every packing
     m = margin([2.54, 2.09, 2.60, 6.34])
     assert m["significant"] and m["passed"] and m["t"] == pytest.approx(4.5, abs=0.1)
-    # consistent but small: significant, short of the margin
-    m = margin([1.2, 1.25, 1.3, 1.22])
-    assert m["significant"] and not m["passed"]
     # a borderline record keeps going to the second look when the lead is only inconsistent
     rec = {"passed": False, "improvement": {"mean_log_ratio": 1.0, "significant": True},
            "margin": margin([1.84, 3.10, 0.83, 1.98]), "residual": {"within": True, "p_bonferroni": 1.0}}
     assert gate.borderline(rec)
+
+
+def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_explains():
+    """The margin is the recording's position on the axis from the runner-up's held-out mean
+    (-1) to the candidate's (+1). Two candidates that differ on features 0-2 only, on four
+    packings with paired scatter: a recording at the candidate is at +1, at the runner-up -1,
+    midway 0, exactly without scatter. A recording that is also far off on features 3-19,
+    which neither candidate moves (a rig unlike the model in ways no effect names), keeps its
+    position, while the ratio of the two distances falls from 16 to ~1.1, under the
+    1.5 the gate asked before; the gate names it. Two candidates that do not differ are not
+    told apart (the separation's estimate <= 0: position NaN, no margin)."""
+    F, h = 20, 4
+    A = np.zeros(F)
+    B = np.zeros(F)
+    B[:3] = 2.0
+    u = np.ones(F)
+    a, b = np.tile(A, (h, 1)), np.tile(B, (h, 1))
+    assert gate.separation(a, b, u) == pytest.approx(12.0)
+    for r, want in ((A, 1.0), (B, -1.0), ((A + B) / 2, 0.0), (A + 0.25 * (B - A), 0.5)):
+        assert gate.position(r, a, b, u) == pytest.approx(want)
+    # with paired scatter (the same packing in both rows) the estimate stays unbiased
+    rng = np.random.default_rng(20261220)
+    seps, pos = [], []
+    for _ in range(400):
+        pk = rng.normal(0, 1.0, (h, F))
+        aa, bb = A + pk + rng.normal(0, 0.5, (h, F)), B + pk + rng.normal(0, 0.5, (h, F))
+        seps.append(gate.separation(aa, bb, u))
+        pos.append(gate.position(A + rng.normal(0, 1.0, F), aa, bb, u))
+    assert np.mean(seps) == pytest.approx(12.0, abs=3 * np.std(seps) / 20)
+    assert np.median(pos) > 0.5
+    # far off where neither candidate moves anything: the position stays, the ratio collapses
+    far = A.copy()
+    far[3:] = 4.0
+    X = rng.normal(size=(12, F))
+    loo = stats.loo_z(X, np.zeros(F))
+    before = np.tile(B, (h, 1)) + 3.0
+    jitter = rng.normal(0, 0.2, (h, F))  # the packings differ where neither candidate acts
+    jitter[:, :3] = 0.0
+    g = gate.judge(far, np.ones(F), before, a + jitter, b + jitter, loo)
+    assert g["margin"]["position"] == pytest.approx(1.0)
+    assert 1.0 < g["margin"]["ratio"] < 1.2 and g["margin"]["significant"] and g["margin"]["passed"]
+    g_at = gate.judge(A, np.ones(F), before, a + jitter, b + jitter, loo)
+    assert g_at["margin"]["ratio"] > 10
+    # the same two candidates: nothing tells them apart
+    assert np.isnan(gate.position(A, a + jitter, a + jitter, u))
+    assert not gate.judge(A, np.ones(F), before, a + jitter, a + jitter, loo)["margin"]["passed"]
 
 
 def test_two_looks_keep_the_false_claim_rate_at_alpha():
@@ -411,21 +456,21 @@ def test_two_looks_keep_the_false_claim_rate_at_alpha():
     assert gate.sequential_level(0.05, looks=(4,)) == pytest.approx(0.05, abs=0.002)
 
 
-def _record(t_mean, significant, margin, within, p_res):
-    return {"passed": bool(significant and margin > gate.MARGIN and within),
+def _record(t_mean, significant, position, within, p_res):
+    return {"passed": bool(significant and position >= gate.MARGIN and within),
             "improvement": {"mean_log_ratio": t_mean, "significant": significant},
-            "margin": {"ratio": margin, "passed": margin > gate.MARGIN},
+            "margin": {"position": position, "ratio": 1.0, "passed": position >= gate.MARGIN},
             "residual": {"within": within, "p_bonferroni": p_res}}
 
 
 def test_only_a_narrowly_failed_gate_is_borderline():
-    # rig_00 with positions on 4 packings: improving (t 1.76 < 3.0), margin 1.43, residual within
-    assert gate.borderline(_record(0.49, False, 1.43, True, 0.4))
-    assert gate.borderline(_record(0.49, True, 1.3, False, 0.01))
-    assert not gate.borderline(_record(1.2, True, 3.0, True, 0.4))        # passed: decided
-    assert not gate.borderline(_record(-0.1, False, 3.0, True, 0.4))      # fits worse: decided
-    assert not gate.borderline(_record(0.49, True, 1.16, True, 0.4))      # margin far short
-    assert not gate.borderline(_record(0.49, True, 3.0, False, 0.001))    # residual far out
+    assert gate.borderline(_record(0.49, False, 0.9, True, 0.4))          # not yet significant
+    assert gate.borderline(_record(0.49, True, 0.3, False, 0.01))         # margin and residual narrow
+    assert not gate.borderline(_record(1.2, True, 0.9, True, 0.4))        # passed: decided
+    assert not gate.borderline(_record(-0.1, False, 0.9, True, 0.4))      # fits worse: decided
+    assert not gate.borderline(_record(0.49, True, 0.1, True, 0.4))       # margin far short
+    assert not gate.borderline(_record(0.49, True, 0.9, False, 0.001))    # residual far out
+    assert not gate.borderline(_record(0.49, True, float("nan"), True, 0.4))  # not told apart
 
 
 class _Looks(dg.Diagnosis):

@@ -16,9 +16,17 @@ An effect is *named* only when three things hold, all judged on packings the fit
    the tension channel).
 2. **It beats the runner-up, by a margin and significantly**: the two best effects of the
    ranking (made on the fit packings) are both rerun on the held-out packings, the one with
-   the smaller held-out distance is the candidate; the mean of log(d_other / d_candidate)
-   must exceed log(:data:`MARGIN`), and a one-sided paired t-test of it against 0 must pass at
-   the look's level, as the improvement's does. The held-out packings both choose the
+   the smaller held-out distance is the candidate. The margin is where the recording lies on
+   the axis between the two (:func:`position`): +1 at the candidate's held-out mean, -1 at the
+   runner-up's, 0 midway; it must be at least :data:`MARGIN`, and a one-sided paired t-test of
+   log(d_other / d_candidate) against 0 must pass at the look's level, as the improvement's
+   does. The position, not the ratio of the two distances, measures the margin because the
+   features that neither effect changes, or that both leave equally far from the recording
+   (a rig that differs from the model in ways no effect names), add the same amount to both
+   distances: they drive the ratio towards 1 whatever the lead, and cancel from the
+   position. On the independent rig's rolling resistance with the spin channel the
+   candidate's distances were 311-517 and the runner-up's 377-764 (ratio 1.22, t 3.06 on 8
+   packings) while the recording lay at 0.94 on the axis between them. The held-out packings both choose the
    candidate and measure its lead, so a lead carried by one or two of four packings (the own
    generator's subtle rolling resistance, to which the gain was nearer than the rolling
    resistance by 1.84, 3.10, 0.83 and 1.98 on its four) is not evidence for the name. A
@@ -50,16 +58,16 @@ import numpy as np
 
 from . import stats
 
-MARGIN = 1.5  # held-out distance of the runner-up over the best's, at least
+MARGIN = 0.5  # the recording's position between the runner-up (-1) and the candidate (+1), at least
 LOOKS = (4, 8)  # held-out packings at the first look and at the last (the budget)
 # nominal one-sided level of each look's paired t-test; sequential_level(LOOK_ALPHA) <= 0.05
 # (Pocock's constant level, found for the t-test at 4 and 8 packings: 0.0485 at 0.028, 0.0502
 # at 0.029, 1e6 draws; the normal-theory value 0.0304 would give 0.0527 with the t-test)
 LOOK_ALPHA = 0.028
 # a failed condition is narrow when: the effect improves the held-out fit on average (log
-# ratio > 0), the margin reaches at least the square root of MARGIN (half of its log), the
-# residual's p at least a tenth of alpha
-NARROW_MARGIN = math.sqrt(MARGIN)
+# ratio > 0), the position reaches at least half of MARGIN, the residual's p at least a
+# tenth of alpha
+NARROW_MARGIN = MARGIN / 2
 NARROW_RESIDUAL = stats.ALPHA / 10
 
 
@@ -74,6 +82,36 @@ def distances(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> np.ndarray:
     of each feature (:func:`units`)."""
     D = (np.asarray(r)[None, :] - X) / sd[None, :]
     return np.nansum(D * D, axis=1)
+
+
+def separation(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
+    """The squared distance between the mean features of two candidates rerun on the same
+    packings (rows of `a` and `b`), in units `u`, without the bias of their paired scatter:
+    sum over features of mean(D)^2 - var(D) / h, D = (a - b) / u packing by packing (h
+    packings; a feature missing on some packing is left out). Can be <= 0: the two are not
+    told apart on these packings."""
+    D = (np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :]
+    D = D[:, np.isfinite(D).all(axis=0)]
+    h = len(D)
+    m = D.mean(axis=0)
+    v = D.var(axis=0, ddof=1) if h > 1 else np.zeros_like(m)
+    return float(np.sum(m * m - v / h))
+
+
+def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
+    """Where the recording `r` lies on the axis from candidate b's held-out mean (-1) to
+    candidate a's (+1): (|r - b|^2 - |r - a|^2) / |a - b|^2 over the features finite in all (a
+    feature without a unit, one the baseline lacks, stays out, as in :func:`distances`), the
+    means over the packings' rows and |a - b|^2 their :func:`separation`. NaN when the two are
+    not told apart (separation <= 0)."""
+    a, b, u = np.asarray(a, float), np.asarray(b, float), np.asarray(u, float)
+    ok = np.isfinite(a).all(axis=0) & np.isfinite(b).all(axis=0) & np.isfinite(r) & np.isfinite(u) & (u > 0)
+    sep = separation(a[:, ok], b[:, ok], u[ok])
+    if not sep > 0:
+        return float("nan")
+    ma, mb = a[:, ok].mean(axis=0), b[:, ok].mean(axis=0)
+    za, zb = (r[ok] - ma) / u[ok], (r[ok] - mb) / u[ok]
+    return float((zb @ zb - za @ za) / sep)
 
 
 def log_distance(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> float:
@@ -92,13 +130,14 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
     d_before, d_after = distances(r, before, u), distances(r, after, u)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
     if runner is None:
-        margin = {"ratio": math.inf, "passed": True, "runner_up": None}
+        margin = {"ratio": math.inf, "position": math.inf, "passed": True, "runner_up": None}
     else:
         d_run = distances(r, runner, u)
         lead = stats.paired_improvement(d_run, d_after, alpha)
-        margin = {"ratio": lead["ratio"], "t": lead["t"], "critical": lead["critical"],
+        pos = position(np.asarray(r, float), after, runner, u)
+        margin = {"ratio": lead["ratio"], "position": pos, "t": lead["t"], "critical": lead["critical"],
                   "significant": lead["significant"], "d_runner": d_run.tolist(),
-                  "passed": bool(lead["mean_log_ratio"] > math.log(MARGIN) and lead["significant"])}
+                  "passed": bool(pos >= MARGIN and lead["significant"])}
     residual = stats.residual_within_null(r, after, sd, loo, alpha)
     return {"improvement": improvement, "margin": margin, "residual": residual,
             "d_before": d_before.tolist(), "d_after": d_after.tolist(),
@@ -127,7 +166,7 @@ def borderline(record: dict) -> bool:
         return False
     imp, mar, res = record["improvement"], record["margin"], record["residual"]
     return bool(imp["mean_log_ratio"] > 0  # significant or not, it improves on average
-                and (mar["passed"] or mar["ratio"] >= NARROW_MARGIN)
+                and (mar["passed"] or mar.get("position", -math.inf) >= NARROW_MARGIN)
                 and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL))
 
 

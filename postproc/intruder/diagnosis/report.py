@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from . import effects as fx
 from .chain import as_recorded
+from .gate import MARGIN
 from .. import runs, tables
 
 
@@ -141,13 +143,13 @@ def markdown(r: dict) -> str:
                   f"- {s['effect']}: held-out distance ratio before/after {s['improvement']['ratio']:.2f} "
                   f"(paired t {s['improvement']['t']:.2f}, needs > {s['improvement']['critical']:.2f}); "
                   f"margin over the runner-up {s['margin'].get('runner_up') or '-'}: "
-                  f"{s['margin']['ratio']:.2f} (needs > 1.5{_lead(s['margin'])}); residual within the null spread: "
+                  f"{_margin(s['margin'])}; residual within the null spread: "
                   f"{'yes' if s['residual']['within'] else 'no'}."]
         if g["pair"]:
             pj = g["pair"]
             lines.append(f"- pair {' + '.join(pj['effects'])}: ratio {pj['improvement']['ratio']:.2f} "
-                         f"(t {pj['improvement']['t']:.2f}); over the best single effect "
-                         f"{pj['margin']['ratio']:.2f}; residual within: {'yes' if pj['residual']['within'] else 'no'}.")
+                         f"(t {pj['improvement']['t']:.2f}); over the best single effect: "
+                         f"{_margin(pj['margin'])}; residual within: {'yes' if pj['residual']['within'] else 'no'}.")
         looks = g.get("looks", [])
         if len(looks) > 1:
             lines.append("- looks (a narrow call is judged again with more held-out packings; each look's "
@@ -159,16 +161,20 @@ def markdown(r: dict) -> str:
     return "\n".join(lines)
 
 
-def _lead(margin: dict) -> str:
-    """The margin's paired t, when the record has it (diagnoses before it was added do not)."""
-    if "t" not in margin:
-        return ""
-    return f" and a paired t above {margin['critical']:.2f}: {margin['t']:.2f}"
+def _margin(margin: dict) -> str:
+    """The margin: the recording's position between the runner-up (-1) and the candidate (+1),
+    the distance ratio and the lead's paired t."""
+    if margin.get("runner_up") is None and math.isinf(margin.get("ratio", 0.0)):
+        return "no runner-up"
+    nan = float("nan")
+    return (f"position {margin.get('position', nan):.2f} (needs >= {MARGIN:g}), distance ratio "
+            f"{margin['ratio']:.2f}, paired t {margin.get('t', nan):.2f} (needs > {margin.get('critical', nan):.2f})")
 
 
 def _look_margin(look: dict) -> str:
-    t = look.get("margin_t")
-    return f"{look['margin']:.2f}" + ("" if t is None else f" (t {t:.2f})")
+    t, pos = look.get("margin_t"), look.get("margin_position")
+    return (f"position {pos:.2f}, ratio " if pos is not None else "") + f"{look['margin']:.2f}" + (
+        "" if t is None else f" (t {t:.2f})")
 
 
 def plain_words(r: dict) -> str:
