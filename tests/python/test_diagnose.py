@@ -425,7 +425,9 @@ def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_exp
         seps.append(gate.separation(aa, bb, u))
         pos.append(gate.position(A + rng.normal(0, 1.0, F), aa, bb, u))
     assert np.mean(seps) == pytest.approx(12.0, abs=3 * np.std(seps) / 20)
-    assert np.median(pos) > 0.5
+    # a recording of the candidate with unit noise: s = 1 + 2 (noise . D) / |D|^2, sd 2/sqrt(12)
+    # = 0.58, so the median of 400 lies within 0.15 (~4 of its standard errors) of 1
+    assert np.median(pos) == pytest.approx(1.0, abs=0.15)
     # far off where neither candidate moves anything: the position stays, the ratio collapses
     far = A.copy()
     far[3:] = 4.0
