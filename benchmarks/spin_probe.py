@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-REPO = Path(__file__).resolve().parents[1]
 # case name -> the cache's drag folder: the fingerprints nearest to what the diagnosis fitted to
 # the rig's rolling recording (rig_00: epsd2 mu_r 0.153, grain friction 0.586; docs/diagnosis_proof.md)
 CASES = {"baseline": "baseline", "grain friction 0.59": "phi_gg=30.4555",

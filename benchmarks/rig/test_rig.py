@@ -87,14 +87,15 @@ def test_record_applies_capstan_offset_noise_and_lead_in():
 
 
 def test_gyroscope_first_order_step_response_bias_and_noise():
-    """The gyroscope's first-order low-pass answers a step with 1 - exp(-2 pi fc t) (within the
-    bilinear transform's error at 200 samples per time constant), and the recording's spin
+    """The gyroscope's first-order low-pass answers a step with 1 - exp(-2 pi fc t) taken half a
+    sample later (the bilinear transform's delay), within its error (T/tau)^2/12 = 8e-5 at 31.8
+    samples per time constant (measured 1.2e-4; bound 5e-4), and the recording's spin
     channel carries the bias and the noise: idle mean GYRO_BIAS and sd GYRO_SD within 3 sd of
     their estimators on 190 samples; once spinning at a steady 30 rad/s, 30 + bias."""
     fs, fc = chain.FINE_HZ, chain.GYRO_BANDWIDTH_HZ
     t = np.arange(0, 0.02, 1 / fs)
     y = chain.first_order(np.ones_like(t), fc, fs)
-    assert np.max(np.abs(y - (1 - np.exp(-2 * math.pi * fc * (t + 0.5 / fs))))) < 2e-3
+    assert np.max(np.abs(y - (1 - np.exp(-2 * math.pi * fc * (t + 0.5 / fs))))) < 5e-4
     w = synthetic_wire()
     w["omega_y_rad_s"] = np.full_like(w["t_s"], 30.0)
     s = chain.ChainSettings(lead_in_s=0.2, seed=11)

@@ -782,6 +782,9 @@ def test_recording_in_kilonewtons_is_refused(tmp_path):
     ("time_s,force\n0,1\n", "missing column"),
     ("time_s,tension_N\n" + "".join(f"{i * 1e-3},{'nan' if i == 50 else 1.0}\n" for i in range(200)),
      "non-finite"),
+    ("time_s,tension_N,intruder_wy_rad_s\n" + "".join(f"{i * 1e-3},1.0,{'inf' if i == 60 else 0.0}\n"
+                                                     for i in range(200)),
+     "column intruder_wy_rad_s has 1 missing or non-finite value(s), first at row 62"),
     ("time_s,tension_N\n" + "".join(f"{(i % 150) * 1e-3},1.0\n" for i in range(200)), "does not increase"),
     ("time_s,tension_N\n" + "".join(f"{i * 1e-3},1.0\n" for i in range(300)), "no drag found"),
 ])

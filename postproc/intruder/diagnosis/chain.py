@@ -140,9 +140,9 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
     zero = float(np.median(f[before])) if before.sum() else 0.0
     keep = (t >= start) & (t - start <= t_end)
     tether = intruder = None
+    st = sim["time_s"].to_numpy(float)
     if position_noise is not None:
         rng = np.random.default_rng(seed + 7919)
-        st = sim["time_s"].to_numpy(float)
         out = []
         for c in ("tether_x_m", "intruder_x_m"):
             x = np.interp(ts, np.concatenate([[0.0], st]),
@@ -157,7 +157,6 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
         if rec.SPIN not in sim.columns:
             raise ValueError(f"the recording has the spin channel {rec.SPIN}, the simulated drag "
                              "does not (a drag of decks older than the channel)")
-        st = sim["time_s"].to_numpy(float)
         # before the drag the intruder rests in the settled bed: no spin in the lead-in
         w = np.where(t < LEAD_S, 0.0, np.interp(ts, st, sim[rec.SPIN].to_numpy(float), left=0.0))
         if spin_noise > 0:

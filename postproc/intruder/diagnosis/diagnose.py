@@ -290,7 +290,7 @@ class Diagnosis:
             looks.append({"heldout": self.heldout, "outcome": out["outcome"], "effect": s["effect"],
                           "t": s["improvement"]["t"], "critical": s["improvement"]["critical"],
                           "margin": s["margin"]["ratio"], "margin_t": s["margin"].get("t"),
-                          "margin_position": s["margin"].get("position"),
+                          "margin_position": s["margin"]["position"],
                           "residual_p": s["residual"]["p_bonferroni"]})
             last = len(self.heldout) >= gate.LOOKS[-1]
             narrow = out["outcome"] == "unidentified" and (

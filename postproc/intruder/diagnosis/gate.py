@@ -166,7 +166,7 @@ def borderline(record: dict) -> bool:
         return False
     imp, mar, res = record["improvement"], record["margin"], record["residual"]
     return bool(imp["mean_log_ratio"] > 0  # significant or not, it improves on average
-                and (mar["passed"] or mar.get("position", -math.inf) >= NARROW_MARGIN)
+                and (mar["passed"] or mar["position"] >= NARROW_MARGIN)
                 and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL))
 
 

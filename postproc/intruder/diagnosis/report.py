@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -164,16 +163,15 @@ def markdown(r: dict) -> str:
 def _margin(margin: dict) -> str:
     """The margin: the recording's position between the runner-up (-1) and the candidate (+1),
     the distance ratio and the lead's paired t."""
-    if margin.get("runner_up") is None and math.isinf(margin.get("ratio", 0.0)):
+    if "t" not in margin:  # judged without a runner-up
         return "no runner-up"
-    nan = float("nan")
-    return (f"position {margin.get('position', nan):.2f} (needs >= {MARGIN:g}), distance ratio "
-            f"{margin['ratio']:.2f}, paired t {margin.get('t', nan):.2f} (needs > {margin.get('critical', nan):.2f})")
+    return (f"position {margin['position']:.2f} (needs >= {MARGIN:g}), distance ratio "
+            f"{margin['ratio']:.2f}, paired t {margin['t']:.2f} (needs > {margin['critical']:.2f})")
 
 
 def _look_margin(look: dict) -> str:
-    t, pos = look.get("margin_t"), look.get("margin_position")
-    return (f"position {pos:.2f}, ratio " if pos is not None else "") + f"{look['margin']:.2f}" + (
+    t = look.get("margin_t")
+    return f"position {look['margin_position']:.2f}, ratio {look['margin']:.2f}" + (
         "" if t is None else f" (t {t:.2f})")
 
 
