@@ -115,6 +115,76 @@ def test_k_direct_is_not_attenuated_by_the_encoders_noise_and_the_model_gets_eac
     assert np.median(k_model) == pytest.approx(20000.0, rel=0.06)
 
 
+def _ramped(t, t0, t_r, shape, v=1.0):
+    """The tether's travel after a start at t0: a step (t_r = 0), a uniform acceleration or a
+    velocity rising as (1 - cos(pi t / t_r)) / 2, all at speed v after t_r."""
+    u = np.clip(t - t0, 0.0, None)
+    if t_r == 0:
+        return v * u
+    if shape == "uniform":
+        return np.where(u < t_r, v * u * u / (2 * t_r), v * (u - t_r / 2))
+    tc = np.minimum(u, t_r)
+    return 0.5 * v * (tc - t_r / math.pi * np.sin(math.pi * tc / t_r)) + v * (u - tc)
+
+
+@pytest.mark.parametrize("shape", ["uniform", "cosine"])
+@pytest.mark.parametrize("t_r", [0.0589, 0.15, 0.283])
+def test_the_tethers_lag_from_its_own_onset_is_half_the_ramp_whatever_its_shape(shape, t_r):
+    """Both starts are point-symmetric about t_r / 2 in velocity, so once at speed the tether
+    is V t_r / 2 behind V (t - t0), exactly. Read through the independent rig's piston encoder
+    (2e-5 m noise, 1e-5 m steps, 1 kHz; 20 draws), the onset fitted as x = a (t - t0)^p lies
+    within 1.5 ms of t0 (median), and so the lag within 1.5 ms of t_r / 2 for both shapes
+    (measured on 200 draws: the cosine's onset 0.4-0.6 ms late, the power law leaning on the
+    part past t_r / 4 where the cosine falls below its t^3 start): the estimate does not
+    depend on the shape, where the tension-based start does (the cosine's t^3 rise is detected
+    later)."""
+    from intruder.diagnosis.chain import Trace
+    rng = np.random.default_rng(20261223)
+    t = np.arange(0.0, 1.0, 1e-3)
+    err, lag = [], []
+    for _ in range(20):
+        t0 = 0.1 + rng.uniform(0, 1e-3)
+        x = np.round((_ramped(t, t0, t_r, shape) + rng.normal(0, 2e-5, len(t))) / 1e-5) * 1e-5
+        onset = rec.motion_onset(t, x)
+        err.append(onset - t0)
+        keep = t >= 0.12  # a tension-based start anywhere after the onset: the lag does not move
+        tr = Trace(t[keep] - 0.12, np.linspace(0, 50, keep.sum()), x[keep] - x[0], x[keep] - x[0] - 2e-3,
+                   onset=onset - 0.12)
+        lag.append(position_features(tr, 1.0)["tether_lag"])
+    assert abs(np.median(err)) < 1.5e-3
+    assert np.median(lag) == pytest.approx(t_r / 2, abs=1.5e-3)
+
+
+def test_the_onset_of_a_step_start_is_the_start_and_a_quantised_quiet_encoder_is_not_a_start():
+    """A step in velocity: the onset within 0.1 ms. An encoder that reads one value on more
+    than half of its quiet samples (MAD 0) takes its sd for the noise, so a noise excursion
+    is not taken for the start (it had put a cosine start 59 ms early)."""
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 0.6, 1e-3)
+    x = _ramped(t, 0.1003, 0.0, "uniform") + rng.normal(0, 2e-6, len(t))
+    assert rec.motion_onset(t, x) == pytest.approx(0.1003, abs=1e-4)
+    x = np.zeros_like(t)
+    x[[3, 9, 14, 40, 41, 42, 43, 44, 45, 46, 47]] = 1e-5  # one step of noise; a burst at 40 ms
+    x += _ramped(t, 0.1, 0.15, "cosine")
+    assert np.median(np.abs(x[t <= 0.02] - np.median(x[t <= 0.02]))) == 0
+    assert rec.motion_onset(t, x) == pytest.approx(0.1, abs=5e-3)
+    with pytest.raises(rec.RecordingError, match="never moves"):
+        rec.motion_onset(t, np.zeros_like(t))
+
+
+def test_a_tether_channel_that_never_moves_is_refused_only_when_the_positions_are_used(tmp_path):
+    path = write_recording(tmp_path / "rec.csv", toy_drag(503), positions=True)
+    df = pd.read_csv(path)
+    df["tether_x_m"] = 0.1
+    df.to_csv(path, index=False)
+    r = Recording(path)
+    assert "tether" in r.onset_error and "--no-positions" in r.onset_error
+    with pytest.raises(rec.RecordingError, match="never moves"):
+        dg.Diagnosis(r, ToySimulator(), seeds=12, max_seeds=12, log=lambda *a: None)
+    d = dg.Diagnosis(r, ToySimulator(), seeds=12, max_seeds=12, log=lambda *a: None, use_positions=False)
+    assert not d.positions
+
+
 def test_spin_features_average_from_the_first_slip_and_the_recording_takes_the_gyroscope_bias(tmp_path):
     """The spin features are the mean of omega_y and of |omega_y| from the first slip on: a
     trace that spins at -40 rad/s before its first drop and alternates +60/-20 rad/s after it

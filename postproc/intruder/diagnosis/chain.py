@@ -30,17 +30,21 @@ LEAD_S = 0.05  # the lead-in of a virtual recording [s]
 @dataclass
 class Trace:
     """A trace from its drag start: t [s], tension [N] zeroed, positions [m] and spin [rad/s]
-    (or None) relative to their values before the start."""
+    (or None) relative to their values before the start; `onset` [s] when the tether began to
+    move, from the tether channel (:func:`intruder.diagnosis.recording.motion_onset`), on the
+    same clock (negative: before the tension-based start; 0 when not measured)."""
     t: np.ndarray
     f: np.ndarray
     tether: np.ndarray | None = None
     intruder: np.ndarray | None = None
     spin: np.ndarray | None = None
+    onset: float = 0.0
 
     def cut(self, t_end: float) -> "Trace":
         k = self.t <= t_end
         return Trace(self.t[k], self.f[k], *(None if x is None else x[k]
-                                             for x in (self.tether, self.intruder, self.spin)))
+                                             for x in (self.tether, self.intruder, self.spin)),
+                     onset=self.onset)
 
     @property
     def has_positions(self) -> bool:
@@ -74,12 +78,17 @@ class Recording:
         # (one level for both, the larger, put the rig's 0.15-0.45 mm intruder noise on the
         # model's tether too, whose encoder reads 0.015 mm)
         self.position_noise = {}
+        self.onset, self.onset_error = 0.0, None
         if all(c in df.columns for c in rec.OPTIONAL):
             for c in rec.OPTIONAL:
                 x = df[c].to_numpy(float)
                 x0 = float(np.median(x[before]))
                 pos[c] = x[keep] - x0
                 self.position_noise[c] = float(median_abs_deviation(x[before], scale="normal"))
+            try:  # refused only if the positions are used (Diagnosis), not by --no-positions
+                self.onset = rec.motion_onset(t, df["tether_x_m"].to_numpy(float)) - self.start
+            except rec.RecordingError as e:
+                self.onset_error = f"{path}: {e}; without it the positions cannot be used (--no-positions)"
         # the spin channel, zeroed as the load cell is (a gyroscope's bias)
         self.spin_noise = None
         spin = None
@@ -88,7 +97,7 @@ class Recording:
             spin = w[keep] - float(np.median(w[before]))
             self.spin_noise = float(median_abs_deviation(w[before], scale="normal"))
         self.trace = Trace(t[keep] - self.start, f[keep] - self.zero,
-                           pos.get("tether_x_m"), pos.get("intruder_x_m"), spin)
+                           pos.get("tether_x_m"), pos.get("intruder_x_m"), spin, self.onset)
 
     @property
     def t(self) -> np.ndarray:
@@ -140,6 +149,7 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
     zero = float(np.median(f[before])) if before.sum() else 0.0
     keep = (t >= start) & (t - start <= t_end)
     tether = intruder = None
+    onset = 0.0
     st = sim["time_s"].to_numpy(float)
     if position_noise is not None:
         rng = np.random.default_rng(seed + 7919)
@@ -151,6 +161,11 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
             x = x + rng.normal(0.0, sd, len(x)) if sd > 0 else x
             x0 = float(np.median(x[before])) if before.sum() else float(x[0])
             out.append(x[keep] - x0)
+            if c == "tether_x_m":
+                try:
+                    onset = rec.motion_onset(t, x) - start
+                except rec.RecordingError:  # a tether that never moves: the drag's own start
+                    onset = LEAD_S - start
         tether, intruder = out
     spin = None
     if spin_noise is not None:
@@ -163,4 +178,4 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
             w = w + np.random.default_rng(seed + 104729).normal(0.0, spin_noise, len(w))
         w0 = float(np.median(w[before])) if before.sum() else 0.0
         spin = w[keep] - w0
-    return Trace(t[keep] - start, f[keep] - zero, tether, intruder, spin)
+    return Trace(t[keep] - start, f[keep] - zero, tether, intruder, spin, onset)

@@ -60,6 +60,8 @@ class Diagnosis:
         self.effects = fx.select(effect_names)
         self.log = log
         self.positions = bool(use_positions and recording.has_positions)
+        if self.positions and getattr(recording, "onset_error", None):
+            raise rec.RecordingError(recording.onset_error)
         self.spin = bool(use_spin and recording.has_spin)
         self.names = feature_names(self.positions, self.spin)
         self.base = sim.base_settings()

@@ -36,8 +36,14 @@ in series with the bed's own compliance around the intruder. So:
   noise in the regressor attenuates a slope (T against the extension read 16-17 kN/m for a
   20 kN/m spring on the model's drags seen with the rig's noise, 18.1-18.9 on the rig's own
   effect-free recordings; this estimator reads 19.4-21.2 and 19.6-20.3); and
-  ``tether_lag`` [s], how far the tether is behind V t late in the drag (a ramp of t_r
-  leaves it t_r / 2 behind).
+  ``tether_lag`` [s], how far the tether is behind V (t - t0) late in the drag, t0 its
+  motion onset read off the tether channel itself
+  (:func:`intruder.diagnosis.recording.motion_onset`). A ramp of t_r whose velocity profile is
+  point-symmetric about its middle (a uniform acceleration, a cosine start) leaves it t_r / 2
+  behind, whatever its shape. Measured from the tension-based drag start instead, the lag
+  also holds the start detection's delay, which depends on the ramp's shape (a line fitted
+  to a t^3 rise meets the offset later than one fitted to a t^2 rise) and on the bed: the
+  independent rig's cosine start of 0.283 s was fitted as a uniform one of 0.239 s.
 - with the spin channel (``intruder_wy_rad_s``, a gyroscope in the intruder, or a marked
   intruder on video): ``spin_mean`` and ``spin_abs_mean`` [rad/s], the mean of omega_y and of
   |omega_y| from the first slip (the first drop's peak) to the end of the buried part. They
@@ -123,7 +129,7 @@ def position_features(tr: Trace, v: float) -> dict:
     late = tr.t >= 0.5 * tr.t[-1]
     compliance = _theil_sen(tr.f, ext, 300)  # d(extension)/dT [m/N]
     return {"k_direct": 1.0 / compliance if compliance > 0 else np.nan,
-            "tether_lag": float(np.median(tr.t[late] - tr.tether[late] / v)) if late.any() else np.nan}
+            "tether_lag": float(np.median(tr.t[late] - tr.onset - tr.tether[late] / v)) if late.any() else np.nan}
 
 
 def spin_features(tr: Trace, drops: list[tuple[int, int]]) -> dict:

@@ -16,6 +16,13 @@ sample that stays above offset + `threshold` sigma for `hold` seconds, fits a
 line to the rise from there to half its first peak and returns where that
 line meets the offset: the start is placed within a fraction of a sample of
 where the loading began, not where the noise was first exceeded.
+
+Motion onset. With a ramp the tension-based start depends on the ramp's shape: a piston
+whose velocity rises as a cosine loads the wire as t^3 at first, one accelerating uniformly
+as t^2, and the line fitted to the rise meets the offset later after the gentler start.
+:func:`motion_onset` finds when the tether itself began to move, from the tether channel,
+by fitting x = a (t - t0)^p (p free in [1, 4]: a step start, a uniform acceleration, a
+jerk-limited or cosine start) to the first few millimetres of its travel.
 """
 from __future__ import annotations
 
@@ -136,3 +143,69 @@ def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, thresh
         if slope > 0:
             return float((offset - intercept) / slope)
     return float(t[i0])
+
+
+ONSET_POWERS = (1.0, 4.0)  # the range of p in x = a (t - t0)^p
+ONSET_SPAN = 20.0          # the fitted travel: up to this many times the detection threshold
+
+
+def _power_fit(t: np.ndarray, y: np.ndarray, t0s: np.ndarray, ps: np.ndarray) -> tuple[float, float, float]:
+    """The (t0, p) of the grid that fits y = a max(t - t0, 0)^p best in least squares (a
+    profiled out, >= 0); returns (t0, p, sse)."""
+    dt = np.maximum(t[None, None, :] - t0s[None, :, None], 0.0)
+    B = dt ** ps[:, None, None]
+    bb = np.einsum("pki,pki->pk", B, B)
+    by = np.einsum("pki,i->pk", B, y)
+    sse = float(y @ y) - np.where(bb > 0, np.maximum(by, 0.0) ** 2 / np.where(bb > 0, bb, 1.0), 0.0)
+    i, k = np.unravel_index(int(np.argmin(sse)), sse.shape)
+    return float(t0s[k]), float(ps[i]), float(sse[i, k])
+
+
+def motion_onset(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: float = 6.0,
+                 hold: float = 0.005) -> float:
+    """When a position channel (the tether's) began to move, in the recording's time.
+
+    The zero and noise sd come from the median and the MAD of the first `quiet` seconds; the
+    motion is detected where the travel stays above `threshold` sd for `hold` seconds; then
+    x = a (t - t0)^p is fitted, by least squares with a profiled out, to the samples from as
+    long before that crossing as after it up to where the travel reaches ONSET_SPAN times the
+    threshold (and at least 6 samples past the crossing). The power covers every start that
+    begins at rest: p = 1 a step in velocity, 2 a uniform acceleration, 3 a velocity rising as
+    a cosine (or any start whose acceleration rises linearly from 0). For a velocity profile
+    that is point-symmetric about the middle of its ramp (uniform or cosine, of any duration
+    t_r) the tether is then t_r / 2 behind V (t - t0) once at speed, whatever the shape.
+    Raises RecordingError if the channel never moves above its noise.
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    q = t <= t[0] + quiet
+    if q.sum() < 10:
+        raise RecordingError("the recording has too few samples before the drag to measure the "
+                             "position channel's noise")
+    y = x - float(np.median(x[q]))
+    # a coarsely quantised encoder can read one value on more than half of the quiet samples
+    # (MAD 0): its sd then stands for the noise
+    sigma = float(median_abs_deviation(x[q], scale="normal")) or float(np.std(x[q])) or 1e-9
+    thr = threshold * sigma
+    step = float(np.median(np.diff(t)))
+    n_hold = max(1, int(round(hold / step)))
+    run = np.convolve((y > thr).astype(int), np.ones(n_hold, int), mode="valid")
+    first = np.flatnonzero(run == n_hold)
+    if len(first) == 0:
+        raise RecordingError("the tether channel never moves above the noise of its first samples")
+    ic = int(first[0])
+    reach = np.flatnonzero(y[ic:] >= ONSET_SPAN * thr)
+    ie = ic + max(6, int(reach[0]) if len(reach) else 6)
+    ie = min(ie, len(y) - 1)
+    i0 = max(0, ic - (ie - ic))
+    tw, yw = t[i0:ie + 1], y[i0:ie + 1]
+    # a coarse grid of (t0, p), then a fine one round its best point
+    # t0 may lie anywhere in the window: a crossing made early by the noise does not force it
+    t0s = np.linspace(tw[0], tw[-1], ie - i0 + 1)
+    ps = np.linspace(*ONSET_POWERS, 31)
+    t0, p, _ = _power_fit(tw, yw, t0s, ps)
+    dt0, dp = (t0s[1] - t0s[0]) if len(t0s) > 1 else step, ps[1] - ps[0]
+    t0s = np.linspace(max(tw[0], t0 - dt0), min(tw[-1], t0 + dt0), 41)
+    ps = np.linspace(max(ONSET_POWERS[0], p - dp), min(ONSET_POWERS[1], p + dp), 21)
+    t0, _, _ = _power_fit(tw, yw, t0s, ps)
+    return t0
