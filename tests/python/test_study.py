@@ -166,3 +166,28 @@ def test_progress_bar_counts_run_seconds_with_the_weighted_estimate_as_total(tmp
     assert "110/115 run-s" in text       # V = 1 done in 10 s: the V = 2 drag costs 10 x 1/2
     assert "115/115 run-s" in text and "3/3 runs" in text
     assert "1/3 packings/p00: ok" in text
+
+
+def test_a_run_longer_than_its_estimate_does_not_push_the_bar_past_its_total(tmp_path, monkeypatch):
+    """After a settle of 10 s the V = 1 drag is estimated at 10 s and takes 15.2. Counted
+    before the total was raised, the bar stood at 25.2 of 25 (within tqdm's half unit of
+    slack, and a step as large as any before, so tqdm redraws it) and tqdm warned that it
+    clamps the bar (TqdmWarning, seen in a resumed study's output). The total is raised first,
+    to 25.2 + 7.6 for the V = 2 drag, and the bar ends at 33 of 33."""
+    import io
+    import warnings
+    from tqdm import TqdmWarning
+    s = study.Study(tmp_path / "s", TINY)
+    walls = {"packings/p00": 10.0, "k1000_v1/p00": 15.2, "k1000_v2/p00": 7.6}
+
+    def fake_execute(run, ranks=1, launcher="mpirun", driver=None):
+        s._update_manifest(run.key, {"status": "ok", "sha256": {}})
+        return {"status": "ok", "wall_time_s": walls[run.key]}
+
+    monkeypatch.setattr(s, "execute", fake_execute)
+    out = io.StringIO()
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        assert s.run(out=out, jobs=1) == 0
+    assert not [w for w in seen if issubclass(w.category, TqdmWarning)], [str(w.message) for w in seen]
+    assert "33/33 run-s" in out.getvalue().replace("\r", "\n")

@@ -337,8 +337,11 @@ class Study:
             wall = meta.get("wall_time_s")
             if wall is not None:
                 finished.append((run, float(wall)))
+            # the total first: updated after, n could pass the total of the last estimate
+            # (a run that took longer than estimated) and tqdm warns that it clamps the bar
+            bar.total = math.ceil(bar.n + float(wall or 0.0) + eta_seconds(finished, remaining))
+            if wall is not None:
                 bar.update(float(wall))
-            bar.total = math.ceil(bar.n + eta_seconds(finished, remaining))
             status = "ok" if meta["status"] == "ok" else f"FAILED: {meta.get('error')}"
             bar.set_postfix_str(f"{done}/{total} runs", refresh=False)
             bar.write(f"{done}/{total} {run.key}: {status}", file=out)
