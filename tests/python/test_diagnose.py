@@ -407,6 +407,34 @@ def test_paired_improvement_and_the_gate():
     assert g3["improvement"]["significant"] and not g3["residual"]["within"] and gate.needs_pair(g3)
 
 
+def test_the_gates_residual_is_judged_at_alpha_whatever_the_looks_level():
+    """The residual condition spends no level (the improvement and the margin are tested at
+    each look's 0.028 so that two looks claim no more than 0.05): a recording whose residual
+    against the effect's held-out drags has p between 0.028 and 0.05 lies outside the null
+    spread, in the gate as in the variant veto (judged at 0.028 since c3d9986 it had passed the
+    gate while the veto, at 0.05, had it outside)."""
+    rng = np.random.default_rng(11)
+    F = 20
+    X = rng.normal(size=(12, F))
+    loo = stats.loo_z(X, np.zeros(F))
+    sd = np.ones(F)
+    after = rng.normal(0.0, 1.0, size=(4, F))
+    before = after + 3.0
+    found = None
+    for shift in np.linspace(2.0, 6.0, 401):  # the recording moved off on one feature
+        r = after.mean(axis=0).copy()
+        r[0] += shift
+        p = stats.residual_within_null(r, after, sd, loo)["p_bonferroni"]
+        if gate.LOOK_ALPHA < p < stats.ALPHA:
+            found = r
+            break
+    assert found is not None
+    g = gate.judge(found, sd, before, after, None, loo)
+    assert g["improvement"]["significant"]
+    assert not g["residual"]["within"] and not g["passed"] and gate.needs_pair(g)
+    assert g["residual"]["p_bonferroni"] == pytest.approx(p)
+
+
 def test_the_gate_weighs_a_heavy_tailed_feature_by_its_null_spread():
     """The gate's distance is in the units of the mismatch test: sd times the feature's
     inflation in the baseline's LOO sample. A feature whose null is heavy-tailed (one of twelve

@@ -124,8 +124,12 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
     """The three conditions for one candidate (module docstring). `before`, `after`, `runner`:
     feature rows on the same held-out packings (baseline, candidate, runner-up or None); `loo`
     the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of
-    the improvement test (each look's, :data:`LOOK_ALPHA`). Distances are in :func:`units`;
-    the residual test standardises by `sd` itself and applies the inflation in its tests."""
+    the improvement and margin tests (each look's, :data:`LOOK_ALPHA`). The residual is judged
+    at :data:`intruder.diagnosis.stats.ALPHA` whatever `alpha`: it spends no level, and a
+    lower level would let a claim pass more easily at every look (judged at the look's level
+    from c3d9986 on, a residual at p = 0.032-0.035 passed the gate while the variant veto, at
+    ALPHA, had it outside). Distances are in :func:`units`; the residual test standardises by
+    `sd` itself and applies the inflation in its tests."""
     u = units(sd, loo)
     d_before, d_after = distances(r, before, u), distances(r, after, u)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
@@ -138,7 +142,7 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
         margin = {"ratio": lead["ratio"], "position": pos, "t": lead["t"], "critical": lead["critical"],
                   "significant": lead["significant"], "d_runner": d_run.tolist(),
                   "passed": bool(pos >= MARGIN and lead["significant"])}
-    residual = stats.residual_within_null(r, after, sd, loo, alpha)
+    residual = stats.residual_within_null(r, after, sd, loo)
     return {"improvement": improvement, "margin": margin, "residual": residual,
             "d_before": d_before.tolist(), "d_after": d_after.tolist(),
             "passed": bool(improvement["significant"] and margin["passed"] and residual["within"])}
