@@ -35,7 +35,9 @@ SAME_MEANING = {
     "chain_compliance": (True, "K/K_chain of a series spring: the same quasi-static K_eff = K K_c/(K + K_c); "
                                "the rig's chain also has a 4 g node and a damper (its own mode near 400 Hz)"),
     "drag_ramp": (True, "time to full speed; the rig's start is a cosine in velocity, the model's uniform "
-                        "acceleration: both lag the step by V t_r / 2 once at speed"),
+                        "acceleration: both lag a step from the same onset by V t_r / 2 once at speed (the "
+                        "onset read off the tether channel; the tension-based start is later after the "
+                        "cosine's gentler rise)"),
     "pulley_friction": (True, "mu of a capstan, after converting the wrap angle: the rig's pulley turns "
                               "the wire by 120 deg, the model assumes 90 deg, so the model should fit "
                               "mu x (2 pi/3)/(pi/2) = 4/3 mu (the truth column shows that equivalent)"),

@@ -146,19 +146,24 @@ def test_eta_weighs_drags_by_their_simulated_time():
     assert study.eta_seconds(fin, rest) == pytest.approx(100.0 + 40.0 + 10.0 / 32)
 
 
-def test_progress_bar_counts_run_seconds_with_the_weighted_estimate_as_total(tmp_path, monkeypatch):
-    """The tqdm bar's total is the finished runs' wall time plus eta_seconds for the rest: after
-    a settle of 100 s the drags at V = 1 and 2 m/s are estimated at 100 s per nominal second
-    (100 + 50), after the V = 1 drag took 10 s the other is 10 s x 1/2."""
-    import io
+def _timed_study(tmp_path, monkeypatch, walls: dict) -> study.Study:
+    """TINY with every run 'finished' at once, reporting the wall time `walls[run.key]`."""
     s = study.Study(tmp_path / "s", TINY)
-    walls = {"packings/p00": 100.0, "k1000_v1/p00": 10.0, "k1000_v2/p00": 5.0}
 
     def fake_execute(run, ranks=1, launcher="mpirun", driver=None):
         s._update_manifest(run.key, {"status": "ok", "sha256": {}})
         return {"status": "ok", "wall_time_s": walls[run.key]}
 
     monkeypatch.setattr(s, "execute", fake_execute)
+    return s
+
+
+def test_progress_bar_counts_run_seconds_with_the_weighted_estimate_as_total(tmp_path, monkeypatch):
+    """The tqdm bar's total is the finished runs' wall time plus eta_seconds for the rest: after
+    a settle of 100 s the drags at V = 1 and 2 m/s are estimated at 100 s per nominal second
+    (100 + 50), after the V = 1 drag took 10 s the other is 10 s x 1/2."""
+    import io
+    s = _timed_study(tmp_path, monkeypatch, {"packings/p00": 100.0, "k1000_v1/p00": 10.0, "k1000_v2/p00": 5.0})
     out = io.StringIO()
     assert s.run(out=out) == 0
     text = out.getvalue().replace("\r", "\n")
@@ -177,14 +182,7 @@ def test_a_run_longer_than_its_estimate_does_not_push_the_bar_past_its_total(tmp
     import io
     import warnings
     from tqdm import TqdmWarning
-    s = study.Study(tmp_path / "s", TINY)
-    walls = {"packings/p00": 10.0, "k1000_v1/p00": 15.2, "k1000_v2/p00": 7.6}
-
-    def fake_execute(run, ranks=1, launcher="mpirun", driver=None):
-        s._update_manifest(run.key, {"status": "ok", "sha256": {}})
-        return {"status": "ok", "wall_time_s": walls[run.key]}
-
-    monkeypatch.setattr(s, "execute", fake_execute)
+    s = _timed_study(tmp_path, monkeypatch, {"packings/p00": 10.0, "k1000_v1/p00": 15.2, "k1000_v2/p00": 7.6})
     out = io.StringIO()
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
