@@ -165,8 +165,9 @@ def motion_onset(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: f
                  hold: float = 0.005) -> float:
     """When a position channel (the tether's) began to move, in the recording's time.
 
-    The zero and noise sd come from the median and the MAD of the first `quiet` seconds; the
-    motion is detected where the travel stays above `threshold` sd for `hold` seconds; then
+    The zero and noise sd come from the median and the MAD of the first `quiet` seconds (the
+    sd where the MAD is 0: an encoder quantised more coarsely than its noise); the motion is
+    detected where the travel stays above `threshold` sd for `hold` seconds; then
     x = a (t - t0)^p is fitted, by least squares with a profiled out, to the samples from as
     long before that crossing as after it up to where the travel reaches ONSET_SPAN times the
     threshold (and at least 6 samples past the crossing). The power covers every start that
