@@ -918,6 +918,23 @@ def test_cli_bad_arguments_exit_2_before_any_run(tmp_path, args, message):
     assert not list((tmp_path / "c").glob("*/packings"))
 
 
+
+def test_cli_tether_channel_that_never_moves_exits_2_before_any_run(tmp_path):
+    """The position channels used (the default) with a tether encoder that reads one value
+    throughout: exit 2, the message (to a file, as a batch job sees it) names the channel and
+    the way out, and nothing is simulated."""
+    path = write_recording(tmp_path / "r.csv", toy_drag(509), positions=True)
+    df = pd.read_csv(path)
+    df["tether_x_m"] = 0.1
+    df.to_csv(path, index=False)
+    with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
+        p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
+                           stdout=out, stderr=err)
+    assert p.returncode == 2
+    text = (tmp_path / "stderr").read_text()
+    assert "the tether channel never moves" in text and "--no-positions" in text
+    assert not list((tmp_path / "c").glob("*/packings"))
+
 def test_cli_out_that_is_a_file_exits_2(tmp_path):
     path = write_recording(tmp_path / "r.csv", toy_drag(507))
     (tmp_path / "o").write_text("")

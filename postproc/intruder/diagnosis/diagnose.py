@@ -60,7 +60,7 @@ class Diagnosis:
         self.effects = fx.select(effect_names)
         self.log = log
         self.positions = bool(use_positions and recording.has_positions)
-        if self.positions and getattr(recording, "onset_error", None):
+        if self.positions and recording.onset_error:
             raise rec.RecordingError(recording.onset_error)
         self.spin = bool(use_spin and recording.has_spin)
         self.names = feature_names(self.positions, self.spin)
