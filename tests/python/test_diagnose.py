@@ -172,6 +172,28 @@ def test_the_onset_of_a_step_start_is_the_start_and_a_quantised_quiet_encoder_is
         rec.motion_onset(t, np.zeros_like(t))
 
 
+@pytest.mark.parametrize("shape,t_r", [("cosine", 0.283), ("cosine", 0.0589), ("uniform", 0.283)])
+def test_the_onsets_bootstrap_sd_is_its_scatter_over_repeated_recordings(shape, t_r):
+    """The parametric bootstrap of one recording's onset (rec.onset_sd) against the onset's
+    actual scatter over 100 recordings of the same start through the rig's piston encoder
+    (2e-5 m noise, 1e-5 m steps, 1 kHz): the median over 10 recordings within 30 % of it
+    (measured on 200 draws: 2.54 against 2.63 ms for the cosine of 0.283 s, 1.04 against 1.18
+    for 0.0589 s, 0.76 against 0.90 for the uniform start). A gentle start is uncertain by
+    a few ms; a step start is read within a fraction of a sample."""
+    rng = np.random.default_rng(20261224)
+    t = np.arange(0.0, 1.0, 1e-3)
+
+    def one():
+        t0 = 0.1 + rng.uniform(0, 1e-3)
+        return t0, np.round((_ramped(t, t0, t_r, shape) + rng.normal(0, 2e-5, len(t))) / 1e-5) * 1e-5
+    scatter = np.std([rec.motion_onset(t, x) - t0 for t0, x in (one() for _ in range(100))], ddof=1)
+    boot = np.median([rec.onset_sd(t, one()[1]) for _ in range(10)])
+    assert 0.7 < boot / scatter < 1.3
+    assert boot > 0.5e-3  # the few ms the model's uniform step-like starts do not have
+    assert rec.onset_sd(t, one()[1] * 0 + _ramped(t, 0.1, 0.0, "uniform")
+                        + rng.normal(0, 2e-5, len(t))) < 0.3e-3
+
+
 def test_a_tether_channel_that_never_moves_is_refused_only_when_the_positions_are_used(tmp_path):
     path = write_recording(tmp_path / "rec.csv", toy_drag(503), positions=True)
     df = pd.read_csv(path)
@@ -678,6 +700,33 @@ def test_the_fingerprints_sampling_noise_is_propagated_to_the_fitted_value():
     par = entry["parameters"]["mu_grain"]
     assert par["sd"] == pytest.approx(math.hypot(par["sd_chi2"], par["sd_fingerprint"]))
     assert par["sd_fingerprint"] == pytest.approx(t84 * u0 * s / a, rel=0.2) and par["sd_chi2"] > 0
+
+
+def test_the_recordings_measurement_error_is_propagated_to_the_fitted_value():
+    """A linear fingerprint: feature 0 (the tether's lag) shifts by a per unit of the
+    coordinate, the other F - 1 by b. The recording's feature 0 has a measurement sd e, which
+    its sd in the fit holds in quadrature (sd0 = hypot(1, e)). The weighted least-squares
+    fit moves by (a / sd0^2) / (a^2 / sd0^2 + (F - 1) b^2) per unit error of feature 0: the
+    spread is e times that. No error, no spread; fit_single adds it to its sd in quadrature."""
+    e = fx.EFFECTS["grain_friction"]
+    F, a, b, err, u0 = 4, 10.0, 2.0, 1.0, 0.1
+    table = [(0.5, np.array([0.5 * a] + [0.5 * b] * (F - 1)))]
+    r = np.array([a * u0] + [b * u0] * (F - 1))
+    r_err = np.array([err] + [0.0] * (F - 1))
+    sd = stats.with_error(np.ones(F), r_err)
+    assert sd[0] == pytest.approx(math.sqrt(2)) and (sd[1:] == 1).all()
+    want = err * (a / sd[0] ** 2) / (a * a / sd[0] ** 2 + (F - 1) * b * b)
+    got = fit.measurement_spread(e, r, r_err, np.zeros(F), sd, table)
+    assert got["sd"] == pytest.approx(want, rel=0.1)
+    # the median of 400 draws has a standard error of about 1.25 want / 20 = 0.005
+    assert got["median"] == pytest.approx(fx.from_coordinate(e, u0), abs=0.015)
+    assert fit.measurement_spread(e, r, np.zeros(F), np.zeros(F), sd, table)["sd"] == 0.0
+    par = fit.fit_single(e, r, np.zeros(F), sd, table, r_err=r_err)["parameters"]["mu_grain"]
+    assert par["sd"] == pytest.approx(math.hypot(par["sd_chi2"], par["sd_measurement"]))
+    # in the mismatch test's z, the error adds to the ensemble's sd widened for its mean
+    n, x, m, s = 12, np.array([3.0]), np.array([0.0]), np.array([1.0])
+    z = stats.zscore(x, m, stats.with_error(s, np.array([2.0]), n), n)
+    assert z[0] == pytest.approx(3.0 / math.sqrt(1 + 1 / n + 4.0))
 
 
 def test_the_recordings_own_packing_scatter_is_measured_on_the_fit_packings():

@@ -79,6 +79,9 @@ class Recording:
         # model's tether too, whose encoder reads 0.015 mm)
         self.position_noise = {}
         self.onset, self.onset_error = 0.0, None
+        # the recording's own measurement sd of a feature, where the model's ensemble does not
+        # carry it: the tether's lag, through its onset (rec.onset_sd)
+        self.feature_error: dict[str, float] = {}
         if all(c in df.columns for c in rec.OPTIONAL):
             for c in rec.OPTIONAL:
                 x = df[c].to_numpy(float)
@@ -87,6 +90,7 @@ class Recording:
                 self.position_noise[c] = float(median_abs_deviation(x[before], scale="normal"))
             try:  # refused only if the positions are used (Diagnosis), not by --no-positions
                 self.onset = rec.motion_onset(t, df["tether_x_m"].to_numpy(float)) - self.start
+                self.feature_error["tether_lag"] = rec.onset_sd(t, df["tether_x_m"].to_numpy(float))
             except rec.RecordingError as e:
                 self.onset_error = f"{path}: {e}; without it the positions cannot be used (--no-positions)"
         # the spin channel, zeroed as the load cell is (a gyroscope's bias)

@@ -126,6 +126,9 @@ class Diagnosis:
         f = features(rt, self.drop_min, self.base["V"])
         self.r = np.array([f.get(n, np.nan) for n in self.names], float)
         self.floor = np.array([resolution(self.rec.rate).get(n, 0.0) for n in self.names])
+        # the recording's own measurement sd, which its comparison with the ensemble adds
+        self.r_err = np.array([self.rec.feature_error.get(n, 0.0) if self.positions else 0.0
+                               for n in self.names])
 
     def _fingerprints(self) -> None:
         """Shift tables of every effect (deck: paired drags on the fingerprint packings)."""
@@ -175,7 +178,8 @@ class Diagnosis:
             self.X = self._matrix(self.packings)
             if not hasattr(self, "tables"):
                 self._fingerprints()
-            test = stats.mismatch_test(self.r, self.X, self.floor, self._directions(), names=self.names)
+            test = stats.mismatch_test(self.r, self.X, self.floor, self._directions(), names=self.names,
+                                       x_error=self.r_err)
             self.log(f"diagnose: n = {self.n}, p = {test['p']:.3g} ({test['deciding']}): {test['verdict']}")
             if test["verdict"] != "borderline":
                 return test
@@ -189,7 +193,8 @@ class Diagnosis:
 
     def _rank(self) -> list[dict]:
         k = len(self.fit_packings)
-        self.mean_fit, self.sd_fit = stats.scale(self.X[:k], self.floor)
+        self.mean_fit, sd = stats.scale(self.X[:k], self.floor)
+        self.sd_fit = stats.with_error(sd, self.r_err)
         ranking = []
         for e in self.effects:
             exact = rows = None
@@ -200,7 +205,7 @@ class Diagnosis:
                 def exact(v, rows=rows):
                     return stats.colmean(rows(v), axis=0)
             entry = fit.fit_single(e, self.r, self.mean_fit, self.sd_fit, self.tables[e.name], exact,
-                                   self.table_rows[e.name], self.X[:k], rows)
+                                   self.table_rows[e.name], self.X[:k], rows, self.r_err)
             entry["parameters"].update(fit.k_chain(e, entry["value"], self.base["K"]))
             entry["physics"] = e.physics
             entry["parameters"].update({k: {"value": v, "unit": ""} for k, v in e.shape.items()})
@@ -369,6 +374,8 @@ class Diagnosis:
             "model_hash": self.sim.model, "start_s": self.rec.start, "zero_N": self.rec.zero,
             "noise_N": self.rec.noise, "rate_hz": self.rec.rate, "compared_duration_s": self.t_end,
             "positions_used": self.positions, "spin_used": self.spin, "features": self.names,
+            "tether_onset_s": self.rec.onset if self.positions else None,
+            "measurement_sd": {n: float(e) for n, e in zip(self.names, self.r_err) if e > 0},
             "ensemble": {"packings": self.packings, "n": self.n, "heldout": self.heldout},
             "test": {k: v for k, v in test.items() if k not in ("z", "mean", "sd", "Zloo")},
             "mismatch": test["verdict"] == "mismatch",

@@ -33,7 +33,13 @@ A fitted parameter carries two uncertainties, both reported:
   refitted values is the spread. A chain effect's table is a mean over the fit packings, with
   the same treatment.
 
-``sd`` = sqrt(sd_packing^2 + sd_fingerprint^2) is what the report prints after the value.
+A third, ``sd_measurement``, is the recording's own measurement error carried through the fit
+(:func:`measurement_spread`): the tether's onset, which a gentle start leaves uncertain by a
+few ms (:func:`intruder.diagnosis.recording.onset_sd`), and with it the tether's lag. The
+model's ensemble carries its own onset error, not the recording's.
+
+``sd`` = sqrt(sd_packing^2 + sd_fingerprint^2 + sd_measurement^2) is what the report prints
+after the value.
 """
 from __future__ import annotations
 
@@ -141,6 +147,35 @@ def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.nda
     return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws}
 
 
+def measurement_spread(e: fx.Effect, r: np.ndarray, r_err: np.ndarray, mean: np.ndarray,
+                       sd: np.ndarray, table: list[tuple[float, np.ndarray]],
+                       draws: int = SPREAD_DRAWS, seed: int = SPREAD_SEED + 1) -> dict:
+    """How far the recording's own measurement error moves the fit: the features with a
+    measurement sd `r_err` > 0 (the tether's lag, whose onset a gentle start makes uncertain:
+    :func:`intruder.diagnosis.recording.onset_sd`) drawn about their recorded values, each
+    draw refitted on the grid of :func:`fit_single`. Returns the refitted values' median and
+    half their 16-84 % range, in the parameter's units; sd 0 when no feature has an error."""
+    lo, hi = prior_coordinates(e)
+    err = np.nan_to_num(np.asarray(r_err, float))
+    ok = np.isfinite(r) & np.isfinite(mean) & np.isfinite(sd)
+    if lo == hi or not table or not (err[ok] > 0).any():
+        return {"sd": 0.0, "median": math.nan, "draws": 0}
+    grid = np.linspace(lo, hi, GRID_1D)
+    A, order = interp_matrix([u for u, _ in table], grid)
+    Y = np.array([np.zeros(int(ok.sum())) if k < 0 else np.nan_to_num(np.asarray(table[k][1], float)[ok])
+                  for k in order]) / sd[ok]
+    shifts = A @ Y  # grid x features, in sd
+    rng = np.random.default_rng(seed)
+    Rd = (r[ok] - mean[ok] + rng.standard_normal((draws, int(ok.sum()))) * err[ok]) / sd[ok]
+    chi = ((Rd[:, None, :] - shifts[None]) ** 2).sum(axis=2)
+    v = np.array([fx.from_coordinate(e, float(grid[i])) for i in np.argmin(chi, axis=1)], float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return {"sd": math.nan, "median": math.nan, "draws": draws}
+    p16, p50, p84 = np.percentile(v, [16, 50, 84])
+    return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws}
+
+
 def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
                    table: list[tuple[float, np.ndarray]], u_fit: float,
                    X_effect: np.ndarray | None = None) -> dict:
@@ -201,14 +236,17 @@ def chain_coordinates(e: fx.Effect) -> list[float]:
 def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
                table: list[tuple[float, np.ndarray]], exact=None,
                table_rows: list[np.ndarray] | None = None, X_fit: np.ndarray | None = None,
-               effect_rows=None) -> dict:
+               effect_rows=None, r_err: np.ndarray | None = None) -> dict:
     """The best coordinate of one effect. `exact(value) -> mean vector`, when given (chain
     effects), refines the tabulated minimum with the effect applied exactly. `table_rows`, the
     paired differences behind each point of the table, give the fit's ``sd_fingerprint``
     (:func:`fingerprint_spread`); `X_fit`, the fit packings' features, gives ``sd_packing``
     (:func:`packing_spread`), with `effect_rows(value)` -> those packings' features with the
     effect applied exactly (chain effects) when given; without them only the chi2 interval is
-    known."""
+    known. `r_err`, the recording's own measurement sd per feature (or None), gives
+    ``sd_measurement`` (:func:`measurement_spread`); `sd` is expected to hold it already (the
+    ensemble's sd and the recording's error in quadrature), so that the chi2 weighs the
+    feature by both."""
     lo, hi = prior_coordinates(e)
     chi0 = chi2(r, mean, sd)
     grid = np.array([lo]) if lo == hi else np.linspace(lo, hi, GRID_1D)
@@ -253,6 +291,10 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
             par["sd_fingerprint"] = fingerprint_spread(e, r, mean, sd, table, table_rows)["sd"]
             if math.isfinite(par["sd_fingerprint"]) and math.isfinite(recording_sd):
                 par["sd"] = math.hypot(recording_sd, par["sd_fingerprint"])
+        if r_err is not None:
+            par["sd_measurement"] = measurement_spread(e, r, r_err, mean, sd, table)["sd"]
+            if math.isfinite(par["sd_measurement"]) and math.isfinite(par["sd"]):
+                par["sd"] = math.hypot(par["sd"], par["sd_measurement"])
         entry["parameters"] = {e.parameter: par}
     return entry
 

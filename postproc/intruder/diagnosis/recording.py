@@ -147,6 +147,7 @@ def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, thresh
 
 ONSET_POWERS = (1.0, 4.0)  # the range of p in x = a (t - t0)^p
 ONSET_SPAN = 20.0          # the fitted travel: up to this many times the detection threshold
+ONSET_DRAWS = 40           # the parametric bootstrap of the onset's sd (onset_sd)
 
 
 def _power_fit(t: np.ndarray, y: np.ndarray, t0s: np.ndarray, ps: np.ndarray) -> tuple[float, float, float]:
@@ -177,6 +178,19 @@ def motion_onset(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: f
     t_r) the tether is then t_r / 2 behind V (t - t0) once at speed, whatever the shape.
     Raises RecordingError if the channel never moves above its noise.
     """
+    return onset_fit(t, x, quiet, threshold, hold)["t0"]
+
+
+def _amplitude(t: np.ndarray, y: np.ndarray, t0: float, p: float) -> float:
+    b = np.maximum(t - t0, 0.0) ** p
+    bb = float(b @ b)
+    return max(float(b @ y), 0.0) / bb if bb > 0 else 0.0
+
+
+def onset_fit(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: float = 6.0,
+              hold: float = 0.005) -> dict:
+    """The fit behind :func:`motion_onset`: t0, p, a (of x - zero = a (t - t0)^p), the
+    channel's noise sd and the fitted window (t from, t to)."""
     t = np.asarray(t, float)
     x = np.asarray(x, float)
     q = t <= t[0] + quiet
@@ -208,5 +222,33 @@ def motion_onset(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: f
     dt0, dp = (t0s[1] - t0s[0]) if len(t0s) > 1 else step, ps[1] - ps[0]
     t0s = np.linspace(max(tw[0], t0 - dt0), min(tw[-1], t0 + dt0), 41)
     ps = np.linspace(max(ONSET_POWERS[0], p - dp), min(ONSET_POWERS[1], p + dp), 21)
-    t0, _, _ = _power_fit(tw, yw, t0s, ps)
-    return t0
+    t0, p, _ = _power_fit(tw, yw, t0s, ps)
+    a = _amplitude(tw, yw, t0, p)
+    return {"t0": t0, "p": p, "a": a, "sigma": sigma, "window": (float(tw[0]), float(tw[-1]))}
+
+
+def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int = 20261224,
+             quiet: float = 0.02, threshold: float = 6.0, hold: float = 0.005) -> float:
+    """The sd of :func:`motion_onset` on this channel, by a parametric bootstrap: the fitted
+    start a (t - t0)^p, with the channel's own noise sd added afresh, is fitted again `draws`
+    times over the recording's own samples, quiet part and window included (the detection,
+    the window and the grid act as on the recording). Returns the sd (ddof 1) of the refitted
+    onsets. It is the recording's measurement error of the onset, which the model's
+    ensemble does not carry when the recording's start is gentler than the model's (a cosine
+    start of 0.28 s: about 2.8 ms, against 0.7 ms for the model's uniform start)."""
+    t = np.asarray(t, float)
+    fit = onset_fit(t, x, quiet, threshold, hold)
+    t0, p, a, sigma = fit["t0"], fit["p"], fit["a"], fit["sigma"]
+    # the samples the fit can reach: the quiet part, up to well past the fitted window
+    span = fit["window"][1] - fit["window"][0]
+    keep = t <= fit["window"][1] + max(span, 20 * hold)
+    tk = t[keep]
+    clean = a * np.maximum(tk - t0, 0.0) ** p
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(draws):
+        try:
+            out.append(motion_onset(tk, clean + rng.normal(0.0, sigma, len(tk)), quiet, threshold, hold))
+        except RecordingError:  # a draw whose noise hides the start: it does not count
+            continue
+    return float(np.std(out, ddof=1)) if len(out) > 2 else float("nan")

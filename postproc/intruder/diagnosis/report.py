@@ -20,12 +20,13 @@ def _g(value) -> str:
 
 def ranking_rows(ranking: list[dict]) -> list[list[str]]:
     """The ranking table's rows: effect, its fitted parameters (a variant's law as a word) with
-    their sd (and its two parts, the packing scatter's and the fingerprint's, when both are
-    known), the share of the mismatch it explains, its chi2 on the fit packings."""
+    their sd (and its parts, the packing scatter's and the fingerprint's, when both are
+    known, and the recording's measurement error's when not 0), the share of the mismatch it explains, its chi2 on the fit packings."""
     def sd(v):
         if "sd" not in v:
             return ""
-        parts = (f" (packing {v['sd_packing']:.2g}, fingerprint {v['sd_fingerprint']:.2g})"
+        parts = (f" (packing {v['sd_packing']:.2g}, fingerprint {v['sd_fingerprint']:.2g}"
+                 + (f", measurement {v['sd_measurement']:.2g}" if v.get("sd_measurement") else "") + ")"
                  if "sd_packing" in v and "sd_fingerprint" in v else "")
         return f" ± {v['sd']:.2g}{parts}"
     rows = []

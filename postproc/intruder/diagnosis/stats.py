@@ -64,6 +64,17 @@ def scale(X: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, sd  # mean NaN where no member has the feature: it then contributes nothing
 
 
+def with_error(sd: np.ndarray, err: np.ndarray | None, n: int | None = None) -> np.ndarray:
+    """The sd to compare the recording by: the ensemble's `sd` and the recording's own
+    measurement sd `err` per feature (None or 0: none) in quadrature. With `n`, for
+    :func:`zscore`, which widens its sd by sqrt(1 + 1/n) for the ensemble mean's own error:
+    the recording's error is then added unwidened."""
+    e2 = np.zeros(1) if err is None else np.nan_to_num(np.asarray(err, float)) ** 2
+    if not (e2 > 0).any():
+        return sd  # exactly: a recording without such an error is compared as before
+    return np.where(e2 > 0, np.sqrt(sd ** 2 + (e2 / (1 + 1 / n) if n else e2)), sd)
+
+
 def zscore(x: np.ndarray, mean: np.ndarray, sd: np.ndarray, n: int) -> np.ndarray:
     """Standardised vector; a feature the recording or the ensemble lacks contributes 0."""
     return np.nan_to_num((np.asarray(x, float) - mean) / (sd * math.sqrt(1 + 1 / n)))
@@ -155,11 +166,13 @@ def _family(tests: list[dict]) -> tuple[float, dict | None, float]:
 
 
 def mismatch_test(x: np.ndarray, X: np.ndarray, floor: np.ndarray, dirs_shift: dict,
-                  alpha: float = ALPHA, names: list[str] | None = None) -> dict:
-    """The recording's feature vector `x` against the members' rows `X` (module docstring)."""
+                  alpha: float = ALPHA, names: list[str] | None = None,
+                  x_error: np.ndarray | None = None) -> dict:
+    """The recording's feature vector `x` against the members' rows `X` (module docstring);
+    `x_error`: the recording's own measurement sd per feature, beyond the members' (or None)."""
     n = len(X)
     mean, sd = scale(X, floor)
-    z = zscore(x, mean, sd, n)
+    z = zscore(x, mean, with_error(sd, x_error, n), n)
     Zloo = loo_z(X, floor)
     feats = feature_tests(z, Zloo, n)
     dirs = direction_tests(z, Zloo, unit_directions(dirs_shift, sd), n)
