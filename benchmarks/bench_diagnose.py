@@ -3,7 +3,8 @@
 
     .venv/bin/python benchmarks/bench_diagnose.py --profile full --out runs/diagnose-proof [--jobs 2]
     .venv/bin/python benchmarks/bench_diagnose.py --profile ci   --out runs/diagnose-proof-ci
-    (--spin: the recordings also carry the intruder's spin, as from a gyroscope in it)
+    (--spin: the recordings also carry the intruder's spin, as from a gyroscope in it;
+     --positions: the tether's and the intruder's positions, as from two encoders)
 
 Each recording is made from a drag of a packing the diagnosis never sees
 (packings 100 and up; its baseline uses packings 0 .. seeds-1), with one
@@ -17,7 +18,12 @@ at a rate drawn from 500 / 1000 / 2000 Hz, Gaussian load-cell noise of 0.3 N
 the start, the rate or the noise. With ``--spin`` the recordings have a third column,
 ``intruder_wy_rad_s``: the drag's own spin of the intruder (zero in the lead-in) with a bias
 drawn in -0.5 .. 0.5 rad/s and 0.6 rad/s of noise, drawn after the tension's (so the tension
-columns are those of the same recording without ``--spin``).
+columns are those of the same recording without ``--spin``). With ``--positions`` they have
+``tether_x_m`` and ``intruder_x_m`` too: the drag's positions (at rest at their first value in
+the lead-in) with an encoder zero drawn in 0 .. 0.1 m each and Gaussian noise of
+POSITION_NOISE, drawn after the spin's (so the columns before are those of the recording
+without ``--positions``). This generator's encoders are not the rig's (benchmarks/rig/chain.py:
+2e-5 m noise, 1e-5 m steps): unquantised, noisier, with an offset.
 
 Prints and writes (OUT/proof.md, OUT/proof.json): the confusion table (true
 effect -> diagnosed effect), the parameter recovery (relative error against
@@ -46,6 +52,7 @@ from intruder.tables import markdown
 
 NOISE_N = 0.3
 SPIN_NOISE = 0.6  # [rad/s]
+POSITION_NOISE = 3e-5  # [m], each encoder
 
 PROFILES = {
     # the paper's calibration box pulled along x (the independent rig's set-up, benchmarks/rig/,
@@ -66,7 +73,8 @@ PROFILES = {
 
 
 def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
-                   effect: fx.Effect | None = None, value: float | None = None, spin: bool = False) -> dict:
+                   effect: fx.Effect | None = None, value: float | None = None, spin: bool = False,
+                   positions: bool = False) -> dict:
     rate = float(rng.choice([500.0, 1000.0, 2000.0]))
     lead = float(rng.uniform(0.05, 0.3))
     zero = float(rng.uniform(0.5, 3.0))
@@ -83,6 +91,14 @@ def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
         w = np.where(t < lead, 0.0, np.interp(t - lead, series["time_s"], series[SPIN_COLUMN], left=0.0))
         columns[SPIN_COLUMN] = w + bias + rng.normal(0.0, SPIN_NOISE, len(t))
         cond["spin_bias_rad_s"] = bias
+    if positions:
+        st = series["time_s"].to_numpy(float)
+        for c in ("tether_x_m", "intruder_x_m"):
+            zero_x = float(rng.uniform(0.0, 0.1))
+            x = series[c].to_numpy(float)
+            seen = np.interp(t - lead, np.concatenate([[0.0], st]), np.concatenate([[x[0]], x]))
+            columns[c] = zero_x + seen + rng.normal(0.0, POSITION_NOISE, len(t))
+            cond[f"{c}_zero"] = zero_x
     path.parent.mkdir(parents=True, exist_ok=True)
     pd.DataFrame(columns).to_csv(path, index=False, float_format="%.6g")
     return cond
@@ -153,8 +169,8 @@ def tables(rows: list[dict], scan: dict) -> list[str]:
                       fmt(r["rel_error"], ".0%"), fmt(z, "+.1f"), chi, f"{r['wall_s']:.0f}"])
     lines = [*markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
              "", "## Every recording", "",
-             "`fitted`: the value ± its reported sd (the chi2 interval and the fingerprint's sampling noise "
-             "combined); `(fit - truth) / sd` where the right effect was named.", "",
+             "`fitted`: the value ± its reported sd (the recording's packing scatter, the fingerprint's "
+             "sampling noise and the recording's measurement error combined); `(fit - truth) / sd` where the right effect was named.", "",
              *markdown(every, columns=["recording", "concealed", "diagnosed", "features off", "explained", "fitted",
                                        "error", "(fit - truth) / sd", "chi2 before -> after", "s"]).splitlines()]
     if scan:
@@ -178,6 +194,8 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=20261213, help="random seed of the recording conditions")
     p.add_argument("--only", help="comma-separated recording names (a part of the plan)")
     p.add_argument("--spin", action="store_true", help="the recordings carry the intruder's spin too")
+    p.add_argument("--positions", action="store_true",
+                   help="the recordings carry the tether's and the intruder's positions too")
     a = p.parse_args(argv)
     prof = PROFILES[a.profile]
     cache = a.cache or a.out / "cache"
@@ -209,7 +227,7 @@ def main(argv=None) -> int:
             cond = json.loads(side.read_text())
         else:  # the recording conditions drawn per recording name: the same with --only
             cond = make_recording(s, path, np.random.default_rng([a.seed, zlib.crc32(name.encode())]),
-                                  effect, v, a.spin)
+                                  effect, v, a.spin, a.positions)
             side.write_text(json.dumps(cond))
         t1 = time.monotonic()
         done = a.out / "diagnoses" / name / "diagnosis.json"
@@ -252,7 +270,9 @@ def main(argv=None) -> int:
              f"effects searched: {', '.join(prof['effects'] or fx.EFFECTS)}. Recordings from packings the "
              f"diagnosis does not use, sampled at 500-2000 Hz with {NOISE_N} N noise, a zero offset and an "
              f"unknown lead-in" + (f"; with the intruder's spin ({SPIN_NOISE} rad/s noise, a bias)" if a.spin
-                                  else "") + ".", "",
+                                  else "")
+             + (f"; with the tether's and intruder's positions ({POSITION_NOISE:g} m noise, an offset)"
+                if a.positions else "") + ".", "",
              f"- right effect diagnosed: **{right} of {len(cases)}** recordings with a concealed effect",
              f"- null recordings with no effect named (none or unidentified): **{null_ok} of {len(nulls)}**",
              f"- parameters within 25 % of the truth: **{int((rec_ok <= 0.25).sum())} of {len(cases)}** "

@@ -215,8 +215,8 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
         every.append([r["name"], t["effect"], t["strength"], tv, got, fitted, err,
                       f"{r['z']:+.1f}" if r["z"] is not None else "", chi, fmt(r["wall"], 3)])
     lines += ["", "## Every recording", "",
-              "`fitted`: the value ± its reported sd (the chi2 interval and the fingerprint's sampling "
-              "noise combined); `(fit - truth) / sd`: where the parameter means the same as the rig's.", "",
+              "`fitted`: the value ± its reported sd (the recording's packing scatter, the fingerprint's "
+              "sampling noise and the recording's measurement error combined); `(fit - truth) / sd`: where the parameter means the same as the rig's.", "",
               *markdown(every, columns=["recording", "concealed", "strength", "true value (model-equivalent)",
                                         "diagnosed", "fitted", "error", "(fit - truth) / sd",
                                         "chi2 before -> after (held-out)", "s"]).splitlines()]
