@@ -7,7 +7,9 @@ such a member. This module calibrates every test on the ensemble itself, by leav
 (LOO), feature by feature:
 
 1. Standardise every feature by the ensemble's mean and sd (sd floored at the feature's
-   resolution and at 2 % of its value): z = (x - mean) / (sd sqrt(1 + 1/n)).
+   resolution and at 2 % of its value): z = (x - mean) / (sd sqrt(1 + 1/n)); a feature the
+   recording measures with an error e of its own that the members do not carry (the
+   tether's lag after a gentle start) takes sqrt(sd^2 (1 + 1/n) + e^2) instead.
 2. Each member against the other n - 1 (LOO) gives z_i. Members are exchangeable with a
    recording the model explains, so the z_i are a sample of that feature's null. Were the
    feature Gaussian they would follow Student's t with n - 2 degrees of freedom; a bimodal or
