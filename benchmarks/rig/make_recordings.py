@@ -2,6 +2,7 @@
 """Make a set of independent-rig recordings of the calibration drag (docs/rig.md).
 
     make_recordings.py --out DIR [--profile full|ci] [--nulls N] [--per-effect M] [--count C] [--jobs J]
+                       [--effects E1,E2] [--strengths plain,subtle] [--plan-seed S]
 
 Layout of DIR (the truth is kept apart from the recordings):
 
@@ -98,13 +99,18 @@ def draw_nuisance(rng: np.random.Generator) -> dict:
             "phase_s": float(rng.uniform(0.0, 1e-3))}
 
 
-def make_plan(profile: str, nulls: int, per_effect: int, plan_seed: int) -> dict:
+def make_plan(profile: str, nulls: int, per_effect: int, plan_seed: int,
+              effects: list[str] | None = None, strengths: list[str] | None = None) -> dict:
+    """The plan: which recording hides what, its nuisances and seeds. `effects`, `strengths`
+    (default: the profile's) restrict it, e.g. to repeat one effect on fresh packings; the
+    seeds are primes above SEED_BASE + 1000 (plan_seed mod 97), so another plan seed gives
+    other packings."""
     cfg = PROFILES[profile]
     rng = np.random.default_rng(plan_seed)
     items = [{"effect": "none", "strength": "", "parameter": "", "value": None} for _ in range(nulls)]
-    for e in cfg["effects"]:
+    for e in effects or cfg["effects"]:
         m = MAGNITUDES[e]
-        for strength in cfg.get("strengths", ["plain", "subtle"]):
+        for strength in strengths or cfg.get("strengths", ["plain", "subtle"]):
             for _ in range(per_effect):
                 lo, hi = m[strength]
                 items.append({"effect": e, "strength": strength, "parameter": m["parameter"],
@@ -248,9 +254,18 @@ def main(argv=None) -> int:
     p.add_argument("--only", help="comma-separated recording names to make (default: all)")
     p.add_argument("--count", type=int, help="make only the first COUNT recordings of the plan "
                                             "(e.g. 1 to time one before making the set)")
+    p.add_argument("--effects", help=f"comma-separated effects of the plan (of {', '.join(MAGNITUDES)}; "
+                                     "default: the profile's)")
+    p.add_argument("--strengths", help="comma-separated strengths of the plan: plain, subtle (default: both)")
     a = p.parse_args(argv)
     if a.jobs < 1:
         p.error(f"--jobs must be at least 1, got {a.jobs}")
+    effects = a.effects.split(",") if a.effects else None
+    strengths = a.strengths.split(",") if a.strengths else None
+    for name, given, known in (("--effects", effects, MAGNITUDES), ("--strengths", strengths, ("plain", "subtle"))):
+        bad = [x for x in given or [] if x not in known]
+        if bad:
+            p.error(f"{name}: unknown {', '.join(bad)} (known: {', '.join(known)})")
     cfg = PROFILES[a.profile]
     nulls = cfg["nulls"] if a.nulls is None else a.nulls
     per = cfg["per_effect"] if a.per_effect is None else a.per_effect
@@ -258,7 +273,7 @@ def main(argv=None) -> int:
         p.error("--nulls and --per-effect must be >= 0")
     a.out.mkdir(parents=True, exist_ok=True)
     manifest = a.out / "truth" / "manifest.json"
-    plan = make_plan(a.profile, nulls, per, a.plan_seed)
+    plan = make_plan(a.profile, nulls, per, a.plan_seed, effects, strengths)
     if manifest.exists():
         old = json.loads(manifest.read_text())
         if old["recordings"].keys() != plan["recordings"].keys() or old["plan_seed"] != a.plan_seed:

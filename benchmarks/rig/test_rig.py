@@ -124,6 +124,19 @@ def test_nuisance_timestep_within_a_fifth_of_rayleigh_and_seeds_prime():
     assert len(set(seeds)) == len(seeds)
 
 
+def test_a_restricted_plan_repeats_one_effect_on_other_packings():
+    """--effects/--strengths: only those items, their values in the strength's range, and with
+    a plan seed of another residue mod 97 seeds disjoint from the full plan's."""
+    full = mk.make_plan("full", 20, 1, 20260)
+    rep = mk.make_plan("full", 0, 4, 20283, ["rolling_resistance"], ["plain"])
+    lo, hi = mk.MAGNITUDES["rolling_resistance"]["plain"]
+    assert len(rep["recordings"]) == 4
+    for it in rep["recordings"].values():
+        assert it["effect"] == "rolling_resistance" and it["strength"] == "plain" and lo <= it["value"] <= hi
+    seeds = lambda plan: {it["seeds"][k] for it in plan["recordings"].values() for k in ("fill1", "fill2", "sizes")}
+    assert len(seeds(rep)) == 12 and not seeds(rep) & seeds(full)
+
+
 # ------------------------------------------------------------------ the deck's spring (LIGGGHTS)
 
 def run_no_bed(tmp: Path, **variables) -> dict:
