@@ -235,7 +235,8 @@ def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int =
     the window and the grid act as on the recording). Returns the sd (ddof 1) of the refitted
     onsets. It is the recording's measurement error of the onset, which the model's
     ensemble does not carry when the recording's start is gentler than the model's (a cosine
-    start of 0.28 s: about 2.8 ms, against 0.7 ms for the model's uniform start)."""
+    start of 0.28 s through a 20 um encoder: about 2.6 ms, against at most 0.9 ms for a
+    uniform start)."""
     t = np.asarray(t, float)
     fit = onset_fit(t, x, quiet, threshold, hold)
     t0, p, a, sigma = fit["t0"], fit["p"], fit["a"], fit["sigma"]

@@ -20,8 +20,9 @@ def _g(value) -> str:
 
 def ranking_rows(ranking: list[dict]) -> list[list[str]]:
     """The ranking table's rows: effect, its fitted parameters (a variant's law as a word) with
-    their sd (and its parts, the packing scatter's and the fingerprint's, when both are
-    known, and the recording's measurement error's when not 0), the share of the mismatch it explains, its chi2 on the fit packings."""
+    their sd (and its parts: the packing scatter's and the fingerprint's when both are known,
+    the recording's measurement error's when not 0), the share of the mismatch it explains,
+    its chi2 on the fit packings."""
     def sd(v):
         if "sd" not in v:
             return ""
