@@ -170,7 +170,8 @@ def tables(rows: list[dict], scan: dict) -> list[str]:
     lines = [*markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
              "", "## Every recording", "",
              "`fitted`: the value ± its reported sd (the recording's packing scatter, the fingerprint's "
-             "sampling noise and the recording's measurement error combined); `(fit - truth) / sd` where the right effect was named.", "",
+             "sampling noise and the recording's measurement error combined); `(fit - truth) / sd` "
+             "where the right effect was named.", "",
              *markdown(every, columns=["recording", "concealed", "diagnosed", "features off", "explained", "fitted",
                                        "error", "(fit - truth) / sd", "chi2 before -> after", "s"]).splitlines()]
     if scan:

@@ -262,7 +262,8 @@ def main(argv=None) -> int:
         p.error(f"--jobs must be at least 1, got {a.jobs}")
     effects = a.effects.split(",") if a.effects else None
     strengths = a.strengths.split(",") if a.strengths else None
-    for name, given, known in (("--effects", effects, MAGNITUDES), ("--strengths", strengths, ("plain", "subtle"))):
+    for name, given, known in (("--effects", effects, MAGNITUDES),
+                               ("--strengths", strengths, ("plain", "subtle"))):
         bad = [x for x in given or [] if x not in known]
         if bad:
             p.error(f"{name}: unknown {', '.join(bad)} (known: {', '.join(known)})")
