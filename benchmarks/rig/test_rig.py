@@ -137,6 +137,19 @@ def test_a_restricted_plan_repeats_one_effect_on_other_packings():
     assert len(seeds(rep)) == 12 and not seeds(rep) & seeds(full)
 
 
+@pytest.mark.parametrize("arg,value,named", [("--effects", "rolling,wall_friction", "rolling"),
+                                              ("--strengths", "strong", "strong")])
+def test_an_unknown_effect_or_strength_is_refused_by_name_before_anything_is_made(tmp_path, arg, value, named):
+    """As a batch job runs it, output to files: exit 2, the message names the option and the
+    bad value, and no output folder (no plan, no drag) is made."""
+    out = tmp_path / "rec"
+    with open(tmp_path / "stdout.txt", "w") as so, open(tmp_path / "stderr.txt", "w") as se:
+        rc = subprocess.run([sys.executable, str(HERE / "make_recordings.py"), "--out", str(out), arg, value],
+                            stdout=so, stderr=se).returncode
+    err = (tmp_path / "stderr.txt").read_text()
+    assert rc == 2 and f"{arg}: unknown {named} " in err and not out.exists()
+
+
 # ------------------------------------------------------------------ the deck's spring (LIGGGHTS)
 
 def run_no_bed(tmp: Path, **variables) -> dict:

@@ -89,8 +89,10 @@ class Recording:
                 pos[c] = x[keep] - x0
                 self.position_noise[c] = float(median_abs_deviation(x[before], scale="normal"))
             try:  # refused only if the positions are used (Diagnosis), not by --no-positions
-                self.onset = rec.motion_onset(t, df["tether_x_m"].to_numpy(float)) - self.start
-                self.feature_error["tether_lag"] = rec.onset_sd(t, df["tether_x_m"].to_numpy(float))
+                xt = df["tether_x_m"].to_numpy(float)
+                fit = rec.onset_fit(t, xt)
+                self.onset = fit["t0"] - self.start
+                self.feature_error["tether_lag"] = rec.onset_sd(t, xt, fit=fit)
             except rec.RecordingError as e:
                 self.onset_error = f"{path}: {e}; without it the positions cannot be used (--no-positions)"
         # the spin channel, zeroed as the load cell is (a gyroscope's bias)

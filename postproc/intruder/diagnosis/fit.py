@@ -147,6 +147,18 @@ def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.nda
     return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws}
 
 
+def grid_shifts(e: fx.Effect, table: list[tuple[float, np.ndarray]], sd: np.ndarray,
+                ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The grid of :func:`fit_single` over `e`'s prior and the table's shift at each of its
+    points, on the features `ok`, in units of `sd` (grid points x features)."""
+    lo, hi = prior_coordinates(e)
+    grid = np.linspace(lo, hi, GRID_1D)
+    A, order = interp_matrix([u for u, _ in table], grid)
+    Y = np.array([np.zeros(int(ok.sum())) if k < 0 else np.nan_to_num(np.asarray(table[k][1], float)[ok])
+                  for k in order]) / sd[ok]
+    return grid, A @ Y
+
+
 def measurement_spread(e: fx.Effect, r: np.ndarray, r_err: np.ndarray, mean: np.ndarray,
                        sd: np.ndarray, table: list[tuple[float, np.ndarray]],
                        draws: int = SPREAD_DRAWS, seed: int = SPREAD_SEED + 1) -> dict:
@@ -160,11 +172,7 @@ def measurement_spread(e: fx.Effect, r: np.ndarray, r_err: np.ndarray, mean: np.
     ok = np.isfinite(r) & np.isfinite(mean) & np.isfinite(sd)
     if lo == hi or not table or not (err[ok] > 0).any():
         return {"sd": 0.0, "median": math.nan, "draws": 0}
-    grid = np.linspace(lo, hi, GRID_1D)
-    A, order = interp_matrix([u for u, _ in table], grid)
-    Y = np.array([np.zeros(int(ok.sum())) if k < 0 else np.nan_to_num(np.asarray(table[k][1], float)[ok])
-                  for k in order]) / sd[ok]
-    shifts = A @ Y  # grid x features, in sd
+    grid, shifts = grid_shifts(e, table, sd, ok)
     rng = np.random.default_rng(seed)
     Rd = (r[ok] - mean[ok] + rng.standard_normal((draws, int(ok.sum()))) * err[ok]) / sd[ok]
     chi = ((Rd[:, None, :] - shifts[None]) ** 2).sum(axis=2)
@@ -191,12 +199,8 @@ def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
     n = len(X)
     if lo == hi or n < 3:
         return {"sd": math.nan, "median": math.nan, "n": n}
-    grid = np.linspace(lo, hi, GRID_1D)
-    A, order = interp_matrix([u for u, _ in table], grid)
     ok = np.isfinite(r) & np.isfinite(sd)  # the features the recording's fit uses
-    Y = np.array([np.zeros(int(ok.sum())) if k < 0 else np.nan_to_num(np.asarray(table[k][1], float)[ok])
-                  for k in order]) / sd[ok]
-    shifts = A @ Y  # grid x features, in sd
+    grid, shifts = grid_shifts(e, table, sd, ok)
     s_fit = np.nan_to_num(interp_shift(table, u_fit)[ok]) / sd[ok]
     values = []
     for j in range(n):

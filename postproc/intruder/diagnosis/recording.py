@@ -228,7 +228,8 @@ def onset_fit(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: floa
 
 
 def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int = 20261224,
-             quiet: float = 0.02, threshold: float = 6.0, hold: float = 0.005) -> float:
+             quiet: float = 0.02, threshold: float = 6.0, hold: float = 0.005,
+             fit: dict | None = None) -> float:
     """The sd of :func:`motion_onset` on this channel, by a parametric bootstrap: the fitted
     start a (t - t0)^p, with the channel's own noise sd added afresh, is fitted again `draws`
     times over the recording's own samples, quiet part and window included (the detection,
@@ -236,9 +237,9 @@ def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int =
     onsets. It is the recording's measurement error of the onset, which the model's
     ensemble does not carry when the recording's start is gentler than the model's (a cosine
     start of 0.28 s through a 20 um encoder: about 2.6 ms, against at most 0.9 ms for a
-    uniform start)."""
+    uniform start). `fit`: :func:`onset_fit` of this channel, when already made."""
     t = np.asarray(t, float)
-    fit = onset_fit(t, x, quiet, threshold, hold)
+    fit = fit or onset_fit(t, x, quiet, threshold, hold)
     t0, p, a, sigma = fit["t0"], fit["p"], fit["a"], fit["sigma"]
     # the samples the fit can reach: the quiet part, up to well past the fitted window
     span = fit["window"][1] - fit["window"][0]
