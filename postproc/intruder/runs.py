@@ -161,7 +161,10 @@ def read_summary(path: Path) -> dict:
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
+    """Write `data` to `path` so that a reader sees the old file or the new one, never a part.
+    The temporary file's name is the writer's own (process and thread), so two writers of one
+    path (two diagnoses sharing a cache write its setup.json) do not rename each other's."""
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     with open(tmp, "w") as f:
         json.dump(data, f, indent=2, sort_keys=True)
         f.flush()

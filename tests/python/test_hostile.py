@@ -781,3 +781,26 @@ def test_cpu_time_wrapper_takes_its_run_along_when_killed(tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+
+
+def test_atomic_json_two_writers_of_one_path(tmp_path):
+    """Two processes writing one JSON file at once (two diagnoses sharing a cache both write its
+    setup.json): neither fails on the other's temporary file, the file is always one whole
+    document, and no temporary file is left behind."""
+    target = tmp_path / "setup.json"
+    code = ("import sys; from pathlib import Path; from intruder import runs\n"
+            "for i in range(300):\n"
+            "    runs.write_json_atomic(Path(sys.argv[1]), {'writer': sys.argv[2], 'i': i, 'pad': 'x' * 4000})\n")
+    env = dict(os.environ, PYTHONPATH=str(REPO / "postproc"))
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(target), w], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for w in "ab"]
+    seen = set()
+    while any(p.poll() is None for p in procs):
+        if target.exists():
+            seen.add(json.loads(target.read_text())["writer"])
+    for p in procs:
+        _, err = p.communicate()
+        assert p.returncode == 0, err
+    assert json.loads(target.read_text())["i"] == 299
+    assert seen <= {"a", "b"}
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["setup.json"]
