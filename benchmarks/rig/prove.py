@@ -112,6 +112,22 @@ def fitted_sd(diag: dict) -> float | None:
     return None
 
 
+def shown(diag: dict | None, effect: str, true_eq: float | None) -> str:
+    """What the model alone says this recording's effect shows (the diagnosis's
+    `detectability`): at the magnitude of its table nearest the truth (on a log scale), in the
+    variant whose parameter means the rig's, how many of the paired drags the whole mismatch
+    test calls a mismatch. Blank for an effect-free recording or a diagnosis without it."""
+    det = (diag or {}).get("detectability")
+    if not det or effect == "none" or not true_eq or true_eq <= 0:
+        return ""
+    same = SAME_MEANING[effect][0]
+    pts = [x for x in det["effects"].get(same if isinstance(same, str) else effect, []) if x["value"] > 0]
+    if not pts:
+        return ""
+    x = min(pts, key=lambda x: abs(math.log(x["value"] / true_eq)))
+    return f"{x['calls']}/{x['packings']} at {fmt(x['value'])}"
+
+
 def fmt(x, nd=3) -> str:
     if x is None:
         return ""
@@ -141,6 +157,7 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
                      "variant": variant if variant and variant != got else None,
                      "error": err, "chi2": (fb["chi2"], fa["chi2"]) if fb and fa else None,
                      "wall": float(wall[0]) if wall else None,
+                     "shown": shown(diag, truth["effect"], true_eq),
                      "mismatch": (diag or {}).get("mismatch")})
 
     effects = sorted({r["truth"]["effect"] for r in rows} - {"none"})
@@ -213,13 +230,16 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
         got = r["got"] + (f" ({r['variant']})" if r["variant"] else "")
         fitted = fmt(r["fitted"]) + (f" ± {fmt(r['sd'], 2)}" if r["sd"] is not None else "")
         every.append([r["name"], t["effect"], t["strength"], tv, got, fitted, err,
-                      f"{r['z']:+.1f}" if r["z"] is not None else "", chi, fmt(r["wall"], 3)])
+                      f"{r['z']:+.1f}" if r["z"] is not None else "", chi, r["shown"], fmt(r["wall"], 3)])
     lines += ["", "## Every recording", "",
               "`fitted`: the value ± its reported sd (the recording's packing scatter, the fingerprint's "
-              "sampling noise and the recording's measurement error combined); `(fit - truth) / sd`: where the parameter means the same as the rig's.", "",
+              "sampling noise and the recording's measurement error combined); `(fit - truth) / sd`: where the parameter means the same as the rig's; "
+              "`model shows it`: of the model's own paired drags at the tabled magnitude nearest the truth, how many "
+              "the mismatch test calls a mismatch (the diagnosis's detectability: the model's drags alone, the "
+              "recording setting only the duration and sampling compared).", "",
               *markdown(every, columns=["recording", "concealed", "strength", "true value (model-equivalent)",
                                         "diagnosed", "fitted", "error", "(fit - truth) / sd",
-                                        "chi2 before -> after (held-out)", "s"]).splitlines()]
+                                        "chi2 before -> after (held-out)", "model shows it", "s"]).splitlines()]
     meaning = []
     for e in effects:
         s, why = SAME_MEANING[e]

@@ -244,3 +244,21 @@ def test_prove_scores_unidentified_as_not_named_and_converts_the_wrap_angle(tmp_
     assert any("+10 %" in r for r in rows)
     # 6 subtle, all named wrong
     assert any(r[1].startswith("6 of 6 (100.0 %) wrong") for r in rows)
+
+
+def test_prove_reads_what_the_model_shows_at_the_nearest_magnitude_of_the_variant_meant():
+    import prove
+    det = {"effects": {
+        "rolling_resistance": [{"value": 0.2, "calls": 3, "packings": 3}],
+        "rolling_resistance_epsd2": [{"value": 0.05, "calls": 0, "packings": 3},
+                                     {"value": 0.2, "calls": 2, "packings": 3},
+                                     {"value": 0.3, "calls": 3, "packings": 3}],
+        "wall_friction": [{"value": 0.5, "calls": 0, "packings": 3}, {"value": 0.8, "calls": 1, "packings": 3}],
+        "sensor_lowpass_2nd": [{"value": 23.2, "calls": 8, "packings": 8}, {"value": 64.6, "calls": 5, "packings": 8}]}}
+    diag = {"detectability": det}
+    # the rig's rolling resistance is epsd2's: that variant's table, not the cdt's
+    assert prove.shown(diag, "rolling_resistance", 0.211) == "2/3 at 0.2"
+    assert prove.shown(diag, "wall_friction", 0.724) == "1/3 at 0.8"
+    # nearest on a log scale: 41.5 Hz is nearer 64.6 (x1.56) than 23.2 (x1.79)
+    assert prove.shown(diag, "sensor_lowpass", 41.5) == "5/8 at 64.6"
+    assert prove.shown(diag, "none", None) == "" and prove.shown({}, "wall_friction", 0.7) == ""

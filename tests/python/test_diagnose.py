@@ -830,6 +830,15 @@ def test_toy_null_recording_claims_nothing(tmp_path):
     assert r["mismatch"] is False and r["diagnosis"] == "none" and r["fitted"] == {}
     assert r["start_s"] == pytest.approx(0.12, abs=2e-3)
     assert "no missing physics is claimed" in (tmp_path / "report" / "report.md").read_text()
+    # what the setup can show, from the model alone: a capstan's gain grows with mu, so does
+    # its expected t; the strongest pulley and the slowest low-pass are called on every drag
+    det = r["detectability"]
+    pulley = sorted(det["effects"]["pulley_friction"], key=lambda x: x["value"])
+    ts = [x["expected_t"] for x in pulley]
+    assert ts == sorted(ts) and ts[-1] > det["critical_t"]
+    assert pulley[-1]["calls"] == pulley[-1]["packings"] > 0
+    slow = min(det["effects"]["sensor_lowpass"], key=lambda x: x["value"])
+    assert slow["calls"] == slow["packings"] and slow["power"] > 0.99
 
 
 @pytest.mark.slow
@@ -1080,3 +1089,78 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     assert drags["drags/mu_roll=0.2/p003"]["packing"] == sim.settle_root / "packings/p003/packing.restart"
     assert sim.cached(3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))  # finished: status ok
     assert not sim.cached(4, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))
+
+
+def test_the_expected_direction_t_is_the_shifts_length_over_the_null_spread_without_its_noise():
+    """The fingerprint's squared length is taken without the bias of its rows' scatter: with
+    k = 3 paired drags of pure noise over F = 40 features the raw length is about sqrt(F/3)
+    scatter units, the debiased squared length averages 0; with a true shift of length L it
+    averages L^2. On iid unit features the members' LOO spread along any direction is the LOO
+    z's (about 1.1 at n = 12), so the expected t is L over that."""
+    rng = np.random.default_rng(20261224)
+    n, F, k = 12, 40, 3
+    X = rng.normal(size=(n, F))
+    sd = np.ones(F)
+    Zloo = stats.loo_z(X, np.zeros(F))
+    c = math.sqrt(1 + 1 / n)
+
+    def length2(rows):
+        Z = rows / (sd * c)
+        m = Z.mean(axis=0)
+        return float(m @ m - Z.var(axis=0, ddof=1).sum() / k)
+
+    noise = [rng.normal(0, math.sqrt(2), size=(k, F)) for _ in range(2000)]
+    raw = np.mean([np.linalg.norm((R / c).mean(axis=0)) for R in noise])
+    assert raw == pytest.approx(math.sqrt(2 * F / k) / c, rel=0.05)
+    l2 = np.array([length2(R) for R in noise])
+    assert abs(l2.mean()) < 3 * l2.std() / math.sqrt(len(l2))
+    shift = np.zeros(F)
+    shift[:4] = 3.0 * c  # length 6 in the test's z units
+    l2s = np.array([length2(shift + R) for R in noise])
+    assert l2s.mean() == pytest.approx(36.0, abs=3 * l2s.std() / math.sqrt(len(l2s)))
+    # without scatter the expected t is the length over the LOO spread along the direction
+    rows = np.tile(shift, (k, 1))
+    spread = float(np.std(Zloo @ (shift / np.linalg.norm(shift)), ddof=1))
+    assert stats.expected_direction_t(rows, sd, Zloo, n) == pytest.approx(6.0 / spread, rel=1e-9)
+    assert 0.9 < spread < 1.4
+    # a shift within its own scatter counts 0, never a negative t
+    assert stats.expected_direction_t(rng.normal(0, 1, size=(k, F)) * 0.01, sd, Zloo, n) >= 0.0
+    assert math.isnan(stats.expected_direction_t(rows[:1], sd, Zloo, n))
+
+
+def test_the_direction_critical_t_is_the_mismatch_tests_bonferroni_level_and_power_half_there():
+    n, dirs = 12, 58
+    crit = stats.direction_critical(dirs, n)
+    # the one-sided p at the critical t, times the directions and the three families, is alpha
+    assert 3 * dirs * scipy_stats.t.sf(crit, n - 1) == pytest.approx(stats.ALPHA, rel=1e-9)
+    assert stats.detection_power(crit, crit, n) == pytest.approx(0.5, abs=1e-12)
+    assert stats.detection_power(0.0, crit, n) == pytest.approx(scipy_stats.t.sf(crit, n - 1))
+    powers = [stats.detection_power(t, crit, n) for t in (0, 2, 4, 6, 8)]
+    assert powers == sorted(powers) and powers[-1] > 0.99
+    assert math.isnan(stats.detection_power(float("nan"), crit, n))
+
+
+def _detect(points: dict) -> dict:
+    return {"critical_t": 4.78, "n": 12, "effects": {
+        name: [{"value": v, "coordinate": v, "expected_t": t, "power": stats.detection_power(t, 4.78, 12),
+                "packings": k, "calls": c} for v, t, k, c in pts] for name, pts in points.items()}}
+
+
+def test_the_report_names_what_a_none_does_not_rule_out_and_only_that():
+    from intruder.diagnosis import report
+    det = _detect({"wall_friction": [(0.05, 0.1, 3, 0), (0.8, 0.0, 3, 1)],
+                   "rolling_resistance": [(0.05, 0.9, 3, 0), (0.2, 4.6, 3, 3)],
+                   "rolling_resistance_epsd2": [(0.05, 0.0, 3, 0), (0.2, 7.0, 3, 2)],
+                   "sensor_lowpass": [(500.0, 0.3, 8, 3), (300.0, 0.5, 8, 4)],
+                   "sensor_lowpass_2nd": [(500.0, 0.3, 8, 0)]})
+    # a physics is shown when any of its variants' drags are called at half of them or more
+    assert report.unseen(det) == ["wall_friction (0.05-0.8)"]
+    words = report.plain_words({"mismatch": False, "detectability": det})
+    assert "does not rule out" in words and "wall_friction (0.05-0.8)" in words
+    assert "rolling" not in words and "lowpass" not in words
+    assert "rule out" not in report.plain_words({"mismatch": False, "detectability": _detect(
+        {"rolling_resistance": [(0.2, 4.6, 3, 3)]})})
+    rows = dict(report.detect_rows(det))
+    assert rows["rolling_resistance"] == "0.05: t 0.9, 0 %, 0/3; **0.2: t 4.6, 43 %, 3/3**"
+    # ordered by value; 4 of 8 called is half: shown (bold), 3 of 8 is not
+    assert rows["sensor_lowpass"] == "**300: t 0.5, 0 %, 4/8**; 500: t 0.3, 0 %, 3/8"

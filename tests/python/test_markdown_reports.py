@@ -134,8 +134,9 @@ def test_prove_scores_into_tables(tmp_path):
                               "**not met**"]
     ramp = next(r for r in t["recording"][1:] if r[0] == "rig_01")
     # the fitted value with its reported sd, and the truth's distance from it in that sd
+    # (the diagnosis holds no detectability: what the model shows is left blank)
     assert ramp == ["rig_01", "drag_ramp", "plain", "0.2", "drag_ramp", "0.25 ± 0.05", "+25 %", "+1.0",
-                    "100 -> 40", "12.5"]
+                    "100 -> 40", "", "12.5"]
     assert t["target"][6] == ["(not a target) the truth within 2 reported sd of the fitted value",
                               "1 of 1 (100.0 %) of those named right", ""]
     assert t["recording"][0][:3] == ["recording", "concealed", "strength"]

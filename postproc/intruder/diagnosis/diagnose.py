@@ -191,6 +191,46 @@ class Diagnosis:
             self._baseline()
             del self.tables  # the fit packings changed: the chain tables follow them
 
+    def _detectability(self, test: dict) -> dict:
+        """What this setup can show, from the model alone (no recording in it): for every effect
+        and magnitude of its fingerprint table, the direction test's expected t for a recording
+        carrying it (:func:`stats.expected_direction_t`) and the chance that the test then calls
+        a mismatch (:func:`stats.detection_power`, at the critical t of this test's directions).
+        An effect whose power stays low at every magnitude is one a `none` does not rule out.
+
+        The same is measured with the whole test (its three families): each paired drag of the
+        table, the effect's drag on one packing, is tested against the other packings as a
+        recording would be, the effect's own directions taken from the table's other packings
+        (`calls`: how many of them the test calls a mismatch, p < alpha)."""
+        n = test["n"]
+        dirs = self._directions()
+        crit = stats.direction_critical(len(dirs), n)
+        effects = {}
+        for name, rows in self.table_rows.items():
+            e = fx.EFFECTS[name]
+            effects[name] = []
+            for (u, _), R in zip(self.tables[name], rows):
+                et = stats.expected_direction_t(R, test["sd"], test["Zloo"], n)
+                effects[name].append({"value": fx.from_coordinate(e, u), "coordinate": u, "expected_t": et,
+                                      "power": stats.detection_power(et, crit, n), "packings": len(R),
+                                      "calls": self._calls(name, R)})
+        return {"critical_t": crit, "n": n, "effects": effects}
+
+    def _calls(self, name: str, R: np.ndarray) -> int:
+        """How many of the paired drags `R` (rows on the first packings of the ensemble) the
+        mismatch test calls a mismatch, each against the ensemble without its packing, with the
+        effect's directions from the table's other packings (no drag judged by its own shift)."""
+        calls = 0
+        for i in range(len(R)):
+            dirs = self._directions()
+            for (u, _), Rj in zip(self.tables[name], self.table_rows[name]):
+                label = f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}"
+                dirs[label] = stats.colmean(np.delete(np.asarray(Rj, float), i, axis=0), axis=0)
+            x = self.X[i] + np.asarray(R[i], float)
+            t = stats.mismatch_test(x, np.delete(self.X, i, axis=0), self.floor, dirs, names=self.names)
+            calls += int(t["lean"] == "mismatch")
+        return calls
+
     def _rank(self) -> list[dict]:
         k = len(self.fit_packings)
         self.mean_fit, sd = stats.scale(self.X[:k], self.floor)
@@ -369,6 +409,7 @@ class Diagnosis:
         self.timing["baseline_s"] = time.monotonic() - t0
         loo = test["Zloo"]
         where = stats.located(self.names, test["z"], loo)
+        detect = self._detectability(test)
         result = {
             "recording": str(self.rec.path), "setup": self.sim.setup, "settings": self.sim.settings,
             "model_hash": self.sim.model, "start_s": self.rec.start, "zero_N": self.rec.zero,
@@ -379,6 +420,7 @@ class Diagnosis:
             "ensemble": {"packings": self.packings, "n": self.n, "heldout": self.heldout},
             "test": {k: v for k, v in test.items() if k not in ("z", "mean", "sd", "Zloo")},
             "mismatch": test["verdict"] == "mismatch",
+            "detectability": detect,
             "located": self._locate(where),
             "ranking": [], "diagnosis": "none", "fitted": {}, "gate": None,
             "fit_before": None, "fit_after": None, "candidates": [],

@@ -134,6 +134,18 @@ def markdown(r: dict) -> str:
               "## Features that differ most", "",
               *tables.markdown(differ, columns=["feature", "recording", "baseline mean", "sd", "z",
                                                 "off"]).splitlines()]
+    det = r.get("detectability")
+    if det:
+        lines += ["", "## What this setup can show (the model alone)", "",
+                  f"For each effect at the magnitudes of its fingerprint table: the t that its direction's "
+                  f"test gives on average for a recording carrying it (the paired drags' shift, without "
+                  f"the bias of their scatter, over the members' spread along it) and the chance that "
+                  f"this test alone calls a mismatch (t > {det['critical_t']:.2f} with {det['n']} "
+                  f"packings); then how many of the table's paired drags the whole test calls a mismatch, "
+                  f"each judged as a recording against the other packings. Bold: at least "
+                  f"{100 * SEEN:.0f} % of them called.", "",
+                  *tables.markdown(detect_rows(det), columns=[
+                      "effect", "magnitude: expected t, chance; drags called"]).splitlines()]
     if r["ranking"]:
         lines += ["", "## Ranking of the effects (fit packings)", "",
                   *tables.markdown(ranking_rows(r["ranking"]),
@@ -162,6 +174,44 @@ def markdown(r: dict) -> str:
     return "\n".join(lines)
 
 
+SEEN = 0.5  # a magnitude the setup shows: the whole test calls at least this share of its drags
+
+
+def seen(x: dict) -> bool:
+    """Does the setup show this magnitude of an effect (one point of its detectability)?"""
+    return x["packings"] > 0 and x["calls"] >= SEEN * x["packings"]
+
+
+def detect_rows(det: dict) -> list[list[str]]:
+    """The detectability table's rows: per effect, each magnitude of its table with the
+    direction test's expected t and chance, and the whole test's calls (bold: :func:`seen`)."""
+    rows = []
+    for name, pts in det["effects"].items():
+        cells = []
+        for x in sorted(pts, key=lambda x: x["value"]):
+            w = (f"{_g(x['value'])}: t {x['expected_t']:.1f}, {100 * x['power']:.0f} %" if np.isfinite(
+                x["expected_t"]) else f"{_g(x['value'])}: -") + f", {x['calls']}/{x['packings']}"
+            cells.append(f"**{w}**" if seen(x) else w)
+        rows.append([name, "; ".join(cells)])
+    return rows
+
+
+def unseen(det: dict | None) -> list[str]:
+    """The physics this setup does not show at any magnitude of its tables (no variant
+    :func:`seen` anywhere), with the range of magnitudes tried."""
+    if not det:
+        return []
+    by = {}
+    for name, pts in det["effects"].items():
+        by.setdefault(fx.EFFECTS[name].physics, []).extend(pts)
+    out = []
+    for physics, pts in by.items():
+        if pts and not any(seen(x) for x in pts):
+            vals = sorted(x["value"] for x in pts)
+            out.append(f"{physics} ({_g(vals[0])}-{_g(vals[-1])})" if len(vals) > 1 else f"{physics} ({_g(vals[0])})")
+    return out
+
+
 def _margin(margin: dict) -> str:
     """The margin: the recording's position between the runner-up (-1) and the candidate (+1),
     the distance ratio and the lead's paired t."""
@@ -179,10 +229,14 @@ def _look_margin(look: dict) -> str:
 
 def plain_words(r: dict) -> str:
     if not r["mismatch"]:
+        hidden = unseen(r.get("detectability"))
         return ("The recording is within the scatter the model shows from one packing of the grains "
                 "to the next (the test is calibrated on the packings themselves, with no assumption "
                 "about how that scatter is distributed), so no missing physics is claimed and "
-                "nothing was fitted.")
+                "nothing was fitted." + (
+                    f" This does not rule out what this setup cannot show: of the model's own drags with "
+                    f"{', '.join(hidden)}, the test calls fewer than {100 * SEEN:.0f} % a mismatch at "
+                    f"every one of those magnitudes." if hidden else ""))
     off = [f["feature"] for f in r["located"]["features"] if f["off"]]
     wins = [w for w in r["located"]["windows"] if w["off"]]
     where = (", mostly in " + ", ".join(f"{w['t_from_s']:.2f}-{w['t_to_s']:.2f} s" for w in wins)

@@ -140,6 +140,45 @@ def direction_tests(z: np.ndarray, Zloo: np.ndarray, dirs: dict, n: int) -> list
     return out
 
 
+def expected_direction_t(rows: np.ndarray, sd: np.ndarray, Zloo: np.ndarray, n: int) -> float:
+    """The t the direction test gives on average for a recording that carries an effect: its
+    paired differences `rows` (k x F: the effect's drag minus the baseline's on the same
+    packing, the fingerprint table's rows), in the test's z units (sd of the `n` members, as
+    :func:`zscore`), projected on their mean's direction (the test's direction), over the
+    members' LOO spread along it. The mean's squared length is taken without the bias of the
+    rows' own scatter, |m|^2 - tr(var)/k (as :func:`intruder.diagnosis.gate.separation`), so
+    a shift within that scatter counts 0: with k = 3 packings its raw length is about
+    sqrt(F/3) scatter units when the effect changes nothing. NaN without two rows."""
+    Z = np.nan_to_num(np.asarray(rows, float) / (np.asarray(sd, float) * math.sqrt(1 + 1 / n)))
+    k = len(Z)
+    if k < 2:
+        return float("nan")
+    m = Z.mean(axis=0)
+    norm = float(np.linalg.norm(m))
+    if norm == 0:
+        return 0.0
+    spread = float(np.std(np.nan_to_num(Zloo) @ (m / norm), ddof=1))
+    length2 = norm * norm - float(Z.var(axis=0, ddof=1).sum()) / k
+    return max(length2, 0.0) / norm / spread if spread > 0 else float("nan")
+
+
+def direction_critical(directions: int, n: int, alpha: float = ALPHA, families: int = 3) -> float:
+    """The t a direction must reach for a mismatch: its one-sided p times the `directions`
+    tested and the `families` below `alpha`, against Student's t with n - 1 degrees of freedom
+    (:func:`mismatch_test`)."""
+    return float(stats.t.isf(alpha / (families * max(directions, 1)), max(n - 1, 1)))
+
+
+def detection_power(expected_t: float, critical: float, n: int) -> float:
+    """The chance that the direction test calls a mismatch for a recording whose expected t is
+    `expected_t`: the recording's own packing scatters its t about that by the null's Student
+    t (n - 1 degrees of freedom), so P(t > critical) = sf(critical - expected_t). NaN when
+    `expected_t` is."""
+    if not math.isfinite(expected_t):
+        return float("nan")
+    return float(stats.t.sf(critical - expected_t, max(n - 1, 1)))
+
+
 def sumsq_test(z: np.ndarray, Zloo: np.ndarray) -> dict:
     """z.z of the recording against the members' LOO z.z (many features off a little, along no
     effect's direction): a Student-t tail fitted to log z.z of the LOO sample."""
