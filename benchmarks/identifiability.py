@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -49,13 +51,25 @@ def cos(u: np.ndarray, v: np.ndarray, mask: np.ndarray) -> float:
     return float(u @ v / (nu * nv)) if nu > 0 and nv > 0 else float("nan")
 
 
+def size(entry: tuple, mask: np.ndarray) -> str:
+    """An effect's shift length over the features of `mask`; when the entry carries the
+    variance of its mean (the paired drags' scatter over k, per feature), also the length
+    beyond that noise, sqrt(max(|m|^2 - sum var/k, 0)), in brackets: three paired drags of an
+    effect that changes nothing have a raw length of about sqrt(2 F / 3)."""
+    raw = float(np.linalg.norm(np.nan_to_num(entry[1][mask])))
+    if len(entry) < 3:
+        return f"{raw:.1f}"
+    noise = float(np.nansum(entry[2][mask]))
+    return f"{raw:.1f} ({math.sqrt(max(raw * raw - noise, 0.0)):.1f})"
+
+
 def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: dict) -> str:
     """The Markdown report: `shifts` maps each effect to (magnitude, standardised shift of the
-    features); `groups` maps a channel set's title to the mask of its features."""
+    features[, the variance of that mean per feature]); `groups` maps a channel set's title to
+    the mask of its features."""
     eff = list(shifts)
     titles = list(groups)
-    sizes = [[k, f"{m:g}"] + [f"{np.linalg.norm(np.nan_to_num(d[mask])):.1f}" for mask in groups.values()]
-             for k, (m, d) in shifts.items()]
+    sizes = [[k, f"{v[0]:g}"] + [size(v, mask) for mask in groups.values()] for k, v in shifts.items()]
     lines = [f"# Identifiability of the effects (model fingerprints, {setup} {settings})", "",
              f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
              f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
@@ -63,6 +77,10 @@ def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: di
              f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
              f"told apart by its sign).", "",
              "## Size of each shift (units of the packing-to-packing scatter)", "",
+             "In brackets: the length beyond the paired drags' own noise (0: the effect's shift is "
+             "within it; the diagnosis's detectability, docs/diagnose.md step 4, counts how often the "
+             "mismatch test calls such drags). An effect whose length beyond the noise is 0 has a "
+             "direction of noise: its cos below say nothing.", "",
              *markdown(sizes, columns=["effect", "magnitude"] + titles).splitlines()]
     for title, mask in groups.items():
         between = [[k] + [f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff] for k in eff]
@@ -119,7 +137,10 @@ def main(argv=None) -> int:
             rows = [vec(sim.drag(q, e.variables(m, base)), q) for q in fp]
         else:
             rows = [vec(series[q], q, [(e, m)]) for q in fp]
-        shifts[e.name] = (m, stats.colmean(np.array(rows) - X[:3]) / sd)
+        paired = (np.array(rows) - X[:3]) / sd
+        with warnings.catch_warnings():  # a feature finite on one packing only: NaN, left out
+            warnings.simplefilter("ignore", RuntimeWarning)
+            shifts[e.name] = (m, stats.colmean(paired), np.nanvar(paired, axis=0, ddof=1) / len(fp))
     pos = np.array([n in POSITION_FEATURES for n in names])
     rot = np.array([n in SPIN_FEATURES for n in names])
     groups = {"tension features only": ~pos & ~rot, "with positions": ~rot}
