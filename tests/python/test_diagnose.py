@@ -1164,3 +1164,36 @@ def test_the_report_names_what_a_none_does_not_rule_out_and_only_that():
     assert rows["rolling_resistance"] == "0.05: t 0.9, 0 %, 0/3; **0.2: t 4.6, 43 %, 3/3**"
     # ordered by value; 4 of 8 called is half: shown (bold), 3 of 8 is not
     assert rows["sensor_lowpass"] == "**300: t 0.5, 0 %, 4/8**; 500: t 0.3, 0 %, 3/8"
+
+
+def test_the_setup_shows_a_physics_when_half_the_drags_of_some_magnitude_of_some_variant_are_called():
+    det = _detect({"wall_friction": [(0.05, 0.1, 3, 0), (0.8, 0.0, 3, 1)],
+                   "rolling_resistance": [(0.05, 0.9, 3, 0), (0.2, 4.6, 3, 1)],
+                   "rolling_resistance_epsd2": [(0.2, 7.0, 3, 2)],
+                   "sensor_lowpass_2nd": [(300.0, 0.5, 8, 4)]})
+    assert gate.shown(det) == {"rolling_resistance", "sensor_lowpass"}
+    assert gate.shown(None) is None
+    assert not gate.seen({"calls": 0, "packings": 0})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hidden", [{"sensor_lowpass"}, {"sensor_lowpass", "pulley_friction", "drag_ramp",
+                                                         "chain_compliance"}])
+def test_an_effect_the_setup_does_not_show_is_neither_candidate_nor_runner_up(tmp_path, monkeypatch, hidden):
+    """A concealed pulley (the low-pass its usual runner-up): with the low-pass marked as not
+    shown, the gate judges the pulley against another runner-up; with nothing shown, nothing
+    is rerun and the outcome is unidentified, said in the report."""
+    real = gate.shown
+    monkeypatch.setattr(gate, "shown", lambda det: real(det) - hidden)
+    path = write_recording(tmp_path / "rec.csv", toy_drag(501), [(fx.EFFECTS["pulley_friction"], 0.3)])
+    r = run_toy(path, tmp_path)
+    marks = {x["physics"]: x["shown"] for x in r["ranking"]}
+    assert all(marks[p] is False for p in hidden if p in marks) and r["mismatch"] is True
+    text = (tmp_path / "report" / "report.md").read_text()
+    if "pulley_friction" in hidden:
+        assert r["diagnosis"] == "unidentified" and r["gate"]["single"] is None and r["candidates"]
+        assert "no effect the setup shows explains the mismatch" in text
+    else:
+        assert r["diagnosis"] == "pulley_friction", r["gate"]
+        assert r["gate"]["single"]["margin"]["runner_up"] not in hidden
+        assert "Not candidates for the gate" in text and "sensor_lowpass" in text

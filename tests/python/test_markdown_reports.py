@@ -73,8 +73,10 @@ def test_a_variants_law_is_printed_as_a_word_in_the_ranking():
     # a deck variant's shape parameter is a word (the rolling law), the fitted one a number
     ranking = [{"effect": "rolling_resistance_epsd2", "explained": 0.81, "evidence": {"chi2_fitted": 12.34},
                 "parameters": {"mu_roll": {"value": 0.2134, "unit": "-"}, "law": {"value": "epsd2", "unit": ""}}}]
+    # (shown by the setup: '-' for a diagnosis from before the detectability, else yes or no)
     assert report.ranking_rows(ranking) == [["rolling_resistance_epsd2", "mu_roll = 0.213; law = epsd2",
-                                             "0.81", "12.3"]]
+                                             "0.81", "12.3", "-"]]
+    assert report.ranking_rows([{**ranking[0], "shown": False}])[0][-1] == "**no**"
     # a fitted value's sd, with its two parts when both are known
     ranking[0]["parameters"]["mu_roll"].update({"sd": 0.0326, "sd_chi2": 0.0255, "sd_packing": 0.0251,
                                                 "sd_fingerprint": 0.0208})

@@ -428,7 +428,20 @@ class Diagnosis:
         if result["mismatch"]:
             ranking = self._rank()
             result["ranking"] = ranking
-            g = self._gate(ranking, loo)
+            shown = gate.shown(detect)
+            for x in ranking:
+                x["shown"] = shown is None or x["physics"] in shown
+            candidates = [x for x in ranking if x["shown"]]
+            if not candidates or candidates[0]["explained"] <= 0:
+                self.log("diagnose: no effect this setup shows explains the mismatch")
+                result["diagnosis"] = "unidentified"
+                result["gate"] = {"outcome": "unidentified", "single": None, "pair": None, "pairs": [],
+                                  "looks": [], "reason": "no effect the setup shows explains the mismatch"}
+                result["candidates"] = [{"effect": x["physics"], "variant": x["effect"], "value": x["value"],
+                                         "explained": x["explained"]} for x in ranking[:4]]
+                self.timing["total_s"] = time.monotonic() - t0
+                return {**result, "timing": self.timing, "simulations_run": self.sim.ran}
+            g = self._gate(candidates, loo)
             result["gate"] = g
             result["ensemble"]["heldout"] = self.heldout
             result["fit_before"] = self._quality(self._before())

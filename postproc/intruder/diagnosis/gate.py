@@ -44,6 +44,17 @@ both looks (:func:`sequential_level`); the margin's test runs at the same level 
 name, the runner-up really as good, is then claimed at most as often). The residual
 carries no level to spend: more packings only measure it better.
 
+**Only what the setup can show.** The gate's candidate and runner-up are taken from the
+effects whose drags the mismatch test calls on at least :data:`SEEN` of the paired drags at
+some magnitude of their table (:func:`shown`; the diagnosis's `detectability`). An effect
+whose drags the test calls no more often than the null's, at every magnitude of its prior,
+cannot be why this recording is a mismatch: the evidence of a mismatch is no likelier with it
+than without it. It stays in the ranking (marked), and cannot block another effect as the
+runner-up: on the calibration box the grain friction (0 of 12 drags called at 0.1-0.9; its
+shift lies along the packings' own strength mode) was the candidate or the runner-up in 16 of
+the 17 gated rolling-resistance diagnoses of both generators, and 11 of them ended
+`unidentified`.
+
 When 1 and 2 hold but 3 does not, pairs of the top effects are tried (the pair must pass 1,
 beat the best single effect by the margin, and pass 3). Otherwise the outcome is
 ``unidentified``: the mismatch is located and the candidates are listed with their evidence,
@@ -56,6 +67,7 @@ import math
 
 import numpy as np
 
+from . import effects as fx
 from . import stats
 
 MARGIN = 0.5  # the recording's position between the runner-up (-1) and the candidate (+1), at least
@@ -69,6 +81,22 @@ LOOK_ALPHA = 0.028
 # tenth of alpha
 NARROW_MARGIN = MARGIN / 2
 NARROW_RESIDUAL = stats.ALPHA / 10
+
+
+SEEN = 0.5  # a magnitude the setup shows: the whole mismatch test calls at least this share of its drags
+
+
+def seen(point: dict) -> bool:
+    """Does the setup show this magnitude of an effect (one point of the detectability)?"""
+    return point["packings"] > 0 and point["calls"] >= SEEN * point["packings"]
+
+
+def shown(detect: dict | None) -> set[str] | None:
+    """The physics the setup shows at some magnitude of some variant's table; None without a
+    detectability (then every effect is a candidate)."""
+    if not detect:
+        return None
+    return {fx.EFFECTS[name].physics for name, pts in detect["effects"].items() if any(seen(x) for x in pts)}
 
 
 def units(sd: np.ndarray, loo: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ import numpy as np
 
 from . import effects as fx
 from .chain import as_recorded
-from .gate import MARGIN
+from .gate import MARGIN, SEEN, seen
 from .. import runs, tables
 
 
@@ -33,7 +33,8 @@ def ranking_rows(ranking: list[dict]) -> list[list[str]]:
     rows = []
     for x in ranking:
         par = "; ".join(f"{k} = {_g(v['value'])}{sd(v)}" for k, v in x["parameters"].items())
-        rows.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}"])
+        rows.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}",
+                     {True: "yes", False: "**no**"}.get(x.get("shown"), "-")])
     return rows
 
 
@@ -92,6 +93,8 @@ def _figures(d, result: dict, out: Path) -> None:
         fig.savefig(out / "ranking.png", dpi=150)
         plt.close(fig)
         g = result["gate"]
+        if g["single"] is None:  # no effect the setup shows was a candidate: nothing rerun
+            return
         if g["outcome"] == "pair":
             items = list(zip(g["pair"]["effects"], g["pair"]["values"]))
         else:
@@ -149,9 +152,17 @@ def markdown(r: dict) -> str:
     if r["ranking"]:
         lines += ["", "## Ranking of the effects (fit packings)", "",
                   *tables.markdown(ranking_rows(r["ranking"]),
-                                   columns=["effect", "fitted", "explained", "chi2"]).splitlines()]
+                                   columns=["effect", "fitted", "explained", "chi2", "shown"]).splitlines()]
         g = r["gate"]
         s = g["single"]
+        hidden = [x["effect"] for x in r["ranking"] if x.get("shown") is False]
+        if hidden:
+            lines += ["", f"Not candidates for the gate, since this setup does not show them at any magnitude "
+                          f"tried (what this setup can show, above): {', '.join(hidden)}."]
+        if s is None:
+            lines += ["", "## Claim gate (held-out packings)", "", f"- {g['reason']}.",
+                      f"- outcome: **{r['diagnosis']}**"]
+            return "\n".join(lines)
         lines += ["", "![ranking](ranking.png)", "", "## Claim gate (held-out packings)", "",
                   f"- {s['effect']}: held-out distance ratio before/after {s['improvement']['ratio']:.2f} "
                   f"(paired t {s['improvement']['t']:.2f}, needs > {s['improvement']['critical']:.2f}); "
@@ -172,14 +183,6 @@ def markdown(r: dict) -> str:
                              f"{x['residual_p']:.3g}: {x['outcome']}" for x in looks) + ".")
         lines += [f"- outcome: **{r['diagnosis']}**", "", "![fitted](recording_vs_fitted.png)"]
     return "\n".join(lines)
-
-
-SEEN = 0.5  # a magnitude the setup shows: the whole test calls at least this share of its drags
-
-
-def seen(x: dict) -> bool:
-    """Does the setup show this magnitude of an effect (one point of its detectability)?"""
-    return x["packings"] > 0 and x["calls"] >= SEEN * x["packings"]
 
 
 def detect_rows(det: dict) -> list[list[str]]:
