@@ -1193,6 +1193,7 @@ def test_an_effect_the_setup_does_not_show_is_neither_candidate_nor_runner_up(tm
     if "pulley_friction" in hidden:
         assert r["diagnosis"] == "unidentified" and r["gate"]["single"] is None and r["candidates"]
         assert "no effect the setup shows explains the mismatch" in text
+        assert "No effect that this setup can show explains it" in text
     else:
         assert r["diagnosis"] == "pulley_friction", r["gate"]
         assert r["gate"]["single"]["margin"]["runner_up"] not in hidden

@@ -160,7 +160,7 @@ def markdown(r: dict) -> str:
             lines += ["", f"Not candidates for the gate, since this setup does not show them at any magnitude "
                           f"tried (what this setup can show, above): {', '.join(hidden)}."]
         if s is None:
-            lines += ["", "## Claim gate (held-out packings)", "", f"- {g['reason']}.",
+            lines += ["", "![ranking](ranking.png)", "", "## Claim gate (held-out packings)", "", f"- {g['reason']}.",
                       f"- outcome: **{r['diagnosis']}**"]
             return "\n".join(lines)
         lines += ["", "![ranking](ranking.png)", "", "## Claim gate (held-out packings)", "",
@@ -249,6 +249,12 @@ def plain_words(r: dict) -> str:
     fb, fa = r["fit_before"], r["fit_after"]
     if r["diagnosis"] == "unidentified":
         c = ", ".join(f"{x['effect']} ({100 * x['explained']:.0f} %)" for x in r["candidates"])
+        if (r.get("gate") or {}).get("single", True) is None:
+            return (f"The recording differs from the model {what}. No effect that this setup can show "
+                    f"explains it (the effects that explain some of it are ones whose own drags the test "
+                    f"does not tell from the null's), so none is named: the missing physics is probably "
+                    f"outside the library. Candidates, with the share of the mismatch each explains on "
+                    f"the fit packings: {c}.")
         return (f"The recording differs from the model {what}. No effect of the library passes the "
                 f"claim gate on held-out packings (significant improvement, a clear margin over the "
                 f"runner-up, and a residual within the scatter), so none is named: the missing physics "
