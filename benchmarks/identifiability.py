@@ -26,7 +26,6 @@ import argparse
 import itertools
 import math
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -52,20 +51,20 @@ def cos(u: np.ndarray, v: np.ndarray, mask: np.ndarray) -> float:
 
 
 def size(entry: tuple, mask: np.ndarray) -> str:
-    """An effect's shift length over the features of `mask`; when the entry carries the
-    variance of its mean (the paired drags' scatter over k, per feature), also the length
-    beyond that noise, sqrt(max(|m|^2 - sum var/k, 0)), in brackets: three paired drags of an
-    effect that changes nothing have a raw length of about sqrt(2 F / 3)."""
+    """An effect's shift length over the features of `mask`; when the entry carries the paired
+    drags' rows (one per packing, standardised), also the length beyond their own noise
+    (:func:`intruder.diagnosis.stats.unbiased_length2`, floored at 0; features finite on every
+    packing), in brackets: three paired drags of an effect that changes nothing have a raw
+    length of about sqrt(2 F / 3)."""
     raw = float(np.linalg.norm(np.nan_to_num(entry[1][mask])))
     if len(entry) < 3:
         return f"{raw:.1f}"
-    noise = float(np.nansum(entry[2][mask]))
-    return f"{raw:.1f} ({math.sqrt(max(raw * raw - noise, 0.0)):.1f})"
+    return f"{raw:.1f} ({math.sqrt(max(stats.unbiased_length2(entry[2][:, mask]), 0.0)):.1f})"
 
 
 def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: dict) -> str:
     """The Markdown report: `shifts` maps each effect to (magnitude, standardised shift of the
-    features[, the variance of that mean per feature]); `groups` maps a channel set's title to
+    features[, the paired drags' rows behind that mean]); `groups` maps a channel set's title to
     the mask of its features."""
     eff = list(shifts)
     titles = list(groups)
@@ -138,9 +137,7 @@ def main(argv=None) -> int:
         else:
             rows = [vec(series[q], q, [(e, m)]) for q in fp]
         paired = (np.array(rows) - X[:3]) / sd
-        with warnings.catch_warnings():  # a feature finite on one packing only: NaN, left out
-            warnings.simplefilter("ignore", RuntimeWarning)
-            shifts[e.name] = (m, stats.colmean(paired), np.nanvar(paired, axis=0, ddof=1) / len(fp))
+        shifts[e.name] = (m, stats.colmean(paired), paired)
     pos = np.array([n in POSITION_FEATURES for n in names])
     rot = np.array([n in SPIN_FEATURES for n in names])
     groups = {"tension features only": ~pos & ~rot, "with positions": ~rot}

@@ -164,10 +164,12 @@ def test_identifiability_tables_of_known_directions():
     # -50 / (sqrt(200) * sqrt(50)) = -0.50 and cos(a, c) = -25 / (5 * sqrt(50)) = -0.71
     assert t["pair"][1:] == [["a / b", "+1.00", "+0.71", "+0.71"], ["b / c", "-1.00", "-0.71", "-0.50"],
                              ["a / c", "-1.00", "-1.00", "-0.71"]]
-    # with the variance of each mean: the length beyond it, sqrt(25 - 9) = 4 for a, 0 (not
-    # negative) when the noise exceeds the shift
-    noisy = {"a": (0.5, np.array([3.0, 4.0, 0.0, 0.0]), np.array([4.5, 4.5, 0.0, 0.0])),
-             "b": (2.0, np.array([1.0, 0.0, 0.0, 0.0]), np.array([4.0, 0.0, 0.0, 0.0]))}
+    # with the paired rows behind each mean (two rows m +- d: the mean's variance d^2 per
+    # feature): the length beyond the noise, sqrt(25 - 2 * 4.5) = 4 for a, 0 (not negative)
+    # when the noise (4) exceeds the shift (1)
+    d = math.sqrt(4.5)
+    noisy = {"a": (0.5, np.array([3.0, 4.0, 0.0, 0.0]), np.array([[3 + d, 4 + d, 0, 0], [3 - d, 4 - d, 0, 0]])),
+             "b": (2.0, np.array([1.0, 0.0, 0.0, 0.0]), np.array([[3.0, 0, 0, 0], [-1.0, 0, 0, 0]]))}
     t = tables(ident.report("calibration", {}, [0, 1, 2, 3], noisy, groups))
     assert t["effect"][1:] == [["a", "0.5", "5.0 (4.0)", "5.0 (4.0)", "5.0 (4.0)"],
                                ["b", "2", "1.0 (0.0)", "1.0 (0.0)", "1.0 (0.0)"]]

@@ -203,8 +203,12 @@ class Diagnosis:
         recording would be, the effect's own directions taken from the table's other packings
         (`calls`: how many of them the test calls a mismatch, p < alpha)."""
         n = test["n"]
-        dirs = self._directions()
-        crit = stats.direction_critical(len(dirs), n)
+        crit = stats.direction_critical(len(self._directions()), n)
+        # the ensemble without packing i and its LOO sample, shared by every effect's drag on i
+        rest = {}
+        for i in range(max(len(R) for rows in self.table_rows.values() for R in rows)):
+            X = np.delete(self.X, i, axis=0)
+            rest[i] = (X, stats.loo_z(X, self.floor))
         effects = {}
         for name, rows in self.table_rows.items():
             e = fx.EFFECTS[name]
@@ -213,21 +217,23 @@ class Diagnosis:
                 et = stats.expected_direction_t(R, test["sd"], test["Zloo"], n)
                 effects[name].append({"value": fx.from_coordinate(e, u), "coordinate": u, "expected_t": et,
                                       "power": stats.detection_power(et, crit, n), "packings": len(R),
-                                      "calls": self._calls(name, R)})
+                                      "calls": self._calls(name, R, rest)})
         return {"critical_t": crit, "n": n, "effects": effects}
 
-    def _calls(self, name: str, R: np.ndarray) -> int:
+    def _calls(self, name: str, R: np.ndarray, rest: dict) -> int:
         """How many of the paired drags `R` (rows on the first packings of the ensemble) the
-        mismatch test calls a mismatch, each against the ensemble without its packing, with the
-        effect's directions from the table's other packings (no drag judged by its own shift)."""
+        mismatch test calls a mismatch, each against the ensemble without its packing (`rest`:
+        per packing i, those members and their LOO sample), with the effect's directions from
+        the table's other packings (no drag judged by its own shift)."""
         calls = 0
         for i in range(len(R)):
             dirs = self._directions()
             for (u, _), Rj in zip(self.tables[name], self.table_rows[name]):
                 label = f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}"
                 dirs[label] = stats.colmean(np.delete(np.asarray(Rj, float), i, axis=0), axis=0)
-            x = self.X[i] + np.asarray(R[i], float)
-            t = stats.mismatch_test(x, np.delete(self.X, i, axis=0), self.floor, dirs, names=self.names)
+            X, Zloo = rest[i]
+            t = stats.mismatch_test(self.X[i] + np.asarray(R[i], float), X, self.floor, dirs,
+                                    names=self.names, Zloo=Zloo)
             calls += int(t["lean"] == "mismatch")
         return calls
 
@@ -432,21 +438,18 @@ class Diagnosis:
             for x in ranking:
                 x["shown"] = shown is None or x["physics"] in shown
             candidates = [x for x in ranking if x["shown"]]
-            if not candidates or candidates[0]["explained"] <= 0:
+            if candidates and candidates[0]["explained"] > 0:
+                g = self._gate(candidates, loo)
+            else:
                 self.log("diagnose: no effect this setup shows explains the mismatch")
-                result["diagnosis"] = "unidentified"
-                result["gate"] = {"outcome": "unidentified", "single": None, "pair": None, "pairs": [],
-                                  "looks": [], "reason": "no effect the setup shows explains the mismatch"}
-                result["candidates"] = [{"effect": x["physics"], "variant": x["effect"], "value": x["value"],
-                                         "explained": x["explained"]} for x in ranking[:4]]
-                self.timing["total_s"] = time.monotonic() - t0
-                return {**result, "timing": self.timing, "simulations_run": self.sim.ran}
-            g = self._gate(candidates, loo)
+                g = {"outcome": "unidentified", "single": None, "pair": None, "pairs": [], "looks": [],
+                     "reason": "no effect the setup shows explains the mismatch"}
             result["gate"] = g
             result["ensemble"]["heldout"] = self.heldout
             result["fit_before"] = self._quality(self._before())
-            best = next(x for x in ranking + [y for f in self.variant_entries.values() for y in f]
-                        if x["effect"] == g["single"]["effect"])
+            best = None if g["single"] is None else next(
+                x for x in ranking + [y for f in self.variant_entries.values() for y in f]
+                if x["effect"] == g["single"]["effect"])
             if g["outcome"] == "single":
                 result["diagnosis"] = best["physics"]
                 result["variant"] = best["effect"]
@@ -464,7 +467,7 @@ class Diagnosis:
                 result["fit_after"] = self._quality(self.after["+".join(pj["effects"])])
             else:
                 result["diagnosis"] = "unidentified"
-                result["fit_after"] = self._quality(self.after[best["effect"]])
+                result["fit_after"] = None if best is None else self._quality(self.after[best["effect"]])
                 result["candidates"] = [{"effect": x["physics"], "variant": x["effect"], "value": x["value"],
                                          "explained": x["explained"]} for x in ranking[:4]]
         self.timing["total_s"] = time.monotonic() - t0

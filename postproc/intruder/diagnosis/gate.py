@@ -118,12 +118,7 @@ def separation(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
     sum over features of mean(D)^2 - var(D) / h, D = (a - b) / u packing by packing (h
     packings; a feature missing on some packing is left out). Can be <= 0: the two are not
     told apart on these packings."""
-    D = (np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :]
-    D = D[:, np.isfinite(D).all(axis=0)]
-    h = len(D)
-    m = D.mean(axis=0)
-    v = D.var(axis=0, ddof=1) if h > 1 else np.zeros_like(m)
-    return float(np.sum(m * m - v / h))
+    return stats.unbiased_length2((np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :])
 
 
 def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:

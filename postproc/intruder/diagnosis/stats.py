@@ -127,17 +127,33 @@ def feature_tests(z: np.ndarray, Zloo: np.ndarray, n: int) -> list[dict]:
 
 
 def direction_tests(z: np.ndarray, Zloo: np.ndarray, dirs: dict, n: int) -> list[dict]:
-    """Per direction: the recording's projection over the members' LOO spread along it."""
-    out = []
-    for k, d in dirs.items():
-        proj = Zloo @ d
-        spread = float(np.std(proj, ddof=1))
-        if spread <= 0:
-            continue
-        t = float(z @ d) / spread
-        out.append({"direction": k, "t": t, "p": float(stats.t.sf(t, n - 1)),
-                    "loo_max": float(np.max(proj) / spread), "beyond_all": bool(t > np.max(proj) / spread)})
-    return out
+    """Per direction: the recording's projection over the members' LOO spread along it (all
+    directions at once: the detectability runs this test some 300 times per diagnosis)."""
+    if not dirs:
+        return []
+    keys = list(dirs)
+    D = np.array([dirs[k] for k in keys], float).T            # features x directions
+    proj = Zloo @ D                                            # members x directions
+    spread = np.std(proj, axis=0, ddof=1)
+    keep = spread > 0
+    t = (z @ D)[keep] / spread[keep]
+    top = proj.max(axis=0)[keep] / spread[keep]
+    p = stats.t.sf(t, n - 1)
+    return [{"direction": k, "t": float(ti), "p": float(pi), "loo_max": float(mi), "beyond_all": bool(ti > mi)}
+            for k, ti, pi, mi in zip([k for k, ok in zip(keys, keep) if ok], t, p, top)]
+
+
+def unbiased_length2(D: np.ndarray) -> float:
+    """The squared length of the mean of the rows of `D` (paired differences, one row per
+    packing) without the bias of their scatter: sum over features of mean^2 - var/h (h rows,
+    var with ddof 1; a feature not finite in every row is left out). Its expectation is the
+    true mean's squared length; it can be <= 0 when the rows differ by noise alone."""
+    D = np.asarray(D, float)
+    D = D[:, np.isfinite(D).all(axis=0)]
+    h = len(D)
+    m = D.mean(axis=0)
+    v = D.var(axis=0, ddof=1) if h > 1 else np.zeros_like(m)
+    return float(np.sum(m * m - v / h))
 
 
 def expected_direction_t(rows: np.ndarray, sd: np.ndarray, Zloo: np.ndarray, n: int) -> float:
@@ -146,9 +162,9 @@ def expected_direction_t(rows: np.ndarray, sd: np.ndarray, Zloo: np.ndarray, n: 
     packing, the fingerprint table's rows), in the test's z units (sd of the `n` members, as
     :func:`zscore`), projected on their mean's direction (the test's direction), over the
     members' LOO spread along it. The mean's squared length is taken without the bias of the
-    rows' own scatter, |m|^2 - tr(var)/k (as :func:`intruder.diagnosis.gate.separation`), so
-    a shift within that scatter counts 0: with k = 3 packings its raw length is about
-    sqrt(F/3) scatter units when the effect changes nothing. NaN without two rows."""
+    rows' own scatter (:func:`unbiased_length2`), so a shift within that scatter counts 0:
+    with k = 3 packings its raw length is about sqrt(F/3) scatter units when the effect
+    changes nothing. NaN without two rows."""
     Z = np.nan_to_num(np.asarray(rows, float) / (np.asarray(sd, float) * math.sqrt(1 + 1 / n)))
     k = len(Z)
     if k < 2:
@@ -158,8 +174,7 @@ def expected_direction_t(rows: np.ndarray, sd: np.ndarray, Zloo: np.ndarray, n: 
     if norm == 0:
         return 0.0
     spread = float(np.std(np.nan_to_num(Zloo) @ (m / norm), ddof=1))
-    length2 = norm * norm - float(Z.var(axis=0, ddof=1).sum()) / k
-    return max(length2, 0.0) / norm / spread if spread > 0 else float("nan")
+    return max(unbiased_length2(Z), 0.0) / norm / spread if spread > 0 else float("nan")
 
 
 def direction_critical(directions: int, n: int, alpha: float = ALPHA, families: int = 3) -> float:
@@ -208,13 +223,15 @@ def _family(tests: list[dict]) -> tuple[float, dict | None, float]:
 
 def mismatch_test(x: np.ndarray, X: np.ndarray, floor: np.ndarray, dirs_shift: dict,
                   alpha: float = ALPHA, names: list[str] | None = None,
-                  x_error: np.ndarray | None = None) -> dict:
+                  x_error: np.ndarray | None = None, Zloo: np.ndarray | None = None) -> dict:
     """The recording's feature vector `x` against the members' rows `X` (module docstring);
-    `x_error`: the recording's own measurement sd per feature, beyond the members' (or None)."""
+    `x_error`: the recording's own measurement sd per feature, beyond the members' (or None);
+    `Zloo`: the members' LOO sample, :func:`loo_z` of `X`, when already made (it depends on
+    the members only)."""
     n = len(X)
     mean, sd = scale(X, floor)
     z = zscore(x, mean, with_error(sd, x_error, n), n)
-    Zloo = loo_z(X, floor)
+    Zloo = loo_z(X, floor) if Zloo is None else Zloo
     feats = feature_tests(z, Zloo, n)
     dirs = direction_tests(z, Zloo, unit_directions(dirs_shift, sd), n)
     ss = sumsq_test(z, Zloo)
