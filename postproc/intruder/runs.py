@@ -212,6 +212,27 @@ def read_series(path: Path):
     return df
 
 
+def read_fast(path: Path):
+    """A run's fast.csv (the spring's channels at the events' rate) as a DataFrame, or
+    RunFileError naming the file."""
+    import pandas as pd
+    path = Path(path)
+    try:
+        df = pd.read_csv(path)
+    except FileNotFoundError:
+        raise RunFileError(f"{path} is missing: the run did not finish; run the study again "
+                           "to redo it") from None
+    except Exception as e:  # pandas raises several kinds
+        raise RunFileError(f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study "
+                           "again to redo it") from None
+    need = ("time_s", "intruder_x_m", "intruder_vx_m_s", "tension_N")
+    missing = [c for c in need if c not in df.columns]
+    if missing or df.empty or df.isna().any().any():
+        raise RunFileError(f"{path} is truncated or lacks column(s) {', '.join(missing) or '(none)'}; "
+                           "run the study again to redo it")
+    return df
+
+
 def first_error(*files: Path) -> str | None:
     for f in files:
         if f.exists():
@@ -251,6 +272,32 @@ def _end_groups(grace: float = 5.0) -> None:
             os.killpg(p.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
+
+
+def stopping() -> str | None:
+    """Why the runner is ending (a signal), or None while it goes on."""
+    return _stopping[0] if _stopping else None
+
+
+def _wait_rusage(proc: subprocess.Popen, timeout: float | None) -> tuple[int, float | None]:
+    """Wait for `proc` (at most `timeout` s; subprocess.TimeoutExpired after it) and return its
+    exit code and the CPU time [s, user + system] of it and its waited-for descendants
+    (mpirun's ranks), from wait4's rusage."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    delay = 0.01
+    while True:
+        try:
+            pid, status, ru = os.wait4(proc.pid, os.WNOHANG)
+        except ChildProcessError:  # reaped by Popen.wait elsewhere (the runner ending its runs)
+            return proc.wait(), None
+        if pid == proc.pid:
+            code = os.waitstatus_to_exitcode(status)
+            proc.returncode = code  # reaped here: Popen must not wait for it again
+            return code, ru.ru_utime + ru.ru_stime
+        if deadline is not None and time.monotonic() > deadline:
+            raise subprocess.TimeoutExpired(proc.args, timeout)
+        time.sleep(delay)
+        delay = min(0.5, delay * 2)
 
 
 def stop_children(reason: str) -> None:
@@ -442,8 +489,9 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
             meta["pid"] = proc.pid
             meta["pid_start"] = _process_start_time(proc.pid)
             write_json_atomic(out / "meta.json", meta)
+            cpu = None
             try:
-                code = proc.wait(timeout=timeout)
+                code, cpu = _wait_rusage(proc, timeout)
                 tail = ""
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
@@ -461,6 +509,8 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     if not tail:
         tail = screen.read_text(errors="replace")[-2000:]
     meta["wall_time_s"] = time.monotonic() - t0
+    if cpu is not None:
+        meta["cpu_time_s"] = cpu
     meta["exit_code"] = code
     meta["liggghts_version"] = liggghts_version(out / "log.liggghts")
     meta["summary"] = read_summary(out / f"{stage}.txt")

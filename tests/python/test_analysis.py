@@ -22,11 +22,6 @@ def synthetic(stick_pattern):
         "w_bulk_fraction": np.full(n, 0.9), "w_intruder_literal_J": np.linspace(0, -10, n)})
 
 
-def test_stick_intervals():
-    assert analysis.stick_intervals(np.array([0, 1, 1, 0, 1, 0, 0, 1], bool)) == [(1, 3), (4, 5), (7, 8)]
-    assert analysis.stick_intervals(np.zeros(4, bool)) == []
-
-
 def test_measures_of_a_stick_slip_drag():
     # 10 ms stick, 10 ms slip (2 cm), repeated: x runs 0.02 .. 0.22 m
     pattern = np.tile(np.r_[np.ones(10, bool), np.zeros(10, bool)], 10)

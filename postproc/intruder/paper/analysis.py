@@ -1,14 +1,16 @@
-"""Per-run measures of a drag (from series.csv and drag.txt), and aggregation over packings.
+"""Per-run measures of a drag (from series.csv, fast.csv and drag.txt), and aggregation over packings.
 
 Definitions (docs/study.md):
 
 - averaging window: x_start + 2 delta <= x_intruder <= x_stop (the paper averages Fr over
   4 delta .. 18 delta with the intruder starting at 2 delta, to leave out the initial
   loading of the spring);
-- stick: a sample whose intruder velocity along the drag is below `stick_speed` (10 %) of
-  the drag rate; slip: the others. A stick interval is a maximal run of stick samples.
-  stick_fraction is the fraction of the window's samples that stick; stick-slip is present
-  when the intruder sticks at least twice in the window and stick_fraction >= 0.05;
+- sticks, stick-slip, tension peaks and the load-up: from the drag's fast series, sampled at
+  a rate tied to the spring's period (:mod:`intruder.events`); a drag without one (archived
+  before fast.csv existed) has its events from series.csv, and ``events_resolved`` says
+  whether that sampling resolves them;
+- short and long chains in slips and sticks: the series' samples (chains every sample)
+  classed by the resolved sticks;
 - maximum force on the intruder: max |F_intr,x| (Eq. 4) over the whole drag;
 - work on the assembly: the final W_bulk and W_bulk / W_spring, in the energy reading
   (default of compute intruder/work) and the literal one (1 - W_intruder,literal / W_spring).
@@ -21,17 +23,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .. import events as ev
 from .. import runs
 from ..runs import read_summary
-
-STICK_SPEED = 0.10
-
-
-def stick_intervals(stuck: np.ndarray) -> list[tuple[int, int]]:
-    """[start, end) index pairs of the maximal runs of True in a boolean array."""
-    edges = np.diff(np.concatenate([[0], stuck.astype(int), [0]]))
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
-
 
 def arrival_time(t: np.ndarray, x: np.ndarray, summary: dict) -> float:
     """When the intruder reached x_stop: the first sample at or past it; else, when the drag
@@ -50,17 +44,20 @@ def arrival_time(t: np.ndarray, x: np.ndarray, summary: dict) -> float:
     return float(t[-1] + (x_stop - x[-1]) / (x_end - x[-1]) * (t_end - t[-1]))
 
 
-def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK_SPEED) -> dict:
-    """The measures of one drag. `summary` is drag.txt (delta, x_start, x_stop, K, V)."""
-    delta, x0, x_stop = summary["delta_m"], summary["x_start_m"], summary["x_stop_m"]
+def run_measures(series: pd.DataFrame, summary: dict, fast: pd.DataFrame | None = None,
+                 events: dict | None = None) -> dict:
+    """The measures of one drag. `summary` is drag.txt (delta, x_start, x_stop, K, V); `fast`
+    its fast series (None: the events come from `series`); `events` the result of
+    :func:`intruder.events.drag_events` when the caller has it already."""
+    x0, x_stop = summary["x_start_m"], summary["x_stop_m"]
     v_drag = summary["V_m_per_s"]
     t = series["time_s"].to_numpy()
     x = series["intruder_x_m"].to_numpy()
-    in_window = (x >= x0 + 2 * delta) & (x <= x_stop)
+    in_window = ev.window_mask(x, summary)
     w = series[in_window]
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-    stuck = (w["intruder_vx_m_s"].to_numpy() < stick_speed * v_drag)
-    sticks = stick_intervals(stuck)
+    if events is None:
+        events = ev.drag_events(fast if fast is not None else ev.fast_from_series(series), summary)
+    stuck = ev.stuck_at(w["time_s"].to_numpy(), events["sticks"], ev.spring_period(summary))
     slip = ~stuck
     short = w["chains_short"].to_numpy()
     out = {
@@ -68,23 +65,20 @@ def run_measures(series: pd.DataFrame, summary: dict, stick_speed: float = STICK
         "traverse_time_s": arrival_time(t, x, summary),
         "window_samples": int(in_window.sum()),
         "mean_tension_N": float(w["tension_N"].mean()),
-        "max_tension_N": float(series["tension_N"].max()),
         "max_intruder_force_N": float(series["f_intr_x_N"].abs().max()),
         "mean_froude": float(w["froude"].mean()),
         "mean_solid_fraction": float(w["solid_fraction"].mean()),
+        "initial_solid_fraction": float(series["solid_fraction"].iloc[0]) if len(series) else float("nan"),
         "mean_intruder_speed_m_s": float(w["intruder_vx_m_s"].mean()),
         "w_bulk_J": float(series["w_bulk_J"].iloc[-1]),
         "w_spring_J": float(series["w_spring_J"].iloc[-1]),
         "w_bulk_fraction": float(series["w_bulk_fraction"].iloc[-1]),
         "w_bulk_fraction_literal": float(1 - series["w_intruder_literal_J"].iloc[-1]
                                          / series["w_spring_J"].iloc[-1]),
-        "stick_fraction": float(stuck.mean()) if len(stuck) else float("nan"),
-        "stick_count": len(sticks),
-        "mean_stick_duration_s": float(np.mean([(b - a) * dt for a, b in sticks])) if sticks else 0.0,
         "short_chains_slip": float(short[slip].mean()) if slip.any() else float("nan"),
         "short_chains_stick": float(short[stuck].mean()) if stuck.any() else float("nan"),
     }
-    out["stick_slip"] = bool(out["stick_count"] >= 2 and out["stick_fraction"] >= 0.05)
+    out.update(events["measures"])
     out.update(reading_measures(series, w, stuck))
     if summary.get("readings", 1) == 0:  # drag.in switched the readings off (other contact models)
         for key in READING_KEYS:
@@ -149,7 +143,8 @@ def study_measures(root: Path) -> pd.DataFrame:
             continue
         folder = meta_path.parent
         series = runs.read_series(folder / "series.csv")
-        row = run_measures(series, read_summary(folder / "drag.txt"))
+        fast = runs.read_fast(folder / "fast.csv") if (folder / "fast.csv").exists() else None
+        row = run_measures(series, read_summary(folder / "drag.txt"), fast)
         row["packing"] = folder.name
         row["wall_time_s"] = meta.get("wall_time_s")
         rows.append(row)

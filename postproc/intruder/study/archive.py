@@ -26,11 +26,21 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .. import events as ev
 from .. import runs
 
 MAX_ROWS = 400
+#: the columns of the downsampled series kept in an archive: what the figures, Fig. 5's
+#: extension and the hypotheses read (the full series stays in the run folder)
+SERIES_COLUMNS = ("time_s", "tether_x_m", "intruder_x_m", "intruder_z_m", "intruder_vx_m_s",
+                  "tension_N", "f_intr_x_N", "contacts", "w_spring_J", "w_bulk_J",
+                  "w_bulk_fraction", "chains", "chains_short", "chains_long", "f_sf_N",
+                  "solid_fraction", "froude", "depth_m", "f_damp_x_N", "f_neigh_x_N",
+                  "intruder_wy_rad_s")
 SUFFIX = ".json.gz"
-FORMAT = 1
+#: 1: measures from series.csv alone; 2: events (sticks, peaks) from fast.csv, kept as tables
+FORMAT = 2
+FORMATS = (1, 2)
 # Fig. 5: snapshots of the 8 m/s, 1 kN/m drag at these times [s]
 EXTENSION_TIMES = (0.22, 0.26)
 
@@ -115,10 +125,15 @@ def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -
         from ..paper.analysis import run_measures  # the paper package reads series, not runs
         series = pd.read_csv(folder / "series.csv")
         summary = runs.read_summary(folder / "drag.txt")
-        measures = run_measures(series, summary)
+        fast_path = folder / "fast.csv"
+        fast = runs.read_fast(fast_path) if fast_path.exists() else ev.fast_from_series(series)
+        events = ev.drag_events(fast, summary)
+        measures = run_measures(series, summary, events=events)
         measures.update(drag_extras(series))
+        cols = [c for c in SERIES_COLUMNS if c in series]
         record.update(summary=summary, measures=measures, series_rows=len(series),
-                      series=_csv(downsample(series)))
+                      fast_rows=len(fast), series=_csv(downsample(series[cols])),
+                      sticks=_csv(events["sticks"]), peaks=_csv(events["peaks"]))
     else:
         record["summary"] = runs.read_summary(folder / "settle.txt")
     out = path_for(archive_dir, key)
@@ -134,16 +149,17 @@ def load(archive_dir: Path, key: str) -> dict:
     """The archived record; ``record["series"]`` as a DataFrame for drags."""
     with gzip.open(path_for(archive_dir, key), "rt") as f:
         record = json.load(f)
-    if record.get("format") != FORMAT:
-        raise ValueError(f"{key}: archive format {record.get('format')} (expected {FORMAT})")
-    if "series" in record:
-        record["series"] = pd.read_csv(io.StringIO(record["series"]))
+    if record.get("format") not in FORMATS:
+        raise ValueError(f"{key}: archive format {record.get('format')} (expected one of {FORMATS})")
+    for table in ("series", "sticks", "peaks"):
+        if table in record:
+            record[table] = pd.read_csv(io.StringIO(record[table]))
     return record
 
 
 def core_hours(record: dict) -> float:
     """CPU time (user + system, all ranks) where the run recorded it, else wall x ranks."""
-    cpu = record.get("extra", {}).get("cpu_time_s")
+    cpu = record.get("extra", {}).get("cpu_time_s") or record["meta"].get("cpu_time_s")
     if cpu:
         return float(cpu) / 3600.0
     meta = record["meta"]

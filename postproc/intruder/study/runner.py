@@ -48,7 +48,7 @@ import shutil
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -146,8 +146,8 @@ def sha256(path: Path) -> str:
 
 
 def outputs(run: Run) -> list[str]:
-    return ["packing.restart", "settle.txt", "meta.json"] if run.is_settle else \
-           ["series.csv", "drag.txt", "meta.json"]
+    return ["packing.restart", "packing.restart.in", "settle.txt", "meta.json"] if run.is_settle else \
+           ["series.csv", "fast.csv", "drag.txt", "meta.json"]
 
 
 class Study:
@@ -248,6 +248,8 @@ class Study:
         if not entry or entry.get("status") != "ok":
             return False
         folder = self.root / run.key
+        if not set(outputs(run)) <= set(entry.get("sha256", {})):
+            return False  # recorded before the run wrote all it writes now: run it again
         try:
             return all(sha256(folder / name) == digest for name, digest in entry["sha256"].items())
         except FileNotFoundError:
@@ -357,22 +359,42 @@ class Study:
             except RuntimeError as e:  # a live run in its folder (check_run_folder)
                 return {"status": "failed", "error": str(e)}
 
-        settles = [r for r in todo if r.is_settle]
-        drags = [r for r in todo if not r.is_settle]
+        # packing after packing: a packing's drags start as soon as its settle is done, and
+        # before the settles of later packings, so finished packings (not half of every case)
+        # accumulate, and an interrupted study leaves few settled packings whose drags are
+        # still to do (a settle's restart file is not archived)
+        manifest = self.manifest()
+        settled = {r.packing for r in expand(self.programme) if r.is_settle and self.is_done(r, manifest)}
+        order = {r: i for i, r in enumerate(todo)}
+        waiting: dict[int, list[Run]] = {}
+        ready: list[Run] = []
+        for r in todo:
+            if r.is_settle or r.packing in settled:
+                ready.append(r)
+            else:
+                waiting.setdefault(r.packing, []).append(r)
         try:
             with ThreadPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(self.execute, r, ranks, launcher): r for r in settles}
-                for f in as_completed(futures):
-                    progress(futures[f], result(f, futures[f]))
-                # a drag needs its packing: those of a failed settle are not started
-                manifest = self.manifest()
-                ready = [r for r in drags if self.is_done(Run(r.packing), manifest)]
-                for r in drags:
-                    if r not in ready:
-                        progress(r, {"status": "failed", "error": f"not started: packing {runs.packing_folder(r.packing)} failed"})
-                futures = {pool.submit(self.execute, r, ranks, launcher): r for r in ready}
-                for f in as_completed(futures):
-                    progress(futures[f], result(f, futures[f]))
+                running: dict = {}
+                while ready or running:
+                    ready.sort(key=lambda r: (r.packing, order[r]))
+                    while ready and len(running) < jobs:
+                        r = ready.pop(0)
+                        running[pool.submit(self.execute, r, ranks, launcher)] = r
+                    finished_now, _ = wait(running, return_when=FIRST_COMPLETED)
+                    for f in finished_now:
+                        r = running.pop(f)
+                        meta = result(f, r)
+                        progress(r, meta)
+                        if not r.is_settle:
+                            continue
+                        drags = waiting.pop(r.packing, [])
+                        if meta["status"] == "ok" and not runs.stopping():
+                            ready.extend(drags)
+                        else:  # a drag needs its packing: those of a failed settle are not started
+                            for d in drags:
+                                progress(d, {"status": "failed", "error": "not started: packing "
+                                             f"{runs.packing_folder(d.packing)} failed"})
         finally:
             bar.close()
         return failed
