@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.18)
-project(liggghts_intruder VERSION 0.1.0 LANGUAGES C CXX)
+# the package's one version number, in VERSION (pyproject.toml reads the same file)
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/VERSION INTRUDER_VERSION LIMIT_COUNT 1)
+project(liggghts_intruder VERSION ${INTRUDER_VERSION} LANGUAGES C CXX)
 
 # ---------------------------------------------------------------------------
 # An extension package for Debian's prebuilt LIGGGHTS 3.8.0 (libliggghts-dev).
@@ -80,6 +82,7 @@ target_include_directories(intruder_styles PUBLIC common fix_virtual_spring comp
                            compute_force_chains compute_intruder_window)
 target_link_libraries(intruder_styles PUBLIC intruder_core liggghts::liggghts)
 target_compile_options(intruder_styles PRIVATE -Wall)
+target_compile_definitions(intruder_styles PRIVATE INTRUDER_VERSION="${PROJECT_VERSION}")
 
 include(GNUInstallDirs)
 add_executable(liggghts-intruder common/main.cpp)
@@ -88,21 +91,47 @@ set_target_properties(liggghts-intruder PROPERTIES
   BUILD_RPATH "${CMAKE_BINARY_DIR}"
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")   # relocatable: the prefix may move
 
-# cmake --install build --prefix PREFIX:
+# cmake --install build --prefix PREFIX (docs/install.md):
 #   PREFIX/bin/liggghts-intruder, PREFIX/<libdir>/libintruder_styles.so,
 #   PREFIX/include/liggghts-intruder/style_registry.h (to link the styles into another program),
+#   PREFIX/<libdir>/cmake/liggghts-intruder/ (find_package(liggghts-intruder)),
+#   PREFIX/<libdir>/pkgconfig/liggghts-intruder.pc (pkg-config),
 #   PREFIX/share/liggghts-intruder/inputs/*.in (the decks; the Python side finds them
-#   there from the driver's location, see docs/install.md), and the style doc pages.
+#   there from the driver's location), PREFIX/share/liggghts-intruder/examples/ (the
+#   styles' example decks), and the style doc pages and LICENSE in PREFIX/share/doc/.
 install(TARGETS liggghts-intruder intruder_styles
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES common/style_registry.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liggghts-intruder)
 file(GLOB INTRUDER_DECKS ${PROJECT_SOURCE_DIR}/inputs/*.in)
 install(FILES ${INTRUDER_DECKS} DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/inputs)
+install(FILES fix_virtual_spring/in.virtual_spring compute_force_chains/in.force_chains
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/examples)
 install(FILES fix_virtual_spring/fix_virtual_spring.txt compute_intruder_work/compute_intruder_work.txt
               compute_force_chains/compute_force_chains.txt
-              compute_intruder_window/compute_intruder_window.txt
+              compute_intruder_window/compute_intruder_window.txt LICENSE
         DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/liggghts-intruder)
+
+# For programs that link the styles (a driver of their own around lammps_open()):
+# find_package(liggghts-intruder) gives the imported target liggghts-intruder::intruder_styles
+# (the library, its header, LIGGGHTS' headers and library, MPI), and pkg-config the same
+# flags. Both are written from what this build found, and the CMake one is relocatable.
+include(CMakePackageConfigHelpers)
+set(INTRUDER_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/liggghts-intruder)
+configure_package_config_file(cmake/liggghts-intruderConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/liggghts-intruderConfig.cmake INSTALL_DESTINATION ${INTRUDER_CMAKE_DIR}
+  PATH_VARS CMAKE_INSTALL_LIBDIR CMAKE_INSTALL_INCLUDEDIR CMAKE_INSTALL_BINDIR)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/liggghts-intruderConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/liggghts-intruderConfig.cmake
+              ${CMAKE_BINARY_DIR}/liggghts-intruderConfigVersion.cmake
+        DESTINATION ${INTRUDER_CMAKE_DIR})
+string(REGEX REPLACE "[^/]+" ".." INTRUDER_PC_UP "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+list(TRANSFORM MPI_C_INCLUDE_DIRS PREPEND "-I" OUTPUT_VARIABLE INTRUDER_PC_MPI_CFLAGS)
+list(JOIN INTRUDER_PC_MPI_CFLAGS " " INTRUDER_PC_MPI_CFLAGS)
+list(JOIN MPI_C_LIBRARIES " " INTRUDER_PC_MPI_LIBS)
+configure_file(cmake/liggghts-intruder.pc.in ${CMAKE_BINARY_DIR}/liggghts-intruder.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/liggghts-intruder.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
 # Micro-benchmarks of the pure cores (docs/benchmarks.md): the force-chain walk and the
 # exact sphere-box volume of the window.

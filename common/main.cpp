@@ -2,7 +2,11 @@
    liggghts-intruder: the stock LIGGGHTS main program (src/main.cpp of
    LIGGGHTS 3.8) with this package's styles registered before the input is
    read. Same command line as `liggghts`: -in, -var, -log, -echo, -screen,
-   -partition, ...; runs under mpirun like it.
+   -partition, ...; runs under mpirun like it. Two additions:
+     -h / -help      LIGGGHTS' help and style lists, then this package's styles
+                     (LIGGGHTS prints its lists and exits inside its constructor,
+                     so ours are printed by an exit handler, after them);
+     --version / -version   the package's version, exit status 0.
 
    Nothing of an error is lost in a batch run. LIGGGHTS 3.8's Error::one
    prints "ERROR on proc N: ..." to the screen and calls MPI_Abort at once;
@@ -24,6 +28,8 @@
 #include <mpi.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 
 #include "input.h"
 #include "lammps.h"
@@ -36,9 +42,29 @@ extern "C" int MPI_Abort(MPI_Comm comm, int errorcode) {
   return PMPI_Abort(comm, errorcode);
 }
 
+namespace {
+void print_package_styles() { intruder::print_styles(stdout); }
+
+bool has_arg(int argc, char **argv, const char *a, const char *b) {
+  for (int i = 1; i < argc; ++i)
+    if (std::strcmp(argv[i], a) == 0 || std::strcmp(argv[i], b) == 0) return true;
+  return false;
+}
+}  // namespace
+
 int main(int argc, char **argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  if (has_arg(argc, argv, "--version", "-version")) {
+    std::printf("liggghts-intruder %s (LIGGGHTS 3.8 with this package's styles)\n",
+                intruder::version());
+    return 0;
+  }
   MPI_Init(&argc, &argv);
+  if (has_arg(argc, argv, "-h", "-help")) {
+    int rank = 0;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    if (rank == 0) std::atexit(print_package_styles);
+  }
 
   LAMMPS *lammps = new LAMMPS(argc, argv, MPI_COMM_WORLD);
   intruder::register_styles(lammps);

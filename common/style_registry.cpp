@@ -21,6 +21,7 @@
 
 #include "style_registry.h"
 
+#include <cstdio>
 #include <map>
 #include <string>
 
@@ -96,12 +97,13 @@ void run_command(LAMMPS *lmp, int narg, char **arg) {
 struct FixEntry {
   const char *name;
   FixCreatorFn create;
+  bool internal;  // made by a compute of this package, not by an input script
 };
 
 const FixEntry kFixes[] = {
-    {"virtual/spring", &create_fix<LAMMPS_NS::FixVirtualSpring>},
-    {"intruder/work/state", &create_fix<LAMMPS_NS::FixIntruderWork>},  // internal
-    {"contact/tap", &create_fix<LAMMPS_NS::FixContactTap>},            // internal
+    {"virtual/spring", &create_fix<LAMMPS_NS::FixVirtualSpring>, false},
+    {"intruder/work/state", &create_fix<LAMMPS_NS::FixIntruderWork>, true},
+    {"contact/tap", &create_fix<LAMMPS_NS::FixContactTap>, true},
 };
 
 struct ComputeEntry {
@@ -147,7 +149,38 @@ void register_styles(LAMMPS *lmp) {
   for (const CommandEntry &e : kCommands) insert_style(lmp, commands, "command", e.name, e.run);
 }
 
+const char *version() { return INTRUDER_VERSION; }
+
+namespace {
+// LIGGGHTS' layout of `-h` (LAMMPS::print_style): five names a line, 32 columns each.
+template <typename Entries, typename Keep>
+void print_list(std::FILE *out, const char *title, const Entries &entries, Keep keep) {
+  std::fprintf(out, "\n* %s:\n\n", title);
+  int pos = 0;
+  for (const auto &e : entries) {
+    if (!keep(e)) continue;
+    std::fprintf(out, "%-32s", e.name);
+    if (++pos % 5 == 0) std::fprintf(out, "\n");
+  }
+  if (pos % 5 != 0) std::fprintf(out, "\n");
+}
+}  // namespace
+
+void print_styles(std::FILE *out) {
+  std::fprintf(out, "\nStyles of liggghts-intruder %s (registered at start-up, next to the stock "
+                    "styles above; doc pages in share/doc/liggghts-intruder):\n", version());
+  const auto all = [](const auto &) { return true; };
+  print_list(out, "Fix styles", kFixes, [](const FixEntry &e) { return !e.internal; });
+  print_list(out, "Fix styles made internally by the computes (not for input scripts)", kFixes,
+             [](const FixEntry &e) { return e.internal; });
+  print_list(out, "Compute styles", kComputes, all);
+  print_list(out, "Command styles", kCommands, all);
+  std::fprintf(out, "\n");
+}
+
 }  // namespace intruder
+
+extern "C" const char *intruder_version() { return intruder::version(); }
 
 extern "C" void intruder_register_styles(void *lmp) {
   intruder::register_styles(static_cast<LAMMPS *>(lmp));

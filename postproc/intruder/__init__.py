@@ -10,4 +10,29 @@ Three products, each a subpackage, over two shared modules:
 
 Nothing in runs/dumps imports a subpackage; the subpackages do not import each other.
 Run with Debian's interpreter, /usr/bin/python3 (Debian's numpy, pandas, scipy, matplotlib).
+
+``__version__`` is the package's one version number: the ``VERSION`` file of the source
+checkout it runs from, else the installed distribution's (which setuptools read from that
+file); ``liggghts-intruder --version`` and every command's ``--version`` print it.
 """
+from pathlib import Path as _Path
+
+
+def _version() -> str:
+    source = _Path(__file__).resolve().parents[2]
+    if (source / "VERSION").is_file() and (source / "inputs" / "drag.in").is_file():
+        return (source / "VERSION").read_text().strip()
+    from importlib import metadata
+    try:
+        return metadata.version("liggghts-intruder")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+__version__ = _version()
+
+
+def add_version_option(parser) -> None:
+    """``--version`` on an argparse parser: prints ``PROG VERSION`` and exits 0."""
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}",
+                        help="print the package's version and exit")

@@ -85,13 +85,18 @@ def find_inputs(inputs: str | Path | None = None, driver: str | Path | None = No
     """The folder of the decks (settle.in, drag.in, ...): `inputs` if given, else
     ``$INTRUDER_INPUTS``, else ``<prefix>/share/liggghts-intruder/inputs`` of the
     driver installed as ``<prefix>/bin/liggghts-intruder`` (the decks installed with
-    it), else the checkout's ``inputs/``."""
+    it; `driver` defaults to :func:`find_driver`'s), else the checkout's ``inputs/``."""
     for source, candidate in (("inputs", inputs), ("INTRUDER_INPUTS", os.environ.get("INTRUDER_INPUTS"))):
         if candidate:
             path = Path(candidate).expanduser().resolve()
             if not (path / "drag.in").is_file():
                 raise FileNotFoundError(f"{source} = {candidate}: no drag.in there")
             return path
+    if driver is None:  # the driver the runs would use: its decks go with it
+        try:
+            driver = find_driver()
+        except FileNotFoundError:
+            pass
     if driver is not None:
         shared = Path(driver).resolve().parent.parent / SHARED_INPUTS
         if (shared / "drag.in").is_file():

@@ -74,8 +74,8 @@ def model_files(inputs: Path | None = None, driver: Path | None = None,
     `stage` "settle": without :data:`DRAG_ONLY_DECKS` (what a packing can depend on)."""
     if stage not in ("drag", "settle"):
         raise ValueError(f"model_files: stage must be drag or settle (got {stage!r})")
-    inputs = Path(inputs or runs.find_inputs())
     driver = Path(driver or runs.find_driver())
+    inputs = Path(inputs or runs.find_inputs(driver=driver))  # the decks installed with it
     decks = sorted(inputs.glob("*.in"))
     if stage == "settle":
         decks = [f for f in decks if f.name not in DRAG_ONLY_DECKS]
