@@ -28,7 +28,9 @@ Nothing is lost and nothing is left behind:
   (``PR_SET_PDEATHSIG``);
 - a folder whose ``meta.json`` says ``running`` is checked before it is used
   again (:func:`check_run_folder`): a live run there (its PID still running
-  on this host) is refused with a message naming it, a dead one is cleared.
+  on this host) is refused with a message naming it, a dead one is cleared; under
+  SLURM, ``meta.json`` records the job attempt (:func:`slurm_context`), so a run left
+  on another node by an attempt SLURM has ended (a requeued task) is cleared too.
 """
 from __future__ import annotations
 
@@ -377,9 +379,69 @@ def run_alive(meta: dict) -> bool:
     return start is not None and (meta.get("pid_start") in (None, start))
 
 
+def slurm_context() -> dict | None:
+    """The SLURM job (array task) this process runs in, from SLURM's environment, or None
+    outside SLURM: job_id (SLURM_JOB_ID, one per array task, kept when the task is requeued),
+    array_job_id, array_task_id, restart_count (SLURM_RESTART_COUNT: how often SLURM has
+    requeued or restarted it) and node (SLURMD_NODENAME)."""
+    env = os.environ
+    if not env.get("SLURM_JOB_ID"):
+        return None
+    try:
+        restarts = int(env.get("SLURM_RESTART_COUNT") or 0)
+    except ValueError:
+        restarts = 0
+    return {"job_id": env["SLURM_JOB_ID"], "array_job_id": env.get("SLURM_ARRAY_JOB_ID"),
+            "array_task_id": env.get("SLURM_ARRAY_TASK_ID"), "restart_count": restarts,
+            "node": env.get("SLURMD_NODENAME")}
+
+
+#: SLURM job states in which a job's processes may still be running (squeue %T)
+SLURM_LIVE_STATES = {"RUNNING", "COMPLETING", "SUSPENDED", "CONFIGURING", "STOPPED", "SIGNALING",
+                     "RESIZING", "STAGE_OUT"}
+
+
+def slurm_attempt_over(recorded: dict | None) -> str | None:
+    """Why the SLURM job attempt that wrote a ``running`` meta.json (its ``slurm`` record) is
+    certainly over, or None when that cannot be told. Over: this process is the same job
+    (array task) restarted since (SLURM_RESTART_COUNT larger: SLURM restarts a task only after
+    its earlier attempt has ended, on whatever node), or squeue lists that job in a state
+    without running processes (pending again, finished, failed, cancelled) or no longer
+    knows it."""
+    if not recorded or not recorded.get("job_id"):
+        return None
+    job = str(recorded["job_id"])
+    before = int(recorded.get("restart_count") or 0)
+    here = slurm_context()
+    if here is not None and here["job_id"] == job:
+        if here["restart_count"] > before:
+            return (f"SLURM job {job} was restarted (restart {here['restart_count']}, the run was "
+                    f"left by restart {before}): that attempt has ended")
+        return None
+    squeue = shutil.which("squeue")
+    if squeue is None:
+        return None
+    try:
+        q = subprocess.run([squeue, "-h", f"-j{job}", "-t", "all", "-o", "%T"],
+                           capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    state = q.stdout.strip().split("\n")[0].strip()
+    if q.returncode != 0:
+        return f"squeue no longer knows SLURM job {job}" if "Invalid job id" in q.stderr else None
+    if not state:
+        return f"squeue no longer lists SLURM job {job}"
+    if state.upper() in SLURM_LIVE_STATES:
+        return None
+    return f"SLURM job {job} is {state}: none of its processes runs"
+
+
 def check_run_folder(out: Path) -> str | None:
     """Before a run folder is used again: refuse it if its run is still alive (RuntimeError
     naming the PID); clear it if its run died ("running" in meta.json, no process).
+    A run left ``running`` by another host is cleared when SLURM says the job attempt that
+    ran it is over (:func:`slurm_attempt_over`: a task requeued onto another node resumes);
+    otherwise it is refused with what to check and do.
     Returns what was found ("dead run cleared", ...) or None for a fresh or finished folder."""
     out = Path(out)
     meta_path = out / "meta.json"
@@ -396,9 +458,19 @@ def check_run_folder(out: Path) -> str | None:
         raise RuntimeError(f"{out}: a run is still going on in this folder (pid {meta['pid']} on "
                            f"{meta['host']}, started {meta.get('started')}); end it or wait for it")
     if meta.get("host") not in (None, platform.node()):
-        raise RuntimeError(f"{out}: meta.json says a run is going on on host {meta.get('host')} "
-                           f"(pid {meta.get('pid')}, started {meta.get('started')}); this host cannot "
-                           "tell whether it is alive: end it there or remove the folder")
+        over = slurm_attempt_over(meta.get("slurm"))
+        if over is None:
+            job = meta.get("slurm") or {}
+            via = (f" (SLURM job {job['job_id']}: check it with `squeue -j {job['job_id']}`)"
+                   if job.get("job_id") else "")
+            raise RuntimeError(
+                f"{out}: meta.json says a run is going on on host {meta.get('host')} (pid "
+                f"{meta.get('pid')}, started {meta.get('started')}){via}; this host "
+                f"({platform.node()}) cannot tell whether it is alive. If it is not (on "
+                f"{meta.get('host')}: `ps -p {meta.get('pid')}` shows nothing), remove the folder "
+                f"(`rm -r {out}`) and run again; if it is, wait for it")
+        shutil.rmtree(out)
+        return f"{out}: a run left on host {meta.get('host')} was cleared ({over})"
     shutil.rmtree(out)
     return f"{out}: a dead run (pid {meta.get('pid')}, started {meta.get('started')}) was cleared"
 
@@ -474,6 +546,8 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
             "ranks": ranks, "command": cmd, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "host": platform.node(), "package_version": package_version(),
             "python": sys.version.split()[0], "runner_pid": os.getpid()}
+    if slurm_context() is not None:  # which job attempt ran it (check_run_folder reads it)
+        meta["slurm"] = slurm_context()
     if _stopping:
         raise RunInterrupted(f"not started ({_stopping[0]}): {out}")
     write_json_atomic(out / "meta.json", meta)

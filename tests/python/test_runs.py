@@ -103,8 +103,15 @@ def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametri
         intruder = a.data[a.data["id"].round() == 1].iloc[0]
         assert intruder["x"] == pytest.approx(row["intruder_x_m"], rel=1e-5)  # dump writes 6 digits
         assert (chains.chain_table(c)["chain"].nunique() if len(c.data) else 0) == row["chains"]
+    assert chains.drag_timestep(tmp_path / "d") == dt  # what intruder-figure-chains reads
     pvd = chains.write_series(tmp_path / "vtk", atoms, local, dt)
     assert pvd.read_text().count("<DataSet ") == 2 * len(atoms)
+    # the ParaView series' times are series.csv's: counted from the drag's start
+    import xml.etree.ElementTree as ET
+    times = [float(d.get("timestep")) for d in ET.parse(pvd).getroot().iter("DataSet") if d.get("part") == "0"]
+    assert times[0] == 0.0
+    for t in times[1:]:
+        assert np.min(np.abs(series["time_s"] - t)) < 1e-9
 
 
 def test_failed_run_is_marked_failed_with_its_error(tmp_path, parametric):

@@ -38,7 +38,7 @@ from . import recording as rec
 from .chain import Recording, virtual
 from .features import feature_names, features, resolution
 from .simulator import CacheError, Simulator, deck_variables
-from .. import runs
+from .. import add_version_option, runs
 
 FINGERPRINT_PACKINGS = 3
 HELDOUT = gate.LOOKS[0]  # held-out packings: the last HELDOUT of the ensemble, more if borderline
@@ -581,19 +581,31 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+def _progress(*args) -> None:
+    """The diagnosis's progress lines, on stderr (the result line goes to stdout)."""
+    print(*args, file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="intruder-diagnose", description=__doc__.splitlines()[0])
-    p.add_argument("recording", type=Path)
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p = argparse.ArgumentParser(prog="intruder-diagnose", description=__doc__.splitlines()[0],
+                                epilog="The recording's format and the method: docs/diagnose.md.")
+    add_version_option(p)
+    p.add_argument("recording", type=Path, help="the load-cell recording, CSV: time_s, tension_N "
+                   "[, tether_x_m, intruder_x_m] [, intruder_wy_rad_s]")
+    p.add_argument("--out", type=Path, required=True,
+                   help="folder for diagnosis.json, report.md and the figures")
+    p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration",
+                   help="the model's set-up of the recorded drag (default calibration: the box)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a deck variable of the recorded drag (repeatable; e.g. --set K=20000)")
     p.add_argument("--seeds", type=int, default=12, help="baseline packings to start with (default 12)")
     p.add_argument("--max-seeds", type=int, default=20,
                    help="packings the ensemble may grow to while the call is borderline (default 20)")
-    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--jobs", type=int, default=1, help="LIGGGHTS runs at once (default 1)")
     p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS)
                    + " (a family name selects its variants: sensor_lowpass both orders)")
-    p.add_argument("--cache", type=Path)
+    p.add_argument("--cache", type=Path, help="the model runs' cache, shared between diagnoses "
+                   "(default: runs/diagnose-cache of the checkout, or of the working folder)")
     p.add_argument("--no-positions", action="store_true",
                    help="ignore tether_x_m/intruder_x_m even when the recording has them")
     p.add_argument("--no-spin", action="store_true",
@@ -622,12 +634,13 @@ def main(argv=None) -> int:
             runs.find_driver()
         except FileNotFoundError as e:
             raise UsageError(str(e)) from None
-        sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs)
+        sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs,
+                        log=_progress)
         # the recording, its scale and its drag start, before any simulation
         Recording(a.recording, expected_peak(sim))
         result = diagnose(a.recording, a.out, a.setup, settings, a.seeds, a.jobs, names,
-                          max_seeds=a.max_seeds, use_positions=not a.no_positions, sim=sim,
-                          use_spin=not a.no_spin)
+                          log=_progress, max_seeds=a.max_seeds, use_positions=not a.no_positions,
+                          sim=sim, use_spin=not a.no_spin)
     except (UsageError, rec.RecordingError) as e:
         print(f"intruder-diagnose: {e}", file=sys.stderr)
         return 2

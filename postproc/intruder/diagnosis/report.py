@@ -59,12 +59,14 @@ def _figures(d, result: dict, out: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from .. import plotstyle
+    plotstyle.use_style()
 
     t = d.rec.t[d.rec.t <= d.t_end]
     rec_f = d.rec.f[:len(t)]
 
     def traces(name, packings, color, label, title, chain=(), deck=None, shade=()):
-        fig, ax = plt.subplots(figsize=(7.0, 3.2))
+        fig, ax = plt.subplots(figsize=plotstyle.size("double", 0.42), layout="constrained")
         for i, p in enumerate(packings):
             s = d.sim.drag(p, deck) if deck else d.series[p]
             ax.plot(t, as_recorded(s, t, 0.0, 0, chain), color=color, lw=0.6,
@@ -72,12 +74,11 @@ def _figures(d, result: dict, out: Path) -> None:
         ax.plot(t, rec_f, color="k", lw=0.9, label="recording")
         for w in shade:
             ax.axvspan(w["t_from_s"], w["t_to_s"], color="tab:red", alpha=0.12, lw=0)
-        ax.set_xlabel("time since the drag start [s]")
-        ax.set_ylabel("tension T [N]")
-        ax.set_title(title, fontsize=9)
-        ax.legend(fontsize=8, loc="upper left")
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=150)
+        ax.set_xlabel("time since the drag start (s)")
+        ax.set_ylabel("tension T (N)")
+        ax.set_title(title)
+        ax.legend(loc="upper left")
+        plotstyle.save(fig, out / name)  # NAME.png at 300 dpi and NAME.pdf
         plt.close(fig)
 
     traces("recording_vs_baseline.png", d.packings, "0.6", "baseline drags (one per packing)",
@@ -85,12 +86,12 @@ def _figures(d, result: dict, out: Path) -> None:
            shade=[w for w in result["located"]["windows"] if w["off"]])
     if result["ranking"]:
         r = result["ranking"]
-        fig, ax = plt.subplots(figsize=(5.5, 3.2))
-        ax.barh([x["effect"] for x in r][::-1], [max(x["explained"], 0) for x in r][::-1], color="tab:blue")
-        ax.set_xlabel("share of the mismatch (chi2) explained on the fit packings")
+        fig, ax = plt.subplots(figsize=plotstyle.size("single", 0.9), layout="constrained")
+        ax.barh([x["effect"] for x in r][::-1], [max(x["explained"], 0) for x in r][::-1],
+                color=plotstyle.ordered_colours(3)[1])
+        ax.set_xlabel("share of the mismatch (chi2) explained\non the fit packings")
         ax.set_xlim(0, 1)
-        fig.tight_layout()
-        fig.savefig(out / "ranking.png", dpi=150)
+        plotstyle.save(fig, out / "ranking.png")
         plt.close(fig)
         g = result["gate"]
         if g["single"] is None:  # no effect the setup shows was a candidate: nothing rerun

@@ -24,6 +24,7 @@ import fcntl
 import hashlib
 import json
 import shutil
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -235,11 +236,27 @@ class Simulator:
             raise CacheError(f"drag {folder} failed: {meta.get('error')}")
 
     def drags(self, jobs: list[tuple[int, dict]]) -> list[pd.DataFrame]:
-        """Several drags, `self.jobs` at a time (settles first, so no packing is settled twice)."""
+        """Several drags, `self.jobs` at a time (settles first, so no packing is settled twice).
+        While any of them is not cached, a tqdm bar on stderr counts the settles and drags."""
+        from tqdm import tqdm
         packings = sorted({p for p, _ in jobs})
-        with ThreadPoolExecutor(self.jobs) as pool:
-            list(pool.map(self.packing, packings))
-            return list(pool.map(lambda j: self.drag(*j), jobs))
+        missing = (sum(not self._done(self.packing_folder(p)) for p in packings)
+                   + sum(not self.cached(p, v) for p, v in jobs))
+        bar = tqdm(total=len(packings) + len(jobs), desc=f"diagnose: {missing} model runs to do",
+                   unit="run", file=sys.stderr, disable=missing == 0, ncols=100,
+                   ascii=not sys.stderr.isatty(), dynamic_ncols=False)
+
+        def counted(f):
+            def run(*args):
+                try:
+                    return f(*args)
+                finally:
+                    bar.update(1)
+            return run
+
+        with bar, ThreadPoolExecutor(self.jobs) as pool:
+            list(pool.map(counted(self.packing), packings))
+            return list(pool.map(lambda j: counted(self.drag)(*j), jobs))
 
     def base_settings(self) -> dict:
         """The spring stiffness and drag rate the deck uses (the effects are relative to them)."""

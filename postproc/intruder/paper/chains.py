@@ -5,13 +5,15 @@ of the grain nearer the intruder, atom id of the next grain, |F|, F_x) is
 written with ``dump local``; the grain positions with ``dump custom ... id x y
 z radius``. :func:`segments` joins the two; :func:`plot_side_view` draws the
 bed seen from the side (x-z) with the chains as lines coloured by contact
-force, as in Fig. 5 of the paper; :func:`write_vtk` writes the chains as
-legacy-VTK polylines that ParaView opens; :func:`write_series` writes a whole drag
-(grains and chains of every frame) as XML VTK PolyData files with a ``.pvd`` index
-that ParaView opens as one time series (docs/visualise.md).
+force, as in Fig. 5 of the paper; :func:`write_series` writes a whole drag (grains and
+chains of every frame) as binary, zlib-compressed XML VTK PolyData files with a ``.pvd``
+index that ParaView opens as one time series, its times counted from the drag's start
+(docs/visualise.md). The local dump's columns (``c_chains[1]`` ... ``c_chains[5]``:
+LIGGGHTS 3.8's ``dump local`` cannot name them) get their names in :func:`chain_table`.
 """
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -97,100 +99,150 @@ def plot_side_view(ax, atoms: Frame, segs: pd.DataFrame, intruder_id: int = 1,
     return lines
 
 
-def write_vtk(path: str | Path, segs: pd.DataFrame) -> None:
-    """The chain contacts as a legacy-VTK POLYDATA file: one line per contact,
-    cell data 'force' (|F|, N), 'force_axis' (N) and 'chain' (index)."""
-    n = len(segs)
-    points = np.vstack([segs[["x0", "y0", "z0"]].to_numpy(), segs[["x1", "y1", "z1"]].to_numpy()])
-    with open(path, "w") as f:
-        f.write("# vtk DataFile Version 3.0\nstrong force chains (compute force/chains)\nASCII\n")
-        f.write("DATASET POLYDATA\n")
-        f.write(f"POINTS {2 * n} double\n")
-        for p in points:
-            f.write(f"{p[0]:.9g} {p[1]:.9g} {p[2]:.9g}\n")
-        f.write(f"LINES {n} {3 * n}\n")
-        for k in range(n):
-            f.write(f"2 {k} {k + n}\n")
-        f.write(f"CELL_DATA {n}\n")
-        for name in ("force", "force_axis", "chain"):
-            kind = "int" if name == "chain" else "double"
-            f.write(f"SCALARS {name} {kind} 1\nLOOKUP_TABLE default\n")
-            for v in segs[name].to_numpy():
-                f.write(f"{int(v)}\n" if kind == "int" else f"{v:.9g}\n")
+#: VTK XML type names of the numpy types written
+_VTK_TYPES = {np.dtype(np.float32): "Float32", np.dtype(np.float64): "Float64",
+              np.dtype(np.int32): "Int32", np.dtype(np.int64): "Int64", np.dtype(np.uint8): "UInt8"}
+#: uncompressed bytes per zlib block (VTK's reader takes any size; larger blocks compress better)
+_BLOCK = 1 << 16
 
 
-def _xml_array(name: str, kind: str, values, components: int = 1) -> str:
-    fmt = "{:d}" if kind.startswith("Int") else "{:.9g}"
-    flat = " ".join(fmt.format(int(v) if kind.startswith("Int") else float(v))
-                    for v in np.ravel(values))
-    return (f'<DataArray type="{kind}" Name="{name}" NumberOfComponents="{components}" '
-            f'format="ascii">{flat}</DataArray>\n')
+class _Appended:
+    """The arrays of one VTK XML file as zlib-compressed binary blocks in its AppendedData
+    section (``compressor="vtkZLibDataCompressor"``, ``header_type="UInt64"``), the layout
+    ParaView and VTK's readers read: per array a header (number of blocks, block size, size
+    of the last block, compressed size of each block) and the compressed blocks."""
+
+    def __init__(self):
+        self.blob = bytearray()
+
+    def array(self, name: str, values, components: int = 1, dtype=np.float32) -> str:
+        data = np.ascontiguousarray(np.asarray(values), dtype=np.dtype(dtype).newbyteorder("<"))
+        raw = data.tobytes()
+        blocks = [raw[i:i + _BLOCK] for i in range(0, len(raw), _BLOCK)] or [b""]
+        packed = [zlib.compress(b, 6) for b in blocks]
+        last = len(blocks[-1]) if len(blocks[-1]) != _BLOCK else 0
+        header = np.array([len(blocks), _BLOCK, last] + [len(c) for c in packed], dtype="<u8")
+        offset = len(self.blob)
+        self.blob += header.tobytes() + b"".join(packed)
+        return (f'<DataArray type="{_VTK_TYPES[np.dtype(dtype)]}" Name="{name}" '
+                f'NumberOfComponents="{components}" format="appended" offset="{offset}"/>\n')
+
+    def write(self, path: str | Path, piece: str) -> None:
+        with open(path, "wb") as f:
+            f.write(b'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" '
+                    b'byte_order="LittleEndian" header_type="UInt64" compressor="vtkZLibDataCompressor">\n'
+                    + piece.encode() + b'<AppendedData encoding="raw">\n_' + bytes(self.blob)
+                    + b"\n</AppendedData>\n</VTKFile>\n")
+
+
+#: the point data of a grain frame: dump columns -> (VTK array name, numpy type); every
+#: other numeric column of the dump is written too, under its own name, as Float32
+GRAIN_FIELDS = (
+    (("id",), "id", np.int32),
+    (("type",), "type", np.int32),
+    (("radius",), "radius_m", np.float32),
+    (("vx", "vy", "vz"), "velocity_m_s", np.float32),
+    (("fx", "fy", "fz"), "force_N", np.float32),
+    (("omegax", "omegay", "omegaz"), "angular_velocity_rad_s", np.float32),
+)
+#: the cell data of a chain frame: CHAIN_COLUMNS -> VTK array name (one line per contact)
+CHAIN_FIELDS = {"chain": "chain", "id_from": "id_from", "id_to": "id_to", "force": "force_N",
+                "force_axis": "force_axis_N"}
 
 
 def write_vtp_grains(path: str | Path, atoms: Frame) -> None:
-    """The grains of a frame as XML VTK PolyData (one vertex per grain) with point data
-    'radius' (m), 'id' and, where the dump has them, 'velocity' and 'force' vectors; in
-    ParaView a Point Gaussian or Glyph (sphere, scaled by radius) shows the grains."""
+    """The grains of a frame as binary (zlib) XML VTK PolyData, one vertex per grain, with
+    point data named by quantity and unit (:data:`GRAIN_FIELDS`: id, type, radius_m,
+    velocity_m_s, force_N, angular_velocity_rad_s; any other dump column under its own
+    name). Floats as Float32: the text dump holds 6 significant digits, Float32 keeps 7. In
+    ParaView a Point Gaussian or a Glyph (sphere, scaled by radius_m) shows the grains."""
     d = atoms.data
     n = len(d)
-    points = d[["x", "y", "z"]].to_numpy()
-    arrays = _xml_array("id", "Int64", d["id"].round())
-    if "radius" in d:
-        arrays += _xml_array("radius", "Float64", d["radius"])
-    for name, cols in (("velocity", ["vx", "vy", "vz"]), ("force", ["fx", "fy", "fz"])):
+    out = _Appended()
+    points = out.array("Points", d[["x", "y", "z"]].to_numpy(), 3)
+    arrays, used = "", {"x", "y", "z"}
+    for cols, name, dtype in GRAIN_FIELDS:
         if all(c in d for c in cols):
-            arrays += _xml_array(name, "Float64", d[cols].to_numpy(), 3)
-    Path(path).write_text(
-        '<?xml version="1.0"?>\n<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">\n'
-        f'<PolyData><Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" '
-        'NumberOfStrips="0" NumberOfPolys="0">\n'
-        f'<Points>{_xml_array("points", "Float64", points, 3)}</Points>\n'
-        f'<PointData Scalars="radius">{arrays}</PointData>\n'
-        f'<Verts>{_xml_array("connectivity", "Int64", np.arange(n))}'
-        f'{_xml_array("offsets", "Int64", np.arange(1, n + 1))}</Verts>\n'
-        '</Piece></PolyData>\n</VTKFile>\n')
+            values = d[list(cols)].to_numpy()
+            arrays += out.array(name, values.round() if dtype is np.int32 else values, len(cols), dtype)
+            used.update(cols)
+    for c in d.columns:
+        if c not in used:
+            arrays += out.array(c, d[c].to_numpy(), 1)
+    verts = (out.array("connectivity", np.arange(n), 1, np.int32)
+             + out.array("offsets", np.arange(1, n + 1), 1, np.int32))
+    out.write(path, f'<PolyData><Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" '
+                    'NumberOfStrips="0" NumberOfPolys="0">\n'
+                    f'<Points>{points}</Points>\n<PointData Scalars="radius_m">{arrays}</PointData>\n'
+                    f'<Verts>{verts}</Verts>\n</Piece></PolyData>\n')
 
 
 def write_vtp_chains(path: str | Path, segs: pd.DataFrame) -> None:
-    """The chain contacts of a frame as XML VTK PolyData: one line per contact, cell
-    data 'force' (|F|, N), 'force_axis' (N) and 'chain' (index), as write_vtk."""
+    """The chain contacts of a frame as binary (zlib) XML VTK PolyData: one line per contact,
+    from the grain nearer the intruder (point k) to the next (point k + n), with cell data
+    (:data:`CHAIN_FIELDS`) chain (index), id_from, id_to (the grains' atom ids), force_N (|F|)
+    and force_axis_N (F along the drag axis)."""
     n = len(segs)
-    points = np.vstack([segs[["x0", "y0", "z0"]].to_numpy(), segs[["x1", "y1", "z1"]].to_numpy()])
-    connectivity = np.column_stack([np.arange(n), np.arange(n) + n])
-    cells = (_xml_array("force", "Float64", segs["force"]) + _xml_array("force_axis", "Float64", segs["force_axis"])
-             + _xml_array("chain", "Int32", segs["chain"]))
-    Path(path).write_text(
-        '<?xml version="1.0"?>\n<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">\n'
-        f'<PolyData><Piece NumberOfPoints="{2 * n}" NumberOfVerts="0" NumberOfLines="{n}" '
-        'NumberOfStrips="0" NumberOfPolys="0">\n'
-        f'<Points>{_xml_array("points", "Float64", points, 3)}</Points>\n'
-        f'<CellData Scalars="force">{cells}</CellData>\n'
-        f'<Lines>{_xml_array("connectivity", "Int64", connectivity)}'
-        f'{_xml_array("offsets", "Int64", 2 * np.arange(1, n + 1))}</Lines>\n'
-        '</Piece></PolyData>\n</VTKFile>\n')
+    out = _Appended()
+    points = out.array("Points", np.vstack([segs[["x0", "y0", "z0"]].to_numpy(),
+                                            segs[["x1", "y1", "z1"]].to_numpy()]).reshape(-1, 3), 3)
+    cells = "".join(out.array(name, segs[col].to_numpy(), 1,
+                              np.int32 if col in ("chain", "id_from", "id_to") else np.float32)
+                    for col, name in CHAIN_FIELDS.items())
+    lines = (out.array("connectivity", np.column_stack([np.arange(n), np.arange(n) + n]), 1, np.int32)
+             + out.array("offsets", 2 * np.arange(1, n + 1), 1, np.int32))
+    out.write(path, f'<PolyData><Piece NumberOfPoints="{2 * n}" NumberOfVerts="0" NumberOfLines="{n}" '
+                    'NumberOfStrips="0" NumberOfPolys="0">\n'
+                    f'<Points>{points}</Points>\n<CellData Scalars="force_N">{cells}</CellData>\n'
+                    f'<Lines>{lines}</Lines>\n</Piece></PolyData>\n')
+
+
+def drag_timestep(folder: str | Path) -> float:
+    """The timestep [s] of the drag whose outputs are in `folder`: ``timestep_s`` of its
+    drag.txt, else the ``dt = ... s`` line drag.in prints into its log.liggghts (a drag still
+    running or stopped). ValueError naming both files when neither has it."""
+    import re
+    folder = Path(folder)
+    summary = folder / "drag.txt"
+    if summary.exists():
+        for line in summary.read_text().splitlines():
+            key, _, value = line.partition("=")
+            if key.strip() == "timestep_s":
+                return float(value)
+    log = folder / "log.liggghts"
+    if log.exists():
+        found = re.search(r"^drag\.in: .*, dt = ([0-9.eE+-]+) s$", log.read_text(errors="replace"), re.M)
+        if found:
+            return float(found.group(1))
+    raise ValueError(f"no timestep in {summary} (timestep_s) or {log} (drag.in's 'dt = ... s' line): "
+                     "give --dt")
 
 
 def write_series(folder: str | Path, atom_frames: list[Frame], chain_frames: list[Frame],
-                 dt: float | None = None) -> Path:
+                 dt: float) -> Path:
     """Every frame present in both dumps as grains_<step>.vtp and chains_<step>.vtp in
-    `folder`, indexed by drag.pvd (part 0 the grains, part 1 the chains; time = step x dt,
-    or the step when dt is None). Returns the .pvd path: ParaView opens it as one
-    time series."""
+    `folder`, indexed by drag.pvd (part 0 the grains, part 1 the chains). The times are
+    counted from the drag's start, as series.csv's time_s: (step - first step) x `dt`, the
+    atom dump's first frame being the drag's first step (drag.in: ``dump_modify first yes``).
+    Returns the .pvd path: ParaView opens it as one time series."""
     from ..dumps import frame_at
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     steps = [f.step for f in chain_frames if f.step in {a.step for a in atom_frames}]
     if not steps:
         raise ValueError("the atom and chain dumps share no step")
+    start = min(f.step for f in atom_frames)
     entries = []
     for step in steps:
         atoms = frame_at(atom_frames, step)
         write_vtp_grains(folder / f"grains_{step}.vtp", atoms)
         write_vtp_chains(folder / f"chains_{step}.vtp", segments(frame_at(chain_frames, step), atoms))
-        t = step if dt is None else step * dt
-        entries += [f'<DataSet timestep="{t:.9g}" part="0" file="grains_{step}.vtp"/>',
-                    f'<DataSet timestep="{t:.9g}" part="1" file="chains_{step}.vtp"/>']
+        t = (step - start) * dt
+        entries += [f'<DataSet timestep="{t:.9g}" part="0" name="grains" file="grains_{step}.vtp"/>',
+                    f'<DataSet timestep="{t:.9g}" part="1" name="chains" file="chains_{step}.vtp"/>']
     pvd = folder / "drag.pvd"
-    pvd.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n<Collection>\n'
-                   + "\n".join(entries) + "\n</Collection>\n</VTKFile>\n")
+    pvd.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+                   '<!-- liggghts-intruder: a drag; timestep = time since the drag started [s] (as '
+                   'series.csv time_s); part 0 the grains, part 1 the strong force chains -->\n'
+                   '<Collection>\n' + "\n".join(entries) + "\n</Collection>\n</VTKFile>\n")
     return pvd

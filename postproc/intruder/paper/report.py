@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import analysis, claims, figures
-from .. import plotstyle, runs
+from .. import add_version_option, plotstyle, runs
 from ..study import archive as compact
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
@@ -41,13 +41,17 @@ def per_case(n) -> str:
 
 
 def _main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="intruder-report", description=__doc__.splitlines()[0],
+                                epilog="docs/study.md")
+    add_version_option(p)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--study", type=Path, help="a study folder (run folders with series.csv)")
     src.add_argument("--archive", type=Path, help="a study's compact results (intruder.study.archive)")
     p.add_argument("--prefix", default="", help="with --archive: only runs whose key starts so")
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--calibration", type=Path, help="folder of a calibration drag (series.csv)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="folder for the figures (PNG at 300 dpi and PDF), claims.md and measures.csv")
+    p.add_argument("--calibration", type=Path, help="folder of a calibration drag (series.csv): "
+                   "also draw fig3")
     a = p.parse_args(argv)
 
     import matplotlib

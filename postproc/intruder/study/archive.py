@@ -114,13 +114,15 @@ def _clean(obj):
     return obj
 
 
-def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -> Path:
-    """Archive the finished run in `folder` under `key`; returns the file written."""
+def record(folder: Path, key: str, extra: dict | None = None) -> dict:
+    """The compact record of the finished run in `folder` under `key`, as :func:`save` stores
+    it, with its tables (``series`` downsampled to ``MAX_ROWS``, ``sticks``, ``peaks``) as
+    DataFrames at full precision."""
     folder = Path(folder)
     meta = json.loads((folder / "meta.json").read_text())
     if meta.get("status") != "ok":
         raise ValueError(f"{folder}: only finished runs are archived (status {meta.get('status')!r})")
-    record = {"format": FORMAT, "key": key, "meta": meta, "extra": extra or {}}
+    out = {"format": FORMAT, "key": key, "meta": meta, "extra": extra or {}}
     if meta.get("stage") == "drag":
         from ..paper.analysis import run_measures  # the paper package reads series, not runs
         series = pd.read_csv(folder / "series.csv")
@@ -131,16 +133,24 @@ def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -
         measures = run_measures(series, summary, events=events)
         measures.update(drag_extras(series))
         cols = [c for c in SERIES_COLUMNS if c in series]
-        record.update(summary=summary, measures=measures, series_rows=len(series),
-                      fast_rows=len(fast), series=_csv(downsample(series[cols])),
-                      sticks=_csv(events["sticks"]), peaks=_csv(events["peaks"]))
+        out.update(summary=summary, measures=measures, series_rows=len(series), fast_rows=len(fast),
+                   series=downsample(series[cols]), sticks=events["sticks"], peaks=events["peaks"])
     else:
-        record["summary"] = runs.read_summary(folder / "settle.txt")
+        out["summary"] = runs.read_summary(folder / "settle.txt")
+    return out
+
+
+def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -> Path:
+    """Archive the finished run in `folder` under `key`; returns the file written."""
+    rec = record(folder, key, extra)
+    for table in ("series", "sticks", "peaks"):
+        if table in rec:
+            rec[table] = _csv(rec[table])
     out = path_for(archive_dir, key)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     with gzip.open(tmp, "wt", compresslevel=9) as f:
-        json.dump(_clean(record), f, sort_keys=True)
+        json.dump(_clean(rec), f, sort_keys=True)
     tmp.replace(out)
     return out
 
@@ -166,6 +176,34 @@ def core_hours(record: dict) -> float:
     return float(meta.get("wall_time_s", float("nan"))) * int(meta.get("ranks", 1)) / 3600.0
 
 
+def measures_row(record: dict) -> dict:
+    """The measures-table row of one drag's record (as :func:`load` or :func:`record` give it,
+    or its raw JSON): the stored measures, its packing name and key, wall time, ranks, core-h
+    and the extras as ``x_<name>``."""
+    row = {k: (np.nan if v is None else v) for k, v in record["measures"].items()}
+    if not np.isfinite(row.get("traverse_time_s", 0.0)) and "series" in record:
+        # archived before the arrival between two samples was interpolated: the archived
+        # series keeps the last row, which is all arrival_time reads besides drag.txt
+        from ..paper.analysis import arrival_time
+        s = record["series"]
+        if isinstance(s, str):
+            s = pd.read_csv(io.StringIO(s), usecols=["time_s", "intruder_x_m"])
+        row["traverse_time_s"] = arrival_time(s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(),
+                                              record["summary"])
+    if record.get("summary", {}).get("readings", 1) == 0:  # archived before analysis knew it
+        from ..paper.analysis import READING_KEYS
+        for k in READING_KEYS:
+            row[k] = np.nan
+    key = record["key"]
+    row["packing"] = key.rsplit("/", 1)[-1]
+    row["key"] = key
+    row["wall_time_s"] = record["meta"].get("wall_time_s")
+    row["ranks"] = record["meta"].get("ranks", 1)
+    row["core_h"] = core_hours(record)
+    row.update({f"x_{k}": v for k, v in record.get("extra", {}).items()})
+    return row
+
+
 def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
     """One row per archived drag whose key starts with `prefix` (the same columns as
     intruder.paper.analysis.study_measures, plus the extras, wall time and core-h)."""
@@ -174,26 +212,8 @@ def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
         if not key.startswith(prefix):
             continue
         with gzip.open(path_for(archive_dir, key), "rt") as f:
-            record = json.load(f)
-        if record["meta"].get("stage") != "drag":
+            rec = json.load(f)
+        if rec["meta"].get("stage") != "drag":
             continue
-        row = {k: (np.nan if v is None else v) for k, v in record["measures"].items()}
-        if not np.isfinite(row.get("traverse_time_s", 0.0)) and "series" in record:
-            # archived before the arrival between two samples was interpolated: the archived
-            # series keeps the last row, which is all arrival_time reads besides drag.txt
-            from ..paper.analysis import arrival_time
-            s = pd.read_csv(io.StringIO(record["series"]), usecols=["time_s", "intruder_x_m"])
-            row["traverse_time_s"] = arrival_time(s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(),
-                                                  record["summary"])
-        if record.get("summary", {}).get("readings", 1) == 0:  # archived before analysis knew it
-            from ..paper.analysis import READING_KEYS
-            for k in READING_KEYS:
-                row[k] = np.nan
-        row["packing"] = key.rsplit("/", 1)[-1]
-        row["key"] = key
-        row["wall_time_s"] = record["meta"].get("wall_time_s")
-        row["ranks"] = record["meta"].get("ranks", 1)
-        row["core_h"] = core_hours(record)
-        row.update({f"x_{k}": v for k, v in record.get("extra", {}).items()})
-        rows.append(row)
+        rows.append(measures_row({**rec, "key": key}))
     return pd.DataFrame(rows)

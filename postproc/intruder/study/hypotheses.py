@@ -25,12 +25,11 @@ import sys
 import numpy as np
 import pandas as pd
 import threading
-import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import runs, tables
+from .. import add_version_option, runs, tables
 from . import archive
 
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
@@ -199,39 +198,39 @@ class Reconcile:
                                                                "cpu_time_s": cpu})
         return meta
 
-    def run(self, hypotheses: list[str], packings: int, jobs: int = 1, out=sys.stdout,
+    def run(self, hypotheses: list[str], packings: int, jobs: int = 1, out=None,
             settle_only: bool = False, cases: list[tuple[float, float]] = CASES) -> int:
+        """Run the missing drags (and the packings they read), `jobs` at a time; returns the
+        number of failed runs. Progress (a tqdm bar and one line per finished run) to `out`
+        (default stderr)."""
+        from tqdm import tqdm
+        out = sys.stderr if out is None else out
         todo = jobs_for(hypotheses, packings, archive.keys(self.archive), cases)
         if settle_only:  # only the packings the missing drags need (while the drags wait for a build)
             todo = [j for j in todo if j.hypothesis is None]
-            print(f"{len(todo)} packings to settle", file=out, flush=True)
-            t0 = time.monotonic()
-            with ThreadPoolExecutor(max_workers=jobs) as pool:
-                metas = list(pool.map(self.execute, todo))
-            for j, m in zip(todo, metas):
-                print(f"{j.key}: {m.get('status')} {m.get('error', '')} ({m.get('wall_time_s', 0):.0f} s)", file=out)
-            print(f"{(time.monotonic() - t0) / 60:.1f} min", file=out, flush=True)
-            return sum(m.get("status") != "ok" for m in metas)
         # a settle whose archive exists but whose packing.restart is gone must be rerun only
         # if drags still need it: jobs_for lists it only then; drags call it themselves
-        drags = [j for j in todo if j.hypothesis is not None]
-        print(f"{len(drags)} drags to run ({len(todo) - len(drags)} packings they read)", file=out, flush=True)
-        t0 = time.monotonic()
+        work = todo if settle_only else [j for j in todo if j.hypothesis is not None]
+        what = "packings to settle" if settle_only else f"drags ({len(todo) - len(work)} packings they read)"
+        bar = tqdm(total=len(work), desc=f"{len(work)} {what}", unit="run", file=out, dynamic_ncols=False,
+                   ncols=100, ascii=not getattr(out, "isatty", lambda: False)())
         failed = 0
-        done = 0
 
         def one(job: Job):
-            nonlocal failed, done
+            nonlocal failed
             meta = self.execute(job)
             with self._lock:
-                done += 1
                 failed += meta.get("status") != "ok"
                 status = meta.get("status") if meta.get("status") == "ok" else f"FAILED: {meta.get('error')}"
-                print(f"[{done}/{len(drags)}] {(time.monotonic() - t0) / 60:6.1f} min  {job.key}: {status}"
-                      f"  ({meta.get('wall_time_s', 0):.0f} s x {self.ranks} rank(s))", file=out, flush=True)
+                bar.update(1)
+                bar.write(f"[{bar.n}/{len(work)}] {job.key}: {status}  ({meta.get('wall_time_s', 0):.0f} s "
+                          f"x {self.ranks} rank(s))", file=out)
 
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            list(pool.map(one, drags))
+        try:
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                list(pool.map(one, work))
+        finally:
+            bar.close()
         return failed
 
 
@@ -405,23 +404,30 @@ def partial(root: Path) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description="the reconciliation study: hypotheses x the paper's cases")
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run")
+    p = argparse.ArgumentParser(prog="python -m intruder.study.hypotheses",
+                                description="the reconciliation study: hypotheses x the paper's cases",
+                                epilog="docs/reconciliation.md")
+    add_version_option(p)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser("run", help="run the missing drags of the hypotheses, archiving each",
+                       description="run the missing drags of the hypotheses, archiving each")
     r.add_argument("--root", type=Path, required=True, help="working folder (runs/..., not committed)")
     r.add_argument("--archive", type=Path, required=True, help="compact results (docs/study/..., committed)")
-    r.add_argument("--packings", type=int, default=3)
-    r.add_argument("--only", help="comma-separated hypotheses (default: all, cheapest first)")
-    r.add_argument("--ranks", type=int, default=1)
-    r.add_argument("--jobs", type=int, default=1)
+    r.add_argument("--packings", type=int, default=3, help="packings per case (default 3)")
+    r.add_argument("--only", help="comma-separated hypotheses (default: all, cheapest first): "
+                   + ", ".join(ORDER))
+    r.add_argument("--ranks", type=int, default=1, help="MPI ranks per run (default 1)")
+    r.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
     r.add_argument("--settle-only", action="store_true", help="only the packings the missing drags read")
     r.add_argument("--rates", help="comma-separated drag rates: only the cases at these (e.g. 8)")
     r.add_argument("--cases", help="comma-separated K:V pairs instead of the paper's cases "
                                    "(e.g. 1000:32,100000:32: the 32 m/s end of Figs. 6b and 9b)")
-    s = sub.add_parser("status")
-    s.add_argument("--archive", type=Path, required=True)
-    t = sub.add_parser("table", help="the measured hypothesis table (markdown) from the archive")
-    t.add_argument("--archive", type=Path, required=True)
+    s = sub.add_parser("status", help="drags archived per hypothesis",
+                       description="drags archived per hypothesis")
+    s.add_argument("--archive", type=Path, required=True, help="the study's compact results")
+    t = sub.add_parser("table", help="the measured hypothesis table (markdown) from the archive",
+                       description="the measured hypothesis table (markdown) from the archive")
+    t.add_argument("--archive", type=Path, required=True, help="the study's compact results")
     t.add_argument("--figure", type=Path, help="also draw the three statements per hypothesis (PNG)")
     t.add_argument("--root", type=Path, help="also list the drags still running there (progress only)")
     a = p.parse_args(argv)

@@ -30,8 +30,15 @@ runs plus :func:`eta_seconds` for the rest, so its ETA weighs each drag by its
 simulated time 1/V), with one line per finished run.
 
     intruder-study run    --study runs/ci     --profile ci  [--jobs 2] [--ranks 1] [--driver EXE]
-    intruder-study slurm  --study runs/paper  --profile paper --ranks 4
+    intruder-study slurm  --study runs/paper  --profile paper --ranks 4 [--account A --mem 4G ...]
     intruder-study status --study runs/ci
+    intruder-study export --study runs/ci [--out runs/ci/study.nc]   (intruder.studyfile)
+
+SLURM (:meth:`Study.write_slurm`, docs/study.md): ``slurm/array.sh`` carries the driver and
+the decks as absolute paths, logs ``slurm/task_%A_%a.out`` opened in append mode (a requeued
+task adds to its log), a time limit from the measured cost (:func:`task_estimate`) times
+:data:`SLURM_MARGIN`, and a checksum of itself, so that rerunning the command never
+overwrites a hand-edited script (it writes ``array.sh.new`` beside it and says so).
 """
 from __future__ import annotations
 
@@ -44,6 +51,8 @@ import json
 import math
 import os
 import platform
+import re
+import shlex
 import shutil
 import sys
 import threading
@@ -52,7 +61,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import runs
+from .. import __version__, add_version_option, runs
 from . import archive as compact
 
 # Table 2 of the paper
@@ -123,6 +132,20 @@ def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> floa
         else:  # no drag finished yet: a drag costs about one settle per nominal second
             eta += per_settle * run_weight(r)
     return eta
+
+
+#: the measured cost of one packing of the paper's bed (setup parametric, the decks'
+#: defaults: 27 546 grains) when a study has none of its own: packing p01 of the laptop4
+#: study on a quiet machine, 1 rank (docs/study/laptop4: settle 603 s, its 32 drags 3717 s
+#: over a total run_weight of 31.875)
+PAPER_BED_COST = {"settle_s": 603.0, "drag_s_per_weight": 3717.0 / 31.875, "ranks": 1,
+                  "source": "the paper's bed measured on a quiet machine (docs/study/laptop4, "
+                            "packing p01: settle 603 s, 32 drags 3717 s, 1 rank)"}
+#: a SLURM task's time limit is this many times its estimate (cluster cores differ from the
+#: measuring machine, and the machine that measured varied by 2.5x under load), at least
+#: SLURM_MIN_MINUTES, rounded up to whole minutes
+SLURM_MARGIN = 2.0
+SLURM_MIN_MINUTES = 10
 
 
 def case_name(k: float, v: float) -> str:
@@ -296,11 +319,17 @@ class Study:
         return todo
 
     def run(self, jobs: int = 1, ranks: int = 1, packings: list[int] | None = None,
-            launcher: str = "mpirun", out=sys.stdout) -> int:
+            launcher: str = "mpirun", out=None) -> int:
         """Run everything not yet finished; settles before the drags that read them.
 
-        Returns the number of failed runs. Progress with an ETA goes to `out`.
+        Returns the number of failed runs. Progress with an ETA goes to `out` (default stderr).
         """
+        out = sys.stderr if out is None else out
+        job = runs.slurm_context()
+        if job is not None:  # the log of a requeued task holds every attempt (--open-mode=append)
+            print(f"intruder-study run: {self.root}, packings {packings or 'all'}, on "
+                  f"{platform.node()}, SLURM job {job['job_id']} (array {job['array_job_id']} task "
+                  f"{job['array_task_id']}), restart {job['restart_count']}", file=out, flush=True)
         if jobs < 1:
             raise StudyError(f"--jobs must be >= 1, got {jobs}")
         if ranks < 1:
@@ -400,62 +429,289 @@ class Study:
         return failed
 
     # -- SLURM ----------------------------------------------------------------
-    def write_slurm(self, ranks: int = 1, time_limit: str = "24:00:00",
-                    partition: str | None = None, python: str = sys.executable) -> Path:
+    def measured_runs(self, cost_from: Path | None = None) -> tuple[list[tuple[Run, float, int]], str]:
+        """The finished runs with a measured wall time [(run, wall s, ranks)] the cost model
+        can use, and where they come from: this study's manifest, else its archive, else
+        `cost_from` (a study folder or an archive of the same bed)."""
+        def from_manifest(study: "Study") -> list:
+            out = []
+            manifest = study.manifest()
+            for r in expand(study.programme):
+                e = manifest.get(r.key)
+                if e and e.get("status") == "ok" and e.get("wall_time_s"):
+                    out.append((r, float(e["wall_time_s"]), int(e.get("ranks", 1))))
+            return out
+
+        def from_archive(folder: Path) -> list:
+            out = []
+            for key in sorted(compact.keys(folder)):
+                rec = compact.load(folder, key)
+                meta = rec["meta"]
+                if not meta.get("wall_time_s"):
+                    continue
+                if meta.get("stage") == "settle":
+                    r = Run(int(key.rsplit("/p", 1)[1]))
+                else:
+                    s = meta.get("summary", {})
+                    r = Run(0, float(s.get("K_N_per_m", 0)), float(s.get("V_m_per_s", 1)))
+                out.append((r, float(meta["wall_time_s"]), int(meta.get("ranks", 1))))
+            return out
+
+        found = from_manifest(self)
+        if found:
+            return found, f"the finished runs of this study ({len(found)})"
+        if self.archive is not None and self.archive.exists():
+            found = from_archive(self.archive)
+            if found:
+                return found, f"the runs archived in {self.archive} ({len(found)})"
+        if cost_from is not None:
+            cost_from = Path(cost_from)
+            found = (from_manifest(Study(cost_from)) if (cost_from / "study.json").exists()
+                     else from_archive(cost_from))
+            if not found:
+                raise StudyError(f"--cost-from {cost_from}: no finished run with a wall time there")
+            return found, f"the runs of {cost_from} ({len(found)})"
+        return [], ""
+
+    def task_estimate(self, ranks: int = 1, cost_from: Path | None = None) -> tuple[float, str]:
+        """The wall time [s] of one array task (a packing's settle and all its drags, from an
+        empty folder) and how it was estimated: :func:`eta_seconds` over the measured runs
+        (:meth:`measured_runs`; a run measured on r0 ranks counts r0 / `ranks` times its wall
+        time when the task has fewer ranks, and its own wall time otherwise: no speed-up is
+        assumed), else :data:`PAPER_BED_COST` for the paper's bed. StudyError when nothing
+        measured applies: give --time, or --cost-from."""
+        def scaled(wall: float, r0: int) -> float:
+            return wall * max(1.0, r0 / ranks)
+
+        task = [r for r in expand(self.programme) if r.packing == 0]
+        measured, source = self.measured_runs(cost_from)
+        if measured:
+            if not any(not r.is_settle for r, _, _ in measured):
+                raise StudyError(f"{self.root}: no drag measured yet ({source}: settles only): "
+                                 "give --time, or --cost-from a study or archive of the same bed")
+            finished = [(r, scaled(w, r0)) for r, w, r0 in measured]
+            return eta_seconds(finished, task), source
+        if self.programme["setup"] == "parametric" and not self.programme["variables"]:
+            c = PAPER_BED_COST
+            finished = [(Run(0), scaled(c["settle_s"], c["ranks"])),
+                        (Run(0, 1.0, 1.0), scaled(c["drag_s_per_weight"], c["ranks"]))]
+            return eta_seconds(finished, task), c["source"]
+        raise StudyError(f"{self.root}: no measured cost for this bed (no finished run, no archive): "
+                         "give --time HH:MM:SS, or --cost-from a study or archive of the same "
+                         "programme, or run one packing first (intruder-study run --packing 0)")
+
+    def write_slurm(self, ranks: int = 1, time_limit: str | None = None,
+                    partition: str | None = None, python: str = sys.executable,
+                    driver: Path | None = None, account: str | None = None, mem: str | None = None,
+                    cpus_per_task: int = 1, preamble: Path | None = None,
+                    cost_from: Path | None = None, force: bool = False) -> tuple[Path, list[str]]:
         """A job array with one task per packing: settle it, then its drags.
 
-        Each task runs this resumable runner for its packing only, so a
-        requeued or restarted task skips what is already finished; MPI ranks
-        are started with srun inside the task's allocation.
-        """
+        Each task runs this resumable runner for its packing only, so a requeued or restarted
+        task skips what is already finished; MPI ranks are started with srun inside the
+        task's allocation. The script carries the driver (`driver`, else runs.find_driver())
+        and its decks as absolute paths, the lines of `preamble` (``module load ...``,
+        environment) before the run, and the time limit `time_limit` (HH:MM:SS) or, when None,
+        :data:`SLURM_MARGIN` x :meth:`task_estimate`. Returns the script written and what to
+        tell the user (the time limit's reason; a hand-edited script left alone)."""
+        try:
+            exe = runs.find_driver(driver)
+            inputs = runs.find_inputs(driver=exe)
+        except FileNotFoundError as e:
+            raise StudyError(f"the array needs the driver: {e}") from None
+        if cpus_per_task < 1:
+            raise StudyError(f"--cpus-per-task must be >= 1, got {cpus_per_task}")
+        if mem is not None and not re.fullmatch(r"[0-9]+[KMGT]?", mem):
+            raise StudyError(f"--mem {mem}: expected a size as sbatch takes it (e.g. 4000M or 4G)")
+        lines_pre: list[str] = []
+        if preamble is not None:
+            try:
+                lines_pre = Path(preamble).read_text().splitlines()
+            except (OSError, UnicodeDecodeError) as e:
+                raise StudyError(f"--preamble {preamble}: cannot read it ({e})") from None
+        notes = []
+        if time_limit is None:
+            estimate, source = self.task_estimate(ranks, cost_from)
+            minutes = max(SLURM_MIN_MINUTES, math.ceil(SLURM_MARGIN * estimate / 60))
+            time_limit = f"{minutes // 60:02d}:{minutes % 60:02d}:00"
+            why = (f"time limit {time_limit}: {SLURM_MARGIN:g} x the estimate of {_duration(estimate)} "
+                   f"a task (a settle and {len([r for r in expand(self.programme) if r.packing == 0]) - 1} "
+                   f"drags, drags weighed by 1/V) from {source}")
+        else:
+            if not re.fullmatch(r"([0-9]+-)?[0-9]+(:[0-9]{2}){0,2}", time_limit):
+                raise StudyError(f"--time {time_limit}: expected HH:MM:SS (or D-HH:MM:SS, as sbatch)")
+            why = f"time limit {time_limit}: given with --time"
+        notes.append(why)
         folder = self.root / "slurm"
         folder.mkdir(parents=True, exist_ok=True)
         n = self.programme["packings"]
-        lines = [
+        header = [
             "#!/bin/bash",
+            f"# intruder-study slurm (liggghts-intruder {__version__}): one task per packing of "
+            f"{self.root}, each settling",
+            "# its packing and running its drags with the resumable runner (a requeued task skips "
+            "what is finished).",
+            f"# {why}.",
+            "# Resubmit chosen packings (intruder-study status lists the failed runs): "
+            f"sbatch --array=3,7 {folder / 'array.sh'}",
             f"#SBATCH --job-name=intruder-{self.root.name}",
             f"#SBATCH --array=0-{n - 1}",
             f"#SBATCH --ntasks={ranks}",
+            f"#SBATCH --cpus-per-task={cpus_per_task}",
             f"#SBATCH --time={time_limit}",
             "#SBATCH --requeue",
-            f"#SBATCH --output={folder}/task_%a.out",
+            "#SBATCH --open-mode=append",
+            f"#SBATCH --output={folder}/task_%A_%a.out",
         ]
-        if partition:
-            lines.append(f"#SBATCH --partition={partition}")
-        lines += [
-            "set -euo pipefail",
-            f"exec {python} -m intruder.study run --study {self.root.resolve()} "
+        header += [f"#SBATCH --{k}={v}" for k, v in (("partition", partition), ("account", account),
+                                                     ("mem", mem)) if v]
+        body = ["set -euo pipefail"]
+        if lines_pre:
+            body += [f"# --- preamble ({Path(preamble).resolve()})"] + lines_pre + ["# --- end of preamble"]
+        body += [
+            f"export INTRUDER_DRIVER={shlex.quote(str(exe))}",
+            f"export INTRUDER_INPUTS={shlex.quote(str(inputs))}",
+            f"exec {shlex.quote(str(python))} -m intruder.study run --study {shlex.quote(str(self.root))} "
             f"--packing $SLURM_ARRAY_TASK_ID --jobs 1 --ranks {ranks} --launcher srun"
-            + (f" --archive {self.archive}" if self.archive is not None else ""),
+            + (f" --archive {shlex.quote(str(self.archive))}" if self.archive is not None else ""),
         ]
+        text = "\n".join(header + body) + "\n"
+        text += f"{_STAMP}{hashlib.sha256(text.encode()).hexdigest()}\n"
         script = folder / "array.sh"
-        script.write_text("\n".join(lines) + "\n")
+        if script.exists() and not force and not _own_script(script.read_text(errors="replace")):
+            if script.read_text(errors="replace") != text:
+                beside = folder / "array.sh.new"
+                beside.write_text(text)
+                beside.chmod(0o755)
+                notes.append(f"{script} was edited by hand (it no longer matches the checksum on its "
+                             f"last line): left as it is; the new script is {beside}: compare them "
+                             f"(diff {script} {beside}) and move it over, or give --force")
+                return beside, notes
+        script.write_text(text)
         script.chmod(0o755)
-        return script
+        return script, notes
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 3600:.2f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
+
+
+#: the last line of a script write_slurm wrote: the SHA-256 of every line above it
+_STAMP = "# intruder-study slurm: sha256 of the lines above, to tell hand edits: "
+
+
+def _own_script(text: str) -> bool:
+    """Whether `text` is a script as write_slurm wrote it (its checksum line still matches)."""
+    body, _, last = text.rstrip("\n").rpartition("\n")
+    return last.startswith(_STAMP) and \
+        last[len(_STAMP):] == hashlib.sha256((body + "\n").encode()).hexdigest()
+
+
+def status_report(study: Study) -> list[str]:
+    """What `intruder-study status` prints: runs finished, then every run not finished by
+    name (failed with its error, left running with its host and job, changed since it
+    finished), and how to resubmit the packings of the failed ones."""
+    runs_all = expand(study.programme)
+    manifest = study.manifest()
+    done = [r for r in runs_all if study.is_done(r, manifest)]
+    lines = [f"{study.root}: {len(done)}/{len(runs_all)} runs finished"]
+    failed, running, changed, fresh = [], [], [], 0
+    archived = compact.keys(study.archive) if study.archive is not None else set()
+    for r in runs_all:
+        if r in done or r.key in archived:
+            continue
+        meta_path = study.root / r.key / "meta.json"
+        try:
+            meta = runs.read_json(meta_path)
+        except FileNotFoundError:
+            fresh += 1
+            continue
+        except runs.RunFileError as e:
+            failed.append((r, f"unreadable meta.json ({e})"))
+            continue
+        status = meta.get("status")
+        if status == "failed":
+            failed.append((r, meta.get("error") or "failed"))
+        elif status == "running":
+            job = meta.get("slurm") or {}
+            running.append(f"  {r.key}: running or interrupted, on {meta.get('host')} (pid "
+                           f"{meta.get('pid')}, started {meta.get('started')}"
+                           + (f", SLURM job {job.get('job_id')} restart {job.get('restart_count')}"
+                              if job else "") + ")")
+        else:
+            changed.append(f"  {r.key}: {status}, but its outputs no longer match the manifest (rerun)")
+    if failed:
+        lines.append(f"failed ({len(failed)}):")
+        lines += [f"  {r.key}: {error}" for r, error in failed]
+    if running:
+        lines.append(f"not finished ({len(running)}):")
+        lines += running
+    lines += changed
+    if fresh:
+        lines.append(f"not started: {fresh}")
+    redo = sorted({r.packing for r, _ in failed})
+    if redo:
+        script = study.root / "slurm" / "array.sh"
+        lines.append("rerun the packings of the failed runs: " + (
+            f"sbatch --array={','.join(map(str, redo))} {script}" if script.exists() else
+            "intruder-study run --study " + f"{study.root} " + " ".join(f"--packing {p}" for p in redo)))
+    return lines
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description="the grain-intruder test programme as a study")
-    sub = p.add_subparsers(dest="command", required=True)
-    for name in ("run", "slurm", "status"):
-        s = sub.add_parser(name)
+    p = argparse.ArgumentParser(prog="intruder-study", description="the grain-intruder test "
+                                "programme (Table 2 of the paper) as a resumable study, run here "
+                                "or as a SLURM job array", epilog="docs/study.md")
+    add_version_option(p)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    helps = {"run": "run (or resume) every run not finished yet, here",
+             "slurm": "write STUDY/slurm/array.sh: a SLURM job array, one task per packing",
+             "status": "how many runs are finished; the failed and unfinished ones by name",
+             "export": "write the study as one NetCDF file (intruder.studyfile)"}
+    for name, text in helps.items():
+        s = sub.add_parser(name, help=text, description=text)
+        if name == "export":
+            src = s.add_mutually_exclusive_group(required=True)
+            src.add_argument("--study", type=Path, help="a study folder: its finished drags")
+            src.add_argument("--archive", type=Path, help="a compact archive (intruder.study.archive, "
+                             "e.g. docs/study/laptop4): its archived drags")
+            s.add_argument("--out", type=Path, help="the NetCDF file to write (default: STUDY/study.nc "
+                           "with --study; required with --archive)")
+            continue
         s.add_argument("--study", required=True, type=Path, help="the study folder")
-        s.add_argument("--profile", choices=sorted(PROFILES), help="programme of a new study")
+        s.add_argument("--profile", choices=sorted(PROFILES),
+                       help="the programme of a new study (a folder keeps the one it was made with)")
         if name in ("run", "slurm"):
-            s.add_argument("--ranks", type=int, default=1, help="MPI ranks per run")
+            s.add_argument("--ranks", type=int, default=1, help="MPI ranks per run (default 1)")
             s.add_argument("--driver", type=Path, help="the liggghts-intruder executable (default: "
                            "$INTRUDER_DRIVER, then liggghts-intruder on PATH, then the checkout's build/)")
         if name == "run":
-            s.add_argument("--jobs", type=int, default=1, help="runs at once")
-            s.add_argument("--packing", type=int, action="append", help="only this packing (repeatable)")
-            s.add_argument("--launcher", choices=["mpirun", "srun"], default="mpirun")
+            s.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
+            s.add_argument("--packing", type=int, action="append",
+                           help="only this packing (0, 1, ...; repeatable)")
+            s.add_argument("--launcher", choices=["mpirun", "srun"], default="mpirun",
+                           help="how MPI ranks are started (default mpirun; the SLURM array uses srun)")
             s.add_argument("--archive", type=Path,
                            help="compact results (docs/study/<study>): archive every finished run "
                                 "there and skip the runs archived already")
         if name == "slurm":
-            s.add_argument("--archive", type=Path, help="the tasks archive their runs there (intruder.study.archive)")
-            s.add_argument("--time", default="24:00:00")
-            s.add_argument("--partition")
+            s.add_argument("--archive", type=Path,
+                           help="the tasks archive their runs there (intruder.study.archive)")
+            s.add_argument("--time", help="each task's time limit, HH:MM:SS (default: "
+                           f"{SLURM_MARGIN:g} x the cost model's estimate of a task from the measured "
+                           "runs; the script's header says which)")
+            s.add_argument("--cost-from", type=Path, help="a study folder or archive of the same bed "
+                           "whose measured runs give the time limit (default: this study's own "
+                           "finished runs, then its --archive)")
+            s.add_argument("--partition", help="#SBATCH --partition")
+            s.add_argument("--account", help="#SBATCH --account (the allocation to charge)")
+            s.add_argument("--mem", help="#SBATCH --mem, memory per node (e.g. 4G)")
+            s.add_argument("--cpus-per-task", type=int, default=1,
+                           help="#SBATCH --cpus-per-task (default 1: one core per MPI rank)")
+            s.add_argument("--preamble", type=Path, help="a file of shell lines put into the script "
+                           "before the run (module load ..., environment variables)")
+            s.add_argument("--force", action="store_true",
+                           help="overwrite slurm/array.sh even when it was edited by hand")
     a = p.parse_args(argv)
     try:
         return _command(a)
@@ -469,6 +725,19 @@ def main(argv=None) -> int:
 
 
 def _command(a) -> int:
+    if a.command == "export":
+        from . import export
+        if a.archive is not None and a.out is None:
+            raise StudyError("export --archive: give --out FILE.nc")
+        if a.study is not None and not (a.study / "study.json").exists():
+            raise StudyError(f"--study {a.study}: no study there (no study.json)")
+        try:
+            out = export.export(a.out or a.study / "study.nc", Study(a.study) if a.study else None,
+                                a.archive)
+        except export.ExportError as e:
+            raise StudyError(str(e)) from None
+        print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB)")
+        return 0
     if getattr(a, "driver", None):
         # through the environment, so every run (a thread here, a SLURM task) uses it
         os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
@@ -483,12 +752,14 @@ def _command(a) -> int:
     if a.command == "run":
         return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
     if a.command == "slurm":
-        print(study.write_slurm(a.ranks, a.time, a.partition))
+        script, notes = study.write_slurm(a.ranks, a.time, a.partition, driver=a.driver,
+                                          account=a.account, mem=a.mem, cpus_per_task=a.cpus_per_task,
+                                          preamble=a.preamble, cost_from=a.cost_from, force=a.force)
+        for note in notes:
+            print(f"intruder.study slurm: {note}", file=sys.stderr)
+        print(script)
         return 0
-    runs_all = expand(study.programme)
-    manifest = study.manifest()
-    finished = sum(study.is_done(r, manifest) for r in runs_all)
-    print(f"{study.root}: {finished}/{len(runs_all)} runs finished")
+    print("\n".join(status_report(study)))
     return 0
 
 
