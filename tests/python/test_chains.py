@@ -128,7 +128,7 @@ def test_paraview_series_holds_the_grains_and_chains_of_every_frame(tmp_path, fr
     text = (tmp_path / "vtk" / "grains_200.vtp").read_bytes()
     assert b'compressor="vtkZLibDataCompressor"' in text and b'format="appended"' in text
     grains = _read_vtp(tmp_path / "vtk" / "grains_200.vtp")
-    assert grains.GetNumberOfPoints() == 4 and grains.GetNumberOfVerts() == 4
+    assert grains.GetNumberOfPoints() == 4 and grains.GetNumberOfVerts() == 1  # one poly-vertex
     np.testing.assert_allclose(vtk_to_numpy(grains.GetPoints().GetData())[:, 0], 0.5 * atoms.data["x"],
                                rtol=1e-7)
     fields = _arrays(grains.GetPointData())

@@ -1,4 +1,6 @@
-"""intruder.study: programme expansion, resume after kill -9, checksums, SLURM script."""
+"""intruder.study: programme expansion, resume after kill -9, checksums, progress. The SLURM
+path: test_slurm.py; the ci profile through to figures and claims, from an installed copy:
+test_install.py."""
 import json
 import os
 import signal
@@ -67,62 +69,6 @@ def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
     series = root / "k1000_v2" / "p00" / "series.csv"
     series.write_text(series.read_text() + "0\n")
     assert [r.key for r in s.pending()] == ["k1000_v2/p00"]
-
-
-def test_slurm_script_is_a_requeueable_array_over_packings(tmp_path):
-    s = study.Study(tmp_path / "paper", study.PROFILES["paper"])
-    script = s.write_slurm(ranks=4, time_limit="12:00:00").read_text()
-    assert "#SBATCH --array=0-19" in script
-    assert "#SBATCH --ntasks=4" in script
-    assert "#SBATCH --requeue" in script
-    assert "--packing $SLURM_ARRAY_TASK_ID" in script and "--launcher srun" in script
-
-
-def _slurm_available():
-    import shutil
-    return os.geteuid() == 0 and shutil.which("sbatch") and shutil.which("slurmctld")
-
-
-@pytest.mark.driver
-@pytest.mark.slow
-@pytest.mark.skipif(not _slurm_available(), reason="needs root and slurm-wlm (scripts/setup.sh installs it)")
-def test_a_real_slurm_on_localhost_runs_the_job_array(tmp_path):
-    repo = REPO
-    conf = subprocess.run([str(repo / "scripts" / "slurm-localhost.sh"), "start", str(tmp_path / "slurm")],
-                          capture_output=True, text=True, check=True).stdout.strip()
-    try:
-        s = study.Study(tmp_path / "s", {**TINY, "packings": 2, "rates": [2.0]})
-        script = s.write_slurm(ranks=1, time_limit="00:10:00", python=sys.executable)
-        env = dict(os.environ, SLURM_CONF=conf)
-        sub = subprocess.run(["sbatch", "--wait", str(script)], env=env, capture_output=True,
-                             text=True, timeout=600)
-        assert sub.returncode == 0, sub.stdout + sub.stderr
-        assert s.pending() == []  # both array tasks settled their packing and dragged it
-        for task in (0, 1):
-            log = (s.root / "slurm" / f"task_{task}.out").read_text()
-            assert "2/2" in log, log
-        assert {e["status"] for e in s.manifest().values()} == {"ok"}
-    finally:
-        subprocess.run([str(repo / "scripts" / "slurm-localhost.sh"), "stop", str(tmp_path / "slurm")])
-
-
-@pytest.mark.driver
-@pytest.mark.slow
-def test_ci_profile_runs_and_reports(tmp_path):
-    """The `ci` profile end to end: 1 settle + 4 drags, then every figure and the claims table."""
-    from intruder.paper import report
-    s = study.Study(tmp_path / "ci", study.PROFILES["ci"])
-    assert s.run(out=open(tmp_path / "progress.log", "w")) == 0
-    assert report.main(["--study", str(s.root), "--out", str(tmp_path / "report")]) == 0
-    for name in ("fig6_cases", "fig7_froude_solid_fraction", "fig8_maxima", "fig9_work"):
-        for ext in ("png", "pdf"):
-            assert (tmp_path / "report" / f"{name}.{ext}").stat().st_size > 1000
-    table = (tmp_path / "report" / "claims.md").read_text()
-    assert table.count("| 4.") >= 20
-    measures = __import__("pandas").read_csv(tmp_path / "report" / "measures.csv")
-    assert len(measures) == 4
-    # the energy reading's share of the work is a share: within [0, 1]
-    assert measures["w_bulk_fraction"].between(0, 1).all()
 
 
 @pytest.mark.driver

@@ -150,30 +150,46 @@ CHAIN_FIELDS = {"chain": "chain", "id_from": "id_from", "id_to": "id_to", "force
                 "force_axis": "force_axis_N"}
 
 
-def write_vtp_grains(path: str | Path, atoms: Frame) -> None:
-    """The grains of a frame as binary (zlib) XML VTK PolyData, one vertex per grain, with
-    point data named by quantity and unit (:data:`GRAIN_FIELDS`: id, type, radius_m,
-    velocity_m_s, force_N, angular_velocity_rad_s; any other dump column under its own
-    name). Floats as Float32: the text dump holds 6 significant digits, Float32 keeps 7. In
-    ParaView a Point Gaussian or a Glyph (sphere, scaled by radius_m) shows the grains."""
+def grain_field_names(atoms: Frame) -> list[str]:
+    """The VTK point-data names a frame of this dump can give (:data:`GRAIN_FIELDS` whose dump
+    columns it has, then its other columns under their own names)."""
     d = atoms.data
+    named = [name for cols, name, _ in GRAIN_FIELDS if all(c in d for c in cols)]
+    used = {"x", "y", "z"} | {c for cols, _, _ in GRAIN_FIELDS for c in cols}
+    return named + [c for c in d.columns if c not in used]
+
+
+def write_vtp_grains(path: str | Path, atoms: Frame, fields: list[str] | None = None) -> None:
+    """The grains of a frame as binary (zlib) XML VTK PolyData, the points in the order of
+    their atom ids (point k is grain id k + 1 in a dump of ids 1..N) with one poly-vertex
+    cell, and point data named by quantity and unit (:data:`GRAIN_FIELDS`: id, type,
+    radius_m, velocity_m_s, force_N, angular_velocity_rad_s; any other dump column under its
+    own name): `fields` of :func:`grain_field_names` (default: all). Floats as Float32: the
+    text dump holds 6 significant digits, Float32 keeps 7. In ParaView a Point Gaussian or a
+    Glyph (sphere, scaled by radius_m) shows the grains."""
+    d = atoms.data.sort_values("id", kind="stable") if "id" in atoms.data else atoms.data
     n = len(d)
+    available = grain_field_names(atoms)
+    fields = available if fields is None else list(fields)
+    unknown = [f for f in fields if f not in available]
+    if unknown:
+        raise ValueError(f"no grain field(s) {', '.join(unknown)} in this dump; it has {', '.join(available)}")
     out = _Appended()
     points = out.array("Points", d[["x", "y", "z"]].to_numpy(), 3)
-    arrays, used = "", {"x", "y", "z"}
-    for cols, name, dtype in GRAIN_FIELDS:
-        if all(c in d for c in cols):
-            values = d[list(cols)].to_numpy()
-            arrays += out.array(name, values.round() if dtype is np.int32 else values, len(cols), dtype)
-            used.update(cols)
-    for c in d.columns:
-        if c not in used:
-            arrays += out.array(c, d[c].to_numpy(), 1)
+    arrays = ""
+    spec = {name: (cols, dtype) for cols, name, dtype in GRAIN_FIELDS}
+    for name in fields:
+        cols, dtype = spec.get(name, ((name,), np.float32))
+        values = d[list(cols)].to_numpy()
+        arrays += out.array(name, values.round() if dtype is np.int32 else values, len(cols), dtype)
+    # one poly-vertex cell holding every point: ParaView draws the points, at the cost of one
+    # index per grain (a vertex cell each would add as many offsets again)
     verts = (out.array("connectivity", np.arange(n), 1, np.int32)
-             + out.array("offsets", np.arange(1, n + 1), 1, np.int32))
-    out.write(path, f'<PolyData><Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" '
+             + out.array("offsets", [n], 1, np.int32))
+    scalars = ' Scalars="radius_m"' if "radius_m" in fields else ""
+    out.write(path, f'<PolyData><Piece NumberOfPoints="{n}" NumberOfVerts="1" NumberOfLines="0" '
                     'NumberOfStrips="0" NumberOfPolys="0">\n'
-                    f'<Points>{points}</Points>\n<PointData Scalars="radius_m">{arrays}</PointData>\n'
+                    f'<Points>{points}</Points>\n<PointData{scalars}>{arrays}</PointData>\n'
                     f'<Verts>{verts}</Verts>\n</Piece></PolyData>\n')
 
 
@@ -219,11 +235,12 @@ def drag_timestep(folder: str | Path) -> float:
 
 
 def write_series(folder: str | Path, atom_frames: list[Frame], chain_frames: list[Frame],
-                 dt: float) -> Path:
+                 dt: float, grain_fields: list[str] | None = None) -> Path:
     """Every frame present in both dumps as grains_<step>.vtp and chains_<step>.vtp in
     `folder`, indexed by drag.pvd (part 0 the grains, part 1 the chains). The times are
     counted from the drag's start, as series.csv's time_s: (step - first step) x `dt`, the
     atom dump's first frame being the drag's first step (drag.in: ``dump_modify first yes``).
+    `grain_fields`: the grains' point data (:func:`write_vtp_grains`; default all).
     Returns the .pvd path: ParaView opens it as one time series."""
     from ..dumps import frame_at
     folder = Path(folder)
@@ -235,7 +252,7 @@ def write_series(folder: str | Path, atom_frames: list[Frame], chain_frames: lis
     entries = []
     for step in steps:
         atoms = frame_at(atom_frames, step)
-        write_vtp_grains(folder / f"grains_{step}.vtp", atoms)
+        write_vtp_grains(folder / f"grains_{step}.vtp", atoms, grain_fields)
         write_vtp_chains(folder / f"chains_{step}.vtp", segments(frame_at(chain_frames, step), atoms))
         t = (step - start) * dt
         entries += [f'<DataSet timestep="{t:.9g}" part="0" name="grains" file="grains_{step}.vtp"/>',

@@ -34,6 +34,9 @@ def main(argv=None) -> int:
                    "index (a ParaView time series) into this folder")
     p.add_argument("--vtk-dir", type=Path,
                    help="also write chains_<step>.vtp (binary XML VTK) of the drawn steps into this folder")
+    p.add_argument("--grain-fields", help="comma-separated point data of the grains in the VTK "
+                   "series (default: all of the dump's: id,type,radius_m,velocity_m_s,force_N,"
+                   "angular_velocity_rad_s; fewer make smaller files, docs/visualise.md)")
     p.add_argument("--dt", type=float, help="the drag's timestep [s] (default: timestep_s of drag.txt "
                    "beside --atoms, else the dt line of its log.liggghts)")
     p.add_argument("--force-max", type=float, default=1000.0,
@@ -60,6 +63,11 @@ def main(argv=None) -> int:
 
     atom_frames = dumps.read_frames(a.atoms)
     chain_frames = dumps.read_frames(a.chains)
+    grain_fields = [s.strip() for s in a.grain_fields.split(",")] if a.grain_fields else None
+    unknown = set(grain_fields or []) - set(chains.grain_field_names(atom_frames[0]))
+    if unknown:
+        p.error(f"--grain-fields: no {', '.join(sorted(unknown))} in {a.atoms}; it has "
+                f"{', '.join(chains.grain_field_names(atom_frames[0]))}")
     start = min(f.step for f in atom_frames)  # the drag's first step (drag.in: dump_modify first yes)
     try:
         steps = [int(s) for s in a.steps.split(",")] if a.steps else [f.step for f in chain_frames]
@@ -92,7 +100,7 @@ def main(argv=None) -> int:
     written = plotstyle.save(fig, a.out)
     print(f"wrote {', '.join(map(str, written))}")
     if a.pvd:
-        print(f"wrote {chains.write_series(a.pvd, atom_frames, chain_frames, dt)} "
+        print(f"wrote {chains.write_series(a.pvd, atom_frames, chain_frames, dt, grain_fields)} "
               f"({len(chain_frames)} frames, dt = {dt:g} s)", file=sys.stdout)
     return 0
 

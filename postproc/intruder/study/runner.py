@@ -292,7 +292,9 @@ class Study:
                 driver: Path | None = None) -> dict:
         """Run one run from an empty folder and record it in the manifest if it succeeded."""
         folder = self.root / run.key
-        runs.check_run_folder(folder)  # a live run there (an orphan) is refused
+        found = runs.check_run_folder(folder)  # a live run there (an orphan) is refused
+        if found:  # a dead run cleared (one a requeued SLURM task left on another node too)
+            print(f"intruder-study: {found}", file=sys.stderr, flush=True)
         self._update_manifest(run.key, None)
         if folder.exists():
             shutil.rmtree(folder)
@@ -736,7 +738,7 @@ def _command(a) -> int:
                                 a.archive)
         except export.ExportError as e:
             raise StudyError(str(e)) from None
-        print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB)")
+        print(f"wrote {out.resolve()} ({out.stat().st_size / 1e6:.2f} MB)")
         return 0
     if getattr(a, "driver", None):
         # through the environment, so every run (a thread here, a SLURM task) uses it
