@@ -24,12 +24,17 @@ Definitions (parameters as module constants; docs/study.md, "Events"):
 - a *tension peak* is a local maximum of T whose prominence (scipy.signal.find_peaks) is at
   least ``PEAK_PROMINENCE`` (10 %) of the window's mean tension; its *drop* is the fall to
   the lowest T before the next peak;
+- a *large* peak has a prominence of at least ``LARGE_PEAK_PROMINENCE`` (1/2) of the mean
+  tension; their *decay* along the window is the mean height of those in the window's second
+  half (in x) over that of those in its first half;
 - the *load-up*: T rises from 0 until the intruder first moves faster than the tether
   (dT/dt = K (V - v) < 0 from then on): the first tension maximum, at t_c, with the critical
   tension T_c. Its linearity is the R^2 of a straight line through T(t) on [0, t_c], its
   slope ratio the fitted slope over K V (1: the intruder did not move while loaded), its
   curvature the slope of the second half of [0, t_c] over that of the first half (> 1: the
-  rise steepens, < 1: it softens).
+  rise steepens, < 1: it softens); its first drop the fall of T after t_c, to the lowest T
+  before T regains T_c, as a fraction of T_c (the first slip). An intruder that never outruns
+  the tether loads up over the whole drag: t_c is its end and there is no first drop.
 
 A drag's events are *resolved* when the fast series samples at least every P / 4.
 """
@@ -44,6 +49,9 @@ STICK_SPEED = 0.10
 MIN_STICK_PERIODS = 0.25
 STICK_SLIP_FRACTION = 0.05
 PEAK_PROMINENCE = 0.10
+#: a *large* tension peak (Fig. 3's "relatively large force peaks") rises at least half the
+#: window's mean tension above its surroundings
+LARGE_PEAK_PROMINENCE = 0.5
 #: the archive keeps every stuck run of at least this many periods and every peak of at
 #: least this prominence (a fraction of the mean tension), so that the rules' thresholds
 #: can be re-applied to the archived events
@@ -122,16 +130,23 @@ def tension_peaks(fast: pd.DataFrame, prominence_n: float) -> pd.DataFrame:
 def load_up(fast: pd.DataFrame, summary: dict) -> dict:
     """The initial rise of T up to the first time the intruder outruns the tether."""
     out = {"critical_time_s": NAN, "critical_tension_N": NAN, "rise_r2": NAN,
-           "rise_slope_ratio": NAN, "rise_curvature": NAN, "rise_samples": 0}
+           "rise_slope_ratio": NAN, "rise_curvature": NAN, "rise_samples": 0,
+           "first_drop_fraction": NAN, "outruns_tether": False}
     v_drag, k = summary["V_m_per_s"], summary["K_N_per_m"]
     t = fast["time_s"].to_numpy()
     v = fast["intruder_vx_m_s"].to_numpy()
     tension = fast["tension_N"].to_numpy()
     over = np.flatnonzero(v > v_drag)
-    if not len(over) or over[0] < 4:
+    c = int(over[0]) if len(over) else len(t) - 1
+    if c < 4:
         return out
-    c = over[0]
-    out.update(critical_time_s=float(t[c]), critical_tension_N=float(tension[c]), rise_samples=int(c + 1))
+    out.update(critical_time_s=float(t[c]), critical_tension_N=float(tension[c]), rise_samples=int(c + 1),
+               outruns_tether=bool(len(over)))
+    if len(over):
+        regain = np.flatnonzero(tension[c + 1:] >= tension[c])
+        end = c + 1 + (int(regain[0]) if len(regain) else len(tension) - c - 1)
+        if end > c + 1 and tension[c] > 0:
+            out["first_drop_fraction"] = float((tension[c] - tension[c:end].min()) / tension[c])
     tt, tn = t[: c + 1], tension[: c + 1]
     slope, icept = np.polyfit(tt, tn, 1)
     resid = tn - (slope * tt + icept)
@@ -185,7 +200,13 @@ def window_event_measures(sticks: pd.DataFrame, peaks: pd.DataFrame, summary: di
               & (peaks["x_m"] >= lo) & (peaks["x_m"] <= hi)] if len(peaks) else peaks
     n = len(s)
     frac = float(s["duration_s"].sum() / window_time) if np.isfinite(window_time) and window_time > 0 else NAN
-    return {"stick_count": int(n), "stick_fraction": frac,
+    big = p[p["prominence_N"] >= LARGE_PEAK_PROMINENCE * mean_tension] if len(p) else p
+    mid = 0.5 * (lo + hi)
+    first, second = big[big["x_m"] < mid], big[big["x_m"] >= mid]
+    decay = (float(second["tension_N"].mean() / first["tension_N"].mean())
+             if len(first) and len(second) else NAN)
+    return {"large_peak_count": int(len(big)), "large_peak_decay": decay,
+            "stick_count": int(n), "stick_fraction": frac,
             "mean_stick_duration_s": float(s["duration_s"].mean()) if n else 0.0,
             "stick_slip": bool(n >= 2 and np.isfinite(frac) and frac >= STICK_SLIP_FRACTION),
             "peak_count": int(len(p)),

@@ -1,140 +1,156 @@
-"""intruder.claims: each rule on constructed aggregates with a known verdict."""
+"""intruder.paper.claims: every rule passes on a world where the paper's statement holds and
+fails on a counter-example (claims_world.py); the spread flag is two-sided; what the study
+lacks is 'not tested', never retargeted."""
+import numpy as np
 import pandas as pd
+import pytest
 
-from intruder.paper import claims
+import claims_world as W
+from intruder.paper import claims as C
 
-
-def agg_of(rows):
-    df = pd.DataFrame(rows)
-    df["n"] = 1
-    return df
+CHECKABLE = [c for c in C.CLAIMS if c.checkable]
 
 
-def base(k, v, **kw):
-    row = {"K": k, "V": v, "mean_tension_N": 400.0, "traverse_time_s": 1.0, "stick_slip": 0.0,
-           "mean_stick_duration_s": 0.0, "mean_froude": v, "mean_solid_fraction": 0.6,
-           "max_tension_N": k * v, "max_intruder_force_N": 10.0, "w_bulk_J": 1.0,
-           "w_bulk_fraction": 0.8, "w_bulk_fraction_literal": 2.0,
-           "short_chains_slip": 2.0, "short_chains_stick": 1.0}
-    row.update(kw)
-    return row
+def table(world=None, claims=None):
+    return C.evaluate(C.Evidence(**(world or W.world())), claims).set_index("key")
 
 
-def verdicts(table):
-    return dict(zip(table["claim"], table["verdict"]))
+@pytest.fixture(scope="module")
+def paper_world():
+    return table()
 
 
-def test_mean_tension_rule():
-    v = verdicts(claims.check_all(agg_of([base(1000, 0.25)])))
-    key = next(c for c in v if c.startswith("mean tension"))
-    assert v[key] == "reproduced"
-    v = verdicts(claims.check_all(agg_of([base(1000, 0.25, mean_tension_N=700.0)])))
-    assert v[key] == "not reproduced"
+def test_every_statement_once_and_at_least_fifty():
+    keys = [c.key for c in C.CLAIMS]
+    assert len(keys) == len(set(keys))
+    assert len(C.CLAIMS) >= 50
+    statements = [c.statement for c in C.CLAIMS]
+    assert len(statements) == len(set(statements))
+    # a statement that cannot be checked says why; a checkable one has a rule and a failure
+    for c in C.CLAIMS:
+        assert (c.reason != "") != c.checkable
+        assert not c.checkable or (c.rule is not None and c.fails_if)
 
 
-def test_trends_and_missing_cases():
-    rows = [base(k, v) for k in (1000, 100000) for v in (0.5, 4.0)]
-    v = verdicts(claims.check_all(agg_of(rows)))
-    assert v["Fr rises with the drag rate"] == "reproduced"
-    assert v["maximum tension rises with k"] == "reproduced"
-    # 0.25 m/s and 32 m/s are not in this study
-    assert next(x for c, x in v.items() if c.startswith("mean tension")) == "not tested"
-    assert next(x for c, x in v.items() if "at 32 m/s is smallest" in c) == "not tested"
+def test_every_checkable_claim_has_a_counter_example():
+    assert set(W.COUNTERS) == {c.key for c in CHECKABLE}
 
 
-def test_normalised_work_rules_distinguish_the_two_readings():
-    rows = [base(100000, 0.25, w_bulk_fraction=0.99), base(100000, 32, w_bulk_fraction=0.62)]
-    v = verdicts(claims.check_all(agg_of(rows)))
-    assert v["normalised work ≈ 100 % at (0.25 m/s, 100 kN/m) (energy reading; rule: within 0.1, partly 0.2)"] == "reproduced"
-    assert v["normalised work ≈ 60 % at (32 m/s, 100 kN/m) (energy reading; rule: within 0.1, partly 0.2)"] == "reproduced"
-    # 200 % is not a share of the work: the literal reading fails the claim
-    assert v["normalised work ≥ 60 % everywhere (literal reading; rule: all within [0.6, 1])"] == "not reproduced"
-    assert v["normalised work ≥ 60 % everywhere (energy reading; rule: all within [0.6, 1])"] == "reproduced"
-    assert v["normalised work ≈ 80 % on average (literal reading; rule: 70-90 %; partly 60-95 %)"] == "not reproduced"
+@pytest.mark.parametrize("key", [c.key for c in CHECKABLE])
+def test_the_rule_reproduces_the_papers_world(paper_world, key):
+    row = paper_world.loc[key]
+    assert row["verdict"] == C.REPRODUCED, (key, row["ours"])
+    assert row["n"] == 4
 
 
-def test_markdown_has_one_row_per_claim():
-    table = claims.check_all(agg_of([base(1000, 0.25)]))
-    md = claims.to_markdown(table)
-    assert md.count("\n") == len(table) + 2
+@pytest.mark.parametrize("key", [c.key for c in CHECKABLE])
+def test_the_rule_fails_on_its_counter_example(key):
+    claim = [c for c in C.CLAIMS if c.key == key]
+    row = table(W.COUNTERS[key](W.world()), claim).loc[key]
+    assert row["verdict"] == C.NOT_REPRODUCED, (key, row["ours"])
 
 
-def agg_n(rows, n=4):
-    df = pd.DataFrame(rows)
-    df["n"] = n
-    return df
+def test_uncheckable_statements_say_why(paper_world):
+    cannot = paper_world[paper_world["verdict"] == C.CANNOT]
+    assert len(cannot) == sum(not c.checkable for c in C.CLAIMS) >= 1
+    assert (cannot["ours"].str.len() > 20).all()
 
 
-def verdict_and_spread(table, prefix):
-    row = table[table["claim"].str.startswith(prefix)].iloc[0]
-    return row["verdict"], row["spread"]
+def test_a_missing_case_is_not_tested_not_retargeted():
+    w = W.world()
+    w["drags"] = w["drags"][w["drags"]["K"] != C.K01]    # a reduced study without 0.1 kN/m
+    t = table(w)
+    for key in ("fmax-soft-largest-slow", "fmax-soft-smallest-fast", "fmax-order-stiff"):
+        assert t.loc[key, "verdict"] == C.NOT_TESTED
+        assert "0.1 kN/m" in t.loc[key, "ours"]
 
 
-def test_at_least_thirty_claims():
-    rows = [base(k, v) for k in (100, 1000, 10000, 100000) for v in (0.25, 0.5, 1, 2, 4, 8, 16, 32)]
-    assert len(claims.check_all(agg_of(rows))) >= 30
+def test_a_denominator_within_its_spread_of_zero_is_not_tested():
+    # the initial short-chain count at (32 m/s, 1 kN/m): 0 in three packings, 2 in one
+    w = W.world()
+    d = w["drags"]
+    case = (d["K"] == C.K1) & (d["V"] == 32.0)
+    d.loc[case, "short_chains_initial"] = [0.0, 0.0, 0.0, 2.0]
+    t = table(w)
+    for key in ("short-spike-32", "short-no-return-32"):
+        assert t.loc[key, "verdict"] == C.NOT_TESTED
+        assert "within its spread of 0" in t.loc[key, "ours"]
 
 
-def test_a_value_the_spread_could_flip_is_marked():
-    # 450 N +- 100 N: 350..550 N straddles the 500 N edge of "within 25 % of 0.4 kN"
-    rows = [base(1000, 0.25, mean_tension_N=450.0, mean_tension_N_sd=100.0)]
-    assert verdict_and_spread(claims.check_all(agg_n(rows)), "mean tension ≈ 0.4 kN") == \
-        ("reproduced", "spread could flip")
-    rows = [base(1000, 0.25, mean_tension_N=400.0, mean_tension_N_sd=20.0)]
-    assert verdict_and_spread(claims.check_all(agg_n(rows)), "mean tension ≈ 0.4 kN") == ("reproduced", "robust")
-    assert verdict_and_spread(claims.check_all(agg_of(rows)), "mean tension ≈ 0.4 kN")[1] == "n = 1"
+def test_events_not_resolved_in_time_are_not_tested():
+    w = W.world()
+    d = w["drags"]
+    d.loc[d["K"] == C.K100, "events_resolved"] = 0.0   # sampled every 0.5 ms at 100 kN/m
+    t = table(w)
+    for key in ("no-stick-slip-stiff-fast", "rapid-stick-slip-stiff", "cycles-faster-stiff",
+                "critical-sooner-stiff", "longer-sticks-softer"):
+        assert t.loc[key, "verdict"] == C.NOT_TESTED, key
+        assert "not resolved in time" in t.loc[key, "ours"]
 
 
-def test_trend_pairs_within_their_spread_are_uncertain():
-    # Fr rises by 0.1 per step but with sd 1: every pair is uncertain
-    rows = [base(1000, v, mean_froude=1.0 + 0.1 * i, mean_froude_sd=1.0) for i, v in enumerate((0.25, 0.5, 1, 2))]
-    assert verdict_and_spread(claims.check_all(agg_n(rows)), "Fr rises with the drag rate") == \
-        ("reproduced", "spread could flip")
-    rows = [base(1000, v, mean_froude=1.0 + i, mean_froude_sd=0.1) for i, v in enumerate((0.25, 0.5, 1, 2))]
-    assert verdict_and_spread(claims.check_all(agg_n(rows)), "Fr rises with the drag rate") == ("reproduced", "robust")
+def test_the_spread_flag_is_two_sided():
+    rule = C.band(0.4, 0.6)
+    claim = C.Claim("x", "s", "a ratio of about a half", lambda v: v.get(C.K1, 1.0, "m"), rule, "outside")
+    # a hit near its upper edge: the verdict at value + sd differs
+    rows = pd.DataFrame({"K": C.K1, "V": 1.0, "packing": W.PACKINGS, "m": [0.55, 0.65, 0.50, 0.62]})
+    r = C.evaluate_claim(claim, C.Evidence(drags=rows))
+    assert r["verdict"] == C.REPRODUCED and r["spread"] == "spread could flip"
+    # a miss near its lower edge: the verdict at value + sd differs the other way
+    rows["m"] = [0.30, 0.42, 0.36, 0.33]
+    r = C.evaluate_claim(claim, C.Evidence(drags=rows))
+    assert r["verdict"] == C.NOT_REPRODUCED and r["spread"] == "spread could flip"
+    rows["m"] = [0.50, 0.51, 0.49, 0.50]
+    assert C.evaluate_claim(claim, C.Evidence(drags=rows))["spread"] == "robust"
+    assert C.evaluate_claim(claim, C.Evidence(drags=rows.iloc[:1]))["spread"] == "n = 1"
 
 
-def test_argmax_counts_ties_within_the_tolerance():
-    # the stiffest spring is 2 % below the largest Fr at every rate: a tie, so it counts
-    rows = []
-    for v in (0.5, 4.0):
-        rows += [base(10000, v, mean_froude=1.00), base(100000, v, mean_froude=0.98)]
-    table = claims.check_all(agg_of(rows))
-    row = table[table["claim"].str.startswith("Fr is largest for the stiffest")].iloc[0]
-    assert row["verdict"] == "reproduced" and "2 ties" in row["ours"]
-    rows = []
-    for v in (0.5, 4.0):
-        rows += [base(10000, v, mean_froude=1.00), base(100000, v, mean_froude=0.80)]
-    assert verdict_and_spread(claims.check_all(agg_of(rows)), "Fr is largest for the stiffest")[0] == "not reproduced"
+def test_an_argmax_hit_can_be_flagged_by_the_spread():
+    # 0.1 kN/m's max |F_intr| at 0.25 m/s: 65 +- 9 N against 60 +- 27 N at 1 kN/m
+    w = W.world()
+    d = w["drags"]
+    slow = d["V"] == 0.25
+    # (the other two stiffnesses: 55 N): a hit at the means, a miss in packings 1 and 3
+    d.loc[slow & (d["K"] == C.K01), "max_intruder_force_N"] = [55.0, 75.0, 60.0, 70.0]
+    d.loc[slow & (d["K"] == C.K1), "max_intruder_force_N"] = [40.0, 90.0, 35.0, 75.0]
+    row = table(w).loc["fmax-soft-largest-slow"]
+    assert row["verdict"] == C.REPRODUCED
+    assert row["spread"] == "spread could flip"
 
 
-def test_normalised_work_near_100_percent_is_not_the_papers_80():
-    rows = [base(k, v, w_bulk_fraction=0.99) for k in (1000, 100000) for v in (0.25, 32)]
-    v = verdicts(claims.check_all(agg_of(rows)))
-    assert v["normalised work ≈ 80 % on average (energy reading; rule: 70-90 %; partly 60-95 %)"] == "not reproduced"
-    rows = [base(k, v, w_bulk_fraction=0.93) for k in (1000, 100000) for v in (0.25, 32)]
-    v = verdicts(claims.check_all(agg_of(rows)))
-    assert v["normalised work ≈ 80 % on average (energy reading; rule: 70-90 %; partly 60-95 %)"] == "partly"
+def test_the_chosen_readings_and_the_sensitivity_table():
+    # the tally uses Eq. 4 for F_intr and the energy reading of Eq. 7, nothing else
+    used = " ".join(c.statement + c.fails_if for c in C.CLAIMS)
+    assert "Eq. 4" in used
+    for c in C.CLAIMS:
+        assert c.reading == ""
+    # every other reading is in the sensitivity table, with the same rules
+    readings = {c.reading for c in C.SENSITIVITY}
+    assert readings == {"literal", "damping", "neighbours", "dissipation"}
+    w = W.world()
+    d = w["drags"]
+    d["w_bulk_fraction_literal"] = 2.0      # Eq. 7 taken literally: ~200 % in a quasi-static drag
+    d["w_bulk_fraction_dissipation"] = d["w_bulk_fraction"]
+    s = table(w, [c for c in C.SENSITIVITY if c.reading in ("literal", "dissipation")])
+    assert s.loc["efficiency-80[literal]", "verdict"] == C.NOT_REPRODUCED
+    assert s.loc["efficiency-80[dissipation]", "verdict"] == C.REPRODUCED
 
 
-def test_f_intr_readings_against_fig_6b():
-    # Eq. 4 balances T (share ~1); a dashpot reading that is 5 % of T at slow rates and
-    # 40 % at 32 m/s reproduces the three statements of Fig. 6b
-    rows = [base(1000, 0.25, share_eq4=1.0, share_damping=0.05), base(100000, 0.25, share_eq4=1.0, share_damping=0.02),
-            base(1000, 32, share_eq4=1.0, share_damping=0.4)]
-    v = verdicts(claims.check_all(agg_of(rows)))
-    eq4 = {c: x for c, x in v.items() if "Eq. 4 (the full contact sum)" in c}
-    damp = {c: x for c, x in v.items() if c.startswith("F_intr as its dashpot part")}
-    assert sorted(eq4.values()) == ["not reproduced", "not reproduced", "not reproduced"]
-    assert sorted(damp.values()) == ["reproduced"] * 3
+def test_tally_counts_each_statement_once(paper_world):
+    t = C.tally(paper_world.reset_index())
+    assert t["statements"] == len(C.CLAIMS)
+    assert t[C.REPRODUCED] == len(CHECKABLE)
+    assert sum(t[v] for v in C.VERDICTS) == len(C.CLAIMS)
+    md = C.to_markdown(paper_world.reset_index())
+    assert len(md.strip().splitlines()) == len(C.CLAIMS) + 2   # a header, its rule, a row each
 
 
-def test_fig3_peaks_and_their_decay():
-    import numpy as np
-    x = np.linspace(0.1, 0.9, 801)
-    t = 10 + sum(h * np.exp(-((x - c) / 0.005) ** 2) for c, h in zip((0.2, 0.35, 0.5, 0.65, 0.8), (100, 90, 60, 40, 30)))
-    series = pd.DataFrame({"intruder_x_m": x, "tension_N": t})
-    p = claims.fig3_peaks(series)
-    assert p["peaks"] == 5 and p["slope_N_per_m"] < 0
-    table = claims.check_all(agg_of([base(1000, 0.25)]), calibration=series)
-    assert verdict_and_spread(table, "calibration drag: the peaks decay")[0] == "reproduced"
+def test_rules_markdown_lists_every_claim():
+    md = C.rules_markdown()
+    for c in C.CLAIMS:
+        assert c.statement in md
+
+
+def test_the_docs_rule_list_is_generated_from_the_table():
+    from pathlib import Path
+    doc = Path(__file__).resolve().parents[2] / "docs" / "claims_rules.md"
+    assert C.rules_markdown() in doc.read_text()

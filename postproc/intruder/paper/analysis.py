@@ -79,10 +79,29 @@ def run_measures(series: pd.DataFrame, summary: dict, fast: pd.DataFrame | None 
         "short_chains_stick": float(short[stuck].mean()) if stuck.any() else float("nan"),
     }
     out.update(events["measures"])
+    out.update(force_measures(w))
     out.update(reading_measures(series, w, stuck))
     if summary.get("readings", 1) == 0:  # drag.in switched the readings off (other contact models)
         for key in READING_KEYS:
             out[key] = float("nan")
+    return out
+
+
+def force_measures(w: pd.DataFrame) -> dict:
+    """Over the averaging window `w`: how F_SF (Eq. 5) follows T (Pearson r of T and |F_SF|),
+    and the share of the contact force on the intruder that does not balance the spring
+    (mean |F_intr,x + T| / mean |F_intr,x|: m a, the intruder's own inertia; ~0 in a
+    quasi-static drag where F_intr = -T)."""
+    nan = float("nan")
+    out = {"corr_tension_fsf": nan, "dynamic_share": nan}
+    if len(w) > 2 and "f_sf_N" in w:
+        a, b = w["tension_N"].to_numpy(), w["f_sf_N"].abs().to_numpy()
+        if a.std() > 0 and b.std() > 0:
+            out["corr_tension_fsf"] = float(np.corrcoef(a, b)[0, 1])
+    if len(w) and "f_intr_x_N" in w:
+        f = w["f_intr_x_N"].to_numpy()
+        if np.abs(f).mean() > 0:
+            out["dynamic_share"] = float(np.abs(f + w["tension_N"].to_numpy()).mean() / np.abs(f).mean())
     return out
 
 
@@ -129,8 +148,10 @@ def reading_measures(series: pd.DataFrame, w: pd.DataFrame, stuck: np.ndarray) -
         out["short_chains_initial"] = first
         out["short_chains_early_peak"] = float(short_all[: max(n0, 3) * 4].max())
         out["short_chains_window_mean"] = float(w["chains_short"].mean()) if len(w) else nan
+        out["short_chains_window_max"] = float(w["chains_short"].max()) if len(w) else nan
     else:
         out["short_chains_initial"] = out["short_chains_early_peak"] = out["short_chains_window_mean"] = nan
+        out["short_chains_window_max"] = nan
     return out
 
 

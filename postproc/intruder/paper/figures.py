@@ -9,26 +9,36 @@ import pandas as pd
 from .. import plotstyle
 
 
+MARKERS = ("o", "s", "^", "D", "v", "P")
+
+
 def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
-    """One line per stiffness: the mean over packings with ± 1 sd error bars."""
+    """One line per stiffness k: the mean over packings with ± 1 sd error bars (none with one
+    packing), each k its own colour and marker; the panel says how many packings. A
+    stiffness with fewer than three rates is drawn as markers only (two points are no trend)."""
     if column not in agg:
+        ax.text(0.5, 0.5, f"no {column} in this study", transform=ax.transAxes, ha="center")
         return
     ks = sorted(agg["K"].unique())
-    for colour, k in zip(plotstyle.ordered_colours(len(ks)), ks):
+    n = agg[column + "_n"] if column + "_n" in agg else agg["n"]
+    several = int(n.max()) > 1
+    for colour, marker, k in zip(plotstyle.ordered_colours(len(ks)), MARKERS, ks):
         g = agg[agg["K"] == k].sort_values("V")
-        sd = g.get(column + "_sd")
-        ax.errorbar(g["V"], g[column], yerr=None if sd is None else sd.fillna(0), marker="o",
-                    capsize=2, color=colour, label=f"k = {k / 1000:g} kN/m")
+        sd = g.get(column + "_sd") if several else None
+        ax.errorbar(g["V"], g[column], yerr=None if sd is None else sd.fillna(0), marker=marker,
+                    ls="-" if len(g) >= 3 else "none", capsize=2 if several else 0, color=colour,
+                    label=f"k = {k / 1000:g} kN/m")
     plotstyle.log_axis(ax, "x", base=2)
     if logy:
         plotstyle.log_axis(ax, "y")
     ax.set_xlabel("drag rate $v_{drag}$ (m/s)")
     ax.set_ylabel(ylabel)
-    n = agg["n"] if "n" in agg else None
-    if n is not None:
-        ax.set_title(f"mean ± sd, {int(n.min())}-{int(n.max())} packings" if n.max() > n.min()
-                     else f"mean ± sd, {int(n.max())} packing{'s' if n.max() > 1 else ''}", loc="right")
-    ax.legend()
+    lo, hi = int(n.min()), int(n.max())
+    packings = f"{lo} packing{'s' if lo > 1 else ''}" if lo == hi else f"{lo}-{hi} packings"
+    ax.set_title(f"mean ± sd, n = {packings}" if several else f"one packing (n = {lo})", loc="right")
+    # markers only in the legend: an error bar is no entry of its own
+    handles, labels = ax.get_legend_handles_labels()
+    ax.legend([h[0] if isinstance(h, tuple) else getattr(h, "lines", [h])[0] for h in handles], labels)
 
 
 def fig3_trace(axes, series: pd.DataFrame, title: str = "DEM calibration"):
@@ -61,6 +71,8 @@ def fig6_case(axes, series: pd.DataFrame):
     a.plot(series["time_s"], series["tension_N"], lw=0.8, label="T")
     a.set_xlabel("time (s)")
     a.set_ylabel("T (N)")
+    from matplotlib.ticker import MaxNLocator
+    a.xaxis.set_major_locator(MaxNLocator(4))   # a 32 m/s drag lasts 0.01 s: few, short labels
     a2 = a.twinx()
     a2.plot(series["time_s"], series["intruder_x_m"], color="k", lw=0.8, ls="--")
     a2.set_ylabel("intruder x (m), dashed")
@@ -68,11 +80,6 @@ def fig6_case(axes, series: pd.DataFrame):
     b.plot(d, series["tension_N"], lw=0.8, label="T")
     b.plot(d, -series["f_intr_x_N"], lw=0.8, label="$-F_{intr,x}$ (Eq. 4)")
     b.plot(d, series["f_sf_N"], lw=0.8, label="$F_{SF}$ (Eq. 5)")
-    # the F_intr readings of compute intruder/work (docs/reconciliation.md), where present
-    for col, sign, label in (("f_damp_x_N", -1, "$-F_{damp,x}$ (dashpot part)"),
-                             ("f_neigh_x_N", 1, "$F_{neigh,x}$ (on its neighbours)")):
-        if col in series and series[col].abs().max() > 0:
-            b.plot(d, sign * series[col], lw=0.8, label=label)
     b.set_xlabel("displacement (m)")
     b.set_ylabel("force (N)")
     # colours of their own: row (b) takes the first five of the default cycle
@@ -80,13 +87,11 @@ def fig6_case(axes, series: pd.DataFrame):
     c.plot(d, series["chains_long"], lw=0.8, color="tab:cyan", label="long chains (6+ grains)")
     c.set_xlabel("displacement (m)")
     c.set_ylabel("strong chains")
-    from matplotlib.ticker import MaxNLocator
     c.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts
 
 
 def fig6_legend(fig, axes) -> None:
-    """One legend for rows (b) and (c), in `fig` (a strip of its own under the panels): the
-    lines of the column that has the most (a run without the F_intr readings draws fewer)."""
+    """One legend for rows (b) and (c), in `fig` (a strip of its own under the panels)."""
     col = max(range(axes.shape[1]), key=lambda j: len(axes[1, j].get_lines()))
     handles, labels = [], []
     for ax in (axes[1, col], axes[2, col]):
@@ -111,5 +116,5 @@ def fig8(axes, agg: pd.DataFrame):
 def fig9(axes, agg: pd.DataFrame):
     """Fig. 9: (a) work on the assembly, (b) normalised by the work on the system."""
     _per_k(axes[0], agg, "w_bulk_J", "$W_{bulk}$ (J)", logy=True)
-    _per_k(axes[1], agg, "w_bulk_fraction", "$W_{bulk}/W_{spring}$")
+    _per_k(axes[1], agg, "w_bulk_fraction", "$W_{bulk}/W_{spring}$ (energy reading of Eq. 7)")
     axes[1].set_ylim(0, 1.05)

@@ -1,13 +1,15 @@
 """Figures and the claims table of a study.
 
-    intruder-report --study runs/ci --out docs/study/ci
-        [--calibration runs/calibration/drag]
-    /usr/bin/python3 -m intruder.paper.report --archive docs/study/laptop --out docs/study/laptop
-        (re-analyse the committed compact results, no run folder needed)
+    intruder-report --study runs/ci --out runs/ci/report
+    intruder-report --archive results/study/paper --out results/study/paper/report \
+        [--calibration results/study/calibration] [--figure5 results/study/figure5]
 
-Writes fig6_cases, fig7_froude_solid_fraction, fig8_maxima, fig9_work (PNG and
-PDF), fig3_calibration (with --calibration), measures.csv (one row per drag),
-aggregate.csv (mean, sd and n over packings per case) and claims.md.
+A source is a study folder (run folders) or its compact archive (no run folder needed);
+--calibration and --figure5 take either too. Writes fig6_cases, fig7_froude_solid_fraction,
+fig8_maxima, fig9_work (PNG and PDF), fig3_calibration (with --calibration), measures.csv
+(one row per drag), aggregate.csv (mean, sd and n over packings per case), claims.md (every
+statement of the paper, its rule and verdict, with the tally) and sensitivity.md (the same
+statements under the readings of F_intr and Eq. 7 that are not the chosen ones).
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import analysis, claims, figures
+from . import analysis, claims, evidence, figures
 from .. import plotstyle, runs
 from ..study import archive as compact
 
@@ -40,6 +42,19 @@ def per_case(n) -> str:
     return f"{lo} packing{'s' if lo != 1 else ''}" if lo == hi else f"{lo}-{hi} packings"
 
 
+def _first_series(source: Path) -> pd.DataFrame:
+    """The series of the first drag (packing 0's) of a study folder or archive."""
+    if evidence.is_study(source):
+        found = sorted(Path(source).glob("k*_v*/p*/series.csv"))
+        if not found:
+            raise runs.RunFileError(f"{source}: no finished drag with a series.csv")
+        return runs.read_series(found[0])
+    keys = sorted(k for k in compact.keys(source) if not k.startswith("packings/"))
+    if not keys:
+        raise runs.RunFileError(f"{source}: no archived drag")
+    return compact.load(source, keys[0])["series"]
+
+
 def _main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     src = p.add_mutually_exclusive_group(required=True)
@@ -47,7 +62,10 @@ def _main(argv=None) -> int:
     src.add_argument("--archive", type=Path, help="a study's compact results (intruder.study.archive)")
     p.add_argument("--prefix", default="", help="with --archive: only runs whose key starts so")
     p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--calibration", type=Path, help="folder of a calibration drag (series.csv)")
+    p.add_argument("--calibration", type=Path,
+                   help="the calibration drags: a study folder or archive (e.g. of the calibration profile)")
+    p.add_argument("--figure5", type=Path,
+                   help="the Fig. 5 drags (8 m/s, 1 kN/m with chain dumps): a study folder or archive")
     a = p.parse_args(argv)
 
     import matplotlib
@@ -65,13 +83,12 @@ def _main(argv=None) -> int:
         raise runs.RunFileError(f"--study {a.study}: no such study folder")
     if a.archive and not a.archive.is_dir():
         raise runs.RunFileError(f"--archive {a.archive}: no such folder of compact results")
+    for name in ("calibration", "figure5"):
+        path = getattr(a, name)
+        if path is not None and not path.is_dir():
+            raise runs.RunFileError(f"--{name} {path}: no such study folder or archive")
     source = a.study or a.archive
-    measures = analysis.study_measures(a.study) if a.study else compact.study_measures(a.archive, a.prefix)
-    if measures.empty:
-        raise runs.RunFileError(f"{source}: no finished drag")
-    if a.archive:  # the archive's extra columns are not measures to average
-        measures = measures.drop(columns=[c for c in measures.columns
-                                          if c.startswith("x_") or c in ("key", "ranks", "core_h")])
+    ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix)
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
@@ -103,22 +120,32 @@ def _main(argv=None) -> int:
     plotstyle.save(fig, a.out / "fig6_cases")
     plt.close(fig)
 
-    calibration = pd.read_csv(a.calibration / "series.csv") if a.calibration else None
-    if calibration is not None:
+    if a.calibration is not None:
+        cal_series = _first_series(a.calibration)
         fig, axes = plt.subplots(2, 1, figsize=plotstyle.size("single", 1.05), sharex=True,
                                  layout="constrained")
-        figures.fig3_trace(axes, calibration)
+        figures.fig3_trace(axes, cal_series)
         plotstyle.panel_letters(axes)
         plotstyle.save(fig, a.out / "fig3_calibration")
         plt.close(fig)
 
-    table = claims.check_all(agg, calibration)
+    table = claims.evaluate(ev)
+    sens = claims.evaluate(ev, claims.SENSITIVITY)
+    what = f"`{source.name}{'/' + a.prefix if a.prefix else ''}`"
     (a.out / "claims.md").write_text(
-        f"# Claims of the paper against the study `{source.name}{'/' + a.prefix if a.prefix else ''}`\n\n"
-        f"{len(measures)} drags, {per_case(agg['n'])} per case. Values: mean ± sd over packings.\n"
-        "Definitions: docs/study.md; rules and the spread column: intruder/paper/claims.py.\n\n"
+        f"# The paper's statements against the study {what}\n\n"
+        f"{len(measures)} drags, {per_case(agg['n'])} per case"
+        + (f"; {len(ev.calibration)} calibration drags" if ev.calibration is not None else "")
+        + (f"; {len(ev.figure5)} Fig. 5 drags" if ev.figure5 is not None else "")
+        + ". Values: the measure on the means over packings ± its sd over packings (n packings).\n"
+        "Each statement once; one reading per quantity (F_intr: Eq. 4; Eq. 7: the energy reading); "
+        "rules and what would make each fail: docs/claims.md.\n\n"
         + claims.summary(table) + "\n\n" + claims.to_markdown(table))
-    print(f"wrote {a.out}: {len(measures)} drags, {len(table)} claims")
+    (a.out / "sensitivity.md").write_text(
+        f"# The statements on F_intr and the work under the other readings, study {what}\n\n"
+        "Not part of the tally (claims.md): the readings of F_intr and of Eq. 7 that were not "
+        "chosen (docs/claims.md), with the same rules.\n\n" + claims.to_markdown(sens, sensitivity=True))
+    print(f"wrote {a.out}: {len(measures)} drags, {len(table)} statements ({claims.summary(table)})")
     return 0
 
 

@@ -130,6 +130,8 @@ def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -
         events = ev.drag_events(fast, summary)
         measures = run_measures(series, summary, events=events)
         measures.update(drag_extras(series))
+        from ..paper.figure5 import drag_measures as figure5_measures  # where the drag dumped frames
+        measures.update(figure5_measures(folder, summary))
         cols = [c for c in SERIES_COLUMNS if c in series]
         record.update(summary=summary, measures=measures, series_rows=len(series),
                       fast_rows=len(fast), series=_csv(downsample(series[cols])),

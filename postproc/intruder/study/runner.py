@@ -76,6 +76,14 @@ PROFILES = {
     # exactly Table 2 on the paper's domain: 640 drags, for a cluster
     "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
               "packings": 20, "variables": {}},
+    # Fig. 5: the (8 m/s, 1 kN/m) drag with grain and chain frames every 2 ms (4 samples), on
+    # the programme's first four packings (the same seeds: `--packings-from` the programme)
+    "figure5": {"setup": "parametric", "rates": [8.0], "stiffnesses": [1000], "packings": 4,
+                "variables": {}, "drag_variables": {"dump_every": 4}},
+    # the calibration drag of Section 2.2.3 (Fig. 3: 1 m/s, 20 kN/m, 25 mm grains, 2.1 kPa)
+    # on eight packings of the calibration box
+    "calibration": {"setup": "calibration", "rates": [1.0], "stiffnesses": [20000],
+                    "packings": 8, "variables": {}},
 }
 
 
@@ -257,13 +265,43 @@ class Study:
 
     # -- running --------------------------------------------------------------
     def variables(self, run: Run) -> dict:
+        """The deck variables of a run: the programme's `variables` for both stages, its
+        `drag_variables` (e.g. dump_every) for the drags only, the seeds or K, V, packing."""
         v = {"setup": self.programme["setup"], **self.programme["variables"]}
         if run.is_settle:
             v.update(runs.packing_seeds(run.packing))
         else:
+            v.update(self.programme.get("drag_variables", {}))
             v.update({"K": run.k, "V": run.v,
                       "packing": self.root / Run(run.packing).key / "packing.restart"})
         return v
+
+    def adopt_packings(self, other: Path, out=sys.stdout) -> list[int]:
+        """Take the finished packings of study `other` whose settle ran with exactly the
+        variables this study's settle would use (the same set-up, variables and seeds: the same
+        bed), instead of settling them again: their folders are copied and recorded here.
+        Returns the packings adopted."""
+        donor = Study(other)
+        donor_manifest, adopted = donor.manifest(), []
+        for p in range(self.programme["packings"]):
+            run = Run(p)
+            if self.is_done(run) or not donor.is_done(run, donor_manifest):
+                continue
+            meta = runs.read_json(donor.root / run.key / "meta.json")
+            theirs = {k: v for k, v in meta.get("variables", {}).items() if k not in ("inputs", "out")}
+            ours = {k: str(v) for k, v in self.variables(run).items()}
+            if theirs != ours:
+                continue
+            target = self.root / run.key
+            if target.exists():
+                shutil.rmtree(target)
+            shutil.copytree(donor.root / run.key, target)
+            self._update_manifest(run.key, donor_manifest[run.key])
+            adopted.append(p)
+        if adopted:
+            print(f"{self.root}: packings {', '.join(runs.packing_folder(p) for p in adopted)} adopted from "
+                  f"{donor.root} (the same settle)", file=out)
+        return adopted
 
     def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
                 driver: Path | None = None) -> dict:
@@ -399,6 +437,18 @@ class Study:
             bar.close()
         return failed
 
+    def rearchive(self, out=sys.stdout) -> int:
+        """Archive every finished run of the study folder again (its compact result from its
+        full outputs, with the measures of the present code). Returns the runs archived."""
+        if self.archive is None:
+            raise StudyError("rearchive needs --archive DIR")
+        manifest = self.manifest()
+        done = [r for r in expand(self.programme) if self.is_done(r, manifest)]
+        for r in done:
+            compact.save(self.archive, r.key, self.root / r.key, extra={"packing": r.packing})
+        print(f"{self.root}: {len(done)} finished runs archived again into {self.archive}", file=out)
+        return len(done)
+
     # -- SLURM ----------------------------------------------------------------
     def write_slurm(self, ranks: int = 1, time_limit: str = "24:00:00",
                     partition: str | None = None, python: str = sys.executable) -> Path:
@@ -437,7 +487,7 @@ class Study:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="the grain-intruder test programme as a study")
     sub = p.add_subparsers(dest="command", required=True)
-    for name in ("run", "slurm", "status"):
+    for name in ("run", "slurm", "status", "rearchive"):
         s = sub.add_parser(name)
         s.add_argument("--study", required=True, type=Path, help="the study folder")
         s.add_argument("--profile", choices=sorted(PROFILES), help="programme of a new study")
@@ -452,6 +502,12 @@ def main(argv=None) -> int:
             s.add_argument("--archive", type=Path,
                            help="compact results (docs/study/<study>): archive every finished run "
                                 "there and skip the runs archived already")
+            s.add_argument("--packings-from", type=Path, metavar="STUDY",
+                           help="reuse that study's finished packings where its settle had exactly "
+                                "this study's settle variables and seeds (the same beds)")
+        if name == "rearchive":
+            s.add_argument("--archive", type=Path, required=True,
+                           help="write every finished run's compact result there again, from its full outputs")
         if name == "slurm":
             s.add_argument("--archive", type=Path, help="the tasks archive their runs there (intruder.study.archive)")
             s.add_argument("--time", default="24:00:00")
@@ -472,7 +528,7 @@ def _command(a) -> int:
     if getattr(a, "driver", None):
         # through the environment, so every run (a thread here, a SLURM task) uses it
         os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
-    if a.command != "status" and a.ranks < 1:
+    if a.command in ("run", "slurm") and a.ranks < 1:
         raise StudyError(f"--ranks must be >= 1, got {a.ranks}")
     if a.command == "run" and a.jobs < 1:
         raise StudyError(f"--jobs must be >= 1, got {a.jobs}")
@@ -481,9 +537,14 @@ def _command(a) -> int:
                          f"`run --study {a.study} --profile NAME`")
     study = Study(a.study, PROFILES[a.profile] if a.profile else None, getattr(a, "archive", None))
     if a.command == "run":
+        if a.packings_from is not None:
+            study.adopt_packings(a.packings_from)
         return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
     if a.command == "slurm":
         print(study.write_slurm(a.ranks, a.time, a.partition))
+        return 0
+    if a.command == "rearchive":
+        study.rearchive()
         return 0
     runs_all = expand(study.programme)
     manifest = study.manifest()

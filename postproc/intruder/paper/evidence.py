@@ -1,0 +1,75 @@
+"""What a study gives the claims and figures (:class:`intruder.paper.claims.Evidence`), read
+from a study folder (run folders) or from its compact archive (intruder.study.archive).
+
+    drags, packings = load(Path("results/study/paper"))            # an archive
+    drags, packings = load(Path("runs/ci"))                         # a study folder
+    ev = evidence(Path("results/study/paper"), calibration=Path("results/study/calibration"))
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from . import analysis
+from .claims import Evidence
+from .. import runs
+from ..study import archive as compact
+
+#: archive columns that describe a run, not measure it
+_NOT_MEASURES = ("key", "ranks", "core_h", "wall_time_s")
+
+
+def is_study(folder: Path) -> bool:
+    return (Path(folder) / "study.json").is_file()
+
+
+def _packings_of_study(folder: Path) -> pd.DataFrame:
+    rows = []
+    for meta_path in sorted(Path(folder).glob("packings/p*/meta.json")):
+        meta = runs.read_json(meta_path, "; run the study again to redo that settle")
+        if meta.get("status") == "ok":
+            rows.append({**runs.read_summary(meta_path.parent / "settle.txt"), "packing": meta_path.parent.name})
+    return pd.DataFrame(rows)
+
+
+def _packings_of_archive(folder: Path, prefix: str = "") -> pd.DataFrame:
+    rows = []
+    for key in sorted(compact.keys(folder)):
+        if key.startswith(prefix + "packings/") or (not prefix and key.startswith("packings/")):
+            rec = compact.load(folder, key)
+            rows.append({**rec.get("summary", {}), "packing": key.rsplit("/", 1)[-1]})
+    return pd.DataFrame(rows)
+
+
+def load(source: Path, prefix: str = "") -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(one row per finished drag, one row per settled packing) of a study folder or an
+    archive; RunFileError when `source` is neither or holds no finished drag."""
+    source = Path(source)
+    if not source.is_dir():
+        raise runs.RunFileError(f"{source}: no such study folder or archive")
+    if is_study(source):
+        drags, packings = analysis.study_measures(source), _packings_of_study(source)
+    else:
+        drags = compact.study_measures(source, prefix)
+        packings = _packings_of_archive(source, prefix)
+        drags = drags.drop(columns=[c for c in drags.columns
+                                    if c.startswith("x_") or c in _NOT_MEASURES], errors="ignore")
+    if drags.empty:
+        raise runs.RunFileError(f"{source}: no finished drag (a study folder holds study.json; "
+                                "an archive holds <case>/pNN.json.gz)")
+    return drags, packings
+
+
+def evidence(source: Path, calibration: Path | None = None, figure5: Path | None = None,
+             prefix: str = "") -> tuple[Evidence, pd.DataFrame]:
+    """The Evidence of a study (and its calibration drags and Fig. 5 drags when given), and
+    its drags' measures."""
+    drags, packings = load(source, prefix)
+    cal = cal_packings = fig5 = None
+    if calibration is not None:
+        cal, cal_packings = load(calibration)
+    if figure5 is not None:
+        fig5, _ = load(figure5)
+    return Evidence(drags=drags, calibration=cal, figure5=fig5, packings=packings,
+                    calibration_packings=cal_packings), drags
