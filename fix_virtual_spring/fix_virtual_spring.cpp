@@ -54,19 +54,19 @@ const int kSizeVersion3 = R_T3D;
 FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), axis_(0), natoms_(0), xcm_(0.0), vcm_(0.0), mass_(0.0),
       tension_(0.0), tmax_(0.0), tmax_given_(false), tether_given_(false), tether_arg_(0.0), guide_(false),
-      tether3d_(false), q_(0.0), wire_(0.0) {
+      tether3d_(false), rotate_(true), q_(0.0), wire_(0.0) {
   for (int d = 0; d < 3; d++) guide_pt_[d] = tether_pt_[d] = rcm_[d] = dir_[d] = 0.0;
   const std::string usage =
       "Fix virtual/spring: usage: fix ID group-ID virtual/spring k K velocity V "
       "[axis x|y|z] [tether auto|POS] [cable no|yes] [tmax T] [guide GX GY GZ] [ramp TR] "
-      "[tether3d no|yes]";
+      "[tether3d no|yes] [rotate yes|no]";
   auto fail = [&](const std::string &why) { error->all(FLERR, why.c_str()); };
 
   intruder::Keywords kw("Fix virtual/spring", usage,
                         {{"k", 1, nullptr}, {"velocity", 1, nullptr}, {"axis", 1, nullptr},
                          {"tether", 1, nullptr}, {"cable", 1, nullptr}, {"tmax", 1, nullptr},
                          {"guide", 3, "three coordinates GX GY GZ (m)"}, {"ramp", 1, nullptr},
-                         {"tether3d", 1, nullptr}});
+                         {"tether3d", 1, nullptr}, {"rotate", 1, nullptr}});
   try {
     kw.parse(narg, arg, 3);
     params_.k = kw.number("k");
@@ -88,6 +88,7 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     }
     if (kw.has("cable")) params_.cable = kw.yes_no("cable");
     if (kw.has("tether3d")) tether3d_ = kw.yes_no("tether3d");
+    if (kw.has("rotate")) rotate_ = kw.yes_no("rotate");
     if (kw.has("guide")) {
       for (int d = 0; d < 3; d++)
         if (!intruder::parse_double(kw.value("guide", d), &guide_pt_[d]))
@@ -196,10 +197,32 @@ void FixVirtualSpring::setup(int /*vflag*/) {
   if (natoms_ == 0)
     error->all(FLERR, "Fix virtual/spring: the intruder group has no atoms at the start of the run");
   find_members();
+  if (!rotate_) {
+    if (!atom->omega_flag || !atom->torque_flag)
+      error->all(FLERR, "Fix virtual/spring: rotate no needs atoms with omega and torque (atom_style sphere or granular)");
+    hold_rotation(true);
+  }
   reduce_position(state_.tether);
   tension_ = intruder::spring_prime(params_, state_, q_);
   apply_force();
   reduce_velocity();
+}
+
+/* ----------------------------------------------------------------------
+   rotate no: the intruder does not spin. Its torque is zeroed after every
+   force evaluation (the contacts' torques included), so the integrator
+   keeps its angular velocity, zeroed at the start of each run, at 0.
+------------------------------------------------------------------------- */
+
+void FixVirtualSpring::hold_rotation(bool zero_omega) {
+  double **torque = atom->torque;
+  double **omega = atom->omega;
+  for (const int i : members_) {
+    for (int d = 0; d < 3; d++) {
+      torque[i][d] = 0.0;
+      if (zero_omega) omega[i][d] = 0.0;
+    }
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -256,6 +279,7 @@ void FixVirtualSpring::post_force(int /*vflag*/) {
     error->all(FLERR, msg);
   }
   apply_force();
+  if (!rotate_) hold_rotation(false);
 }
 
 /* ----------------------------------------------------------------------

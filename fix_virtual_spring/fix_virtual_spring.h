@@ -60,6 +60,7 @@ class FixVirtualSpring : public Fix {
   bool guide_;                      // the wire runs through guide_pt_
   double guide_pt_[3];
   bool tether3d_;                   // T = K |P - r_cm| toward the tether point P (tether3d yes)
+  bool rotate_;                     // rotate no: the intruder's torque and spin are held at 0
   double tether_pt_[3];             // P: the tether along the axis, the start centre across it
   double rcm_[3];                   // centre of mass (unwrapped)
   double dir_[3];                   // unit direction of the force on the intruder
@@ -74,6 +75,7 @@ class FixVirtualSpring : public Fix {
   double tether_step(double dt) const;  // how far the tether moves in the next step
   void reduce_velocity();           // sets vcm_
   void apply_force();
+  void hold_rotation(bool zero_omega);  // rotate no: zero the group's torque (and spin)
 };
 
 }  // namespace LAMMPS_NS

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "atom.h"
 #include "fix_virtual_spring.h"
 #include "liggghts_session.h"
 
@@ -177,7 +178,8 @@ namespace {
 // plane (its static Hertz overlap under its weight is ~2 um). `integrator` is nve (translation
 // only: rotation held) or nve/sphere (rotation free). Writes step, T.
 void drag_on_plane(Session &s, const std::string &integrator, double K, double V, double mu,
-                   double dt, int settle_steps, int steps, const std::string &table) {
+                   double dt, int settle_steps, int steps, const std::string &table,
+                   const std::string &keywords = "") {
   s.cmds(granular_preamble("p p f", 0, 0.2, 0, 0.05, 0, 0.1, mu));
   s.cmds({"timestep " + num(dt), "create_atoms 1 single 0.02 0.025 0.005",
           "set atom 1 diameter 0.01 density 2650", "group intr id 1",
@@ -185,7 +187,7 @@ void drag_on_plane(Session &s, const std::string &integrator, double K, double V
           "fix grav all gravity 9.81 vector 0 0 -1", "fix integr all " + integrator,
           "run " + std::to_string(settle_steps),  // come to rest on the plane
           "velocity intr set " + num(V) + " 0 0",
-          "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V),
+          "fix pull intr virtual/spring k " + num(K) + " velocity " + num(V) + keywords,
           "variable T equal f_pull[1]", "variable vx equal f_pull[5]",
           "fix out all print 1 \"${T} ${vx}\" file " + table + " screen no title none",
           "run " + std::to_string(steps)});
@@ -235,6 +237,26 @@ TEST(Friction, RollingGrainSteadyTensionVanishes) {
   const double mean_t = tail_mean(rows, window, 0);
   RecordProperty("mean_tension_over_mu_m_g", sci(mean_t / (mu * m * kG)));
   EXPECT_LT(std::fabs(mean_t), 0.05 * mu * m * kG);
+}
+
+// rotate no under nve/sphere: the fix holds the grain's spin at zero, so it slides like the
+// translation-only integrator above and the mean tension is again mu m g (not the ~0 of a
+// rolling grain), and its angular velocity stays exactly 0.
+TEST(Friction, RotateNoSlidesLikeAHeldGrain) {
+  const double K = 100.0, V = 0.05, dt = 2e-6, mu = std::tan(16.6 * M_PI / 180.0);
+  const double m = sphere_mass(kD, kRho);
+  const double period = 2 * M_PI / std::sqrt(K / m);
+  const int window = static_cast<int>(std::lround(10 * period / dt));
+  Session s("friction_rotate_no");
+  drag_on_plane(s, "nve/sphere", K, V, mu, dt, 20000, window + 5000, "friction_rotate_no.txt",
+                " rotate no");
+  const auto rows = read_table("friction_rotate_no.txt");
+  const double mean_t = tail_mean(rows, window, 0);
+  const double expected = mu * m * kG;
+  RecordProperty("mean_tension_over_mu_m_g", sci(mean_t / expected));
+  EXPECT_NEAR(mean_t, expected, 0.02 * expected);
+  double **omega = s.lmp()->atom->omega;
+  for (int d = 0; d < 3; d++) EXPECT_EQ(omega[0][d], 0.0);
 }
 
 namespace {

@@ -63,6 +63,14 @@ PAPER_STIFFNESSES = [100, 1000, 10000, 100000]  # N/m (0.1, 1, 10, 100 kN/m)
 SMALL_BED = {"n_cells_x": 8, "n_cells_y": 8, "cover": 0.06, "z_start": 0.04,
              "x_start": 2, "y_start": 4, "x_stop_d": 5}
 
+# The paper's bed: delta = 25 mm; dense 1 pours and settles it frictionless (mu_dense 0) and
+# restores Table 1's friction before the intruder is released; phi_fill 0.65 sizes the grain
+# count for 0.51 m of cover at that density. A frictionless bed creeps for seconds, so the
+# damping starts once the kinetic energy is below 1e3 x the settled limit (after the pour has
+# collapsed) at 40 /s, and the settle may take 8 s of simulated time.
+PAPER_BED = {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e3, "settle_max": 8,
+             "damp_rate": 40}
+
 PROFILES = {
     # a handful of small runs, minutes in all
     "ci": {"setup": "parametric", "rates": [0.5, 4], "stiffnesses": [1000, 100000],
@@ -76,6 +84,11 @@ PROFILES = {
     # exactly Table 2 on the paper's domain: 640 drags, for a cluster
     "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
               "packings": 20, "variables": {}},
+    # the paper's bed (docs/reconciliation.md): Table 2 on 25 mm grains (the calibration's size)
+    # in the 20 delta x 20 delta domain, poured and settled frictionless (bulk solid fraction
+    # 0.65, the paper's initial value), then Table 1's friction; eight packings
+    "paperbed": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
+                 "packings": 8, "variables": PAPER_BED},
     # Fig. 5: the (8 m/s, 1 kN/m) drag with grain and chain frames every 2 ms (4 samples), on
     # the programme's first four packings (the same seeds: `--packings-from` the programme)
     "figure5": {"setup": "parametric", "rates": [8.0], "stiffnesses": [1000], "packings": 4,
