@@ -123,6 +123,14 @@ def test_ci_profile_runs_and_reports(tmp_path):
     assert len(measures) == 4
     # the energy reading's share of the work is a share: within [0, 1]
     assert measures["w_bulk_fraction"].between(0, 1).all()
+    # archived again from the run folders, every drag's measures are the report's
+    from intruder.study import archive
+    again = study.Study(s.root, archive=tmp_path / "archive")
+    assert again.rearchive(out=open(os.devnull, "w")) == 5      # 1 settle + 4 drags
+    archived = archive.study_measures(tmp_path / "archive").set_index(["K", "V"]).sort_index()
+    direct = measures.set_index(["K", "V"]).sort_index()
+    for col in ("mean_tension_N", "max_tension_N", "stick_count", "traverse_time_s", "w_bulk_fraction"):
+        assert archived[col].to_numpy() == pytest.approx(direct[col].to_numpy(), rel=1e-12, nan_ok=True), col
 
 
 @pytest.mark.driver
@@ -189,3 +197,65 @@ def test_a_run_longer_than_its_estimate_does_not_push_the_bar_past_its_total(tmp
         assert s.run(out=out, jobs=1) == 0
     assert not [w for w in seen if issubclass(w.category, TqdmWarning)], [str(w.message) for w in seen]
     assert "33/33 run-s" in out.getvalue().replace("\r", "\n")
+
+
+def test_packings_are_run_one_after_another(tmp_path, monkeypatch):
+    """A packing's drags start as soon as its settle is done, before the next packing is
+    settled: an interrupted study leaves whole packings, not a few drags of every one."""
+    s = study.Study(tmp_path / "s", {**TINY, "packings": 3})
+    order = []
+
+    def fake_execute(run, ranks=1, launcher="mpirun", driver=None):
+        order.append(run.key)
+        s._update_manifest(run.key, {"status": "ok", "sha256": {n: "" for n in study.outputs(run)}})
+        return {"status": "ok", "wall_time_s": 1.0}
+
+    monkeypatch.setattr(s, "execute", fake_execute)
+    monkeypatch.setattr(s, "is_done", lambda run, manifest=None: run.key in (manifest or s.manifest()))
+    assert s.run(out=open(tmp_path / "log", "w"), jobs=1) == 0
+    assert order == ["packings/p00", "k1000_v1/p00", "k1000_v2/p00",
+                     "packings/p01", "k1000_v1/p01", "k1000_v2/p01",
+                     "packings/p02", "k1000_v1/p02", "k1000_v2/p02"]
+
+
+def test_drag_variables_reach_the_drags_only():
+    s_vars = {**TINY, "drag_variables": {"dump_every": 4}}
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        s = study.Study(Path(d) / "s", s_vars)
+        assert "dump_every" not in s.variables(study.Run(0))
+        assert s.variables(study.Run(0, 1000.0, 1.0))["dump_every"] == 4
+
+
+def _finished_settle(s: study.Study, packing: int) -> Path:
+    """A settle of `s` recorded as finished, with the variables s gives it (no LIGGGHTS)."""
+    run = study.Run(packing)
+    folder = s.root / run.key
+    folder.mkdir(parents=True)
+    for name, text in (("packing.restart", f"restart {packing}\n"), ("packing.restart.in", "x\n"),
+                       ("settle.txt", "grains = 10\n")):
+        (folder / name).write_text(text)
+    variables = {k: str(v) for k, v in s.variables(run).items()}
+    variables.update(inputs="/somewhere/inputs", out=str(folder))
+    (folder / "meta.json").write_text(json.dumps({"status": "ok", "stage": "settle", "variables": variables}))
+    s._update_manifest(run.key, {"status": "ok", "sha256": {n: study.sha256(folder / n) for n in study.outputs(run)}})
+    return folder
+
+
+def test_a_study_adopts_the_packings_of_the_same_settle_only(tmp_path):
+    donor = study.Study(tmp_path / "donor", {**TINY, "packings": 2})
+    for p in (0, 1):
+        _finished_settle(donor, p)
+    # the same settle (its drags dump frames): both packings taken over, byte for byte
+    same = study.Study(tmp_path / "same", {**TINY, "packings": 2, "drag_variables": {"dump_every": 4}})
+    assert same.adopt_packings(donor.root, out=open(os.devnull, "w")) == [0, 1]
+    for p in (0, 1):
+        key = study.Run(p).key
+        assert study.sha256(same.root / key / "packing.restart") == study.sha256(donor.root / key / "packing.restart")
+        assert same.is_done(study.Run(p))
+    assert [r.key for r in same.pending()] == [r.key for r in study.expand(same.programme) if not r.is_settle]
+    # another settle (a longer settle_max) is another bed: nothing taken
+    other = study.Study(tmp_path / "other", {**TINY, "packings": 2,
+                                             "variables": {**TINY["variables"], "settle_max": 8}})
+    assert other.adopt_packings(donor.root, out=open(os.devnull, "w")) == []
+    assert not (other.root / "packings").exists()

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from .. import runs, tables
 from . import archive
+from .runner import PAPER_BED, Study
 
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
 # Fig. 5 drag at 8 m/s, 1 kN/m); the fourth, (8 m/s, 100 kN/m), costs little and completes
@@ -55,8 +56,7 @@ PACKING_SETS = {
     # settle_max 8 s, damp_rate 40 /s: with the defaults (4 s, 20 /s) the frictionless settle of
     # packing 0 failed once (its message was not kept) and in the retry its KE was still 4x the
     # limit after ~1.5 s of simulated time
-    "d25_dense": {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e3, "settle_max": 8,
-                  "damp_rate": 40},
+    "d25_dense": dict(PAPER_BED),                         # the paperbed profile's packings
     "d10_dense": {"dense": 1, "phi_fill": 0.65, "damp_from": 1e3},
     "d25_E1e9": {"delta": 0.025, "E": 1e9},               # a 10x stiffer grain (dt follows)
 }
@@ -74,11 +74,18 @@ HYPOTHESES = {
     "d25_E1e9": ("d25_E1e9", {}),
     "d25_dense_tether3d": ("d25_dense", {"tether3d": 1}),
     "paper_dense": ("d10_dense", {}),
+    # on the paper's bed (the paperbed profile's packings, shared: --packings-from): an intruder
+    # that does not spin; a higher grain friction (30 degrees against Table 1's 19.8); rolling
+    # resistance (cdt, mu_r 0.1; no contact history, so the same packings restart with it)
+    "paperbed_rotate_no": ("d25_dense", {"rotate": "no"}),
+    "paperbed_phi30": ("d25_dense", {"phi_gg": 30}),
+    "paperbed_roll0.1": ("d25_dense", {"mu_roll": 0.1, "roll_model": "cdt"}),
 }
 
 # cheapest informative first: the 25 mm bed has ~11 000 grains and a 2.5x longer timestep
 ORDER = ["d25", "d25_tether3d", "d25_dense", "d25_no_tdamp", "d25_hooke", "d25_limit_force",
-         "d25_E1e9", "d25_dense_tether3d", "paper", "paper_tether3d", "paper_dense"]
+         "d25_E1e9", "d25_dense_tether3d", "paper", "paper_tether3d", "paper_dense",
+         "paperbed_rotate_no", "paperbed_phi30", "paperbed_roll0.1"]
 
 
 @dataclass(frozen=True)
@@ -125,10 +132,13 @@ def jobs_for(hypotheses: list[str], packings: int, archived: set[str],
 
 
 class Reconcile:
-    def __init__(self, root: Path, archive_dir: Path, ranks: int = 1):
+    def __init__(self, root: Path, archive_dir: Path, ranks: int = 1, packings_from: Path | None = None):
         self.root = Path(root).resolve()
         self.archive = Path(archive_dir).resolve()
         self.ranks = ranks
+        # a study whose finished packings are taken where they were settled with exactly the
+        # variables a packing set needs (intruder.study.runner.Study.adopt_packings' rule)
+        self.donor = Study(packings_from) if packings_from is not None else None
         self._settle_locks: dict[str, threading.Lock] = {}
         self._settle_failed: dict[str, str] = {}  # packing key -> why its settle failed
         self._lock = threading.Lock()
@@ -161,7 +171,7 @@ class Reconcile:
             with self._lock:
                 lock = self._settle_locks.setdefault(job.key, threading.Lock())
             with lock:
-                if self.settled(job):
+                if self.settled(job) or self._adopt(job):
                     return {"status": "ok", "skipped": True}
                 return self._run(job, folder)
         settle = settle_job(job.packing_set, job.packing)
@@ -169,7 +179,7 @@ class Reconcile:
             lock = self._settle_locks.setdefault(settle.key, threading.Lock())
         with lock:  # wait for a settle another worker is running
             failed = self._settle_failed.get(settle.key)
-            if failed is None and not self.settled(settle):
+            if failed is None and not self.settled(settle) and not self._adopt(settle):
                 meta = self._run(settle, self.root / settle.key)
                 if meta.get("status") != "ok":
                     # said once, with LIGGGHTS' own message; the packing's other drags are not
@@ -180,6 +190,25 @@ class Reconcile:
         if not self.settled(settle):
             return {"status": "failed", "error": f"packing {settle.key} failed"}
         return self._run(job, folder)
+
+    def _adopt(self, settle: Job) -> bool:
+        """Copy the donor study's packing if its settle had exactly this job's variables."""
+        if self.donor is None:
+            return False
+        import shutil
+        from .runner import Run
+        run = Run(settle.packing)
+        if not self.donor.is_done(run):
+            return False
+        meta = runs.read_json(self.donor.root / run.key / "meta.json")
+        theirs = {k: v for k, v in meta.get("variables", {}).items() if k not in ("inputs", "out")}
+        if theirs != {k: str(v) for k, v in self.variables(settle).items()}:
+            return False
+        target = self.root / settle.key
+        if target.exists():
+            shutil.rmtree(target)
+        shutil.copytree(self.donor.root / run.key, target)
+        return True
 
     def _run(self, job: Job, folder: Path) -> dict:
         import shutil
@@ -416,6 +445,9 @@ def main(argv=None) -> int:
     r.add_argument("--jobs", type=int, default=1)
     r.add_argument("--settle-only", action="store_true", help="only the packings the missing drags read")
     r.add_argument("--rates", help="comma-separated drag rates: only the cases at these (e.g. 8)")
+    r.add_argument("--packings-from", type=Path, metavar="STUDY",
+                   help="take that study's packings where they were settled with a packing set's "
+                        "exact variables (e.g. runs/paperbed for d25_dense)")
     r.add_argument("--cases", help="comma-separated K:V pairs instead of the paper's cases "
                                    "(e.g. 1000:32,100000:32: the 32 m/s end of Figs. 6b and 9b)")
     s = sub.add_parser("status")
@@ -450,7 +482,7 @@ def main(argv=None) -> int:
     # exits, as the study runner does: a stopped reconciliation leaves no run behind
     runs.end_children_on_signals()
     try:
-        return 1 if Reconcile(a.root, a.archive, a.ranks).run(hyps, a.packings, a.jobs,
+        return 1 if Reconcile(a.root, a.archive, a.ranks, a.packings_from).run(hyps, a.packings, a.jobs,
                                                               settle_only=a.settle_only, cases=cases) else 0
     except KeyboardInterrupt:
         print("intruder.study.hypotheses: interrupted; every run it started was ended, the archive "
