@@ -69,6 +69,10 @@ def run_measures(series: pd.DataFrame, summary: dict, fast: pd.DataFrame | None 
         "mean_froude": float(w["froude"].mean()),
         "mean_solid_fraction": float(w["solid_fraction"].mean()),
         "initial_solid_fraction": float(series["solid_fraction"].iloc[0]) if len(series) else float("nan"),
+        # how far the intruder rose, and the least cover over it (< 0: its centre above the surface)
+        "max_rise_m": float(series["intruder_z_m"].max() - series["intruder_z_m"].iloc[0])
+        if "intruder_z_m" in series and len(series) else float("nan"),
+        "min_depth_m": float(series["depth_m"].min()) if "depth_m" in series and len(series) else float("nan"),
         "mean_intruder_speed_m_s": float(w["intruder_vx_m_s"].mean()),
         "w_bulk_J": float(series["w_bulk_J"].iloc[-1]),
         "w_spring_J": float(series["w_spring_J"].iloc[-1]),

@@ -1,4 +1,4 @@
-"""Compact results of finished runs, small enough to commit (docs/study/<study>/).
+"""Compact results of finished runs, small enough to commit (results/study/<study>/).
 
 A study's run folders (restart files, full series, logs) are large and stay out of git.
 When a run finishes, :func:`save` writes ``<archive>/<run key>.json.gz``: its ``meta.json``

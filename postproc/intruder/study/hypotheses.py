@@ -8,14 +8,14 @@ numbers: the tether and damping hypotheses read the very packings of their basel
     runs/<root>/packings/<packing set>/pNN/          one settle per packing set and packing
     runs/<root>/<hypothesis>/k<K>_v<V>/pNN/          one drag
 
-Every finished run is archived at once, compressed, under ``docs/study/<name>/``
+Every finished run is archived at once, compressed, under ``results/study/<name>/``
 (:mod:`intruder.study.archive`); a run whose archive exists is not run again, and a
 packing is settled only while a drag that reads it is still missing. So the study goes
 on over several sittings from the committed archives alone.
 
     .venv/bin/python -m intruder.study.hypotheses run --root runs/reconcile \
-        --archive docs/study/reconcile --packings 3 [--only d25,d25_dense] [--ranks 1] [--jobs 2]
-    .venv/bin/python -m intruder.study.hypotheses status --archive docs/study/reconcile
+        --archive results/study/reconcile --packings 3 [--only d25,d25_dense] [--ranks 1] [--jobs 2]
+    .venv/bin/python -m intruder.study.hypotheses status --archive results/study/reconcile
 """
 from __future__ import annotations
 
@@ -438,7 +438,7 @@ def main(argv=None) -> int:
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run")
     r.add_argument("--root", type=Path, required=True, help="working folder (runs/..., not committed)")
-    r.add_argument("--archive", type=Path, required=True, help="compact results (docs/study/..., committed)")
+    r.add_argument("--archive", type=Path, required=True, help="compact results (results/study/..., committed)")
     r.add_argument("--packings", type=int, default=3)
     r.add_argument("--only", help="comma-separated hypotheses (default: all, cheapest first)")
     r.add_argument("--ranks", type=int, default=1)

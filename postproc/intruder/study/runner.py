@@ -94,9 +94,11 @@ PROFILES = {
     "figure5": {"setup": "parametric", "rates": [8.0], "stiffnesses": [1000], "packings": 4,
                 "variables": {}, "drag_variables": {"dump_every": 4}},
     # the calibration drag of Section 2.2.3 (Fig. 3: 1 m/s, 20 kN/m, 25 mm grains, 2.1 kPa)
-    # on eight packings of the calibration box
+    # on eight packings of the calibration box. Under its 0.13 m of cover the intruder can rise
+    # to the free surface (the segregation the paper names); the paper drags it on to
+    # x = 0.9 m whatever its height, so the drag does not stop there (out_of_bed far above)
     "calibration": {"setup": "calibration", "rates": [1.0], "stiffnesses": [20000],
-                    "packings": 8, "variables": {}},
+                    "packings": 8, "variables": {}, "drag_variables": {"out_of_bed": -1000}},
 }
 
 
@@ -513,7 +515,7 @@ def main(argv=None) -> int:
             s.add_argument("--packing", type=int, action="append", help="only this packing (repeatable)")
             s.add_argument("--launcher", choices=["mpirun", "srun"], default="mpirun")
             s.add_argument("--archive", type=Path,
-                           help="compact results (docs/study/<study>): archive every finished run "
+                           help="compact results (results/study/<study>): archive every finished run "
                                 "there and skip the runs archived already")
             s.add_argument("--packings-from", type=Path, metavar="STUDY",
                            help="reuse that study's finished packings where its settle had exactly "
