@@ -8,7 +8,8 @@ box), and the largest contact force of the chains. The paper's Fig. 5: at rest (
 "both in front of and behind" the intruder; once it moves "mostly in front".
 
 :func:`frame_table` gives one row per frame; :func:`measures` reduces it to the drag's
-``front_share_rest`` (the first frame with chains, before the intruder has moved 0.05 δ),
+``front_share_rest`` (the bed before the drag, atoms_rest.dump and chains_rest.dump; without
+them the first frame with chains, before the intruder has moved 0.05 δ),
 ``front_share_moving`` (the mean over the frames in
 which the intruder has moved at least one grain diameter and not yet reached x_stop) and
 ``max_chain_force_N``.
@@ -76,9 +77,16 @@ def measures(table: pd.DataFrame, delta: float, x_stop: float) -> dict:
 
 
 def drag_measures(folder: Path, summary: dict) -> dict:
-    """Fig. 5's measures of a drag folder holding atoms.dump and chains.dump ({} otherwise)."""
+    """Fig. 5's measures of a drag folder holding atoms.dump and chains.dump ({} otherwise);
+    at rest from atoms_rest.dump and chains_rest.dump (the bed before the drag) where drag.in
+    wrote them."""
     folder = Path(folder)
     if not ((folder / "atoms.dump").is_file() and (folder / "chains.dump").is_file()):
         return {}
-    return measures(frame_table(folder / "atoms.dump", folder / "chains.dump"),
-                    summary["delta_m"], summary["x_stop_m"])
+    out = measures(frame_table(folder / "atoms.dump", folder / "chains.dump"),
+                   summary["delta_m"], summary["x_stop_m"])
+    if (folder / "atoms_rest.dump").is_file() and (folder / "chains_rest.dump").is_file():
+        rest = frame_table(folder / "atoms_rest.dump", folder / "chains_rest.dump")
+        out["front_share_rest"] = float(rest["front_share"].iloc[0]) if len(rest) else float("nan")
+        out["max_chain_force_N"] = max(out["max_chain_force_N"], float(rest["max_chain_force_N"].max()))
+    return out

@@ -41,8 +41,8 @@ SUFFIX = ".json.gz"
 #: 1: measures from series.csv alone; 2: events (sticks, peaks) from fast.csv, kept as tables
 FORMAT = 2
 FORMATS = (1, 2)
-# Fig. 5: snapshots of the 8 m/s, 1 kN/m drag at these times [s]
-EXTENSION_TIMES = (0.22, 0.26)
+# Fig. 5: snapshots of the 8 m/s, 1 kN/m drag at the paper's times and at a tenth of them [s]
+EXTENSION_TIMES = (0.022, 0.026, 0.22, 0.26)
 
 
 def path_for(archive_dir: Path, key: str) -> Path:
@@ -79,8 +79,17 @@ def extension_at(series: pd.DataFrame, t: float) -> float:
     return float(np.interp(t, time, e))
 
 
+def position_at(series: pd.DataFrame, t: float) -> float:
+    """The intruder's x at time t (nan if the drag ended earlier)."""
+    time = series["time_s"].to_numpy()
+    if len(time) == 0 or t > time[-1]:
+        return float("nan")
+    return float(np.interp(t, time, series["intruder_x_m"].to_numpy()))
+
+
 def drag_extras(series: pd.DataFrame) -> dict:
     out = {f"extension_at_{t:g}_s_m": extension_at(series, t) for t in EXTENSION_TIMES}
+    out.update({f"intruder_x_at_{t:g}_s_m": position_at(series, t) for t in EXTENSION_TIMES})
     e = (series["tether_x_m"] - series["intruder_x_m"]).to_numpy()
     out["max_extension_m"] = float(e.max()) if len(e) else float("nan")
     out["drag_end_s"] = float(series["time_s"].iloc[-1]) if len(series) else float("nan")
