@@ -6,7 +6,6 @@ mid-drag and requeued as if onto another node, then one packing resubmitted."""
 import json
 import os
 import shutil
-import stat
 import subprocess
 import sys
 import time
@@ -97,10 +96,13 @@ def test_the_time_limit_is_the_cost_models_estimate_times_the_margin(tmp_path, d
     _finished(s, {"packings/p00": 1000.0})  # settles only: no drag cost measured
     with pytest.raises(study.StudyError, match="no drag measured yet"):
         s.write_slurm(driver=driver)
-    # the paper's bed without runs of its own: the measured laptop4 packing p01, 603 s + 3717 s
+    # the paper profile (the decks' default bed) without runs of its own: laptop4's p01, 603 s + 3717 s
     paper = study.Study(tmp_path / "paper", study.PROFILES["paper"])
     assert paper.task_estimate()[0] == pytest.approx(603.0 + 3717.0)
     assert _sbatch_lines(paper.write_slurm(driver=driver)[0])["time"] == "02:24:00"
+    # not for another bed (the paper's 25 mm bed): nothing measured applies
+    with pytest.raises(study.StudyError, match="no measured cost"):
+        study.Study(tmp_path / "paperbed", study.PROFILES["paperbed"]).write_slurm(driver=driver)
 
 
 def test_rerunning_the_command_rewrites_its_own_script_but_keeps_a_hand_edited_one(tmp_path, driver):

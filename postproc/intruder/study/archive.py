@@ -1,4 +1,4 @@
-"""Compact results of finished runs, small enough to commit (docs/study/<study>/).
+"""Compact results of finished runs, small enough to commit (results/study/<study>/).
 
 A study's run folders (restart files, full series, logs) are large and stay out of git.
 When a run finishes, :func:`save` writes ``<archive>/<run key>.json.gz``: its ``meta.json``
@@ -41,8 +41,8 @@ SUFFIX = ".json.gz"
 #: 1: measures from series.csv alone; 2: events (sticks, peaks) from fast.csv, kept as tables
 FORMAT = 2
 FORMATS = (1, 2)
-# Fig. 5: snapshots of the 8 m/s, 1 kN/m drag at these times [s]
-EXTENSION_TIMES = (0.22, 0.26)
+# Fig. 5: snapshots of the 8 m/s, 1 kN/m drag at the paper's times and at a tenth of them [s]
+EXTENSION_TIMES = (0.022, 0.026, 0.22, 0.26)
 
 
 def path_for(archive_dir: Path, key: str) -> Path:
@@ -79,8 +79,17 @@ def extension_at(series: pd.DataFrame, t: float) -> float:
     return float(np.interp(t, time, e))
 
 
+def position_at(series: pd.DataFrame, t: float) -> float:
+    """The intruder's x at time t (nan if the drag ended earlier)."""
+    time = series["time_s"].to_numpy()
+    if len(time) == 0 or t > time[-1]:
+        return float("nan")
+    return float(np.interp(t, time, series["intruder_x_m"].to_numpy()))
+
+
 def drag_extras(series: pd.DataFrame) -> dict:
     out = {f"extension_at_{t:g}_s_m": extension_at(series, t) for t in EXTENSION_TIMES}
+    out.update({f"intruder_x_at_{t:g}_s_m": position_at(series, t) for t in EXTENSION_TIMES})
     e = (series["tether_x_m"] - series["intruder_x_m"]).to_numpy()
     out["max_extension_m"] = float(e.max()) if len(e) else float("nan")
     out["drag_end_s"] = float(series["time_s"].iloc[-1]) if len(series) else float("nan")
@@ -132,6 +141,8 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
         events = ev.drag_events(fast, summary)
         measures = run_measures(series, summary, events=events)
         measures.update(drag_extras(series))
+        from ..paper.figure5 import drag_measures as figure5_measures  # where the drag dumped frames
+        measures.update(figure5_measures(folder, summary))
         cols = [c for c in SERIES_COLUMNS if c in series]
         out.update(summary=summary, measures=measures, series_rows=len(series), fast_rows=len(fast),
                    series=downsample(series[cols]), sticks=events["sticks"], peaks=events["peaks"])

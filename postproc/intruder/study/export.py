@@ -1,7 +1,7 @@
 """``intruder-study export``: a study folder or a compact archive as one NetCDF file.
 
     intruder-study export --study runs/ci [--out runs/ci/study.nc]
-    intruder-study export --archive docs/study/laptop4 --out laptop4.nc
+    intruder-study export --archive results/study/laptop4 --out laptop4.nc
 
 The finished drags (those the manifest lists with their checksums, or every drag record of
 the archive) with their measures (as the archive computes them: ``archive.record``,
@@ -31,7 +31,7 @@ def _case(key: str, where: str) -> tuple[int, float, float]:
     m = _KEY.match(key)
     if not m:
         raise ExportError(f"{where}: run {key!r} is not k<K>_v<V>/pNN: give the folder that holds "
-                          "the case folders (e.g. --archive docs/study/reconcile/d25)")
+                          "the case folders (e.g. --archive results/study/reconcile/d25)")
     return int(m.group(3)), float(m.group(1)), float(m.group(2))
 
 

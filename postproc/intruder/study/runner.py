@@ -72,6 +72,14 @@ PAPER_STIFFNESSES = [100, 1000, 10000, 100000]  # N/m (0.1, 1, 10, 100 kN/m)
 SMALL_BED = {"n_cells_x": 8, "n_cells_y": 8, "cover": 0.06, "z_start": 0.04,
              "x_start": 2, "y_start": 4, "x_stop_d": 5}
 
+# The paper's bed: delta = 25 mm; dense 1 pours and settles it frictionless (mu_dense 0) and
+# restores Table 1's friction before the intruder is released; phi_fill 0.65 sizes the grain
+# count for 0.51 m of cover at that density. A frictionless bed creeps for seconds, so the
+# damping starts once the kinetic energy is below 1e3 x the settled limit (after the pour has
+# collapsed) at 40 /s, and the settle may take 8 s of simulated time.
+PAPER_BED = {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e3, "settle_max": 8,
+             "damp_rate": 40}
+
 PROFILES = {
     # a handful of small runs, minutes in all
     "ci": {"setup": "parametric", "rates": [0.5, 4], "stiffnesses": [1000, 100000],
@@ -85,6 +93,21 @@ PROFILES = {
     # exactly Table 2 on the paper's domain: 640 drags, for a cluster
     "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
               "packings": 20, "variables": {}},
+    # the paper's bed (docs/reconciliation.md): Table 2 on 25 mm grains (the calibration's size)
+    # in the 20 delta x 20 delta domain, poured and settled frictionless (bulk solid fraction
+    # 0.65, the paper's initial value), then Table 1's friction; eight packings
+    "paperbed": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
+                 "packings": 8, "variables": PAPER_BED},
+    # Fig. 5: the (8 m/s, 1 kN/m) drag with grain and chain frames every 2 ms (4 samples), on
+    # the programme's first four packings (the same seeds: `--packings-from` the programme)
+    "figure5": {"setup": "parametric", "rates": [8.0], "stiffnesses": [1000], "packings": 4,
+                "variables": {}, "drag_variables": {"dump_every": 4}},
+    # the calibration drag of Section 2.2.3 (Fig. 3: 1 m/s, 20 kN/m, 25 mm grains, 2.1 kPa)
+    # on eight packings of the calibration box. Under its 0.13 m of cover the intruder can rise
+    # to the free surface (the segregation the paper names); the paper drags it on to
+    # x = 0.9 m whatever its height, so the drag does not stop there (out_of_bed far above)
+    "calibration": {"setup": "calibration", "rates": [1.0], "stiffnesses": [20000],
+                    "packings": 8, "variables": {}, "drag_variables": {"out_of_bed": -1000}},
 }
 
 
@@ -134,13 +157,15 @@ def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> floa
     return eta
 
 
-#: the measured cost of one packing of the paper's bed (setup parametric, the decks'
-#: defaults: 27 546 grains) when a study has none of its own: packing p01 of the laptop4
-#: study on a quiet machine, 1 rank (docs/study/laptop4: settle 603 s, its 32 drags 3717 s
-#: over a total run_weight of 31.875)
-PAPER_BED_COST = {"settle_s": 603.0, "drag_s_per_weight": 3717.0 / 31.875, "ranks": 1,
-                  "source": "the paper's bed measured on a quiet machine (docs/study/laptop4, "
-                            "packing p01: settle 603 s, 32 drags 3717 s, 1 rank)"}
+#: the measured cost of one packing of the paper's domain with the decks' defaults (setup
+#: parametric, no variables: 10 mm grains, 27 546 of them; the laptop, laptop4 and paper
+#: profiles) when a study has none of its own: packing p01 of the laptop4 study on a quiet
+#: machine, 1 rank (results/study/laptop4: settle 603 s, its 32 drags 3717 s over a total
+#: run_weight of 31.875)
+DEFAULT_BED_COST = {"settle_s": 603.0, "drag_s_per_weight": 3717.0 / 31.875, "ranks": 1,
+                    "source": "the paper's domain with the decks' defaults, measured on a quiet "
+                              "machine (results/study/laptop4, packing p01: settle 603 s, 32 drags "
+                              "3717 s, 1 rank)"}
 #: a SLURM task's time limit is this many times its estimate (cluster cores differ from the
 #: measuring machine, and the machine that measured varied by 2.5x under load), at least
 #: SLURM_MIN_MINUTES, rounded up to whole minutes
@@ -280,13 +305,43 @@ class Study:
 
     # -- running --------------------------------------------------------------
     def variables(self, run: Run) -> dict:
+        """The deck variables of a run: the programme's `variables` for both stages, its
+        `drag_variables` (e.g. dump_every) for the drags only, the seeds or K, V, packing."""
         v = {"setup": self.programme["setup"], **self.programme["variables"]}
         if run.is_settle:
             v.update(runs.packing_seeds(run.packing))
         else:
+            v.update(self.programme.get("drag_variables", {}))
             v.update({"K": run.k, "V": run.v,
                       "packing": self.root / Run(run.packing).key / "packing.restart"})
         return v
+
+    def adopt_packings(self, other: Path, out=sys.stdout) -> list[int]:
+        """Take the finished packings of study `other` whose settle ran with exactly the
+        variables this study's settle would use (the same set-up, variables and seeds: the same
+        bed), instead of settling them again: their folders are copied and recorded here.
+        Returns the packings adopted."""
+        donor = Study(other)
+        donor_manifest, adopted = donor.manifest(), []
+        for p in range(self.programme["packings"]):
+            run = Run(p)
+            if self.is_done(run) or not donor.is_done(run, donor_manifest):
+                continue
+            meta = runs.read_json(donor.root / run.key / "meta.json")
+            theirs = {k: v for k, v in meta.get("variables", {}).items() if k not in ("inputs", "out")}
+            ours = {k: str(v) for k, v in self.variables(run).items()}
+            if theirs != ours:
+                continue
+            target = self.root / run.key
+            if target.exists():
+                shutil.rmtree(target)
+            shutil.copytree(donor.root / run.key, target)
+            self._update_manifest(run.key, donor_manifest[run.key])
+            adopted.append(p)
+        if adopted:
+            print(f"{self.root}: packings {', '.join(runs.packing_folder(p) for p in adopted)} adopted from "
+                  f"{donor.root} (the same settle)", file=out)
+        return adopted
 
     def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
                 driver: Path | None = None) -> dict:
@@ -430,6 +485,18 @@ class Study:
             bar.close()
         return failed
 
+    def rearchive(self, out=sys.stdout) -> int:
+        """Archive every finished run of the study folder again (its compact result from its
+        full outputs, with the measures of the present code). Returns the runs archived."""
+        if self.archive is None:
+            raise StudyError("rearchive needs --archive DIR")
+        manifest = self.manifest()
+        done = [r for r in expand(self.programme) if self.is_done(r, manifest)]
+        for r in done:
+            compact.save(self.archive, r.key, self.root / r.key, extra={"packing": r.packing})
+        print(f"{self.root}: {len(done)} finished runs archived again into {self.archive}", file=out)
+        return len(done)
+
     # -- SLURM ----------------------------------------------------------------
     def measured_runs(self, cost_from: Path | None = None) -> tuple[list[tuple[Run, float, int]], str]:
         """The finished runs with a measured wall time [(run, wall s, ranks)] the cost model
@@ -480,7 +547,7 @@ class Study:
         empty folder) and how it was estimated: :func:`eta_seconds` over the measured runs
         (:meth:`measured_runs`; a run measured on r0 ranks counts r0 / `ranks` times its wall
         time when the task has fewer ranks, and its own wall time otherwise: no speed-up is
-        assumed), else :data:`PAPER_BED_COST` for the paper's bed. StudyError when nothing
+        assumed), else :data:`DEFAULT_BED_COST` for the decks' default bed. StudyError when nothing
         measured applies: give --time, or --cost-from."""
         def scaled(wall: float, r0: int) -> float:
             return wall * max(1.0, r0 / ranks)
@@ -493,8 +560,9 @@ class Study:
                                  "give --time, or --cost-from a study or archive of the same bed")
             finished = [(r, scaled(w, r0)) for r, w, r0 in measured]
             return eta_seconds(finished, task), source
-        if self.programme["setup"] == "parametric" and not self.programme["variables"]:
-            c = PAPER_BED_COST
+        if (self.programme["setup"] == "parametric" and not self.programme["variables"]
+                and not self.programme.get("drag_variables")):
+            c = DEFAULT_BED_COST
             finished = [(Run(0), scaled(c["settle_s"], c["ranks"])),
                         (Run(0, 1.0, 1.0), scaled(c["drag_s_per_weight"], c["ranks"]))]
             return eta_seconds(finished, task), c["source"]
@@ -669,6 +737,7 @@ def main(argv=None) -> int:
     helps = {"run": "run (or resume) every run not finished yet, here",
              "slurm": "write STUDY/slurm/array.sh: a SLURM job array, one task per packing",
              "status": "how many runs are finished; the failed and unfinished ones by name",
+             "rearchive": "write every finished run's compact result again, from its full outputs",
              "export": "write the study as one NetCDF file (intruder.studyfile)"}
     for name, text in helps.items():
         s = sub.add_parser(name, help=text, description=text)
@@ -676,7 +745,7 @@ def main(argv=None) -> int:
             src = s.add_mutually_exclusive_group(required=True)
             src.add_argument("--study", type=Path, help="a study folder: its finished drags")
             src.add_argument("--archive", type=Path, help="a compact archive (intruder.study.archive, "
-                             "e.g. docs/study/laptop4): its archived drags")
+                             "e.g. results/study/laptop4): its archived drags")
             s.add_argument("--out", type=Path, help="the NetCDF file to write (default: STUDY/study.nc "
                            "with --study; required with --archive)")
             continue
@@ -694,8 +763,14 @@ def main(argv=None) -> int:
             s.add_argument("--launcher", choices=["mpirun", "srun"], default="mpirun",
                            help="how MPI ranks are started (default mpirun; the SLURM array uses srun)")
             s.add_argument("--archive", type=Path,
-                           help="compact results (docs/study/<study>): archive every finished run "
+                           help="compact results (results/study/<study>): archive every finished run "
                                 "there and skip the runs archived already")
+            s.add_argument("--packings-from", type=Path, metavar="STUDY",
+                           help="reuse that study's finished packings where its settle had exactly "
+                                "this study's settle variables and seeds (the same beds)")
+        if name == "rearchive":
+            s.add_argument("--archive", type=Path, required=True,
+                           help="write every finished run's compact result there again, from its full outputs")
         if name == "slurm":
             s.add_argument("--archive", type=Path,
                            help="the tasks archive their runs there (intruder.study.archive)")
@@ -743,7 +818,7 @@ def _command(a) -> int:
     if getattr(a, "driver", None):
         # through the environment, so every run (a thread here, a SLURM task) uses it
         os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
-    if a.command != "status" and a.ranks < 1:
+    if a.command in ("run", "slurm") and a.ranks < 1:
         raise StudyError(f"--ranks must be >= 1, got {a.ranks}")
     if a.command == "run" and a.jobs < 1:
         raise StudyError(f"--jobs must be >= 1, got {a.jobs}")
@@ -752,6 +827,8 @@ def _command(a) -> int:
                          f"`run --study {a.study} --profile NAME`")
     study = Study(a.study, PROFILES[a.profile] if a.profile else None, getattr(a, "archive", None))
     if a.command == "run":
+        if a.packings_from is not None:
+            study.adopt_packings(a.packings_from)
         return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
     if a.command == "slurm":
         script, notes = study.write_slurm(a.ranks, a.time, a.partition, driver=a.driver,
@@ -760,6 +837,9 @@ def _command(a) -> int:
         for note in notes:
             print(f"intruder.study slurm: {note}", file=sys.stderr)
         print(script)
+        return 0
+    if a.command == "rearchive":
+        study.rearchive()
         return 0
     print("\n".join(status_report(study)))
     return 0
