@@ -18,6 +18,8 @@ packages=(
   libgtest-dev                       # GoogleTest (C++ tests through CTest)
   python3 python3-numpy python3-pandas python3-matplotlib python3-scipy python3-pytest python3-tqdm
   python3-tabulate                   # DataFrame.to_markdown (the Markdown tables)
+  python3-xarray python3-netcdf4     # the study file (intruder.studyfile: NetCDF-4)
+  python3-vtk9                       # the tests read the VTK files with VTK's own reader
   python3-venv python3-setuptools python3-wheel   # the venv and an offline pip install of the package
   slurm-wlm munge                    # a real SLURM on localhost for the test of the batch path
 )

@@ -13,8 +13,9 @@ each variable with its units. Without this package::
 Dimensions and coordinates:
 
 - ``packing`` (0, 1, ...; ``packing_name``: p00, p01, ...), ``K`` [N m-1], ``V`` [m s-1];
-- ``time`` [s since the drag's start, as series.csv's time_s]: the multiples of the series'
-  sampling interval (attribute ``sampling_interval_s``). Each sample of a run sits at the
+- ``time`` [s since the drag's start, as series.csv's time_s]: the multiples of the shortest
+  step between two samples of any run (attribute ``sampling_interval_s``: the series'
+  sampling interval when a drag kept all its rows). Each sample of a run sits at the
   nearest multiple, its exact time in ``series_time_s``; a run is NaN where it has no
   sample (after its end, and between the rows a downsampled run kept);
 - ``stick``, ``peak``: the rows of a run's events tables (NaN-padded), where the records
@@ -69,14 +70,21 @@ def units(name: str) -> str:
 
 
 def _grid(records: list[dict]) -> tuple[float, int]:
-    """The common time axis: the smallest sampling interval of the series, and its length."""
-    steps = [np.median(np.diff(r["series"]["time_s"].to_numpy(float)))
-             for r in records if len(r["series"]) > 1]
+    """The common time axis: its interval, the shortest step between two samples of any run
+    (so no two samples of a run fall on one point), and its length."""
+    steps = [np.diff(r["series"]["time_s"].to_numpy(float)) for r in records if len(r["series"]) > 1]
+    steps = [s[s > 0].min() for s in steps if (s > 0).any()]
     if not steps:
-        return float("nan"), 1
+        return 1.0, 1
     interval = float(min(steps))
     last = max(float(r["series"]["time_s"].max()) for r in records)
-    return interval, int(round(last / interval)) + 1
+    return interval, _slot(last, interval) + 1
+
+
+def _slot(t, interval: float):
+    """The point of the common axis nearest time `t` (half up: consecutive samples at least one
+    interval apart get distinct points)."""
+    return np.floor(np.asarray(t, float) / interval + 0.5).astype(int)
 
 
 def _attrs(name: str, long_name: str | None = None) -> dict:
@@ -141,11 +149,7 @@ def to_dataset(records: list[dict], packings: list[int], ks: list[float], vs: li
     series = {c: np.full(shape + (n_time,), np.nan) for c in series_cols}
     for r in records:
         s = r["series"]
-        slot = np.round(s["time_s"].to_numpy(float) / interval).astype(int)
-        if len(slot) > 1 and not (np.diff(slot) > 0).all():
-            raise ValueError(f"{r['row'].get('key')}: two samples fall on one point of the common "
-                             f"time axis (interval {interval:g} s): its series is sampled more "
-                             "finely than the others'")
+        slot = _slot(s["time_s"], interval)
         for c in s.columns:
             series[c][index[id(r)] + (slot,)] = s[c].to_numpy(float)
     for c, arr in series.items():

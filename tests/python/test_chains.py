@@ -172,3 +172,16 @@ def test_the_drag_timestep_comes_from_drag_txt_else_the_log(tmp_path):
     assert chains.drag_timestep(tmp_path) == 2e-05
     with pytest.raises(ValueError, match="give --dt"):
         chains.drag_timestep(tmp_path / "nothing")
+
+
+def test_grains_are_written_in_id_order_and_only_the_fields_asked_for(tmp_path, frames):
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    atoms, _ = frames
+    shuffled = dumps.Frame(100, atoms.box, atoms.periodic, atoms.data.iloc[[2, 0, 3, 1]])
+    chains.write_vtp_grains(tmp_path / "g.vtp", shuffled, ["id"])
+    grains = _read_vtp(tmp_path / "g.vtp")
+    assert set(_arrays(grains.GetPointData())) == {"id"}
+    np.testing.assert_array_equal(_arrays(grains.GetPointData())["id"], [1, 2, 3, 4])
+    np.testing.assert_allclose(vtk_to_numpy(grains.GetPoints().GetData())[:, 0], atoms.data["x"], rtol=1e-7)
+    with pytest.raises(ValueError, match="no grain field.*force_N"):
+        chains.write_vtp_grains(tmp_path / "g.vtp", atoms, ["force_N"])  # the dump has no fx fy fz

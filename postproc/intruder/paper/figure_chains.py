@@ -90,7 +90,7 @@ def main(argv=None) -> int:
             p.error(f"--steps: {e}")
         lines = chains.plot_side_view(ax, atoms, segs, a.intruder_id, a.force_max, slab=a.slab)
         ax.set_title(f"{segs['chain'].nunique()} chains, {len(segs)} contacts", loc="right")
-        ax.set_xlabel(f"x (m), t = {(step - start) * dt * 1e3:.1f} ms after the drag's start")
+        ax.set_xlabel(f"x (m); t = {(step - start) * dt * 1e3:.1f} ms")  # since the drag's start
         if a.vtk_dir:
             a.vtk_dir.mkdir(parents=True, exist_ok=True)
             chains.write_vtp_chains(a.vtk_dir / f"chains_{step}.vtp", segs)
