@@ -281,3 +281,26 @@ def test_the_array_survives_a_kill_and_a_requeue_onto_another_node_and_resubmits
         _wait(lambda: not any(line.split()[1] in runs.SLURM_LIVE_STATES | {"PENDING"}
                               for line in _squeue(env, array)) if array else True, "its jobs to end", 60)
         subprocess.run([str(REPO / "scripts" / "slurm-localhost.sh"), "stop", str(tmp_path / "slurm")])
+
+
+def test_a_file_system_without_flock_is_named_with_what_to_do(tmp_path, monkeypatch):
+    """Lustre mounted with noflock answers flock with ENOSYS: the runner stops before any run
+    and says why (docs/study.md, locks on a shared file system); a lock held elsewhere is
+    still reported as such."""
+    import errno
+    import fcntl
+    s = study.Study(tmp_path / "s", TINY)
+
+    def no_flock(f, op):
+        raise OSError(errno.ENOSYS, os.strerror(errno.ENOSYS))
+
+    monkeypatch.setattr(fcntl, "flock", no_flock)
+    with pytest.raises(study.StudyError, match=r"does not support flock \(Lustre mounted without -o flock"):
+        s.run(out=open(os.devnull, "w"))
+
+    def held(f, op):
+        raise BlockingIOError(errno.EWOULDBLOCK, "busy")
+
+    monkeypatch.setattr(fcntl, "flock", held)
+    with pytest.raises(study.StudyError, match="is being run by another runner"):
+        s.run(out=open(os.devnull, "w"))

@@ -256,6 +256,13 @@ class Study:
                     raise StudyError(f"{self.root}: packing p{p:02d} is being run by another runner "
                                      f"({holder}); wait for it to finish or end it (a second runner "
                                      "would run the same runs)") from None
+                except OSError as e:  # ENOSYS, ENOLCK, EOPNOTSUPP: no flock on this file system
+                    f.close()
+                    raise StudyError(f"{folder}: cannot lock {f.name} ({e.strerror}): this file system "
+                                     "does not support flock (Lustre mounted without -o flock, or NFS "
+                                     "without locking); mount it with locking or put the study on "
+                                     "another file system (docs/study.md, 'Locks on a shared file "
+                                     "system')") from None
                 f.seek(0)
                 f.truncate()
                 f.write(f"pid {os.getpid()} on {platform.node()}, started "
