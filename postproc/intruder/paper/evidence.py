@@ -42,13 +42,14 @@ def _packings_of_archive(folder: Path, prefix: str = "") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def load(source: Path, prefix: str = "") -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(one row per finished drag, one row per settled packing) of a study folder or an
-    archive; RunFileError when `source` is neither or holds no finished drag."""
+def load(source: Path, prefix: str = "", kind: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(one row per finished drag, one row per settled packing) of a study folder (`kind`
+    "study") or an archive ("archive"; None: a folder with study.json is a study);
+    RunFileError when `source` holds no finished drag."""
     source = Path(source)
     if not source.is_dir():
         raise runs.RunFileError(f"{source}: no such study folder or archive")
-    if is_study(source):
+    if kind == "study" or (kind is None and is_study(source)):
         drags, packings = analysis.study_measures(source), _packings_of_study(source)
     else:
         drags = compact.study_measures(source, prefix)
@@ -62,10 +63,10 @@ def load(source: Path, prefix: str = "") -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 def evidence(source: Path, calibration: Path | None = None, figure5: Path | None = None,
-             prefix: str = "") -> tuple[Evidence, pd.DataFrame]:
+             prefix: str = "", kind: str | None = None) -> tuple[Evidence, pd.DataFrame]:
     """The Evidence of a study (and its calibration drags and Fig. 5 drags when given), and
-    its drags' measures."""
-    drags, packings = load(source, prefix)
+    its drags' measures; `kind` as for :func:`load`."""
+    drags, packings = load(source, prefix, kind)
     cal = cal_packings = fig5 = None
     if calibration is not None:
         cal, cal_packings = load(calibration)

@@ -88,7 +88,8 @@ def _main(argv=None) -> int:
         if path is not None and not path.is_dir():
             raise runs.RunFileError(f"--{name} {path}: no such study folder or archive")
     source = a.study or a.archive
-    ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix)
+    ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix,
+                                     kind="study" if a.study else "archive")
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
