@@ -185,3 +185,17 @@ def test_grains_are_written_in_id_order_and_only_the_fields_asked_for(tmp_path, 
     np.testing.assert_allclose(vtk_to_numpy(grains.GetPoints().GetData())[:, 0], atoms.data["x"], rtol=1e-7)
     with pytest.raises(ValueError, match="no grain field.*force_N"):
         chains.write_vtp_grains(tmp_path / "g.vtp", atoms, ["force_N"])  # the dump has no fx fy fz
+
+
+def test_figure_chains_refuses_to_write_nothing_and_needs_a_timestep(tmp_path, frames, capsys):
+    from intruder.paper import figure_chains
+    (tmp_path / "atoms.dump").write_text(ATOMS)
+    (tmp_path / "chains.dump").write_text(LOCAL)
+    args = ["--atoms", str(tmp_path / "atoms.dump"), "--chains", str(tmp_path / "chains.dump")]
+    for extra, message in (([], "nothing to write"), (["--pvd", str(tmp_path / "vtk")], "give --dt")):
+        with pytest.raises(SystemExit) as stop:
+            figure_chains.main(args + extra)
+        assert stop.value.code == 2 and message in capsys.readouterr().err
+    (tmp_path / "drag.txt").write_text("timestep_s = 1e-05\n")
+    assert figure_chains.main(args + ["--pvd", str(tmp_path / "vtk")]) == 0
+    assert "dt = 1e-05 s" in capsys.readouterr().out and (tmp_path / "vtk" / "drag.pvd").exists()

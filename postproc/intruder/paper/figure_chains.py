@@ -1,9 +1,9 @@
 """Draw the strong force chains of a drag (Fig. 5 of the paper) and write VTK.
 
-    intruder-figure-chains --atoms DRAG/atoms.dump --chains DRAG/chains.dump --out fig \
-        [--steps 0,5000,10000] [--pvd DIR] [--vtk-dir DIR] [--dt DT] [--force-max 1000] [--slab 0.03]
+    intruder-figure-chains --atoms DRAG/atoms.dump --chains DRAG/chains.dump [--out fig] [--pvd DIR] \
+        [--steps 0,5000,10000] [--vtk-dir DIR] [--dt DT] [--force-max 1000] [--slab 0.03]
 
-One panel per step, written as PNG (300 dpi) and PDF, each labelled with its time since
+--out: one panel per step, written as PNG (300 dpi) and PDF, each labelled with its time since
 the drag started (as series.csv's time_s); the atom and chain dumps must hold frames of the
 same steps (drag.in -var dump_every N writes both, docs/visualise.md). --pvd writes every
 common frame as binary (zlib) XML VTK, grains and chains, with DIR/drag.pvd, the index
@@ -13,7 +13,6 @@ log.liggghts) beside the atom dump; --dt overrides it.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from . import chains
@@ -27,8 +26,8 @@ def main(argv=None) -> int:
                    help="the drag's atoms.dump (dump custom with at least id x y z radius)")
     p.add_argument("--chains", required=True, type=Path,
                    help="the drag's chains.dump (dump local of compute force/chains)")
-    p.add_argument("--out", required=True,
-                   help="figure file name without extension: OUT.png (300 dpi) and OUT.pdf are written")
+    p.add_argument("--out", help="figure file name without extension: OUT.png (300 dpi) and OUT.pdf "
+                   "are written, one panel per step of --steps (at least one of --out and --pvd)")
     p.add_argument("--steps", help="comma-separated steps to draw (default: every frame of the chain dump)")
     p.add_argument("--pvd", type=Path, help="also write every frame as binary XML VTK with a drag.pvd "
                    "index (a ParaView time series) into this folder")
@@ -49,17 +48,14 @@ def main(argv=None) -> int:
     for name in ("atoms", "chains"):
         if not getattr(a, name).is_file():
             p.error(f"--{name} {getattr(a, name)}: no such file")
+    if not (a.out or a.pvd):
+        p.error("nothing to write: give --out (a figure), --pvd (a ParaView series) or both")
     try:
         dt = a.dt if a.dt is not None else chains.drag_timestep(a.atoms.parent)
     except ValueError as e:
         p.error(f"--atoms {a.atoms}: {e}")
     if not dt > 0:
         p.error(f"--dt {dt}: must be > 0")
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plotstyle.use_style()
 
     atom_frames = dumps.read_frames(a.atoms)
     chain_frames = dumps.read_frames(a.chains)
@@ -68,6 +64,20 @@ def main(argv=None) -> int:
     if unknown:
         p.error(f"--grain-fields: no {', '.join(sorted(unknown))} in {a.atoms}; it has "
                 f"{', '.join(chains.grain_field_names(atom_frames[0]))}")
+    if a.out:
+        draw(p, a, atom_frames, chain_frames, dt)
+    if a.pvd:
+        print(f"wrote {chains.write_series(a.pvd, atom_frames, chain_frames, dt, grain_fields)} "
+              f"({len(chain_frames)} frames, dt = {dt:g} s)")
+    return 0
+
+
+def draw(p, a, atom_frames, chain_frames, dt) -> None:
+    """The figure: one panel per step of --steps, each labelled with its time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plotstyle.use_style()
     start = min(f.step for f in atom_frames)  # the drag's first step (drag.in: dump_modify first yes)
     try:
         steps = [int(s) for s in a.steps.split(",")] if a.steps else [f.step for f in chain_frames]
@@ -99,10 +109,6 @@ def main(argv=None) -> int:
         plotstyle.panel_letters(axes)
     written = plotstyle.save(fig, a.out)
     print(f"wrote {', '.join(map(str, written))}")
-    if a.pvd:
-        print(f"wrote {chains.write_series(a.pvd, atom_frames, chain_frames, dt, grain_fields)} "
-              f"({len(chain_frames)} frames, dt = {dt:g} s)", file=sys.stdout)
-    return 0
 
 
 if __name__ == "__main__":
