@@ -95,6 +95,16 @@ def test_ci_profile_runs_and_reports(tmp_path):
     direct = measures.set_index(["K", "V"]).sort_index()
     for col in ("mean_tension_N", "max_tension_N", "stick_count", "traverse_time_s", "w_bulk_fraction"):
         assert archived[col].to_numpy() == pytest.approx(direct[col].to_numpy(), rel=1e-12, nan_ok=True), col
+    # the report from the study file (intruder-study export) says what the archive's says,
+    # but for the packings' statements (the file holds drags only)
+    from intruder.paper import claims, evidence
+    from intruder.study import export
+    export.export(tmp_path / "ci.nc", archive_dir=tmp_path / "archive")
+    from_file = claims.evaluate(evidence.evidence(tmp_path / "ci.nc")[0]).set_index("key")
+    from_archive = claims.evaluate(evidence.evidence(tmp_path / "archive")[0]).set_index("key")
+    drags_only = [k for k in from_file.index if not k.startswith("setup-")]
+    assert (from_file.loc[drags_only, "ours"] == from_archive.loc[drags_only, "ours"]).all()
+    assert (from_file.loc[drags_only, "verdict"] == from_archive.loc[drags_only, "verdict"]).all()
 
 
 @pytest.mark.driver

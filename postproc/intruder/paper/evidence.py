@@ -44,9 +44,19 @@ def _packings_of_archive(folder: Path, prefix: str = "") -> pd.DataFrame:
 
 def load(source: Path, prefix: str = "", kind: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(one row per finished drag, one row per settled packing) of a study folder (`kind`
-    "study") or an archive ("archive"; None: a folder with study.json is a study);
+    "study"), an archive ("archive") or a study file ("studyfile", intruder-study export:
+    no packings); None: a .nc file is a study file, a folder with study.json a study;
     RunFileError when `source` holds no finished drag."""
     source = Path(source)
+    if kind == "studyfile" or (kind is None and source.suffix == ".nc" and source.is_file()):
+        from .. import studyfile
+        try:
+            drags = studyfile.measures(source)
+        except (OSError, ValueError, KeyError) as e:
+            raise runs.RunFileError(f"{source}: not a study file ({e.__class__.__name__}: {e})") from None
+        drags = drags.drop(columns=[c for c in drags.columns
+                                    if c.startswith("x_") or c in _NOT_MEASURES], errors="ignore")
+        return drags, pd.DataFrame()
     if not source.is_dir():
         raise runs.RunFileError(f"{source}: no such study folder or archive")
     if kind == "study" or (kind is None and is_study(source)):

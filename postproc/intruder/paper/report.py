@@ -4,7 +4,8 @@
     intruder-report --archive results/study/paper --out results/study/paper/report \
         [--calibration results/study/calibration] [--figure5 results/study/figure5]
 
-A source is a study folder (run folders) or its compact archive (no run folder needed);
+A source is a study folder (run folders), its compact archive (no run folder needed) or
+its study file (intruder-study export);
 --calibration and --figure5 take either too. Writes fig6_cases, fig7_froude_solid_fraction,
 fig8_maxima, fig9_work (PNG and PDF), fig3_calibration (with --calibration), measures.csv
 (one row per drag), aggregate.csv (mean, sd and n over packings per case), claims.md (every
@@ -42,6 +43,16 @@ def per_case(n) -> str:
     return f"{lo} packing{'s' if lo != 1 else ''}" if lo == hi else f"{lo}-{hi} packings"
 
 
+def _studyfile_series(path: Path, k: float, v: float, packing: int = 0) -> pd.DataFrame:
+    """A drag's series from a study file (its series_* variables, the rows it has)."""
+    from .. import studyfile
+    ds = studyfile.open_dataset(path)
+    run = ds.sel(packing=packing, K=k, V=v)
+    cols = {name[len("series_"):]: run[name].to_numpy() for name in ds.data_vars if name.startswith("series_")}
+    df = pd.DataFrame(cols)
+    return df.dropna(subset=["time_s"]).reset_index(drop=True)
+
+
 def _first_series(source: Path) -> pd.DataFrame:
     """The series of the first drag (packing 0's) of a study folder or archive."""
     if evidence.is_study(source):
@@ -62,6 +73,8 @@ def _main(argv=None) -> int:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--study", type=Path, help="a study folder (run folders with series.csv)")
     src.add_argument("--archive", type=Path, help="a study's compact results (intruder.study.archive)")
+    src.add_argument("--studyfile", type=Path,
+                     help="a study file (intruder-study export, NetCDF): its drags' measures")
     p.add_argument("--prefix", default="", help="with --archive: only runs whose key starts so")
     p.add_argument("--out", type=Path, required=True,
                    help="folder for the figures (PNG at 300 dpi and PDF), claims.md and measures.csv")
@@ -90,9 +103,11 @@ def _main(argv=None) -> int:
         path = getattr(a, name)
         if path is not None and not path.is_dir():
             raise runs.RunFileError(f"--{name} {path}: no such study folder or archive")
-    source = a.study or a.archive
+    if a.studyfile and not a.studyfile.is_file():
+        raise runs.RunFileError(f"--studyfile {a.studyfile}: no such file")
+    source = a.study or a.archive or a.studyfile
     ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix,
-                                     kind="study" if a.study else "archive")
+                                     kind="study" if a.study else "archive" if a.archive else "studyfile")
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
@@ -116,7 +131,8 @@ def _main(argv=None) -> int:
     for col, (k, v) in enumerate(present):
         key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
         series = (runs.read_series(a.study / key / "series.csv") if a.study
-                  else compact.load(a.archive, key)["series"])
+                  else compact.load(a.archive, key)["series"] if a.archive
+                  else _studyfile_series(a.studyfile, k, v))
         figures.fig6_case(axes[:, col], series)
         columns[col].suptitle(f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT)
     figures.fig6_legend(strip, axes)
