@@ -73,10 +73,18 @@ def load(source: Path, prefix: str = "", kind: str | None = None) -> tuple[pd.Da
 
 
 def evidence(source: Path, calibration: Path | None = None, figure5: Path | None = None,
-             prefix: str = "", kind: str | None = None) -> tuple[Evidence, pd.DataFrame]:
+             prefix: str = "", kind: str | None = None, also=()) -> tuple[Evidence, pd.DataFrame]:
     """The Evidence of a study (and its calibration drags and Fig. 5 drags when given), and
-    its drags' measures; `kind` as for :func:`load`."""
+    its drags' measures; `kind` as for :func:`load`. `also`: more studies or archives whose
+    drags (on the same packings, other cases) join the study's."""
     drags, packings = load(source, prefix, kind)
+    for extra in also:
+        more, _ = load(extra)
+        known = set(zip(drags["K"], drags["V"]))
+        clash = sorted({kv for kv in zip(more["K"], more["V"]) if kv in known})
+        if clash:
+            raise runs.RunFileError(f"{extra}: its cases {clash[:3]} are the study's own: --also adds other cases")
+        drags = pd.concat([drags, more], ignore_index=True)
     cal = cal_packings = fig5 = None
     if calibration is not None:
         cal, cal_packings = load(calibration)

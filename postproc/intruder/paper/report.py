@@ -80,6 +80,9 @@ def _main(argv=None) -> int:
                    help="folder for the figures (PNG at 300 dpi and PDF), claims.md and measures.csv")
     p.add_argument("--calibration", type=Path,
                    help="the calibration drags: a study folder or archive (e.g. of the calibration profile)")
+    p.add_argument("--also", type=Path, action="append", default=[],
+                   help="more drags of the same packings (a study folder or archive, e.g. the stiff "
+                        "profile's k = 1000 kN/m), added to the statements' cases (repeatable)")
     p.add_argument("--figure5", type=Path,
                    help="the Fig. 5 drags (8 m/s, 1 kN/m with chain dumps): a study folder or archive")
     a = p.parse_args(argv)
@@ -106,8 +109,12 @@ def _main(argv=None) -> int:
     if a.studyfile and not a.studyfile.is_file():
         raise runs.RunFileError(f"--studyfile {a.studyfile}: no such file")
     source = a.study or a.archive or a.studyfile
+    for path in a.also:
+        if not path.exists():
+            raise runs.RunFileError(f"--also {path}: no such study folder or archive")
     ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix,
-                                     kind="study" if a.study else "archive" if a.archive else "studyfile")
+                                     kind="study" if a.study else "archive" if a.archive else "studyfile",
+                                     also=a.also)
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)

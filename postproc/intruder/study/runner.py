@@ -98,6 +98,10 @@ PROFILES = {
     # 0.65, the paper's initial value), then Table 1's friction; eight packings
     "paperbed": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
                  "packings": 8, "variables": PAPER_BED},
+    # Section 2.3: "increasing the stiffness beyond 100 kN/m had a negligible effect": Table 2's
+    # rates at 1000 kN/m on the programme's first four packings (--packings-from the programme)
+    "stiff": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": [1000000], "packings": 4,
+              "variables": {}},
     # Fig. 5: the (8 m/s, 1 kN/m) drag with grain and chain frames every 2 ms (4 samples), on
     # the programme's first four packings (the same seeds: `--packings-from` the programme)
     "figure5": {"setup": "parametric", "rates": [8.0], "stiffnesses": [1000], "packings": 4,
