@@ -47,6 +47,7 @@ import pandas as pd
 from intruder.diagnosis import diagnose as dg
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis.chain import as_recorded
+from intruder.diagnosis.ensemble import FINGERPRINT_PACKINGS, HELDOUT
 from intruder.diagnosis.simulator import SPIN_COLUMN, Simulator
 from intruder.tables import markdown
 
@@ -117,8 +118,8 @@ def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> di
     drags = [wall(sim.drag_folder(p, {})) for p in range(seeds)]
     fps = [wall(sim.drag_folder(p, e.variables(m, base)))
            for e in (fx.EFFECTS[n] for n in (effect_names or fx.EFFECTS)) if e.kind == "deck"
-           for m in e.magnitudes + e.prior_edges for p in range(dg.FINGERPRINT_PACKINGS)]
-    refit = 3 * dg.HELDOUT * (sum(drags) / len(drags))
+           for m in e.magnitudes + e.prior_edges for p in range(FINGERPRINT_PACKINGS)]
+    refit = 3 * HELDOUT * (sum(drags) / len(drags))
     total = sum(settles) + sum(drags) + sum(fps) + refit
     return {"settles_s": sum(settles), "baseline_drags_s": sum(drags), "fingerprint_drags_s": sum(fps),
             "n_fingerprint_drags": len(fps), "refit_s": refit, "core_s": total}
@@ -289,7 +290,7 @@ def main(argv=None) -> int:
     lines += ["", "## Cost of one diagnosis with an empty cache (measured run times)", "",
               f"{prof['seeds']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline drags "
               f"{cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
-              f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * dg.HELDOUT} gate reruns "
+              f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * HELDOUT} gate reruns "
               f"~{cost['refit_s']:.0f} s = {cost['core_s'] / 60:.0f} core-min, i.e. "
               f"**{cost['core_s'] / 120:.0f} min on this machine's 2 cores** (2 runs at a time; the "
               f"runs' own wall times, some measured while other work shared the machine). With the "

@@ -36,7 +36,11 @@ import pandas as pd
 
 from intruder.diagnosis import diagnose as dg
 from intruder.diagnosis import effects as fx
-from intruder.diagnosis.chain import Recording
+from intruder.diagnosis import mismatch
+from intruder.diagnosis import recording as rec
+from intruder.diagnosis.ensemble import members
+from intruder.diagnosis.observation import observe
+from intruder.diagnosis.ranking import rank
 from intruder.diagnosis.simulator import Simulator
 from intruder.tables import markdown
 
@@ -63,17 +67,19 @@ def fit_case(sim: Simulator, name: str, value: float, p: int, out: Path) -> dict
     chain = (e, value) if e.kind == "chain" else (None, None)
     path = out / f"{name}_{value:.5g}_p{p:03d}.csv"
     bench.make_recording(series, path, np.random.default_rng(7000 + p), *chain)
-    d = dg.Diagnosis(Recording(path, dg.expected_peak(sim)), sim, SEEDS, SEEDS, None, lambda *a: None, True)
-    d._baseline()
-    d._align()
-    d.test_result = d._test()
-    ranking = d._rank()
-    entry = next(x for x in ranking + [y for f in d.variant_entries.values() for y in f] if x["effect"] == name)
+    # the diagnosis's own stages, up to the ranking, the ensemble held at SEEDS packings
+    recording = rec.load(path, dg.expected_peak(sim))
+    quiet = lambda *a: None  # noqa: E731
+    effects = fx.select(None)
+    ens = members(sim, SEEDS, log=quiet)
+    obs = observe(recording, ens, base["V"], *rec.channels(recording))
+    tested = mismatch.test(sim, obs, ens, effects, base, SEEDS, quiet)
+    entry = rank(obs, tested, effects, base).entry(name)
     par = entry["parameters"][e.parameter]
     return {"effect": name, "truth": value, "packing": p, "value": par["value"], "sd": par["sd"],
             "sd_chi2": par["sd_chi2"], "sd_packing": par.get("sd_packing"),
             "sd_fingerprint": par.get("sd_fingerprint"), "at_prior_edge": par["at_prior_edge"],
-            "verdict": d.test_result["verdict"]}
+            "verdict": tested.result["verdict"]}
 
 
 def summary(df: pd.DataFrame) -> str:

@@ -6,8 +6,7 @@ import pandas as pd
 import pytest
 from scipy.stats import norm
 
-from intruder.diagnosis.chain import Recording
-from intruder.diagnosis.recording import RecordingError, detect_start
+from intruder.diagnosis.recording import RecordingError, detect_start, load
 
 NORMAL_SCALE = 1.0 / norm.ppf(0.75)  # 1.482602218505602
 
@@ -34,7 +33,7 @@ def long_quiet_recording(tmp_path_factory):
 
 
 def test_the_noise_of_a_recording_is_the_gaussian_sd(long_quiet_recording):
-    r = Recording(long_quiet_recording)
+    r = load(long_quiet_recording)
     before = (pd.read_csv(long_quiet_recording)["time_s"] < r.start).sum()
     assert before >= 199_000  # the start is found at the end of the 20 s of noise
     assert r.noise == pytest.approx(0.3, rel=0.01)
@@ -44,7 +43,7 @@ def test_the_noise_of_a_recording_is_the_gaussian_sd(long_quiet_recording):
 
 
 def test_the_noise_is_the_old_hand_written_estimate(long_quiet_recording):
-    r = Recording(long_quiet_recording)
+    r = load(long_quiet_recording)
     df = pd.read_csv(long_quiet_recording)
     before = df["time_s"].to_numpy() < r.start
     f = df["tension_N"].to_numpy()[before]

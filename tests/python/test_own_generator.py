@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from intruder.diagnosis import recording as rec
-from intruder.diagnosis.chain import Recording
+from intruder.diagnosis.recording import load
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -51,7 +51,7 @@ def test_positions_are_the_drags_behind_a_zero_and_noise_and_leave_the_other_col
         assert noise.std() == pytest.approx(b.POSITION_NOISE, rel=0.1)  # the output's 6 digits
     # the diagnosis reads the tether's onset at the lead-in's end (a step start: within a
     # sample), with a measurement sd of the lag below a sample
-    got = Recording(tmp_path / "b.csv")
+    got = load(tmp_path / "b.csv")
     assert got.start + got.onset == pytest.approx(lead, abs=1.0 / cond["rate_hz"])
     assert got.feature_error["tether_lag"] < 1.0 / cond["rate_hz"]
     assert rec.motion_onset(t, r["tether_x_m"].to_numpy()) == pytest.approx(lead, abs=1.0 / cond["rate_hz"])

@@ -58,7 +58,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from .chain import Trace
+from .recording import Trace
 from .signature import find_drops, signature
 
 N_WINDOWS = 4

@@ -64,14 +64,23 @@ mismatch" (decided before the gate).
 from __future__ import annotations
 
 import math
+import time
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 
 from . import effects as fx
-from . import stats
+from . import fit, stats
+from .ensemble import HELDOUT, Ensemble, baseline
+from .mismatch import MismatchTest
+from .observation import Observation, feature_matrix
+from .ranking import Ranking
 
 MARGIN = 0.5  # the recording's position between the runner-up (-1) and the candidate (+1), at least
-LOOKS = (4, 8)  # held-out packings at the first look and at the last (the budget)
+LOOKS = (HELDOUT, 2 * HELDOUT)  # held-out packings at the first look and at the last (the budget): 4, 8
 # nominal one-sided level of each look's paired t-test; sequential_level(LOOK_ALPHA) <= 0.05
 # (Pocock's constant level, found for the t-test at 4 and 8 packings: 0.0485 at 0.028, 0.0502
 # at 0.029, 1e6 draws; the normal-theory value 0.0304 would give 0.0527 with the t-test)
@@ -81,6 +90,7 @@ LOOK_ALPHA = 0.028
 # tenth of alpha
 NARROW_MARGIN = MARGIN / 2
 NARROW_RESIDUAL = stats.ALPHA / 10
+PAIR_CANDIDATES = 4  # pairs are formed from the best this many single effects
 
 
 SEEN = 0.5  # a magnitude the setup shows: the whole mismatch test calls at least this share of its drags
@@ -224,3 +234,194 @@ def needs_pair(single: dict) -> bool:
     runner-up) but leaves a significant residual."""
     return bool(single["improvement"]["significant"] and single["margin"]["passed"]
                 and not single["residual"]["within"])
+
+
+# ------------------------------------------------------------------------ the gate as a stage
+
+@dataclass(frozen=True)
+class Rerun:
+    """Effects rerun on held-out packings: `items` ((effect name, value), ...), the drags
+    behind them (`series`: the deck effects' drags, or the baseline's when only chain effects
+    are in `items`), the chain effects applied to them (`chain`, [(Effect, value)]) and the
+    features that gives (`rows`, one per packing)."""
+    items: tuple
+    series: tuple
+    chain: tuple
+    rows: np.ndarray
+
+
+@dataclass(frozen=True)
+class GateResult:
+    """The claim gate's outcome: `record` (what ``diagnosis.json`` holds under ``gate``: the
+    single effect's and the pair's conditions, the pairs fitted, the looks, the outcome);
+    `ensemble` with the baseline drags of the packings the later looks added; `heldout` the
+    held-out packings of the last look and `before` the baseline's features there; `reruns`
+    {effect, or "a+b" for a pair: its :class:`Rerun` at the last look}; `seconds`."""
+    record: dict
+    ensemble: Ensemble
+    heldout: tuple[int, ...]
+    before: np.ndarray
+    reruns: Mapping[str, Rerun]
+    seconds: float = 0.0
+
+    @property
+    def outcome(self) -> str:
+        return self.record["outcome"]
+
+    @property
+    def judged(self) -> Rerun | None:
+        """The rerun the outcome rests on: the pair's when a pair is named, else the single
+        candidate's (named or not); None when no candidate was rerun."""
+        if self.outcome == "pair":
+            return self.reruns["+".join(self.record["pair"]["effects"])]
+        single = self.record.get("single")
+        return None if single is None else self.reruns[single["effect"]]
+
+
+def candidates(ranking: Ranking, detect: dict | None) -> list[dict]:
+    """The ranked entries the gate may name: those of the physics the set-up shows (:func:`shown`)."""
+    seen_physics = shown(detect)
+    return [x for x in ranking.entries if seen_physics is None or x["physics"] in seen_physics]
+
+
+def rerun(sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[int], items, base: dict) -> Rerun:
+    """`items` [(Effect, value), ...] on the `heldout` packings: the deck effects' drags (one
+    more drag each, or the cache's), the chain effects applied to them exactly."""
+    deck, chain = {}, []
+    for e, v in items:
+        if e.kind == "deck":
+            deck.update(e.variables(v, base))
+        else:
+            chain.append((e, v))
+    heldout = list(heldout)
+    series = sim.drags([(p, deck) for p in heldout]) if deck else ensemble.drags(heldout)
+    return Rerun(tuple((e.name, v) for e, v in items), tuple(series), tuple(chain),
+                 feature_matrix(obs, series, heldout, chain))
+
+
+def pick_variant(sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[int], ranking: Ranking,
+                 entry: dict, loo: np.ndarray, base: dict, log: Callable) -> tuple[dict, Rerun]:
+    """The variant of `entry`'s physics that the held-out packings support: each variant,
+    fitted on the fit packings, is rerun on the held-out ones (chain variants: no drag);
+    the fit packings' best variant stands unless its residual there lies outside the null
+    spread while another's lies within (:func:`choose_variant`). The fit packings' chi2 ranks
+    the variants but cannot veto one: variants of one physics fit the level and the spread
+    alike and differ in a feature or two (a 2nd-order filter's drop shape), which the
+    residual test is made to see."""
+    family = ranking.variants.get(entry.get("physics"))
+    if not family:
+        return entry, rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[entry["effect"]], entry["value"])], base)
+    within, distance, runs = [], [], []
+    for y in family:  # the fit packings' order: family[0] is `entry`
+        runs.append(rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[y["effect"]], y["value"])], base))
+        within.append(bool(stats.residual_within_null(obs.r, runs[-1].rows, ranking.sd_fit, loo)["within"]))
+        distance.append(log_distance(obs.r, runs[-1].rows, units(ranking.sd_fit, loo)))
+        log(f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
+            f"null spread {'yes' if within[-1] else 'no'}, held-out log distance {distance[-1]:.2f}")
+    i = choose_variant(within, distance)
+    return {**family[i], "variants": entry.get("variants")}, runs[i]
+
+
+def pair_mean(obs: Observation, ensemble: Ensemble, ranking: Ranking, tables: Mapping, pair: dict):
+    """mean_at(v1, v2) for a pair: chain effects applied exactly to the fit packings' drags,
+    deck effects as their interpolated fingerprint shifts."""
+    effs = [fx.EFFECTS[n] for n in pair["effects"]]
+    fit_packings = ensemble.fit_packings
+
+    def mean_at(v1, v2):
+        chain = [(e, v) for e, v in zip(effs, (v1, v2)) if e.kind == "chain"]
+        mu = (stats.colmean(feature_matrix(obs, ensemble.drags(fit_packings), fit_packings, chain))
+              if chain else ranking.mean_fit.copy())
+        for e, v in zip(effs, (v1, v2)):
+            if e.kind == "deck":
+                mu = mu + fit.interp_shift(tables[e.name], fx.fit_coordinate(e, v))
+        return mu
+    return mean_at
+
+
+def look(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, cands: list[dict], ensemble: Ensemble,
+         heldout: Sequence[int], before: np.ndarray, base: dict, log: Callable) -> tuple[dict, dict]:
+    """One look of the gate on the `heldout` packings (`before`: the baseline's features
+    there): the record {single, pairs, pair, outcome} and the reruns {label: Rerun}."""
+    loo, r, sd_fit = tested.loo, obs.r, ranking.sd_fit
+    best, runner = cands[0], (cands[1] if len(cands) > 1 else None)
+    log(f"diagnose: gate, {best['effect']} rerun on held-out packings {list(heldout)}")
+    best, after = pick_variant(sim, obs, ensemble, heldout, ranking, best, loo, base, log)
+    reruns = {best["effect"]: after}
+    run_after = None
+    if runner is not None and runner["explained"] > 0:
+        log(f"diagnose: gate, runner-up {runner['effect']} rerun on the held-out packings")
+        runner, run_after = pick_variant(sim, obs, ensemble, heldout, ranking, runner, loo, base, log)
+        reruns[runner["effect"]] = run_after
+        # the held-out packings arbitrate between the two: the fit packings ranked them,
+        # the packings the fit never saw decide which one is the candidate
+        u = units(sd_fit, loo)
+        if log_distance(r, run_after.rows, u) < log_distance(r, after.rows, u):
+            best, runner, after, run_after = runner, best, run_after, after
+    single = judge(r, sd_fit, before, after.rows, None if run_after is None else run_after.rows, loo)
+    single["effect"], single["value"] = best["effect"], best["value"]
+    single["margin"]["runner_up"] = runner["effect"] if run_after is not None else None
+    out = {"single": single, "pairs": [], "pair": None}
+    if needs_pair(single):
+        effs = [fx.EFFECTS[x["effect"]] for x in cands[:PAIR_CANDIDATES] if x["explained"] > 0]
+        tables = tested.fingerprints.tables
+        pairs = fit.fit_pairs(effs, r, ranking.mean_fit, sd_fit, tables)
+        if pairs:
+            pairs[0] = fit.refine_pair(pairs[0], r, sd_fit, pair_mean(obs, tested.ensemble, ranking, tables, pairs[0]))
+        out["pairs"] = pairs[:5]
+        if pairs:
+            pb = pairs[0]
+            log(f"diagnose: gate, pair {' + '.join(pb['effects'])} rerun on the held-out packings")
+            both = rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[n], v) for n, v in zip(pb["effects"], pb["values"])],
+                         base)
+            reruns["+".join(pb["effects"])] = both
+            pj = judge(r, sd_fit, before, both.rows, after.rows, loo)
+            pj["effects"], pj["values"] = pb["effects"], pb["values"]
+            out["pair"] = pj
+    out["outcome"] = outcome(single, out["pair"])
+    return out, reruns
+
+
+def claim(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, detect: dict | None, base: dict,
+          log: Callable = print) -> GateResult:
+    """The claim gate on the tested ensemble's held-out packings (module docstring), with the
+    candidates the set-up shows (:func:`candidates`), judged at the looks of :data:`LOOKS`: a
+    narrowly failed call on the first look's held-out packings is judged again with more
+    (:func:`borderline`), their baseline drags simulated (numbered after every packing used)."""
+    t0 = time.monotonic()
+    ensemble = tested.ensemble
+    heldout = tuple(ensemble.heldout)
+    before = tested.X[-HELDOUT:]
+    cands = candidates(ranking, detect)
+    if not (cands and cands[0]["explained"] > 0):
+        log("diagnose: no effect this setup shows explains the mismatch")
+        record = {"outcome": "unidentified", "single": None, "pair": None, "pairs": [], "looks": [],
+                  "reason": "no effect the setup shows explains the mismatch"}
+        return GateResult(record, ensemble, heldout, before, MappingProxyType({}), time.monotonic() - t0)
+    looks = []
+    while True:
+        out, reruns = look(sim, obs, tested, ranking, cands, ensemble, heldout, before, base, log)
+        s = out["single"]
+        looks.append({"heldout": list(heldout), "outcome": out["outcome"], "effect": s["effect"],
+                      "t": s["improvement"]["t"], "critical": s["improvement"]["critical"],
+                      "margin": s["margin"]["ratio"], "margin_t": s["margin"].get("t"),
+                      "margin_position": s["margin"]["position"],
+                      "residual_p": s["residual"]["p_bonferroni"]})
+        last = len(heldout) >= LOOKS[-1]
+        narrow = out["outcome"] == "unidentified" and (
+            borderline(s) or (out["pair"] is not None and borderline(out["pair"])))
+        if last or not narrow:
+            if narrow:
+                log(f"diagnose: gate still borderline at the budget of {LOOKS[-1]} held-out packings")
+            break
+        # the next look: held-out packings up to the next of LOOKS, numbered after every
+        # packing used so far, with their baseline drags
+        h = len(heldout)
+        first = ensemble.n + h - HELDOUT
+        new = list(range(first, first + next(n for n in LOOKS if n > h) - h))
+        log(f"diagnose: gate borderline on {h} held-out packings; adding packings {new[0]}-{new[-1]}")
+        ensemble = baseline(sim, new, ensemble, log=lambda *a: None)
+        heldout = heldout + tuple(new)
+        before = np.vstack([before, feature_matrix(obs, ensemble.drags(new), new)])
+    out["looks"] = looks
+    return GateResult(out, ensemble, heldout, before, MappingProxyType(reruns), time.monotonic() - t0)

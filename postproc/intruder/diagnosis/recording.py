@@ -27,6 +27,7 @@ jerk-limited or cosine start) to the first few millimetres of its travel.
 from __future__ import annotations
 
 import csv
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -254,3 +255,137 @@ def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int =
         except RecordingError:  # a draw whose noise hides the start: it does not count
             continue
     return float(np.std(out, ddof=1)) if len(out) > 2 else float("nan")
+
+
+# ------------------------------------------------------------------- the recording read
+
+@dataclass(frozen=True)
+class Trace:
+    """A trace from its drag start: t [s], tension [N] zeroed, positions [m] and spin [rad/s]
+    (or None) relative to their values before the start; `onset` [s] when the tether began to
+    move, from the tether channel (:func:`motion_onset`), on the same clock (negative: before
+    the tension-based start; 0 when not measured)."""
+    t: np.ndarray
+    f: np.ndarray
+    tether: np.ndarray | None = None
+    intruder: np.ndarray | None = None
+    spin: np.ndarray | None = None
+    onset: float = 0.0
+
+    def cut(self, t_end: float) -> "Trace":
+        k = self.t <= t_end
+        return Trace(self.t[k], self.f[k], *(None if x is None else x[k]
+                                             for x in (self.tether, self.intruder, self.spin)),
+                     onset=self.onset)
+
+    @property
+    def has_positions(self) -> bool:
+        return self.tether is not None and self.intruder is not None
+
+    @property
+    def has_spin(self) -> bool:
+        return self.spin is not None
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A recording read, validated and aligned (:func:`load`): its trace from the drag start
+    (zeroed tension, positions and spin referred to their values before the start), and what
+    the samples before the start measure.
+
+    `start` [s] the drag start in the file's time; `zero` [N] and `noise` [N] the load cell's
+    offset and noise sd (median and normal-consistent MAD before the start); `rate` [Hz];
+    `position_noise` {channel: sd [m]} and `spin_noise` [rad/s] each channel's own noise
+    before the start (empty / None without the channel); `onset` [s] the tether's motion
+    onset after the start (:func:`motion_onset`; 0 without positions) and `onset_error` the
+    message when the tether channel cannot give it (the positions are then refused when
+    used); `feature_error` {feature: sd} the recording's own measurement sd of a feature
+    where the model's ensemble does not carry it (the tether's lag, :func:`onset_sd`)."""
+    path: Path
+    trace: Trace
+    start: float
+    zero: float
+    noise: float
+    rate: float
+    position_noise: dict = field(default_factory=dict)
+    spin_noise: float | None = None
+    onset: float = 0.0
+    onset_error: str | None = None
+    feature_error: dict = field(default_factory=dict)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.trace.t
+
+    @property
+    def f(self) -> np.ndarray:
+        return self.trace.f
+
+    @property
+    def has_positions(self) -> bool:
+        return self.trace.has_positions
+
+    @property
+    def has_spin(self) -> bool:
+        return self.trace.has_spin
+
+
+def load(path: str | Path, expected_peak: float | None = None) -> Recording:
+    """The recording at `path` read once (:func:`read_recording`, refusing what is not a
+    recording with a :class:`RecordingError`), its drag start found (:func:`detect_start`),
+    the load cell's zero and noise taken from the samples before it, the optional channels
+    referred to their values there."""
+    path = Path(path)
+    df = read_recording(path, expected_peak)
+    t = df["time_s"].to_numpy(float)
+    f = df["tension_N"].to_numpy(float)
+    start = detect_start(t, f)
+    before = t < start
+    if before.sum() < 10:
+        raise RecordingError(f"{path}: fewer than 10 samples before the drag start at "
+                             f"{start:.4f} s; the noise and zero cannot be measured")
+    zero = float(np.median(f[before]))
+    # the normal-consistent MAD, about the median (the zero)
+    noise = float(median_abs_deviation(f[before], scale="normal"))
+    rate = 1.0 / float(np.median(np.diff(t)))
+    keep = t >= start
+    pos = {}
+    # each encoder's own noise, so that the model's positions get it channel by channel
+    # (one level for both, the larger, put the rig's 0.15-0.45 mm intruder noise on the
+    # model's tether too, whose encoder reads 0.015 mm)
+    position_noise = {}
+    onset, onset_error = 0.0, None
+    feature_error: dict[str, float] = {}
+    if all(c in df.columns for c in OPTIONAL):
+        for c in OPTIONAL:
+            x = df[c].to_numpy(float)
+            x0 = float(np.median(x[before]))
+            pos[c] = x[keep] - x0
+            position_noise[c] = float(median_abs_deviation(x[before], scale="normal"))
+        try:  # refused only if the positions are used (the diagnosis), not by --no-positions
+            xt = df["tether_x_m"].to_numpy(float)
+            fit = onset_fit(t, xt)
+            onset = fit["t0"] - start
+            feature_error["tether_lag"] = onset_sd(t, xt, fit=fit)
+        except RecordingError as e:
+            onset_error = f"{path}: {e}; without it the positions cannot be used (--no-positions)"
+    # the spin channel, zeroed as the load cell is (a gyroscope's bias)
+    spin_noise = None
+    spin = None
+    if SPIN in df.columns:
+        w = df[SPIN].to_numpy(float)
+        spin = w[keep] - float(np.median(w[before]))
+        spin_noise = float(median_abs_deviation(w[before], scale="normal"))
+    trace = Trace(t[keep] - start, f[keep] - zero, pos.get("tether_x_m"), pos.get("intruder_x_m"), spin, onset)
+    return Recording(path, trace, start, zero, noise, rate, position_noise, spin_noise, onset,
+                     onset_error, feature_error)
+
+
+def channels(recording: Recording, use_positions: bool = True, use_spin: bool = True) -> tuple[bool, bool]:
+    """The optional channels a diagnosis compares: (positions, spin), each when asked for and
+    recorded. Raises :class:`RecordingError` when the positions would be used but the tether
+    channel gives no motion onset (the message names the way out, ``--no-positions``)."""
+    positions = bool(use_positions and recording.has_positions)
+    if positions and recording.onset_error:
+        raise RecordingError(recording.onset_error)
+    return positions, bool(use_spin and recording.has_spin)

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 
 from . import effects as fx
-from .chain import as_recorded
 from .gate import MARGIN, SEEN, seen
 from .. import runs, tables
 
@@ -48,61 +47,49 @@ def _json(o):
     raise TypeError(type(o))
 
 
-def write(d, result: dict, out: Path) -> None:
+def write(diagnosis, out: Path) -> None:
+    """`out`/diagnosis.json, report.md and its figures, from a finished
+    :class:`~intruder.diagnosis.diagnose.Diagnosis` (nothing is computed again)."""
     out.mkdir(parents=True, exist_ok=True)
-    runs.write_json_atomic(out / "diagnosis.json", json.loads(json.dumps(result, default=_json)))
-    _figures(d, result, out)
-    (out / "report.md").write_text(markdown(result) + "\n")
+    runs.write_json_atomic(out / "diagnosis.json", json.loads(json.dumps(diagnosis.summary, default=_json)))
+    _figures(diagnosis.figures, diagnosis.summary, out)
+    (out / "report.md").write_text(markdown(diagnosis.summary) + "\n")
 
 
-def _figures(d, result: dict, out: Path) -> None:
+def _figures(fig, result: dict, out: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = d.rec.t[d.rec.t <= d.t_end]
-    rec_f = d.rec.f[:len(t)]
-
-    def traces(name, packings, color, label, title, chain=(), deck=None, shade=()):
-        fig, ax = plt.subplots(figsize=(7.0, 3.2))
-        for i, p in enumerate(packings):
-            s = d.sim.drag(p, deck) if deck else d.series[p]
-            ax.plot(t, as_recorded(s, t, 0.0, 0, chain), color=color, lw=0.6,
-                    label=label if i == 0 else None)
-        ax.plot(t, rec_f, color="k", lw=0.9, label="recording")
-        for w in shade:
-            ax.axvspan(w["t_from_s"], w["t_to_s"], color="tab:red", alpha=0.12, lw=0)
+    def traces(name, lines, color, label, title, shade=()):
+        f, ax = plt.subplots(figsize=(7.0, 3.2))
+        for i, y in enumerate(lines):
+            ax.plot(fig.t, y, color=color, lw=0.6, label=label if i == 0 else None)
+        ax.plot(fig.t, fig.recording, color="k", lw=0.9, label="recording")
+        for lo, hi in shade:
+            ax.axvspan(lo, hi, color="tab:red", alpha=0.12, lw=0)
         ax.set_xlabel("time since the drag start [s]")
         ax.set_ylabel("tension T [N]")
         ax.set_title(title, fontsize=9)
         ax.legend(fontsize=8, loc="upper left")
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=150)
-        plt.close(fig)
+        f.tight_layout()
+        f.savefig(out / name, dpi=150)
+        plt.close(f)
 
-    traces("recording_vs_baseline.png", d.packings, "0.6", "baseline drags (one per packing)",
-           "recording vs the baseline ensemble (shaded: windows that differ)",
-           shade=[w for w in result["located"]["windows"] if w["off"]])
+    traces("recording_vs_baseline.png", fig.baseline, "0.6", "baseline drags (one per packing)",
+           "recording vs the baseline ensemble (shaded: windows that differ)", fig.shade)
     if result["ranking"]:
         r = result["ranking"]
-        fig, ax = plt.subplots(figsize=(5.5, 3.2))
+        f, ax = plt.subplots(figsize=(5.5, 3.2))
         ax.barh([x["effect"] for x in r][::-1], [max(x["explained"], 0) for x in r][::-1], color="tab:blue")
         ax.set_xlabel("share of the mismatch (chi2) explained on the fit packings")
         ax.set_xlim(0, 1)
-        fig.tight_layout()
-        fig.savefig(out / "ranking.png", dpi=150)
-        plt.close(fig)
-        g = result["gate"]
-        if g["single"] is None:  # no effect the setup shows was a candidate: nothing rerun
-            return
-        if g["outcome"] == "pair":
-            items = list(zip(g["pair"]["effects"], g["pair"]["values"]))
-        else:
-            items = [(g["single"]["effect"], g["single"]["value"])]
-        deck, chain = d._candidate([(fx.EFFECTS[n], v) for n, v in items])
-        traces("recording_vs_fitted.png", d.heldout, "tab:orange",
-               f"model with {' + '.join(n for n, _ in items)} (held-out packings)",
-               "recording vs the model with the fitted effect", chain, deck or None)
+        f.tight_layout()
+        f.savefig(out / "ranking.png", dpi=150)
+        plt.close(f)
+    if fig.fitted:  # a candidate was rerun on the held-out packings
+        traces("recording_vs_fitted.png", fig.fitted, "tab:orange", fig.fitted_label,
+               "recording vs the model with the fitted effect")
 
 
 def markdown(r: dict) -> str:

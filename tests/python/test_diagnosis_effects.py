@@ -1,0 +1,69 @@
+"""intruder.diagnosis.effects: the measuring chain's filters exact against their closed forms, the
+families, and fingerprints that span each deck effect's prior."""
+import math
+
+import numpy as np
+import pytest
+
+from intruder.diagnosis import effects as fx
+
+
+def test_lowpass_is_exact_for_a_step_and_a_ramp():
+    fc = 20.0
+    t = np.linspace(0, 0.2, 401)
+    y = fx.lowpass(t, np.ones_like(t), fc)
+    assert np.allclose(y, 1.0)  # a constant passes unchanged
+    tau = 1 / (2 * np.pi * fc)
+    y = fx.lowpass(t, t.copy(), fc)
+    # a ramp started at rest at t = 0 with y(0) = 0: y = t - tau (1 - exp(-t / tau))
+    assert np.allclose(y, t - tau * (1 - np.exp(-t / tau)), atol=1e-12)
+
+
+def test_second_order_lowpass_is_exact_for_a_ramp_and_minus_3_dB_at_its_cutoff():
+    """The Butterworth's ramp response from rest, in closed form (damping ratio 1/sqrt 2,
+    w_n = 2 pi f_c): y = t - 2z/w_n + exp(-z w_n t) (2z/w_n cos w_d t + (2z^2 - 1)/w_d sin w_d t);
+    the steady gain of a sine at f_c is 1/sqrt 2; evenly and unevenly sampled."""
+    fc = 20.0
+    wn, z = 2 * math.pi * fc, 1 / math.sqrt(2)
+    wd = wn * math.sqrt(1 - z * z)
+
+    def exact(t):
+        return t - 2 * z / wn + np.exp(-z * wn * t) * ((2 * z / wn) * np.cos(wd * t)
+                                                       + ((2 * z * z - 1) / wd) * np.sin(wd * t))
+    t = np.arange(0.0, 0.5, 1e-3)
+    assert np.max(np.abs(fx.lowpass2(t, t, fc) - exact(t))) < 1e-12
+    tu = np.sort(np.r_[0.0, np.random.default_rng(1).uniform(0, 0.5, 600), 0.5])
+    assert np.max(np.abs(fx.lowpass2(tu, tu, fc) - exact(tu))) < 1e-5  # through the even grid
+    t = np.arange(0.0, 3.0, 1e-4)
+    y = fx.lowpass2(t, np.sin(2 * math.pi * fc * t), fc)
+    assert np.max(np.abs(y[t > 2.0])) == pytest.approx(1 / math.sqrt(2), rel=1e-3)
+    # the first-order filter at the same cut-off has the same -3 dB point but a different shape
+    y1 = fx.lowpass(t, np.sin(2 * math.pi * fc * t), fc)
+    assert np.max(np.abs(y1[t > 2.0])) == pytest.approx(1 / math.sqrt(2), rel=1e-3)
+    assert np.max(np.abs(fx.lowpass(t[:5000], t[:5000], fc) - fx.lowpass2(t[:5000], t[:5000], fc))) > 1e-3
+
+
+def test_a_family_name_selects_its_variants():
+    names = [e.name for e in fx.select(["sensor_lowpass", "drag_ramp"])]
+    assert names == ["drag_ramp", "sensor_lowpass", "sensor_lowpass_2nd"]
+    roll = fx.select(["rolling_resistance"])
+    assert [e.name for e in roll] == ["rolling_resistance", "rolling_resistance_epsd2"]
+    assert {e.physics for e in roll} == {"rolling_resistance"}
+    # the two laws: the same coefficient and cap; epsd2 also from the pour on (prepared)
+    assert roll[0].variables(0.2, {}) == {"mu_roll": 0.2}
+    assert roll[1].variables(0.2, {}) == {"mu_roll": 0.2, "roll_model": "epsd2", "prepare": "mu_roll,roll_model"}
+    assert {e.physics for e in fx.select(None)} == {e.name for e in fx.EFFECTS.values() if not e.family}
+
+
+def test_deck_fingerprints_reach_both_ends_of_the_prior():
+    """A deck effect's fingerprint magnitudes plus its prior's edges span the whole prior (no
+    fit extrapolates beyond a simulated magnitude); chain effects are tabulated exactly over
+    the prior and need none."""
+    for e in fx.EFFECTS.values():
+        if e.kind != "deck" or len(set(e.prior)) < 2:
+            assert e.prior_edges == ()
+            continue
+        points = set(e.magnitudes) | set(e.prior_edges) | {e.absent}
+        assert min(points) <= min(e.prior) and max(points) >= max(e.prior), e.name
+    assert fx.EFFECTS["drag_ramp"].prior_edges == (0.4,)
+    assert fx.EFFECTS["wall_friction"].prior_edges == (0.05, 0.8)

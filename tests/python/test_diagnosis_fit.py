@@ -1,0 +1,131 @@
+"""intruder.diagnosis.fit: pairs, the fingerprint's interpolation, and the three parts of a fitted
+value's uncertainty against their closed forms."""
+import math
+
+import numpy as np
+import pytest
+from scipy import stats as scipy_stats
+
+from intruder.diagnosis import effects as fx
+from intruder.diagnosis import fit, stats
+
+
+def test_pair_fit_recovers_two_additive_shifts():
+    e1, e2 = fx.EFFECTS["pulley_friction"], fx.EFFECTS["sensor_lowpass"]
+    F = 8
+    s1, s2 = np.r_[np.ones(4), np.zeros(4)], np.r_[np.zeros(4), np.ones(4)]
+    t1 = [(u, u * s1) for u in (0.2, 0.4)]
+    t2 = [(u, 100 * u * s2) for u in (0.01, 0.02)]
+    r = 0.3 * s1 + 100 * 0.02 * s2
+    p = fit.fit_pair(e1, e2, r, np.zeros(F), np.ones(F), t1, t2)
+    assert p["values"][0] == pytest.approx(0.3, abs=0.02)
+    assert p["values"][1] == pytest.approx(50.0, rel=0.05)
+    assert p["explained"] > 0.99
+
+
+def test_interp_matrix_is_the_linear_map_of_interp_shift():
+    rng = np.random.default_rng(11)
+    table = [(0.3, rng.normal(size=5)), (0.1, rng.normal(size=5)), (0.6, rng.normal(size=5))]
+    grid = np.linspace(-0.2, 0.9, 23)  # below 0, between the points, beyond the last
+    A, order = fit.interp_matrix([u for u, _ in table], grid)
+    Y = np.array([np.zeros(5) if k < 0 else table[k][1] for k in order])
+    for g, u in enumerate(grid):
+        assert A[g] @ Y == pytest.approx(fit.interp_shift(table, u))
+
+
+def _rows(mean: np.ndarray, deviations: np.ndarray) -> np.ndarray:
+    return mean[None, :] + deviations
+
+
+def test_the_fingerprints_sampling_noise_is_propagated_to_the_fitted_value():
+    """A linear fingerprint: every one of F features shifts by a per unit of the coordinate,
+    the table's one point (u = 1) is the mean of n packings' paired differences whose scatter
+    gives that mean a standard error s per feature. The least-squares fit of a recording at u0,
+    u* = u0 a sum(Y) / sum(Y^2) with Y the drawn shifts:
+    - noise independent between features: spread u0 s / (a sqrt F), median below u0 by the
+      attenuation of a noisy regressor, a^2 / (a^2 + s^2 (F - 1) / F);
+    - noise common to all features (one packing moves them together): spread u0 s / a, not
+      reduced by the number of features, median u0.
+    The standard error is estimated from the n rows, so the draws are Student-t with n - 1
+    degrees of freedom, and the spread (half the 16-84 % range) carries t's 84 % quantile."""
+    e = fx.EFFECTS["grain_friction"]  # coordinate = mu - mu_gg, prior coordinates -0.26..0.54
+    F, n, a, s, u0 = 4, 5, 10.0, 1.0, 0.3
+    sigma = s * math.sqrt(n)  # the rows' own sd: the mean of n has se s
+    t84 = float(scipy_stats.t.ppf(0.84, n - 1))
+    # independent: orthonormal contrasts (columns orthogonal to each other and to the mean)
+    q, _ = np.linalg.qr(np.c_[np.ones(n), np.random.default_rng(3).normal(size=(n, F))])
+    independent = q[:, 1:F + 1] * sigma * math.sqrt(n - 1)
+    common = np.repeat(q[:, [1]], F, axis=1) * sigma * math.sqrt(n - 1)
+    table = [(1.0, np.full(F, a))]
+    r = np.full(F, a * u0)
+    zero, one = np.zeros(F), np.ones(F)
+    got = fit.fingerprint_spread(e, r, zero, one, table, [_rows(table[0][1], independent)])
+    assert got["sd"] == pytest.approx(t84 * u0 * s / (a * math.sqrt(F)), rel=0.12)
+    attenuated = u0 * a * a / (a * a + s * s * (F - 1) / F)
+    assert got["median"] == pytest.approx(fx.from_coordinate(e, attenuated), abs=0.003)
+    got = fit.fingerprint_spread(e, r, zero, one, table, [_rows(table[0][1], common)])
+    assert got["sd"] == pytest.approx(t84 * u0 * s / a, rel=0.12)
+    assert got["median"] == pytest.approx(fx.from_coordinate(e, u0), abs=0.004)
+    # rows without scatter: no spread; the fit reports it beside the chi2 interval
+    flat = [_rows(table[0][1], np.zeros((n, F)))]
+    assert fit.fingerprint_spread(e, r, zero, one, table, flat)["sd"] == pytest.approx(0, abs=0.003)
+    entry = fit.fit_single(e, r + np.array([0.5, -0.5, 0.5, -0.5]), zero, one, table,
+                           table_rows=[_rows(table[0][1], common)])
+    par = entry["parameters"]["mu_grain"]
+    assert par["sd"] == pytest.approx(math.hypot(par["sd_chi2"], par["sd_fingerprint"]))
+    assert par["sd_fingerprint"] == pytest.approx(t84 * u0 * s / a, rel=0.2) and par["sd_chi2"] > 0
+
+
+def test_the_recordings_measurement_error_is_propagated_to_the_fitted_value():
+    """A linear fingerprint: feature 0 (the tether's lag) shifts by a per unit of the
+    coordinate, the other F - 1 by b. The recording's feature 0 has a measurement sd e, which
+    its sd in the fit holds in quadrature (sd0 = hypot(1, e)). The weighted least-squares
+    fit moves by (a / sd0^2) / (a^2 / sd0^2 + (F - 1) b^2) per unit error of feature 0: the
+    spread is e times that. No error, no spread; fit_single adds it to its sd in quadrature."""
+    e = fx.EFFECTS["grain_friction"]
+    F, a, b, err, u0 = 4, 10.0, 2.0, 1.0, 0.1
+    table = [(0.5, np.array([0.5 * a] + [0.5 * b] * (F - 1)))]
+    r = np.array([a * u0] + [b * u0] * (F - 1))
+    r_err = np.array([err] + [0.0] * (F - 1))
+    sd = stats.with_error(np.ones(F), r_err)
+    assert sd[0] == pytest.approx(math.sqrt(2)) and (sd[1:] == 1).all()
+    want = err * (a / sd[0] ** 2) / (a * a / sd[0] ** 2 + (F - 1) * b * b)
+    got = fit.measurement_spread(e, r, r_err, np.zeros(F), sd, table)
+    assert got["sd"] == pytest.approx(want, rel=0.1)
+    # the median of 400 draws has a standard error of about 1.25 want / 20 = 0.005
+    assert got["median"] == pytest.approx(fx.from_coordinate(e, u0), abs=0.015)
+    assert fit.measurement_spread(e, r, np.zeros(F), np.zeros(F), sd, table)["sd"] == 0.0
+    par = fit.fit_single(e, r, np.zeros(F), sd, table, r_err=r_err)["parameters"]["mu_grain"]
+    assert par["sd"] == pytest.approx(math.hypot(par["sd_chi2"], par["sd_measurement"]))
+    # in the mismatch test's z, the error adds to the ensemble's sd widened for its mean
+    n, x, m, s = 12, np.array([3.0]), np.array([0.0]), np.array([1.0])
+    z = stats.zscore(x, m, stats.with_error(s, np.array([2.0]), n), n)
+    assert z[0] == pytest.approx(3.0 / math.sqrt(1 + 1 / n + 4.0))
+
+
+def test_the_recordings_own_packing_scatter_is_measured_on_the_fit_packings():
+    """Each fit packing taken as the recording: its features plus the fitted shift, against the
+    mean of the others. Linear fingerprint a per unit on F features; the packings deviate by
+    c_j on every feature at once (a stronger packing raises every force statistic), so the fit
+    of packing j moves by (c_j - mean of the others) / a = n / (n - 1) (c_j - mean c) / a: its
+    sd is n / (n - 1) sd(c) / a, not reduced by F. Deviations independent between features
+    average over them: sd / sqrt(F)."""
+    e = fx.EFFECTS["grain_friction"]
+    F, n, a, u_fit = 6, 8, 10.0, 0.1
+    c = np.linspace(-1.5, 1.5, n)
+    c = (c - c.mean()) / c.std(ddof=1)  # sd 1
+    table = [(0.5, np.full(F, 0.5 * a))]
+    r = np.full(F, a * u_fit)
+    X = np.repeat(c[:, None], F, axis=1) + 3.0  # any common level
+    got = fit.packing_spread(e, r, X, np.ones(F), table, u_fit)
+    assert got["sd"] == pytest.approx(n / (n - 1) / a, rel=0.03)
+    assert got["median"] == pytest.approx(fx.from_coordinate(e, u_fit), abs=0.002)
+    rng = np.random.default_rng(13)
+    independent = rng.normal(size=(n, F))
+    got = fit.packing_spread(e, r, independent, np.ones(F), table, u_fit)
+    want = n / (n - 1) * np.std(independent.mean(axis=1), ddof=1) / a
+    assert got["sd"] == pytest.approx(want, rel=0.05)
+    # fit_single reports it as the recording's part of sd
+    entry = fit.fit_single(e, 3.0 + r, np.full(F, 3.0), np.ones(F), table, X_fit=X)  # fitted at u_fit
+    par = entry["parameters"]["mu_grain"]
+    assert par["sd_packing"] == pytest.approx(n / (n - 1) / a, rel=0.03) and par["sd"] == par["sd_packing"]

@@ -1,0 +1,259 @@
+"""intruder.diagnosis.gate: the claim gate's three conditions, its two looks, the variant veto and
+the effects the set-up shows."""
+import numpy as np
+import pytest
+
+from intruder.diagnosis import gate, stats
+
+from intruder.diagnosis.ensemble import members
+from intruder.diagnosis.fingerprints import Fingerprints
+from intruder.diagnosis.mismatch import MismatchTest
+from intruder.diagnosis.ranking import Ranking
+
+from diagnosis_toy import ToySimulator, detect_points
+
+
+def test_paired_improvement_and_the_gate():
+    rng = np.random.default_rng(4)
+    F = 20
+    r = np.zeros(F)
+    sd = np.ones(F)
+    before = rng.normal(3.0, 1.0, size=(4, F))  # far from the recording
+    after = rng.normal(0.0, 1.0, size=(4, F))   # the effect brings the model to it
+    similar = after + rng.normal(0, 0.1, size=after.shape)
+    X = rng.normal(size=(12, F))
+    loo = stats.loo_z(X, np.zeros(F))
+    g = gate.judge(r, sd, before, after, None, loo)
+    assert g["improvement"]["significant"] and g["residual"]["within"] and g["passed"]
+    # a runner-up that fits as well: no margin, not named
+    g2 = gate.judge(r, sd, before, after, similar, loo)
+    assert not g2["margin"]["passed"] and not g2["passed"]
+    assert gate.outcome(g2, None) == "unidentified"
+    # an improvement that leaves a residual far outside the null: pairs are needed
+    half = rng.normal(2.2, 1.0, size=(4, F))  # d falls by ~half: significant at the look level
+    g3 = gate.judge(r, sd, before, half, None, loo)
+    assert g3["improvement"]["significant"] and not g3["residual"]["within"] and gate.needs_pair(g3)
+
+
+def test_the_gates_residual_is_judged_at_alpha_whatever_the_looks_level():
+    """The residual condition spends no level (the improvement and the margin are tested at
+    each look's 0.028 so that two looks claim no more than 0.05): a recording whose residual
+    against the effect's held-out drags has p between 0.028 and 0.05 lies outside the null
+    spread, in the gate as in the variant veto (judged at 0.028 since c3d9986 it had passed the
+    gate while the veto, at 0.05, had it outside)."""
+    rng = np.random.default_rng(11)
+    F = 20
+    X = rng.normal(size=(12, F))
+    loo = stats.loo_z(X, np.zeros(F))
+    sd = np.ones(F)
+    after = rng.normal(0.0, 1.0, size=(4, F))
+    before = after + 3.0
+    found = None
+    for shift in np.linspace(2.0, 6.0, 401):  # the recording moved off on one feature
+        r = after.mean(axis=0).copy()
+        r[0] += shift
+        p = stats.residual_within_null(r, after, sd, loo)["p_bonferroni"]
+        if gate.LOOK_ALPHA < p < stats.ALPHA:
+            found = r
+            break
+    assert found is not None
+    g = gate.judge(found, sd, before, after, None, loo)
+    assert g["improvement"]["significant"]
+    assert not g["residual"]["within"] and not g["passed"] and gate.needs_pair(g)
+    assert g["residual"]["p_bonferroni"] == pytest.approx(p)
+
+
+def test_the_gate_weighs_a_heavy_tailed_feature_by_its_null_spread():
+    """The gate's distance is in the units of the mismatch test: sd times the feature's
+    inflation in the baseline's LOO sample. A feature whose null is heavy-tailed (one of twelve
+    members far out) is inflated, and one held-out packing far out on it no longer decides the
+    improvement; a well-behaved feature keeps the unit sd."""
+    rng = np.random.default_rng(7)
+    F = 10
+    X = rng.normal(size=(12, F))
+    X[0, 0] += 20.0  # feature 0: heavy-tailed, one member of the null far out
+    loo = stats.loo_z(X, np.zeros(F))
+    s = stats.inflation(loo)
+    assert s[0] > 2.0 and np.all(s[1:] < 1.6)
+    u = gate.units(np.ones(F), loo)
+    assert u == pytest.approx(s)
+    r = np.zeros(F)
+    r[1:4] = 4.0  # the recording is off on features 1-3
+    before = np.zeros((4, F))
+    after = np.zeros((4, F))
+    after[:, 1:4] = 4.0  # the effect moves the model onto the recording there
+    after[1, 0] = 4.0 * s[0]  # but one packing of it lies far out on feature 0
+    g = gate.judge(r, np.ones(F), before, after, None, loo)
+    # d in units: before 3 * 16 / s^2 over features 1-3; after 16 on the one packing, 0 elsewhere
+    want_before = np.sum((4.0 / s[1:4]) ** 2)
+    assert g["d_before"] == pytest.approx([want_before] * 4)
+    assert g["d_after"][1] == pytest.approx(16.0)
+    # on that packing the effect still fits better than the baseline (16 < ~43) ...
+    assert g["d_after"][1] < g["d_before"][1]
+    # ... where with the plain sd the one feature would make it fit worse (16 s^2 ~ 530)
+    plain = gate.distances(r, after, np.ones(F))[1]
+    assert plain == pytest.approx(16.0 * s[0] ** 2)
+    assert plain > gate.distances(r, before, np.ones(F))[1]
+
+
+def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
+    """The held-out packings choose the candidate and measure its lead, so the lead is tested:
+    its paired t on log(d_runner / d_candidate) above the look's critical value. Distances
+    built (one feature) to give per-packing ratios d_runner / d_candidate."""
+    r, sd = np.zeros(1), np.ones(1)
+    before, after = np.full((4, 1), 10.0), np.ones((4, 1))  # d_before 100, d_after 1
+    loo = stats.loo_z(np.random.default_rng(5).normal(size=(12, 1)), np.zeros(1))
+
+    def margin(ratios):
+        runner = np.sqrt(np.asarray(ratios, float))[:, None]  # d_runner = ratio
+        return gate.judge(r, sd, before, after, runner, loo)["margin"]
+    # the own generator's subtle rolling resistance named pulley friction: 1.84, 3.10, 0.83,
+    # 1.98 on the four packings; the recording lies beyond the candidate on the axis (position
+    # 8.6, by hand: (1.3588^2 - 1) / (0.35883^2 - 0.12146 / 4)), the lead is not consistent
+    m = margin([1.84, 3.10, 0.83, 1.98])
+    assert m["ratio"] == pytest.approx(1.75, abs=0.01) and not m["significant"] and not m["passed"]
+    assert m["position"] == pytest.approx(8.60, abs=0.02)
+    assert m["d_runner"] == pytest.approx([1.84, 3.10, 0.83, 1.98])  # per packing, in diagnosis.json
+    assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(3.04, abs=0.01)
+    # the rig's subtle chain compliance with positions: a lead on every packing
+    m = margin([2.54, 2.09, 2.60, 6.34])
+    assert m["significant"] and m["passed"] and m["t"] == pytest.approx(4.5, abs=0.1)
+    # a borderline record keeps going to the second look when the lead is only inconsistent
+    rec = {"passed": False, "improvement": {"mean_log_ratio": 1.0, "significant": True},
+           "margin": margin([1.84, 3.10, 0.83, 1.98]), "residual": {"within": True, "p_bonferroni": 1.0}}
+    assert gate.borderline(rec)
+
+
+def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_explains():
+    """The margin is the recording's position on the axis from the runner-up's held-out mean
+    (-1) to the candidate's (+1). Two candidates that differ on features 0-2 only, on four
+    packings with paired scatter: a recording at the candidate is at +1, at the runner-up -1,
+    midway 0, exactly without scatter. A recording that is also far off on features 3-19,
+    which neither candidate moves (a rig unlike the model in ways no effect names), keeps its
+    position, while the ratio of the two distances falls from 16 to ~1.1, under the
+    1.5 the gate asked before; the gate names it. Two candidates that do not differ are not
+    told apart (the separation's estimate <= 0: position NaN, no margin)."""
+    F, h = 20, 4
+    A = np.zeros(F)
+    B = np.zeros(F)
+    B[:3] = 2.0
+    u = np.ones(F)
+    a, b = np.tile(A, (h, 1)), np.tile(B, (h, 1))
+    assert gate.separation(a, b, u) == pytest.approx(12.0)
+    for r, want in ((A, 1.0), (B, -1.0), ((A + B) / 2, 0.0), (A + 0.25 * (B - A), 0.5)):
+        assert gate.position(r, a, b, u) == pytest.approx(want)
+    # with paired scatter (the same packing in both rows) the estimate stays unbiased
+    rng = np.random.default_rng(20261220)
+    seps, pos = [], []
+    for _ in range(400):
+        pk = rng.normal(0, 1.0, (h, F))
+        aa, bb = A + pk + rng.normal(0, 0.5, (h, F)), B + pk + rng.normal(0, 0.5, (h, F))
+        seps.append(gate.separation(aa, bb, u))
+        pos.append(gate.position(A + rng.normal(0, 1.0, F), aa, bb, u))
+    assert np.mean(seps) == pytest.approx(12.0, abs=3 * np.std(seps) / 20)
+    # a recording of the candidate with unit noise: s = 1 + 2 (noise . D) / |D|^2, sd 2/sqrt(12)
+    # = 0.58, so the median of 400 lies within 0.15 (~4 of its standard errors) of 1
+    assert np.median(pos) == pytest.approx(1.0, abs=0.15)
+    # far off where neither candidate moves anything: the position stays, the ratio collapses
+    far = A.copy()
+    far[3:] = 4.0
+    X = rng.normal(size=(12, F))
+    loo = stats.loo_z(X, np.zeros(F))
+    before = np.tile(B, (h, 1)) + 3.0
+    jitter = rng.normal(0, 0.2, (h, F))  # the packings differ where neither candidate acts
+    jitter[:, :3] = 0.0
+    g = gate.judge(far, np.ones(F), before, a + jitter, b + jitter, loo)
+    assert g["margin"]["position"] == pytest.approx(1.0)
+    assert 1.0 < g["margin"]["ratio"] < 1.2 and g["margin"]["significant"] and g["margin"]["passed"]
+    g_at = gate.judge(A, np.ones(F), before, a + jitter, b + jitter, loo)
+    assert g_at["margin"]["ratio"] > 10
+    # the same two candidates: nothing tells them apart
+    assert np.isnan(gate.position(A, a + jitter, a + jitter, u))
+    assert not gate.judge(A, np.ones(F), before, a + jitter, a + jitter, loo)["margin"]["passed"]
+
+
+def test_two_looks_keep_the_false_claim_rate_at_alpha():
+    """Pocock's constant level for the paired t at 4 and 8 held-out packings: a claim at
+    either look for an effect that improves nothing has probability <= 0.05; the level of one
+    look (0.05) or the normal-theory constant (0.0304) used at both looks would exceed it."""
+    assert gate.LOOKS == (4, 8)
+    assert 0.045 < gate.sequential_level(gate.LOOK_ALPHA) <= 0.05
+    assert gate.sequential_level(0.0304) > 0.05
+    assert gate.sequential_level(0.05) > 0.075
+    # one look at its own level is the plain t-test: its rate is the level
+    assert gate.sequential_level(0.05, looks=(4,)) == pytest.approx(0.05, abs=0.002)
+
+
+def _record(t_mean, significant, position, within, p_res):
+    return {"passed": bool(significant and position >= gate.MARGIN and within),
+            "improvement": {"mean_log_ratio": t_mean, "significant": significant},
+            "margin": {"position": position, "ratio": 1.0, "passed": position >= gate.MARGIN},
+            "residual": {"within": within, "p_bonferroni": p_res}}
+
+
+def test_only_a_narrowly_failed_gate_is_borderline():
+    assert gate.borderline(_record(0.49, False, 0.9, True, 0.4))          # not yet significant
+    assert gate.borderline(_record(0.49, True, 0.3, False, 0.01))         # margin and residual narrow
+    assert not gate.borderline(_record(1.2, True, 0.9, True, 0.4))        # passed: decided
+    assert not gate.borderline(_record(-0.1, False, 0.9, True, 0.4))      # fits worse: decided
+    assert not gate.borderline(_record(0.49, True, 0.1, True, 0.4))       # margin far short
+    assert not gate.borderline(_record(0.49, True, 0.9, False, 0.001))    # residual far out
+    assert not gate.borderline(_record(0.49, True, float("nan"), True, 0.4))  # not told apart
+
+
+def _scripted_gate(monkeypatch, records):
+    """gate.claim with scripted looks (each returns the next record) over the toy's drags: the
+    held-out packings each look was judged on, the claim's result."""
+    seen = []
+
+    def look(sim, obs, tested, ranking, cands, ensemble, heldout, before, base, log):
+        assert len(before) == len(heldout) and all(p in ensemble.series for p in heldout)
+        seen.append(list(heldout))
+        s = {**records.pop(0), "effect": "drag_ramp", "value": 0.2}
+        s["improvement"] = {**s["improvement"], "t": 1.0, "critical": 3.0}
+        return {"single": s, "pair": None, "pairs": [], "outcome": gate.outcome(s, None)}, {}
+    monkeypatch.setattr(gate, "look", look)
+    monkeypatch.setattr(gate, "feature_matrix", lambda obs, series, packings, chain=(): np.zeros((len(series), 2)))
+    sim = ToySimulator()
+    ens = members(sim, 12, log=lambda *a: None)
+    tested = MismatchTest(ens, np.zeros((12, 2)), Fingerprints({}, {}), {"Zloo": np.zeros((12, 2))})
+    ranking = Ranking(({"effect": "drag_ramp", "physics": "drag_ramp", "explained": 0.5, "value": 0.2},), {},
+                      np.zeros(2), np.ones(2))
+    out = gate.claim(sim, None, tested, ranking, None, sim.base_settings(), log=lambda *a: None)
+    return seen, out
+
+
+def test_a_borderline_gate_looks_again_on_new_packings_and_stops_at_the_budget(monkeypatch):
+    narrow, clear = _record(0.49, False, 1.43, True, 0.4), _record(1.5, True, 4.0, True, 0.5)
+    seen, out = _scripted_gate(monkeypatch, [narrow, clear])
+    assert seen == [[8, 9, 10, 11], [8, 9, 10, 11, 12, 13, 14, 15]]
+    assert sorted(set(out.ensemble.series) - set(range(12))) == [12, 13, 14, 15]  # their baseline drags
+    assert out.heldout == (8, 9, 10, 11, 12, 13, 14, 15) and len(out.before) == 8
+    assert out.outcome == "single" and [x["outcome"] for x in out.record["looks"]] == ["unidentified", "single"]
+    seen, out = _scripted_gate(monkeypatch, [narrow, narrow, narrow])
+    assert len(seen) == 2 and out.outcome == "unidentified"  # the budget: two looks
+    seen, out = _scripted_gate(monkeypatch, [_record(-0.2, False, 1.43, True, 0.4)])
+    assert out.outcome == "unidentified" and seen == [[8, 9, 10, 11]]
+
+
+def test_the_held_out_packings_only_veto_the_fit_packings_variant():
+    # both variants pass the residual test: the fit packings' choice stands, even when the
+    # other is nearer the recording on the held-out packings (the own generator's 1st-order
+    # low-pass, 5.70 vs 5.43)
+    assert gate.choose_variant([True, True], [5.70, 5.43]) == 0
+    # the fit packings' variant leaves a residual outside the null, another does not: vetoed
+    # (the rig's 2nd-order Butterworth), and among several passing the nearest is taken
+    assert gate.choose_variant([False, True], [4.0, 6.0]) == 1
+    assert gate.choose_variant([False, True, True], [4.0, 6.0, 5.0]) == 2
+    # nothing passes: there is nothing to veto with, the fit packings' variant goes to the gate
+    assert gate.choose_variant([False, False], [6.0, 4.0]) == 0
+
+
+def test_the_setup_shows_a_physics_when_half_the_drags_of_some_magnitude_of_some_variant_are_called():
+    det = detect_points({"wall_friction": [(0.05, 0.1, 3, 0), (0.8, 0.0, 3, 1)],
+                   "rolling_resistance": [(0.05, 0.9, 3, 0), (0.2, 4.6, 3, 1)],
+                   "rolling_resistance_epsd2": [(0.2, 7.0, 3, 2)],
+                   "sensor_lowpass_2nd": [(300.0, 0.5, 8, 4)]})
+    assert gate.shown(det) == {"rolling_resistance", "sensor_lowpass"}
+    assert gate.shown(None) is None
+    assert not gate.seen({"calls": 0, "packings": 0})
