@@ -67,3 +67,21 @@ def test_deck_fingerprints_reach_both_ends_of_the_prior():
         assert min(points) <= min(e.prior) and max(points) >= max(e.prior), e.name
     assert fx.EFFECTS["drag_ramp"].prior_edges == (0.4,)
     assert fx.EFFECTS["wall_friction"].prior_edges == (0.05, 0.8)
+
+
+def test_the_intruders_own_properties_are_deck_effects_of_the_settle_or_the_drag():
+    """The intruder's density is a drag-stage variable (relative to the grains' density the
+    drag uses); its diameter and its friction with the grains act from the pour on (the bed is
+    settled around it: 'prepare'). Density and diameter are fitted in log(ratio): a coordinate
+    0 when absent, symmetric for a ratio and its inverse."""
+    dens, diam, fric = (fx.EFFECTS[n] for n in ("intruder_density", "intruder_diameter", "intruder_friction"))
+    assert dens.variables(0.4, {"rho": 2500.0}) == {"rho_intr": pytest.approx(1000.0)}
+    assert dens.variables(0.4, {}) == {"rho_intr": pytest.approx(0.4 * 2650.0)}
+    assert diam.variables(1.6, {}) == {"d_intr_ratio": 1.6, "prepare": "d_intr_ratio"}
+    assert fric.variables(0.1, {}) == {"mu_intr": 0.1, "prepare": "mu_intr"}
+    assert fric.absent == pytest.approx(fx.MU_GG) and dens.absent == diam.absent == 1.0
+    for e in (dens, diam):
+        assert fx.fit_coordinate(e, 1.0) == 0.0
+        assert fx.fit_coordinate(e, 2.0) == pytest.approx(-fx.fit_coordinate(e, 0.5))
+        assert fx.from_coordinate(e, fx.fit_coordinate(e, 1.7)) == pytest.approx(1.7)
+    assert diam.prior_edges == (0.6, 2.0) and dens.prior_edges == (0.2, 3.0)

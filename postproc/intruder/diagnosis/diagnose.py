@@ -40,7 +40,7 @@ import numpy as np
 
 from . import effects as fx
 from . import gate as gt
-from . import mismatch, stats
+from . import mismatch, prepare, stats
 from . import recording as rec
 from .chain import as_recorded
 from .ensemble import FINGERPRINT_PACKINGS, HELDOUT, members
@@ -236,11 +236,11 @@ def expected_peak(sim: Simulator) -> float:
     first baseline drag's 99th percentile, or else 40 times the overburden force on the
     intruder's cross-section (measured: calibration p99 ~ 100 N at sigma A ~ 1 N; the
     recording is refused only beyond a factor 100)."""
-    s = sim.drag_folder(0, {}) / "series.csv"
-    if (sim.drag_folder(0, {}) / "meta.json").exists() and s.exists():
+    folder = sim.finished_drag(0, {})
+    if folder is not None:
         try:
             import pandas as pd
-            return float(np.percentile(pd.read_csv(s, usecols=["tension_N"])["tension_N"], 99))
+            return float(np.percentile(pd.read_csv(folder / "series.csv", usecols=["tension_N"])["tension_N"], 99))
         except (ValueError, OSError):
             pass
     sigma, d = (2100.0, 0.025) if sim.setup == "calibration" else (8000.0, 0.010)
@@ -250,12 +250,13 @@ def expected_peak(sim: Simulator) -> float:
 def diagnose(recording: Recording | Path, out: Path, setup: str = "calibration", settings: dict | None = None,
              seeds: int = 12, jobs: int = 1, effect_names: list[str] | None = None,
              cache: Path | None = None, log=print, max_seeds: int = 20, use_positions: bool = True,
-             sim: Simulator | None = None, use_spin: bool = True) -> dict:
+             sim: Simulator | None = None, use_spin: bool = True, prepared: tuple | list = ()) -> dict:
     """:func:`run` and :func:`intruder.diagnosis.report.write` into `out`; `recording` a
     :class:`~intruder.diagnosis.recording.Recording` or the path of one (then read here).
     Returns the summary (``diagnosis.json``)."""
     from . import report
-    sim = sim or Simulator(cache or runs.REPO / "runs" / "diagnose-cache", setup, settings, jobs, log)
+    sim = sim or Simulator(cache or runs.REPO / "runs" / "diagnose-cache", setup, settings, jobs, log,
+                           shared=prepared)
     if not isinstance(recording, Recording):
         recording = rec.load(recording, expected_peak(sim))
     d = run(recording, sim, seeds, max_seeds, effect_names, log, use_positions, use_spin)
@@ -277,7 +278,13 @@ def _terminate(signum, frame):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="intruder-diagnose", description=__doc__.splitlines()[0])
+    argv = sys.argv[1:] if argv is None else list(argv)
+    signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGINT, _terminate)
+    if argv[:1] == ["prepare"]:  # a set-up's fingerprints, once (intruder.diagnosis.prepare)
+        return prepare.main(argv[1:])
+    p = argparse.ArgumentParser(prog="intruder-diagnose", description=__doc__.splitlines()[0],
+                                epilog="intruder-diagnose prepare --help: a set-up's fingerprints, computed once")
     p.add_argument("recording", type=Path)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration")
@@ -289,13 +296,13 @@ def main(argv=None) -> int:
     p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS)
                    + " (a family name selects its variants: sensor_lowpass both orders)")
     p.add_argument("--cache", type=Path)
+    p.add_argument("--prepared", type=Path, action="append", default=[], metavar="DIR",
+                   help="a set-up prepared by intruder-diagnose prepare, read-only (repeat for several)")
     p.add_argument("--no-positions", action="store_true",
                    help="ignore tether_x_m/intruder_x_m even when the recording has them")
     p.add_argument("--no-spin", action="store_true",
                    help="ignore intruder_wy_rad_s even when the recording has it")
     a = p.parse_args(argv)
-    signal.signal(signal.SIGTERM, _terminate)
-    signal.signal(signal.SIGINT, _terminate)
     try:
         # every argument is checked before the first LIGGGHTS run
         if a.jobs < 1:
@@ -317,7 +324,13 @@ def main(argv=None) -> int:
             runs.find_driver()
         except FileNotFoundError as e:
             raise UsageError(str(e)) from None
-        sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs)
+        sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs,
+                        shared=a.prepared)
+        for d in a.prepared:
+            try:
+                prepare.check_prepared(sim, d)
+            except ValueError as e:
+                raise UsageError(f"--prepared {e}") from None
         # the recording, its scale and its drag start, before any simulation; read once
         recording = rec.load(a.recording, expected_peak(sim))
         result = diagnose(recording, a.out, a.setup, settings, a.seeds, a.jobs, names,

@@ -25,6 +25,8 @@ import numpy as np
 MU_GG = math.tan(math.radians(19.8))
 MU_GW = math.tan(math.radians(16.6))
 E_REST = 0.5
+RHO = 2650.0  # the grains' density [kg/m3]
+RATIO_EFFECTS = ("intruder_density", "intruder_diameter")  # fitted in log(value)
 PULLEY_WRAP = math.pi / 2  # the wire turns a quarter round the pulley (Fig. 1a)
 
 
@@ -151,6 +153,18 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in [
     Effect("drag_ramp", "deck", "ramp_time", "s", 0.0, (0.0, 0.4), (0.05, 0.15),
            "the piston accelerates to the drag rate over a finite time instead of at once",
            deck=lambda v, b: {"ramp": v}),
+    Effect("intruder_density", "deck", "rho_over_rho_grains", "-", 1.0, (0.2, 3.0), (0.5, 2.0),
+           "the intruder is lighter or heavier than the grains (an instrumented intruder: a shell "
+           "with a sensor inside, or a steel one): its density over the grains'",
+           deck=lambda v, b: {"rho_intr": v * float(b.get("rho", RHO))}),
+    Effect("intruder_diameter", "deck", "d_over_delta", "-", 1.0, (0.6, 2.0), (0.8, 1.4),
+           "the intruder is smaller or larger than the grains: its diameter over the grains' mean "
+           "diameter, from the pour on (the bed is settled around it)",
+           deck=lambda v, b: {"d_intr_ratio": v, "prepare": "d_intr_ratio"}),
+    Effect("intruder_friction", "deck", "mu_intruder", "-", MU_GG, (0.05, 0.9), (0.15, 0.6),
+           "the intruder's surface is smoother or rougher than the grains': its sliding friction "
+           "with the grains, from the pour on (the bed is settled around it)",
+           deck=lambda v, b: {"mu_intr": v, "prepare": "mu_intr"}),
     Effect("pulley_friction", "chain", "mu_pulley", "-", 0.0, (0.0, 0.8), (0.1, 0.3),
            "friction where the wire turns round the pulley: the load cell, on the piston side, "
            "reads the wire tension times exp(mu pi/2) (capstan)",
@@ -179,14 +193,16 @@ def fit_coordinate(effect: Effect, value: float) -> float:
     """A coordinate in which an effect's signature moves roughly linearly, 0 when absent:
     the low-pass as 1/f_c (its time constant); the ramp as sqrt(t_r) (the tether's travel
     V t^2 / 2 t_r puts the time to reach a given load at sqrt(2 t_r x / V)); the chain
-    compliance as 1 - K_eff / K = x / (1 + x) (the loading slope is K_eff V); every other
-    parameter as its change."""
+    compliance as 1 - K_eff / K = x / (1 + x) (the loading slope is K_eff V); the intruder's
+    density and diameter ratios as their logarithms; every other parameter as its change."""
     if effect.physics == "sensor_lowpass":
         return 0.0 if not np.isfinite(value) else 1.0 / value
     if effect.name == "drag_ramp":
         return math.sqrt(max(value, 0.0))
     if effect.name == "chain_compliance":
         return value / (1.0 + value)
+    if effect.name in RATIO_EFFECTS:
+        return math.log(value) if value > 0 else -math.inf
     return value - effect.absent
 
 
@@ -197,4 +213,6 @@ def from_coordinate(effect: Effect, u: float) -> float:
         return u * u
     if effect.name == "chain_compliance":
         return u / (1.0 - u) if u < 1.0 else math.inf
+    if effect.name in RATIO_EFFECTS:
+        return math.exp(u)
     return u + effect.absent

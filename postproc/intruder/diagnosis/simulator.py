@@ -106,21 +106,56 @@ def deck_variables(inputs: Path | None = None) -> set[str]:
     return names
 
 
+def deck_defaults(setup: str, inputs: Path | None = None) -> dict:
+    """The default of every ``variable NAME index VALUE`` a drag of `setup` reads, as LIGGGHTS
+    takes it: the first definition wins, in the order drag.in reads the decks (its own lines up
+    to ``include setup_<setup>.in``, that file, then the rest of drag.in, derived.in and
+    material.in). Values are strings; a setup without its deck has none of its own."""
+    inputs = Path(inputs or runs.find_inputs())
+    out: dict[str, str] = {}
+
+    def read(name):
+        f = inputs / name
+        for line in (f.read_text().splitlines() if f.exists() else []):
+            w = line.split("#", 1)[0].split()
+            if len(w) >= 4 and w[0] == "variable" and w[2] == "index":
+                out.setdefault(w[1], w[3])
+            elif len(w) >= 2 and w[0] == "include" and "setup_${setup}" in w[1]:
+                read(f"setup_{setup}.in")
+    for name in ("drag.in", "derived.in", "material.in"):
+        read(name)
+    return out
+
+
+def read_series(folder: Path) -> pd.DataFrame:
+    """A drag's series.csv: the columns the diagnosis reads (:data:`SERIES_COLUMNS`, and the
+    spin when written). Raises ValueError, OSError or a pandas ParserError if unusable."""
+    s = pd.read_csv(folder / "series.csv", usecols=lambda c: c in SERIES_COLUMNS or c == SPIN_COLUMN)
+    missing = [c for c in SERIES_COLUMNS if c not in s.columns]
+    if missing:
+        raise ValueError(f"no column(s) {', '.join(missing)}")
+    if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
+        raise ValueError(f"{len(s)} rows, or non-finite values")
+    return s
+
+
 class Simulator:
-    """Settles and drags of one setup, cached in `cache`/<setup>-<key>/."""
+    """Settles and drags of one setup, cached in `cache`/<setup>-<key>/; runs another cache
+    already holds (`shared`: prepared set-ups, read-only) are read from there."""
 
     def __init__(self, cache: Path, setup: str = "calibration", settings: dict | None = None,
-                 jobs: int = 1, log=print, model: str | None = None, settle_model: str | None = None):
+                 jobs: int = 1, log=print, model: str | None = None, settle_model: str | None = None,
+                 shared: tuple | list = ()):
         """`model`, `settle_model`: the hashes of the drag's and the settle's model files
         (default: :func:`model_hash` of the present decks and driver; given, e.g. in tests,
-        `settle_model` defaults to `model`)."""
+        `settle_model` defaults to `model`). `shared`: caches of the same layout (made by
+        ``intruder-diagnose prepare``) whose finished runs are used as they are, never written."""
         self.setup = setup
         self.settings = dict(settings or {})
         self.model = model or model_hash()
         self.settle_model = settle_model or (model if model else model_hash(stage="settle"))
-        self.root = Path(cache) / f"{setup}-{_key({'setup': setup, **self.settings, 'model': self.model})}"
-        self.settle_root = Path(cache) / (
-            f"{setup}-settle-{_key({'setup': setup, **self.settings, 'model': self.settle_model})}")
+        self.root, self.settle_root = self.roots(cache)
+        self.shared = [self.roots(c) for c in shared]
         for root, stage, h in ((self.root, "drag", self.model),
                                (self.settle_root, "settle", self.settle_model)):
             root.mkdir(parents=True, exist_ok=True)
@@ -132,6 +167,26 @@ class Simulator:
         self.log = log
         self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
         self._retried: set[str] = set()
+
+    def roots(self, cache: Path) -> tuple[Path, Path]:
+        """The drags' and the packings' folders of this setup, settings and model in `cache`."""
+        return (Path(cache) / f"{self.setup}-{_key({'setup': self.setup, **self.settings, 'model': self.model})}",
+                Path(cache) / (f"{self.setup}-settle-"
+                               f"{_key({'setup': self.setup, **self.settings, 'model': self.settle_model})}"))
+
+    def _shared(self, folder: Path, root: Path, index: int) -> Path | None:
+        """The finished counterpart of `folder` (under `root`, the own cache's drag or settle
+        root) in a shared cache, or None. Read-only: nothing there is changed."""
+        rel = folder.relative_to(root)
+        for roots in self.shared:
+            other = roots[index] / rel
+            try:
+                meta = json.loads((other / "meta.json").read_text())
+            except (ValueError, OSError):
+                continue
+            if isinstance(meta, dict) and meta.get("status") == "ok":
+                return other
+        return None
 
     # ------------------------------------------------------------ folder state
     def _meta(self, folder: Path) -> dict | None:
@@ -172,6 +227,9 @@ class Simulator:
     def packing(self, p: int, variables: dict | None = None) -> Path:
         """Packing p settled by the baseline deck, or with `variables` (a prepared effect)."""
         folder = self.packing_folder(p, variables)
+        shared = self._shared(folder, self.settle_root, 1)
+        if shared is not None and (shared / "packing.restart").exists():
+            return shared / "packing.restart"
         with self._locked(folder):
             if not self._done(folder) or not (folder / "packing.restart").exists():
                 self.ran += 1
@@ -185,8 +243,17 @@ class Simulator:
         return self.settle_root / "packings" / (f"{_name(variables)}/" if variables else "") / f"p{p:03d}"
 
     def cached(self, p: int, variables: dict) -> bool:
-        """Whether the drag of packing `p` with `variables` is in the cache, finished."""
-        return self._done(self.drag_folder(p, variables))
+        """Whether the drag of packing `p` with `variables` is in the cache (or a shared one), finished."""
+        return self.finished_drag(p, variables) is not None
+
+    def finished_drag(self, p: int, variables: dict) -> Path | None:
+        """The folder of the drag of packing `p` with `variables` where it is finished: a
+        shared cache's, else this cache's; None when it is in neither."""
+        folder = self.drag_folder(p, variables)
+        shared = self._shared(folder, self.root, 0)
+        if shared is not None:
+            return shared
+        return folder if self._done(folder) else None
 
     def drag_folder(self, p: int, variables: dict) -> Path:
         return self.root / "drags" / (_name(variables) if variables else "baseline") / f"p{p:03d}"
@@ -195,6 +262,9 @@ class Simulator:
         """The drag's series (time, tension, tether and intruder positions, and the intruder's
         spin when the deck writes it) of packing p."""
         folder = self.drag_folder(p, variables)
+        shared = self._shared(folder, self.root, 0)
+        if shared is not None:
+            return read_series(shared)
         for attempt in (0, 1):
             if not self._done(folder):
                 deck = {k: v for k, v in variables.items() if k != PREPARE}
@@ -204,14 +274,7 @@ class Simulator:
                 with self._locked(folder):
                     self._drag(p, deck, folder, packing)
             try:
-                s = pd.read_csv(folder / "series.csv",
-                                usecols=lambda c: c in SERIES_COLUMNS or c == SPIN_COLUMN)
-                missing = [c for c in SERIES_COLUMNS if c not in s.columns]
-                if missing:
-                    raise ValueError(f"no column(s) {', '.join(missing)}")
-                if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
-                    raise ValueError(f"{len(s)} rows, or non-finite values")
-                return s
+                return read_series(folder)
             except (ValueError, OSError, pd.errors.ParserError) as e:
                 if attempt:
                     raise CacheError(f"drag {folder}: series.csv unreadable after a rerun ({e})") from None
@@ -235,13 +298,16 @@ class Simulator:
             raise CacheError(f"drag {folder} failed: {meta.get('error')}")
 
     def drags(self, jobs: list[tuple[int, dict]]) -> list[pd.DataFrame]:
-        """Several drags, `self.jobs` at a time (settles first, so no packing is settled twice)."""
-        packings = sorted({p for p, _ in jobs})
+        """Several drags, `self.jobs` at a time (the packings of the drags not yet finished
+        settled first, so no packing is settled twice)."""
+        packings = sorted({p for p, v in jobs if self.finished_drag(p, v) is None})
         with ThreadPoolExecutor(self.jobs) as pool:
             list(pool.map(self.packing, packings))
             return list(pool.map(lambda j: self.drag(*j), jobs))
 
     def base_settings(self) -> dict:
-        """The spring stiffness and drag rate the deck uses (the effects are relative to them)."""
-        base = {"K": 20000.0, "V": 1.0} if self.setup == "calibration" else {"K": 1000.0, "V": 1.0}
-        return {**base, **{k: float(v) for k, v in self.settings.items() if k in ("K", "V")}}
+        """The spring stiffness K, drag rate V and grain density rho the drag uses (the effects
+        are relative to them): the decks' defaults for this setup (:func:`deck_defaults`), or
+        the ``--set`` values."""
+        base = deck_defaults(self.setup)
+        return {k: float(self.settings.get(k, base[k])) for k in ("K", "V", "rho")}
