@@ -52,6 +52,9 @@ PROFILES = {
                          "wall_friction", "sensor_lowpass"]},
     "ci": {"box_x": 0.6, "x_stop": 0.5, "nulls": 2, "per_effect": 1,
            "effects": ["chain_compliance", "sensor_lowpass"], "strengths": ["plain"]},
+    # an instrumented intruder unlike the grains: lighter, larger, of another surface
+    "intruder": {"box_x": 1.0, "x_stop": 0.9, "nulls": 2, "per_effect": 1,
+                 "effects": ["intruder_density", "intruder_diameter", "intruder_friction"]},
 }
 
 # magnitude ranges per strength: plain = clearly visible, subtle = near what a lab barely sees.
@@ -64,6 +67,11 @@ MAGNITUDES = {
     "rolling_resistance": {"parameter": "mu_roll", "plain": (0.2, 0.3), "subtle": (0.1, 0.12)},
     "wall_friction":      {"parameter": "mu_wall", "plain": (0.65, 0.8), "subtle": (0.4, 0.45)},
     "sensor_lowpass":     {"parameter": "cutoff_hz", "plain": (5.0, 10.0), "subtle": (40.0, 50.0)},
+    # the intruder's own properties (a smart grain: a shell with a sensor inside, of its own size
+    # and surface), over the grains' density, the grains' 25 mm, and its friction with the grains
+    "intruder_density":   {"parameter": "rho_over_rho_grains", "plain": (0.3, 0.45), "subtle": (0.7, 0.8)},
+    "intruder_diameter":  {"parameter": "d_over_delta", "plain": (1.6, 2.0), "subtle": (1.2, 1.3)},
+    "intruder_friction":  {"parameter": "mu_intruder", "plain": (0.08, 0.12), "subtle": (0.55, 0.65)},
 }
 
 
@@ -144,6 +152,12 @@ def deck_variables(plan: dict, it: dict) -> dict:
         v["mu_roll"] = x
     elif e == "wall_friction":
         v["mu_wall"] = x
+    elif e == "intruder_density":
+        v["rho_intr"] = x * n["rho"]
+    elif e == "intruder_diameter":
+        v["d_intr"] = x * D_NOM
+    elif e == "intruder_friction":
+        v["mu_intr"] = x
     return v
 
 

@@ -48,6 +48,13 @@ SAME_MEANING = {
                            "with it, as the rig's bed), and the fit picks one: mu_r means the same (the same law and cap) when the epsd2 variant "
                            "is fitted, and is a target only then"),
     "wall_friction": (True, "Coulomb coefficient grain-wall (and intruder-wall)"),
+    "intruder_density": (True, "the intruder's density over the grains' (the rig's grain density is drawn per "
+                               "recording; the intruder's is that times the ratio)"),
+    "intruder_diameter": (True, "the intruder's diameter over the grains' 25 mm (the rig's grains span 0.90-1.10 of "
+                                "it in 11 classes, the model's in 5); the rig places the intruder on the poured "
+                                "lower layer, the model settles its bed around it"),
+    "intruder_friction": (True, "the Coulomb coefficient between the intruder and the grains (with the walls both "
+                                "keep the grains' wall friction)"),
     "sensor_lowpass": ("sensor_lowpass_2nd", "the rig's load cell is a 2nd-order Butterworth; the model's low-pass has a "
                                     "1st-order (RC) and a 2nd-order (Butterworth) variant, and the fit picks "
                                     "one: f_c means the same (the -3 dB point of the same response) when the "

@@ -156,3 +156,18 @@ def test_spin_features_average_from_the_first_slip_and_the_recording_takes_the_g
     assert np.mean(v.spin[late]) == pytest.approx(20.0, abs=3 * 0.6 / np.sqrt(late.sum()))
     with pytest.raises(ValueError, match="intruder_wy_rad_s"):
         virtual(sim.drop(columns="intruder_wy_rad_s"), r.rate, r.noise, 0.45, 3, (), None, r.spin_noise)
+
+
+def test_the_drops_fall_rate_is_gain_free_and_capped_by_a_low_pass():
+    """A sawtooth whose drops fall within one sample: the steepest fall per newton of drop is the
+    sampling rate, whatever the gain. Through a first-order low-pass it falls with the cut-off:
+    the filter takes 1 - exp(-2 pi f_c dt) of a step per sample (0.12 at 20 Hz and 1 kHz)."""
+    from intruder.diagnosis import effects as fx
+    t, f = sawtooth(level=100.0, fall=0.5, rate=1000.0)
+    sharp = features(Trace(t, f), drop_min=5.0, v=1.0)["drop_fall_rate"]
+    assert sharp == pytest.approx(1000.0, rel=1e-9)
+    t, g = sawtooth(level=100.0, fall=0.5, rate=1000.0, gain=1.6)
+    assert features(Trace(t, g), drop_min=8.0, v=1.0)["drop_fall_rate"] == pytest.approx(sharp, rel=1e-9)
+    rates = [features(Trace(t, fx.lowpass(t, f, fc)), drop_min=5.0, v=1.0)["drop_fall_rate"]
+             for fc in (20.0, 50.0, 200.0, 2000.0)]
+    assert rates == sorted(rates) and rates[0] < 0.3 * sharp and rates[-1] > 0.95 * sharp

@@ -129,3 +129,52 @@ def test_the_recordings_own_packing_scatter_is_measured_on_the_fit_packings():
     entry = fit.fit_single(e, 3.0 + r, np.full(F, 3.0), np.ones(F), table, X_fit=X)  # fitted at u_fit
     par = entry["parameters"]["mu_grain"]
     assert par["sd_packing"] == pytest.approx(n / (n - 1) / a, rel=0.03) and par["sd"] == par["sd_packing"]
+
+
+def _linear_case(rng, n=8, k=3, F=6, a=10.0, u0=0.2, common=1.0, own=0.5):
+    """A recording of a linear effect (every feature shifts by a per unit of the coordinate) on a
+    packing of its own, the fit packings' features, and a fingerprint from k paired drags: the
+    packings deviate by a common strength c_j on every feature and by their own noise."""
+    def packing(m):
+        return common * rng.normal(size=(m, 1)) + own * rng.normal(size=(m, F))
+    X = 3.0 + packing(n)
+    r = 3.0 + packing(1)[0] + a * u0
+    rows = a * 0.5 + (packing(k) - packing(k))  # paired differences at u = 0.5: the packing cancels, noise stays
+    return r, X, [(0.5, rows.mean(axis=0))], [rows]
+
+
+@pytest.mark.slow
+def test_the_90_percent_interval_holds_the_truth_nine_times_in_ten():
+    """Over 300 recordings of a linear effect with a packing scatter common to every feature and a
+    fingerprint of three noisy paired drags, the interval of fit_single (the three parts as
+    central ranges in the fit coordinate: Student's t for the recording's own packing, the
+    fingerprint's Student-t refits) holds the true value 0.2 in 85-95 % of them; the chi2 interval
+    alone, which takes the features as independent, holds it far less often (the counter-example)."""
+    e = fx.EFFECTS["grain_friction"]
+    rng = np.random.default_rng(20261224)
+    truth = fx.from_coordinate(e, 0.2)
+    inside = chi2_inside = 0
+    trials = 300
+    for _ in range(trials):
+        r, X, table, rows = _linear_case(rng)
+        mean, sd = stats.scale(X, np.zeros(X.shape[1]))
+        par = fit.fit_single(e, r, mean, sd, table, table_rows=rows, X_fit=X)["parameters"]["mu_grain"]
+        lo, hi = par["interval"]
+        inside += lo <= truth <= hi
+        chi2_inside += par["low"] <= truth <= par["high"]
+        assert par["interval_level"] == 0.9 and lo <= par["value"] <= hi
+    assert 0.85 * trials <= inside <= 0.95 * trials, inside
+    assert chi2_inside < 0.6 * trials, chi2_inside
+
+
+def test_a_value_at_the_priors_edge_is_a_bound():
+    """A recording shifted beyond the prior's upper end fits at that end: a lower bound on the
+    parameter (the truth may lie above); one shifted the other way, at the lower end: an upper
+    bound; one within: no bound."""
+    e = fx.EFFECTS["grain_friction"]  # prior 0.1-0.9, coordinate mu - mu_gg
+    F = 5
+    table = [(0.3, np.full(F, 3.0))]
+    for u, bound in ((2.0, "lower"), (-1.0, "upper"), (0.2, None)):
+        par = fit.fit_single(e, np.full(F, 10.0 * u), np.zeros(F), np.ones(F), table)["parameters"]["mu_grain"]
+        assert par.get("bound") == bound and par["at_prior_edge"] == (bound is not None), u
+    assert par["value"] == pytest.approx(fx.from_coordinate(e, 0.2), abs=0.01)

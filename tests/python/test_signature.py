@@ -98,15 +98,26 @@ def test_a_constant_trace_has_no_drop_even_at_drop_min_zero():
     assert signature.signature(np.arange(50.0), np.zeros(50))["drop_rate_hz"] == 0.0
 
 
-@pytest.mark.parametrize("freq, band", [(3.3, "power_0_10"), (25.3, "power_10_50"),
-                                        (121.7, "power_50_200")])
+BANDS = [f"power_{lo}_{hi}" for lo, hi in signature.BANDS_HZ]
+
+
+@pytest.mark.parametrize("freq, band", [(3.3, "power_0_10"), (25.3, "power_10_50"), (71.9, "power_50_100"),
+                                        (121.7, "power_100_200"), (333.1, "power_200_500")])
 def test_a_sine_has_its_power_in_its_band(freq, band):
     """A sine on a linear ramp (removed by the detrending), 4 s at 1 kHz, not a whole number of
     cycles: the leakage of the rectangular window outside the band is below 1 %."""
     t = np.arange(0, 4, 1e-3)
     s = signature.signature(t, 5 + 20 * t + np.sin(2 * np.pi * freq * t))
     assert s[band] > 0.99
-    assert sum(s[b] for b in ("power_0_10", "power_10_50", "power_50_200")) <= 1 + 1e-12
+    assert sum(s[b] for b in BANDS) <= 1 + 1e-12
+
+
+def test_a_band_above_the_nyquist_frequency_is_no_feature():
+    """At 300 Hz (Nyquist 150 Hz) the 200-500 Hz band holds no frequency of the trace: NaN, not
+    a share of 0 that the model would match by construction; the 100-200 Hz band holds 100-150."""
+    t = np.arange(0, 4, 1 / 300)
+    s = signature.signature(t, np.sin(2 * np.pi * 121.7 * t))
+    assert np.isnan(s["power_200_500"]) and s["power_100_200"] > 0.99
 
 
 def test_white_noise_shares_are_the_bands_widths():

@@ -179,7 +179,7 @@ def run(recording: Recording, sim, seeds: int = 12, max_seeds: int = 20, effect_
     detect = mismatch.detectability(tested, obs)
     ranking = gated = None
     if tested.mismatch:
-        ranking = rank(obs, tested, effects, base)
+        ranking = rank(obs, tested, effects, base, sim, log)
         gated = gt.claim(sim, obs, tested, ranking, detect, base, log)
         timing["gate_s"] = gated.seconds
     timing["total_s"] = time.monotonic() - t0

@@ -12,6 +12,11 @@ in series with the bed's own compliance around the intruder. So:
 
 - ``stick_stiffness`` [N/m]: the median over loading segments (trough after one drop to the
   peak before the next) of a Theil-Sen (robust) slope dT/dt, divided by V;
+- ``drop_fall_rate`` [1/s]: how fast the drops fall per newton of drop, the steepest fall
+  between two samples of a drop over its size (median over the drops). A gain (pulley friction)
+  leaves it alone; a low-pass caps it at about its own rate; a softer chain, the intruder
+  slipping on a spring of longer period, lowers it a little (measured on the model's 0.6 m
+  box, 1 kHz: a 40 Hz 2nd-order low-pass lowers it by 3.9 scatter units, K/K_chain = 1.5 by 0.8);
 - ``stiffness_over_level`` [1/m]: stick_stiffness over the median drop-peak height. A uniform
   gain of the tension (pulley friction, a calibration factor) multiplies both and leaves
   the ratio alone; a softer chain lowers the slope at the same force level; a stronger bed
@@ -59,15 +64,15 @@ import numpy as np
 from scipy import stats
 
 from .recording import Trace
-from .signature import find_drops, signature
+from .signature import BANDS_HZ, find_drops, signature
 
 N_WINDOWS = 4
 BASE_FEATURES = ["mean", "p10", "p50", "p90", "p99", "drop_rate_hz", "drop_mean", "drop_median",
                  "drop_p90", "wait_median", "loading_slope", "first_peak", "first_peak_time",
-                 "peak_trend", "power_0_10", "power_10_50", "power_50_200"]
+                 "peak_trend"] + [f"power_{lo}_{hi}" for lo, hi in BANDS_HZ]
 WINDOW_FEATURES = [f"{q}_w{i + 1}" for i in range(N_WINDOWS) for q in ("mean", "p90", "drops")]
 CHAIN_FEATURES = ["stick_stiffness", "stiffness_over_level", "first_rise_stiffness",
-                  "first_rise_exponent"]
+                  "first_rise_exponent", "drop_fall_rate"]
 POSITION_FEATURES = ["k_direct", "tether_lag"]
 SPIN_FEATURES = ["spin_mean", "spin_abs_mean"]
 FEATURES = (BASE_FEATURES + ["rise_time", "drop_duration", "min", "buried_time"] + WINDOW_FEATURES
@@ -110,6 +115,14 @@ def chain_features(t: np.ndarray, f: np.ndarray, drops: list[tuple[int, int]], v
         peaks = np.median([f[p] for p, _ in drops])
         if peaks > 0:
             out["stiffness_over_level"] = out["stick_stiffness"] / float(peaks)
+    # how fast the drops fall, per newton of drop: the steepest fall between two samples over the
+    # drop's size (median over drops). A gain leaves it alone; a low-pass caps it (the filter
+    # follows a step at about its own rate 2 pi f_c); a softer chain lowers it a little (the
+    # intruder slips on a spring of longer period)
+    rate = 1.0 / float(np.median(np.diff(t))) if len(t) > 1 else np.nan
+    falls = [-float(np.min(np.diff(f[p:q + 1]))) * rate / (f[p] - f[q]) for p, q in drops if q > p and f[p] > f[q]]
+    if falls:
+        out["drop_fall_rate"] = float(np.median(falls))
     end = drops[0][0] if drops else int(np.argmax(f))
     peak = f[end]
     if peak > 0 and end >= 5:

@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 from scipy import optimize
+from scipy.stats import t as stats_t
 
 from . import effects as fx
 from .stats import colmean
@@ -57,6 +58,7 @@ GRID_2D = 61
 CHAIN_POINTS = 10  # fit coordinates at which a chain effect's shift is tabulated
 SPREAD_DRAWS = 400  # tables drawn by fingerprint_spread
 SPREAD_SEED = 20261220
+LEVEL = 0.90  # the level of the reported interval of a fitted value
 
 
 def _segment(us: np.ndarray, u: float) -> tuple[int, int, float]:
@@ -115,7 +117,7 @@ def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.nda
     lo, hi = prior_coordinates(e)
     n = min((len(R) for R in rows), default=0)
     if lo == hi or not table or n < 2:
-        return {"sd": math.nan if n < 2 else 0.0, "median": math.nan, "draws": 0}
+        return {"sd": math.nan if n < 2 else 0.0, "median": math.nan, "draws": 0, "coordinates": np.zeros(0)}
     grid = np.linspace(lo, hi, GRID_1D)
     A, order = interp_matrix([u for u, _ in table], grid)
     ok = np.isfinite(r) & np.isfinite(mean) & np.isfinite(sd)
@@ -129,7 +131,7 @@ def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.nda
             D = np.asarray(rows[k], float)[:n][:, ok] / sd[ok]
             W[p] = np.nan_to_num(D - colmean(D)) / math.sqrt(n * (n - 1))
     rng = np.random.default_rng(seed)
-    values = []
+    us = []
     for chunk in np.array_split(np.arange(draws), max(1, draws // 100)):
         # the covariance is itself estimated from n rows: each draw's scale from its posterior
         # (sqrt((n - 1) / chi2_{n-1})), so that a draw is Student-t with n - 1 degrees of freedom
@@ -138,13 +140,20 @@ def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.nda
         Yd = Y[None] + np.einsum("dj,pjf->dpf", z, W)
         shifts = np.einsum("gp,dpf->dgf", A, Yd)
         chi = ((R[None, None, :] - shifts) ** 2).sum(axis=2)
-        values += [fx.from_coordinate(e, float(grid[i])) for i in np.argmin(chi, axis=1)]
-    v = np.array(values, float)
-    v = v[np.isfinite(v)]
-    if len(v) == 0:
-        return {"sd": math.nan, "median": math.nan, "draws": draws}
-    p16, p50, p84 = np.percentile(v, [16, 50, 84])
-    return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws}
+        us += [float(grid[i]) for i in np.argmin(chi, axis=1)]
+    return _spread(e, np.array(us), draws=draws)
+
+
+def _spread(e: fx.Effect, us: np.ndarray, draws: int) -> dict:
+    """The sd of refitted values (half their 16-84 % range, in the parameter's units), their
+    median, and the refitted fit coordinates themselves (for :func:`interval`)."""
+    us = np.asarray(us, float)
+    v = np.array([fx.from_coordinate(e, u) for u in us], float)
+    ok = np.isfinite(v)
+    if not ok.any():
+        return {"sd": math.nan, "median": math.nan, "draws": draws, "coordinates": us[ok]}
+    p16, p50, p84 = np.percentile(v[ok], [16, 50, 84])
+    return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws, "coordinates": us[ok]}
 
 
 def grid_shifts(e: fx.Effect, table: list[tuple[float, np.ndarray]], sd: np.ndarray,
@@ -171,17 +180,12 @@ def measurement_spread(e: fx.Effect, r: np.ndarray, r_err: np.ndarray, mean: np.
     err = np.nan_to_num(np.asarray(r_err, float))
     ok = np.isfinite(r) & np.isfinite(mean) & np.isfinite(sd)
     if lo == hi or not table or not (err[ok] > 0).any():
-        return {"sd": 0.0, "median": math.nan, "draws": 0}
+        return {"sd": 0.0, "median": math.nan, "draws": 0, "coordinates": np.zeros(0)}
     grid, shifts = grid_shifts(e, table, sd, ok)
     rng = np.random.default_rng(seed)
     Rd = (r[ok] - mean[ok] + rng.standard_normal((draws, int(ok.sum()))) * err[ok]) / sd[ok]
     chi = ((Rd[:, None, :] - shifts[None]) ** 2).sum(axis=2)
-    v = np.array([fx.from_coordinate(e, float(grid[i])) for i in np.argmin(chi, axis=1)], float)
-    v = v[np.isfinite(v)]
-    if len(v) == 0:
-        return {"sd": math.nan, "median": math.nan, "draws": draws}
-    p16, p50, p84 = np.percentile(v, [16, 50, 84])
-    return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws}
+    return _spread(e, grid[np.argmin(chi, axis=1)], draws=draws)
 
 
 def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
@@ -198,23 +202,24 @@ def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
     X = np.asarray(X, float)
     n = len(X)
     if lo == hi or n < 3:
-        return {"sd": math.nan, "median": math.nan, "n": n}
+        return {"sd": math.nan, "median": math.nan, "n": n, "coordinates": np.zeros(0)}
     ok = np.isfinite(r) & np.isfinite(sd)  # the features the recording's fit uses
     grid, shifts = grid_shifts(e, table, sd, ok)
     s_fit = np.nan_to_num(interp_shift(table, u_fit)[ok]) / sd[ok]
-    values = []
+    us = []
     for j in range(n):
         rest = colmean(np.delete(X[:, ok], j, axis=0))
         R = ((np.asarray(X_effect, float)[j, ok] - rest) / sd[ok] if X_effect is not None
              else (X[j, ok] - rest) / sd[ok] + s_fit)
         use = np.isfinite(R)  # a feature this packing or the others lack stays out
         chi = ((np.nan_to_num(R)[None, :] - shifts) ** 2 * use[None, :]).sum(axis=1)
-        values.append(fx.from_coordinate(e, float(grid[int(np.argmin(chi))])))
-    v = np.array(values, float)
-    v = v[np.isfinite(v)]
-    if len(v) < 3:
-        return {"sd": math.nan, "median": math.nan, "n": n}
-    return {"sd": float(np.std(v, ddof=1)), "median": float(np.median(v)), "n": n}
+        us.append(float(grid[int(np.argmin(chi))]))
+    us = np.array(us)
+    v = np.array([fx.from_coordinate(e, u) for u in us], float)
+    ok = np.isfinite(v)
+    if ok.sum() < 3:
+        return {"sd": math.nan, "median": math.nan, "n": n, "coordinates": us}
+    return {"sd": float(np.std(v[ok], ddof=1)), "median": float(np.median(v[ok])), "n": n, "coordinates": us[ok]}
 
 
 def chi2(r: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> float:
@@ -282,25 +287,63 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
     if e.parameter:
         v_lo, v_hi = sorted([fx.from_coordinate(e, u_lo), fx.from_coordinate(e, u_hi)])
         sd_chi2 = 0.5 * (v_hi - v_lo)
-        par = {"value": value, "low": v_lo, "high": v_hi, "sd_chi2": sd_chi2, "unit": e.unit,
-               "at_prior_edge": bool(len(grid) > 1 and (u_best <= grid[0] or u_best >= grid[-1]))}
+        edge = bool(len(grid) > 1 and (u_best <= grid[0] or u_best >= grid[-1]))
+        par = {"value": value, "low": v_lo, "high": v_hi, "sd_chi2": sd_chi2, "unit": e.unit, "at_prior_edge": edge,
+               "prior": list(e.prior)}
         recording_sd = sd_chi2
+        parts = {}
         if X_fit is not None:
             rows = effect_rows(value) if effect_rows is not None else None
-            par["sd_packing"] = packing_spread(e, r, X_fit, sd, table, u_best, rows)["sd"]
+            parts["packing"] = packing_spread(e, r, X_fit, sd, table, u_best, rows)
+            par["sd_packing"] = parts["packing"]["sd"]
             if math.isfinite(par["sd_packing"]):
                 recording_sd = par["sd_packing"]
         par["sd"] = recording_sd
         if table_rows is not None:
-            par["sd_fingerprint"] = fingerprint_spread(e, r, mean, sd, table, table_rows)["sd"]
+            parts["fingerprint"] = fingerprint_spread(e, r, mean, sd, table, table_rows)
+            par["sd_fingerprint"] = parts["fingerprint"]["sd"]
             if math.isfinite(par["sd_fingerprint"]) and math.isfinite(recording_sd):
                 par["sd"] = math.hypot(recording_sd, par["sd_fingerprint"])
         if r_err is not None:
-            par["sd_measurement"] = measurement_spread(e, r, r_err, mean, sd, table)["sd"]
+            parts["measurement"] = measurement_spread(e, r, r_err, mean, sd, table)
+            par["sd_measurement"] = parts["measurement"]["sd"]
             if math.isfinite(par["sd_measurement"]) and math.isfinite(par["sd"]):
                 par["sd"] = math.hypot(par["sd"], par["sd_measurement"])
+        par.update(interval(e, u_best, parts, (u_lo, u_hi)))
+        if edge:  # a value at the prior's edge is a bound on the parameter, not a fit
+            par["bound"] = "lower" if (fx.from_coordinate(e, u_best) == max(fx.from_coordinate(e, lo),
+                                                                             fx.from_coordinate(e, hi))) else "upper"
         entry["parameters"] = {e.parameter: par}
     return entry
+
+
+def interval(e: fx.Effect, u_best: float, parts: dict, chi2_range: tuple[float, float],
+             level: float = LEVEL) -> dict:
+    """The fitted value's `level` interval (``interval``: [low, high] in the parameter's units),
+    made in the fit coordinate from the three sources of :func:`fit_single`'s sd: the recording's
+    packing scatter (the refitted coordinates of :func:`packing_spread`, n fits: their sd times
+    Student's t quantile with n - 1 degrees of freedom), the fingerprint's sampling noise (the
+    central `level` range of :func:`fingerprint_spread`'s refits, themselves Student-t) and the
+    recording's measurement error (:func:`measurement_spread`'s central range), combined in
+    quadrature as half-widths about the fitted coordinate; without the packing part, the chi2
+    interval stands for it. Clipped to the prior; the coordinate's map to the value may be
+    non-linear (1/f_c), so the interval need not be symmetric about the value."""
+    q = 0.5 + level / 2
+    half2 = 0.0
+    pk = parts.get("packing", {}).get("coordinates", np.zeros(0))
+    if len(pk) >= 3:
+        half2 += (stats_t.ppf(q, len(pk) - 1) * float(np.std(pk, ddof=1))) ** 2
+    else:
+        half2 += (0.5 * (chi2_range[1] - chi2_range[0]) * stats_t.ppf(q, 1e6)) ** 2
+    for name in ("fingerprint", "measurement"):
+        c = parts.get(name, {}).get("coordinates", np.zeros(0))
+        if len(c) >= 3:
+            lo_c, hi_c = np.percentile(c, [100 * (1 - q), 100 * q])
+            half2 += (0.5 * (hi_c - lo_c)) ** 2
+    lo, hi = prior_coordinates(e)
+    half = math.sqrt(half2)
+    ends = sorted(fx.from_coordinate(e, float(np.clip(u, lo, hi))) for u in (u_best - half, u_best + half))
+    return {"interval": ends, "interval_level": level}
 
 
 def _pair_grid(r, mean, sd, t1, t2, g1, g2):

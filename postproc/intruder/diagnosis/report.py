@@ -17,6 +17,25 @@ def _g(value) -> str:
     return f"{value:.3g}" if isinstance(value, (int, float)) else str(value)
 
 
+def value_words(v: dict) -> str:
+    """'= value', or for a value at the edge of the range fitted '>= value' / '<= value' (a
+    bound, not a fit)."""
+    sign = {"lower": "≥", "upper": "≤"}.get(v.get("bound"), "=")
+    return f"{sign} {_g(v['value'])}"
+
+
+def interval_words(v: dict) -> str:
+    """' [low, high] 90 %' of a fitted value ('' without one), and the prior it was widened from."""
+    out = ""
+    if v.get("interval"):
+        lo, hi = v["interval"]
+        out += f", {100 * v.get('interval_level', 0.9):.0f} % interval [{_g(lo)}, {_g(hi)}]"
+    if v.get("widened_from"):
+        a, b = v["widened_from"]
+        out += f" (fitted beyond {_g(a)}-{_g(b)})"
+    return out
+
+
 def ranking_rows(ranking: list[dict]) -> list[list[str]]:
     """The ranking table's rows: effect, its fitted parameters (a variant's law as a word) with
     their sd (and its parts: the packing scatter's and the fingerprint's when both are known,
@@ -31,7 +50,7 @@ def ranking_rows(ranking: list[dict]) -> list[list[str]]:
         return f" ± {v['sd']:.2g}{parts}"
     rows = []
     for x in ranking:
-        par = "; ".join(f"{k} = {_g(v['value'])}{sd(v)}" for k, v in x["parameters"].items())
+        par = "; ".join(f"{k} {value_words(v)}{sd(v)}{interval_words(v)}" for k, v in x["parameters"].items())
         rows.append([x["effect"], par or "-", f"{x['explained']:.2f}", f"{x['evidence']['chi2_fitted']:.1f}",
                      {True: "yes", False: "**no**"}.get(x.get("shown"), "-")])
     return rows
@@ -164,7 +183,7 @@ def markdown(r: dict) -> str:
         looks = g.get("looks", [])
         if len(looks) > 1:
             lines.append("- looks (a narrow call is judged again with more held-out packings; each look's "
-                         "improvement and margin tests at the level that keeps two looks at alpha = 0.05): " + "; ".join(
+                         "improvement and margin tests at the level that keeps all looks together at alpha = 0.05): " + "; ".join(
                              f"{len(x['heldout'])} packings: {x['effect']}, t {x['t']:.2f} (needs > "
                              f"{x['critical']:.2f}), margin {_look_margin(x)}, residual p "
                              f"{x['residual_p']:.3g}: {x['outcome']}" for x in looks) + ".")
@@ -250,8 +269,15 @@ def plain_words(r: dict) -> str:
     names = r["diagnosis"].split("+")
     variants = r.get("variant", r["diagnosis"]).split("+")  # the fitted variant of each (its words)
     words = "; ".join(f"**{n}**: {fx.EFFECTS[v].words}" for n, v in zip(names, variants))
-    par = "; ".join(f"{k} ≈ {_g(v['value'])}{' ' + v['unit'] if v.get('unit') not in ('', '-', None) else ''}"
-                    for k, v in r["fitted"].items())
+    def one(k, v):
+        unit = ' ' + v['unit'] if v.get('unit') not in ('', '-', None) else ''
+        if v.get("bound"):
+            return (f"{k} {value_words(v)}{unit}: the fit sits at the edge of the range it was given, so this is "
+                    f"a bound, not a value")
+        within = f", {100 * v.get('interval_level', 0.9):.0f} % interval {_g(v['interval'][0])}-{_g(v['interval'][1])}" \
+            if v.get("interval") else ""
+        return f"{k} ≈ {_g(v['value'])}{unit}{within}"
+    par = "; ".join(one(k, v) for k, v in r["fitted"].items())
     both = "two effects at once" if len(names) > 1 else "the effect"
     return (f"The recording differs from the model {what}. The best explanation is {both} {words} "
             f"({par}). Rerun on packings not used to fit, the mismatch measure falls from "

@@ -18,14 +18,16 @@ Features of T(t), t measured from the drag start (see recording.detect_start):
 - trend: slope of the drop peaks' heights against time, relative to their mean
   (the paper sees the peaks decay along the box);
 - spectrum: shares of the linearly detrended trace's power (``scipy.signal.periodogram``,
-  the DC bin excluded from the total) in the bands 0-10, 10-50, 50-200 Hz.
+  the DC bin excluded from the total) in the bands 0-10, 10-50, 50-100, 100-200 and 200-500 Hz
+  (a band wholly above the Nyquist frequency: NaN). A load cell's low-pass takes the power of
+  the upper bands, in proportion to its response there; a gain leaves the shares alone.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy import signal as sps
 
-BANDS_HZ = ((0, 10), (10, 50), (50, 200))
+BANDS_HZ = ((0, 10), (10, 50), (50, 100), (100, 200), (200, 500))
 
 
 def find_drops(t: np.ndarray, f: np.ndarray, drop_min: float) -> list[tuple[int, int]]:
@@ -96,6 +98,7 @@ def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> di
     total = power[1:].sum() or 1.0
     for lo, hi in BANDS_HZ:
         band = (freq > lo) & (freq <= hi)
-        out[f"power_{lo}_{hi}"] = float(power[band].sum() / total)
+        # a band above the Nyquist frequency holds nothing of the trace: no feature
+        out[f"power_{lo}_{hi}"] = float(power[band].sum() / total) if band.any() else np.nan
     return out
 
