@@ -25,18 +25,21 @@ POSITION_NOISE, drawn after the spin's (so the columns before are those of the r
 without ``--positions``). This generator's encoders are not the rig's (benchmarks/rig/chain.py:
 2e-5 m noise, 1e-5 m steps): unquantised, noisier, with an offset.
 
-Prints and writes (OUT/proof.md, OUT/proof.json): the confusion table (true
-effect -> diagnosed effect), the parameter recovery (relative error against
-the truth), the null recordings' false-claim rate, the smallest magnitude of
-each effect still detected (a scan of weaker magnitudes on one packing; for
-those only whether the right effect is ranked first), and the wall time of
-each diagnosis.
+The full profile also hides the intruder's own density, diameter and friction (plain and
+subtle), two effects at once (a chain compliance and a low-pass) and a bed settled denser than
+the model's (``dense 1``: no effect of the library names it).
+
+Writes OUT/proof.md (the targets of issue 34, benchmarks/scoring.py, the confusion table, every
+recording with its fitted value, 90 % interval and error, the cost), OUT/proof.json and
+OUT/summary.json; with ``--results FILE`` the table there too, with the command that
+regenerates it.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import sys
 import time
 import zlib
 from pathlib import Path
@@ -51,37 +54,60 @@ from intruder.diagnosis.ensemble import FINGERPRINT_PACKINGS, HELDOUT
 from intruder.diagnosis.simulator import SPIN_COLUMN, Simulator
 from intruder.tables import markdown
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import scoring  # noqa: E402
+
 NOISE_N = 0.3
 SPIN_NOISE = 0.6  # [rad/s]
 POSITION_NOISE = 3e-5  # [m], each encoder
 
+def case(items, strength: str, name: str | None = None, truth: str | None = None, deck: dict | None = None) -> dict:
+    """One recording of the plan: the effects it hides [(effect, value)], its strength, its
+    name (default effect_value), what the diagnosis should name (default the effects' physics)
+    and deck variables of physics outside the library (then `truth` names it)."""
+    return {"items": list(items), "strength": strength, "deck": dict(deck or {}),
+            "name": name or "+".join(f"{e}_{v:g}" for e, v in items),
+            "truth": truth or "+".join(fx.EFFECTS[e].physics for e, _ in items)}
+
+
 PROFILES = {
     # the paper's calibration box pulled along x (the independent rig's set-up, benchmarks/rig/,
-    # so that both generators are diagnosed against the same baseline); six effects at a plain
-    # and a subtle magnitude, ten null recordings
-    "full": {"settings": {"wire_guide": "0"}, "seeds": 12, "max_seeds": 20, "nulls": 10,
-             "cases": [("chain_compliance", 1.5), ("drag_ramp", 0.2), ("pulley_friction", 0.3),
-                       ("rolling_resistance", 0.25), ("wall_friction", 0.8), ("sensor_lowpass", 10.0),
-                       ("chain_compliance", 0.5), ("drag_ramp", 0.08), ("pulley_friction", 0.12),
-                       ("rolling_resistance", 0.1), ("wall_friction", 0.45), ("sensor_lowpass", 40.0)],
-             "scan": {}, "effects": None},
+    # so that both generators are diagnosed against the same baseline); nine effects at a plain
+    # and a subtle magnitude (the intruder's own density, diameter and friction among them), two
+    # at once, a bed settled denser than the model's (no effect of the library), ten nulls
+    "full": {"settings": {"wire_guide": "0"}, "seeds": 12, "max_seeds": 20, "nulls": 10, "effects": None,
+             "cases": [case([(e, v)], "plain") for e, v in (
+                 ("chain_compliance", 1.5), ("drag_ramp", 0.2), ("pulley_friction", 0.3), ("rolling_resistance", 0.25),
+                 ("wall_friction", 0.8), ("sensor_lowpass", 10.0), ("intruder_density", 0.4),
+                 ("intruder_diameter", 1.7), ("intruder_friction", 0.1))]
+             + [case([(e, v)], "subtle") for e, v in (
+                 ("chain_compliance", 0.5), ("drag_ramp", 0.08), ("pulley_friction", 0.12), ("rolling_resistance", 0.1),
+                 ("wall_friction", 0.45), ("sensor_lowpass", 40.0), ("intruder_density", 0.75),
+                 ("intruder_diameter", 1.25), ("intruder_friction", 0.6))]
+             + [case([("chain_compliance", 1.2), ("sensor_lowpass", 25.0)], ""),
+                case([], "", "dense_bed", "dense_bed", {"dense": 1, "prepare": "dense"})]},
     # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects
     "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5", "wire_guide": "0"}, "seeds": 8, "max_seeds": 8,
-           "nulls": 2,
-           "cases": [("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2)],
-           "scan": {}, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"]},
+           "nulls": 2, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"],
+           "cases": [case([(e, v)], "plain") for e, v in
+                     (("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2))]},
 }
 
 
 def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
                    effect: fx.Effect | None = None, value: float | None = None, spin: bool = False,
-                   positions: bool = False) -> dict:
+                   positions: bool = False, chain: list | None = None) -> dict:
+    """A recording of `series`: its measuring-chain effects (`effect` at `value`, or `chain`
+    [(effect, value)]; deck effects are in the drag already), a drawn rate, lead-in, zero and
+    noise; with `spin` and `positions` those channels through this generator's own sensors."""
     rate = float(rng.choice([500.0, 1000.0, 2000.0]))
     lead = float(rng.uniform(0.05, 0.3))
     zero = float(rng.uniform(0.5, 3.0))
     duration = float(series["time_s"].iloc[-1])
     t = np.arange(0.0, lead + duration, 1.0 / rate)
-    chain = [(effect, value)] if effect is not None and effect.kind == "chain" else []
+    if chain is None:
+        chain = [(effect, value)] if effect is not None else []
+    chain = [(e, v) for e, v in chain if e.kind == "chain"]
     drag = as_recorded(series, np.clip(t - lead, 0.0, None), 0.0, 0, chain)
     drag[t < lead] = 0.0
     f = zero + drag + rng.normal(0.0, NOISE_N, len(t))
@@ -107,84 +133,115 @@ def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
 
 def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> dict:
     """Measured wall time (1 rank each, from the cache's meta.json) of the LIGGGHTS runs a
-    diagnosis with an empty cache needs: the baseline settles and drags, the fingerprint drags,
-    and the gate's reruns (at most the best, the runner-up and a pair on HELDOUT packings each,
-    costed at the mean baseline drag)."""
-    def wall(folder: Path) -> float:
+    diagnosis with an empty cache needs: the baseline settles and drags, the fingerprint drags
+    (and the settles of the effects that act from the pour on), and the gate's reruns (at most
+    the best, the runner-up and a pair on HELDOUT packings each, costed at the mean baseline
+    drag). A run the cache does not hold (a failed edge) is left out."""
+    def wall(folder: Path | None) -> float:
+        if folder is None:
+            return 0.0
         m = json.loads((folder / "meta.json").read_text())
         return float(m["wall_time_s"]) * int(m.get("ranks", 1))
     base = sim.base_settings()
-    settles = [wall(sim.packing_folder(p)) for p in range(seeds)]
-    drags = [wall(sim.drag_folder(p, {})) for p in range(seeds)]
-    fps = [wall(sim.drag_folder(p, e.variables(m, base)))
-           for e in (fx.EFFECTS[n] for n in (effect_names or fx.EFFECTS)) if e.kind == "deck"
-           for m in e.magnitudes + e.prior_edges for p in range(FINGERPRINT_PACKINGS)]
+    settles = [wall(sim.finished_packing(p)) for p in range(seeds)]
+    drags = [wall(sim.finished_drag(p, {})) for p in range(seeds)]
+    fps, prepared = [], set()
+    for e in (fx.EFFECTS[n] for n in (effect_names or fx.EFFECTS)):
+        if e.kind != "deck":
+            continue
+        for m in e.magnitudes + e.prior_edges:
+            v = e.variables(m, base)
+            names = [x for x in str(v.get("prepare", "")).split(",") if x]
+            for p in range(FINGERPRINT_PACKINGS):
+                fps.append(wall(sim.finished_drag(p, v)))
+                if names and (p, str(sorted((n, v[n]) for n in names))) not in prepared:
+                    prepared.add((p, str(sorted((n, v[n]) for n in names))))
+                    settles.append(wall(sim.finished_packing(p, {n: v[n] for n in names})))
     refit = 3 * HELDOUT * (sum(drags) / len(drags))
     total = sum(settles) + sum(drags) + sum(fps) + refit
     return {"settles_s": sum(settles), "baseline_drags_s": sum(drags), "fingerprint_drags_s": sum(fps),
-            "n_fingerprint_drags": len(fps), "refit_s": refit, "core_s": total}
+            "n_fingerprint_drags": len(fps), "n_settles": len(settles), "refit_s": refit, "core_s": total}
 
 
-def relative_error(effect: str, fitted: dict, truth: float) -> float | None:
-    e = fx.EFFECTS[effect]
-    if not e.parameter or e.parameter not in fitted:
+def deck_of(c: dict, base: dict) -> dict:
+    """The drag's deck variables for case `c`: its deck effects' and its own; the prepared
+    variables of both joined."""
+    out, prepare = dict(c["deck"]), [x for x in str(c["deck"].get("prepare", "")).split(",") if x]
+    for e, v in c["items"]:
+        e = fx.EFFECTS[e]
+        if e.kind == "deck":
+            d = e.variables(v, base)
+            prepare += [x for x in str(d.pop("prepare", "")).split(",") if x]
+            out.update(d)
+    if prepare:
+        out["prepare"] = ",".join(prepare)
+    return out
+
+
+def nearest_shown(res: dict, effect: str, value: float) -> bool | None:
+    """Does the set-up show `effect` at the magnitude of its table nearest `value` (half of the
+    paired drags called, the diagnosis's detectability)? None when unknown."""
+    pts = [x for x in (res.get("detectability") or {}).get("effects", {}).get(effect, [])
+           if x["value"] and math.isfinite(x["value"]) and x["value"] > 0]
+    if not pts or not value:
         return None
-    return abs(fitted[e.parameter]["value"] - truth) / abs(truth)
+    x = min(pts, key=lambda x: abs(math.log(x["value"] / value)))
+    return x["packings"] > 0 and x["calls"] >= 0.5 * x["packings"]
 
 
-def fit_z(r: dict) -> float | None:
-    """(fitted - truth) / reported sd of a recording diagnosed right, else None."""
-    e = fx.EFFECTS.get(r["truth"])
-    if r["rel_error"] is None or not e or not e.parameter:
-        return None
-    par = r["fitted"].get(e.parameter, {})
-    sd = par.get("sd")
-    if not isinstance(sd, (int, float)) or not math.isfinite(sd) or sd <= 0:
-        return None
-    return (par["value"] - r["value"]) / sd
+def score_row(c: dict, res: dict) -> dict:
+    """A scoring row (benchmarks/scoring.py) of case `c` and its diagnosis `res`."""
+    got = res["diagnosis"]
+    items = c["items"]
+    kind = "null" if not items and not c["deck"] else ("beyond" if c["deck"] and not items else
+                                                      ("pair" if len(items) > 1 else "single"))
+    row = {"truth": c["truth"] if kind != "null" else "none", "kind": kind, "strength": c["strength"], "got": got,
+           "chi2": (res["fit_before"]["chi2"], res["fit_after"]["chi2"]) if res["fit_before"] and res["fit_after"] else None}
+    if kind == "single":
+        e, v = fx.EFFECTS[items[0][0]], items[0][1]
+        par = res["fitted"].get(e.parameter, {}) if got == e.physics else {}
+        row.update({"value": v, "shown": nearest_shown(res, e.name, v), "same": res.get("variant") == e.name,
+                    "fitted": par.get("value"), "sd": par.get("sd"), "interval": par.get("interval"),
+                    "bound": par.get("bound")})
+        if row["same"] and row["fitted"] is not None:
+            row["error"] = scoring.relative_error(row["fitted"], v)
+            row["in_interval"] = bool(par.get("interval")) and par["interval"][0] <= v <= par["interval"][1] \
+                if par.get("interval") else None
+    return row
 
 
-def tables(rows: list[dict], scan: dict) -> list[str]:
-    """The proof's tables as lines: the confusion table (recordings named scan_* left out),
-    every recording, and with `scan` the smallest magnitude still detected."""
-    df = pd.DataFrame(rows)
-    main_rows = df[~df["recording"].str.startswith("scan_")]
-    labels = sorted(set(main_rows["truth"]) | set(main_rows["diagnosis"]))
-    confusion = []
-    for tr in sorted(set(main_rows["truth"])):
-        sub = main_rows[main_rows["truth"] == tr]
-        confusion.append([tr] + [str(int((sub["diagnosis"] == c).sum())) for c in labels])
+def table(name_rows: list[tuple[str, dict]], title: str, command: str, cost: str) -> tuple[str, dict]:
+    rows = [r for _, r in name_rows]
+    targets, counts = scoring.targets(rows)
+    labels = sorted({r["got"] for r in rows} | {"none"})
+    truths = sorted({r["truth"] for r in rows})
+    confusion = [[t] + [str(sum(r["truth"] == t and r["got"] == g for r in rows)) for g in labels] for t in truths]
 
     def fmt(v, spec):
         return "" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
-
     every = []
-    for r in rows:
-        e = fx.EFFECTS.get(r["diagnosis"])
-        fitted = r["fitted"].get(e.parameter, {}).get("value") if e and e.parameter else None
-        sd = r["fitted"].get(e.parameter, {}).get("sd") if fitted is not None else None
-        z = fit_z(r)
-        chi = "" if r["chi2_before"] is None else f"{r['chi2_before']:.0f} -> {r['chi2_after']:.0f}"
-        every.append([r["recording"], f"{r['truth']} {fmt(r['value'], 'g')}", r["diagnosis"], f"{r['features_off']}",
-                      fmt(r["explained"], ".2f"), fmt(fitted, ".3g") + (f" ± {sd:.2g}" if sd is not None else ""),
-                      fmt(r["rel_error"], ".0%"), fmt(z, "+.1f"), chi, f"{r['wall_s']:.0f}"])
-    lines = [*markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
+    for name, r in name_rows:
+        sign = {"lower": "≥ ", "upper": "≤ "}.get(r.get("bound"), "")
+        fitted = (sign + fmt(r.get("fitted"), ".3g") + (f" ± {r['sd']:.2g}" if r.get("sd") is not None else "")
+                  if r.get("fitted") is not None else "")
+        iv = r.get("interval")
+        every.append([name, r["truth"], r["strength"], r["got"], r.get("outcome", ""), fitted,
+                      f"{iv[0]:.3g}-{iv[1]:.3g}" if iv else "", {True: "yes", False: "**no**"}.get(r.get("in_interval"), ""),
+                      fmt(r.get("error"), "+.0%"), f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r.get("chi2") else "",
+                      f"{r['wall_s']:.0f}"])
+    lines = [f"# {title}", "", "Regenerate with:", "", "```sh", command, "```", "",
+             "## Targets (issue 34)", "", *markdown(targets, columns=["target", "measured", ""]).splitlines(), "",
+             "`unidentified` and `none` both count as \"not named\"; a name is wrong when it names anything "
+             "the recording does not hide, partly right when it names one of a pair's two and nothing else.", "",
+             "## Confusion table (rows: concealed; columns: diagnosed)", "",
+             *markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
              "", "## Every recording", "",
-             "`fitted`: the value ± its reported sd (the recording's packing scatter, the fingerprint's "
-             "sampling noise and the recording's measurement error combined); `(fit - truth) / sd` "
-             "where the right effect was named.", "",
-             *markdown(every, columns=["recording", "concealed", "diagnosed", "features off", "explained", "fitted",
-                                       "error", "(fit - truth) / sd", "chi2 before -> after", "s"]).splitlines()]
-    if scan:
-        found = []
-        for e in scan:
-            sub = df[(df["truth"] == e)]
-            hit = sorted(sub[sub["diagnosis"] == e]["value"])
-            miss = sorted(sub[sub["diagnosis"] != e]["value"])
-            found.append([e, ", ".join(f"{v:g}" for v in hit) or "-", ", ".join(f"{v:g}" for v in miss) or "-"])
-        lines += ["", "## Smallest magnitude still detected (one packing per effect)", "",
-                  *markdown(found, columns=["effect", "magnitudes diagnosed right", "missed"]).splitlines()]
-    return lines
+             "`fitted`: the value ± its reported sd (≥ or ≤: a bound, the fit at the edge of its range), scored "
+             "where the variant fitted is the one concealed.", "",
+             *markdown(every, columns=["recording", "concealed", "strength", "diagnosed", "outcome", "fitted",
+                                       "90 % interval", "truth in it", "error", "chi2 before -> after", "s"]).splitlines(),
+             "", "## Cost", "", cost]
+    return "\n".join(lines) + "\n", counts
 
 
 def main(argv=None) -> int:
@@ -192,6 +249,8 @@ def main(argv=None) -> int:
     p.add_argument("--profile", choices=sorted(PROFILES), default="ci")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--cache", type=Path, help="simulation cache (default OUT/cache)")
+    p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
+    p.add_argument("--results", type=Path, help="also write the table here, with the command that regenerates it")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed", type=int, default=20261213, help="random seed of the recording conditions")
     p.add_argument("--only", help="comma-separated recording names (a part of the plan)")
@@ -201,35 +260,28 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     prof = PROFILES[a.profile]
     cache = a.cache or a.out / "cache"
-    sim = Simulator(cache, "calibration", prof["settings"], a.jobs)
-    base_vars = sim.base_settings()
-
-    # the recordings: (name, true effect or None, value, packing)
-    plan = [(f"null_{i}", None, None, 100 + i) for i in range(prof["nulls"])]
-    plan += [(f"{e}_{v:g}", e, v, 200 + i) for i, (e, v) in enumerate(prof["cases"])]
+    sim = Simulator(cache, "calibration", prof["settings"], a.jobs, shared=[a.prepared] if a.prepared else [])
+    base = sim.base_settings()
+    # the recordings: nulls, then the cases, each on a packing of its own (100 and up, 200 and up)
+    plan = [(f"null_{i}", case([], ""), 100 + i) for i in range(prof["nulls"])]
+    plan += [(c["name"], c, 200 + i) for i, c in enumerate(prof["cases"])]
     if a.only:
         plan = [x for x in plan if x[0] in a.only.split(",")]
-    for i, (e, values) in enumerate(prof["scan"].items()):
-        packing = 200 + [c[0] for c in prof["cases"]].index(e)
-        plan += [(f"scan_{e}_{v:g}", e, v, packing) for v in values]
     t0 = time.monotonic()
-    jobs = [(pk, fx.EFFECTS[e].variables(v, base_vars) if e and fx.EFFECTS[e].kind == "deck" else {})
-            for _, e, v, pk in plan]
-    print(f"bench_diagnose: {len(plan)} recordings; simulating them ({len(set(map(str, jobs)))} drags)",
-          flush=True)
+    jobs = [(pk, deck_of(c, base)) for _, c, pk in plan]
+    print(f"bench_diagnose: {len(plan)} recordings; simulating them ({len(jobs)} drags)", flush=True)
     series = sim.drags(jobs)
     t_recordings = time.monotonic() - t0
-
-    rows = []
-    for (name, e, v, pk), s in zip(plan, series):
-        effect = fx.EFFECTS[e] if e else None
+    name_rows, rows_json = [], []
+    for (name, c, pk), s in zip(plan, series):
         path = a.out / "recordings" / f"{name}.csv"
         side = path.with_suffix(".json")
         if path.exists() and side.exists():
             cond = json.loads(side.read_text())
         else:  # the recording conditions drawn per recording name: the same with --only
             cond = make_recording(s, path, np.random.default_rng([a.seed, zlib.crc32(name.encode())]),
-                                  effect, v, a.spin, a.positions)
+                                  spin=a.spin, positions=a.positions,
+                                  chain=[(fx.EFFECTS[e], v) for e, v in c["items"]])
             side.write_text(json.dumps(cond))
         t1 = time.monotonic()
         done = a.out / "diagnoses" / name / "diagnosis.json"
@@ -237,69 +289,35 @@ def main(argv=None) -> int:
             res = json.loads(done.read_text())  # resumed: diagnosed before
         else:
             res = dg.diagnose(path, a.out / "diagnoses" / name, "calibration", prof["settings"], prof["seeds"],
-                              a.jobs, prof["effects"], cache, log=lambda *x: None,
-                              max_seeds=prof["max_seeds"], sim=sim)
-        wall = time.monotonic() - t1
-        row = {"recording": name, "truth": e or "none", "value": v, "packing": pk, **cond,
-               "mismatch": res["mismatch"], "diagnosis": res["diagnosis"],
-               "first_ranked": res["ranking"][0]["effect"] if res["ranking"] else "none",
-               "explained": res["ranking"][0]["explained"] if res["ranking"] else None,
-               "features_off": sum(f["off"] for f in res["located"]["features"]),
-               "test_p": res["test"]["p"], "n": res["ensemble"]["n"],
-               "fitted": res["fitted"], "rel_error": relative_error(e, res["fitted"], v)
-               if e and res["diagnosis"] == e else None,
-               "chi2_before": res["fit_before"]["chi2"] if res["fit_before"] else None,
-               "chi2_after": res["fit_after"]["chi2"] if res["fit_after"] else None,
-               "wall_s": wall}
-        rows.append(row)
-        fit = ""
-        if row["rel_error"] is not None:
-            par = fx.EFFECTS[e].parameter
-            fit = f" fitted {par} = {res['fitted'][par]['value']:.3g} (truth {v:g}, error {row['rel_error']:.0%})"
-        print(f"  {name:28s} -> {row['diagnosis']:18s} ({row['features_off']} features off){fit}, "
-              f"{wall:.0f} s", flush=True)
-
-    df = pd.DataFrame(rows)
-    main_rows = df[~df["recording"].str.startswith("scan_")]
-    nulls = main_rows[main_rows["truth"] == "none"]
-    cases = main_rows[main_rows["truth"] != "none"]
-    right = int((cases["diagnosis"] == cases["truth"]).sum())
-    null_ok = int(nulls["diagnosis"].isin(["none", "unidentified"]).sum())
-    rec_ok = cases["rel_error"].dropna()
-    zs = [z for z in (fit_z(r) for r in rows if not r["recording"].startswith("scan_")) if z is not None]
-    lines = [f"# Mismatch diagnosis: proof ({a.profile} profile)", "",
-             f"Baseline: calibration setup {prof['settings'] or '(paper defaults)'}, {prof['seeds']} packings; "
-             f"effects searched: {', '.join(prof['effects'] or fx.EFFECTS)}. Recordings from packings the "
-             f"diagnosis does not use, sampled at 500-2000 Hz with {NOISE_N} N noise, a zero offset and an "
-             f"unknown lead-in" + (f"; with the intruder's spin ({SPIN_NOISE} rad/s noise, a bias)" if a.spin
-                                  else "")
-             + (f"; with the tether's and intruder's positions ({POSITION_NOISE:g} m noise, an offset)"
-                if a.positions else "") + ".", "",
-             f"- right effect diagnosed: **{right} of {len(cases)}** recordings with a concealed effect",
-             f"- null recordings with no effect named (none or unidentified): **{null_ok} of {len(nulls)}**",
-             f"- parameters within 25 % of the truth: **{int((rec_ok <= 0.25).sum())} of {len(cases)}** "
-             f"(of those diagnosed right: {int((rec_ok <= 0.25).sum())} of {len(rec_ok)})",
-             f"- the truth within 2 reported sd of the fitted value (not a target): "
-             f"**{sum(abs(z) <= 2 for z in zs)} of {len(zs)}** diagnosed right",
-             f"- wall time per diagnosis (simulations cached, {a.jobs} jobs): median "
-             f"{df['wall_s'].median():.0f} s, max {df['wall_s'].max():.0f} s; simulating the recordings "
-             f"{t_recordings:.0f} s", "",
-             "## Confusion table (rows: concealed effect; columns: diagnosis)", ""]
-    lines += tables(rows, prof["scan"])
+                              a.jobs, prof["effects"], cache, log=lambda *x: None, max_seeds=prof["max_seeds"], sim=sim)
+        row = score_row(c, res)
+        row["wall_s"] = time.monotonic() - t1
+        name_rows.append((name, row))
+        rows_json.append({"recording": name, "packing": pk, **cond, **row, "mismatch": res["mismatch"],
+                          "diagnosis": res["diagnosis"], "fitted_all": res["fitted"]})
+        print(f"  {name:36s} -> {row['got']:24s} {row.get('fitted') or ''}, {row['wall_s']:.0f} s", flush=True)
     cost = fresh_cost(sim, prof["seeds"], prof["effects"])
-    lines += ["", "## Cost of one diagnosis with an empty cache (measured run times)", "",
-              f"{prof['seeds']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline drags "
-              f"{cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
-              f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * HELDOUT} gate reruns "
-              f"~{cost['refit_s']:.0f} s = {cost['core_s'] / 60:.0f} core-min, i.e. "
-              f"**{cost['core_s'] / 120:.0f} min on this machine's 2 cores** (2 runs at a time; the "
-              f"runs' own wall times, some measured while other work shared the machine). With the "
-              f"cache filled a diagnosis takes the seconds in the table above (plus the reruns of a "
-              f"deck effect's fit)."]
-    text = "\n".join(lines) + "\n"
+    cost_words = (f"Recordings simulated in {t_recordings:.0f} s. An empty cache costs (the runs' own measured "
+                  f"times, 1 rank each): {cost['n_settles']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline "
+                  f"drags {cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
+                  f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * HELDOUT} gate reruns ~{cost['refit_s']:.0f} s "
+                  f"= {cost['core_s'] / 60:.0f} core-min (what `intruder-diagnose prepare` makes once, but the "
+                  f"reruns); wall time per diagnosis here ({a.jobs} jobs): median "
+                  f"{np.median([r['wall_s'] for _, r in name_rows]):.0f} s.")
+    # the channel sets as the rig's proof names them: the load cell alone, with the positions, with the spin too
+    channels = ("spin" if a.positions else "spin-without-positions") if a.spin else ("positions" if a.positions else "tension")
+    command = " ".join(["benchmarks/bench_diagnose.py", "--profile", a.profile, "--out", str(a.out)]
+                       + (["--cache", str(a.cache)] if a.cache else []) + (["--prepared", str(a.prepared)] if a.prepared else [])
+                       + (["--positions"] if a.positions else []) + (["--spin"] if a.spin else []))
+    text, counts = table(name_rows, f"The own generator: blind proof of intruder-diagnose ({a.profile} profile, "
+                                    f"{channels})", command, cost_words)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "proof.md").write_text(text)
-    (a.out / "proof.json").write_text(json.dumps(rows, indent=1, default=str))
+    (a.out / "proof.json").write_text(json.dumps(rows_json, indent=1, default=str))
+    (a.out / "summary.json").write_text(json.dumps({"generator": "own", "channels": channels, **counts}, indent=1))
+    if a.results:
+        a.results.parent.mkdir(parents=True, exist_ok=True)
+        a.results.write_text(text)
     print(text)
     return 0
 

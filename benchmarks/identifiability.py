@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Which effects can the tension trace alone tell apart, and which need a position or spin channel?
 
-    /usr/bin/python3 benchmarks/identifiability.py [--cache runs/diagnose-cache] [--set wire_guide=0]
-                     [--out docs/identifiability.md]
+    .venv/bin/python benchmarks/identifiability.py [--cache runs/diagnose-cache] [--set wire_guide=0]
+                     [--out results/diagnosis/identifiability.md]
 
 From the model's own fingerprints (the diagnosis's cache: baseline drags and the deck
 effects' paired drags on packings 0-2; chain effects applied exactly to the baseline traces),
@@ -18,7 +18,7 @@ omega_y and |omega_y|) added too when the cache's drags have the spin column; an
 each shift in units of the packing-to-packing scatter (how visible the effect is at that
 magnitude).
 
-The measured counterpart is the confusion matrix of the independent proof (docs/diagnosis_proof.md).
+The measured counterpart is the confusion matrix of the proofs (results/diagnosis/).
 """
 from __future__ import annotations
 
@@ -62,22 +62,24 @@ def size(entry: tuple, mask: np.ndarray) -> str:
     return f"{raw:.1f} ({math.sqrt(max(stats.unbiased_length2(entry[2][:, mask]), 0.0)):.1f})"
 
 
-def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: dict) -> str:
+def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: dict, command: str = "") -> str:
     """The Markdown report: `shifts` maps each effect to (magnitude, standardised shift of the
     features[, the paired drags' rows behind that mean]); `groups` maps a channel set's title to
     the mask of its features."""
     eff = list(shifts)
     titles = list(groups)
     sizes = [[k, f"{v[0]:g}"] + [size(v, mask) for mask in groups.values()] for k, v in shifts.items()]
-    lines = [f"# Identifiability of the effects (model fingerprints, {setup} {settings})", "",
-             f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
+    lines = [f"# Identifiability of the effects (model fingerprints, {setup} {settings})", ""]
+    if command:
+        lines += ["Regenerate with:", "", "```sh", command, "```", ""]
+    lines += [f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
              f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
              f"{NOISE} N noise. cos of the standardised shifts: near +1, the two effects move the "
              f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
              f"told apart by its sign).", "",
              "## Size of each shift (units of the packing-to-packing scatter)", "",
              "In brackets: the length beyond the paired drags' own noise (0: the effect's shift is "
-             "within it; the diagnosis's detectability, docs/diagnose.md step 4, counts how often the "
+             "within it; the diagnosis's detectability (docs/diagnose.md, what the set-up can show) counts how often the "
              "mismatch test calls such drags). An effect whose length beyond the noise is 0 has a "
              "direction of noise: its cos below say nothing.", "",
              *markdown(sizes, columns=["effect", "magnitude"] + titles).splitlines()]
@@ -106,7 +108,7 @@ def main(argv=None) -> int:
         p.error(str(e))
     sim = Simulator(a.cache, a.setup, settings, log=lambda *x: None)
     base = sim.base_settings()
-    have = [q for q in range(a.packings) if sim._done(sim.drag_folder(q, {}))]
+    have = [q for q in range(a.packings) if sim.cached(q, {})]
     if len(have) < 4 or any(q not in have for q in range(3)):
         print(f"identifiability: needs cached baseline drags of packings 0-2 and at least 4 in all; "
               f"found {have} in {sim.root}", file=sys.stderr)
@@ -130,8 +132,7 @@ def main(argv=None) -> int:
     for e in fx.EFFECTS.values():
         m = max(e.magnitudes, key=lambda v: abs(fx.fit_coordinate(e, v)))
         if e.kind == "deck":
-            folders = [sim.drag_folder(q, e.variables(m, base)) for q in fp]
-            if not all(sim._done(f) for f in folders):
+            if not all(sim.cached(q, e.variables(m, base)) for q in fp):
                 continue
             rows = [vec(sim.drag(q, e.variables(m, base)), q) for q in fp]
         else:
@@ -143,7 +144,10 @@ def main(argv=None) -> int:
     groups = {"tension features only": ~pos & ~rot, "with positions": ~rot}
     if spin:
         groups["with positions and spin"] = np.ones_like(pos)
-    text = report(a.setup, sim.settings, have, shifts, groups)
+    command = " ".join(["benchmarks/identifiability.py", "--cache", str(a.cache), "--setup", a.setup,
+                        *[x for kv in (a.set or ["wire_guide=0"]) for x in ("--set", kv)],
+                        "--packings", str(a.packings)] + (["--out", str(a.out)] if a.out else []))
+    text = report(a.setup, sim.settings, have, shifts, groups, command)
     if a.out:
         a.out.write_text(text)
     print(text)

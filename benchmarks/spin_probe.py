@@ -3,7 +3,7 @@
 
     spin_probe.py --cache runs/diagnose-cache/calibration-<key> [--out DIR] [--packings 0,1,2]
 
-The diagnosis confuses the two on the independent rig (docs/diagnosis_proof.md): both make the
+Both make the
 bed stronger, and neither the tension nor the tether/intruder positions tell them apart. The
 physics says they act on the intruder's rotation in opposite directions: a rolling resistance
 is a torque against the relative rotation at every contact, so it slows the intruder's spin;
@@ -14,9 +14,8 @@ the intruder's angular velocity about the axis normal to the drag plane, ``intru
 stock `compute property/atom omegay`) and prints per case, over the part of the drag where the
 intruder has moved 2 cm and is still buried (the window's depth > 2 cm): the mean of
 |omega_y| R (a speed, m/s, to compare with the drag rate) and the mean tension. Nothing is
-run: a case is shown on the packings its cache folder holds (a diagnosis that needed it ran
-it). Until 2026-12-20 the decks did not write the spin and this probe reran the drags with a
-copy of them; the figures in docs/diagnosis_proof.md of that day came so.
+run: a case is shown on the packings its cache folder holds (a diagnosis or a prepared set-up
+that needed it ran it).
 """
 from __future__ import annotations
 
@@ -27,10 +26,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-# case name -> the cache's drag folder: the fingerprints nearest to what the diagnosis fitted to
-# the rig's rolling recording (rig_00: epsd2 mu_r 0.153, grain friction 0.586; docs/diagnosis_proof.md)
+# case name -> the cache's drag folder: fingerprints of a stronger grain friction and of both rolling laws
 CASES = {"baseline": "baseline", "grain friction 0.59": "phi_gg=30.4555",
-         "rolling cdt 0.2": "mu_roll=0.2", "rolling epsd2 0.2": "mu_roll=0.2_prepare=yes_roll_model=epsd2"}
+         "rolling cdt 0.2": "mu_roll=0.2", "rolling epsd2 0.2": "mu_roll=0.2_prepare=mu_roll,roll_model_roll_model=epsd2"}
 
 
 def spin_statistics(series: Path, radius: float) -> dict:

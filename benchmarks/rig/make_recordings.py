@@ -52,9 +52,12 @@ PROFILES = {
                          "wall_friction", "sensor_lowpass"]},
     "ci": {"box_x": 0.6, "x_stop": 0.5, "nulls": 2, "per_effect": 1,
            "effects": ["chain_compliance", "sensor_lowpass"], "strengths": ["plain"]},
-    # an instrumented intruder unlike the grains: lighter, larger, of another surface
-    "intruder": {"box_x": 1.0, "x_stop": 0.9, "nulls": 2, "per_effect": 1,
-                 "effects": ["intruder_density", "intruder_diameter", "intruder_friction"]},
+    # beyond one catalogue effect: an instrumented intruder unlike the grains (lighter, larger, of
+    # another surface), two effects at once, and a bed the library has no effect for (a denser
+    # pour), beside effect-free recordings
+    "beyond": {"box_x": 1.0, "x_stop": 0.9, "nulls": 2, "per_effect": 1,
+               "effects": ["intruder_density", "intruder_diameter", "intruder_friction",
+                           "chain_compliance+sensor_lowpass", "dense_pour"]},
 }
 
 # magnitude ranges per strength: plain = clearly visible, subtle = near what a lab barely sees.
@@ -72,7 +75,13 @@ MAGNITUDES = {
     "intruder_density":   {"parameter": "rho_over_rho_grains", "plain": (0.3, 0.45), "subtle": (0.7, 0.8)},
     "intruder_diameter":  {"parameter": "d_over_delta", "plain": (1.6, 2.0), "subtle": (1.2, 1.3)},
     "intruder_friction":  {"parameter": "mu_intruder", "plain": (0.08, 0.12), "subtle": (0.55, 0.65)},
+    # two at once: a softer chain and a slower load cell (the issue's pair)
+    "chain_compliance+sensor_lowpass": {"parameter": "", "parts": {"chain_compliance": (1.0, 1.5),
+                                                                   "sensor_lowpass": (20.0, 30.0)}},
+    # outside the library: the grains rained in thin batches, thrown down (a denser, stronger bed)
+    "dense_pour":         {"parameter": "", "deck": {"pour_batches": 4, "pour_gap": 0.06, "pour_v": -1.0}},
 }
+ONE_STRENGTH = ("chain_compliance+sensor_lowpass", "dense_pour")  # made once, "plain"
 
 
 def is_prime(n: int) -> bool:
@@ -118,11 +127,17 @@ def make_plan(profile: str, nulls: int, per_effect: int, plan_seed: int,
     items = [{"effect": "none", "strength": "", "parameter": "", "value": None} for _ in range(nulls)]
     for e in effects or cfg["effects"]:
         m = MAGNITUDES[e]
-        for strength in strengths or cfg.get("strengths", ["plain", "subtle"]):
+        for strength in (["plain"] if e in ONE_STRENGTH else strengths or cfg.get("strengths", ["plain", "subtle"])):
             for _ in range(per_effect):
-                lo, hi = m[strength]
-                items.append({"effect": e, "strength": strength, "parameter": m["parameter"],
-                              "value": float(rng.uniform(lo, hi))})
+                if "parts" in m:   # two effects at once, each at a magnitude of its own
+                    items.append({"effect": e, "strength": strength, "parameter": "", "value": None,
+                                  "parts": {k: float(rng.uniform(*r)) for k, r in m["parts"].items()}})
+                elif "deck" in m:  # physics outside the library: no magnitude
+                    items.append({"effect": e, "strength": strength, "parameter": "", "value": None})
+                else:
+                    lo, hi = m[strength]
+                    items.append({"effect": e, "strength": strength, "parameter": m["parameter"],
+                                  "value": float(rng.uniform(lo, hi))})
     order = rng.permutation(len(items))          # blind names: rig_NN in a random order
     seeds = primes_above(SEED_BASE + 1000 * (plan_seed % 97), 3 * len(items))
     recs = {}
@@ -143,7 +158,22 @@ def deck_variables(plan: dict, it: dict) -> dict:
          "seed_size": it["seeds"]["sizes"], "rho": n["rho"], "dt": n["dt"], "weighting": n["weighting"],
          "dwell": n["dwell_s"], "box_x": plan["box_x"], "x_stop": plan["x_stop"],
          "K": plan["K_N_per_m"], "V": plan["V_m_per_s"]}
-    e, x = it["effect"], it["value"]
+    if it["effect"] in MAGNITUDES and "deck" in MAGNITUDES[it["effect"]]:
+        v.update(MAGNITUDES[it["effect"]]["deck"])
+    for e, x in parts(it).items():
+        v.update(_effect_variables(e, x, n))
+    return v
+
+
+def parts(it: dict) -> dict:
+    """{effect: value} of what a recording hides (one effect, the two of a pair, or none)."""
+    if "parts" in it:
+        return dict(it["parts"])
+    return {} if it["value"] is None else {it["effect"]: it["value"]}
+
+
+def _effect_variables(e: str, x: float, n: dict) -> dict:
+    v = {}
     if e == "chain_compliance":
         v["kc_ratio"] = x
     elif e == "drag_ramp":
@@ -165,10 +195,11 @@ def chain_settings(plan: dict, it: dict) -> chain.ChainSettings:
     n = it["nuisance"]
     s = chain.ChainSettings(rate_hz=plan["rate_hz"], noise_N=plan["noise_N"], zero_N=n["zero_N"],
                             lead_in_s=n["lead_in_s"], phase_s=n["phase_s"], seed=it["seeds"]["noise"])
-    if it["effect"] == "pulley_friction":
-        s.mu_pulley = it["value"]
-    if it["effect"] == "sensor_lowpass":
-        s.cutoff_hz = it["value"]
+    hidden = parts(it)
+    if "pulley_friction" in hidden:
+        s.mu_pulley = hidden["pulley_friction"]
+    if "sensor_lowpass" in hidden:
+        s.cutoff_hz = hidden["sensor_lowpass"]
     return s
 
 

@@ -1,14 +1,16 @@
 #!/usr/bin/python3
 """Blind proof of `intruder-diagnose` on independent-rig recordings (docs/rig.md).
 
-    prove.py --recordings DIR --out OUT [--channels tension|positions|spin] [--jobs 1] [--cache C]
+    prove.py --recordings DIR [--recordings DIR2 ...] --out OUT [--channels tension|positions|spin]
+             [--jobs 1] [--cache C] [--prepared P] [--results FILE]
 
-Stage 1 (blind): every DIR/<channels>/rig_NN.csv goes through
-`intruder-diagnose REC --out OUT/diag/rig_NN --setup calibration --set wire_guide=0
+Stage 1 (blind): every DIR/<channels>/rig_NN.csv of every set goes through
+`intruder-diagnose REC --out OUT/diag/<set>/rig_NN --setup calibration --set wire_guide=0
 [--set ...from DIR/setup.json] --jobs J`; nothing of the truth is read, and a recording whose
-diagnosis.json exists is not diagnosed again. Stage 2: DIR/truth/manifest.json is read and
-OUT/proof.md written: the confusion matrix, every recording with its fitted value and error,
-and the targets of issue #12.
+diagnosis.json exists is not diagnosed again. Stage 2: every DIR/truth/manifest.json is read
+and OUT/proof.md written (and FILE, with the command that made it): the targets of issue 34
+(benchmarks/scoring.py), the confusion matrix, every recording with its fitted value, interval
+and error.
 """
 from __future__ import annotations
 
@@ -25,10 +27,12 @@ from pathlib import Path
 from intruder.tables import markdown
 
 REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "benchmarks"))
+import scoring  # noqa: E402
 # the installed package's diagnosis, run by this interpreter (a venv's python runs the venv's)
 DIAGNOSE = [sys.executable, "-m", "intruder.diagnosis"]
 
-NOT_NAMED = {"none", "unidentified"}
+NOT_NAMED = scoring.NOT_NAMED
 
 # does the rig's parameter mean the same as the model's? (and the model value it should fit)
 SAME_MEANING = {
@@ -71,12 +75,13 @@ def model_equivalent(effect: str, value: float, manifest: dict) -> float:
 def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path | None,
                  only: list[str] | None, retry: bool = False, reverse: bool = False,
                  extra: list[str] | None = None) -> None:
+    """Diagnose every recording of the set `rec_dir` into OUT/diag/<set name>/rig_NN."""
     setup = json.loads((rec_dir / "setup.json").read_text())
     recs = sorted((rec_dir / channels).glob("rig_*.csv"), reverse=reverse)
     if only:
         recs = [r for r in recs if r.stem in only]
     for i, rec in enumerate(recs):
-        d = out / "diag" / rec.stem
+        d = out / "diag" / rec_dir.name / rec.stem
         if (d / "diagnosis.json").exists():
             continue
         if (d / "wall_s.txt").exists() and not retry:   # failed before: reported, not retried
@@ -103,20 +108,35 @@ def diagnose_all(rec_dir: Path, out: Path, channels: str, jobs: int, cache: Path
         print(f"prove: {rec.name}: exit {rc}, {wall:.0f} s: {tail[0]}", flush=True)
 
 
-def fitted_value(diag: dict) -> float | None:
+def fitted_parameter(diag: dict) -> dict | None:
+    """The fitted parameter's record (value, sd, interval, bound) of a single named effect."""
     for k, v in (diag.get("fitted") or {}).items():
         if isinstance(v, dict) and isinstance(v.get("value"), (int, float)) and k != "K_chain_N_per_m":
-            return float(v["value"])
+            return v
     return None
 
 
-def fitted_sd(diag: dict) -> float | None:
-    """The reported uncertainty of the fitted value (sd_chi2 and sd_fingerprint combined)."""
-    for k, v in (diag.get("fitted") or {}).items():
-        if isinstance(v, dict) and isinstance(v.get("value"), (int, float)) and k != "K_chain_N_per_m":
-            sd = v.get("sd")
-            return float(sd) if isinstance(sd, (int, float)) and math.isfinite(sd) else None
-    return None
+def shown_by_model(diag: dict | None, effect: str, true_eq: float | None) -> bool | None:
+    """Does the set-up show this recording's effect at the magnitude of its table nearest the
+    truth (at least half of the paired drags called)? None when unknown."""
+    det = (diag or {}).get("detectability")
+    if not det or effect not in SAME_MEANING or not true_eq or true_eq <= 0:
+        return None
+    same = SAME_MEANING[effect][0]
+    pts = [x for x in det["effects"].get(same if isinstance(same, str) else effect, []) if x["value"] > 0]
+    if not pts:
+        return None
+    x = min(pts, key=lambda x: abs(math.log(x["value"] / true_eq)))
+    return x["packings"] > 0 and x["calls"] >= 0.5 * x["packings"]
+
+
+def kind(effect: str) -> str:
+    """What a recording hides: null, single (a library effect), pair, or beyond (no effect of the library)."""
+    if effect == "none":
+        return "null"
+    if "+" in effect:
+        return "pair"
+    return "single" if effect in SAME_MEANING else "beyond"
 
 
 def shown(diag: dict | None, effect: str, true_eq: float | None) -> str:
@@ -125,7 +145,7 @@ def shown(diag: dict | None, effect: str, true_eq: float | None) -> str:
     variant whose parameter means the rig's, how many of the paired drags the whole mismatch
     test calls a mismatch. Blank for an effect-free recording or a diagnosis without it."""
     det = (diag or {}).get("detectability")
-    if not det or effect == "none" or not true_eq or true_eq <= 0:
+    if not det or effect not in SAME_MEANING or not true_eq or true_eq <= 0:
         return ""
     same = SAME_MEANING[effect][0]
     pts = [x for x in det["effects"].get(same if isinstance(same, str) else effect, []) if x["value"] > 0]
@@ -143,117 +163,95 @@ def fmt(x, nd=3) -> str:
     return f"{x:.{nd}g}"
 
 
-def score(rec_dir: Path, out: Path, channels: str) -> str:
-    manifest = json.loads((rec_dir / "truth" / "manifest.json").read_text())
-    rows, conf = [], Counter()
-    for name, truth in sorted(manifest["recordings"].items()):
-        d = out / "diag" / name
-        diag = json.loads((d / "diagnosis.json").read_text()) if (d / "diagnosis.json").exists() else None
-        wall = (d / "wall_s.txt").read_text().split() if (d / "wall_s.txt").exists() else []
-        got = diag["diagnosis"] if diag else ("failed" if wall else "not run")
-        conf[(truth["effect"], got)] += 1
-        fv = fitted_value(diag) if diag and got not in NOT_NAMED else None
-        fsd = fitted_sd(diag) if fv is not None else None
-        true_eq = (model_equivalent(truth["effect"], truth["value"], manifest)
-                   if truth["value"] is not None else None)
-        err = (fv - true_eq) / true_eq if (fv is not None and true_eq and got == truth["effect"]) else None
-        fb, fa = (diag or {}).get("fit_before"), (diag or {}).get("fit_after")
-        variant = (diag or {}).get("variant")
-        rows.append({"name": name, "truth": truth, "got": got, "fitted": fv, "true_eq": true_eq,
-                     "sd": fsd, "z": (fv - true_eq) / fsd if err is not None and fsd else None,
-                     "variant": variant if variant and variant != got else None,
-                     "error": err, "chi2": (fb["chi2"], fa["chi2"]) if fb and fa else None,
-                     "wall": float(wall[0]) if wall else None,
-                     "shown": shown(diag, truth["effect"], true_eq),
-                     "mismatch": (diag or {}).get("mismatch")})
+def collect(rec_dirs: list[Path], out: Path) -> list[dict]:
+    """One row per recording of the sets: its truth and its diagnosis (benchmarks/scoring.py)."""
+    rows = []
+    for rec_dir in rec_dirs:
+        manifest = json.loads((rec_dir / "truth" / "manifest.json").read_text())
+        for name, truth in sorted(manifest["recordings"].items()):
+            d = out / "diag" / rec_dir.name / name
+            diag = json.loads((d / "diagnosis.json").read_text()) if (d / "diagnosis.json").exists() else None
+            wall = (d / "wall_s.txt").read_text().split() if (d / "wall_s.txt").exists() else []
+            got = diag["diagnosis"] if diag else ("failed" if wall else "not run")
+            effect = truth["effect"]
+            par = fitted_parameter(diag) if diag and got == effect else None
+            true_eq = (model_equivalent(effect, truth["value"], manifest) if truth["value"] is not None else None)
+            variant = (diag or {}).get("variant")
+            same = effect in SAME_MEANING and SAME_MEANING[effect][0] in (True, variant)
+            fv = par["value"] if par else None
+            interval = par.get("interval") if par else None
+            fb, fa = (diag or {}).get("fit_before"), (diag or {}).get("fit_after")
+            rows.append({"name": f"{rec_dir.name}/{name}", "set": rec_dir.name, "manifest": manifest,
+                         "record": truth, "truth": effect, "kind": kind(effect), "strength": truth["strength"],
+                         "got": got, "variant": variant if variant and variant != got else None,
+                         "fitted": fv, "sd": par.get("sd") if par else None, "true_eq": true_eq,
+                         "interval": interval, "bound": par.get("bound") if par else None, "same": same,
+                         "error": scoring.relative_error(fv, true_eq) if same else None,
+                         "in_interval": (interval[0] <= true_eq <= interval[1]) if same and interval and true_eq else None,
+                         "chi2": (fb["chi2"], fa["chi2"]) if fb and fa else None,
+                         "wall": float(wall[0]) if wall else None, "shown": shown_by_model(diag, effect, true_eq),
+                         "shown_words": shown(diag, effect, true_eq)})
+    return rows
 
-    effects = sorted({r["truth"]["effect"] for r in rows} - {"none"})
+
+def score(rec_dirs: list[Path], out: Path, channels: str, command: str = "") -> tuple[str, dict]:
+    """The proof's Markdown table and its counts."""
+    rows = collect(rec_dirs, out)
+    table, counts = scoring.targets(rows)
+    conf = Counter((r["truth"], r["got"]) for r in rows)
+    effects = sorted({r["truth"] for r in rows} - {"none"})
     columns = sorted({r["got"] for r in rows} | {"none"})
-    lines = [f"# Independent rig: blind proof of intruder-diagnose ({channels} channel)", "",
-             f"Recordings: `{rec_dir}` ({manifest['profile']} profile, {len(rows)} recordings, box "
-             f"{manifest['box_x']} m, stop at x = {manifest['x_stop']} m), made by `benchmarks/rig/` "
-             f"(stock LIGGGHTS, its own pour, sizes, spring and measuring chain; docs/rig.md). "
-             f"Diagnosed with `--setup calibration --set wire_guide=0`; the truth was read only "
-             f"after every diagnosis had been written.", ""]
-
-    def frac(a, b):
-        return f"{a} of {b}" + (f" ({100 * a / b:.1f} %)" if b else "")
-
-    # the targets count the recordings that were diagnosed; failed or not run ones are listed
-    done = [r for r in rows if r["got"] not in ("failed", "not run")]
-    plain = [r for r in done if r["truth"]["strength"] == "plain"]
-    subtle = [r for r in done if r["truth"]["strength"] == "subtle"]
-    nulls = [r for r in done if r["truth"]["effect"] == "none"]
-    p_ok = sum(r["got"] == r["truth"]["effect"] for r in plain)
-    s_wrong = sum(r["got"] not in NOT_NAMED and r["got"] != r["truth"]["effect"] for r in subtle)
-    s_right = sum(r["got"] == r["truth"]["effect"] for r in subtle)
-    n_ok = sum(r["got"] in NOT_NAMED for r in nulls)
-    named_right = [r for r in done if r["truth"]["effect"] != "none" and r["got"] == r["truth"]["effect"]]
-    # a parameter means the same always (True) or only when the named variant was fitted
-    same = [r for r in named_right if SAME_MEANING[r["truth"]["effect"]][0] in (True, r["variant"])]
-    within = sum(abs(r["error"]) <= 0.25 for r in same if r["error"] is not None)
-    with_sd = [r for r in same if r["z"] is not None]
-    covered = sum(abs(r["z"]) <= 2 for r in with_sd)
-    better = sum(r["chi2"] is not None and r["chi2"][1] < r["chi2"][0]
-                 for r in done if r["got"] not in NOT_NAMED)
-    named = sum(r["got"] not in NOT_NAMED for r in done)
-    failed = [r["name"] for r in rows if r["got"] in ("failed", "not run")]
-
-    def verdict(ok, n=1):
-        return "n/a (none in the set)" if n == 0 else ("**met**" if ok else "**not met**")
-
-    targets = [["plain magnitudes: right effect named in >= 5 of 6", frac(p_ok, len(plain)),
-                verdict(p_ok >= math.ceil(5 / 6 * len(plain)), len(plain))],
-               ["subtle magnitudes: a wrong name on <= 10 %",
-                f"{frac(s_wrong, len(subtle))} wrong ({s_right} right, the rest not named)",
-                verdict(s_wrong <= 0.10 * len(subtle), len(subtle))],
-               ["effect-free: no effect named on >= 95 %", frac(n_ok, len(nulls)),
-                verdict(n_ok >= 0.95 * len(nulls), len(nulls))],
-               ["named effects fit better on held-out packings than the baseline",
-                f"{frac(better, named)} (chi2 after < before)", verdict(better == named, named)],
-               ["fitted within 25 % where the parameter means the same",
-                f"{frac(within, len(same))} of those named right", verdict(within == len(same), len(same))],
-               ["(not a target) the truth within 2 reported sd of the fitted value",
-                f"{frac(covered, len(with_sd))} of those named right", ""]]
-    lines += ["## Targets (issue #12)", "",
-              f"Diagnosed: {len(done)} of {len(rows)} recordings ({len(plain)} plain, {len(subtle)} subtle, "
-              f"{len(nulls)} effect-free).", "",
-              *markdown(targets, columns=["target", "measured", ""]).splitlines(), ""]
+    sets = ", ".join(f"`{d}` ({json.loads((d / 'truth' / 'manifest.json').read_text())['profile']} profile)"
+                     for d in rec_dirs)
+    lines = [f"# Independent rig: blind proof of intruder-diagnose ({channels} channels)", ""]
+    if command:
+        lines += ["Regenerate with:", "", "```sh", command, "```", ""]
+    lines += [f"Recordings: {sets}, {len(rows)} in all, made by `benchmarks/rig/` (stock LIGGGHTS, its own "
+              f"pour, sizes, spring and measuring chain; docs/rig.md). Diagnosed with `--setup calibration "
+              f"--set wire_guide=0`; the truth was read only after every diagnosis had been written.", "",
+              "## Targets (issue 34)", "", *markdown(table, columns=["target", "measured", ""]).splitlines(), ""]
+    failed = [r["name"] for r in rows if r["got"] in scoring.UNFINISHED]
     if failed:
         lines += [f"Not diagnosed (failed or not run): {', '.join(failed)}.", ""]
-    lines += ["`unidentified` and `none` both count as \"not named\".", "",
+    lines += ["`unidentified` and `none` both count as \"not named\"; a name is wrong when it names anything "
+              "the recording does not hide, partly right when it names one of a pair's two and nothing else.", "",
               "## Confusion matrix (rows: concealed; columns: diagnosed)", "",
               *markdown([[e] + [str(conf[(e, c)]) for c in columns] for e in ["none"] + effects],
                         columns=["concealed \\ diagnosed"] + columns).splitlines()]
     every = []
-    order = sorted(rows, key=lambda r: (r["truth"]["effect"] != "none", r["truth"]["effect"],
-                                        r["truth"]["strength"], r["name"]))
-    for r in order:
-        t = r["truth"]
-        tv = "" if t["value"] is None else (fmt(t["value"]) + (f" ({fmt(r['true_eq'])})"
-                                                               if r["true_eq"] != t["value"] else ""))
+    for r in sorted(rows, key=lambda r: (r["truth"] != "none", r["truth"], r["strength"], r["name"])):
+        t = r["record"]
+        if t.get("parts"):
+            tv = ", ".join(f"{k} {fmt(v)}" for k, v in t["parts"].items())
+        else:
+            tv = "" if t["value"] is None else (fmt(t["value"]) + (f" ({fmt(r['true_eq'])})"
+                                                                   if r["true_eq"] != t["value"] else ""))
         chi = f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r["chi2"] else ""
         err = f"{100 * r['error']:+.0f} %" if r["error"] is not None else ""
         got = r["got"] + (f" ({r['variant']})" if r["variant"] else "")
-        fitted = fmt(r["fitted"]) + (f" ± {fmt(r['sd'], 2)}" if r["sd"] is not None else "")
-        every.append([r["name"], t["effect"], t["strength"], tv, got, fitted, err,
-                      f"{r['z']:+.1f}" if r["z"] is not None else "", chi, r["shown"], fmt(r["wall"], 3)])
+        sign = {"lower": "≥ ", "upper": "≤ "}.get(r["bound"], "")
+        fitted = sign + fmt(r["fitted"]) + (f" ± {fmt(r['sd'], 2)}" if r["sd"] is not None else "")
+        interval = f"{fmt(r['interval'][0])}-{fmt(r['interval'][1])}" if r["interval"] else ""
+        inside = {True: "yes", False: "**no**"}.get(r["in_interval"], "")
+        every.append([r["name"], t["effect"], t["strength"], tv, got, r.get("outcome", ""), fitted, interval, inside,
+                      err, chi, r["shown_words"], fmt(r["wall"], 3)])
     lines += ["", "## Every recording", "",
-              "`fitted`: the value ± its reported sd (the recording's packing scatter, the fingerprint's "
-              "sampling noise and the recording's measurement error combined); `(fit - truth) / sd`: where the parameter means the same as the rig's; "
-              "`model shows it`: of the model's own paired drags at the tabled magnitude nearest the truth, how many "
-              "the mismatch test calls a mismatch (the diagnosis's detectability: the model's drags alone, the "
-              "recording setting only the duration and sampling compared).", "",
+              "`fitted`: the value ± its reported sd (≥ or ≤: a bound, the fit at the edge of its range); "
+              "`90 % interval` and `truth in it` where the parameter means the same as the rig's; `model shows it`: "
+              "of the model's own paired drags at the tabled magnitude nearest the truth, how many the mismatch "
+              "test calls a mismatch (the diagnosis's detectability).", "",
               *markdown(every, columns=["recording", "concealed", "strength", "true value (model-equivalent)",
-                                        "diagnosed", "fitted", "error", "(fit - truth) / sd",
+                                        "diagnosed", "outcome", "fitted", "90 % interval", "truth in it", "error",
                                         "chi2 before -> after (held-out)", "model shows it", "s"]).splitlines()]
     meaning = []
     for e in effects:
-        s, why = SAME_MEANING[e]
-        meaning.append([e, f"as {s}" if isinstance(s, str) else ("yes" if s else "no"), why])
+        if e not in SAME_MEANING:
+            continue
+        same, why = SAME_MEANING[e]
+        meaning.append([e, f"as {same}" if isinstance(same, str) else ("yes" if same else "no"), why])
     nuisance = []
     for r in sorted(rows, key=lambda r: r["name"]):
-        n, sd = r["truth"]["nuisance"], r["truth"]["seeds"]
+        n, sd = r["record"]["nuisance"], r["record"]["seeds"]
         nuisance.append([r["name"], f"{n['weighting']}", f"{n['dwell_s']:.2f}", f"{n['rho']:.0f}",
                          f"{n['dt_over_rayleigh']:.3f}", f"{n['lead_in_s']:.3f}", f"{n['zero_N']:+.2f}",
                          f"{sd['fill1']}, {sd['fill2']}, {sd['sizes']}"])
@@ -262,17 +260,20 @@ def score(rec_dir: Path, out: Path, channels: str) -> str:
               "", "## Nuisance values of every recording", "",
               *markdown(nuisance, columns=["recording", "weighting", "dwell s", "rho kg/m3", "dt / T_Rayleigh",
                                            "lead-in s", "zero N", "seeds"]).splitlines()]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n", counts
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--recordings", type=Path, required=True)
+    p.add_argument("--recordings", type=Path, required=True, action="append",
+                   help="a set made by make_recordings.py (repeat for several)")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--channels", choices=["tension", "positions", "spin"], default="tension",
                    help="which copy of the recordings: the tension alone, with the encoders, or with the encoders and the gyroscope")
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--cache", type=Path, help="diagnosis cache (default: the diagnosis's own)")
+    p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
+    p.add_argument("--results", type=Path, help="also write the table here, with the command that regenerates it")
     p.add_argument("--only", help="comma-separated recording names")
     p.add_argument("--score-only", action="store_true", help="write the table from what is diagnosed")
     p.add_argument("--retry", action="store_true",
@@ -282,15 +283,26 @@ def main(argv=None) -> int:
     p.add_argument("--reverse", action="store_true",
                    help="take the recordings in reverse order (a second proof process on the same set)")
     a = p.parse_args(argv)
-    for need in ("setup.json", a.channels):
-        if not (a.recordings / need).exists():
-            p.error(f"{a.recordings / need}: missing (make it with make_recordings.py)")
+    for d in a.recordings:
+        for need in ("setup.json", a.channels):
+            if not (d / need).exists():
+                p.error(f"{d / need}: missing (make it with make_recordings.py)")
     a.out.mkdir(parents=True, exist_ok=True)
+    extra = a.diagnose_arg + (["--prepared", str(a.prepared)] if a.prepared else [])
     if not a.score_only:
-        diagnose_all(a.recordings, a.out, a.channels, a.jobs, a.cache,
-                     a.only.split(",") if a.only else None, a.retry, a.reverse, a.diagnose_arg)
-    table = score(a.recordings, a.out, a.channels)
+        for d in a.recordings:
+            diagnose_all(d, a.out, a.channels, a.jobs, a.cache, a.only.split(",") if a.only else None,
+                         a.retry, a.reverse, extra)
+    command = " ".join(["benchmarks/rig/prove.py", *[x for d in a.recordings for x in ("--recordings", str(d))],
+                        "--out", str(a.out), "--channels", a.channels]
+                       + (["--cache", str(a.cache)] if a.cache else []) + (["--prepared", str(a.prepared)] if a.prepared else [])
+                       + [f"--diagnose-arg={x}" for x in a.diagnose_arg])
+    table, counts = score(a.recordings, a.out, a.channels, command)
     (a.out / "proof.md").write_text(table)
+    (a.out / "summary.json").write_text(json.dumps({"generator": "rig", "channels": a.channels, **counts}, indent=1))
+    if a.results:
+        a.results.parent.mkdir(parents=True, exist_ok=True)
+        a.results.write_text(table)
     print(f"prove: {a.out / 'proof.md'}")
     return 0
 

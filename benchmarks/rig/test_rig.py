@@ -206,44 +206,56 @@ def test_piston_cosine_start(tmp_path):
 
 # ------------------------------------------------------------------ the proof's scoring
 
-def test_prove_scores_unidentified_as_not_named_and_converts_the_wrap_angle(tmp_path):
+def test_prove_scores_the_targets_on_every_set_and_converts_the_wrap_angle(tmp_path):
+    """Scored against a plan's truth: an effect-free recording named unidentified is clean; the
+    plain pulley named with mu 10 % above the model's 90-degree equivalent of the rig's 120 is
+    right, +10 %, its 90 % interval holding the truth; every other effect named grain friction is
+    wrong. In a second set, a pair named as the pair is right, named by one of its two partly
+    right (not wrong), and a bed outside the library named anything is wrong."""
     import json
     import prove
     plan = mk.make_plan("full", 20, 1, 20260)
-    rec, out = tmp_path / "rec", tmp_path / "out"
-    (rec / "truth").mkdir(parents=True)
-    (rec / "truth" / "manifest.json").write_text(json.dumps(plan))
+    beyond = mk.make_plan("beyond", 0, 1, 20261, effects=["chain_compliance+sensor_lowpass", "dense_pour"])
+    out = tmp_path / "out"
+    sets = {}
+    for folder, p in (("full", plan), ("beyond", beyond)):
+        rec = tmp_path / folder
+        (rec / "truth").mkdir(parents=True)
+        (rec / "truth" / "manifest.json").write_text(json.dumps(p))
+        sets[folder] = rec
+    answers = {}
     names = {}
     for name, t in plan["recordings"].items():
         names.setdefault((t["effect"], t["strength"]), name)
-    answers = {}
     for (effect, strength), name in names.items():
         if effect == "none":
-            answers[name] = ("unidentified", None)
+            answers[("full", name)] = ("unidentified", None)
         elif effect == "pulley_friction" and strength == "plain":
-            mu = plan["recordings"][name]["value"]
-            answers[name] = (effect, mu * 4 / 3 * 1.1)     # 10 % above the 90-degree equivalent
+            mu = plan["recordings"][name]["value"] * 4 / 3
+            answers[("full", name)] = (effect, {"value": mu * 1.1, "interval": [0.9 * mu, 1.3 * mu]})
         else:
-            answers[name] = ("grain_friction", 0.5)
-    for name, (got, value) in answers.items():
-        d = out / "diag" / name
+            answers[("full", name)] = ("grain_friction", {"value": 0.5})
+    for name, t in beyond["recordings"].items():
+        answers[("beyond", name)] = ("sensor_lowpass" if "+" in t["effect"] else "rolling_resistance", None)
+    for (folder, name), (got, par) in answers.items():
+        d = out / "diag" / folder / name
         d.mkdir(parents=True)
-        fitted = {} if value is None else {"p": {"value": value}}
-        (d / "diagnosis.json").write_text(json.dumps({"diagnosis": got, "fitted": fitted,
-                                                      "fit_before": {"chi2": 50.0},
-                                                      "fit_after": {"chi2": 10.0}}))
+        (d / "diagnosis.json").write_text(json.dumps({"diagnosis": got, "fitted": {} if par is None else {"p": par},
+                                                      "fit_before": {"chi2": 50.0}, "fit_after": {"chi2": 10.0}}))
         (d / "wall_s.txt").write_text("1\n0\n")
-    table = prove.score(rec, out, "tension")
+    table, counts = prove.score([sets["full"], sets["beyond"]], out, "tension", "prove.py ...")
     rows = [[c.strip() for c in line.strip()[1:-1].split("|")] for line in table.splitlines()
             if line.startswith("|")]
+    assert "prove.py ..." in table  # the command that regenerates it
     # one null diagnosed, unidentified: counted as not named
-    assert ["effect-free: no effect named on >= 95 %", "1 of 1 (100.0 %)", "**met**"] in rows
+    assert ["effect-free: no effect named on >= 95 %", "1 of 1 (100 %)", "**met**"] in rows
     # plain: only the pulley named right, of 6
-    assert ["plain magnitudes: right effect named in >= 5 of 6", "1 of 6 (16.7 %)", "**not met**"] in rows
-    # the pulley's fitted value is scored against mu x (2 pi/3)/(pi/2)
-    assert any("+10 %" in r for r in rows)
-    # 6 subtle, all named wrong
-    assert any(r[1].startswith("6 of 6 (100.0 %) wrong") for r in rows)
+    assert counts["plain"] == 6 and counts["plain_right"] == 1
+    # the pulley's fitted value is scored against mu x (2 pi/3)/(pi/2), its interval holds it
+    assert any("+10 %" in r for r in rows) and counts["in_interval"] == counts["intervals"] == 1
+    # 6 subtle named wrong, the pair partly right, the dense bed wrong: 7 wrong of 8
+    assert counts["hard"] == 8 and counts["hard_wrong"] == 7 and counts["wrong"] == 12
+    assert prove.kind("chain_compliance+sensor_lowpass") == "pair" and prove.kind("dense_pour") == "beyond"
 
 
 def test_prove_reads_what_the_model_shows_at_the_nearest_magnitude_of_the_variant_meant():

@@ -260,3 +260,63 @@ def test_the_setup_shows_a_physics_when_half_the_drags_of_some_magnitude_of_some
     assert gate.shown(det) == {"rolling_resistance", "sensor_lowpass"}
     assert gate.shown(None) is None
     assert not gate.seen({"calls": 0, "packings": 0})
+
+
+def _two_candidates(monkeypatch, r, rows_first, rows_second):
+    """gate.look with the two candidates' held-out rows given (no rerun): its single record."""
+    entries = [{"effect": "pulley_friction", "physics": "pulley_friction", "explained": 0.6, "value": 0.3},
+               {"effect": "sensor_lowpass", "physics": "sensor_lowpass", "explained": 0.5, "value": 20.0}]
+    rows = {"pulley_friction": rows_first, "sensor_lowpass": rows_second}
+
+    def pick(sim, obs, ensemble, heldout, ranking, entry, loo, base, log):
+        return entry, gate.Rerun(((entry["effect"], entry["value"]),), (), (), rows[entry["effect"]])
+    monkeypatch.setattr(gate, "pick_variant", pick)
+    monkeypatch.setattr(gate, "needs_pair", lambda single: False)  # the arbitration alone
+    F = len(r)
+    loo = stats.loo_z(np.random.default_rng(3).normal(size=(12, F)), np.zeros(F))
+    tested = MismatchTest(None, np.zeros((12, F)), Fingerprints({}, {}), {"Zloo": loo})
+    ranking = Ranking(tuple(entries), {}, np.zeros(F), np.ones(F))
+    obs = type("Obs", (), {"r": np.asarray(r, float)})()
+    before = np.full((4, F), 5.0)
+    out, _ = gate.look(None, obs, tested, ranking, list(entries), None, [8, 9, 10, 11], before, {}, lambda *a: None)
+    return out["single"]
+
+
+def test_the_candidate_is_the_one_the_recording_lies_nearer_on_the_axis_between_the_two(monkeypatch):
+    """The first-ranked effect's held-out drags lie at B, the runner-up's at A: a recording at A is
+    judged with the runner-up as the candidate (its position +1), a recording at B with the first;
+    two not told apart keep the fit packings' order. Both are far off on features neither moves
+    (a rig unlike the model): that cancels from the position."""
+    F, h = 12, 4
+    A, B = np.zeros(F), np.zeros(F)
+    B[:3] = 2.0
+    common = np.zeros(F)
+    common[3:] = 3.0  # where neither candidate goes, the recording is
+    jitter = np.random.default_rng(5).normal(0, 0.3, (h, F))
+    jitter[:, :3] = 0.0
+    at_a = _two_candidates(monkeypatch, A + common, np.tile(B, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter)
+    assert at_a["effect"] == "sensor_lowpass" and at_a["margin"]["runner_up"] == "pulley_friction"
+    assert at_a["margin"]["position"] == pytest.approx(1.0)
+    at_b = _two_candidates(monkeypatch, B + common, np.tile(B, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter)
+    assert at_b["effect"] == "pulley_friction" and at_b["margin"]["position"] == pytest.approx(1.0)
+    same = _two_candidates(monkeypatch, A, np.tile(A, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter)
+    assert same["effect"] == "pulley_friction" and not same["margin"]["passed"]
+
+
+def test_a_noisier_runner_up_centred_on_the_recording_is_still_the_candidate(monkeypatch):
+    """The runner-up's reruns scatter about the recording (a deck effect's chaotic drags), the
+    first-ranked effect's lie steadily 2 units off it on three features: the runner-up is nearer
+    on the axis between the two and becomes the candidate, where the mean log distance (the
+    runner-up's scatter adds ~20 to each of its distances, against 12 for the other) would have
+    kept the wrong one (the counter-example: the old rule)."""
+    F, h = 12, 4
+    A, B = np.zeros(F), np.zeros(F)
+    B[:3] = 2.0
+    J = np.random.default_rng(8).normal(0, 1, (h, F))
+    J[:, :3] = 0.0
+    J = 1.5 * (J - J.mean(axis=0)) / J[:, 3:].std(ddof=1)  # centred: the reruns' mean is A
+    first, second = np.tile(B, (h, 1)), A + J
+    u = np.ones(F)
+    assert gate.log_distance(A, second, u) > gate.log_distance(A, first, u)  # distances: the wrong one
+    single = _two_candidates(monkeypatch, A, first, second)
+    assert single["effect"] == "sensor_lowpass" and single["margin"]["position"] > 1.0

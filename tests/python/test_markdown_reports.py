@@ -120,29 +120,31 @@ def test_prove_scores_into_tables(tmp_path):
     for name, (effect, value, strength, got, fitted) in truth.items():
         manifest["recordings"][name] = {"effect": effect, "value": value, "strength": strength,
                                         "nuisance": nuis, "seeds": seeds}
-        d = out / "diag" / name
+        d = out / "diag" / "rec" / name
         d.mkdir(parents=True)
         (d / "diagnosis.json").write_text(json.dumps({
-            "diagnosis": got, "fitted": {"ramp_time": {"value": fitted, "sd": 0.05}} if fitted else {},
+            "diagnosis": got, "fitted": {"ramp_time": {"value": fitted, "sd": 0.05, "interval": [0.21, 0.3]}}
+            if fitted else {},
             "fit_before": {"chi2": 100.0} if fitted else None, "fit_after": {"chi2": 40.0} if fitted else None}))
         (d / "wall_s.txt").write_text("12.5\n")
     (rec / "truth").mkdir(parents=True)
     (rec / "truth" / "manifest.json").write_text(json.dumps(manifest))
-    t = tables(prove.score(rec, out, "tension"))
+    t = tables(prove.score([rec], out, "tension")[0])
     assert t["concealed \\ diagnosed"] == [["concealed \\ diagnosed", "drag_ramp", "none", "unidentified"],
                                           ["none", "0", "1", "0"], ["drag_ramp", "1", "0", "0"],
                                           ["pulley_friction", "0", "0", "1"]]
-    assert t["target"][1] == ["plain magnitudes: right effect named in >= 5 of 6", "1 of 2 (50.0 %)",
-                              "**not met**"]
-    ramp = next(r for r in t["recording"][1:] if r[0] == "rig_01")
-    # the fitted value with its reported sd, and the truth's distance from it in that sd
+    assert t["target"][1] == ["plain magnitudes: right effect named in >= 3 of 4 (of those the set-up shows)",
+                              "1 of 2 (50 %) (1 of 2 (50 %) of all plain)", "**not met**"]
+    ramp = next(r for r in t["recording"][1:] if r[0] == "rec/rig_01")
+    # the fitted value with its reported sd and 90 % interval, which misses the truth 0.2
     # (the diagnosis holds no detectability: what the model shows is left blank)
-    assert ramp == ["rig_01", "drag_ramp", "plain", "0.2", "drag_ramp", "0.25 ± 0.05", "+25 %", "+1.0",
-                    "100 -> 40", "", "12.5"]
-    assert t["target"][6] == ["(not a target) the truth within 2 reported sd of the fitted value",
-                              "1 of 1 (100.0 %) of those named right", ""]
+    assert ramp == ["rec/rig_01", "drag_ramp", "plain", "0.2", "drag_ramp", "right", "0.25 ± 0.05", "0.21-0.3",
+                    "**no**", "+25 %", "100 -> 40", "", "12.5"]
+    assert t["target"][5] == ["90 % intervals hold the truth in about 90 % (at least 80 %)", "0 of 1 (0 %)",
+                              "**not met**"]
     assert t["recording"][0][:3] == ["recording", "concealed", "strength"]
-    assert t[("recording", "weighting")][1] == ["rig_00", "volume", "0.50", "2500", "0.100", "0.100", "+1.00", "10007, 10009, 10037"]
+    assert t[("recording", "weighting")][1] == ["rec/rig_00", "volume", "0.50", "2500", "0.100", "0.100", "+1.00",
+                                                "10007, 10009, 10037"]
 
 
 def test_identifiability_tables_of_known_directions():
@@ -176,22 +178,36 @@ def test_identifiability_tables_of_known_directions():
 
 
 def test_bench_diagnose_tables_count_the_confusions():
+    """The own generator's cases scored as the rig's (benchmarks/scoring.py): the fitted value
+    scored only where the variant fitted is the one concealed; a pair named as its two is right."""
     bench = script("benchmarks/bench_diagnose.py")
-    base = {"value": None, "explained": None, "features_off": 0, "fitted": {}, "rel_error": None,
-            "chi2_before": None, "chi2_after": None, "wall_s": 5.4}
-    rows = [{**base, "recording": "null_0", "truth": "none", "diagnosis": "none"},
-            {**base, "recording": "null_1", "truth": "none", "diagnosis": "unidentified"},
-            {**base, "recording": "drag_ramp_0.2", "truth": "drag_ramp", "value": 0.2, "diagnosis": "drag_ramp",
-             "explained": 0.812, "features_off": 4, "fitted": {"ramp_time": {"value": 0.16, "sd": 0.02}},
-             "rel_error": 0.2,
-             "chi2_before": 500.0, "chi2_after": 50.0, "wall_s": 12.6},
-            {**base, "recording": "scan_drag_ramp_0.05", "truth": "drag_ramp", "value": 0.05, "diagnosis": "none"}]
-    t = tables("\n".join(bench.tables(rows, {"drag_ramp": [0.05]})))
-    # the scan recording is left out of the confusion table, kept in the others
-    assert t["concealed \\ diagnosed"] == [["concealed \\ diagnosed", "drag_ramp", "none", "unidentified"],
-                                          ["drag_ramp", "1", "0", "0"], ["none", "0", "1", "1"]]
-    # the fitted value with its reported sd; (0.16 - 0.2) / 0.02 = -2
-    assert t["recording"][3] == ["drag_ramp_0.2", "drag_ramp 0.2", "drag_ramp", "4", "0.81", "0.16 ± 0.02", "20%",
-                                 "-2.0", "500 -> 50", "13"]
-    assert t["recording"][1][1] == "none"
-    assert t["effect"] == [["effect", "magnitudes diagnosed right", "missed"], ["drag_ramp", "0.2", "0.05"]]
+    det = {"effects": {"drag_ramp": [{"value": 0.15, "calls": 3, "packings": 3}]}}
+    res = {"fit_before": {"chi2": 500.0}, "fit_after": {"chi2": 50.0}, "detectability": det}
+    ramp = bench.case([("drag_ramp", 0.2)], "plain")
+    lp = bench.case([("sensor_lowpass", 10.0)], "plain")
+    pair = bench.case([("chain_compliance", 1.2), ("sensor_lowpass", 25.0)], "")
+    fitted = {"ramp_time": {"value": 0.16, "sd": 0.02, "interval": [0.13, 0.19]}}
+    rows = [("null_0", bench.score_row(bench.case([], ""), {**res, "diagnosis": "none", "fitted": {},
+                                                             "fit_before": None, "fit_after": None})),
+            (ramp["name"], bench.score_row(ramp, {**res, "diagnosis": "drag_ramp", "variant": "drag_ramp",
+                                                  "fitted": fitted})),
+            (lp["name"], bench.score_row(lp, {**res, "diagnosis": "sensor_lowpass", "variant": "sensor_lowpass_2nd",
+                                              "fitted": {"cutoff_hz": {"value": 7.0}}})),
+            (pair["name"], bench.score_row(pair, {**res, "diagnosis": "sensor_lowpass+chain_compliance",
+                                                  "fitted": {}}))]
+    for _, r in rows:
+        r["wall_s"] = 12.6
+    text, counts = bench.table(rows, "t", "bench_diagnose.py ...", "cost")
+    t = tables(text)
+    assert t["concealed \\ diagnosed"] == [["concealed \\ diagnosed", "drag_ramp", "none",
+                                           "sensor_lowpass", "sensor_lowpass+chain_compliance"],
+                                          ["chain_compliance+sensor_lowpass", "0", "0", "0", "1"],
+                                          ["drag_ramp", "1", "0", "0", "0"], ["none", "0", "1", "0", "0"],
+                                          ["sensor_lowpass", "0", "0", "1", "0"]]
+    # the ramp: fitted 20 % low, its interval misses the truth 0.2; the low-pass's 2nd-order
+    # variant is not the 1st-order one concealed: named right, its value not scored
+    assert t["recording"][2] == ["drag_ramp_0.2", "drag_ramp", "plain", "drag_ramp", "right", "0.16 ± 0.02",
+                                 "0.13-0.19", "**no**", "-20%", "500 -> 50", "13"]
+    assert t["recording"][3][4:] == ["right", "7", "", "", "", "500 -> 50", "13"]
+    assert t["recording"][4][4] == "right" and counts["hard"] == 1 and counts["hard_wrong"] == 0
+    assert counts["scored"] == 1 and counts["in_interval"] == 0 and counts["plain_shown_right"] == 2

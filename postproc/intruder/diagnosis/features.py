@@ -1,4 +1,4 @@
-"""Stage 3 of the diagnosis: the signature of a trace, and the statistics that measure the
+"""The diagnosis's features: the signature of a trace, and the statistics that measure the
 measuring chain rather than the bed.
 
 Trace statistics (:mod:`intruder.diagnosis.signature`): levels, force drops, waiting times,
@@ -55,8 +55,8 @@ in series with the bed's own compliance around the intruder. So:
   tell apart two effects that both make the bed stronger and that the tension and the
   positions confuse: a rolling resistance is a torque against each contact's relative
   rotation and lowers the intruder's spin, a higher sliding friction passes more tangential
-  force, and torque, to it and raises it (docs/diagnosis_proof.md: 0.27 m/s of omega R apart
-  against a spread of 0.05-0.10 m/s between packings).
+  force, and torque, to it and raises it (benchmarks/spin_probe.py on the model's drags: 0.27 m/s
+  of omega R apart against a spread of 0.05-0.10 m/s between packings).
 """
 from __future__ import annotations
 

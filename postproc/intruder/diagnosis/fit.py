@@ -1,4 +1,4 @@
-"""Stage 5 of the diagnosis: each effect's predicted shift of the features (its fingerprint),
+"""The fit: each effect's predicted shift of the features (its fingerprint),
 the fit of one effect, and the fit of two effects at once.
 
 A fingerprint is a table [(u, shift)] of feature shifts at fit coordinates u

@@ -1,4 +1,4 @@
-"""Stage 6 of the diagnosis: the claim gate.
+"""The claim gate (the stage :func:`claim`, and its tests).
 
 An effect is *named* only when three things hold, all judged on packings the fit never saw
 (the held-out packings), with the effect rerun there at its fitted value:
@@ -15,8 +15,11 @@ An effect is *named* only when three things hold, all judged on packings the fit
    one held-out packing gave d = 1270 of which 1132 was that feature (the rig's plain ramp on
    the tension channel).
 2. **It beats the runner-up, by a margin and significantly**: the two best effects of the
-   ranking (made on the fit packings) are both rerun on the held-out packings, the one with
-   the smaller held-out distance is the candidate. The margin is where the recording lies on
+   ranking (made on the fit packings) are both rerun on the held-out packings, and the one the
+   recording lies nearer on the axis between their held-out means is the candidate (the
+   position below is negative for the other; two not told apart keep the fit packings' order;
+   the full distances, where the features neither moves add their noise, chose the low-pass
+   for the independent rig's chain compliance on the load cell alone). The margin is where the recording lies on
    the axis between the two (:func:`position`): +1 at the candidate's held-out mean, -1 at the
    runner-up's, 0 midway; it must be at least :data:`MARGIN`, and a one-sided paired t-test of
    log(d_other / d_candidate) against 0 must pass at the look's level, as the improvement's
@@ -161,9 +164,8 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
     the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of
     the improvement and margin tests (each look's, :data:`LOOK_ALPHA`). The residual is judged
     at :data:`intruder.diagnosis.stats.ALPHA` whatever `alpha`: it spends no level, and a
-    lower level would let a claim pass more easily at every look (judged at the look's level
-    from c3d9986 on, a residual at p = 0.032-0.035 passed the gate while the variant veto, at
-    ALPHA, had it outside). Distances are in :func:`units`; the residual test standardises by
+    lower level would let a claim pass more easily at every look (and disagree with the
+    variant veto, which judges the same residual at ALPHA). Distances are in :func:`units`; the residual test standardises by
     `sd` itself and applies the inflation in its tests."""
     u = units(sd, loo)
     d_before, d_after = distances(r, before, u), distances(r, after, u)
@@ -356,9 +358,10 @@ def look(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, cands: l
         runner, run_after = pick_variant(sim, obs, ensemble, heldout, ranking, runner, loo, base, log)
         reruns[runner["effect"]] = run_after
         # the held-out packings arbitrate between the two: the fit packings ranked them,
-        # the packings the fit never saw decide which one is the candidate
-        u = units(sd_fit, loo)
-        if log_distance(r, run_after.rows, u) < log_distance(r, after.rows, u):
+        # the packings the fit never saw decide which one is the candidate: the one the
+        # recording lies nearer on the axis between their held-out means (:func:`position`;
+        # features neither moves cancel from it, where they add noise to the distances)
+        if position(np.asarray(r, float), after.rows, run_after.rows, units(sd_fit, loo)) < 0:
             best, runner, after, run_after = runner, best, run_after, after
     single = judge(r, sd_fit, before, after.rows, None if run_after is None else run_after.rows, loo)
     single["effect"], single["value"] = best["effect"], best["value"]

@@ -1,4 +1,4 @@
-"""Stage 7 of the diagnosis: ``diagnosis.json`` and ``report.md`` with its figures."""
+"""The report: ``diagnosis.json`` and ``report.md`` with its figures."""
 from __future__ import annotations
 
 import json

@@ -1,12 +1,11 @@
-"""Stage 1 of the diagnosis: the model's drags, settled and dragged by LIGGGHTS, cached on disk.
+"""The diagnosis's simulator: the model's drags, settled and dragged by LIGGGHTS, cached on disk.
 
 The drags of a setup live in ``<cache>/<setup>-<key>/drags/``, where the key hashes the setup,
 the ``--set`` values **and the model itself**: the content of every deck in ``inputs/`` and of
 the driver binary and styles library. A changed deck or a rebuilt driver therefore never
 serves stale drags; it gets a new folder. ``setup.json`` there records what the key was made of.
 
-The packings (the settles: 119 of them made 1.4 of the 6.4 h of run time that the proofs'
-cache held on 2026-12-20) live in
+The packings (the settles, a good part of a cache's run time) live in
 ``<cache>/<setup>-settle-<key>/packings/``, keyed the same way over the files a settle can
 read: every deck but :data:`DRAG_ONLY_DECKS` (``drag.in``, which ``settle.in`` never reads),
 the driver and the styles library. A change of what the drag writes or does then reruns the
@@ -238,6 +237,15 @@ class Simulator:
                 if meta["status"] != "ok":
                     raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
         return folder / "packing.restart"
+
+    def finished_packing(self, p: int, variables: dict | None = None) -> Path | None:
+        """The folder of packing `p` (settled with `variables`) where it is finished: a shared
+        cache's, else this cache's; None when it is in neither."""
+        folder = self.packing_folder(p, variables)
+        shared = self._shared(folder, self.settle_root, 1)
+        if shared is not None:
+            return shared
+        return folder if self._done(folder) else None
 
     def packing_folder(self, p: int, variables: dict | None = None) -> Path:
         return self.settle_root / "packings" / (f"{_name(variables)}/" if variables else "") / f"p{p:03d}"

@@ -1,4 +1,4 @@
-"""Stage 4 of the diagnosis: is the recording outside the model's packing-to-packing scatter?
+"""The mismatch test's statistics: is the recording outside the model's packing-to-packing scatter?
 
 The features of an ensemble of drags (one per packing) are not Gaussian: in some packings the
 intruder surfaces early and in others late, one packing may load its first peak twice as
