@@ -178,3 +178,17 @@ def test_a_value_at_the_priors_edge_is_a_bound():
         par = fit.fit_single(e, np.full(F, 10.0 * u), np.zeros(F), np.ones(F), table)["parameters"]["mu_grain"]
         assert par.get("bound") == bound and par["at_prior_edge"] == (bound is not None), u
     assert par["value"] == pytest.approx(fx.from_coordinate(e, 0.2), abs=0.01)
+
+
+def test_a_fit_a_hair_inside_the_priors_edge_is_a_bound_too():
+    """The exact refinement of a chain effect stops within a thousandth of the prior's range of
+    its end (here its chi2 is least at 5.0002 Hz, of a 5-500 Hz prior: not the edge's 5.0
+    itself, which an exact comparison would need): still a bound, f_c <= 5 Hz."""
+    e = fx.EFFECTS["sensor_lowpass"]
+    F = 4
+    table = [(0.1, np.full(F, 1.0)), (0.2, np.full(F, 2.0))]
+    u0 = fx.fit_coordinate(e, 5.0002)
+    exact = lambda v: np.full(F, 2.5 - 100 * abs(fx.fit_coordinate(e, v) - u0))  # noqa: E731
+    par = fit.fit_single(e, np.full(F, 2.5), np.zeros(F), np.ones(F), table, exact)["parameters"]["cutoff_hz"]
+    assert par["value"] != 5.0 and par["value"] == pytest.approx(5.0002, rel=1e-4)
+    assert par["bound"] == "upper" and par["at_prior_edge"]

@@ -287,7 +287,10 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
     if e.parameter:
         v_lo, v_hi = sorted([fx.from_coordinate(e, u_lo), fx.from_coordinate(e, u_hi)])
         sd_chi2 = 0.5 * (v_hi - v_lo)
-        edge = bool(len(grid) > 1 and (u_best <= grid[0] or u_best >= grid[-1]))
+        # at an end of the range fitted (within a thousandth of it: the exact refinement of a
+        # chain effect stops a hair inside), the value is a bound
+        tol = 1e-3 * (hi - lo)
+        edge = bool(len(grid) > 1 and (u_best <= lo + tol or u_best >= hi - tol))
         par = {"value": value, "low": v_lo, "high": v_hi, "sd_chi2": sd_chi2, "unit": e.unit, "at_prior_edge": edge,
                "prior": list(e.prior)}
         recording_sd = sd_chi2
@@ -311,8 +314,10 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
                 par["sd"] = math.hypot(par["sd"], par["sd_measurement"])
         par.update(interval(e, u_best, parts, (u_lo, u_hi)))
         if edge:  # a value at the prior's edge is a bound on the parameter, not a fit
-            par["bound"] = "lower" if (fx.from_coordinate(e, u_best) == max(fx.from_coordinate(e, lo),
-                                                                             fx.from_coordinate(e, hi))) else "upper"
+            end = hi if abs(u_best - hi) < abs(u_best - lo) else lo
+            other = lo if end == hi else hi
+            # at the end of the largest values the truth may lie above: a lower bound
+            par["bound"] = "lower" if fx.from_coordinate(e, end) > fx.from_coordinate(e, other) else "upper"
         entry["parameters"] = {e.parameter: par}
     return entry
 

@@ -9,8 +9,8 @@ compete for the claim: the ranking keeps each physics' best variant, and the oth
 it (:attr:`Ranking.variants`) for the claim gate to choose among on the held-out packings.
 
 A value at an edge of the effect's prior is a bound, not a fit (the parameter's ``bound``:
-``lower``, the truth may lie above it; ``upper``, below). The best-ranked effects whose fit sits
-at an outer edge (not the effect's absence) are fitted again on their wide range
+``lower``, the truth may lie above it; ``upper``, below). The variants of the best-ranked physics
+whose fit sits at an outer edge (not the effect's absence) are fitted again on their wide range
 (:attr:`~intruder.diagnosis.effects.Effect.wide`), a deck effect with paired drags at its ends;
 ``widened_from`` then names the prior they left. Every fitted value carries its 90 % interval
 (:func:`intruder.diagnosis.fit.interval`).
@@ -47,9 +47,6 @@ class Ranking:
         """The entry of one effect (a variant or a ranked one)."""
         return next(x for x in list(self.entries) + [y for f in self.variants.values() for y in f]
                     if x["effect"] == effect)
-
-
-WIDEN = 4  # the best this many ranked effects are refitted on their wide range when at an edge
 
 
 def _fit(e: fx.Effect, obs: Observation, ens, X: np.ndarray, table, table_rows, mean_fit, sd_fit, base: dict) -> dict:
@@ -112,9 +109,11 @@ def _at_outer_edge(e: fx.Effect, entry: dict) -> bool:
 def rank(obs: Observation, tested: MismatchTest, effects: Sequence[fx.Effect], base: dict, sim=None,
          log=lambda *a: None) -> Ranking:
     """Fit every effect of `effects` on the fit packings of the tested ensemble and rank them
-    (module docstring); `base` the set-up's K and V. With `sim`, the best :data:`WIDEN` effects
-    whose fit sits at an outer edge of the prior are fitted again on their wide range (a deck
-    effect's drags at its ends added), the value there being a bound, not a fit."""
+    (module docstring); `base` the set-up's K and V. With `sim`, the variants of the best-ranked
+    physics whose fit sits at an outer edge of the prior are fitted again on their wide range (a
+    deck effect's drags at its ends added), the value there being a bound, not a fit. The others
+    keep their priors: widened, a runner-up at an extreme (a chain 12 times softer than the spring)
+    would compete for the claim with a value no lab would take for that effect."""
     ens, X, fp = tested.ensemble, tested.X, tested.fingerprints
     k = len(ens.fit_packings)
     mean_fit, sd = stats.scale(X[:k], obs.floor)
@@ -122,10 +121,11 @@ def rank(obs: Observation, tested: MismatchTest, effects: Sequence[fx.Effect], b
     by_name = {e.name: e for e in effects}
     fitted = [_fit(e, obs, ens, X, fp.tables[e.name], fp.rows[e.name], mean_fit, sd_fit, base) for e in effects]
     fitted.sort(key=lambda x: x["explained"], reverse=True)
-    if sim is not None:
-        for i, x in enumerate(fitted[:WIDEN]):
+    if sim is not None and fitted:
+        top = fitted[0]["physics"]  # the best-ranked physics: the value the gate would name
+        for i, x in enumerate(fitted):
             e = by_name[x["effect"]]
-            if not _at_outer_edge(e, x):
+            if x["physics"] != top or not _at_outer_edge(e, x):
                 continue
             wide = widened_table(sim, obs, tested, e, base, log)
             if wide is None:
