@@ -171,6 +171,25 @@ def test_cli_out_that_is_a_file_exits_2(tmp_path):
     assert p.returncode == 2 and "--out" in p.stderr and "not a folder" in p.stderr
 
 
+def test_cli_a_set_up_prepared_for_another_exits_2_before_any_run(tmp_path):
+    """--prepared DIR holding no prepared set-up for this setup, --set values and model: exit 2,
+    the message says what DIR holds and how to prepare it; nothing is simulated. Prepare's own
+    bad arguments exit 2 too."""
+    path = write_recording(tmp_path / "r.csv", toy_drag(510))
+    (tmp_path / "prep").mkdir()
+    p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c"),
+                                   "--prepared", str(tmp_path / "prep")], capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    assert "--prepared" in p.stderr and "not prepared for setup calibration" in p.stderr
+    assert "no prepared set-up" in p.stderr and "intruder-diagnose prepare" in p.stderr
+    assert not list((tmp_path / "c").glob("*/packings"))
+    for args, message in ((["--packings", "3"], "--packings 3"), (["--effects", "magic"], "unknown effect(s) magic"),
+                          (["--task", "1", "--slurm"], "--task and --slurm"), (["--task", "100000"], "--task 100000")):
+        p = subprocess.run(DIAGNOSE + ["prepare", "--cache", str(tmp_path / "c")] + args, capture_output=True, text=True)
+        assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
+    assert not list((tmp_path / "c").glob("*/packings"))
+
+
 @pytest.mark.slow
 def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
     """SIGTERM while the baseline is being simulated: exit 130, no LIGGGHTS process of this

@@ -17,7 +17,6 @@ whose fit sits at an outer edge (not the effect's absence) are fitted again on t
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Mapping, Sequence
@@ -96,14 +95,18 @@ def widened_table(sim, obs: Observation, tested: MismatchTest, e: fx.Effect, bas
 
 
 def _at_outer_edge(e: fx.Effect, entry: dict) -> bool:
-    """Does the fit sit at an end of the prior that is not the effect's absence, with the wide
-    range reaching beyond it?"""
+    """Does the fit sit at an end of the prior (a bound) that is not the effect's absence, with
+    the wide range reaching beyond it?"""
     par = entry["parameters"].get(e.parameter, {})
-    if not par.get("bound") or not e.wide:
+    bound = par.get("bound")
+    if not bound or not e.wide:
         return False
-    v = par["value"]
-    lo, hi = min(e.prior), max(e.prior)
-    return v != e.absent and ((math.isclose(v, hi) and max(e.wide) > hi) or (math.isclose(v, lo) and min(e.wide) < lo))
+    lo, hi = fit.prior_coordinates(e)
+    if abs(fx.fit_coordinate(e, par["value"])) <= 1e-3 * (hi - lo):  # the effect absent
+        return False
+    if bound == "lower":  # at the largest values: the wide range must go higher
+        return max(e.wide) > max(e.prior)
+    return min(e.wide) < min(e.prior)
 
 
 def rank(obs: Observation, tested: MismatchTest, effects: Sequence[fx.Effect], base: dict, sim=None,
