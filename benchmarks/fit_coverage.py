@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Are the fitted value's sd and 90 % interval honest? Coverage of the truth on recordings of known truth.
 
-    .venv/bin/python benchmarks/fit_coverage.py --cache runs/cache-full [--setup calibration --set wire_guide=0]
+    .venv/bin/python benchmarks/fit_coverage.py --cache DIR [--prepared runs/cache-full] [--setup calibration --set wire_guide=0]
                                                 [--out DIR] [--cases all|chain] [--run] [--results FILE]
 
 Each pseudo-recording is a drag of the model (the calibration box pulled along x,
@@ -106,7 +106,8 @@ def main(argv=None) -> int:
     from intruder.diagnosis.diagnose import UsageError, parse_settings
     from intruder.diagnosis.simulator import deck_variables
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--cache", type=Path, required=True, help="the diagnosis cache (a prepared set-up's)")
+    p.add_argument("--cache", type=Path, required=True, help="the diagnosis cache (where missing drags go)")
+    p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
     p.add_argument("--setup", default="calibration")
     p.add_argument("--set", action="append", default=None, help="NAME=VALUE of the set-up (default wire_guide=0)")
     p.add_argument("--out", type=Path, default=Path("runs/fit-coverage"))
@@ -119,7 +120,7 @@ def main(argv=None) -> int:
         settings = parse_settings(a.set or ["wire_guide=0"], deck_variables())
     except UsageError as e:
         p.error(str(e))
-    sim = Simulator(a.cache, a.setup, settings, a.jobs, lambda *x: None)
+    sim = Simulator(a.cache, a.setup, settings, a.jobs, lambda *x: None, shared=[a.prepared] if a.prepared else [])
     a.out.mkdir(parents=True, exist_ok=True)
     rows, skipped = [], []
     for name, value, packings in CASES:
@@ -135,7 +136,8 @@ def main(argv=None) -> int:
                   f"90 % [{r['interval_low']:.4g}, {r['interval_high']:.4g}]", flush=True)
     df = pd.DataFrame(rows)
     df.to_csv(a.out / "coverage.csv", index=False)
-    command = " ".join(["benchmarks/fit_coverage.py", "--cache", str(a.cache), "--setup", a.setup,
+    command = " ".join(["benchmarks/fit_coverage.py", "--cache", str(a.cache)]
+                       + (["--prepared", str(a.prepared)] if a.prepared else []) + ["--setup", a.setup,
                         *[x for kv in (a.set or ["wire_guide=0"]) for x in ("--set", kv)], "--out", str(a.out),
                         "--cases", a.cases] + (["--run"] if a.run else []))
     text = "\n".join(["# Coverage of the fitted values' uncertainty: the own generator, known truth", "",

@@ -96,6 +96,7 @@ def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: di
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cache", type=Path, default=runs.REPO / "runs" / "diagnose-cache")
+    p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
     p.add_argument("--setup", default="calibration")
     p.add_argument("--set", action="append", default=None,
                    help="a deck variable NAME=VALUE of the baseline (repeatable; default wire_guide=0)")
@@ -106,7 +107,7 @@ def main(argv=None) -> int:
         settings = parse_settings(a.set or ["wire_guide=0"], deck_variables())
     except UsageError as e:
         p.error(str(e))
-    sim = Simulator(a.cache, a.setup, settings, log=lambda *x: None)
+    sim = Simulator(a.cache, a.setup, settings, log=lambda *x: None, shared=[a.prepared] if a.prepared else [])
     base = sim.base_settings()
     have = [q for q in range(a.packings) if sim.cached(q, {})]
     if len(have) < 4 or any(q not in have for q in range(3)):
@@ -144,7 +145,8 @@ def main(argv=None) -> int:
     groups = {"tension features only": ~pos & ~rot, "with positions": ~rot}
     if spin:
         groups["with positions and spin"] = np.ones_like(pos)
-    command = " ".join(["benchmarks/identifiability.py", "--cache", str(a.cache), "--setup", a.setup,
+    command = " ".join(["benchmarks/identifiability.py", "--cache", str(a.cache)]
+                       + (["--prepared", str(a.prepared)] if a.prepared else []) + ["--setup", a.setup,
                         *[x for kv in (a.set or ["wire_guide=0"]) for x in ("--set", kv)],
                         "--packings", str(a.packings)] + (["--out", str(a.out)] if a.out else []))
     text = report(a.setup, sim.settings, have, shifts, groups, command)
