@@ -164,18 +164,8 @@ def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> di
 
 
 def deck_of(c: dict, base: dict) -> dict:
-    """The drag's deck variables for case `c`: its deck effects' and its own; the prepared
-    variables of both joined."""
-    out, prepare = dict(c["deck"]), [x for x in str(c["deck"].get("prepare", "")).split(",") if x]
-    for e, v in c["items"]:
-        e = fx.EFFECTS[e]
-        if e.kind == "deck":
-            d = e.variables(v, base)
-            prepare += [x for x in str(d.pop("prepare", "")).split(",") if x]
-            out.update(d)
-    if prepare:
-        out["prepare"] = ",".join(prepare)
-    return out
+    """The drag's deck variables for case `c`: its deck effects' and its own."""
+    return fx.deck_of([(fx.EFFECTS[e], v) for e, v in c["items"] if fx.EFFECTS[e].kind == "deck"], base, c["deck"])
 
 
 def nearest_shown(res: dict, effect: str, value: float) -> bool | None:

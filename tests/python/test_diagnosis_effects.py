@@ -85,3 +85,13 @@ def test_the_intruders_own_properties_are_deck_effects_of_the_settle_or_the_drag
         assert fx.fit_coordinate(e, 2.0) == pytest.approx(-fx.fit_coordinate(e, 0.5))
         assert fx.from_coordinate(e, fx.fit_coordinate(e, 1.7)) == pytest.approx(1.7)
     assert diam.prior_edges == (0.6, 2.0) and dens.prior_edges == (0.2, 3.0)
+
+
+def test_two_effects_from_the_pour_on_keep_both_in_the_packings_variables():
+    """A pair of effects that both act from the pour on (the epsd2 law and a larger intruder)
+    settles its packing with the variables of both; a chain effect adds none."""
+    epsd2, diam, lp = fx.EFFECTS["rolling_resistance_epsd2"], fx.EFFECTS["intruder_diameter"], fx.EFFECTS["sensor_lowpass"]
+    d = fx.deck_of([(epsd2, 0.2), (diam, 1.5), (lp, 20.0)], {}, {"dense": 1, "prepare": "dense"})
+    assert d == {"mu_roll": 0.2, "roll_model": "epsd2", "d_intr_ratio": 1.5, "dense": 1,
+                 "prepare": "dense,mu_roll,roll_model,d_intr_ratio"}
+    assert fx.deck_of([(fx.EFFECTS["drag_ramp"], 0.1)], {}) == {"ramp": 0.1}

@@ -197,6 +197,21 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in [
 ]}
 
 
+def deck_of(items, base: dict, extra: dict | None = None) -> dict:
+    """The drag's deck variables for several effects at once, `items` [(Effect, value), ...]
+    (chain effects add none), with `extra` variables: merged, and the variables that act from
+    the pour on (``prepare``) of all of them joined."""
+    out = dict(extra or {})
+    prepare = [x for x in str(out.pop("prepare", "")).split(",") if x]
+    for e, v in items:
+        d = dict(e.variables(v, base))
+        prepare += [x for x in str(d.pop("prepare", "")).split(",") if x and x not in prepare]
+        out.update(d)
+    if prepare:
+        out["prepare"] = ",".join(prepare)
+    return out
+
+
 def select(names: list[str] | None) -> list[Effect]:
     """The effects searched for `names` (all when None): a name selects its family's variants
     too (``sensor_lowpass``: both orders)."""

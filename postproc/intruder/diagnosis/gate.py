@@ -291,12 +291,8 @@ def candidates(ranking: Ranking, detect: dict | None) -> list[dict]:
 def rerun(sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[int], items, base: dict) -> Rerun:
     """`items` [(Effect, value), ...] on the `heldout` packings: the deck effects' drags (one
     more drag each, or the cache's), the chain effects applied to them exactly."""
-    deck, chain = {}, []
-    for e, v in items:
-        if e.kind == "deck":
-            deck.update(e.variables(v, base))
-        else:
-            chain.append((e, v))
+    deck = fx.deck_of([(e, v) for e, v in items if e.kind == "deck"], base)
+    chain = [(e, v) for e, v in items if e.kind == "chain"]
     heldout = list(heldout)
     series = sim.drags([(p, deck) for p in heldout]) if deck else ensemble.drags(heldout)
     return Rerun(tuple((e.name, v) for e, v in items), tuple(series), tuple(chain),
