@@ -1,6 +1,5 @@
 """intruder.diagnosis.simulator: the cache's keys follow the model, and a prepared effect is settled
 with its own variables."""
-import json
 from pathlib import Path
 
 import numpy as np

@@ -75,7 +75,6 @@ from types import MappingProxyType
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
-import pandas as pd
 
 from . import effects as fx
 from . import fit, stats
