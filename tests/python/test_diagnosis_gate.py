@@ -114,7 +114,7 @@ def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
     assert m["ratio"] == pytest.approx(1.75, abs=0.01) and not m["significant"] and not m["passed"]
     assert m["position"] == pytest.approx(8.60, abs=0.02)
     assert m["d_runner"] == pytest.approx([1.84, 3.10, 0.83, 1.98])  # per packing, in diagnosis.json
-    assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(3.38, abs=0.01)
+    assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(3.04, abs=0.01)
     # the rig's subtle chain compliance with positions: a lead on every packing
     m = margin([2.54, 2.09, 2.60, 6.34])
     assert m["significant"] and m["passed"] and m["t"] == pytest.approx(4.5, abs=0.1)
@@ -172,16 +172,17 @@ def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_exp
     assert not gate.judge(A, np.ones(F), before, a + jitter, a + jitter, loo)["margin"]["passed"]
 
 
-def test_three_looks_keep_the_false_claim_rate_at_alpha():
-    """Pocock's constant level for the paired t at 4, 8 and 12 held-out packings: a claim at
-    any look for an effect that improves nothing has probability <= 0.05; the level of one
-    look (0.05), the two looks' constant (0.028) or the normal-theory constant (0.0232) used at
-    every look would exceed it."""
-    assert gate.LOOKS == (4, 8, 12)
+def test_two_looks_keep_the_false_claim_rate_at_alpha():
+    """Pocock's constant level for the paired t at 4 and 8 held-out packings: a claim at
+    either look for an effect that improves nothing has probability <= 0.05; the level of one
+    look (0.05) or the normal-theory constant (0.0304) used at both looks would exceed it, and
+    so would the two looks' level used at three looks (4, 8, 12), which needs 0.0215."""
+    assert gate.LOOKS == (4, 8)
     assert 0.045 < gate.sequential_level(gate.LOOK_ALPHA) <= 0.05
-    assert gate.sequential_level(0.0232) > 0.05
-    assert gate.sequential_level(0.028) > 0.06
-    assert gate.sequential_level(0.05) > 0.08
+    assert gate.sequential_level(0.0304) > 0.05
+    assert gate.sequential_level(0.05) > 0.075
+    assert gate.sequential_level(gate.LOOK_ALPHA, looks=(4, 8, 12)) > 0.06
+    assert gate.sequential_level(0.0215, looks=(4, 8, 12)) <= 0.0505
     # one look at its own level is the plain t-test: its rate is the level
     assert gate.sequential_level(0.05, looks=(4,)) == pytest.approx(0.05, abs=0.002)
 
@@ -232,9 +233,8 @@ def test_a_borderline_gate_looks_again_on_new_packings_and_stops_at_the_budget(m
     assert sorted(set(out.ensemble.series) - set(range(12))) == [12, 13, 14, 15]  # their baseline drags
     assert out.heldout == (8, 9, 10, 11, 12, 13, 14, 15) and len(out.before) == 8
     assert out.outcome == "single" and [x["outcome"] for x in out.record["looks"]] == ["unidentified", "single"]
-    seen, out = _scripted_gate(monkeypatch, [narrow, narrow, narrow, narrow])
-    assert seen[-1] == list(range(8, 20)) and len(out.before) == 12
-    assert len(seen) == 3 and out.outcome == "unidentified"  # the budget: three looks
+    seen, out = _scripted_gate(monkeypatch, [narrow, narrow, narrow])
+    assert len(seen) == 2 and out.outcome == "unidentified"  # the budget: two looks
     seen, out = _scripted_gate(monkeypatch, [_record(-0.2, False, 1.43, True, 0.4)])
     assert out.outcome == "unidentified" and seen == [[8, 9, 10, 11]]
 

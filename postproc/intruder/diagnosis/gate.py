@@ -40,14 +40,17 @@ An effect is *named* only when three things hold, all judged on packings the fit
 **Sequential looks.** A call that fails only narrowly (:func:`borderline`: every failed
 condition near its bar, as when two candidates are close and the margin's lead is not yet
 significant) is not decided on four packings: four more packings the fit never saw are added
-and the gate is judged again on all of them, up to twelve (:data:`LOOKS`); that is the budget.
-Because the claim may then be made at any of three looks, the improvement test of each look
-runs at the nominal level :data:`LOOK_ALPHA` (Pocock's design, with the level set for the paired
-t-test at 4, 8 and 12 packings), so that the chance of a claim for an effect that does not
-improve the fit stays at most alpha = 0.05 over the looks (:func:`sequential_level`); the
-margin's test runs at the same level (a wrong name, the runner-up really as good, is then
-claimed at most as often). The residual carries no level to spend: more packings only measure
-it better.
+and the gate is judged again on all eight (:data:`LOOKS`); that is the budget. Because the
+claim may then be made at either of two looks, the improvement test of each look runs at the
+nominal level :data:`LOOK_ALPHA` (Pocock's design, with the level set for the paired t-test at
+4 and 8 packings), so that the chance of a claim for an effect that does not improve the fit
+stays at most alpha = 0.05 over both looks (:func:`sequential_level`); the margin's test runs
+at the same level (a wrong name, the runner-up really as good, is then claimed at most as
+often). The residual carries no level to spend: more packings only measure it better. A third
+look (12 packings, at Pocock's 0.0215) makes the gate more decisive, not more right: a wrong
+fit of the true effect is then outvoted as consistently as a right one (the own generator's
+40 Hz low-pass on the 0.6 m box, fitted at 13 Hz on four fit packings, was named chain
+compliance on the third look, `unidentified` on two).
 
 **Only what the setup can show.** The gate's candidate and runner-up are taken from the
 effects whose drags the mismatch test calls on at least :data:`SEEN` of the paired drags at
@@ -84,11 +87,11 @@ from .observation import Observation, feature_matrix
 from .ranking import Ranking
 
 MARGIN = 0.5  # the recording's position between the runner-up (-1) and the candidate (+1), at least
-LOOKS = (HELDOUT, 2 * HELDOUT, 3 * HELDOUT)  # held-out packings at each look; the last is the budget
+LOOKS = (HELDOUT, 2 * HELDOUT)  # held-out packings at the first look and at the last (the budget): 4, 8
 # nominal one-sided level of each look's paired t-test; sequential_level(LOOK_ALPHA) <= 0.05
-# (Pocock's constant level, found for the t-test at 4, 8 and 12 packings on 1e6 draws: 0.04997
-# at 0.0215, 0.0510 at 0.022; the normal-theory constant for three looks, 0.0232, gives 0.0536)
-LOOK_ALPHA = 0.0215
+# (Pocock's constant level, found for the t-test at 4 and 8 packings: 0.0485 at 0.028, 0.0502
+# at 0.029, 1e6 draws; the normal-theory value 0.0304 would give 0.0527 with the t-test)
+LOOK_ALPHA = 0.028
 # a failed condition is narrow when: the effect improves the held-out fit on average (log
 # ratio > 0), the position reaches at least half of MARGIN, the residual's p at least a
 # tenth of alpha

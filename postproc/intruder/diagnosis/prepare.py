@@ -34,7 +34,7 @@ from .simulator import CacheError, Simulator
 from .. import runs
 
 MANIFEST = "prepared.json"
-PACKINGS = 20  # baseline packings prepared: the 12 of a diagnosis and the 8 of the claim gate's later looks
+PACKINGS = 20  # baseline packings prepared: a diagnosis's 12, 4 more while a call is borderline, a second look's 4
 
 
 def plan(effects, base: dict, packings: int = PACKINGS) -> list[tuple[int, dict]]:
@@ -134,7 +134,7 @@ def main(argv: list[str]) -> int:
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     p.add_argument("--cache", type=Path, help="where the runs go (default: the diagnosis's cache, runs/diagnose-cache)")
     p.add_argument("--packings", type=int, default=PACKINGS,
-                   help=f"baseline packings to prepare (default {PACKINGS}: a diagnosis's 12 and the later looks' 8)")
+                   help=f"baseline packings to prepare (default {PACKINGS}: a diagnosis's 12, 4 more while a call is borderline, a second look's 4)")
     p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS))
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--task", type=int, help="run only the plan's run number TASK (a SLURM array task)")

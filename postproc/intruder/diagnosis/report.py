@@ -183,7 +183,7 @@ def markdown(r: dict) -> str:
         looks = g.get("looks", [])
         if len(looks) > 1:
             lines.append("- looks (a narrow call is judged again with more held-out packings; each look's "
-                         "improvement and margin tests at the level that keeps all looks together at alpha = 0.05): " + "; ".join(
+                         "improvement and margin tests at the level that keeps two looks at alpha = 0.05): " + "; ".join(
                              f"{len(x['heldout'])} packings: {x['effect']}, t {x['t']:.2f} (needs > "
                              f"{x['critical']:.2f}), margin {_look_margin(x)}, residual p "
                              f"{x['residual_p']:.3g}: {x['outcome']}" for x in looks) + ".")
