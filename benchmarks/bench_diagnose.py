@@ -86,8 +86,10 @@ PROFILES = {
                  ("intruder_diameter", 1.25), ("intruder_friction", 0.6))]
              + [case([("chain_compliance", 1.2), ("sensor_lowpass", 25.0)], ""),
                 case([], "", "dense_bed", "dense_bed", {"dense": 1, "prepare": "dense"})]},
-    # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects
-    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5", "wire_guide": "0"}, "seeds": 8, "max_seeds": 8,
+    # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects,
+    # the diagnosis's default 12 packings (8 fit packings; with 8 packings, 4 fit packings, on which
+    # this 40 Hz low-pass was fitted at 13 Hz and the rig's 6.5 Hz one at 4.1 Hz)
+    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5", "wire_guide": "0"}, "seeds": 12, "max_seeds": 12,
            "nulls": 2, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"],
            "cases": [case([(e, v)], "plain") for e, v in
                      (("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2))]},

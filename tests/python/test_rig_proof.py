@@ -19,6 +19,8 @@ REPO = Path(__file__).resolve().parents[2]
 RIG = REPO / "benchmarks" / "rig"
 pytestmark = [pytest.mark.driver, pytest.mark.slow]
 SEARCHED = "sensor_lowpass,pulley_friction,drag_ramp,chain_compliance"  # as bench_diagnose's ci profile
+# the diagnosis's default 12 packings, as bench_diagnose's ci profile (with 8, 4 fit packings: the
+# rig's 6.5 Hz low-pass from the load cell alone was fitted at 4.1 Hz and not named)
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +36,7 @@ def rig_ci(tmp_path_factory):
 @pytest.mark.skipif(shutil.which("liggghts") is None, reason="the rig runs Debian's stock liggghts")
 @pytest.mark.parametrize("channels", ["tension", "spin"], ids=["tension", "every-channel"])
 def test_rig_ci_recordings_diagnosed_blind(tmp_path, ci_diagnose_cache, rig_ci, channels):
-    extra = [f"--diagnose-arg={a}" for a in ("--seeds", "8", "--max-seeds", "8", "--effects", SEARCHED)]
+    extra = [f"--diagnose-arg={a}" for a in ("--seeds", "12", "--max-seeds", "12", "--effects", SEARCHED)]
     p = subprocess.run([sys.executable, str(RIG / "prove.py"), "--recordings", str(rig_ci), "--out",
                         str(tmp_path / "proof"), "--cache", str(ci_diagnose_cache), "--jobs", "2",
                         "--channels", channels, *extra], capture_output=True, text=True, timeout=2400)

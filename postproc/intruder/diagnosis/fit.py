@@ -331,8 +331,10 @@ def interval(e: fx.Effect, u_best: float, parts: dict, chi2_range: tuple[float, 
     central `level` range of :func:`fingerprint_spread`'s refits, themselves Student-t) and the
     recording's measurement error (:func:`measurement_spread`'s central range), combined in
     quadrature as half-widths about the fitted coordinate; without the packing part, the chi2
-    interval stands for it. Clipped to the prior; the coordinate's map to the value may be
-    non-linear (1/f_c), so the interval need not be symmetric about the value."""
+    interval stands for it. Clipped to the effect's wide range (:attr:`Effect.wide`; its prior
+    when it has none): the uncertainty of a value near the prior's edge reaches past it. The
+    coordinate's map to the value may be non-linear (1/f_c), so the interval need not be
+    symmetric about the value."""
     q = 0.5 + level / 2
     half2 = 0.0
     pk = parts.get("packing", {}).get("coordinates", np.zeros(0))
@@ -345,7 +347,7 @@ def interval(e: fx.Effect, u_best: float, parts: dict, chi2_range: tuple[float, 
         if len(c) >= 3:
             lo_c, hi_c = np.percentile(c, [100 * (1 - q), 100 * q])
             half2 += (0.5 * (hi_c - lo_c)) ** 2
-    lo, hi = prior_coordinates(e)
+    lo, hi = prior_coordinates(e.widened())  # the credible range, not the prior the fit searched
     half = math.sqrt(half2)
     ends = sorted(fx.from_coordinate(e, float(np.clip(u, lo, hi))) for u in (u_best - half, u_best + half))
     return {"interval": ends, "interval_level": level}
