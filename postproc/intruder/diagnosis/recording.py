@@ -1,4 +1,5 @@
-"""Load-cell recordings of one drag: reading, validation, drag-start detection.
+"""Load-cell recordings of one drag: reading, validation, drag-start detection, and the
+recording as the diagnosis's first value (:func:`load` -> :class:`Recording`, the file read once).
 
 A recording is a CSV with columns ``time_s, tension_N``, optionally
 ``tether_x_m, intruder_x_m`` (both or neither) and ``intruder_wy_rad_s`` (the
