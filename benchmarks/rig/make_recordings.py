@@ -78,9 +78,11 @@ MAGNITUDES = {
     # two at once: a softer chain and a slower load cell (the pair)
     "chain_compliance+sensor_lowpass": {"parameter": "", "parts": {"chain_compliance": (1.0, 1.5),
                                                                    "sensor_lowpass": (20.0, 30.0)}},
-    # outside the library: the grains thrown down at 2 m/s from the hopper (a denser, stronger bed;
-    # four thin batches 60 ms apart do not fit: a batch lands in the next one's hopper slab)
-    "dense_pour":         {"parameter": "", "deck": {"pour_v": -2.0}},
+    # outside the library: the grains rained in four thin batches, a quarter second apart, thrown
+    # down at 1 m/s (a denser, stronger bed; a thin slab each, so that a batch has left the hopper
+    # before the next is poured into it)
+    "dense_pour":         {"parameter": "", "deck": {"pour_batches": 4, "pour_gap": 0.25, "pour_phi": 0.05,
+                                                     "pour_v": -1.0}},
 }
 ONE_STRENGTH = ("chain_compliance+sensor_lowpass", "dense_pour")  # made once, "plain"
 
