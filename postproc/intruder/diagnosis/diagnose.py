@@ -49,7 +49,7 @@ from .observation import Observation, observe
 from .ranking import Ranking, rank
 from .recording import Recording
 from .simulator import CacheError, Simulator, deck_variables
-from .. import runs
+from .. import add_version_option, runs
 
 RESERVED = {"setup", "inputs", "out", "packing", "seed", "seed_sizes"}
 
@@ -277,6 +277,11 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+def _progress(*args) -> None:
+    """The diagnosis's progress lines, on stderr (the result line goes to stdout)."""
+    print(*args, file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     signal.signal(signal.SIGTERM, _terminate)
@@ -284,18 +289,25 @@ def main(argv=None) -> int:
     if argv[:1] == ["prepare"]:  # a set-up's fingerprints, once (intruder.diagnosis.prepare)
         return prepare.main(argv[1:])
     p = argparse.ArgumentParser(prog="intruder-diagnose", description=__doc__.splitlines()[0],
-                                epilog="intruder-diagnose prepare --help: a set-up's fingerprints, computed once")
-    p.add_argument("recording", type=Path)
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+                                epilog="The recording's format and the method: docs/diagnose.md. "
+                                "intruder-diagnose prepare --help: a set-up's fingerprints, computed once.")
+    add_version_option(p)
+    p.add_argument("recording", type=Path, help="the load-cell recording, CSV: time_s, tension_N "
+                   "[, tether_x_m, intruder_x_m] [, intruder_wy_rad_s]")
+    p.add_argument("--out", type=Path, required=True,
+                   help="folder for diagnosis.json, report.md and the figures")
+    p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration",
+                   help="the model's set-up of the recorded drag (default calibration: the box)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a deck variable of the recorded drag (repeatable; e.g. --set K=20000)")
     p.add_argument("--seeds", type=int, default=12, help="baseline packings to start with (default 12)")
     p.add_argument("--max-seeds", type=int, default=20,
                    help="packings the ensemble may grow to while the call is borderline (default 20)")
-    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--jobs", type=int, default=1, help="LIGGGHTS runs at once (default 1)")
     p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS)
                    + " (a family name selects its variants: sensor_lowpass both orders)")
-    p.add_argument("--cache", type=Path)
+    p.add_argument("--cache", type=Path, help="the model runs' cache, shared between diagnoses "
+                   "(default: runs/diagnose-cache of the checkout, or of the working folder)")
     p.add_argument("--prepared", type=Path, action="append", default=[], metavar="DIR",
                    help="a set-up prepared by intruder-diagnose prepare, read-only (repeat for several)")
     p.add_argument("--no-positions", action="store_true",
@@ -325,7 +337,7 @@ def main(argv=None) -> int:
         except FileNotFoundError as e:
             raise UsageError(str(e)) from None
         sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs,
-                        shared=a.prepared)
+                        log=_progress, shared=a.prepared)
         for d in a.prepared:
             try:
                 prepare.check_prepared(sim, d)
@@ -334,8 +346,8 @@ def main(argv=None) -> int:
         # the recording, its scale and its drag start, before any simulation; read once
         recording = rec.load(a.recording, expected_peak(sim))
         result = diagnose(recording, a.out, a.setup, settings, a.seeds, a.jobs, names,
-                          max_seeds=a.max_seeds, use_positions=not a.no_positions, sim=sim,
-                          use_spin=not a.no_spin)
+                          log=_progress, max_seeds=a.max_seeds, use_positions=not a.no_positions,
+                          sim=sim, use_spin=not a.no_spin)
     except (UsageError, rec.RecordingError) as e:
         print(f"intruder-diagnose: {e}", file=sys.stderr)
         return 2

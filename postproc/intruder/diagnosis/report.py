@@ -79,32 +79,33 @@ def _figures(fig, result: dict, out: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from .. import plotstyle
+    plotstyle.use_style()
 
     def traces(name, lines, color, label, title, shade=()):
-        f, ax = plt.subplots(figsize=(7.0, 3.2))
+        f, ax = plt.subplots(figsize=plotstyle.size("double", 0.42), layout="constrained")
         for i, y in enumerate(lines):
             ax.plot(fig.t, y, color=color, lw=0.6, label=label if i == 0 else None)
         ax.plot(fig.t, fig.recording, color="k", lw=0.9, label="recording")
         for lo, hi in shade:
             ax.axvspan(lo, hi, color="tab:red", alpha=0.12, lw=0)
-        ax.set_xlabel("time since the drag start [s]")
-        ax.set_ylabel("tension T [N]")
-        ax.set_title(title, fontsize=9)
-        ax.legend(fontsize=8, loc="upper left")
-        f.tight_layout()
-        f.savefig(out / name, dpi=150)
+        ax.set_xlabel("time since the drag start (s)")
+        ax.set_ylabel("tension T (N)")
+        ax.set_title(title)
+        ax.legend(loc="upper left")
+        plotstyle.save(f, out / name)  # NAME.png at 300 dpi and NAME.pdf
         plt.close(f)
 
     traces("recording_vs_baseline.png", fig.baseline, "0.6", "baseline drags (one per packing)",
            "recording vs the baseline ensemble (shaded: windows that differ)", fig.shade)
     if result["ranking"]:
         r = result["ranking"]
-        f, ax = plt.subplots(figsize=(5.5, 3.2))
-        ax.barh([x["effect"] for x in r][::-1], [max(x["explained"], 0) for x in r][::-1], color="tab:blue")
-        ax.set_xlabel("share of the mismatch (chi2) explained on the fit packings")
+        f, ax = plt.subplots(figsize=plotstyle.size("single", 0.9), layout="constrained")
+        ax.barh([x["effect"] for x in r][::-1], [max(x["explained"], 0) for x in r][::-1],
+                color=plotstyle.ordered_colours(3)[1])
+        ax.set_xlabel("share of the mismatch (chi2) explained\non the fit packings")
         ax.set_xlim(0, 1)
-        f.tight_layout()
-        f.savefig(out / "ranking.png", dpi=150)
+        plotstyle.save(f, out / "ranking.png")
         plt.close(f)
     if fig.fitted:  # a candidate was rerun on the held-out packings
         traces("recording_vs_fitted.png", fig.fitted, "tab:orange", fig.fitted_label,

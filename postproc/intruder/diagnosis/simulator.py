@@ -23,6 +23,7 @@ import fcntl
 import hashlib
 import json
 import shutil
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -73,8 +74,8 @@ def model_files(inputs: Path | None = None, driver: Path | None = None,
     `stage` "settle": without :data:`DRAG_ONLY_DECKS` (what a packing can depend on)."""
     if stage not in ("drag", "settle"):
         raise ValueError(f"model_files: stage must be drag or settle (got {stage!r})")
-    inputs = Path(inputs or runs.find_inputs())
     driver = Path(driver or runs.find_driver())
+    inputs = Path(inputs or runs.find_inputs(driver=driver))  # the decks installed with it
     decks = sorted(inputs.glob("*.in"))
     if stage == "settle":
         decks = [f for f in decks if f.name not in DRAG_ONLY_DECKS]
@@ -307,11 +308,27 @@ class Simulator:
 
     def drags(self, jobs: list[tuple[int, dict]]) -> list[pd.DataFrame]:
         """Several drags, `self.jobs` at a time (the packings of the drags not yet finished
-        settled first, so no packing is settled twice)."""
+        settled first, so no packing is settled twice). While any of them is not finished, a
+        tqdm bar on stderr counts the settles and drags."""
+        from tqdm import tqdm
         packings = sorted({p for p, v in jobs if self.finished_drag(p, v) is None})
-        with ThreadPoolExecutor(self.jobs) as pool:
-            list(pool.map(self.packing, packings))
-            return list(pool.map(lambda j: self.drag(*j), jobs))
+        missing = (sum(self.finished_packing(p) is None for p in packings)
+                   + sum(self.finished_drag(p, v) is None for p, v in jobs))
+        bar = tqdm(total=len(packings) + len(jobs), desc=f"diagnose: {missing} model runs to do",
+                   unit="run", file=sys.stderr, disable=missing == 0, ncols=100,
+                   ascii=not sys.stderr.isatty(), dynamic_ncols=False)
+
+        def counted(f):
+            def run(*args):
+                try:
+                    return f(*args)
+                finally:
+                    bar.update(1)
+            return run
+
+        with bar, ThreadPoolExecutor(self.jobs) as pool:
+            list(pool.map(counted(self.packing), packings))
+            return list(pool.map(lambda j: counted(self.drag)(*j), jobs))
 
     def base_settings(self) -> dict:
         """The spring stiffness K, drag rate V and grain density rho the drag uses (the effects
