@@ -70,6 +70,7 @@ target_compile_options(intruder_core PRIVATE -Wall -Wextra)
 add_library(intruder_styles SHARED
   common/style_registry.cpp
   common/command_error.cpp
+  common/restart_guard.cpp
   common/contact_tap.cpp
   fix_virtual_spring/fix_virtual_spring.cpp
   compute_intruder_work/fix_intruder_work.cpp

@@ -19,6 +19,13 @@
        undefined symbol, so the linker exports this definition from the
        executable and the library's calls bind to it (checked by
        tests/python/test_hostile.py and `nm -D liggghts-intruder`).
+   read_restart and write_restart first read the file back on rank 0 in a
+   LIGGGHTS of their own (common/restart_guard.h); an error of that reading
+   is LIGGGHTS' Error::all (MPI_Finalize, then exit) or Error::one
+   (MPI_Abort) on rank 0 alone. MPI_Finalize is defined here too: during
+   that reading it prints what failed and aborts every rank (a finalize on
+   one rank would wait for the others for ever); otherwise it is
+   PMPI_Finalize.
 ------------------------------------------------------------------------- */
 
 #include <mpi.h>
@@ -27,18 +34,33 @@
 
 #include "input.h"
 #include "lammps.h"
+#include "restart_guard.h"
 #include "style_registry.h"
 
 using namespace LAMMPS_NS;
 
 extern "C" int MPI_Abort(MPI_Comm comm, int errorcode) {
+  if (intruder::restart_check_running()) {
+    intruder::report_restart_check();
+    comm = MPI_COMM_WORLD;  // the reading's communicator is MPI_COMM_SELF: end every rank
+  }
   std::fflush(nullptr);  // every open output stream: screen, log, files written by the deck
   return PMPI_Abort(comm, errorcode);
+}
+
+extern "C" int MPI_Finalize() {
+  if (intruder::restart_check_running()) {
+    intruder::report_restart_check();
+    std::fflush(nullptr);
+    return PMPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  return PMPI_Finalize();
 }
 
 int main(int argc, char **argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   MPI_Init(&argc, &argv);
+  intruder::restart_check_aborts(true);
 
   LAMMPS *lammps = new LAMMPS(argc, argv, MPI_COMM_WORLD);
   intruder::register_styles(lammps);

@@ -30,6 +30,7 @@
 #include "modify.h"
 
 #include "command_error.h"
+#include "restart_guard.h"
 
 #include "compute_force_chains.h"
 #include "contact_tap.h"
@@ -124,6 +125,12 @@ const CommandEntry kCommands[] = {
     {"error", &run_command<LAMMPS_NS::CommandError>},
 };
 
+// stock commands replaced by a guarded version of the same syntax (restart_guard.h)
+const CommandEntry kReplacedCommands[] = {
+    {"read_restart", &run_command<LAMMPS_NS::CommandReadRestart>},
+    {"write_restart", &run_command<LAMMPS_NS::CommandWriteRestart>},
+};
+
 template <typename Map, typename Fn>
 void insert_style(LAMMPS *lmp, Map &map, const char *kind, const char *name, Fn fn) {
   if (map.count(name) != 0) {
@@ -145,6 +152,15 @@ void register_styles(LAMMPS *lmp) {
   for (const ComputeEntry &e : kComputes) insert_style(lmp, computes, "compute", e.name, e.create);
   CommandMap &commands = *(lmp->input->*member_pointer(CommandMapTag{}));
   for (const CommandEntry &e : kCommands) insert_style(lmp, commands, "command", e.name, e.run);
+  for (const CommandEntry &e : kReplacedCommands) {
+    if (commands.count(e.name) == 0) {
+      const std::string msg = std::string("liggghts-intruder: this LIGGGHTS build has no command '") +
+                              e.name + "' to replace";
+      lmp->error->all(FLERR, msg.c_str());
+    }
+    commands[e.name] = e.run;
+  }
+  install_restart_guard(lmp);
 }
 
 }  // namespace intruder
