@@ -1,6 +1,8 @@
 #include "parse.h"
 
 #include <cerrno>
+#include <cfloat>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -8,15 +10,41 @@
 
 namespace intruder {
 
+namespace {
+
+// [+-] digits [. digits] [e|E [+-] digits], or [+-] . digits [...]: a decimal number and
+// nothing else (strtod alone also takes hexadecimal 0x10, inf, nan and leading blanks)
+bool is_decimal(const char *s) {
+  if (*s == '+' || *s == '-') ++s;
+  int digits = 0;
+  while (*s >= '0' && *s <= '9') ++s, ++digits;
+  if (*s == '.') {
+    ++s;
+    while (*s >= '0' && *s <= '9') ++s, ++digits;
+  }
+  if (digits == 0) return false;
+  if (*s == 'e' || *s == 'E') {
+    ++s;
+    if (*s == '+' || *s == '-') ++s;
+    if (!(*s >= '0' && *s <= '9')) return false;
+    while (*s >= '0' && *s <= '9') ++s;
+  }
+  return *s == '\0';
+}
+
+}  // namespace
+
 bool parse_double(const char *text, double *out) {
-  if (text == nullptr || *text == '\0') return false;
-  char *end = nullptr;
-  errno = 0;
-  const double value = std::strtod(text, &end);
-  if (end == text || *end != '\0' || errno == ERANGE || !std::isfinite(value)) return false;
+  if (text == nullptr || !is_decimal(text)) return false;
+  // strtod's ERANGE means overflow (HUGE_VAL: refused) or underflow: a subnormal, or a value
+  // that rounds to 0, is still the nearest double to the number written, and is taken
+  const double value = std::strtod(text, nullptr);
+  if (!std::isfinite(value)) return false;
   *out = value;
   return true;
 }
+
+bool is_subnormal(double value) { return value != 0.0 && std::fabs(value) < DBL_MIN; }
 
 bool parse_positive(const char *text, double *out) {
   double value = 0.0;
@@ -26,7 +54,7 @@ bool parse_positive(const char *text, double *out) {
 }
 
 bool parse_int64(const char *text, int64_t *out) {
-  if (text == nullptr || *text == '\0') return false;
+  if (text == nullptr || *text == '\0' || std::isspace(static_cast<unsigned char>(*text))) return false;
   char *end = nullptr;
   errno = 0;
   const long long value = std::strtoll(text, &end, 10);
@@ -104,7 +132,14 @@ double Keywords::number(const std::string &key, int i, const char *what) const {
 double Keywords::positive(const std::string &key, const char *what) const {
   double v = 0.0;
   if (!parse_positive(value(key), &v)) bad_value(key, what);
+  require_normal(key, v);
   return v;
+}
+
+void Keywords::require_normal(const std::string &key, double v) const {
+  if (is_subnormal(v))
+    fail(key + " = " + value(key) + " is below the smallest normal double (2.2e-308), where "
+         "arithmetic loses its precision: no physical quantity of this package is that small");
 }
 
 int64_t Keywords::integer(const std::string &key, const char *what) const {

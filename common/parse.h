@@ -16,8 +16,13 @@
 
 namespace intruder {
 
-// True and sets *out when the whole of `text` is a finite floating-point number.
+// True and sets *out when the whole of `text` is a decimal number ([+-]digits[.digits][e[+-]digits])
+// whose nearest double is finite: "0x10", "inf", "nan", " 1" and "1e999" are not; a subnormal
+// ("1e-320") is, and so is a value that rounds to 0 ("1e-400").
 bool parse_double(const char *text, double *out);
+
+// True when `value` is subnormal (0 < |value| < DBL_MIN).
+bool is_subnormal(double value);
 
 // True and sets *out when the whole of `text` is a finite number > 0.
 bool parse_positive(const char *text, double *out);
@@ -64,7 +69,10 @@ class Keywords {
   const char *value(const std::string &key, int i = 0) const;
 
   double number(const std::string &key, int i = 0, const char *what = "a number") const;
+  // > 0 and not subnormal
   double positive(const std::string &key, const char *what = "a positive number") const;
+  // Throws ParseError when `v`, the value of `key`, is subnormal.
+  void require_normal(const std::string &key, double v) const;
   int64_t integer(const std::string &key, const char *what = "an integer") const;
   bool yes_no(const std::string &key) const;
   int axis(const std::string &key) const;

@@ -70,6 +70,9 @@ ComputeIntruderWindow::ComputeIntruderWindow(LAMMPS *lmp, int &iarg, int narg, c
     if (intruder_group_ < 0) kw.fail(std::string("no group ") + quoted(name));
     if (kw.has("delta")) delta_ = kw.positive("delta");
     if (kw.has("width")) width_ = kw.positive("width");
+    if (width_ < 1.0)
+      kw.bad_value("width", "at least 1 (in units of delta: the free surface is measured in delta x "
+                   "delta columns, and the window must hold one)");
     if (kw.has("above")) above_ = kw.positive("above");
     if (kw.has("stress")) stress_ = kw.yes_no("stress");
     if (kw.has("axis")) axis_ = kw.axis("axis");
@@ -137,6 +140,14 @@ void ComputeIntruderWindow::compute_vector() {
   MPI_Allreduce(mine, intr, 5, MPI_DOUBLE, MPI_SUM, world);
   const double delta = delta_ > 0.0 ? delta_ : intr[4];
   const double half = 0.5 * width_ * delta;
+  if (2.0 * half < intr[4]) {
+    char msg[256];
+    snprintf(msg, sizeof msg,
+             "Compute intruder/window: the window (width %g x delta %g m = %g m) is narrower than the "
+             "intruder it is centred on (diameter %g m): give a larger delta or width",
+             width_, delta, 2.0 * half, intr[4]);
+    error->all(FLERR, msg);
+  }
   const double zbase = domain->boxlo[2];
   const double lo[3] = {-half, -half, zbase};
   const double hi[3] = {half, half, intr[2] + above_ * delta};

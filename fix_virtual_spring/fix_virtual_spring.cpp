@@ -13,6 +13,7 @@
 
 #include "fix_virtual_spring.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -44,6 +45,9 @@ enum RestartField {
   R_GUIDE, R_GX, R_GY, R_GZ, R_RAMP, R_TMAX, R_T3D, R_PX, R_PY, R_PZ, R_SIZE
 };
 const int kSizeVersion2 = R_TMAX;
+// what a timestep must resolve (check_resolved)
+const double kMinStepsPerPeriod = 10.0;
+const double kMaxTravelPerStep = 0.1;
 const int kSizeVersion3 = R_T3D;
 
 
@@ -71,7 +75,9 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     kw.parse(narg, arg, 3);
     params_.k = kw.number("k");
     if (params_.k <= 0.0) kw.bad_value("k", "> 0 (N/m)");
+    kw.require_normal("k", params_.k);
     params_.velocity = kw.number("velocity", 0, "a number (m/s)");
+    kw.require_normal("velocity", params_.velocity);
     if (kw.has("axis")) axis_ = kw.axis("axis");
     if (kw.has("tether") && strcmp(kw.value("tether"), "auto") != 0) {
       if (!intruder::parse_double(kw.value("tether"), &tether_arg_))
@@ -81,6 +87,7 @@ FixVirtualSpring::FixVirtualSpring(LAMMPS *lmp, int narg, char **arg)
     if (kw.has("ramp")) {
       params_.ramp = kw.number("ramp", 0, "a time >= 0 (s)");
       if (!(params_.ramp >= 0.0)) kw.bad_value("ramp", "a time >= 0 (s)");
+      kw.require_normal("ramp", params_.ramp);
     }
     if (kw.has("tmax")) {
       tmax_ = kw.positive("tmax", "a positive number (N)");
@@ -197,9 +204,49 @@ void FixVirtualSpring::setup(int /*vflag*/) {
     error->all(FLERR, "Fix virtual/spring: the intruder group has no atoms at the start of the run");
   find_members();
   reduce_position(state_.tether);
+  check_resolved();
   tension_ = intruder::spring_prime(params_, state_, q_);
   apply_force();
   reduce_velocity();
+}
+
+/* ----------------------------------------------------------------------
+   what the timestep must resolve (checked at the start of every run, when
+   dt, the group's mass and its grains are known):
+   - the intruder's period on the spring, 2 pi sqrt(m/K), at least
+     kMinStepsPerPeriod steps (velocity Verlet is unstable beyond omega dt = 2
+     and loses the spring's phase well before);
+   - the tether's travel per step |V| dt at most kMaxTravelPerStep of the
+     smallest grain diameter of the group: a faster tether drags the intruder
+     through its neighbours between two contact evaluations.
+------------------------------------------------------------------------- */
+
+void FixVirtualSpring::check_resolved() {
+  const double dt = update->dt;
+  char msg[512];
+  const double period = 2.0 * M_PI * std::sqrt(mass_ / params_.k);
+  if (period < kMinStepsPerPeriod * dt) {
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring: k = %g N/m gives the intruder (%g kg) a period of %g s on the spring, "
+             "%.3g timesteps of %g s: at least %g are needed (k <= %g N/m at this timestep)",
+             params_.k, mass_, period, period / dt, dt, kMinStepsPerPeriod,
+             mass_ * std::pow(2.0 * M_PI / (kMinStepsPerPeriod * dt), 2));
+    error->all(FLERR, msg);
+  }
+  double dmin = 1e300, mine = 1e300;
+  if (atom->radius_flag)
+    for (int i : members_) mine = std::min(mine, 2.0 * atom->radius[i]);
+  MPI_Allreduce(&mine, &dmin, 1, MPI_DOUBLE, MPI_MIN, world);
+  if (dmin < 1e299 && std::fabs(params_.velocity) * dt > kMaxTravelPerStep * dmin) {
+    snprintf(msg, sizeof msg,
+             "Fix virtual/spring: velocity %g m/s moves the tether %g m per timestep of %g s, %.3g of "
+             "the intruder's diameter %g m: at most %g of it keeps its contacts resolved "
+             "(|velocity| <= %g m/s at this timestep)",
+             params_.velocity, std::fabs(params_.velocity) * dt, dt,
+             std::fabs(params_.velocity) * dt / dmin, dmin, kMaxTravelPerStep,
+             kMaxTravelPerStep * dmin / dt);
+    error->all(FLERR, msg);
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -455,6 +502,19 @@ void FixVirtualSpring::restart(char *buf) {
   double list[R_SIZE];
   for (int i = 0; i < R_SIZE; i++) list[i] = 0.0;
   memcpy(list, buf, fields * sizeof(double));
+  static const char *const kFieldNames[R_SIZE] = {
+      "version", "axis", "k", "velocity", "cable", "tether", "elapsed", "W_spring", "W_puller",
+      "guide", "guide x", "guide y", "guide z", "ramp", "tmax", "tether3d", "tether point x",
+      "tether point y", "tether point z"};
+  for (int i = 0; i < fields; i++)
+    if (!std::isfinite(list[i])) {
+      char msg[256];
+      snprintf(msg, sizeof msg,
+               "Fix virtual/spring: the restart file's spring state holds %s = %g: a run cannot "
+               "continue from a non-finite state (the run that wrote it had gone unstable, or the "
+               "file is damaged)", kFieldNames[i], list[i]);
+      error->all(FLERR, msg);
+    }
   if (static_cast<int>(list[R_AXIS]) != axis_)
     error->all(FLERR, "Fix virtual/spring: axis differs from the one in the restart file");
   if (list[R_K] != params_.k || list[R_VELOCITY] != params_.velocity ||

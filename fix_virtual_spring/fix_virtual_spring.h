@@ -73,6 +73,7 @@ class FixVirtualSpring : public Fix {
                                        // the force is evaluated with); checks the atom count
   double tether_step(double dt) const;  // how far the tether moves in the next step
   void reduce_velocity();           // sets vcm_
+  void check_resolved();            // the spring's period and the tether's step against dt
   void apply_force();
 };
 

@@ -80,9 +80,35 @@ TEST(Parse, DoubleAcceptsOnlyWholeFiniteNumbers) {
   EXPECT_EQ(v, 20000.0);
   EXPECT_TRUE(parse_double("-0.25", &v));
   EXPECT_EQ(v, -0.25);
-  for (const char *bad : {"", "fast", "1e3abc", "1,5", "nan", "inf", "1e999", " "})
+  for (const char *bad : {"", "fast", "1e3abc", "1,5", "nan", "inf", "1e999", " ", "0x10", "0X1p4",
+                          " 1", "1 ", "+-1", "1e", "1e+", ".", "-", "infinity", "1.5.2"})
     EXPECT_FALSE(parse_double(bad, &v)) << bad;
   EXPECT_FALSE(parse_double(nullptr, &v));
+  for (const char *good : {".5", "5.", "+2", "-.25e-1", "1E3"}) EXPECT_TRUE(parse_double(good, &v)) << good;
+}
+
+// a subnormal is a number (the nearest double to what was written), and so is a value that
+// rounds to 0; Keywords::positive then refuses both with a message that says why
+TEST(Parse, SubnormalsAreNumbersThatPositiveRefuses) {
+  double v = -1.0;
+  EXPECT_TRUE(parse_double("1e-320", &v));
+  EXPECT_GT(v, 0.0);
+  EXPECT_TRUE(is_subnormal(v));
+  EXPECT_TRUE(parse_double("1e-400", &v));
+  EXPECT_EQ(v, 0.0);
+  EXPECT_FALSE(is_subnormal(2.3e-308));
+  EXPECT_FALSE(is_subnormal(0.0));
+  const char *args[] = {"fix", "1", "style", "k", "1e-320", "w", "1e-400"};
+  intruder::Keywords kw("Fix x", "usage", {{"k", 1, nullptr}, {"w", 1, nullptr}});
+  kw.parse(7, args, 3);
+  try {
+    kw.positive("k");
+    ADD_FAILURE() << "a subnormal k was taken";
+  } catch (const intruder::ParseError &e) {
+    EXPECT_NE(std::string(e.what()).find("k = 1e-320 is below the smallest normal double"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(kw.positive("w"), intruder::ParseError);  // rounds to 0: not > 0
 }
 
 TEST(Parse, Int64) {
