@@ -12,7 +12,18 @@
 ``"status": "running"`` and the child's PID before the run, and ``"ok"`` or
 ``"failed"`` after it, so a folder whose run died has no ``"ok"``. A run is
 failed when LIGGGHTS exits non-zero or its screen or log holds an ``ERROR``
-line; the first such line is stored as ``"error"``.
+line; the first such line is stored as ``"error"``. A run that exits 0 is
+``"ok"`` only once :func:`verify_outputs` finds what its deck writes whole (a
+full disk cuts print files short without an error): every key of
+``settle.txt`` / ``drag.txt``, series that end with a whole row at the drag's
+end, and for a settle a read-back of the packing on one rank
+(``inputs/check_packing.in``: every atom that ``packing.restart.in`` says was
+written). A file the runner cannot write (a full disk, a folder made
+read-only) raises :class:`WriteError` naming it.
+
+A run that makes no progress is ended: when LIGGGHTS writes nothing to its
+screen or log for :data:`STALL_S` seconds (``$INTRUDER_STALL_S``; a stuck
+rank, a deadlock) the run fails with "no progress".
 
 Nothing is lost and nothing is left behind:
 
@@ -28,14 +39,21 @@ Nothing is lost and nothing is left behind:
   (``PR_SET_PDEATHSIG``);
 - a folder whose ``meta.json`` says ``running`` is checked before it is used
   again (:func:`check_run_folder`): a live run there (its PID still running
-  on this host) is refused with a message naming it, a dead one is cleared.
+  on this host) is refused with a message naming it, a dead one is cleared;
+- a signal the runner inherited as ignored (``nohup`` ignores SIGHUP, a
+  background job of a script SIGINT) stays ignored: it neither ends the runner
+  nor its runs.
 """
 from __future__ import annotations
 
 import atexit
+import errno
+import hashlib
 import json
 import os
+import math
 import platform
+import re
 import shutil
 import signal
 import subprocess
@@ -102,6 +120,116 @@ def find_inputs(inputs: str | Path | None = None, driver: str | Path | None = No
                             f"install the driver with cmake --install (they go to <prefix>/{SHARED_INPUTS})")
 
 
+# -- what the decks declare and accept -----------------------------------------
+
+def _deck_lines(path: Path) -> list[str]:
+    """The commands of a deck, continuation lines (``&``) joined, comments dropped."""
+    lines, pending = [], ""
+    for raw in Path(path).read_text().splitlines():
+        line = raw.split("#", 1)[0].rstrip()
+        if line.endswith("&"):
+            pending += line[:-1] + " "
+            continue
+        lines.append(pending + line)
+        pending = ""
+    return lines
+
+
+def deck_variables(inputs: Path | None = None, setup: str | None = None) -> dict[str, str]:
+    """Every ``variable NAME index DEFAULT`` of the decks: name -> default. With `setup`, the
+    defaults of that set-up's file win (a set-up file is read before the others)."""
+    folder = Path(inputs or find_inputs())
+    files = sorted(folder.glob("*.in"))
+    if setup is not None:
+        files = [f for f in files if f.name == f"setup_{setup}.in"] + \
+                [f for f in files if not f.name.startswith("setup_")]
+    out: dict[str, str] = {}
+    for f in files:
+        for line in _deck_lines(f):
+            w = line.split()
+            if len(w) >= 4 and w[0] == "variable" and w[2] == "index":
+                out.setdefault(w[1], w[3])
+    return out
+
+
+_RULE = re.compile(r"^(?:(?P<lo>[-+.\d][^<]*)(?P<lop><=?))?(?P<name>[A-Za-z_]\w*)(?P<int>:int)?"
+                   r"(?:(?P<op><=|>=|<|>)(?P<bound>.+)|=(?P<choices>.+))?$")
+
+
+def deck_rules(inputs: Path | None = None, setup: str | None = None) -> dict[str, list[tuple[str, str]]]:
+    """The decks' ``error unless_numbers WHERE RULE ...`` checks: name -> [(WHERE, RULE)]; with
+    `setup`, those of the other set-ups' files left out."""
+    out: dict[str, list[tuple[str, str]]] = {}
+    for f in sorted(Path(inputs or find_inputs()).glob("*.in")):
+        if setup is not None and f.name.startswith("setup_") and f.name != f"setup_{setup}.in":
+            continue
+        for line in _deck_lines(f):
+            w = line.split()
+            if w[:2] == ["error", "unless_numbers"] and len(w) > 3:
+                for rule in w[3:]:
+                    m = _RULE.match(rule)
+                    if m:
+                        out.setdefault(m.group("name"), []).append((w[2], rule))
+    return out
+
+
+_DECIMAL = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+
+
+def parse_number(text: str) -> float | None:
+    """`text` as the package's C++ side reads a number (common/parse.h): a decimal number
+    whose nearest double is finite; None otherwise ("0x10", "nan", "inf", " 1", "1e999")."""
+    if not isinstance(text, str) or not _DECIMAL.match(text):
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
+def rule_violation(rule: str, text: str) -> str | None:
+    """What `text` breaks in the deck rule `rule` ("must be > 0"), as `error unless_numbers`
+    says it, or None when it meets it."""
+    m = _RULE.match(rule)
+    value = parse_number(str(text))
+    if value is None:
+        return "is not a number: a finite decimal number is expected (e.g. 1000, 0.25 or 1e-3)"
+    if value != 0 and abs(value) < 2.2250738585072014e-308:
+        return "is below the smallest normal double (2.2e-308): no physical input is that small"
+    need, ok = [], True
+    if m.group("int"):
+        need.append("a whole number")
+        ok &= value == math.floor(value)
+    if m.group("lo"):
+        strict = m.group("lop") == "<"
+        need.append(f"{'>' if strict else '>='} {m.group('lo')}")
+        ok &= value > float(m.group("lo")) if strict else value >= float(m.group("lo"))
+    if m.group("op"):
+        op, bound = m.group("op"), float(m.group("bound"))
+        need.append(f"{op} {m.group('bound')}")
+        ok &= {"<": value < bound, "<=": value <= bound, ">": value > bound, ">=": value >= bound}[op]
+    if m.group("choices"):
+        words = m.group("choices").split("|")
+        need.append(", ".join(words[:-1]) + " or " + words[-1] if len(words) > 1 else words[0])
+        ok &= any(value == float(c) for c in words)
+    return None if ok else "must be " + " and ".join(need)
+
+
+def drag_limits(setup: str, variables: dict, inputs: Path | None = None) -> dict:
+    """The largest drag rate V and stiffness K the timestep resolves for a set-up with these
+    variables (the rest at the decks' defaults), as drag.in and fix virtual/spring check them:
+    the tether moves at most 0.1 of the smallest grain diameter per step, and the intruder's
+    period on the spring spans at least 10 steps. {"V_max", "K_max", "dt"} [m/s, N/m, s]."""
+    v = {**deck_variables(inputs, setup), **{k: str(x) for k, x in variables.items()}}
+    num = {k: parse_number(v[k]) for k in ("delta", "spread", "E", "nu", "rho", "dt_frac")}
+    if any(x is None for x in num.values()):
+        return {}
+    r_min = 0.5 * num["delta"] * (1 - num["spread"])
+    g_shear = num["E"] / (2 * (1 + num["nu"]))
+    t_rayleigh = math.pi * r_min * math.sqrt(num["rho"] / g_shear) / (0.1631 * num["nu"] + 0.8766)
+    dt = num["dt_frac"] * t_rayleigh
+    mass = num["rho"] * math.pi / 6 * num["delta"] ** 3
+    return {"V_max": 0.1 * 2 * r_min / dt, "K_max": mass * (2 * math.pi / (10 * dt)) ** 2, "dt": dt}
+
+
 def is_prime(n: int) -> bool:
     """Deterministic primality test (trial division by 6k +- 1)."""
     if n < 2:
@@ -165,15 +293,72 @@ def write_json_atomic(path: Path, data: dict) -> None:
     The temporary file's name is the writer's own (process and thread), so two writers of one
     path (two diagnoses sharing a cache write its setup.json) do not rename each other's."""
     tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=2, sort_keys=True)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as f:
+            json.dump(data, f, indent=2, sort_keys=True)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise write_error(e, str(path)) from None
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def changed_output(folder: Path, digests: dict) -> str | None:
+    """None when every file of `digests` (name -> SHA-256, a study manifest's entry) in
+    `folder` still has its checksum; else the first that is missing or changed, and how."""
+    for name, digest in digests.items():
+        try:
+            if not isinstance(digest, str) or sha256(Path(folder) / name) != digest:
+                return f"{name} changed after the run (its checksum is not the manifest's)"
+        except OSError:
+            return f"{name} is missing or unreadable"
+    return None
 
 
 class RunFileError(RuntimeError):
     """A run's or a study's file is unreadable; the message names it and says what to do."""
+
+
+#: errors of a whole file system: every further write there fails too
+DISK_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
+
+
+class WriteError(RunFileError):
+    """A file the runner writes cannot be written (`errno` of the OSError): the message
+    names the file and says what to do; nothing half-written is kept."""
+
+    def __init__(self, message: str, errno_: int | None = None):
+        super().__init__(message)
+        self.errno = errno_
+
+    @property
+    def disk_wide(self) -> bool:
+        """A full or read-only file system, where every further write fails too."""
+        return self.errno in DISK_ERRNOS
+
+
+def write_error(e: OSError, what: str = "") -> WriteError:
+    """A WriteError from the OSError `e` of writing a file: its name, why, what to do."""
+    name = what or e.filename or "a file"
+    hint = {errno.ENOSPC: "the file system is full: free space",
+            errno.EDQUOT: "the disk quota is used up: free space",
+            errno.EROFS: "the file system is read-only",
+            errno.EACCES: "no permission to write there: make the folder writable"}.get(
+                e.errno, "fix that")
+    return WriteError(f"cannot write {name} ({e.strerror or e}): {hint}, then run again "
+                      "(what finished is kept, the rest resumes)", e.errno)
 
 
 def read_json(path: Path, what: str = "") -> dict:
@@ -192,6 +377,7 @@ def read_json(path: Path, what: str = "") -> dict:
 
 def read_series(path: Path):
     """A run's series.csv as a DataFrame, or RunFileError naming the file."""
+    import numpy as np
     import pandas as pd
     path = Path(path)
     try:
@@ -209,6 +395,15 @@ def read_series(path: Path):
     if df.empty or df.isna().any().any():
         raise RunFileError(f"{path} is truncated or has empty values; run the study again to redo it "
                            "(a changed output no longer counts as finished)")
+    numeric = df.select_dtypes("number")
+    if len(numeric.columns) < len(df.columns):
+        bad = [c for c in df.columns if c not in numeric.columns]
+        raise RunFileError(f"{path}: column {bad[0]} is not numeric; run the study again to redo it")
+    infinite = numeric.columns[~np.isfinite(numeric.to_numpy()).all(axis=0)]
+    if len(infinite):
+        row = int(np.flatnonzero(~np.isfinite(df[infinite[0]].to_numpy()))[0])
+        raise RunFileError(f"{path}: column {infinite[0]} holds {df[infinite[0]].iloc[row]} at row {row + 2}: "
+                           "a run that went unstable, or an edited file; run the study again to redo it")
     return df
 
 
@@ -240,6 +435,113 @@ def first_error(*files: Path) -> str | None:
                 if line.startswith("ERROR"):
                     return line.strip()
     return None
+
+
+# -- what a finished run must hold ----------------------------------------------
+
+def summary_keys(stage: str, inputs: Path | None = None) -> list[str]:
+    """The NAME of every ``print "NAME = ..."`` line the deck writes to settle.txt or drag.txt
+    unconditionally (in the deck's own order): what a finished run's summary holds."""
+    text = (Path(inputs or find_inputs()) / f"{stage}.in").read_text()
+    target = f"${{out}}/{stage}.txt"
+    return [m.group(1) for m in re.finditer(r'^print "(\w+) = [^\n]*?(?:file|append) (\S+)', text, re.M)
+            if m.group(2) == target]
+
+
+def _free_bytes(folder: Path) -> int | None:
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+def _ends_whole(path: Path) -> bool:
+    """The file ends with a newline (its last row was written whole)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            if f.tell() == 0:
+                return False
+            f.seek(-1, os.SEEK_END)
+            return f.read(1) == b"\n"
+    except OSError:
+        return False
+
+
+def _summary_problem(path: Path, keys: list[str]) -> str | None:
+    if not path.is_file():
+        return f"{path.name} is missing"
+    summary = read_summary(path)
+    missing = [k for k in keys if k not in summary]
+    if missing:
+        return (f"{path.name} is incomplete: {len(missing)} of its {len(keys)} values missing "
+                f"({', '.join(missing[:4])}{', ...' if len(missing) > 4 else ''})")
+    bad = [k for k in keys if not isinstance(summary[k], float)]  # every value is a number
+    if bad:
+        return f"{path.name} is damaged: {', '.join(f'{k} = {summary[k]!r}' for k in bad[:3])} is not a number"
+    return None
+
+
+def check_packing(packing: Path, driver: Path | None = None, inputs: Path | None = None,
+                  timeout: float = 600) -> str | None:
+    """Read the packing `packing` back on one rank (``inputs/check_packing.in``): None when it
+    gives back every atom ``packing.restart.in`` says it was written with, else why not."""
+    driver = find_driver(driver)
+    inputs = find_inputs(inputs, driver)
+    cmd = [str(driver), "-in", str(Path(inputs) / "check_packing.in"), "-log", "none",
+           "-var", "packing", str(packing)]
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    try:
+        p = subprocess.run(cmd, cwd=Path(packing).parent, env=env, stdin=subprocess.DEVNULL,
+                           capture_output=True, timeout=timeout, start_new_session=True,
+                           preexec_fn=_die_with_parent if _PRCTL else None)
+    except subprocess.TimeoutExpired:
+        return f"reading {packing} back took over {timeout:.0f} s"
+    text = (p.stdout + p.stderr).decode(errors="replace")
+    if p.returncode == 0 and "check_packing.in: ok" in text:
+        return None
+    error = next((line.strip() for line in text.splitlines() if line.startswith("ERROR")), None)
+    return f"reading {packing.name} back failed: {error or f'exit code {p.returncode}'}"
+
+
+def verify_outputs(stage: str, out: Path, variables: dict | None = None, driver: Path | None = None,
+                   inputs: Path | None = None) -> str | None:
+    """None when the finished run in `out` wrote everything its deck writes, whole; else what
+    is missing or damaged (with the free space of a file system that is nearly full)."""
+    out = Path(out)
+    problem = _summary_problem(out / f"{stage}.txt", summary_keys(stage, inputs))
+    if problem is None and stage == "settle":
+        made = out / "packing.restart.in"
+        lines = made.read_text(errors="replace").split("\n") if made.is_file() else []
+        if not (len(lines) > 1 and lines[-2].split() == ["variable", "packing_complete", "equal", "1"]
+                and lines[-1] == ""):
+            problem = "packing.restart.in is missing or incomplete"
+        else:
+            problem = check_packing(out / "packing.restart", driver, inputs)
+    elif problem is None:
+        summary = read_summary(out / "drag.txt")
+        for name, reader in (("series.csv", read_series), ("fast.csv", read_fast)):
+            path = out / name
+            if not _ends_whole(path):
+                problem = f"{name} is missing or ends in a cut row"
+                break
+            try:
+                df = reader(path)
+            except RunFileError as e:
+                problem = str(e)
+                break
+            step = float((variables or {}).get("sample_dt", 5e-4)) + summary["timestep_s"]
+            if name == "series.csv" and df["time_s"].iloc[-1] < summary["drag_time_s"] - 1.01 * step:
+                problem = (f"series.csv ends at t = {df['time_s'].iloc[-1]:g} s, the drag at "
+                           f"{summary['drag_time_s']:g} s: rows are missing")
+                break
+    if problem is None:
+        return None
+    free = _free_bytes(out)
+    if free is not None and free < (1 << 20):
+        problem += f" (its file system has {free} bytes free: a full disk cuts files short)"
+    return problem
 
 
 # -- children: one process group each, ended with the runner ---------------------
@@ -279,12 +581,39 @@ def stopping() -> str | None:
     return _stopping[0] if _stopping else None
 
 
-def _wait_rusage(proc: subprocess.Popen, timeout: float | None) -> tuple[int, float | None]:
+#: seconds without a byte written to a run's screen or log after which it is ended as stuck
+#: (``$INTRUDER_STALL_S``); the decks print a thermo line at least every 1000 steps
+STALL_S = 1800.0
+
+
+class Stalled(Exception):
+    """A run wrote nothing for the stall time."""
+
+
+def stall_seconds() -> float:
+    """The stall time: ``$INTRUDER_STALL_S`` if set (a positive number), else STALL_S."""
+    text = os.environ.get("INTRUDER_STALL_S")
+    if not text:
+        return STALL_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"INTRUDER_STALL_S = {text!r}: seconds without output after which a run "
+                         "is ended; a positive number is expected")
+    return value
+
+
+def _wait_rusage(proc: subprocess.Popen, timeout: float | None,
+                 watch: tuple[Path, ...] = (), stall: float | None = None) -> tuple[int, float | None]:
     """Wait for `proc` (at most `timeout` s; subprocess.TimeoutExpired after it) and return its
     exit code and the CPU time [s, user + system] of it and its waited-for descendants
-    (mpirun's ranks), from wait4's rusage."""
+    (mpirun's ranks), from wait4's rusage. With `stall`: Stalled when none of the files
+    `watch` grew for `stall` s."""
     deadline = None if timeout is None else time.monotonic() + timeout
     delay = 0.01
+    sizes, grew = None, time.monotonic()
     while True:
         try:
             pid, status, ru = os.wait4(proc.pid, os.WNOHANG)
@@ -296,6 +625,12 @@ def _wait_rusage(proc: subprocess.Popen, timeout: float | None) -> tuple[int, fl
             return code, ru.ru_utime + ru.ru_stime
         if deadline is not None and time.monotonic() > deadline:
             raise subprocess.TimeoutExpired(proc.args, timeout)
+        if stall is not None:
+            now = [f.stat().st_size if f.exists() else -1 for f in watch]
+            if now != sizes:
+                sizes, grew = now, time.monotonic()
+            elif time.monotonic() - grew > stall:
+                raise Stalled()
         time.sleep(delay)
         delay = min(0.5, delay * 2)
 
@@ -310,21 +645,24 @@ def stop_children(reason: str) -> None:
 def end_children_on_signals() -> None:
     """On SIGTERM, SIGINT or SIGHUP: end the children's process groups, start no further run,
     then do what the signal did before (SIGINT: KeyboardInterrupt; SIGTERM, SIGHUP by default:
-    exit with 128 + the signal number). Installed from the main thread only (Python's rule):
-    a runner calls it, and run_stage does on its first run from the main thread."""
+    exit with 128 + the signal number). A signal the process inherited as ignored (``nohup``
+    ignores SIGHUP; a script's background job SIGINT) is left ignored: it ends neither the
+    runner nor its runs (which inherit it ignored too). Installed from the main thread only
+    (Python's rule): a runner calls it, and run_stage does on its first run from the main
+    thread."""
     if threading.current_thread() is not threading.main_thread() or _installed:
         return
     _installed.append(True)
 
     def install(sig):
         previous = signal.getsignal(sig)
+        if previous == signal.SIG_IGN:
+            return
 
         def handler(signum, frame):
             stop_children(f"the runner got {signal.Signals(signum).name}")
             if callable(previous):
                 return previous(signum, frame)
-            if previous == signal.SIG_IGN:
-                return None
             raise SystemExit(128 + signum)
 
         signal.signal(sig, handler)
@@ -446,7 +784,8 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     `variables` are passed as ``-var NAME VALUE`` (e.g. setup, K, V, seed,
     packing). `driver` and `inputs` default to :func:`find_driver` and
     :func:`find_inputs`. Raises nothing for a failed simulation: the returned (and
-    written) meta has ``status == "failed"`` and the error line.
+    written) meta has ``status == "failed"`` and the error line. Raises WriteError
+    when a file of the run cannot be written (its folder, meta.json, screen.txt).
     """
     driver = find_driver(driver)
     inputs = find_inputs(inputs, driver)
@@ -454,10 +793,14 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
         raise ValueError(f"stage must be 'settle' or 'drag', got {stage!r}")
     if not isinstance(ranks, int) or ranks < 1:
         raise ValueError(f"ranks must be a whole number >= 1, got {ranks!r}")
+    stall = stall_seconds()
     out = Path(out).resolve()  # LIGGGHTS runs with `out` as its working directory
     check_run_folder(out)      # a live run there is refused, a dead one cleared
     end_children_on_signals()  # (from the main thread; the study runner has done it already)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise write_error(e, str(out)) from None
     deck = Path(inputs) / f"{stage}.in"
     variables = {"inputs": str(Path(inputs).resolve()), "out": str(out),
                  **{k: (v.resolve() if isinstance(v, Path) else v) for k, v in variables.items()}}
@@ -476,7 +819,11 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     t0 = time.monotonic()
     screen = out / "screen.txt"
-    with open(screen, "wb") as screen_file:
+    try:
+        screen_file = open(screen, "wb")
+    except OSError as e:
+        raise write_error(e, str(screen)) from None
+    with screen_file:
         with _children_lock:
             if _stopping:
                 raise RunInterrupted(f"not started ({_stopping[0]}): {out}")
@@ -491,12 +838,18 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
             write_json_atomic(out / "meta.json", meta)
             cpu = None
             try:
-                code, cpu = _wait_rusage(proc, timeout)
+                code, cpu = _wait_rusage(proc, timeout, (screen, out / "log.liggghts"), stall)
                 tail = ""
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
                 code, tail = -1, f"timed out after {timeout} s"
+            except Stalled:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+                code, tail = -1, (f"no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts "
+                                  f"for {stall:g} s (a rank is stuck; INTRUDER_STALL_S sets this time); "
+                                  "the run was ended")
         finally:
             if proc.poll() is None:  # an exception in this thread: leave nothing running
                 try:
@@ -506,8 +859,6 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
                 proc.wait()
             with _children_lock:
                 _children.pop(proc.pid, None)
-    if not tail:
-        tail = screen.read_text(errors="replace")[-2000:]
     meta["wall_time_s"] = time.monotonic() - t0
     if cpu is not None:
         meta["cpu_time_s"] = cpu
@@ -516,14 +867,22 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     meta["summary"] = read_summary(out / f"{stage}.txt")
     if stage == "settle" and "grains" in meta["summary"]:
         meta["grain_count"] = int(meta["summary"]["grains"])
-    error = first_error(out / "screen.txt", out / "log.liggghts")
+    error = None if tail else first_error(out / "screen.txt", out / "log.liggghts")
     if code == 0 and error is None:
-        meta["status"] = "ok"
+        # exit 0 is not enough: a full disk cuts LIGGGHTS' print files short silently
+        problem = verify_outputs(stage, out, variables, driver, inputs)
+        if problem is None:
+            meta["status"] = "ok"
+        else:
+            meta["status"] = "failed"
+            meta["error"] = f"the run ended but its outputs are not whole: {problem}"
     else:
         meta["status"] = "failed"
         if _stopping and code != 0:
             meta["error"] = f"interrupted: {_stopping[0]} (exit code {code})"
+        elif tail:
+            meta["error"] = tail
         else:
-            meta["error"] = error or f"exit code {code}: {tail.strip()[-500:]}"
+            meta["error"] = error or f"exit code {code}: {screen.read_text(errors='replace')[-2000:].strip()[-500:]}"
     write_json_atomic(out / "meta.json", meta)
     return meta

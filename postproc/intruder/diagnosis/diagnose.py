@@ -45,6 +45,10 @@ HELDOUT = gate.LOOKS[0]  # held-out packings: the last HELDOUT of the ensemble, 
 GROW_STEP = 4        # packings added while the mismatch call is borderline
 PAIR_CANDIDATES = 4  # pairs are formed from the best this many single effects
 RESERVED = {"setup", "inputs", "out", "packing", "seed", "seed_sizes"}
+#: at most this many baseline packings (--seeds, --max-seeds): each is a settle and a drag of
+#: the model (about 7 s each on one core for the calibration set-up, docs/diagnose.md), and the
+#: effects' runs come on top; 1000 packings are some hours on one core already
+MAX_SEEDS = 1000
 
 
 class Diagnosis:
@@ -499,9 +503,14 @@ class UsageError(ValueError):
     """A bad argument: the message names it (exit status 2, before any simulation)."""
 
 
-def parse_settings(items: list[str], known: set[str]) -> dict:
-    """--set NAME=VALUE pairs: NAME a deck variable, VALUE a number (or yes/no); canonical
-    strings so that the cache key does not depend on how a number was typed."""
+def parse_settings(items: list[str], known: set[str], setup: str = "calibration",
+                   inputs: Path | None = None) -> dict:
+    """--set NAME=VALUE pairs: NAME a deck variable, VALUE a number within the deck's own bounds
+    (``error unless_numbers``), or a word for a variable that takes words (cable yes|no, a
+    rolling law); canonical strings so that the cache key does not depend on how a number
+    was typed."""
+    defaults = runs.deck_variables(inputs, setup)
+    rules = runs.deck_rules(inputs, setup)
     out = {}
     for it in items or []:
         if "=" not in it:
@@ -513,29 +522,50 @@ def parse_settings(items: list[str], known: set[str]) -> dict:
             raise UsageError(f"--set {k}: not a variable of the decks; known: {', '.join(sorted(known - RESERVED))}")
         if k in out:
             raise UsageError(f"--set {k}: given twice")
-        if v in ("yes", "no"):
+        if runs.parse_number(defaults.get(k, "0")) is None:  # a variable that takes a word
+            words = word_choices(k, defaults.get(k), inputs)
+            if words and v not in words:
+                raise UsageError(f"--set {k}={v}: {k} must be {' or '.join(words)}")
+            if not v or any(c.isspace() for c in v):
+                raise UsageError(f"--set {k}={v!r}: a word without blanks is expected")
             out[k] = v
             continue
-        try:
-            x = float(v)
-        except ValueError:
-            raise UsageError(f"--set {k}={v}: not a number") from None
-        if not math.isfinite(x):
-            raise UsageError(f"--set {k}={v}: not a finite number")
-        out[k] = format(x, ".12g")
+        for deck, rule in rules.get(k, []) or [("", k)]:
+            why = runs.rule_violation(rule, v)
+            if why:
+                raise UsageError(f"--set {k}={v}: {k} {why}" + (f" ({deck.rstrip(':')})" if deck else ""))
+        out[k] = format(float(v), ".12g")
+    limits = runs.drag_limits(setup, out, inputs)
+    for k, bound, what in (("V", "V_max", "moves the tether more than 0.1 of the smallest grain "
+                            "diameter per timestep"),
+                           ("K", "K_max", "gives the intruder a period on the spring under 10 timesteps")):
+        if k in out and limits and float(out[k]) > limits[bound]:
+            raise UsageError(f"--set {k}={out[k]}: {what} (dt = {limits['dt']:.3g} s): {k} must be "
+                             f"<= {limits[bound]:.4g}")
     return out
 
 
-def check_out(out: Path) -> None:
+def word_choices(name: str, default: str | None, inputs: Path | None = None) -> list[str]:
+    """The words a word-valued deck variable takes: those of its ``error unless_in`` check, or
+    yes and no for a yes/no switch; [] when any word goes."""
+    for f in sorted(Path(inputs or runs.find_inputs()).glob("*.in")):
+        for line in runs._deck_lines(f):
+            w = line.split()
+            if w[:2] == ["error", "unless_in"] and len(w) > 3 and w[2] == "${" + name + "}":
+                return line.split('"')[1].split()
+    return ["yes", "no"] if default in ("yes", "no") else []
+
+
+def check_out(out: Path, option: str = "--out") -> None:
     if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
+        raise UsageError(f"{option} {out}: exists and is not a folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".write-test"
         probe.write_text("")
         probe.unlink()
     except OSError as e:
-        raise UsageError(f"--out {out}: not writable ({e.strerror or e})") from None
+        raise UsageError(f"{option} {out}: not writable ({e.strerror or e})") from None
 
 
 def expected_peak(sim: Simulator) -> float:
@@ -599,8 +629,10 @@ def main(argv=None) -> int:
     p.add_argument("--no-spin", action="store_true",
                    help="ignore intruder_wy_rad_s even when the recording has it")
     a = p.parse_args(argv)
-    signal.signal(signal.SIGTERM, _terminate)
-    signal.signal(signal.SIGINT, _terminate)
+    # an inherited SIG_IGN (nohup, a script's background job) stays ignored
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+        if signal.getsignal(sig) != signal.SIG_IGN:
+            signal.signal(sig, _terminate)
     try:
         # every argument is checked before the first LIGGGHTS run
         if a.jobs < 1:
@@ -608,16 +640,22 @@ def main(argv=None) -> int:
         least = FINGERPRINT_PACKINGS + HELDOUT + 1
         if a.seeds < least:
             raise UsageError(f"--seeds {a.seeds}: must be at least {least}")
+        if a.seeds > MAX_SEEDS or a.max_seeds > MAX_SEEDS:
+            raise UsageError(f"--seeds {a.seeds}, --max-seeds {a.max_seeds}: at most {MAX_SEEDS} packings "
+                             "(each is a settle and a drag of the model, the effects' runs on top)")
         if a.max_seeds < a.seeds:
             raise UsageError(f"--max-seeds {a.max_seeds}: must be at least --seeds ({a.seeds})")
-        names = [n.strip() for n in a.effects.split(",")] if a.effects else None
+        names = [n.strip() for n in a.effects.split(",")] if a.effects is not None else None
+        if names is not None and not any(names):
+            raise UsageError(f"--effects {a.effects!r}: names no effect; leave --effects out for all of "
+                             f"them, or name some of: {', '.join(fx.EFFECTS)}")
         unknown = [n for n in names or [] if n not in fx.EFFECTS]
         if unknown:
             raise UsageError(f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}")
-        settings = parse_settings(a.set, deck_variables())
+        settings = parse_settings(a.set, deck_variables(), a.setup)
         check_out(a.out)
         if a.cache is not None:
-            check_out(a.cache)
+            check_out(a.cache, "--cache")
         try:
             runs.find_driver()
         except FileNotFoundError as e:
@@ -633,6 +671,12 @@ def main(argv=None) -> int:
         return 2
     except CacheError as e:
         print(f"intruder-diagnose: a model run failed: {e}", file=sys.stderr)
+        return 1
+    except runs.RunFileError as e:  # a cache or report file that cannot be written or read
+        print(f"intruder-diagnose: {e}", file=sys.stderr)
+        return 1
+    except OSError as e:
+        print(f"intruder-diagnose: {runs.write_error(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as e:
         print(f"intruder-diagnose: interrupted ({e or 'SIGINT'}); the cache keeps every finished run",

@@ -58,6 +58,9 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
         raise RecordingError(f"{path}: no such file")
     if path.is_dir():
         raise RecordingError(f"{path}: is a folder, not a CSV file")
+    if not path.is_file():
+        raise RecordingError(f"{path}: is not a regular file (a device or a pipe, which may never end); "
+                             "give a CSV file")
     try:  # pandas renames a repeated column (tension_N.1): read the header itself first
         with open(path, newline="", errors="replace") as f:
             header = next(csv.reader(f), [])
@@ -76,6 +79,11 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
     if missing:
         raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}; "
                              f"required: {', '.join(REQUIRED)}; found: {', '.join(df.columns)}")
+    half = [c for c in OPTIONAL if c in df.columns]
+    if len(half) == 1:
+        other = next(c for c in OPTIONAL if c not in half)
+        raise RecordingError(f"{path}: it has {half[0]} but no {other}; the positions are read as a "
+                             f"pair: add {other}, or remove {half[0]} to use the load cell alone")
     cols = [c for c in REQUIRED + OPTIONAL + (SPIN,) if c in df.columns]
     df = df[cols]
     if len(df) == 0:
@@ -104,6 +112,11 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
                              f"({t[i]:.6g} s -> {t[i + 1]:.6g} s, {len(gaps)} gap(s) in all) where samples "
                              f"come every {1 / rate:.3g} s; the recording must be continuous (cut it "
                              "at the gap)")
+    # a drag before its scale: a recording of noise alone is not one in other units
+    try:
+        detect_start(t, df["tension_N"].to_numpy(float), require_peak=True)
+    except RecordingError as e:
+        raise RecordingError(f"{path}: {e}") from None
     if expected_tension_N:
         peak = float(np.percentile(np.abs(df["tension_N"]), 99))
         ratio = peak / expected_tension_N
@@ -116,8 +129,10 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
 
 
 def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, threshold: float = 6.0,
-                 hold: float = 0.005) -> float:
-    """The time the drag starts (see the module docstring)."""
+                 hold: float = 0.005, require_peak: bool = False) -> float:
+    """The time the drag starts (see the module docstring). With `require_peak`, a tension
+    that rises from the start to the end without ever falling back is refused (RecordingError):
+    the intruder never broke loose, or the recording stops before it did."""
     t = np.asarray(t, float)
     f = np.asarray(tension, float)
     q = t <= t[0] + quiet
@@ -136,6 +151,11 @@ def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, thresh
     j = i0
     while j + 1 < len(f) and f[j + 1] >= f[j] - 2 * sigma:
         j += 1
+    if require_peak and j + 1 == len(f):
+        raise RecordingError(f"the tension rises from the drag start at {t[i0]:.4g} s to the end of "
+                             f"the recording at {t[-1]:.4g} s and never falls back: the intruder "
+                             "never broke loose, or the recording stops before it did; record until "
+                             "the tension drops")
     half = offset + 0.5 * (f[j] - offset)
     k = i0 + int(np.argmax(f[i0:j + 1] >= half)) if f[j] > offset else i0
     if k - i0 >= 2:

@@ -134,17 +134,49 @@ def reading_measures(series: pd.DataFrame, w: pd.DataFrame, stuck: np.ndarray) -
     return out
 
 
-def study_measures(root: Path) -> pd.DataFrame:
-    """One row per finished drag of a study folder (see intruder.study)."""
-    rows = []
-    for meta_path in sorted(Path(root).glob("k*_v*/p*/meta.json")):
+#: what run_measures reads of drag.txt
+SUMMARY_KEYS = ("K_N_per_m", "V_m_per_s", "delta_m", "x_start_m", "x_stop_m")
+
+
+def verified_drags(root: Path, log=None) -> list[Path]:
+    """The folders of the finished drags of a study: with a manifest (intruder-study's), those
+    it lists as finished whose outputs still have its checksums (a changed file is left out,
+    and `log` told why); without one, every drag folder whose meta.json says ok."""
+    root = Path(root)
+    manifest_path = root / "manifest.json"
+    folders = []
+    if manifest_path.exists():
+        manifest = runs.read_json(manifest_path, "; run the study again to rebuild it")
+        for key, entry in sorted(manifest.items()):
+            if key.startswith("packings/") or not isinstance(entry, dict) or entry.get("status") != "ok":
+                continue
+            digests = entry.get("sha256") if isinstance(entry.get("sha256"), dict) else {}
+            why = runs.changed_output(root / key, digests) if digests else "no checksums in the manifest"
+            if why is None:
+                folders.append(root / key)
+            elif log:
+                log(f"left out {key}: {why}; run the study again to redo it")
+        return folders
+    for meta_path in sorted(root.glob("k*_v*/p*/meta.json")):
         meta = runs.read_json(meta_path, "; run the study again to redo that run")
-        if meta.get("status") != "ok":
-            continue
-        folder = meta_path.parent
+        if meta.get("status") == "ok":
+            folders.append(meta_path.parent)
+    return folders
+
+
+def study_measures(root: Path, log=None) -> pd.DataFrame:
+    """One row per finished drag of a study folder (see intruder.study and verified_drags)."""
+    rows = []
+    for folder in verified_drags(root, log):
+        meta = runs.read_json(folder / "meta.json", "; run the study again to redo that run")
         series = runs.read_series(folder / "series.csv")
+        summary = read_summary(folder / "drag.txt")
+        missing = [k for k in SUMMARY_KEYS if not isinstance(summary.get(k), float)]
+        if missing:
+            raise runs.RunFileError(f"{folder / 'drag.txt'} is missing or lacks {', '.join(missing)}; run "
+                                    "the study again to redo that run")
         fast = runs.read_fast(folder / "fast.csv") if (folder / "fast.csv").exists() else None
-        row = run_measures(series, read_summary(folder / "drag.txt"), fast)
+        row = run_measures(series, summary, fast)
         row["packing"] = folder.name
         row["wall_time_s"] = meta.get("wall_time_s")
         rows.append(row)

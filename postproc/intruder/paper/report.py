@@ -32,6 +32,9 @@ def main(argv=None) -> int:
     except runs.RunFileError as e:
         print(f"intruder.paper.report: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # a figure or table that cannot be written (a full disk)
+        print(f"intruder.paper.report: {runs.write_error(e)}", file=sys.stderr)
+        return 1
 
 
 def per_case(n) -> str:
@@ -65,8 +68,12 @@ def _main(argv=None) -> int:
         raise runs.RunFileError(f"--study {a.study}: no such study folder")
     if a.archive and not a.archive.is_dir():
         raise runs.RunFileError(f"--archive {a.archive}: no such folder of compact results")
+    if a.calibration and not (a.calibration / "series.csv").is_file():
+        raise runs.RunFileError(f"--calibration {a.calibration}: no series.csv there (the folder of a "
+                                "calibration drag)")
     source = a.study or a.archive
-    measures = analysis.study_measures(a.study) if a.study else compact.study_measures(a.archive, a.prefix)
+    note = lambda text: print(f"intruder.paper.report: {text}", file=sys.stderr)  # noqa: E731
+    measures = analysis.study_measures(a.study, note) if a.study else compact.study_measures(a.archive, a.prefix)
     if measures.empty:
         raise runs.RunFileError(f"{source}: no finished drag")
     if a.archive:  # the archive's extra columns are not measures to average
@@ -84,26 +91,32 @@ def _main(argv=None) -> int:
         plotstyle.save(fig, a.out / name)
         plt.close(fig)
 
-    present = [(k, v) for k, v in REPRESENTATIVE if ((measures["K"] == k) & (measures["V"] == v)).any()]
-    if not present:  # a reduced study: its extreme cases instead
-        ks, vs = sorted(measures["K"].unique()), sorted(measures["V"].unique())
-        present = list(dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])]))
-    fig = plt.figure(figsize=(plotstyle.DOUBLE, 6.8), layout="constrained")
-    panels, strip = fig.subfigures(2, 1, height_ratios=[1, 0.07])
-    columns = panels.subfigures(1, len(present), squeeze=False)[0]
-    axes = np.array([col.subplots(3, 1) for col in columns]).T  # axes[row, case]
-    for col, (k, v) in enumerate(present):
-        key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
-        series = (runs.read_series(a.study / key / "series.csv") if a.study
-                  else compact.load(a.archive, key)["series"])
-        figures.fig6_case(axes[:, col], series)
-        columns[col].suptitle(f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT)
-    figures.fig6_legend(strip, axes)
-    plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
-    plotstyle.save(fig, a.out / "fig6_cases")
-    plt.close(fig)
+    # Fig. 6: representative cases of packing 0 (only drags the study verified)
+    first = measures[measures["packing"] == runs.packing_folder(0)]
+    present = [(k, v) for k, v in REPRESENTATIVE if ((first["K"] == k) & (first["V"] == v)).any()]
+    if not present and not first.empty:  # a reduced study: its extreme cases instead
+        ks, vs = sorted(first["K"].unique()), sorted(first["V"].unique())
+        present = [(k, v) for k, v in dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])])
+                   if ((first["K"] == k) & (first["V"] == v)).any()]
+    if present:
+        fig = plt.figure(figsize=(plotstyle.DOUBLE, 6.8), layout="constrained")
+        panels, strip = fig.subfigures(2, 1, height_ratios=[1, 0.07])
+        columns = panels.subfigures(1, len(present), squeeze=False)[0]
+        axes = np.array([col.subplots(3, 1) for col in columns]).T  # axes[row, case]
+        for col, (k, v) in enumerate(present):
+            key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
+            series = (runs.read_series(a.study / key / "series.csv") if a.study
+                      else compact.load(a.archive, key)["series"])
+            figures.fig6_case(axes[:, col], series)
+            columns[col].suptitle(f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT)
+        figures.fig6_legend(strip, axes)
+        plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
+        plotstyle.save(fig, a.out / "fig6_cases")
+        plt.close(fig)
+    else:
+        note("no drag of packing p00 finished: fig6_cases (packing 0) is not drawn")
 
-    calibration = pd.read_csv(a.calibration / "series.csv") if a.calibration else None
+    calibration = runs.read_series(a.calibration / "series.csv") if a.calibration else None
     if calibration is not None:
         fig, axes = plt.subplots(2, 1, figsize=plotstyle.size("single", 1.05), sharex=True,
                                  layout="constrained")

@@ -49,12 +49,39 @@ def path_for(archive_dir: Path, key: str) -> Path:
     return Path(archive_dir) / (key + SUFFIX)
 
 
-def keys(archive_dir: Path) -> set[str]:
-    """Run keys (e.g. ``k1000_v0.25/p00``) with an archive under `archive_dir`."""
+def keys(archive_dir: Path, verified: bool = False) -> set[str]:
+    """Run keys (e.g. ``k1000_v0.25/p00``) with an archive under `archive_dir`; with
+    `verified`, only those whose archive reads whole (a file cut short, by a full disk or a
+    copy, is not a finished run)."""
     root = Path(archive_dir)
-    if not root.exists():
+    if not root.is_dir():
         return set()
-    return {str(p.relative_to(root))[: -len(SUFFIX)] for p in root.rglob("*" + SUFFIX)}
+    found = {str(p.relative_to(root))[: -len(SUFFIX)] for p in root.rglob("*" + SUFFIX)}
+    return {k for k in found if not verified or _readable(path_for(root, k))}
+
+
+def _read(path: Path) -> dict:
+    """The JSON record of an archive file, or RunFileError naming it."""
+    try:
+        with gzip.open(path, "rt") as f:
+            record = json.load(f)
+    except FileNotFoundError:
+        raise runs.RunFileError(f"{path}: no such archive file") from None
+    except (OSError, EOFError, UnicodeDecodeError, ValueError) as e:
+        raise runs.RunFileError(f"{path} is not a whole archive ({e.__class__.__name__}: {e}): remove "
+                                "it, and run the study with --archive again to redo that run") from None
+    if not isinstance(record, dict) or "meta" not in record:
+        raise runs.RunFileError(f"{path} is not an archive record (no 'meta'): remove it, and run "
+                                "the study with --archive again to redo that run")
+    return record
+
+
+def _readable(path: Path) -> bool:
+    try:
+        _read(path)
+    except runs.RunFileError:
+        return False
+    return True
 
 
 def has(archive_dir: Path, key: str) -> bool:
@@ -139,18 +166,24 @@ def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -
     out = path_for(archive_dir, key)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
-    with gzip.open(tmp, "wt", compresslevel=9) as f:
-        json.dump(_clean(record), f, sort_keys=True)
-    tmp.replace(out)
+    try:
+        with gzip.open(tmp, "wt", compresslevel=9) as f:
+            json.dump(_clean(record), f, sort_keys=True)
+        tmp.replace(out)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
     return out
 
 
 def load(archive_dir: Path, key: str) -> dict:
-    """The archived record; ``record["series"]`` as a DataFrame for drags."""
-    with gzip.open(path_for(archive_dir, key), "rt") as f:
-        record = json.load(f)
+    """The archived record; ``record["series"]`` as a DataFrame for drags. RunFileError
+    naming the file when it is not a whole archive."""
+    path = path_for(archive_dir, key)
+    record = _read(path)
     if record.get("format") not in FORMATS:
-        raise ValueError(f"{key}: archive format {record.get('format')} (expected one of {FORMATS})")
+        raise runs.RunFileError(f"{path}: archive format {record.get('format')} (this package reads "
+                                f"{', '.join(map(str, FORMATS))})")
     for table in ("series", "sticks", "peaks"):
         if table in record:
             record[table] = pd.read_csv(io.StringIO(record[table]))
@@ -173,8 +206,7 @@ def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
     for key in sorted(keys(archive_dir)):
         if not key.startswith(prefix):
             continue
-        with gzip.open(path_for(archive_dir, key), "rt") as f:
-            record = json.load(f)
+        record = _read(path_for(archive_dir, key))
         if record["meta"].get("stage") != "drag":
             continue
         row = {k: (np.nan if v is None else v) for k, v in record["measures"].items()}

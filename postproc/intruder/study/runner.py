@@ -16,6 +16,13 @@ entry) is started again from an empty folder. The manifest is rewritten
 atomically (temporary file + rename) under a lock, so concurrent local jobs
 and SLURM array tasks can share it.
 
+A run goes into a folder of a temporary name (``.p00.part`` beside ``p00``) and is renamed
+to its own only after :func:`intruder.runs.verify_outputs` found everything it writes whole;
+a resume verifies, not trusts, the manifest: the checksums of a finished run, and for a
+packing a read-back of its restart file. A file the runner cannot write (a full disk, a
+folder made read-only) fails that run with a message naming the file; on a full or
+read-only file system no further run is started, and the study resumes once it is fixed.
+
 One runner per packing: ``run`` holds an exclusive lock
 (``locks/pNN.lock``, ``fcntl.flock``) on every packing it runs, for the whole
 run; a second runner on the same packings is refused with a message naming
@@ -37,8 +44,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import fcntl
-import hashlib
 import itertools
 import json
 import math
@@ -81,6 +88,65 @@ PROFILES = {
 
 class StudyError(ValueError):
     """A study cannot be used as asked; the message names the folder or argument and what to do."""
+
+
+#: at most this many packings: each is a settle of minutes and its drags (the paper's 20)
+MAX_PACKINGS = 1000
+#: set by the runner for every run: not a programme variable
+RUN_VARIABLES = {"setup", "inputs", "out", "packing", "seed", "seed_sizes", "K", "V"}
+
+
+def check_programme(programme: dict, where: str, inputs: Path | None = None) -> None:
+    """StudyError naming the entry of `programme` (a study.json) that no run could use."""
+    def number_list(key):
+        values = programme[key]
+        if not isinstance(values, list) or not values:
+            raise StudyError(f"{where}: {key!r} must be a non-empty list of numbers, got {values!r}")
+        for x in values:
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0:
+                raise StudyError(f"{where}: {key!r} holds {x!r}: every value must be a number > 0")
+        return values
+
+    try:
+        inputs = runs.find_inputs(inputs)
+    except FileNotFoundError:
+        inputs = None
+    setup = programme["setup"]
+    setups = sorted(p.name[6:-3] for p in inputs.glob("setup_*.in")) if inputs else ["parametric", "calibration"]
+    if setup not in setups:
+        raise StudyError(f"{where}: setup {setup!r} is not a set-up of the decks; one of {', '.join(setups)}")
+    rates, stiffnesses = number_list("rates"), number_list("stiffnesses")
+    packings = programme["packings"]
+    if isinstance(packings, bool) or not isinstance(packings, int) or not 1 <= packings <= MAX_PACKINGS:
+        raise StudyError(f"{where}: 'packings' must be a whole number from 1 to {MAX_PACKINGS}, got {packings!r}")
+    variables = programme["variables"]
+    if not isinstance(variables, dict):
+        raise StudyError(f"{where}: 'variables' must be an object of NAME: VALUE, got {variables!r}")
+    if inputs is None:
+        return
+    known = runs.deck_variables(inputs)
+    rules = runs.deck_rules(inputs, setup)
+    for name, value in variables.items():
+        if name in RUN_VARIABLES:
+            raise StudyError(f"{where}: 'variables' sets {name}, which the runner sets for every run")
+        if name not in known:
+            raise StudyError(f"{where}: 'variables' sets {name}, not a variable of the decks")
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise StudyError(f"{where}: 'variables' {name} = {value!r}: a number or a word is expected")
+        for deck, rule in rules.get(name, []):
+            why = runs.rule_violation(rule, str(value))
+            if why:
+                raise StudyError(f"{where}: 'variables' {name} = {value!r} {why} ({deck.rstrip(':')})")
+    limits = runs.drag_limits(setup, variables, inputs)
+    if limits:
+        for key, values, bound, unit in (("rates", rates, limits["V_max"], "m/s"),
+                                         ("stiffnesses", stiffnesses, limits["K_max"], "N/m")):
+            over = [x for x in values if x > bound]
+            if over:
+                what = ("moves the tether more than 0.1 of the smallest grain diameter per timestep"
+                        if key == "rates" else "gives the intruder a period on the spring under 10 timesteps")
+                raise StudyError(f"{where}: {key!r} holds {over[0]!r} {unit}, which {what} "
+                                 f"(dt = {limits['dt']:.3g} s): at most {bound:.4g} {unit}")
 
 
 @dataclass(frozen=True)
@@ -137,12 +203,7 @@ def expand(programme: dict) -> list[Run]:
     return settles + drags
 
 
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+sha256 = runs.sha256
 
 
 def outputs(run: Run) -> list[str]:
@@ -178,13 +239,19 @@ class Study:
         for key in ("setup", "rates", "stiffnesses", "packings", "variables"):
             if key not in programme:
                 raise StudyError(f"{stored}: no {key!r} in the programme{hint}")
+        check_programme(programme, str(stored))
+        if self.archive is not None and self.archive.exists() and not self.archive.is_dir():
+            raise StudyError(f"--archive {archive}: is a file, not a folder of compact results")
         self.programme = programme
+        self._verified: set[str] = set()  # packings read back by this runner
         try:
             self.root.mkdir(parents=True, exist_ok=True)
             if not stored.exists():
                 runs.write_json_atomic(stored, programme)
         except OSError as e:
             raise StudyError(f"--study {root}: cannot write there ({e.strerror})") from None
+        except runs.WriteError as e:
+            raise StudyError(f"--study {root}: {e}") from None
         if not os.access(self.root, os.W_OK):
             raise StudyError(f"--study {root}: not writable")
         self._lock = threading.Lock()
@@ -225,7 +292,11 @@ class Study:
 
     def _update_manifest(self, key: str, entry: dict | None) -> None:
         """Add (or drop, entry None) one run, atomically, under a file lock."""
-        with self._lock, open(self.root / "manifest.lock", "w") as lock:
+        try:
+            lock = open(self.root / "manifest.lock", "w")
+        except OSError as e:
+            raise runs.write_error(e, str(self.root / "manifest.lock")) from None
+        with self._lock, lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
             manifest = self.manifest()
             path = self._manifest_path()
@@ -243,17 +314,24 @@ class Study:
                                     "atomically, so something else changed it): remove it, and every "
                                     "run is checked and run again")
 
-    def is_done(self, run: Run, manifest: dict | None = None) -> bool:
+    def is_done(self, run: Run, manifest: dict | None = None, verify: bool = False) -> bool:
+        """Whether `run` is finished: the manifest lists it as ok with the SHA-256 of every
+        output, and the files still have those. With `verify`, a packing is also read back
+        (runs.check_packing, once per runner): the manifest is not trusted on its own."""
         entry = (manifest if manifest is not None else self.manifest()).get(run.key)
-        if not entry or entry.get("status") != "ok":
+        if not isinstance(entry, dict) or entry.get("status") != "ok":
             return False
+        digests = entry.get("sha256")
+        if not isinstance(digests, dict) or not set(outputs(run)) <= set(digests):
+            return False  # recorded before the run wrote all it writes now, or damaged: rerun
         folder = self.root / run.key
-        if not set(outputs(run)) <= set(entry.get("sha256", {})):
-            return False  # recorded before the run wrote all it writes now: run it again
-        try:
-            return all(sha256(folder / name) == digest for name, digest in entry["sha256"].items())
-        except FileNotFoundError:
+        if runs.changed_output(folder, digests) is not None:
             return False
+        if verify and run.is_settle and run.key not in self._verified:
+            if runs.check_packing(folder / "packing.restart") is not None:
+                return False
+            self._verified.add(run.key)
+        return True
 
     # -- running --------------------------------------------------------------
     def variables(self, run: Run) -> dict:
@@ -267,27 +345,52 @@ class Study:
 
     def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
                 driver: Path | None = None) -> dict:
-        """Run one run from an empty folder and record it in the manifest if it succeeded."""
+        """Run one run from an empty folder of a temporary name, rename it to its own once
+        its outputs are verified whole, and record it in the manifest. A file that cannot be
+        written raises runs.WriteError; nothing half-written is recorded."""
         folder = self.root / run.key
+        part = folder.with_name(f".{folder.name}.part")
         runs.check_run_folder(folder)  # a live run there (an orphan) is refused
+        runs.check_run_folder(part)
         self._update_manifest(run.key, None)
-        if folder.exists():
-            shutil.rmtree(folder)
-        meta = runs.run_stage("settle" if run.is_settle else "drag", folder, self.variables(run),
+        try:
+            for old in (part, folder):
+                if old.exists():
+                    shutil.rmtree(old)
+        except OSError as e:
+            raise runs.write_error(e) from None
+        meta = runs.run_stage("settle" if run.is_settle else "drag", part, self.variables(run),
                               ranks=ranks, driver=driver, launcher=launcher)
-        if meta["status"] == "ok" and self.archive is not None:
-            compact.save(self.archive, run.key, folder, extra={"packing": run.packing})
-        if meta["status"] == "ok":
-            digests = {name: sha256(folder / name) for name in outputs(run)}
-            self._update_manifest(run.key, {"status": "ok", "sha256": digests,
-                                            "wall_time_s": meta["wall_time_s"], "ranks": ranks})
+        if meta["status"] != "ok":
+            free = runs._free_bytes(part)
+            if free is not None and free < (1 << 20):  # what failed it fails every further run
+                raise runs.WriteError(f"{run.key} failed ({meta.get('error')}) on a file system with "
+                                      f"{free} bytes free: free space, then run again (what finished "
+                                      "is kept, the rest resumes)", errno.ENOSPC)
+            return meta
+        # the folder under its own name, with its own paths in meta.json
+        meta = json.loads(json.dumps(meta).replace(str(part), str(folder)))
+        try:
+            os.replace(part, folder)
+        except OSError as e:
+            raise runs.write_error(e, str(folder)) from None
+        runs.write_json_atomic(folder / "meta.json", meta)
+        if self.archive is not None:
+            try:
+                compact.save(self.archive, run.key, folder, extra={"packing": run.packing})
+            except OSError as e:
+                raise runs.write_error(e) from None
+        digests = {name: sha256(folder / name) for name in outputs(run)}
+        self._update_manifest(run.key, {"status": "ok", "sha256": digests,
+                                        "wall_time_s": meta["wall_time_s"], "ranks": ranks})
+        self._verified.add(run.key)
         return meta
 
-    def pending(self, packings: list[int] | None = None) -> list[Run]:
+    def pending(self, packings: list[int] | None = None, verify: bool = False) -> list[Run]:
         manifest = self.manifest()
-        todo = [r for r in expand(self.programme) if not self.is_done(r, manifest)]
+        todo = [r for r in expand(self.programme) if not self.is_done(r, manifest, verify)]
         if self.archive is not None:  # archived drags are done; settle only what a drag reads
-            archived = compact.keys(self.archive)
+            archived = compact.keys(self.archive, verified=True)
             todo = [r for r in todo if r.is_settle or r.key not in archived]
             need = {r.packing for r in todo if not r.is_settle}
             todo = [r for r in todo if not r.is_settle or r.packing in need]
@@ -316,7 +419,7 @@ class Study:
     def _run(self, jobs, ranks, packings, launcher, out) -> int:
         from tqdm import tqdm
 
-        todo = self.pending(packings)
+        todo = self.pending(packings, verify=True)
         total = len(todo)
         if total == 0:
             print(f"{self.root}: nothing to do, every run is finished", file=out)
@@ -351,9 +454,15 @@ class Study:
             if hasattr(out, "flush"):
                 out.flush()
 
+        halted: list[str] = []  # a full or read-only file system: no further run is started
+
         def result(f, run: Run) -> dict:
             try:
                 return f.result()
+            except runs.WriteError as e:
+                if e.disk_wide and not halted:
+                    halted.append(str(e))
+                return {"status": "failed", "error": str(e)}
             except runs.RunInterrupted as e:
                 return {"status": "failed", "error": str(e)}
             except RuntimeError as e:  # a live run in its folder (check_run_folder)
@@ -378,6 +487,10 @@ class Study:
                 running: dict = {}
                 while ready or running:
                     ready.sort(key=lambda r: (r.packing, order[r]))
+                    if halted:
+                        for r in ready:
+                            progress(r, {"status": "failed", "error": f"not started: {halted[0]}"})
+                        ready.clear()
                     while ready and len(running) < jobs:
                         r = ready.pop(0)
                         running[pool.submit(self.execute, r, ranks, launcher)] = r
@@ -389,7 +502,7 @@ class Study:
                         if not r.is_settle:
                             continue
                         drags = waiting.pop(r.packing, [])
-                        if meta["status"] == "ok" and not runs.stopping():
+                        if meta["status"] == "ok" and not runs.stopping() and not halted:
                             ready.extend(drags)
                         else:  # a drag needs its packing: those of a failed settle are not started
                             for d in drags:
@@ -397,6 +510,8 @@ class Study:
                                              f"{runs.packing_folder(d.packing)} failed"})
         finally:
             bar.close()
+        if halted:
+            print(f"intruder.study: stopped: {halted[0]}", file=sys.stderr)
         return failed
 
     # -- SLURM ----------------------------------------------------------------
@@ -459,6 +574,9 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     try:
         return _command(a)
+    except runs.WriteError as e:
+        print(f"intruder.study: {e}", file=sys.stderr)
+        return 1
     except (StudyError, runs.RunFileError) as e:
         print(f"intruder.study: {e}", file=sys.stderr)
         return 2
@@ -466,12 +584,27 @@ def main(argv=None) -> int:
         print("intruder.study: interrupted (SIGINT); every LIGGGHTS run it started was ended, "
               "the study resumes where it stopped", file=sys.stderr)
         return 128 + 2
+    except SystemExit as e:
+        if runs.stopping():  # SIGTERM, SIGHUP: the handler of runs.end_children_on_signals
+            print(f"intruder.study: stopped: {runs.stopping()}; every LIGGGHTS run it started was "
+                  "ended, the study resumes where it stopped", file=sys.stderr)
+        raise
+    except OSError as e:  # a file of the study that cannot be read or written
+        print(f"intruder.study: {runs.write_error(e)}", file=sys.stderr)
+        return 1
 
 
 def _command(a) -> int:
+    try:
+        runs.stall_seconds()
+    except ValueError as e:
+        raise StudyError(str(e)) from None
     if getattr(a, "driver", None):
         # through the environment, so every run (a thread here, a SLURM task) uses it
-        os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
+        try:
+            os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
+        except FileNotFoundError as e:
+            raise StudyError(str(e)) from None
     if a.command != "status" and a.ranks < 1:
         raise StudyError(f"--ranks must be >= 1, got {a.ranks}")
     if a.command == "run" and a.jobs < 1:
