@@ -98,7 +98,7 @@ install(TARGETS liggghts-intruder intruder_styles
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES common/style_registry.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liggghts-intruder)
-file(GLOB INTRUDER_DECKS ${PROJECT_SOURCE_DIR}/inputs/*.in)
+file(GLOB INTRUDER_DECKS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/inputs/*.in)
 install(FILES ${INTRUDER_DECKS} DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/inputs)
 install(FILES fix_virtual_spring/fix_virtual_spring.txt compute_intruder_work/compute_intruder_work.txt
               compute_force_chains/compute_force_chains.txt

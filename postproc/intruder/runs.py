@@ -50,8 +50,8 @@ import atexit
 import errno
 import hashlib
 import json
-import os
 import math
+import os
 import platform
 import re
 import shutil
@@ -448,7 +448,8 @@ def summary_keys(stage: str, inputs: Path | None = None) -> list[str]:
             if m.group(2) == target]
 
 
-def _free_bytes(folder: Path) -> int | None:
+def free_bytes(folder: Path) -> int | None:
+    """The bytes free for this user on the file system of `folder` (None if unknown)."""
     try:
         st = os.statvfs(folder)
     except OSError:
@@ -538,7 +539,7 @@ def verify_outputs(stage: str, out: Path, variables: dict | None = None, driver:
                 break
     if problem is None:
         return None
-    free = _free_bytes(out)
+    free = free_bytes(out)
     if free is not None and free < (1 << 20):
         problem += f" (its file system has {free} bytes free: a full disk cuts files short)"
     return problem

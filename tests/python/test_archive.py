@@ -88,3 +88,21 @@ def test_hypothesis_table_pairs_the_traverse_ratio_by_packing(tmp_path):
     row = next(line for line in text.splitlines() if line.split("|")[1:2] and line.split("|")[1].strip() == "d25")
     # per packing 0.5 and 0.8: mean 0.65, sd 0.21, two packings
     assert "0.65 ± 0.21 (2)" in row
+
+
+def test_an_archive_cut_short_is_not_a_finished_run(tmp_path):
+    """A drag's archive cut short (a full disk, a copy that stopped) does not count: the drag is
+    pending again, and the report names the file instead of reading it."""
+    study = Study(tmp_path / "study", PROFILES["ci"], archive=tmp_path / "arch")
+    drags = [r for r in study.pending() if not r.is_settle]
+    for r in drags:
+        fake_drag(tmp_path / "src" / r.key, n=200, k=r.k, v=r.v)
+        archive.save(study.archive, r.key, tmp_path / "src" / r.key)
+    assert study.pending() == []
+    cut = archive.path_for(study.archive, drags[0].key)
+    cut.write_bytes(cut.read_bytes()[:300])
+    assert study.pending() == [Run(0), drags[0]]
+    assert archive.keys(study.archive) - archive.keys(study.archive, verified=True) == {drags[0].key}
+    import pytest
+    with pytest.raises(runs.RunFileError, match=f"{cut} is not a whole archive"):
+        archive.study_measures(study.archive)

@@ -41,8 +41,9 @@ def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "intruder.study", "run", "--study", str(root)],
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             start_new_session=True)
-    # wait until the settle is finished and the first drag is under way, then kill everything
-    first_drag = root / "k1000_v1" / "p00" / "meta.json"
+    # wait until the settle is finished and the first drag is under way (in its folder's
+    # temporary name, .p00.part), then kill everything
+    first_drag = root / "k1000_v1" / ".p00.part" / "meta.json"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         if "packings/p00" in s.manifest() and first_drag.exists():
@@ -60,9 +61,10 @@ def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
     out = open(tmp_path / "resume.log", "w")
     assert s.run(out=out) == 0
     assert s.pending() == []
-    # the settle was not run again; the killed drag was redone from scratch
+    # the settle was not run again; the killed drag was redone from scratch, and renamed
     assert json.loads((root / "packings/p00/meta.json").read_text()) == settle_meta
-    assert json.loads(first_drag.read_text())["status"] == "ok"
+    assert not first_drag.exists()
+    assert json.loads((root / "k1000_v1" / "p00" / "meta.json").read_text())["status"] == "ok"
     # a finished run whose output changed no longer counts as finished
     series = root / "k1000_v2" / "p00" / "series.csv"
     series.write_text(series.read_text() + "0\n")

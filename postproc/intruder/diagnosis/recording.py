@@ -114,7 +114,7 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
                              "at the gap)")
     # a drag before its scale: a recording of noise alone is not one in other units
     try:
-        detect_start(t, df["tension_N"].to_numpy(float), require_peak=True)
+        detect_start(t, df["tension_N"].to_numpy(float))
     except RecordingError as e:
         raise RecordingError(f"{path}: {e}") from None
     if expected_tension_N:
@@ -129,10 +129,8 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
 
 
 def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, threshold: float = 6.0,
-                 hold: float = 0.005, require_peak: bool = False) -> float:
-    """The time the drag starts (see the module docstring). With `require_peak`, a tension
-    that rises from the start to the end without ever falling back is refused (RecordingError):
-    the intruder never broke loose, or the recording stops before it did."""
+                 hold: float = 0.005) -> float:
+    """The time the drag starts (see the module docstring)."""
     t = np.asarray(t, float)
     f = np.asarray(tension, float)
     q = t <= t[0] + quiet
@@ -151,11 +149,6 @@ def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, thresh
     j = i0
     while j + 1 < len(f) and f[j + 1] >= f[j] - 2 * sigma:
         j += 1
-    if require_peak and j + 1 == len(f):
-        raise RecordingError(f"the tension rises from the drag start at {t[i0]:.4g} s to the end of "
-                             f"the recording at {t[-1]:.4g} s and never falls back: the intruder "
-                             "never broke loose, or the recording stops before it did; record until "
-                             "the tension drops")
     half = offset + 0.5 * (f[j] - offset)
     k = i0 + int(np.argmax(f[i0:j + 1] >= half)) if f[j] > offset else i0
     if k - i0 >= 2:

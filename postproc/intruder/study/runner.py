@@ -362,7 +362,7 @@ class Study:
         meta = runs.run_stage("settle" if run.is_settle else "drag", part, self.variables(run),
                               ranks=ranks, driver=driver, launcher=launcher)
         if meta["status"] != "ok":
-            free = runs._free_bytes(part)
+            free = runs.free_bytes(part)
             if free is not None and free < (1 << 20):  # what failed it fails every further run
                 raise runs.WriteError(f"{run.key} failed ({meta.get('error')}) on a file system with "
                                       f"{free} bytes free: free space, then run again (what finished "
@@ -458,7 +458,10 @@ class Study:
 
         def result(f, run: Run) -> dict:
             try:
-                return f.result()
+                try:
+                    return f.result()
+                except OSError as e:  # clearing or renaming a run's folder
+                    raise runs.write_error(e) from None
             except runs.WriteError as e:
                 if e.disk_wide and not halted:
                     halted.append(str(e))
