@@ -263,3 +263,29 @@ def test_a_run_without_progress_is_ended_with_a_message(tmp_path, monkeypatch):
                                     "for 6 s"), meta["error"]
     assert 6 <= time.monotonic() - stopped[0] < 60 and time.monotonic() - t0 < 120
     assert not _alive(meta["pid"])
+
+
+@needs_root
+def test_the_report_and_the_diagnosis_on_a_full_disk_name_the_file(tmp_path):
+    """No OSError traceback from the other writers either: the report's figures and tables,
+    and the diagnosis's cache, on a file system with no byte left."""
+    from test_hostile import _valid_recording
+    fs = tmp_path / "fs"
+    _mount_tmpfs(fs, "1m")
+    try:
+        (fs / "report").mkdir()
+        (fs / "cache").mkdir()
+        _fill(fs)
+        archive = Path(__file__).resolve().parents[2] / "docs" / "study" / "laptop4"
+        code, text = batch([PY, "-m", "intruder.paper.report", "--archive", str(archive), "--out",
+                            str(fs / "report")], POSTPROC, tmp_path / "report.log", timeout=300)
+        assert code == 1 and "Traceback" not in text, text
+        assert f"intruder.paper.report: cannot write {fs}/report/" in text, text
+        assert "(No space left on device): the file system is full" in text, text
+        code, text = batch([PY, "-m", "intruder.diagnosis", str(_valid_recording(tmp_path)), "--out",
+                            str(fs / "out"), "--cache", str(fs / "cache")], POSTPROC, tmp_path / "diag.log",
+                           timeout=300)
+        assert code in (1, 2) and "Traceback" not in text, text
+        assert f"{fs}/" in text and "No space left on device" in text, text
+    finally:
+        _umount(fs)

@@ -29,12 +29,12 @@ REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 
 def main(argv=None) -> int:
     try:
         return _main(argv)
+    except runs.WriteError as e:  # a figure or table that cannot be written (a full disk)
+        print(f"intruder.paper.report: {e}", file=sys.stderr)
+        return 1
     except runs.RunFileError as e:
         print(f"intruder.paper.report: {e}", file=sys.stderr)
         return 2
-    except OSError as e:  # a figure or table that cannot be written (a full disk)
-        print(f"intruder.paper.report: {runs.write_error(e)}", file=sys.stderr)
-        return 1
 
 
 def per_case(n) -> str:
@@ -52,7 +52,13 @@ def _main(argv=None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--calibration", type=Path, help="folder of a calibration drag (series.csv)")
     a = p.parse_args(argv)
+    try:
+        return _report(a)
+    except OSError as e:
+        raise runs.write_error(e, e.filename or f"{a.out}/ (a figure or table)") from None
 
+
+def _report(a) -> int:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
