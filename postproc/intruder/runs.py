@@ -122,7 +122,7 @@ def find_inputs(inputs: str | Path | None = None, driver: str | Path | None = No
 
 # -- what the decks declare and accept -----------------------------------------
 
-def _deck_lines(path: Path) -> list[str]:
+def deck_lines(path: Path) -> list[str]:
     """The commands of a deck, continuation lines (``&``) joined, comments dropped."""
     lines, pending = [], ""
     for raw in Path(path).read_text().splitlines():
@@ -145,7 +145,7 @@ def deck_variables(inputs: Path | None = None, setup: str | None = None) -> dict
                 [f for f in files if not f.name.startswith("setup_")]
     out: dict[str, str] = {}
     for f in files:
-        for line in _deck_lines(f):
+        for line in deck_lines(f):
             w = line.split()
             if len(w) >= 4 and w[0] == "variable" and w[2] == "index":
                 out.setdefault(w[1], w[3])
@@ -163,7 +163,7 @@ def deck_rules(inputs: Path | None = None, setup: str | None = None) -> dict[str
     for f in sorted(Path(inputs or find_inputs()).glob("*.in")):
         if setup is not None and f.name.startswith("setup_") and f.name != f"setup_{setup}.in":
             continue
-        for line in _deck_lines(f):
+        for line in deck_lines(f):
             w = line.split()
             if w[:2] == ["error", "unless_numbers"] and len(w) > 3:
                 for rule in w[3:]:
@@ -490,6 +490,7 @@ def check_packing(packing: Path, driver: Path | None = None, inputs: Path | None
     gives back every atom ``packing.restart.in`` says it was written with, else why not."""
     driver = find_driver(driver)
     inputs = find_inputs(inputs, driver)
+    packing = Path(packing).resolve()  # LIGGGHTS runs in the packing's folder
     cmd = [str(driver), "-in", str(Path(inputs) / "check_packing.in"), "-log", "none",
            "-var", "packing", str(packing)]
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")

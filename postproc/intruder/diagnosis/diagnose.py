@@ -549,7 +549,7 @@ def word_choices(name: str, default: str | None, inputs: Path | None = None) -> 
     """The words a word-valued deck variable takes: those of its ``error unless_in`` check, or
     yes and no for a yes/no switch; [] when any word goes."""
     for f in sorted(Path(inputs or runs.find_inputs()).glob("*.in")):
-        for line in runs._deck_lines(f):
+        for line in runs.deck_lines(f):
             w = line.split()
             if w[:2] == ["error", "unless_in"] and len(w) > 3 and w[2] == "${" + name + "}":
                 return line.split('"')[1].split()

@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from . import analysis, claims, figures
 from .. import plotstyle, runs

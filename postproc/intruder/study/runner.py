@@ -587,7 +587,7 @@ def main(argv=None) -> int:
         print("intruder.study: interrupted (SIGINT); every LIGGGHTS run it started was ended, "
               "the study resumes where it stopped", file=sys.stderr)
         return 128 + 2
-    except SystemExit as e:
+    except SystemExit:
         if runs.stopping():  # SIGTERM, SIGHUP: the handler of runs.end_children_on_signals
             print(f"intruder.study: stopped: {runs.stopping()}; every LIGGGHTS run it started was "
                   "ended, the study resumes where it stopped", file=sys.stderr)
