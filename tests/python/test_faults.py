@@ -276,7 +276,7 @@ def test_the_report_and_the_diagnosis_on_a_full_disk_name_the_file(tmp_path):
         (fs / "report").mkdir()
         (fs / "cache").mkdir()
         _fill(fs)
-        archive = Path(__file__).resolve().parents[2] / "docs" / "study" / "laptop4"
+        archive = Path(__file__).resolve().parents[2] / "results" / "study" / "laptop4"
         code, text = batch([PY, "-m", "intruder.paper.report", "--archive", str(archive), "--out",
                             str(fs / "report")], POSTPROC, tmp_path / "report.log", timeout=300)
         assert code == 1 and "Traceback" not in text, text
