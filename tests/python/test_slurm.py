@@ -236,7 +236,7 @@ def test_the_array_survives_a_kill_and_a_requeue_onto_another_node_and_resubmits
         sub = subprocess.run(["sbatch", "--parsable", str(script)], env=env, capture_output=True, text=True)
         assert sub.returncode == 0, sub.stderr
         array = sub.stdout.strip().split(";")[0]
-        first = s.root / "k1000_v0.5" / "p01" / "meta.json"
+        first = s.root / "k1000_v0.5" / ".p01.part" / "meta.json"  # a run works under a temporary name
         _wait(lambda: first.exists() and json.loads(first.read_text()).get("status") == "running",
               "task 1's first drag")
         killed = json.loads(first.read_text())

@@ -432,13 +432,19 @@ class Study:
                   f"{donor.root} (the same settle)", file=out)
         return adopted
 
+    def part_folder(self, run: Run) -> Path:
+        """The folder of a temporary name a run works in (``k1000_v1/.p00.part``) until its
+        outputs are verified; a failed or interrupted run stays there."""
+        folder = self.root / run.key
+        return folder.with_name(f".{folder.name}.part")
+
     def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
                 driver: Path | None = None) -> dict:
         """Run one run from an empty folder of a temporary name, rename it to its own once
         its outputs are verified whole, and record it in the manifest. A file that cannot be
         written raises runs.WriteError; nothing half-written is recorded."""
         folder = self.root / run.key
-        part = folder.with_name(f".{folder.name}.part")
+        part = self.part_folder(run)
         for where in (folder, part):
             found = runs.check_run_folder(where)  # a live run there (an orphan) is refused
             if found:  # a dead run cleared (one a requeued SLURM task left on another node too)
@@ -819,7 +825,8 @@ def status_report(study: Study) -> list[str]:
     for r in runs_all:
         if r in done or r.key in archived:
             continue
-        meta_path = study.root / r.key / "meta.json"
+        part = study.part_folder(r)  # a failed or interrupted run stays under its temporary name
+        meta_path = (part if (part / "meta.json").exists() else study.root / r.key) / "meta.json"
         try:
             meta = runs.read_json(meta_path)
         except FileNotFoundError:
