@@ -191,6 +191,8 @@ void print_styles(std::FILE *out) {
              [](const FixEntry &e) { return e.internal; });
   print_list(out, "Compute styles", kComputes, all);
   print_list(out, "Command styles", kCommands, all);
+  print_list(out, "Stock commands replaced by guarded ones of the same syntax (restart_guard.h)",
+             kReplacedCommands, all);
   std::fprintf(out, "\n");
 }
 

@@ -133,6 +133,8 @@ def test_the_installed_driver_lists_the_packages_styles_after_liggghts_own(insta
     assert sections["Fix styles"].split() == ["virtual/spring"]
     assert sections["Compute styles"].split() == ["intruder/work", "force/chains", "intruder/window"]
     assert sections["Command styles"].split() == ["error"]
+    assert sections["Stock commands replaced by guarded ones of the same syntax (restart_guard.h)"].split() == \
+        ["read_restart", "write_restart"]
 
 
 @pytest.fixture(scope="module")
