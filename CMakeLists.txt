@@ -72,6 +72,7 @@ target_compile_options(intruder_core PRIVATE -Wall -Wextra)
 add_library(intruder_styles SHARED
   common/style_registry.cpp
   common/command_error.cpp
+  common/restart_guard.cpp
   common/contact_tap.cpp
   fix_virtual_spring/fix_virtual_spring.cpp
   compute_intruder_work/fix_intruder_work.cpp
@@ -103,7 +104,7 @@ install(TARGETS liggghts-intruder intruder_styles
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES common/style_registry.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liggghts-intruder)
-file(GLOB INTRUDER_DECKS ${PROJECT_SOURCE_DIR}/inputs/*.in)
+file(GLOB INTRUDER_DECKS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/inputs/*.in)
 install(FILES ${INTRUDER_DECKS} DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/inputs)
 install(FILES fix_virtual_spring/in.virtual_spring compute_force_chains/in.force_chains
         DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/examples)

@@ -60,6 +60,9 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
         raise RecordingError(f"{path}: no such file")
     if path.is_dir():
         raise RecordingError(f"{path}: is a folder, not a CSV file")
+    if not path.is_file():
+        raise RecordingError(f"{path}: is not a regular file (a device or a pipe, which may never end); "
+                             "give a CSV file")
     try:  # pandas renames a repeated column (tension_N.1): read the header itself first
         with open(path, newline="", errors="replace") as f:
             header = next(csv.reader(f), [])
@@ -78,6 +81,11 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
     if missing:
         raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}; "
                              f"required: {', '.join(REQUIRED)}; found: {', '.join(df.columns)}")
+    half = [c for c in OPTIONAL if c in df.columns]
+    if len(half) == 1:
+        other = next(c for c in OPTIONAL if c not in half)
+        raise RecordingError(f"{path}: it has {half[0]} but no {other}; the positions are read as a "
+                             f"pair: add {other}, or remove {half[0]} to use the load cell alone")
     cols = [c for c in REQUIRED + OPTIONAL + (SPIN,) if c in df.columns]
     df = df[cols]
     if len(df) == 0:
@@ -106,6 +114,11 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
                              f"({t[i]:.6g} s -> {t[i + 1]:.6g} s, {len(gaps)} gap(s) in all) where samples "
                              f"come every {1 / rate:.3g} s; the recording must be continuous (cut it "
                              "at the gap)")
+    # a drag before its scale: a recording of noise alone is not one in other units
+    try:
+        detect_start(t, df["tension_N"].to_numpy(float))
+    except RecordingError as e:
+        raise RecordingError(f"{path}: {e}") from None
     if expected_tension_N:
         peak = float(np.percentile(np.abs(df["tension_N"]), 99))
         ratio = peak / expected_tension_N

@@ -42,11 +42,13 @@ def _packings_of_archive(folder: Path, prefix: str = "") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def load(source: Path, prefix: str = "", kind: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+def load(source: Path, prefix: str = "", kind: str | None = None,
+         log=None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(one row per finished drag, one row per settled packing) of a study folder (`kind`
     "study"), an archive ("archive") or a study file ("studyfile", intruder-study export:
     no packings); None: a .nc file is a study file, a folder with study.json a study;
-    RunFileError when `source` holds no finished drag."""
+    RunFileError when `source` holds no finished drag. A study folder gives only the drags
+    its manifest verifies (analysis.verified_drags; `log` is told which it left out)."""
     source = Path(source)
     if kind == "studyfile" or (kind is None and source.suffix == ".nc" and source.is_file()):
         from .. import studyfile
@@ -60,7 +62,7 @@ def load(source: Path, prefix: str = "", kind: str | None = None) -> tuple[pd.Da
     if not source.is_dir():
         raise runs.RunFileError(f"{source}: no such study folder or archive")
     if kind == "study" or (kind is None and is_study(source)):
-        drags, packings = analysis.study_measures(source), _packings_of_study(source)
+        drags, packings = analysis.study_measures(source, log), _packings_of_study(source)
     else:
         drags = compact.study_measures(source, prefix)
         packings = _packings_of_archive(source, prefix)
@@ -73,11 +75,11 @@ def load(source: Path, prefix: str = "", kind: str | None = None) -> tuple[pd.Da
 
 
 def evidence(source: Path, calibration: Path | None = None, figure5: Path | None = None,
-             prefix: str = "", kind: str | None = None, also=()) -> tuple[Evidence, pd.DataFrame]:
+             prefix: str = "", kind: str | None = None, also=(), log=None) -> tuple[Evidence, pd.DataFrame]:
     """The Evidence of a study (and its calibration drags and Fig. 5 drags when given), and
     its drags' measures; `kind` as for :func:`load`. `also`: more studies or archives whose
     drags (on the same packings, other cases) join the study's."""
-    drags, packings = load(source, prefix, kind)
+    drags, packings = load(source, prefix, kind, log)
     for extra in also:
         more, _ = load(extra)
         known = set(zip(drags["K"], drags["V"]))

@@ -32,6 +32,9 @@ REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 
 def main(argv=None) -> int:
     try:
         return _main(argv)
+    except runs.WriteError as e:  # a figure or table that cannot be written (a full disk)
+        print(f"intruder.paper.report: {e}", file=sys.stderr)
+        return 1
     except runs.RunFileError as e:
         print(f"intruder.paper.report: {e}", file=sys.stderr)
         return 2
@@ -86,7 +89,13 @@ def _main(argv=None) -> int:
     p.add_argument("--figure5", type=Path,
                    help="the Fig. 5 drags (8 m/s, 1 kN/m with chain dumps): a study folder or archive")
     a = p.parse_args(argv)
+    try:
+        return _report(a)
+    except OSError as e:
+        raise runs.write_error(e, e.filename or f"{a.out}/ (a figure or table)") from None
 
+
+def _report(a) -> int:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -112,9 +121,10 @@ def _main(argv=None) -> int:
     for path in a.also:
         if not path.exists():
             raise runs.RunFileError(f"--also {path}: no such study folder or archive")
+    note = lambda text: print(f"intruder.paper.report: {text}", file=sys.stderr)  # noqa: E731
     ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix,
                                      kind="study" if a.study else "archive" if a.archive else "studyfile",
-                                     also=a.also)
+                                     also=a.also, log=note)
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
@@ -127,25 +137,31 @@ def _main(argv=None) -> int:
         plotstyle.save(fig, a.out / name)
         plt.close(fig)
 
-    present = [(k, v) for k, v in REPRESENTATIVE if ((measures["K"] == k) & (measures["V"] == v)).any()]
-    if not present:  # a reduced study: its extreme cases instead
-        ks, vs = sorted(measures["K"].unique()), sorted(measures["V"].unique())
-        present = list(dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])]))
-    fig = plt.figure(figsize=(plotstyle.DOUBLE, 6.8), layout="constrained")
-    panels, strip = fig.subfigures(2, 1, height_ratios=[1, 0.07])
-    columns = panels.subfigures(1, len(present), squeeze=False)[0]
-    axes = np.array([col.subplots(3, 1) for col in columns]).T  # axes[row, case]
-    for col, (k, v) in enumerate(present):
-        key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
-        series = (runs.read_series(a.study / key / "series.csv") if a.study
-                  else compact.load(a.archive, key)["series"] if a.archive
-                  else _studyfile_series(a.studyfile, k, v))
-        figures.fig6_case(axes[:, col], series)
-        columns[col].suptitle(f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT)
-    figures.fig6_legend(strip, axes)
-    plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
-    plotstyle.save(fig, a.out / "fig6_cases")
-    plt.close(fig)
+    # Fig. 6: representative cases of packing 0 (of the drags the study verified)
+    first = measures[measures["packing"] == runs.packing_folder(0)]
+    present = [(k, v) for k, v in REPRESENTATIVE if ((first["K"] == k) & (first["V"] == v)).any()]
+    if not present and not first.empty:  # a reduced study: its extreme cases instead
+        ks, vs = sorted(first["K"].unique()), sorted(first["V"].unique())
+        present = [(k, v) for k, v in dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])])
+                   if ((first["K"] == k) & (first["V"] == v)).any()]
+    if present:
+        fig = plt.figure(figsize=(plotstyle.DOUBLE, 6.8), layout="constrained")
+        panels, strip = fig.subfigures(2, 1, height_ratios=[1, 0.07])
+        columns = panels.subfigures(1, len(present), squeeze=False)[0]
+        axes = np.array([col.subplots(3, 1) for col in columns]).T  # axes[row, case]
+        for col, (k, v) in enumerate(present):
+            key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
+            series = (runs.read_series(a.study / key / "series.csv") if a.study
+                      else compact.load(a.archive, key)["series"] if a.archive
+                      else _studyfile_series(a.studyfile, k, v))
+            figures.fig6_case(axes[:, col], series)
+            columns[col].suptitle(f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT)
+        figures.fig6_legend(strip, axes)
+        plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
+        plotstyle.save(fig, a.out / "fig6_cases")
+        plt.close(fig)
+    else:
+        note("no drag of packing p00 finished: fig6_cases (packing 0) is not drawn")
 
     if a.calibration is not None:
         cal_series = _first_series(a.calibration)
