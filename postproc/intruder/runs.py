@@ -477,6 +477,10 @@ def _ends_whole(path: Path) -> bool:
         return False
 
 
+#: the words a summary value may be besides a number (a yes/no switch of the decks)
+SWITCH_WORDS = ("yes", "no")
+
+
 def _summary_problem(path: Path, keys: list[str]) -> str | None:
     if not path.is_file():
         return f"{path.name} is missing"
@@ -485,7 +489,8 @@ def _summary_problem(path: Path, keys: list[str]) -> str | None:
     if missing:
         return (f"{path.name} is incomplete: {len(missing)} of its {len(keys)} values missing "
                 f"({', '.join(missing[:4])}{', ...' if len(missing) > 4 else ''})")
-    bad = [k for k in keys if not isinstance(summary[k], float)]  # every value is a number
+    # every value is a number, or a switch's yes/no (drag.txt's rotate): a cut line is neither
+    bad = [k for k in keys if not isinstance(summary[k], float) and summary[k] not in SWITCH_WORDS]
     if bad:
         return f"{path.name} is damaged: {', '.join(f'{k} = {summary[k]!r}' for k in bad[:3])} is not a number"
     return None

@@ -715,7 +715,7 @@ STUDY_ROWS += [Row(f"study_{n}", "study", ("study.json=" + json.dumps({**TINY, *
     ("report_series_edited", "report:series_edited", ["report"], 2,
      "left out k1000_v1/p00: series.csv changed after the run (its checksum is not the manifest's)"),
     ("report_calibration_missing", "report:calibration", ["report"], 2,
-     "--calibration {tmp}/nocal: no series.csv there"),
+     "--calibration {tmp}/nocal: no such study folder or archive"),
     ("report_archive_corrupt", "report:archive_corrupt", ["report"], 2, "is not a whole archive"),
     ("report_archive_is_a_file", "report:archive_file", ["report"], 2, "no such folder of compact results"),
     ("report_archive_empty", "report:archive_empty", ["report"], 2, "no finished drag"),
@@ -749,6 +749,7 @@ FIGURE_ROWS = [Row(f"figure_{n}", "figure", argv, status, f) for n, argv, status
     ("dumps_of_two_runs", ["--chains", "{other_chains}"], 2,
      "step 0: atoms [7] of the chains are not in the atom dump (--atoms and --chains of different runs?)"),
     ("steps_a_float", ["--steps", "1.5"], 2, "--steps 1.5: comma-separated whole step numbers"),
+    ("dt_unknown", ["--atoms", "{nodt}"], 2, "--atoms {nodt}: no timestep in {tmp}/nodt/drag.txt (timestep_s)"),
     ("draws", [], 0, "wrote {tmp}/fig.png"),
 ]]
 
@@ -969,6 +970,11 @@ def _run_figure(row: Row, tmp: Path):
         paths[name] = str(tmp / f"{name}.dump")
     (tmp / "latin1.dump").write_bytes(_dump_text("atoms").replace("ATOMS id", "ATOMS id\xe9").encode("latin-1"))
     paths["latin1"] = str(tmp / "latin1.dump")
+    # the dumps' timestep, where a drag folder has it (drag.in's drag.txt); none beside "nodt"
+    (tmp / "drag.txt").write_text("timestep_s = 1e-05\n")
+    (tmp / "nodt").mkdir()
+    (tmp / "nodt" / "atoms.dump").write_text(_dump_text("atoms"))
+    paths["nodt"] = str(tmp / "nodt" / "atoms.dump")
     argv = {"--atoms": paths["atoms"], "--chains": paths["chains"], "--out": str(tmp / "fig")}
     given = [a.format(**paths) for a in row.input]
     for i in range(0, len(given), 2):

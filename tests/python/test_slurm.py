@@ -259,7 +259,9 @@ def test_the_array_survives_a_kill_and_a_requeue_onto_another_node_and_resubmits
         assert log.count("intruder-study run: ") == 2, log  # both attempts, appended
         assert f"SLURM job {killed['slurm']['job_id']} (array {array} task 1), restart 1" in log
         assert "a run left on host node-b was cleared" in log and "was restarted (restart 1" in log
-        assert json.loads(first.read_text())["slurm"]["restart_count"] == 1
+        # the finished run under its own name, from the restarted attempt
+        assert json.loads((s.root / "k1000_v0.5" / "p01" / "meta.json").read_text())["slurm"]["restart_count"] == 1
+        assert not first.parent.exists()  # nothing left under the temporary name
 
         # resubmit packing 0 alone: only its removed drag runs again
         before = {k: json.loads((s.root / k / "meta.json").read_text())["started"] for k in s.manifest()}

@@ -187,7 +187,7 @@ def test_packings_are_run_one_after_another(tmp_path, monkeypatch):
         return {"status": "ok", "wall_time_s": 1.0}
 
     monkeypatch.setattr(s, "execute", fake_execute)
-    monkeypatch.setattr(s, "is_done", lambda run, manifest=None: run.key in (manifest or s.manifest()))
+    monkeypatch.setattr(s, "is_done", lambda run, manifest=None, verify=False: run.key in (manifest or s.manifest()))
     assert s.run(out=open(tmp_path / "log", "w"), jobs=1) == 0
     assert order == ["packings/p00", "k1000_v1/p00", "k1000_v2/p00",
                      "packings/p01", "k1000_v1/p01", "k1000_v2/p01",

@@ -148,6 +148,7 @@ def _run(a) -> int:
             _folder(folder, option)
     atom_frames = _dump(a.atoms, "--atoms", "ATOMS", ["id", "x", "y", "z", "radius"])
     chain_frames = _dump(a.chains, "--chains", "ENTRIES", len(chains.CHAIN_COLUMNS))
+    steps = _steps(a, atom_frames, chain_frames)  # what the dumps hold, before what lies beside them
     try:
         dt = a.dt if a.dt is not None else chains.drag_timestep(a.atoms.parent)
     except ValueError as e:
@@ -159,7 +160,6 @@ def _run(a) -> int:
     if unknown:
         raise UsageError(f"--grain-fields: no {', '.join(sorted(unknown))} in {a.atoms}; it has "
                          f"{', '.join(chains.grain_field_names(atom_frames[0]))}")
-    steps = _steps(a, atom_frames, chain_frames)
     try:
         if a.out:
             draw(a, atom_frames, chain_frames, dt, steps)
