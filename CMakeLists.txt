@@ -68,25 +68,28 @@ target_include_directories(intruder_core PUBLIC common fix_virtual_spring comput
                            compute_force_chains compute_intruder_window)
 target_compile_options(intruder_core PRIVATE -Wall -Wextra)
 
-# LIGGGHTS styles (thin adapters around the core) and their registration.
+# LIGGGHTS styles (thin adapters around the core) and their registration. The layers:
+# common/ (what every style uses: parsing, the contact tap, the `error` command) below the
+# style folders, below driver/ (the registry, the guarded restart commands and main.cpp),
+# which alone includes the styles' headers (tests/python/test_layers.py checks it).
 add_library(intruder_styles SHARED
-  common/style_registry.cpp
   common/command_error.cpp
-  common/restart_guard.cpp
   common/contact_tap.cpp
   fix_virtual_spring/fix_virtual_spring.cpp
   compute_intruder_work/fix_intruder_work.cpp
   compute_intruder_work/compute_intruder_work.cpp
   compute_force_chains/compute_force_chains.cpp
-  compute_intruder_window/compute_intruder_window.cpp)
+  compute_intruder_window/compute_intruder_window.cpp
+  driver/style_registry.cpp
+  driver/restart_guard.cpp)
 target_include_directories(intruder_styles PUBLIC common fix_virtual_spring compute_intruder_work
-                           compute_force_chains compute_intruder_window)
+                           compute_force_chains compute_intruder_window driver)
 target_link_libraries(intruder_styles PUBLIC intruder_core liggghts::liggghts)
 target_compile_options(intruder_styles PRIVATE -Wall)
 target_compile_definitions(intruder_styles PRIVATE INTRUDER_VERSION="${PROJECT_VERSION}")
 
 include(GNUInstallDirs)
-add_executable(liggghts-intruder common/main.cpp)
+add_executable(liggghts-intruder driver/main.cpp)
 target_link_libraries(liggghts-intruder PRIVATE intruder_styles)
 set_target_properties(liggghts-intruder PROPERTIES
   BUILD_RPATH "${CMAKE_BINARY_DIR}"
@@ -103,7 +106,7 @@ set_target_properties(liggghts-intruder PROPERTIES
 install(TARGETS liggghts-intruder intruder_styles
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES common/style_registry.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liggghts-intruder)
+install(FILES driver/style_registry.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liggghts-intruder)
 file(GLOB INTRUDER_DECKS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/inputs/*.in)
 install(FILES ${INTRUDER_DECKS} DESTINATION ${CMAKE_INSTALL_DATADIR}/liggghts-intruder/inputs)
 install(FILES fix_virtual_spring/in.virtual_spring compute_force_chains/in.force_chains

@@ -493,7 +493,7 @@ STYLE_ROWS += [Row(f"error_{n}", "style", grain_deck(lines, run=0), status, f) f
     ("word_usage", ['error unless_word "x"'], 1, "error: usage: error unless_word"),
 ]]
 
-# read_restart / write_restart, guarded (common/restart_guard.h): a damaged restart file on 1 or
+# read_restart / write_restart, guarded (driver/restart_guard.h): a damaged restart file on 1 or
 # 2 ranks is an error naming it, never an endless loop; a write that cannot complete leaves no file
 RR = "ERROR: read_restart spring.restart: rank 0 could not read the file back: "
 STYLE_ROWS += [

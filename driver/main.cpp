@@ -24,7 +24,7 @@
        executable and the library's calls bind to it (checked by
        tests/python/test_hostile.py and `nm -D liggghts-intruder`).
    read_restart and write_restart first read the file back on rank 0 in a
-   LIGGGHTS of their own (common/restart_guard.h); an error of that reading
+   LIGGGHTS of their own (driver/restart_guard.h); an error of that reading
    is LIGGGHTS' Error::all (MPI_Finalize, then exit) or Error::one
    (MPI_Abort) on rank 0 alone. MPI_Finalize is defined here too: during
    that reading it prints what failed and aborts every rank (a finalize on

@@ -48,7 +48,7 @@ namespace intruder {
 // The version string swap (see above) for `lmp`; called by register_styles.
 void install_restart_guard(LAMMPS_NS::LAMMPS *lmp);
 
-// For the executable's MPI_Abort and MPI_Finalize (common/main.cpp): true while
+// For the executable's MPI_Abort and MPI_Finalize (driver/main.cpp): true while
 // rank 0 reads a restart file back; the reading's own errors end there.
 bool restart_check_running();
 // Prints the failed check (what was read, why, LIGGGHTS' ERROR line of the
