@@ -51,7 +51,8 @@ from intruder.diagnosis import diagnose as dg
 from intruder.diagnosis import effects as fx
 from intruder.diagnosis.chain import as_recorded
 from intruder.diagnosis.ensemble import FINGERPRINT_PACKINGS, HELDOUT
-from intruder.diagnosis.simulator import SPIN_COLUMN, Simulator
+from intruder.diagnosis.simulator import Simulator
+from intruder.schema import SPIN
 from intruder.tables import markdown
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -117,8 +118,8 @@ def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
     cond = {"rate_hz": rate, "lead_s": lead, "zero_N": zero}
     if spin:
         bias = float(rng.uniform(-0.5, 0.5))
-        w = np.where(t < lead, 0.0, np.interp(t - lead, series["time_s"], series[SPIN_COLUMN], left=0.0))
-        columns[SPIN_COLUMN] = w + bias + rng.normal(0.0, SPIN_NOISE, len(t))
+        w = np.where(t < lead, 0.0, np.interp(t - lead, series["time_s"], series[SPIN], left=0.0))
+        columns[SPIN] = w + bias + rng.normal(0.0, SPIN_NOISE, len(t))
         cond["spin_bias_rad_s"] = bias
     if positions:
         st = series["time_s"].to_numpy(float)

@@ -36,7 +36,8 @@ from intruder.diagnosis.chain import virtual
 from intruder.diagnosis.diagnose import UsageError, parse_settings
 from intruder.diagnosis.features import (POSITION_FEATURES, SPIN_FEATURES, feature_names, features,
                                          resolution)
-from intruder.diagnosis.simulator import SPIN_COLUMN, Simulator, deck_variables
+from intruder.diagnosis.simulator import Simulator, deck_variables
+from intruder.schema import SPIN
 from intruder import runs
 from intruder.tables import markdown
 
@@ -117,7 +118,7 @@ def main(argv=None) -> int:
     series = {q: sim.drag(q, {}) for q in have}
     t_end = min(float(s["time_s"].iloc[-1]) for s in series.values()) - 0.02
     drop_min = 0.05 * float(np.median([np.percentile(s["tension_N"], 99) for s in series.values()]))
-    spin = all(SPIN_COLUMN in s.columns for s in series.values())
+    spin = all(SPIN in s.columns for s in series.values())
     names = feature_names(True, spin)
 
     def vec(s, q, chain=()):

@@ -45,6 +45,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from .schema import FAST_COLUMNS
+
 STICK_SPEED = 0.10
 MIN_STICK_PERIODS = 0.25
 STICK_SLIP_FRACTION = 0.05
@@ -61,7 +63,6 @@ ARCHIVE_PEAK_PROMINENCE = 0.02
 RESOLVED_PER_PERIOD = 4.0
 
 NAN = float("nan")
-FAST_COLUMNS = ("time_s", "tether_x_m", "intruder_x_m", "intruder_vx_m_s", "tension_N")
 
 
 def fast_from_series(series: pd.DataFrame) -> pd.DataFrame:

@@ -12,6 +12,7 @@ import pandas as pd
 
 from . import recording as rec
 from .recording import Trace
+from ..schema import SPIN
 
 LEAD_S = 0.05  # the lead-in of a virtual recording [s]
 
@@ -69,11 +70,11 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
         tether, intruder = out
     spin = None
     if spin_noise is not None:
-        if rec.SPIN not in sim.columns:
-            raise ValueError(f"the recording has the spin channel {rec.SPIN}, the simulated drag "
+        if SPIN not in sim.columns:
+            raise ValueError(f"the recording has the spin channel {SPIN}, the simulated drag "
                              "does not (a drag of decks older than the channel)")
         # before the drag the intruder rests in the settled bed: no spin in the lead-in
-        w = np.where(t < LEAD_S, 0.0, np.interp(ts, st, sim[rec.SPIN].to_numpy(float), left=0.0))
+        w = np.where(t < LEAD_S, 0.0, np.interp(ts, st, sim[SPIN].to_numpy(float), left=0.0))
         if spin_noise > 0:
             w = w + np.random.default_rng(seed + 104729).normal(0.0, spin_noise, len(w))
         w0 = float(np.median(w[before])) if before.sum() else 0.0

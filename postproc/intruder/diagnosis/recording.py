@@ -35,9 +35,10 @@ import numpy as np
 import pandas as pd
 from scipy.stats import median_abs_deviation
 
-REQUIRED = ("time_s", "tension_N")
-OPTIONAL = ("tether_x_m", "intruder_x_m")
-SPIN = "intruder_wy_rad_s"
+from ..schema import POSITIONS, SPIN, TENSION_TRACE
+
+REQUIRED = TENSION_TRACE
+OPTIONAL = POSITIONS
 MIN_RATE_HZ = 200.0
 MIN_SAMPLES = 100
 MAX_GAP_STEPS = 5.0  # a step longer than this many median steps is a gap in the recording

@@ -31,14 +31,13 @@ import numpy as np
 import pandas as pd
 
 from .. import runs
-from .recording import SPIN
+from ..schema import INTRUDER_X, SPIN, TENSION, TETHER_X, TIME
 
 # drag-stage variables of every diagnosis drag: no force chains (not used, and they cost);
 # the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
 # surface (the segregation the paper reports) and a recording would show that, not stop
 DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
-SERIES_COLUMNS = ["time_s", "tension_N", "tether_x_m", "intruder_x_m"]
-SPIN_COLUMN = SPIN  # the intruder's spin about y (the drag's rolling axis), when the deck writes it
+SERIES_COLUMNS = [TIME, TENSION, TETHER_X, INTRUDER_X]  # and the spin (SPIN), when the deck writes it
 # decks only the drag stage reads: they do not enter the packings' key
 DRAG_ONLY_DECKS = ("drag.in",)
 # PREPARE: "a,b" in a drag's variables names those of them that act from the pour on: its
@@ -130,7 +129,7 @@ def deck_defaults(setup: str, inputs: Path | None = None) -> dict:
 def read_series(folder: Path) -> pd.DataFrame:
     """A drag's series.csv: the columns the diagnosis reads (:data:`SERIES_COLUMNS`, and the
     spin when written). Raises ValueError, OSError or a pandas ParserError if unusable."""
-    s = pd.read_csv(folder / "series.csv", usecols=lambda c: c in SERIES_COLUMNS or c == SPIN_COLUMN)
+    s = pd.read_csv(folder / "series.csv", usecols=lambda c: c in SERIES_COLUMNS or c == SPIN)
     missing = [c for c in SERIES_COLUMNS if c not in s.columns]
     if missing:
         raise ValueError(f"no column(s) {', '.join(missing)}")
