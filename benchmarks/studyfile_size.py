@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from intruder import studyfile
-from intruder.study import archive, export, runner
+from intruder import archive, studyfile
+from intruder.study import export, runner
 
 
 def _size(paths) -> tuple[int, int]:

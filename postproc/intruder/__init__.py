@@ -1,14 +1,19 @@
 """Post-processing, study runner and mismatch diagnosis of the liggghts-intruder package.
 
-Three products, each a subpackage, over two shared modules:
+Three products, each a subpackage, over shared modules:
 
     runs       -- one run = one folder with meta.json; running a LIGGGHTS stage (shared)
     dumps      -- read LIGGGHTS text dumps (per-atom custom dumps and dump local) (shared)
+    schema     -- the names of a drag's channels (series.csv, fast.csv) (shared)
+    events     -- sticks, slips and tension peaks of a drag's fast series (shared)
+    measures   -- the measures of one drag, from its series and its frames (shared)
+    archive    -- compact results of finished runs, committed under results/study (shared)
     study      -- the paper's test programme (Table 2) as a resumable study, local or SLURM
-    paper      -- the paper's measures, figures and claims table; force-chain pictures
+    paper      -- the paper's figures and claims table over a study's measures; force chains
     diagnosis  -- compare a load-cell recording with the model, locate, explain, fit
 
-Nothing in runs/dumps imports a subpackage; the subpackages do not import each other.
+Nothing in the shared modules imports a subpackage; the subpackages do not import each other
+(tests/python/test_layers.py checks both).
 Run with Debian's interpreter, /usr/bin/python3 (Debian's numpy, pandas, scipy, matplotlib).
 
 ``__version__`` is the package's one version number: the ``VERSION`` file of the source

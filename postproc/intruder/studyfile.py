@@ -24,7 +24,7 @@ Dimensions and coordinates:
 Variables (a run absent from the study is NaN, or "" for strings):
 
 - ``<measure>(packing, K, V)``: every column of the measures table
-  (``intruder.study.archive.study_measures``), under its own name;
+  (``intruder.archive.study_measures``), under its own name;
 - ``series_<column>(packing, K, V, time)``: the series (``series_time_s`` the exact times);
 - ``stick_<column>``, ``peak_<column>`` ``(packing, K, V, stick | peak)``: the events;
 - ``summary_<name>(packing, K, V)``: the drag's drag.txt;
@@ -237,7 +237,7 @@ def open_dataset(path: str | Path):
 
 def measures(path: str | Path) -> pd.DataFrame:
     """The measures table of the study file at `path`: one row per drag, in the order and
-    with the columns and dtypes of ``intruder.study.archive.study_measures`` of the records
+    with the columns and dtypes of ``intruder.archive.study_measures`` of the records
     it was written from (the report's and the claims' input)."""
     with open_dataset(path) as ds:
         if "measures_columns" not in ds.attrs:

@@ -1,11 +1,11 @@
-"""intruder.study.archive: compact results round-trip, stay small, and the runners resume from them."""
+"""intruder.archive: compact results round-trip, stay small, and the runners resume from them."""
 import json
 
 import numpy as np
 import pandas as pd
 
-from intruder import runs
-from intruder.study import archive, hypotheses
+from intruder import archive, runs
+from intruder.study import hypotheses
 from intruder.study.runner import PROFILES, Run, Study
 
 

@@ -90,7 +90,7 @@ def test_ci_profile_runs_and_reports(tmp_path):
     # the energy reading's share of the work is a share: within [0, 1]
     assert measures["w_bulk_fraction"].between(0, 1).all()
     # archived again from the run folders, every drag's measures are the report's
-    from intruder.study import archive
+    from intruder import archive
     again = study.Study(s.root, archive=tmp_path / "archive")
     assert again.rearchive(out=open(os.devnull, "w")) == 5      # 1 settle + 4 drags
     archived = archive.study_measures(tmp_path / "archive").set_index(["K", "V"]).sort_index()

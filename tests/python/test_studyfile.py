@@ -13,8 +13,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from intruder import studyfile
-from intruder.study import archive, export, runner
+from intruder import archive, studyfile
+from intruder.study import export, runner
 
 REPO = Path(__file__).resolve().parents[2]
 LAPTOP4 = REPO / "results" / "study" / "laptop4"

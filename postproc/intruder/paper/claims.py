@@ -62,7 +62,7 @@ class NotTestable(Exception):
 @dataclass(frozen=True)
 class Evidence:
     """What a study gives the claims. `drags`: one row per drag (K, V, packing and the
-    measures of intruder.paper.analysis.run_measures); `calibration`: one row per calibration
+    measures of intruder.measures.run_measures); `calibration`: one row per calibration
     drag (packing and measures); `figure5`: one row per Fig. 5 drag (packing, the front share
     of the strong chains at rest and moving, the largest chain force); `packings`: one row per
     settled packing (its settle.txt); `calibration_packings` the same for the calibration box."""

@@ -1,5 +1,5 @@
 """What a study gives the claims and figures (:class:`intruder.paper.claims.Evidence`), read
-from a study folder (run folders) or from its compact archive (intruder.study.archive).
+from a study folder (run folders) or from its compact archive (intruder.archive).
 
     drags, packings = load(Path("results/study/paper"))            # an archive
     drags, packings = load(Path("runs/ci"))                         # a study folder
@@ -13,8 +13,8 @@ import pandas as pd
 
 from . import analysis
 from .claims import Evidence
+from .. import archive as compact
 from .. import runs
-from ..study import archive as compact
 
 #: archive columns that describe a run, not measure it
 _NOT_MEASURES = ("key", "ranks", "core_h", "wall_time_s")

@@ -24,7 +24,7 @@ import pandas as pd
 
 from . import analysis, claims, evidence, figures
 from .. import add_version_option, plotstyle, runs
-from ..study import archive as compact
+from .. import archive as compact
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
 
@@ -75,7 +75,7 @@ def _main(argv=None) -> int:
     add_version_option(p)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--study", type=Path, help="a study folder (run folders with series.csv)")
-    src.add_argument("--archive", type=Path, help="a study's compact results (intruder.study.archive)")
+    src.add_argument("--archive", type=Path, help="a study's compact results (intruder.archive)")
     src.add_argument("--studyfile", type=Path,
                      help="a study file (intruder-study export, NetCDF): its drags' measures")
     p.add_argument("--prefix", default="", help="with --archive: only runs whose key starts so")

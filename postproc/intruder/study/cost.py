@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import tables
-from . import archive
+from .. import archive, tables
 
 #: the cost model's programme (Table 2 x 20 packings + 20 settles) [core-h]: docs/performance.md
 MODEL_PROGRAMME_CORE_H = 22.0

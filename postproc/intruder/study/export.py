@@ -17,8 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from .. import studyfile
-from . import archive
+from .. import archive, studyfile
 
 _KEY = re.compile(r"^k([^_/]+)_v([^_/]+)/p(\d+)$")
 
@@ -43,7 +42,7 @@ def _record(rec: dict, key: str, where: str) -> dict:
 
 
 def archive_records(folder: Path) -> list[dict]:
-    """The drags of a compact archive (intruder.study.archive), in key order."""
+    """The drags of a compact archive (intruder.archive), in key order."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ExportError(f"--archive {folder}: no such folder")
@@ -81,7 +80,7 @@ def export(out: Path, study=None, archive_dir: Path | None = None, argv: list[st
     else:
         records = archive_records(archive_dir)
         coords = tuple(sorted({r[c] for r in records}) for c in ("packing", "K", "V"))
-        source = {"source_kind": "compact archive (intruder.study.archive)",
+        source = {"source_kind": "compact archive (intruder.archive)",
                   "source_path": str(Path(archive_dir).resolve())}
     command = " ".join(["intruder-study"] + list(argv if argv is not None else sys.argv[1:]))
     source["history"] = f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}: {command}"

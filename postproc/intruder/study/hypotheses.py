@@ -9,7 +9,7 @@ numbers: the tether and damping hypotheses read the very packings of their basel
     runs/<root>/<hypothesis>/k<K>_v<V>/pNN/          one drag
 
 Every finished run is archived at once, compressed, under ``results/study/<name>/``
-(:mod:`intruder.study.archive`); a run whose archive exists is not run again, and a
+(:mod:`intruder.archive`); a run whose archive exists is not run again, and a
 packing is settled only while a drag that reads it is still missing. So the study goes
 on over several sittings from the committed archives alone.
 
@@ -29,8 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import add_version_option, runs, tables
-from . import archive
+from .. import add_version_option, archive, runs, tables
 from .runner import PAPER_BED, Study
 
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the

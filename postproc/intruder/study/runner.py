@@ -69,7 +69,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import __version__, add_version_option, runs
-from . import archive as compact
+from .. import archive as compact
 
 # Table 2 of the paper
 PAPER_RATES = [0.25, 0.5, 1, 2, 4, 8, 16, 32]   # m/s
@@ -270,7 +270,7 @@ class Study:
         self.root = Path(root).resolve()
         if self.root.exists() and not self.root.is_dir():
             raise StudyError(f"--study {root}: is a file, not a study folder")
-        # compact results (intruder.study.archive), committed: a run archived there is
+        # compact results (intruder.archive), committed: a run archived there is
         # finished even when its folder is gone, and is not run again
         self.archive = Path(archive).resolve() if archive else None
         stored = self.root / "study.json"
@@ -880,7 +880,7 @@ def main(argv=None) -> int:
         if name == "export":
             src = s.add_mutually_exclusive_group(required=True)
             src.add_argument("--study", type=Path, help="a study folder: its finished drags")
-            src.add_argument("--archive", type=Path, help="a compact archive (intruder.study.archive, "
+            src.add_argument("--archive", type=Path, help="a compact archive (intruder.archive, "
                              "e.g. results/study/laptop4): its archived drags")
             s.add_argument("--out", type=Path, help="the NetCDF file to write (default: STUDY/study.nc "
                            "with --study; required with --archive)")
@@ -909,7 +909,7 @@ def main(argv=None) -> int:
                            help="write every finished run's compact result there again, from its full outputs")
         if name == "slurm":
             s.add_argument("--archive", type=Path,
-                           help="the tasks archive their runs there (intruder.study.archive)")
+                           help="the tasks archive their runs there (intruder.archive)")
             s.add_argument("--time", help="each task's time limit, HH:MM:SS (default: "
                            f"{SLURM_MARGIN:g} x the cost model's estimate of a task from the measured "
                            "runs; the script's header says which)")

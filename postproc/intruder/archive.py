@@ -3,7 +3,7 @@
 A study's run folders (restart files, full series, logs) are large and stay out of git.
 When a run finishes, :func:`save` writes ``<archive>/<run key>.json.gz``: its ``meta.json``
 (parameters, seeds, wall time, ranks, grain count), its summary (``drag.txt`` or
-``settle.txt``), for a drag the measures of :func:`intruder.paper.analysis.run_measures`
+``settle.txt``), for a drag the measures of :func:`intruder.measures.run_measures`
 computed from the *full* series plus a few point readings (the spring extension at given
 times, Fig. 5), and the series downsampled to at most ``MAX_ROWS`` rows at 6 significant
 digits. A drag's archive is 10-40 kB.
@@ -26,8 +26,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import events as ev
-from .. import runs
+from . import events as ev
+from . import runs
+from .measures import READING_KEYS, arrival_time, dump_measures, run_measures
 
 MAX_ROWS = 400
 #: the columns of the downsampled series kept in an archive: what the figures, Fig. 5's
@@ -160,7 +161,6 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
         raise ValueError(f"{folder}: only finished runs are archived (status {meta.get('status')!r})")
     out = {"format": FORMAT, "key": key, "meta": meta, "extra": extra or {}}
     if meta.get("stage") == "drag":
-        from ..paper.analysis import run_measures  # the paper package reads series, not runs
         series = pd.read_csv(folder / "series.csv")
         summary = runs.read_summary(folder / "drag.txt")
         fast_path = folder / "fast.csv"
@@ -168,8 +168,7 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
         events = ev.drag_events(fast, summary)
         measures = run_measures(series, summary, events=events)
         measures.update(drag_extras(series))
-        from ..paper.figure5 import drag_measures as figure5_measures  # where the drag dumped frames
-        measures.update(figure5_measures(folder, summary))
+        measures.update(dump_measures(folder, summary))  # where the drag dumped frames
         cols = [c for c in SERIES_COLUMNS if c in series]
         out.update(summary=summary, measures=measures, series_rows=len(series), fast_rows=len(fast),
                    series=downsample(series[cols]), sticks=events["sticks"], peaks=events["peaks"])
@@ -228,14 +227,12 @@ def measures_row(record: dict) -> dict:
     if not np.isfinite(row.get("traverse_time_s", 0.0)) and "series" in record:
         # archived before the arrival between two samples was interpolated: the archived
         # series keeps the last row, which is all arrival_time reads besides drag.txt
-        from ..paper.analysis import arrival_time
         s = record["series"]
         if isinstance(s, str):
             s = pd.read_csv(io.StringIO(s), usecols=["time_s", "intruder_x_m"])
         row["traverse_time_s"] = arrival_time(s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(),
                                               record["summary"])
     if record.get("summary", {}).get("readings", 1) == 0:  # archived before analysis knew it
-        from ..paper.analysis import READING_KEYS
         for k in READING_KEYS:
             row[k] = np.nan
     key = record["key"]
@@ -250,7 +247,8 @@ def measures_row(record: dict) -> dict:
 
 def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
     """One row per archived drag whose key starts with `prefix` (the same columns as
-    intruder.paper.analysis.study_measures, plus the extras, wall time and core-h)."""
+    intruder.paper.analysis.study_measures from run folders, plus the extras, wall time and
+    core-h)."""
     rows = []
     for key in sorted(keys(archive_dir)):
         if not key.startswith(prefix):
