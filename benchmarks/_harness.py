@@ -6,9 +6,9 @@ The scripts import the installed package (scripts/install-python.sh) and this mo
 
     .venv/bin/python benchmarks/bench_virtual_spring.py [--exe build/liggghts-intruder]
 
-The driver is found as everywhere in the package (intruder.runs.find_driver): --exe,
+The driver is found as everywhere in the package (intruder.paths.find_driver): --exe,
 then $INTRUDER_DRIVER, then liggghts-intruder on PATH, then the checkout's build/; the
-decks by intruder.runs.find_inputs (--inputs, $INTRUDER_INPUTS, the driver's install
+decks by intruder.paths.find_inputs (--inputs, $INTRUDER_INPUTS, the driver's install
 prefix, the checkout's inputs/).
 """
 from __future__ import annotations
@@ -23,7 +23,8 @@ import sys
 import time
 from pathlib import Path
 
-from intruder import runs
+from intruder.paths import find_driver, find_inputs
+from intruder.stage import run_stage
 from intruder.tables import markdown
 
 HERE = Path(__file__).resolve().parent
@@ -45,7 +46,7 @@ def add_common_arguments(parser, max_wait: float = 20.0, inputs: bool = False) -
                              f"to go idle (default {max_wait:g}; 0: don't wait)")
     if inputs:
         parser.add_argument("--inputs", default=None,
-                            help="the decks folder (default: as intruder.runs.find_inputs); the "
+                            help="the decks folder (default: as intruder.paths.find_inputs); the "
                                  "decks must match the driver's build")
 
 
@@ -62,9 +63,9 @@ def resolve(args, title: str):
     """Absolute paths for the common options, the scratch folder made, and the header
     (title, driver, decks, machine) printed."""
     try:
-        args.exe = str(runs.find_driver(args.exe))
+        args.exe = str(find_driver(args.exe))
         if hasattr(args, "inputs"):
-            args.inputs = str(runs.find_inputs(args.inputs, args.exe))
+            args.inputs = str(find_inputs(args.inputs, args.exe))
     except FileNotFoundError as e:
         sys.exit(str(e))
     if getattr(args, "repeats", 1) < 1 or getattr(args, "steps", 1) < 1:
@@ -197,12 +198,12 @@ def loop_breakdown(text: str, parts=("Pair", "Neigh", "Comm", "Outpt", "Other"))
 
 
 def timed_stage(stage, out, variables, ranks, exe, max_wait, inputs=None) -> dict:
-    """intruder.runs.run_stage plus the contention seen during the run and the log's
+    """intruder.stage.run_stage plus the contention seen during the run and the log's
     numbers (summed loop time and steps, the MPI grid)."""
     if max_wait > 0:
         wait_for_quiet(max_wait)
     with Contention() as c:
-        meta = runs.run_stage(stage, Path(out), variables, ranks=ranks, driver=Path(exe),
+        meta = run_stage(stage, Path(out), variables, ranks=ranks, driver=Path(exe),
                               inputs=Path(inputs) if inputs else None)
     meta["others"], meta["own_cpu_s"] = c.others, c.own
     log = Path(out) / "log.liggghts"

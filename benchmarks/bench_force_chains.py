@@ -8,7 +8,7 @@ What it does:
   1. Settles (or reuses) one packing per size with inputs/settle.in
      -var setup parametric (10 mm grains +-10 %, periodic in x and y, the
      intruder created first at z = 0.1 m and held out of the integrator
-     while the bed settles), run through intruder.runs.run_stage() into
+     while the bed settles), run through intruder.stage.run_stage() into
      benchmarks/out/chains_bed_NXxNY/. The sizes keep the cover (0.2 m of
      grains above the intruder: a 0.3 m deep bed) and change the footprint:
      15 x 15, 21 x 21 and 30 x 30 diameters give ~7 600, ~14 900 and
@@ -47,7 +47,7 @@ import time
 from pathlib import Path
 
 import _harness as h
-from intruder.runs import run_stage
+from intruder.stage import run_stage
 
 DECK = h.HERE / "in.bench_chains"
 VARIANTS = ("none", "store", "chains", "chains10")

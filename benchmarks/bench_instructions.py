@@ -20,7 +20,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from intruder import runs
+from intruder.paths import find_driver, find_inputs
 
 HERE = Path(__file__).resolve().parent
 
@@ -62,14 +62,14 @@ def instructions(exe: Path, deck: Path, variables: dict, tmp: Path, tag: str) ->
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--exe", type=Path, default=None, help="the driver (default: as intruder.runs.find_driver)")
+    p.add_argument("--exe", type=Path, default=None, help="the driver (default: as intruder.paths.find_driver)")
     p.add_argument("--outdir", type=Path, default=HERE / "out")
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--only", default=None,
                    help="only the variants whose name starts with this (e.g. chains25), with their baseline")
     a = p.parse_args()
-    a.exe = runs.find_driver(a.exe)
-    inputs = runs.find_inputs(driver=a.exe)
+    a.exe = find_driver(a.exe)
+    inputs = find_inputs(driver=a.exe)
     tmp = Path(tempfile.mkdtemp(prefix="bench-instructions-"))
     print(f"# instructions per step, {a.steps} steps, {a.exe}")
     print(f"{'variant':58s} {'per step':>12s} {'ratio':>8s}  target")

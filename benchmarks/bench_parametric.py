@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Full-scale parametric domain: settle cost, MPI speedup, drag cost per rate.
 
-What it does (all through intruder.runs.run_stage(), the decks of inputs/):
+What it does (all through intruder.stage.run_stage(), the decks of inputs/):
   1. Settles packing 0 of the parametric domain with every default
      (inputs/settle.in -var setup parametric: 20 x 20 diameters, cover
      0.51 m, ~27 500 grains; seeds 10007 / 10009) into
@@ -50,7 +50,7 @@ import sys
 from pathlib import Path
 
 import _harness as h
-from intruder.runs import read_summary
+from intruder.files import read_summary
 from intruder.tables import markdown
 
 RATES = (0.25, 0.5, 1, 2, 4, 8, 16, 32)

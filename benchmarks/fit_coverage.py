@@ -104,7 +104,7 @@ def summary(df: pd.DataFrame) -> str:
 
 def main(argv=None) -> int:
     from intruder.diagnosis.diagnose import UsageError, parse_settings
-    from intruder.diagnosis.simulator import deck_variables
+    from intruder.decks import deck_names
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cache", type=Path, required=True, help="the diagnosis cache (where missing drags go)")
     p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
@@ -117,7 +117,7 @@ def main(argv=None) -> int:
     p.add_argument("--results", type=Path, help="also write the table here, with the command that regenerates it")
     a = p.parse_args(argv)
     try:
-        settings = parse_settings(a.set or ["wire_guide=0"], deck_variables())
+        settings = parse_settings(a.set or ["wire_guide=0"], deck_names())
     except UsageError as e:
         p.error(str(e))
     sim = Simulator(a.cache, a.setup, settings, a.jobs, lambda *x: None, shared=[a.prepared] if a.prepared else [])

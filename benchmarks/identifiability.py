@@ -36,9 +36,10 @@ from intruder.diagnosis.chain import virtual
 from intruder.diagnosis.diagnose import UsageError, parse_settings
 from intruder.diagnosis.features import (POSITION_FEATURES, SPIN_FEATURES, feature_names, features,
                                          resolution)
-from intruder.diagnosis.simulator import Simulator, deck_variables
+from intruder.diagnosis.simulator import Simulator
+from intruder.decks import deck_names
+from intruder.paths import REPO
 from intruder.schema import SPIN
-from intruder import runs
 from intruder.tables import markdown
 
 RATE, NOISE, POS_NOISE, SPIN_NOISE = 1000.0, 0.3, 2e-5, 0.6
@@ -96,7 +97,7 @@ def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: di
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--cache", type=Path, default=runs.REPO / "runs" / "diagnose-cache")
+    p.add_argument("--cache", type=Path, default=REPO / "runs" / "diagnose-cache")
     p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
     p.add_argument("--setup", default="calibration")
     p.add_argument("--set", action="append", default=None,
@@ -105,7 +106,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path)
     a = p.parse_args(argv)
     try:
-        settings = parse_settings(a.set or ["wire_guide=0"], deck_variables())
+        settings = parse_settings(a.set or ["wire_guide=0"], deck_names())
     except UsageError as e:
         p.error(str(e))
     sim = Simulator(a.cache, a.setup, settings, log=lambda *x: None, shared=[a.prepared] if a.prepared else [])

@@ -8,10 +8,11 @@ by VTK's own reader (python3-vtk9), its points and fields compared with the dump
 DRAG_DIR holds a drag run with frames (drag.in -var dump_every N: atoms.dump), e.g. one drag of
 the paper's domain with the decks' defaults (27 546 grains and the intruder):
 
-    .venv/bin/python -c "from intruder import runs; \
-      runs.run_stage('settle', 'runs/vtkframe/settle', {'setup': 'parametric', **runs.packing_seeds(0)}); \
-      runs.run_stage('drag', 'runs/vtkframe/drag', {'setup': 'parametric', 'K': 100000, 'V': 32, \
-        'dump_every': 20, 'packing': runs.Path('runs/vtkframe/settle/packing.restart').resolve()})"
+    .venv/bin/python -c "from pathlib import Path; from intruder.seeds import packing_seeds; \
+      from intruder.stage import run_stage; \
+      run_stage('settle', 'runs/vtkframe/settle', {'setup': 'parametric', **packing_seeds(0)}); \
+      run_stage('drag', 'runs/vtkframe/drag', {'setup': 'parametric', 'K': 100000, 'V': 32, \
+        'dump_every': 20, 'packing': Path('runs/vtkframe/settle/packing.restart').resolve()})"
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 # Runs the package's LIGGGHTS driver and records the CPU time it used (user + system,
 # seconds, per MPI rank) in cpu_time_rank<N>.txt in the working directory, the run
 # folder: on a shared machine wall time x ranks overstates a run's cost.
-# Usage (intruder.study.hypotheses --cpu-time): as the driver of runs.run_stage.
+# Usage (intruder.study.hypotheses --cpu-time): as the driver of intruder.stage.run_stage.
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 driver="${INTRUDER_DRIVER:-$here/build/liggghts-intruder}"
 rank="${OMPI_COMM_WORLD_RANK:-0}"

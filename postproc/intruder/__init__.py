@@ -2,7 +2,12 @@
 
 Three products, each a subpackage, over shared modules:
 
-    runs       -- one run = one folder with meta.json; running a LIGGGHTS stage (shared)
+    paths      -- where the driver, the decks and the checkout are; run folders' names (shared)
+    decks      -- what the decks declare and accept: defaults, rules, numbers, limits (shared)
+    files      -- a run's files: JSON written atomically, readers, checksums, write errors (shared)
+    seeds      -- the prime seeds of a packing (shared)
+    process    -- child processes: a group each, ended with the runner, watched (shared)
+    stage      -- one LIGGGHTS run = one folder with meta.json: run_stage (shared)
     dumps      -- read LIGGGHTS text dumps (per-atom custom dumps and dump local) (shared)
     schema     -- the names of a drag's channels (series.csv, fast.csv) (shared)
     events     -- sticks, slips and tension peaks of a drag's fast series (shared)

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from . import events as ev
-from . import runs
+from .files import RunFileError, read_fast, read_summary
 from .measures import READING_KEYS, arrival_time, dump_measures, run_measures
 
 MAX_ROWS = 400
@@ -67,12 +67,12 @@ def _read(path: Path) -> dict:
         with gzip.open(path, "rt") as f:
             record = json.load(f)
     except FileNotFoundError:
-        raise runs.RunFileError(f"{path}: no such archive file") from None
+        raise RunFileError(f"{path}: no such archive file") from None
     except (OSError, EOFError, UnicodeDecodeError, ValueError) as e:
-        raise runs.RunFileError(f"{path} is not a whole archive ({e.__class__.__name__}: {e}): remove "
+        raise RunFileError(f"{path} is not a whole archive ({e.__class__.__name__}: {e}): remove "
                                 "it, and run the study with --archive again to redo that run") from None
     if not isinstance(record, dict) or "meta" not in record:
-        raise runs.RunFileError(f"{path} is not an archive record (no 'meta'): remove it, and run "
+        raise RunFileError(f"{path} is not an archive record (no 'meta'): remove it, and run "
                                 "the study with --archive again to redo that run")
     return record
 
@@ -80,7 +80,7 @@ def _read(path: Path) -> dict:
 def _readable(path: Path) -> bool:
     try:
         _read(path)
-    except runs.RunFileError:
+    except RunFileError:
         return False
     return True
 
@@ -162,9 +162,9 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
     out = {"format": FORMAT, "key": key, "meta": meta, "extra": extra or {}}
     if meta.get("stage") == "drag":
         series = pd.read_csv(folder / "series.csv")
-        summary = runs.read_summary(folder / "drag.txt")
+        summary = read_summary(folder / "drag.txt")
         fast_path = folder / "fast.csv"
-        fast = runs.read_fast(fast_path) if fast_path.exists() else ev.fast_from_series(series)
+        fast = read_fast(fast_path) if fast_path.exists() else ev.fast_from_series(series)
         events = ev.drag_events(fast, summary)
         measures = run_measures(series, summary, events=events)
         measures.update(drag_extras(series))
@@ -173,7 +173,7 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
         out.update(summary=summary, measures=measures, series_rows=len(series), fast_rows=len(fast),
                    series=downsample(series[cols]), sticks=events["sticks"], peaks=events["peaks"])
     else:
-        out["summary"] = runs.read_summary(folder / "settle.txt")
+        out["summary"] = read_summary(folder / "settle.txt")
     return out
 
 
@@ -202,7 +202,7 @@ def load(archive_dir: Path, key: str) -> dict:
     path = path_for(archive_dir, key)
     record = _read(path)
     if record.get("format") not in FORMATS:
-        raise runs.RunFileError(f"{path}: archive format {record.get('format')} (this package reads "
+        raise RunFileError(f"{path}: archive format {record.get('format')} (this package reads "
                                 f"{', '.join(map(str, FORMATS))})")
     for table in ("series", "sticks", "peaks"):
         if table in record:

@@ -49,7 +49,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import __version__, runs
+from . import __version__
+from .files import RunFileError
+from .seeds import packing_seeds
 
 #: units of a name by its suffix, the longest first
 UNITS = (("_N_per_m", "N m-1"), ("_m_per_s", "m s-1"), ("_rad_s", "rad s-1"), ("_m_s", "m s-1"),
@@ -174,7 +176,7 @@ def to_dataset(records: list[dict], packings: list[int], ks: list[float], vs: li
 
     for k in ("seed", "seed_sizes"):
         data[f"packing_{k}"] = xr.Variable(("packing",), np.array(
-            [runs.packing_seeds(p)[k] for p in packings]), {"long_name": f"LIGGGHTS {k} of the "
+            [packing_seeds(p)[k] for p in packings]), {"long_name": f"LIGGGHTS {k} of the "
                                                              "packing's settle (settle.in)"})
     coords = {
         "packing": ("packing", np.asarray(packings, int), {"long_name": "packing number"}),
@@ -232,7 +234,7 @@ def open_dataset(path: str | Path):
     try:
         return xr.open_dataset(path, engine="netcdf4")
     except (OSError, ValueError) as e:
-        raise runs.RunFileError(f"{path}: not a readable study file ({e})") from None
+        raise RunFileError(f"{path}: not a readable study file ({e})") from None
 
 
 def measures(path: str | Path) -> pd.DataFrame:
@@ -241,7 +243,7 @@ def measures(path: str | Path) -> pd.DataFrame:
     it was written from (the report's and the claims' input)."""
     with open_dataset(path) as ds:
         if "measures_columns" not in ds.attrs:
-            raise runs.RunFileError(f"{path}: no measures_columns attribute: not written by "
+            raise RunFileError(f"{path}: no measures_columns attribute: not written by "
                                     "intruder.studyfile")
         columns = json.loads(ds.attrs["measures_columns"])
         dtypes = json.loads(ds.attrs["measures_dtypes"])

@@ -1,11 +1,11 @@
 """The tests run against the installed package (scripts/install-python.sh puts an
 editable install into .venv/; run them with .venv/bin/python -m pytest or
 scripts/test.sh). Tests that need the liggghts-intruder driver carry the marker
-`driver` and are skipped, with the reason, when runs.find_driver() finds none."""
+`driver` and are skipped, with the reason, when find_driver() finds none."""
 import pytest
 
 try:
-    from intruder import runs
+    from intruder.paths import find_driver
 except ImportError as e:  # not installed: say how, rather than fail in every file
     raise pytest.UsageError(f"{e}: install the package first (bash scripts/install-python.sh), "
                             "then run .venv/bin/python -m pytest") from e
@@ -13,7 +13,7 @@ except ImportError as e:  # not installed: say how, rather than fail in every fi
 
 def pytest_collection_modifyitems(config, items):
     try:
-        runs.find_driver()
+        find_driver()
     except FileNotFoundError as e:
         skip = pytest.mark.skip(reason=str(e))
         for item in items:

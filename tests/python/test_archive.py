@@ -4,7 +4,8 @@ import json
 import numpy as np
 import pandas as pd
 
-from intruder import archive, runs
+from intruder import archive
+from intruder.files import RunFileError, write_json_atomic
 from intruder.study import hypotheses
 from intruder.study.runner import PROFILES, Run, Study
 
@@ -24,7 +25,7 @@ def fake_drag(folder, n=20000, k=1000.0, v=0.5):
     pd.DataFrame(cols).to_csv(folder / "series.csv", index=False)
     (folder / "drag.txt").write_text(f"delta_m = 0.01\nx_start_m = 0.02\nx_stop_m = {x[-1] * 0.99}\n"
                                      f"K_N_per_m = {k}\nV_m_per_s = {v}\ndrag_time_s = {t[-1]}\n")
-    runs.write_json_atomic(folder / "meta.json", {"stage": "drag", "status": "ok", "wall_time_s": 12.5, "ranks": 2})
+    write_json_atomic(folder / "meta.json", {"stage": "drag", "status": "ok", "wall_time_s": 12.5, "ranks": 2})
     return pd.DataFrame(cols)
 
 
@@ -104,5 +105,5 @@ def test_an_archive_cut_short_is_not_a_finished_run(tmp_path):
     assert study.pending() == [Run(0), drags[0]]
     assert archive.keys(study.archive) - archive.keys(study.archive, verified=True) == {drags[0].key}
     import pytest
-    with pytest.raises(runs.RunFileError, match=f"{cut} is not a whole archive"):
+    with pytest.raises(RunFileError, match=f"{cut} is not a whole archive"):
         archive.study_measures(study.archive)

@@ -73,5 +73,5 @@ def test_every_command_prints_the_packages_version(name, capsys):
         MAINS[name](["--version"])
     assert stop.value.code == 0
     assert capsys.readouterr().out == f"{name} {intruder.__version__}\n"
-    version = (intruder.runs.CHECKOUT / "VERSION").read_text().strip() if intruder.runs.CHECKOUT else None
+    version = (intruder.paths.CHECKOUT / "VERSION").read_text().strip() if intruder.paths.CHECKOUT else None
     assert version in (None, intruder.__version__)

@@ -40,7 +40,7 @@ def fake_runs(monkeypatch):
         meta = {"status": "failed" if bad else "ok", "stage": stage, "error": "jammed" if bad else None}
         (folder / "meta.json").write_text(json.dumps(meta))
         return meta
-    monkeypatch.setattr(simmod.runs, "run_stage", run_stage)
+    monkeypatch.setattr(simmod, "run_stage", run_stage)
     return calls, fail
 
 

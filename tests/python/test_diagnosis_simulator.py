@@ -15,9 +15,9 @@ def test_the_packings_key_ignores_the_drag_deck_and_nothing_else(tmp_path):
     deck it includes, never reads drag.in (so it can stay out of the packings' key)."""
     import re
     import shutil
-    from intruder import runs
+    from intruder.paths import find_inputs
     from intruder.diagnosis.simulator import DRAG_ONLY_DECKS, model_hash
-    src = runs.find_inputs()
+    src = find_inputs()
     inputs = tmp_path / "inputs"
     shutil.copytree(src, inputs)
     driver = tmp_path / "driver"
@@ -77,7 +77,7 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
         (folder / "meta.json").write_text(json.dumps(meta))
         return meta
 
-    monkeypatch.setattr(simmod.runs, "run_stage", fake_run_stage)
+    monkeypatch.setattr(simmod, "run_stage", fake_run_stage)
     sim = Simulator(tmp_path, "calibration", {}, log=lambda *a: None, model="m")
     e = fx.EFFECTS["rolling_resistance_epsd2"]
     sim.drags([(3, {**e.variables(0.2, {}), "ramp": 0.1}),

@@ -20,7 +20,9 @@ from pathlib import Path
 
 import pytest
 
-from intruder import runs
+from intruder.files import sha256
+from intruder.seeds import packing_seeds
+from intruder.stage import run_stage
 from intruder.study import runner as study
 from test_hostile import (DRIVER, POSTPROC, PY, TINY, _alive, _processes_in, _running_pid, _start, _study_cmd,
                           _wait_for, batch)
@@ -32,7 +34,7 @@ needs_root = pytest.mark.skipif(os.geteuid() != 0, reason="mounts a file system 
 
 def results(root: Path) -> dict:
     """Every run's outputs but meta.json (wall times, PIDs): run key -> {file: SHA-256}."""
-    return {r.key: {n: runs.sha256(root / r.key / n) for n in study.outputs(r) if n != "meta.json"}
+    return {r.key: {n: sha256(root / r.key / n) for n in study.outputs(r) if n != "meta.json"}
             for r in study.expand(TINY)}
 
 
@@ -224,7 +226,7 @@ def test_a_resume_reads_every_packing_back_and_redoes_a_damaged_one(tmp_path, re
     restart = root / "packings" / "p00" / "packing.restart"
     restart.write_bytes(restart.read_bytes()[:204800])
     manifest = json.loads((root / "manifest.json").read_text())
-    manifest["packings/p00"]["sha256"]["packing.restart"] = runs.sha256(restart)
+    manifest["packings/p00"]["sha256"]["packing.restart"] = sha256(restart)
     for key in [k for k in manifest if not k.startswith("packings/")]:
         del manifest[key]
     (root / "manifest.json").write_text(json.dumps(manifest))
@@ -256,7 +258,7 @@ def test_a_run_without_progress_is_ended_with_a_message(tmp_path, monkeypatch):
     t0 = time.monotonic()
     stopper = threading.Thread(target=stop_it)
     stopper.start()
-    meta = runs.run_stage("settle", out, {**study.SMALL_BED, **runs.packing_seeds(0)})
+    meta = run_stage("settle", out, {**study.SMALL_BED, **packing_seeds(0)})
     stopper.join()
     assert stopped and meta["status"] == "failed"
     assert meta["error"].startswith("no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts "

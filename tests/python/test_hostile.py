@@ -24,12 +24,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from intruder import runs
+from intruder.decks import drag_limits
+from intruder.files import sha256, write_json_atomic
+from intruder.paths import find_driver
+from intruder.process import check_run_folder, process_start_time
+from intruder.seeds import packing_seeds
+from intruder.stage import run_stage
 from intruder.study import runner as study
 
 REPO = Path(__file__).resolve().parents[2]
 POSTPROC = REPO / "postproc"
-DRIVER = runs.find_driver()
+DRIVER = find_driver()
 INPUTS = REPO / "inputs"
 PY = sys.executable
 
@@ -774,7 +779,7 @@ def packing(tmp_path_factory):
     if not DRIVER.exists():
         pytest.skip("build/liggghts-intruder not built")
     root = tmp_path_factory.mktemp("packing")
-    meta = runs.run_stage("settle", root, {**SMALL_BED, **QUICK_SETTLE, **runs.packing_seeds(0)})
+    meta = run_stage("settle", root, {**SMALL_BED, **QUICK_SETTLE, **packing_seeds(0)})
     assert meta["status"] == "ok", meta.get("error")
     return root / "packing.restart"
 
@@ -889,7 +894,7 @@ def _report_study(kind: str, tmp: Path) -> list[str]:
         if kind == "drag_txt_cut":
             (case / "drag.txt").write_text("K_N_per_m = 1000\nV_m_per_s = ")
         if kind == "series_edited":  # the manifest's checksums are those of the series before the edit
-            digests = {n: runs.sha256(case / n) for n in ("series.csv", "drag.txt", "meta.json")}
+            digests = {n: sha256(case / n) for n in ("series.csv", "drag.txt", "meta.json")}
             (s / "manifest.json").write_text(json.dumps({"k1000_v1/p00": {"status": "ok", "sha256": digests}}))
             (case / "series.csv").write_text(rows.replace("0.002,2,", "0.002,20,"))
         if kind == "manifest_corrupt":
@@ -1035,7 +1040,7 @@ def test_the_front_doors_bounds_are_the_decks_and_the_fix_s():
     """intruder-study and intruder-diagnose refuse a V or K before any run with the bounds that
     drag.in and fix virtual/spring apply (rows deck_drag_V_just_above_the_bound and
     deck_drag_K_beyond_the_timestep hold those programs' own numbers)."""
-    limits = runs.drag_limits("parametric", SMALL_BED)
+    limits = drag_limits("parametric", SMALL_BED)
     assert f"{limits['V_max']:.12g}" == "47.3227259415"
     assert f"{limits['K_max']:g}" == "1.51446e+06"
     assert f"{limits['dt']:g}" == "1.90183e-05"
@@ -1226,22 +1231,22 @@ def test_a_live_run_folder_is_refused_and_a_dead_one_cleared(tmp_path):
     sleeper = subprocess.Popen(["sleep", "30"])
     try:
         import platform
-        runs.write_json_atomic(folder / "meta.json", {"status": "running", "pid": sleeper.pid,
+        write_json_atomic(folder / "meta.json", {"status": "running", "pid": sleeper.pid,
                                                       "host": platform.node(), "started": "now",
-                                                      "pid_start": runs._process_start_time(sleeper.pid)})
+                                                      "pid_start": process_start_time(sleeper.pid)})
         with pytest.raises(RuntimeError, match=f"still going on in this folder \\(pid {sleeper.pid} on"):
-            runs.check_run_folder(folder)
+            check_run_folder(folder)
     finally:
         sleeper.kill()
         sleeper.wait()
-    assert "dead run" in runs.check_run_folder(folder)
+    assert "dead run" in check_run_folder(folder)
     assert not folder.exists()
 
 
 @pytest.mark.slow
 @needs_driver
 def test_sigterm_to_a_diagnosis_leaves_no_liggghts_and_its_cache_resumes(tmp_path):
-    """The diagnosis starts its runs through runs.run_stage too: SIGTERM ends its LIGGGHTS, and
+    """The diagnosis starts its runs through run_stage too: SIGTERM ends its LIGGGHTS, and
     the half-made cache folder is not taken as finished by the next diagnosis."""
     cache = tmp_path / "cache"
     env = dict(os.environ, PYTHONPATH=str(POSTPROC))
@@ -1261,7 +1266,7 @@ def test_sigterm_to_a_diagnosis_leaves_no_liggghts_and_its_cache_resumes(tmp_pat
     # (its SIGTERM handler ends the child, run_stage records the exit) or found dead
     status = json.loads(meta.read_text())["status"]
     assert status != "ok"
-    assert status == "failed" or "dead run" in (runs.check_run_folder(meta.parent) or ""), status
+    assert status == "failed" or "dead run" in (check_run_folder(meta.parent) or ""), status
 
 
 @needs_driver
@@ -1270,7 +1275,7 @@ def test_meta_json_carries_liggghts_own_error_line(tmp_path):
     MPI_Abort); run_stage's meta.json holds that ERROR line, not Open MPI's banner."""
     bad = tmp_path / "not_a.restart"
     bad.write_bytes(b"this is not a restart file\n" * 100)
-    meta = runs.run_stage("drag", tmp_path / "drag", {**SMALL_BED, "packing": bad})
+    meta = run_stage("drag", tmp_path / "drag", {**SMALL_BED, "packing": bad})
     assert meta["status"] == "failed" and meta["exit_code"] != 0
     assert meta["error"].startswith("ERROR"), meta["error"]
     assert json.loads((tmp_path / "drag" / "meta.json").read_text())["error"] == meta["error"]
@@ -1323,9 +1328,9 @@ def test_atomic_json_two_writers_of_one_path(tmp_path):
     setup.json): neither fails on the other's temporary file, the file is always one whole
     document, and no temporary file is left behind."""
     target = tmp_path / "setup.json"
-    code = ("import sys; from pathlib import Path; from intruder import runs\n"
+    code = ("import sys; from pathlib import Path; from intruder.files import write_json_atomic\n"
             "for i in range(300):\n"
-            "    runs.write_json_atomic(Path(sys.argv[1]), {'writer': sys.argv[2], 'i': i, 'pad': 'x' * 4000})\n")
+            "    write_json_atomic(Path(sys.argv[1]), {'writer': sys.argv[2], 'i': i, 'pad': 'x' * 4000})\n")
     env = dict(os.environ, PYTHONPATH=str(REPO / "postproc"))
     procs = [subprocess.Popen([sys.executable, "-c", code, str(target), w], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for w in "ab"]

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from intruder import runs
+from intruder.paths import CHECKOUT
 
 pytestmark = [pytest.mark.driver, pytest.mark.slow]
 
@@ -60,17 +60,17 @@ def third_party_imports(sources: dict[str, str]) -> set[str]:
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
-    if runs.CHECKOUT is None or not (runs.CHECKOUT / "build" / "cmake_install.cmake").exists():
+    if CHECKOUT is None or not (CHECKOUT / "build" / "cmake_install.cmake").exists():
         pytest.skip("needs the checkout's CMake build (build/)")
     root = tmp_path_factory.mktemp("install")
     prefix, venv, wheels = root / "prefix", root / "venv", root / "wheels"
     t0 = time.monotonic()
-    subprocess.run(["cmake", "--install", str(runs.CHECKOUT / "build"), "--prefix", str(prefix)],
+    subprocess.run(["cmake", "--install", str(CHECKOUT / "build"), "--prefix", str(prefix)],
                    check=True, capture_output=True)
     subprocess.run(["/usr/bin/python3", "-m", "venv", "--system-site-packages", str(venv)], check=True)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "-q", "--no-input"]
     subprocess.run(pip + ["wheel", "--no-deps", "--no-index", "--no-build-isolation", "-w", str(wheels),
-                          str(runs.CHECKOUT)], check=True, capture_output=True, cwd=root)
+                          str(CHECKOUT)], check=True, capture_output=True, cwd=root)
     wheel = next(wheels.glob("liggghts_intruder-*.whl"))
     subprocess.run(pip + ["install", "--no-index", str(wheel)], check=True, capture_output=True)
     seconds = time.monotonic() - t0
@@ -108,20 +108,20 @@ def test_the_wheel_declares_every_distribution_it_imports(installed):
     assert requirement_gaps(imports, [r for r in requires if r != "tqdm"])[0] == {"tqdm"}
     assert requirement_gaps(imports, requires + ["requests"])[1] == {"requests"}
     assert dict(fields)["License"] == "GPL-2.0-or-later"
-    version = (runs.CHECKOUT / "VERSION").read_text().strip()
+    version = (CHECKOUT / "VERSION").read_text().strip()
     assert dict(fields)["Version"] == version
 
 
 def test_every_command_prints_the_one_version(installed):
-    version = (runs.CHECKOUT / "VERSION").read_text().strip()
+    version = (CHECKOUT / "VERSION").read_text().strip()
     for script in COMMANDS:
         assert shutil.which(script, path=installed["env"]["PATH"]) == str(installed["venv"] / "bin" / script)
         assert run(installed, script, "--version").stdout.strip() == f"{script} {version}"
     assert run(installed, "liggghts-intruder", "--version").stdout.startswith(f"liggghts-intruder {version} ")
-    code = "import intruder, intruder.runs; print(intruder.__version__, intruder.runs.CHECKOUT)"
+    code = "import intruder, intruder.paths; print(intruder.__version__, intruder.paths.CHECKOUT)"
     assert installed_python(installed, code).stdout.split() == [version, "None"]  # not the checkout's
     assert (installed["prefix"] / "share" / "doc" / "liggghts-intruder" / "LICENSE").read_text() == \
-        (runs.CHECKOUT / "LICENSE").read_text()
+        (CHECKOUT / "LICENSE").read_text()
 
 
 def test_the_installed_driver_lists_the_packages_styles_after_liggghts_own(installed):
@@ -153,7 +153,7 @@ def test_the_installed_study_runs_with_the_installed_driver_and_decks(installed,
         assert meta["status"] == "ok"
         assert meta["command"][0] == str(installed["prefix"] / "bin" / "liggghts-intruder")
         assert meta["variables"]["inputs"] == str(installed["prefix"] / "share" / "liggghts-intruder" / "inputs")
-        assert meta["package_version"] == (runs.CHECKOUT / "VERSION").read_text().strip()
+        assert meta["package_version"] == (CHECKOUT / "VERSION").read_text().strip()
     assert json.loads((ci_study / "packings/p00/meta.json").read_text())["grain_count"] == 722
     assert run(installed, "intruder-study", "status", "--study", "ci").stdout.splitlines()[0] == \
         f"{ci_study}: 5/5 runs finished"
@@ -220,9 +220,9 @@ def test_the_installed_figure_chains_draws_a_drag_and_writes_its_paraview_series
     intruder-figure-chains without --dt (read from drag.txt): the .pvd has every frame, its
     times those of series.csv, and VTK's reader parses a grain frame with every field."""
     from intruder.study.runner import SMALL_BED
-    code = (f"from intruder import runs; m = runs.run_stage('drag', 'frames', {{'setup': 'parametric', "
+    code = (f"from pathlib import Path; from intruder.stage import run_stage; m = run_stage('drag', 'frames', {{'setup': 'parametric', "
             f"**{SMALL_BED!r}, 'K': 1000, 'V': 4, 'dump_every': 4, "
-            f"'packing': runs.Path('ci/packings/p00/packing.restart').resolve()}}); print(m['status'])")
+            f"'packing': Path('ci/packings/p00/packing.restart').resolve()}}); print(m['status'])")
     assert installed_python(installed, code).stdout.strip() == "ok"
     frames = installed["cwd"] / "frames"
     run(installed, "intruder-figure-chains", "--atoms", frames / "atoms.dump", "--chains", frames / "chains.dump",
@@ -256,10 +256,11 @@ def test_the_installed_diagnosis_runs_on_a_recording_of_the_model(installed):
     written. Was a FileNotFoundError from an installed copy (the decks looked up without the
     driver)."""
     box = {"setup": "calibration", **{k: float(v) for k, v in TINY_BOX.items()}}
-    code = (f"from intruder import runs; import numpy as np, pandas as pd; v = {box!r}; "
-            "s = runs.run_stage('settle', 'rec/settle', {**v, **runs.packing_seeds(0)}); "
-            "d = runs.run_stage('drag', 'rec/drag', {**v, 'chains_every': 1000000, 'out_of_bed': -20, "
-            "'packing': runs.Path('rec/settle/packing.restart').resolve()}); "
+    code = ("from pathlib import Path; from intruder.seeds import packing_seeds; "
+            f"from intruder.stage import run_stage; import numpy as np, pandas as pd; v = {box!r}; "
+            "s = run_stage('settle', 'rec/settle', {**v, **packing_seeds(0)}); "
+            "d = run_stage('drag', 'rec/drag', {**v, 'chains_every': 1000000, 'out_of_bed': -20, "
+            "'packing': Path('rec/settle/packing.restart').resolve()}); "
             "sr = pd.read_csv('rec/drag/series.csv'); t = np.arange(0, 0.1 + sr.time_s.iloc[-1], 1e-3); "
             "f = np.interp(t - 0.1, sr.time_s, sr.tension_N, left=0.0) "
             "+ np.random.default_rng(7).normal(0, 0.05, len(t)); "
@@ -292,14 +293,14 @@ def test_a_program_linked_through_find_package_and_pkg_config_runs_the_styles(in
     prefix, work = installed["prefix"], installed["cwd"] / "consumer"
     deck = prefix / "share" / "liggghts-intruder" / "examples" / "in.virtual_spring"
     assert deck.is_file()
-    run(installed, "cmake", "-S", runs.CHECKOUT / "tests" / "install", "-B", work / "cmake",
+    run(installed, "cmake", "-S", CHECKOUT / "tests" / "install", "-B", work / "cmake",
         f"-DCMAKE_PREFIX_PATH={prefix}")
     run(installed, "cmake", "--build", work / "cmake")
     env = dict(installed["env"], PKG_CONFIG_PATH=str(prefix / "lib" / "pkgconfig"))
     flags = subprocess.run(["pkg-config", "--cflags", "--libs", "liggghts-intruder"], env=env,
                            capture_output=True, text=True, check=True).stdout.split()
     (work / "pc").mkdir(parents=True)
-    subprocess.run(["g++", "-o", str(work / "pc" / "consumer"), str(runs.CHECKOUT / "tests" / "install" / "consumer.cpp"),
+    subprocess.run(["g++", "-o", str(work / "pc" / "consumer"), str(CHECKOUT / "tests" / "install" / "consumer.cpp"),
                     *flags], check=True, capture_output=True)
     outputs = {}
     for name, cmd in (("driver", ["liggghts-intruder", "-in", deck]), ("cmake", [work / "cmake" / "consumer", deck]),

@@ -14,7 +14,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from intruder import runs
+from intruder.paths import find_driver, find_inputs
 
 pytestmark = pytest.mark.driver
 
@@ -24,7 +24,7 @@ R = 0.005
 
 
 def roll(tmp_path, **variables):
-    inputs = runs.find_inputs()
+    inputs = find_inputs()
     deck = tmp_path / "in.roll"
     deck.write_text(f"""
 atom_style granular
@@ -50,7 +50,7 @@ variable wy equal omegay[1]
 fix out all print 200 "${{t}} ${{vx}} ${{wy}}" file roll.txt screen no title none
 run 15000
 """)
-    cmd = [str(runs.find_driver()), "-in", str(deck), "-log", "log.roll"]
+    cmd = [str(find_driver()), "-in", str(deck), "-log", "log.roll"]
     for k, v in variables.items():
         cmd += ["-var", k, str(v)]
     with open(tmp_path / "screen.txt", "wb") as f:

@@ -1,4 +1,4 @@
-"""intruder.runs: test-scale settle and drag of both setups, run by liggghts-intruder.
+"""intruder.stage.run_stage: test-scale settle and drag of both setups, run by liggghts-intruder.
 
 Each checks a number the physics fixes: the vertical stress at the intruder's
 depth, measured from the contact forces, against the weight of the grains
@@ -12,7 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from intruder import runs
+from intruder.files import read_summary
+from intruder.seeds import packing_seeds, prime_above_10000
+from intruder.stage import run_stage
 
 pytestmark = [pytest.mark.driver, pytest.mark.slow]
 
@@ -25,15 +27,15 @@ SMALL_CALIBRATION = {"setup": "calibration", "box_x": 0.4, "x_stop_m": 0.2}
 
 def test_prime_seeds_match_the_cpp_core():
     # common/parse.cpp seed_for_index: 10007, 10009, 10037 (tested in test_core)
-    assert [runs.prime_above_10000(i) for i in range(3)] == [10007, 10009, 10037]
-    assert runs.packing_seeds(1) == {"seed": 10037, "seed_sizes": 10039}
+    assert [prime_above_10000(i) for i in range(3)] == [10007, 10009, 10037]
+    assert packing_seeds(1) == {"seed": 10037, "seed_sizes": 10039}
 
 
 @pytest.fixture(scope="module")
 def parametric(tmp_path_factory):
     root = tmp_path_factory.mktemp("parametric")
-    settle = runs.run_stage("settle", root / "packing", {**SMALL_PARAMETRIC, **runs.packing_seeds(0)})
-    drag = runs.run_stage("drag", root / "drag", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
+    settle = run_stage("settle", root / "packing", {**SMALL_PARAMETRIC, **packing_seeds(0)})
+    drag = run_stage("drag", root / "drag", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
                                                    "packing": root / "packing" / "packing.restart"})
     return settle, drag, root
 
@@ -82,11 +84,11 @@ def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametri
     from intruder import dumps
     from intruder.paper import chains
     root = parametric[2]
-    meta = runs.run_stage("drag", tmp_path / "d", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0, "dump_every": 4,
+    meta = run_stage("drag", tmp_path / "d", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0, "dump_every": 4,
                                                    "packing": root / "packing" / "packing.restart"})
     assert meta["status"] == "ok", meta.get("error")
     series = pd.read_csv(tmp_path / "d" / "series.csv")
-    dt = runs.read_summary(tmp_path / "d" / "drag.txt")["timestep_s"]
+    dt = read_summary(tmp_path / "d" / "drag.txt")["timestep_s"]
     atoms = dumps.read_frames(tmp_path / "d" / "atoms.dump")
     local = dumps.read_frames(tmp_path / "d" / "chains.dump")
     assert [f.step for f in atoms] == [f.step for f in local]
@@ -116,7 +118,7 @@ def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametri
 
 def test_failed_run_is_marked_failed_with_its_error(tmp_path, parametric):
     root = parametric[2]
-    meta = runs.run_stage("drag", tmp_path / "bad", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
+    meta = run_stage("drag", tmp_path / "bad", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
                                                      "tmax": 0.01,
                                                      "packing": root / "packing" / "packing.restart"})
     assert meta["status"] == "failed"
@@ -125,7 +127,7 @@ def test_failed_run_is_marked_failed_with_its_error(tmp_path, parametric):
 
 
 def test_calibration_box_stress_is_near_the_paper_value(tmp_path):
-    settle = runs.run_stage("settle", tmp_path / "packing", {**SMALL_CALIBRATION, **runs.packing_seeds(0)})
+    settle = run_stage("settle", tmp_path / "packing", {**SMALL_CALIBRATION, **packing_seeds(0)})
     assert settle["status"] == "ok", settle.get("error")
     s = settle["summary"]
     # the paper: 0.13 m of grains above the intruder give 2.1 kPa; the side
@@ -137,7 +139,7 @@ def test_calibration_box_stress_is_near_the_paper_value(tmp_path):
     # sample), with the deck's guide point at (box_x, y0, z0) = (0.4, 0.1, 0.1). That the
     # force then points at the guide, with the wire's tension, is checked against the closed
     # form in test_fix_virtual_spring (Guide.*); docs/decks.md
-    drag = runs.run_stage("drag", tmp_path / "drag", {**SMALL_CALIBRATION,
+    drag = run_stage("drag", tmp_path / "drag", {**SMALL_CALIBRATION,
                                                       "packing": tmp_path / "packing" / "packing.restart"})
     assert drag["status"] == "ok", drag.get("error")
     assert drag["summary"]["x_final_m"] >= SMALL_CALIBRATION["x_stop_m"]

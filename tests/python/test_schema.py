@@ -2,11 +2,13 @@
 is said to be in (the deck is where the names come from)."""
 import re
 
-from intruder import runs, schema
+from intruder import schema
+from intruder.decks import deck_lines
+from intruder.paths import find_inputs
 
 
 def _drag_in():
-    return runs.deck_lines(runs.find_inputs() / "drag.in")
+    return deck_lines(find_inputs() / "drag.in")
 
 
 def series_columns() -> list[str]:

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from intruder import runs
+from intruder.files import write_json_atomic
+from intruder.process import SLURM_LIVE_STATES, check_run_folder
 from intruder.study import runner as study
 
 REPO = Path(__file__).resolve().parents[2]
@@ -72,7 +73,7 @@ def test_bad_slurm_options_are_refused_by_name(tmp_path, driver):
 
 
 def _finished(s: study.Study, walls: dict, ranks: int = 1) -> None:
-    runs.write_json_atomic(s.root / "manifest.json", {k: {"status": "ok", "sha256": {}, "wall_time_s": w,
+    write_json_atomic(s.root / "manifest.json", {k: {"status": "ok", "sha256": {}, "wall_time_s": w,
                                                           "ranks": ranks} for k, w in walls.items()})
 
 
@@ -124,7 +125,7 @@ def _left_running(folder: Path, host: str, slurm: dict | None = None) -> None:
     meta = {"status": "running", "pid": 4242, "host": host, "started": "earlier"}
     if slurm:
         meta["slurm"] = slurm
-    runs.write_json_atomic(folder / "meta.json", meta)
+    write_json_atomic(folder / "meta.json", meta)
 
 
 @pytest.fixture
@@ -148,27 +149,27 @@ def test_a_run_left_on_another_node_is_cleared_only_when_its_slurm_attempt_is_ov
     # outside SLURM, no job recorded: refused, saying what to check and what to do
     _left_running(tmp_path / "a", "node-b")
     with pytest.raises(RuntimeError, match=r"host node-b .*`ps -p 4242`.*`rm -r .*a`"):
-        runs.check_run_folder(tmp_path / "a")
+        check_run_folder(tmp_path / "a")
     # the same task restarted by SLURM (requeued onto this node): its earlier attempt is over
     _left_running(tmp_path / "b", "node-b", job)
     monkeypatch.setenv("SLURM_JOB_ID", "77")
     monkeypatch.setenv("SLURM_RESTART_COUNT", "1")
-    assert "was cleared (SLURM job 77 was restarted (restart 1" in runs.check_run_folder(tmp_path / "b")
+    assert "was cleared (SLURM job 77 was restarted (restart 1" in check_run_folder(tmp_path / "b")
     assert not (tmp_path / "b").exists()
     # the same attempt (restart count not larger): it cannot be over
     _left_running(tmp_path / "c", "node-b", {**job, "restart_count": 1})
     with pytest.raises(RuntimeError, match="squeue -j 77"):
-        runs.check_run_folder(tmp_path / "c")
+        check_run_folder(tmp_path / "c")
     # another job (a resubmission): squeue decides
     monkeypatch.setenv("SLURM_JOB_ID", "91")
     monkeypatch.delenv("SLURM_RESTART_COUNT")
     fake_squeue.write_text("RUNNING\n")
     with pytest.raises(RuntimeError, match="cannot tell whether it is alive"):
-        runs.check_run_folder(tmp_path / "c")
+        check_run_folder(tmp_path / "c")
     for state, why in (("PENDING\n", "is PENDING"), ("CANCELLED\n", "is CANCELLED"), ("", "no longer lists")):
         fake_squeue.write_text(state)
         _left_running(tmp_path / "d", "node-b", job)
-        assert why in runs.check_run_folder(tmp_path / "d")
+        assert why in check_run_folder(tmp_path / "d")
 
 
 def test_status_names_the_failed_and_unfinished_runs_and_how_to_resubmit(tmp_path, driver, capsys):
@@ -180,7 +181,7 @@ def test_status_names_the_failed_and_unfinished_runs_and_how_to_resubmit(tmp_pat
                       ("k1000_v1/p00", {"status": "running", "host": "node-b", "pid": 9,
                                         "slurm": {"job_id": "12", "restart_count": 0}})):
         (s.root / key).mkdir(parents=True)
-        runs.write_json_atomic(s.root / key / "meta.json", meta)
+        write_json_atomic(s.root / key / "meta.json", meta)
     lines = study.status_report(s)
     assert lines[0].endswith("0/6 runs finished")  # the manifest entry's outputs are not there
     assert "failed (2):" in lines
@@ -248,7 +249,7 @@ def test_the_array_survives_a_kill_and_a_requeue_onto_another_node_and_resubmits
                           for line in _squeue(env, f"{array}_1")), "the killed task to end")
         assert json.loads(first.read_text())["status"] == "running"  # left behind half-way
         # as if that attempt had run on another node (the node failed; SLURM requeues the task)
-        runs.write_json_atomic(first, {**json.loads(first.read_text()), "host": "node-b"})
+        write_json_atomic(first, {**json.loads(first.read_text()), "host": "node-b"})
         subprocess.run(["scontrol", "requeue", f"{array}_1"], env=env, check=True)
         subprocess.run(["scontrol", "update", f"jobid={array}_1", "StartTime=now"], env=env, check=True)
         _wait(lambda: all(line.split()[1] == "COMPLETED" for line in _squeue(env, array))
@@ -278,7 +279,7 @@ def test_the_array_survives_a_kill_and_a_requeue_onto_another_node_and_resubmits
     finally:
         # nothing of this test left running (a job step outliving its slurmd confuses the next one)
         subprocess.run(["scancel", "--full", "--signal=KILL", f"--name=intruder-{s.root.name}"], env=env)
-        _wait(lambda: not any(line.split()[1] in runs.SLURM_LIVE_STATES | {"PENDING"}
+        _wait(lambda: not any(line.split()[1] in SLURM_LIVE_STATES | {"PENDING"}
                               for line in _squeue(env, array)) if array else True, "its jobs to end", 60)
         subprocess.run([str(REPO / "scripts" / "slurm-localhost.sh"), "stop", str(tmp_path / "slurm")])
 

@@ -48,8 +48,12 @@ from .mismatch import MismatchTest
 from .observation import Observation, observe
 from .ranking import Ranking, rank
 from .recording import Recording
-from .simulator import CacheError, Simulator, deck_variables
-from .. import add_version_option, runs
+from .simulator import CacheError, Simulator
+from .. import add_version_option
+from ..decks import (deck_lines, deck_names, deck_rules, deck_variables, drag_limits, parse_number,
+                     rule_violation)
+from ..files import RunFileError, write_error
+from ..paths import REPO, find_driver, find_inputs
 
 RESERVED = {"setup", "inputs", "out", "packing", "seed", "seed_sizes"}
 #: at most this many baseline packings (--seeds, --max-seeds): each is a settle and a drag of
@@ -202,8 +206,8 @@ def parse_settings(items: list[str], known: set[str], setup: str = "calibration"
     (``error unless_numbers``), or a word for a variable that takes words (cable yes|no, a
     rolling law); canonical strings so that the cache key does not depend on how a number
     was typed."""
-    defaults = runs.deck_variables(inputs, setup)
-    rules = runs.deck_rules(inputs, setup)
+    defaults = deck_variables(inputs, setup)
+    rules = deck_rules(inputs, setup)
     out = {}
     for it in items or []:
         if "=" not in it:
@@ -215,7 +219,7 @@ def parse_settings(items: list[str], known: set[str], setup: str = "calibration"
             raise UsageError(f"--set {k}: not a variable of the decks; known: {', '.join(sorted(known - RESERVED))}")
         if k in out:
             raise UsageError(f"--set {k}: given twice")
-        if runs.parse_number(defaults.get(k, "0")) is None:  # a variable that takes a word
+        if parse_number(defaults.get(k, "0")) is None:  # a variable that takes a word
             words = word_choices(k, defaults.get(k), inputs)
             if words and v not in words:
                 raise UsageError(f"--set {k}={v}: {k} must be {' or '.join(words)}")
@@ -224,11 +228,11 @@ def parse_settings(items: list[str], known: set[str], setup: str = "calibration"
             out[k] = v
             continue
         for deck, rule in rules.get(k, []) or [("", k)]:
-            why = runs.rule_violation(rule, v)
+            why = rule_violation(rule, v)
             if why:
                 raise UsageError(f"--set {k}={v}: {k} {why}" + (f" ({deck.rstrip(':')})" if deck else ""))
         out[k] = format(float(v), ".12g")
-    limits = runs.drag_limits(setup, out, inputs)
+    limits = drag_limits(setup, out, inputs)
     for k, bound, what in (("V", "V_max", "moves the tether more than 0.1 of the smallest grain "
                             "diameter per timestep"),
                            ("K", "K_max", "gives the intruder a period on the spring under 10 timesteps")):
@@ -241,8 +245,8 @@ def parse_settings(items: list[str], known: set[str], setup: str = "calibration"
 def word_choices(name: str, default: str | None, inputs: Path | None = None) -> list[str]:
     """The words a word-valued deck variable takes: those of its ``error unless_in`` check, or
     yes and no for a yes/no switch; [] when any word goes."""
-    for f in sorted(Path(inputs or runs.find_inputs()).glob("*.in")):
-        for line in runs.deck_lines(f):
+    for f in sorted(Path(inputs or find_inputs()).glob("*.in")):
+        for line in deck_lines(f):
             w = line.split()
             if w[:2] == ["error", "unless_in"] and len(w) > 3 and w[2] == "${" + name + "}":
                 return line.split('"')[1].split()
@@ -285,7 +289,7 @@ def diagnose(recording: Recording | Path, out: Path, setup: str = "calibration",
     :class:`~intruder.diagnosis.recording.Recording` or the path of one (then read here).
     Returns the summary (``diagnosis.json``)."""
     from . import report
-    sim = sim or Simulator(cache or runs.REPO / "runs" / "diagnose-cache", setup, settings, jobs, log,
+    sim = sim or Simulator(cache or REPO / "runs" / "diagnose-cache", setup, settings, jobs, log,
                            shared=prepared)
     if not isinstance(recording, Recording):
         recording = rec.load(recording, expected_peak(sim))
@@ -366,15 +370,15 @@ def main(argv=None) -> int:
         unknown = [n for n in names or [] if n not in fx.EFFECTS]
         if unknown:
             raise UsageError(f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}")
-        settings = parse_settings(a.set, deck_variables(), a.setup)
+        settings = parse_settings(a.set, deck_names(), a.setup)
         check_out(a.out)
         if a.cache is not None:
             check_out(a.cache, "--cache")
         try:
-            runs.find_driver()
+            find_driver()
         except FileNotFoundError as e:
             raise UsageError(str(e)) from None
-        sim = Simulator(a.cache or runs.REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs,
+        sim = Simulator(a.cache or REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs,
                         log=_progress, shared=a.prepared)
         for d in a.prepared:
             try:
@@ -392,11 +396,11 @@ def main(argv=None) -> int:
     except CacheError as e:
         print(f"intruder-diagnose: a model run failed: {e}", file=sys.stderr)
         return 1
-    except runs.RunFileError as e:  # a cache or report file that cannot be written or read
+    except RunFileError as e:  # a cache or report file that cannot be written or read
         print(f"intruder-diagnose: {e}", file=sys.stderr)
         return 1
     except OSError as e:
-        print(f"intruder-diagnose: {runs.write_error(e)}", file=sys.stderr)
+        print(f"intruder-diagnose: {write_error(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as e:
         print(f"intruder-diagnose: interrupted ({e or 'SIGINT'}); the cache keeps every finished run",

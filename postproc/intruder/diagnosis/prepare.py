@@ -31,7 +31,9 @@ from . import effects as fx
 from .ensemble import FINGERPRINT_PACKINGS
 from .fingerprints import deck_jobs
 from .simulator import CacheError, Simulator
-from .. import runs
+from ..files import write_json_atomic
+from ..paths import REPO, find_driver
+from ..stage import package_version
 
 MANIFEST = "prepared.json"
 PACKINGS = 20  # baseline packings prepared: a diagnosis's 12, 4 more while a call is borderline, a second look's 4
@@ -96,8 +98,8 @@ def prepare(sim: Simulator, jobs: list[tuple[int, dict]], effects, packings: int
     manifest = {"setup": sim.setup, "settings": sim.settings, "model_hash": sim.model,
                 "settle_model_hash": sim.settle_model, "packings": packings,
                 "effects": [e.name for e in effects], "runs": len(jobs), "failed": failed,
-                "package_version": runs.package_version()}
-    runs.write_json_atomic(sim.root / MANIFEST, manifest)
+                "package_version": package_version()}
+    write_json_atomic(sim.root / MANIFEST, manifest)
     return manifest
 
 
@@ -128,7 +130,7 @@ def write_slurm(cache: Path, argv: list[str], tasks: int, time_limit: str = "4:0
 
 def main(argv: list[str]) -> int:
     from .diagnose import UsageError, check_out, parse_settings
-    from .simulator import deck_variables
+    from ..decks import deck_names
     p = argparse.ArgumentParser(prog="intruder-diagnose prepare", description=__doc__.splitlines()[0])
     p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
@@ -153,11 +155,11 @@ def main(argv: list[str]) -> int:
             raise UsageError(f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}")
         if a.task is not None and a.slurm:
             raise UsageError("--task and --slurm: give one (--slurm writes the array whose tasks use --task)")
-        settings = parse_settings(a.set, deck_variables())
-        cache = a.cache or runs.REPO / "runs" / "diagnose-cache"
+        settings = parse_settings(a.set, deck_names())
+        cache = a.cache or REPO / "runs" / "diagnose-cache"
         check_out(cache)
         try:
-            runs.find_driver()
+            find_driver()
         except FileNotFoundError as e:
             raise UsageError(str(e)) from None
         sim = Simulator(cache, a.setup, settings, a.jobs)

@@ -8,7 +8,8 @@ import numpy as np
 
 from . import effects as fx
 from .gate import MARGIN, SEEN, seen
-from .. import runs, tables
+from .. import tables
+from ..files import write_json_atomic
 
 
 def _g(value) -> str:
@@ -70,7 +71,7 @@ def write(diagnosis, out: Path) -> None:
     """`out`/diagnosis.json, report.md and its figures, from a finished
     :class:`~intruder.diagnosis.diagnose.Diagnosis` (nothing is computed again)."""
     out.mkdir(parents=True, exist_ok=True)
-    runs.write_json_atomic(out / "diagnosis.json", json.loads(json.dumps(diagnosis.summary, default=_json)))
+    write_json_atomic(out / "diagnosis.json", json.loads(json.dumps(diagnosis.summary, default=_json)))
     _figures(diagnosis.figures, diagnosis.summary, out)
     (out / "report.md").write_text(markdown(diagnosis.summary) + "\n")
 

@@ -11,7 +11,7 @@ read: every deck but :data:`DRAG_ONLY_DECKS` (``drag.in``, which ``settle.in`` n
 the driver and the styles library. A change of what the drag writes or does then reruns the
 drags on the packings already settled; any other deck change, a new deck included, resettles.
 
-Each run is one folder (:func:`intruder.runs.run_stage`) holding ``meta.json``. A folder whose
+Each run is one folder (:func:`intruder.stage.run_stage`) holding ``meta.json``. A folder whose
 ``meta.json`` or ``series.csv`` cannot be read is a corrupt cache entry: it is named in the
 log, removed and run again (never a traceback). One process at a time works in a run folder
 (file locks), so several diagnoses and proofs may share a cache.
@@ -30,8 +30,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import runs
+from ..decks import deck_defaults
+from ..files import write_json_atomic
+from ..paths import find_driver, find_inputs
 from ..schema import INTRUDER_X, SPIN, TENSION, TETHER_X, TIME
+from ..seeds import packing_seeds
+from ..stage import package_version, run_stage
 
 # drag-stage variables of every diagnosis drag: no force chains (not used, and they cost);
 # the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
@@ -73,8 +77,8 @@ def model_files(inputs: Path | None = None, driver: Path | None = None,
     `stage` "settle": without :data:`DRAG_ONLY_DECKS` (what a packing can depend on)."""
     if stage not in ("drag", "settle"):
         raise ValueError(f"model_files: stage must be drag or settle (got {stage!r})")
-    driver = Path(driver or runs.find_driver())
-    inputs = Path(inputs or runs.find_inputs(driver=driver))  # the decks installed with it
+    driver = Path(driver or find_driver())
+    inputs = Path(inputs or find_inputs(driver=driver))  # the decks installed with it
     decks = sorted(inputs.glob("*.in"))
     if stage == "settle":
         decks = [f for f in decks if f.name not in DRAG_ONLY_DECKS]
@@ -92,38 +96,6 @@ def model_hash(inputs: Path | None = None, driver: Path | None = None, stage: st
         h.update(f.name.encode())
         h.update(f.read_bytes() if f.exists() else b"<missing>")
     return h.hexdigest()[:16]
-
-
-def deck_variables(inputs: Path | None = None) -> set[str]:
-    """Every ``variable NAME index`` the decks declare: the names ``--set`` may give."""
-    names = set()
-    for f in Path(inputs or runs.find_inputs()).glob("*.in"):
-        for line in f.read_text().splitlines():
-            w = line.split()
-            if len(w) >= 3 and w[0] == "variable" and w[2] == "index":
-                names.add(w[1])
-    return names
-
-
-def deck_defaults(setup: str, inputs: Path | None = None) -> dict:
-    """The default of every ``variable NAME index VALUE`` a drag of `setup` reads, as LIGGGHTS
-    takes it: the first definition wins, in the order drag.in reads the decks (its own lines up
-    to ``include setup_<setup>.in``, that file, then the rest of drag.in, derived.in and
-    material.in). Values are strings; a setup without its deck has none of its own."""
-    inputs = Path(inputs or runs.find_inputs())
-    out: dict[str, str] = {}
-
-    def read(name):
-        f = inputs / name
-        for line in (f.read_text().splitlines() if f.exists() else []):
-            w = line.split("#", 1)[0].split()
-            if len(w) >= 4 and w[0] == "variable" and w[2] == "index":
-                out.setdefault(w[1], w[3])
-            elif len(w) >= 2 and w[0] == "include" and "setup_${setup}" in w[1]:
-                read(f"setup_{setup}.in")
-    for name in ("drag.in", "derived.in", "material.in"):
-        read(name)
-    return out
 
 
 def read_series(folder: Path) -> pd.DataFrame:
@@ -158,10 +130,10 @@ class Simulator:
         for root, stage, h in ((self.root, "drag", self.model),
                                (self.settle_root, "settle", self.settle_model)):
             root.mkdir(parents=True, exist_ok=True)
-            runs.write_json_atomic(root / "setup.json", {
+            write_json_atomic(root / "setup.json", {
                 "setup": setup, "settings": self.settings, "stage": stage, "model_hash": h,
                 "model_files": [str(f) for f in model_files(stage=stage)],
-                "package_version": runs.package_version()})
+                "package_version": package_version()})
         self.jobs = jobs
         self.log = log
         self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
@@ -232,8 +204,8 @@ class Simulator:
         with self._locked(folder):
             if not self._done(folder) or not (folder / "packing.restart").exists():
                 self.ran += 1
-                meta = runs.run_stage("settle", folder, {"setup": self.setup, **self.settings,
-                                                         **(variables or {}), **runs.packing_seeds(p)})
+                meta = run_stage("settle", folder, {"setup": self.setup, **self.settings,
+                                                         **(variables or {}), **packing_seeds(p)})
                 if meta["status"] != "ok":
                     raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
         return folder / "packing.restart"
@@ -300,7 +272,7 @@ class Simulator:
             raise CacheError(f"drag {folder} failed: {self._failed(folder)}")
         self._retried.add(key)
         self.ran += 1
-        meta = runs.run_stage("drag", folder, {"setup": self.setup, **self.settings,
+        meta = run_stage("drag", folder, {"setup": self.setup, **self.settings,
                                                **DRAG_DEFAULTS, **variables, "packing": packing})
         if meta["status"] != "ok":
             raise CacheError(f"drag {folder} failed: {meta.get('error')}")

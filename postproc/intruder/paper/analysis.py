@@ -7,9 +7,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import runs
+from ..files import RunFileError, changed_output, read_fast, read_json, read_series, read_summary
 from ..measures import SUMMARY_KEYS, run_measures
-from ..runs import read_summary
 
 
 def verified_drags(root: Path, log=None) -> list[Path]:
@@ -20,19 +19,19 @@ def verified_drags(root: Path, log=None) -> list[Path]:
     manifest_path = root / "manifest.json"
     folders = []
     if manifest_path.exists():
-        manifest = runs.read_json(manifest_path, "; run the study again to rebuild it")
+        manifest = read_json(manifest_path, "; run the study again to rebuild it")
         for key, entry in sorted(manifest.items()):
             if key.startswith("packings/") or not isinstance(entry, dict) or entry.get("status") != "ok":
                 continue
             digests = entry.get("sha256") if isinstance(entry.get("sha256"), dict) else {}
-            why = runs.changed_output(root / key, digests) if digests else "no checksums in the manifest"
+            why = changed_output(root / key, digests) if digests else "no checksums in the manifest"
             if why is None:
                 folders.append(root / key)
             elif log:
                 log(f"left out {key}: {why}; run the study again to redo it")
         return folders
     for meta_path in sorted(root.glob("k*_v*/p*/meta.json")):
-        meta = runs.read_json(meta_path, "; run the study again to redo that run")
+        meta = read_json(meta_path, "; run the study again to redo that run")
         if meta.get("status") == "ok":
             folders.append(meta_path.parent)
     return folders
@@ -42,14 +41,14 @@ def study_measures(root: Path, log=None) -> pd.DataFrame:
     """One row per finished drag of a study folder (see intruder.study and verified_drags)."""
     rows = []
     for folder in verified_drags(root, log):
-        meta = runs.read_json(folder / "meta.json", "; run the study again to redo that run")
-        series = runs.read_series(folder / "series.csv")
+        meta = read_json(folder / "meta.json", "; run the study again to redo that run")
+        series = read_series(folder / "series.csv")
         summary = read_summary(folder / "drag.txt")
         missing = [k for k in SUMMARY_KEYS if not isinstance(summary.get(k), float)]
         if missing:
-            raise runs.RunFileError(f"{folder / 'drag.txt'} is missing or lacks {', '.join(missing)}; run "
+            raise RunFileError(f"{folder / 'drag.txt'} is missing or lacks {', '.join(missing)}; run "
                                     "the study again to redo that run")
-        fast = runs.read_fast(folder / "fast.csv") if (folder / "fast.csv").exists() else None
+        fast = read_fast(folder / "fast.csv") if (folder / "fast.csv").exists() else None
         row = run_measures(series, summary, fast)
         row["packing"] = folder.name
         row["wall_time_s"] = meta.get("wall_time_s")

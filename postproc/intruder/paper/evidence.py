@@ -14,7 +14,7 @@ import pandas as pd
 from . import analysis
 from .claims import Evidence
 from .. import archive as compact
-from .. import runs
+from ..files import RunFileError, read_json, read_summary
 
 #: archive columns that describe a run, not measure it
 _NOT_MEASURES = ("key", "ranks", "core_h", "wall_time_s")
@@ -27,9 +27,9 @@ def is_study(folder: Path) -> bool:
 def _packings_of_study(folder: Path) -> pd.DataFrame:
     rows = []
     for meta_path in sorted(Path(folder).glob("packings/p*/meta.json")):
-        meta = runs.read_json(meta_path, "; run the study again to redo that settle")
+        meta = read_json(meta_path, "; run the study again to redo that settle")
         if meta.get("status") == "ok":
-            rows.append({**runs.read_summary(meta_path.parent / "settle.txt"), "packing": meta_path.parent.name})
+            rows.append({**read_summary(meta_path.parent / "settle.txt"), "packing": meta_path.parent.name})
     return pd.DataFrame(rows)
 
 
@@ -55,12 +55,12 @@ def load(source: Path, prefix: str = "", kind: str | None = None,
         try:
             drags = studyfile.measures(source)
         except (OSError, ValueError, KeyError) as e:
-            raise runs.RunFileError(f"{source}: not a study file ({e.__class__.__name__}: {e})") from None
+            raise RunFileError(f"{source}: not a study file ({e.__class__.__name__}: {e})") from None
         drags = drags.drop(columns=[c for c in drags.columns
                                     if c.startswith("x_") or c in _NOT_MEASURES], errors="ignore")
         return drags, pd.DataFrame()
     if not source.is_dir():
-        raise runs.RunFileError(f"{source}: no such study folder or archive")
+        raise RunFileError(f"{source}: no such study folder or archive")
     if kind == "study" or (kind is None and is_study(source)):
         drags, packings = analysis.study_measures(source, log), _packings_of_study(source)
     else:
@@ -69,7 +69,7 @@ def load(source: Path, prefix: str = "", kind: str | None = None,
         drags = drags.drop(columns=[c for c in drags.columns
                                     if c.startswith("x_") or c in _NOT_MEASURES], errors="ignore")
     if drags.empty:
-        raise runs.RunFileError(f"{source}: no finished drag (a study folder holds study.json; "
+        raise RunFileError(f"{source}: no finished drag (a study folder holds study.json; "
                                 "an archive holds <case>/pNN.json.gz)")
     return drags, packings
 
@@ -85,7 +85,7 @@ def evidence(source: Path, calibration: Path | None = None, figure5: Path | None
         known = set(zip(drags["K"], drags["V"]))
         clash = sorted({kv for kv in zip(more["K"], more["V"]) if kv in known})
         if clash:
-            raise runs.RunFileError(f"{extra}: its cases {clash[:3]} are the study's own: --also adds other cases")
+            raise RunFileError(f"{extra}: its cases {clash[:3]} are the study's own: --also adds other cases")
         drags = pd.concat([drags, more], ignore_index=True)
     cal = cal_packings = fig5 = None
     if calibration is not None:

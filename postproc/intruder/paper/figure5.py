@@ -21,8 +21,8 @@ def draw(axes, folder: Path, times=TENTH_TIMES, force_max: float = 1000.0, slab:
     start, or a note that the drag was over). Returns the line collections drawn."""
     from . import chains
     folder = Path(folder)
-    from .. import runs
-    summary = runs.read_summary(folder / "drag.txt")
+    from ..files import read_summary
+    summary = read_summary(folder / "drag.txt")
     dt = float(summary["timestep_s"])
     atoms = dumps.read_frames(folder / "atoms.dump")
     links = {f.step: f for f in dumps.read_frames(folder / "chains.dump")}
@@ -58,7 +58,8 @@ def main(argv=None) -> int:
     times, and a line saying where the intruder was at the paper's 0.22 and 0.26 s."""
     import argparse
 
-    from .. import plotstyle, runs
+    from .. import plotstyle
+    from ..files import read_summary
     p = argparse.ArgumentParser(description="Fig. 5: the strong chains of a drag at rest and moving")
     p.add_argument("folder", type=Path, help="a drag folder with atoms.dump and chains.dump")
     p.add_argument("--out", type=Path, required=True, help="figure file without extension (PNG and PDF)")
@@ -70,7 +71,7 @@ def main(argv=None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     plotstyle.use_style()
-    summary = runs.read_summary(a.folder / "drag.txt")
+    summary = read_summary(a.folder / "drag.txt")
     fig, axes = plt.subplots(1, 3, figsize=(plotstyle.DOUBLE, 2.9), layout="constrained")
     lines = draw(axes, a.folder, TENTH_TIMES, force_max=a.force_max)
     if lines:

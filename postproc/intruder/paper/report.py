@@ -23,7 +23,9 @@ import numpy as np
 import pandas as pd
 
 from . import analysis, claims, evidence, figures
-from .. import add_version_option, plotstyle, runs
+from .. import add_version_option, plotstyle
+from ..files import RunFileError, WriteError, read_series, write_error
+from ..paths import case_folder, packing_folder
 from .. import archive as compact
 
 REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 6 cases
@@ -32,10 +34,10 @@ REPRESENTATIVE = [(1000, 0.25), (100000, 0.25), (1000, 32)]  # the paper's Fig. 
 def main(argv=None) -> int:
     try:
         return _main(argv)
-    except runs.WriteError as e:  # a figure or table that cannot be written (a full disk)
+    except WriteError as e:  # a figure or table that cannot be written (a full disk)
         print(f"intruder.paper.report: {e}", file=sys.stderr)
         return 1
-    except runs.RunFileError as e:
+    except RunFileError as e:
         print(f"intruder.paper.report: {e}", file=sys.stderr)
         return 2
 
@@ -61,11 +63,11 @@ def _first_series(source: Path) -> pd.DataFrame:
     if evidence.is_study(source):
         found = sorted(Path(source).glob("k*_v*/p*/series.csv"))
         if not found:
-            raise runs.RunFileError(f"{source}: no finished drag with a series.csv")
-        return runs.read_series(found[0])
+            raise RunFileError(f"{source}: no finished drag with a series.csv")
+        return read_series(found[0])
     keys = sorted(k for k in compact.keys(source) if not k.startswith("packings/"))
     if not keys:
-        raise runs.RunFileError(f"{source}: no archived drag")
+        raise RunFileError(f"{source}: no archived drag")
     return compact.load(source, keys[0])["series"]
 
 
@@ -92,7 +94,7 @@ def _main(argv=None) -> int:
     try:
         return _report(a)
     except OSError as e:
-        raise runs.write_error(e, e.filename or f"{a.out}/ (a figure or table)") from None
+        raise write_error(e, e.filename or f"{a.out}/ (a figure or table)") from None
 
 
 def _report(a) -> int:
@@ -104,23 +106,23 @@ def _report(a) -> int:
     try:
         a.out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise runs.RunFileError(f"--out {a.out}: cannot be made a folder ({e.strerror})") from None
+        raise RunFileError(f"--out {a.out}: cannot be made a folder ({e.strerror})") from None
     if not os.access(a.out, os.W_OK):
-        raise runs.RunFileError(f"--out {a.out}: not writable")
+        raise RunFileError(f"--out {a.out}: not writable")
     if a.study and not a.study.is_dir():
-        raise runs.RunFileError(f"--study {a.study}: no such study folder")
+        raise RunFileError(f"--study {a.study}: no such study folder")
     if a.archive and not a.archive.is_dir():
-        raise runs.RunFileError(f"--archive {a.archive}: no such folder of compact results")
+        raise RunFileError(f"--archive {a.archive}: no such folder of compact results")
     for name in ("calibration", "figure5"):
         path = getattr(a, name)
         if path is not None and not path.is_dir():
-            raise runs.RunFileError(f"--{name} {path}: no such study folder or archive")
+            raise RunFileError(f"--{name} {path}: no such study folder or archive")
     if a.studyfile and not a.studyfile.is_file():
-        raise runs.RunFileError(f"--studyfile {a.studyfile}: no such file")
+        raise RunFileError(f"--studyfile {a.studyfile}: no such file")
     source = a.study or a.archive or a.studyfile
     for path in a.also:
         if not path.exists():
-            raise runs.RunFileError(f"--also {path}: no such study folder or archive")
+            raise RunFileError(f"--also {path}: no such study folder or archive")
     note = lambda text: print(f"intruder.paper.report: {text}", file=sys.stderr)  # noqa: E731
     ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix,
                                      kind="study" if a.study else "archive" if a.archive else "studyfile",
@@ -138,7 +140,7 @@ def _report(a) -> int:
         plt.close(fig)
 
     # Fig. 6: representative cases of packing 0 (of the drags the study verified)
-    first = measures[measures["packing"] == runs.packing_folder(0)]
+    first = measures[measures["packing"] == packing_folder(0)]
     present = [(k, v) for k, v in REPRESENTATIVE if ((first["K"] == k) & (first["V"] == v)).any()]
     if not present and not first.empty:  # a reduced study: its extreme cases instead
         ks, vs = sorted(first["K"].unique()), sorted(first["V"].unique())
@@ -150,8 +152,8 @@ def _report(a) -> int:
         columns = panels.subfigures(1, len(present), squeeze=False)[0]
         axes = np.array([col.subplots(3, 1) for col in columns]).T  # axes[row, case]
         for col, (k, v) in enumerate(present):
-            key = f"{a.prefix}{runs.case_folder(k, v)}/{runs.packing_folder(0)}"
-            series = (runs.read_series(a.study / key / "series.csv") if a.study
+            key = f"{a.prefix}{case_folder(k, v)}/{packing_folder(0)}"
+            series = (read_series(a.study / key / "series.csv") if a.study
                       else compact.load(a.archive, key)["series"] if a.archive
                       else _studyfile_series(a.studyfile, k, v))
             figures.fig6_case(axes[:, col], series)

@@ -29,7 +29,12 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import add_version_option, archive, runs, tables
+from .. import add_version_option, archive, tables
+from ..files import read_json, read_summary
+from ..paths import REPO
+from ..process import end_children_on_signals
+from ..seeds import packing_seeds
+from ..stage import run_stage
 from .runner import PAPER_BED, Study
 
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
@@ -40,7 +45,7 @@ CASES = [(1000.0, 8.0), (100000.0, 8.0), (1000.0, 0.25), (100000.0, 0.25)]  # ch
 DRAG_DEFAULTS = {"chains_every": 4}
 # records each run's CPU time (user + system, all ranks): on a shared machine wall x ranks
 # overstates the cost (docs/reconciliation.md)
-CPU_WRAPPER = runs.REPO / "scripts" / "cpu-time-wrapper.sh"
+CPU_WRAPPER = REPO / "scripts" / "cpu-time-wrapper.sh"
 
 # packing sets: the settle variables of each
 PACKING_SETS = {
@@ -145,7 +150,7 @@ class Reconcile:
         pset_vars = dict(PACKING_SETS[job.packing_set])
         v = {"setup": "parametric", **pset_vars}
         if job.hypothesis is None:
-            v.update(runs.packing_seeds(job.packing))
+            v.update(packing_seeds(job.packing))
             return v
         _, drag_vars = HYPOTHESES[job.hypothesis]
         v.update(DRAG_DEFAULTS)
@@ -198,7 +203,7 @@ class Reconcile:
         run = Run(settle.packing)
         if not self.donor.is_done(run):
             return False
-        meta = runs.read_json(self.donor.root / run.key / "meta.json")
+        meta = read_json(self.donor.root / run.key / "meta.json")
         theirs = {k: v for k, v in meta.get("variables", {}).items() if k not in ("inputs", "out")}
         if theirs != {k: str(v) for k, v in self.variables(settle).items()}:
             return False
@@ -212,11 +217,11 @@ class Reconcile:
         import shutil
         if folder.exists():
             shutil.rmtree(folder)
-        meta = runs.run_stage(job.stage, folder, self.variables(job), ranks=self.ranks,
+        meta = run_stage(job.stage, folder, self.variables(job), ranks=self.ranks,
                               driver=CPU_WRAPPER)
         cpu = 0.0
         for f in folder.glob("cpu_time_rank*.txt"):
-            t = runs.read_summary(f)
+            t = read_summary(f)
             cpu += float(t.get("user_s", 0.0)) + float(t.get("system_s", 0.0))
         meta["cpu_time_s"] = cpu
         if meta["status"] == "ok":
@@ -485,7 +490,7 @@ def main(argv=None) -> int:
         cases = [(float(k), float(v)) for k, v in (c.split(":") for c in a.cases.split(","))]
     # SIGTERM/SIGINT/SIGHUP end the LIGGGHTS runs it started (their process groups) before it
     # exits, as the study runner does: a stopped reconciliation leaves no run behind
-    runs.end_children_on_signals()
+    end_children_on_signals()
     try:
         return 1 if Reconcile(a.root, a.archive, a.ranks, a.packings_from).run(hyps, a.packings, a.jobs,
                                                               settle_only=a.settle_only, cases=cases) else 0

@@ -17,7 +17,7 @@ atomically (temporary file + rename) under a lock, so concurrent local jobs
 and SLURM array tasks can share it.
 
 A run goes into a folder of a temporary name (``.p00.part`` beside ``p00``) and is renamed
-to its own only after :func:`intruder.runs.verify_outputs` found everything it writes whole;
+to its own only after :func:`intruder.stage.verify_outputs` found everything it writes whole;
 a resume verifies, not trusts, the manifest: the checksums of a finished run, and for a
 packing a read-back of its restart file. A file the runner cannot write (a full disk, a
 folder made read-only) fails that run with a message naming the file; on a full or
@@ -29,8 +29,8 @@ run; a second runner on the same packings is refused with a message naming
 the holder (PID, host, start time). SLURM array tasks lock one packing each
 and so run side by side. A run folder whose meta.json says ``running`` is
 checked before it is redone: a live run there is refused, a dead one cleared
-(``runs.check_run_folder``). SIGTERM, SIGINT and SIGHUP end every LIGGGHTS
-process group the runner started (``runs.end_children_on_signals``).
+(``intruder.process.check_run_folder``). SIGTERM, SIGINT and SIGHUP end every LIGGGHTS
+process group the runner started (``intruder.process.end_children_on_signals``).
 
 Progress: a tqdm bar in run-seconds (the measured wall time of the finished
 runs plus :func:`eta_seconds` for the rest, so its ETA weighs each drag by its
@@ -68,7 +68,15 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import __version__, add_version_option, runs
+from .. import __version__, add_version_option
+from ..decks import deck_rules, deck_variables, drag_limits, rule_violation
+from ..files import (RunFileError, WriteError, changed_output, free_bytes, read_json, sha256,
+                     write_error, write_json_atomic)
+from ..paths import case_folder, find_driver, find_inputs, packing_folder
+from ..process import (RunInterrupted, check_run_folder, end_children_on_signals, slurm_context,
+                       stall_seconds, stopping)
+from ..seeds import packing_seeds
+from ..stage import check_packing, run_stage
 from .. import archive as compact
 
 # Table 2 of the paper
@@ -144,7 +152,7 @@ def check_programme(programme: dict, where: str, inputs: Path | None = None) -> 
         return values
 
     try:
-        inputs = runs.find_inputs(inputs)
+        inputs = find_inputs(inputs)
     except FileNotFoundError:
         inputs = None
     setup = programme["setup"]
@@ -160,8 +168,8 @@ def check_programme(programme: dict, where: str, inputs: Path | None = None) -> 
         raise StudyError(f"{where}: 'variables' must be an object of NAME: VALUE, got {variables!r}")
     if inputs is None:
         return
-    known = runs.deck_variables(inputs)
-    rules = runs.deck_rules(inputs, setup)
+    known = deck_variables(inputs)
+    rules = deck_rules(inputs, setup)
     for name, value in variables.items():
         if name in RUN_VARIABLES:
             raise StudyError(f"{where}: 'variables' sets {name}, which the runner sets for every run")
@@ -170,10 +178,10 @@ def check_programme(programme: dict, where: str, inputs: Path | None = None) -> 
         if isinstance(value, bool) or not isinstance(value, (int, float, str)):
             raise StudyError(f"{where}: 'variables' {name} = {value!r}: a number or a word is expected")
         for deck, rule in rules.get(name, []):
-            why = runs.rule_violation(rule, str(value))
+            why = rule_violation(rule, str(value))
             if why:
                 raise StudyError(f"{where}: 'variables' {name} = {value!r} {why} ({deck.rstrip(':')})")
-    limits = runs.drag_limits(setup, variables, inputs)
+    limits = drag_limits(setup, variables, inputs)
     if limits:
         for key, values, bound, unit in (("rates", rates, limits["V_max"], "m/s"),
                                          ("stiffnesses", stiffnesses, limits["K_max"], "N/m")):
@@ -199,7 +207,7 @@ class Run:
 
     @property
     def key(self) -> str:
-        p = runs.packing_folder(self.packing)
+        p = packing_folder(self.packing)
         return f"packings/{p}" if self.is_settle else f"{case_name(self.k, self.v)}/{p}"
 
 
@@ -244,7 +252,7 @@ SLURM_MIN_MINUTES = 10
 
 
 def case_name(k: float, v: float) -> str:
-    return runs.case_folder(k, v)
+    return case_folder(k, v)
 
 
 def expand(programme: dict) -> list[Run]:
@@ -255,7 +263,6 @@ def expand(programme: dict) -> list[Run]:
     return settles + drags
 
 
-sha256 = runs.sha256
 
 
 def outputs(run: Run) -> list[str]:
@@ -280,9 +287,9 @@ class Study:
             if not stored.exists():
                 raise StudyError(f"{stored} does not exist: {self.root} is not a study; "
                                  "give --profile to create it")
-            programme = runs.read_json(stored, hint)
+            programme = read_json(stored, hint)
         elif stored.exists():
-            old = runs.read_json(stored, hint)
+            old = read_json(stored, hint)
             if old != json.loads(json.dumps(programme)):
                 name = next((n for n, p in PROFILES.items() if json.loads(json.dumps(p)) == old), None)
                 raise StudyError(f"{self.root} holds a different programme ({stored}"
@@ -299,10 +306,10 @@ class Study:
         try:
             self.root.mkdir(parents=True, exist_ok=True)
             if not stored.exists():
-                runs.write_json_atomic(stored, programme)
+                write_json_atomic(stored, programme)
         except OSError as e:
             raise StudyError(f"--study {root}: cannot write there ({e.strerror})") from None
-        except runs.WriteError as e:
+        except WriteError as e:
             raise StudyError(f"--study {root}: {e}") from None
         if not os.access(self.root, os.W_OK):
             raise StudyError(f"--study {root}: not writable")
@@ -354,7 +361,7 @@ class Study:
         try:
             lock = open(self.root / "manifest.lock", "w")
         except OSError as e:
-            raise runs.write_error(e, str(self.root / "manifest.lock")) from None
+            raise write_error(e, str(self.root / "manifest.lock")) from None
         with self._lock, lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
             manifest = self.manifest()
@@ -363,20 +370,20 @@ class Study:
                 manifest.pop(key, None)
             else:
                 manifest[key] = entry
-            runs.write_json_atomic(path, manifest)
+            write_json_atomic(path, manifest)
 
     def manifest(self) -> dict:
         path = self._manifest_path()
         if not path.exists():
             return {}
-        return runs.read_json(path, "; it lists the finished runs with their checksums (written "
+        return read_json(path, "; it lists the finished runs with their checksums (written "
                                     "atomically, so something else changed it): remove it, and every "
                                     "run is checked and run again")
 
     def is_done(self, run: Run, manifest: dict | None = None, verify: bool = False) -> bool:
         """Whether `run` is finished: the manifest lists it as ok with the SHA-256 of every
         output, and the files still have those. With `verify`, a packing is also read back
-        (runs.check_packing, once per runner): the manifest is not trusted on its own."""
+        (check_packing, once per runner): the manifest is not trusted on its own."""
         entry = (manifest if manifest is not None else self.manifest()).get(run.key)
         if not isinstance(entry, dict) or entry.get("status") != "ok":
             return False
@@ -384,10 +391,10 @@ class Study:
         if not isinstance(digests, dict) or not set(outputs(run)) <= set(digests):
             return False  # recorded before the run wrote all it writes now, or damaged: rerun
         folder = self.root / run.key
-        if runs.changed_output(folder, digests) is not None:
+        if changed_output(folder, digests) is not None:
             return False
         if verify and run.is_settle and run.key not in self._verified:
-            if runs.check_packing(folder / "packing.restart") is not None:
+            if check_packing(folder / "packing.restart") is not None:
                 return False
             self._verified.add(run.key)
         return True
@@ -398,7 +405,7 @@ class Study:
         `drag_variables` (e.g. dump_every) for the drags only, the seeds or K, V, packing."""
         v = {"setup": self.programme["setup"], **self.programme["variables"]}
         if run.is_settle:
-            v.update(runs.packing_seeds(run.packing))
+            v.update(packing_seeds(run.packing))
         else:
             v.update(self.programme.get("drag_variables", {}))
             v.update({"K": run.k, "V": run.v,
@@ -416,7 +423,7 @@ class Study:
             run = Run(p)
             if self.is_done(run) or not donor.is_done(run, donor_manifest):
                 continue
-            meta = runs.read_json(donor.root / run.key / "meta.json")
+            meta = read_json(donor.root / run.key / "meta.json")
             theirs = {k: v for k, v in meta.get("variables", {}).items() if k not in ("inputs", "out")}
             ours = {k: str(v) for k, v in self.variables(run).items()}
             if theirs != ours:
@@ -428,7 +435,7 @@ class Study:
             self._update_manifest(run.key, donor_manifest[run.key])
             adopted.append(p)
         if adopted:
-            print(f"{self.root}: packings {', '.join(runs.packing_folder(p) for p in adopted)} adopted from "
+            print(f"{self.root}: packings {', '.join(packing_folder(p) for p in adopted)} adopted from "
                   f"{donor.root} (the same settle)", file=out)
         return adopted
 
@@ -442,11 +449,11 @@ class Study:
                 driver: Path | None = None) -> dict:
         """Run one run from an empty folder of a temporary name, rename it to its own once
         its outputs are verified whole, and record it in the manifest. A file that cannot be
-        written raises runs.WriteError; nothing half-written is recorded."""
+        written raises WriteError; nothing half-written is recorded."""
         folder = self.root / run.key
         part = self.part_folder(run)
         for where in (folder, part):
-            found = runs.check_run_folder(where)  # a live run there (an orphan) is refused
+            found = check_run_folder(where)  # a live run there (an orphan) is refused
             if found:  # a dead run cleared (one a requeued SLURM task left on another node too)
                 print(f"intruder-study: {found}", file=sys.stderr, flush=True)
         self._update_manifest(run.key, None)
@@ -455,13 +462,13 @@ class Study:
                 if old.exists():
                     shutil.rmtree(old)
         except OSError as e:
-            raise runs.write_error(e) from None
-        meta = runs.run_stage("settle" if run.is_settle else "drag", part, self.variables(run),
+            raise write_error(e) from None
+        meta = run_stage("settle" if run.is_settle else "drag", part, self.variables(run),
                               ranks=ranks, driver=driver, launcher=launcher)
         if meta["status"] != "ok":
-            free = runs.free_bytes(part)
+            free = free_bytes(part)
             if free is not None and free < (1 << 20):  # what failed it fails every further run
-                raise runs.WriteError(f"{run.key} failed ({meta.get('error')}) on a file system with "
+                raise WriteError(f"{run.key} failed ({meta.get('error')}) on a file system with "
                                       f"{free} bytes free: free space, then run again (what finished "
                                       "is kept, the rest resumes)", errno.ENOSPC)
             return meta
@@ -470,13 +477,13 @@ class Study:
         try:
             os.replace(part, folder)
         except OSError as e:
-            raise runs.write_error(e, str(folder)) from None
-        runs.write_json_atomic(folder / "meta.json", meta)
+            raise write_error(e, str(folder)) from None
+        write_json_atomic(folder / "meta.json", meta)
         if self.archive is not None:
             try:
                 compact.save(self.archive, run.key, folder, extra={"packing": run.packing})
             except OSError as e:
-                raise runs.write_error(e) from None
+                raise write_error(e) from None
         digests = {name: sha256(folder / name) for name in outputs(run)}
         self._update_manifest(run.key, {"status": "ok", "sha256": digests,
                                         "wall_time_s": meta["wall_time_s"], "ranks": ranks})
@@ -502,7 +509,7 @@ class Study:
         Returns the number of failed runs. Progress with an ETA goes to `out` (default stderr).
         """
         out = sys.stderr if out is None else out
-        job = runs.slurm_context()
+        job = slurm_context()
         if job is not None:  # the log of a requeued task holds every attempt (--open-mode=append)
             print(f"intruder-study run: {self.root}, packings {packings or 'all'}, on "
                   f"{platform.node()}, SLURM job {job['job_id']} (array {job['array_job_id']} task "
@@ -515,7 +522,7 @@ class Study:
         for p in packings or []:
             if p not in all_packings:
                 raise StudyError(f"--packing {p}: the study has packings 0 .. {all_packings[-1]}")
-        runs.end_children_on_signals()
+        end_children_on_signals()
         with self.packing_locks(packings if packings is not None else all_packings):
             return self._run(jobs, ranks, packings, launcher, out)
 
@@ -564,12 +571,12 @@ class Study:
                 try:
                     return f.result()
                 except OSError as e:  # clearing or renaming a run's folder
-                    raise runs.write_error(e) from None
-            except runs.WriteError as e:
+                    raise write_error(e) from None
+            except WriteError as e:
                 if e.disk_wide and not halted:
                     halted.append(str(e))
                 return {"status": "failed", "error": str(e)}
-            except runs.RunInterrupted as e:
+            except RunInterrupted as e:
                 return {"status": "failed", "error": str(e)}
             except RuntimeError as e:  # a live run in its folder (check_run_folder)
                 return {"status": "failed", "error": str(e)}
@@ -608,12 +615,12 @@ class Study:
                         if not r.is_settle:
                             continue
                         drags = waiting.pop(r.packing, [])
-                        if meta["status"] == "ok" and not runs.stopping() and not halted:
+                        if meta["status"] == "ok" and not stopping() and not halted:
                             ready.extend(drags)
                         else:  # a drag needs its packing: those of a failed settle are not started
                             for d in drags:
                                 progress(d, {"status": "failed", "error": "not started: packing "
-                                             f"{runs.packing_folder(d.packing)} failed"})
+                                             f"{packing_folder(d.packing)} failed"})
         finally:
             bar.close()
         if halted:
@@ -714,14 +721,14 @@ class Study:
 
         Each task runs this resumable runner for its packing only, so a requeued or restarted
         task skips what is already finished; MPI ranks are started with srun inside the
-        task's allocation. The script carries the driver (`driver`, else runs.find_driver())
+        task's allocation. The script carries the driver (`driver`, else find_driver())
         and its decks as absolute paths, the lines of `preamble` (``module load ...``,
         environment) before the run, and the time limit `time_limit` (HH:MM:SS) or, when None,
         :data:`SLURM_MARGIN` x :meth:`task_estimate`. Returns the script written and what to
         tell the user (the time limit's reason; a hand-edited script left alone)."""
         try:
-            exe = runs.find_driver(driver)
-            inputs = runs.find_inputs(driver=exe)
+            exe = find_driver(driver)
+            inputs = find_inputs(driver=exe)
         except FileNotFoundError as e:
             raise StudyError(f"the array needs the driver: {e}") from None
         if cpus_per_task < 1:
@@ -828,11 +835,11 @@ def status_report(study: Study) -> list[str]:
         part = study.part_folder(r)  # a failed or interrupted run stays under its temporary name
         meta_path = (part if (part / "meta.json").exists() else study.root / r.key) / "meta.json"
         try:
-            meta = runs.read_json(meta_path)
+            meta = read_json(meta_path)
         except FileNotFoundError:
             fresh += 1
             continue
-        except runs.RunFileError as e:
+        except RunFileError as e:
             failed.append((r, f"unreadable meta.json ({e})"))
             continue
         status = meta.get("status")
@@ -928,10 +935,10 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     try:
         return _command(a)
-    except runs.WriteError as e:
+    except WriteError as e:
         print(f"intruder.study: {e}", file=sys.stderr)
         return 1
-    except (StudyError, runs.RunFileError) as e:
+    except (StudyError, RunFileError) as e:
         print(f"intruder.study: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -939,18 +946,18 @@ def main(argv=None) -> int:
               "the study resumes where it stopped", file=sys.stderr)
         return 128 + 2
     except SystemExit:
-        if runs.stopping():  # SIGTERM, SIGHUP: the handler of runs.end_children_on_signals
-            print(f"intruder.study: stopped: {runs.stopping()}; every LIGGGHTS run it started was "
+        if stopping():  # SIGTERM, SIGHUP: the handler of end_children_on_signals
+            print(f"intruder.study: stopped: {stopping()}; every LIGGGHTS run it started was "
                   "ended, the study resumes where it stopped", file=sys.stderr)
         raise
     except OSError as e:  # a file of the study that cannot be read or written
-        print(f"intruder.study: {runs.write_error(e)}", file=sys.stderr)
+        print(f"intruder.study: {write_error(e)}", file=sys.stderr)
         return 1
 
 
 def _command(a) -> int:
     try:
-        runs.stall_seconds()
+        stall_seconds()
     except ValueError as e:
         raise StudyError(str(e)) from None
     if a.command == "export":
@@ -969,7 +976,7 @@ def _command(a) -> int:
     if getattr(a, "driver", None):
         # through the environment, so every run (a thread here, a SLURM task) uses it
         try:
-            os.environ["INTRUDER_DRIVER"] = str(runs.find_driver(a.driver))
+            os.environ["INTRUDER_DRIVER"] = str(find_driver(a.driver))
         except FileNotFoundError as e:
             raise StudyError(str(e)) from None
     if a.command in ("run", "slurm") and a.ranks < 1:
