@@ -219,3 +219,25 @@ def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
     sim = Simulator(cache, "calibration", {"box_x": "0.6", "x_stop_m": "0.5"}, log=lambda *a: None)
     folder = sim.packing_folder(0)
     assert folder.exists() and not sim._done(folder)
+
+
+def test_the_expected_tension_without_a_cached_drag_is_the_set_ups_overburden_from_its_decks():
+    """Before any drag is cached, the scale a recording's tension must be near is 40 times the
+    overburden phi_fill rho g cover on the intruder's cross-section, all from the set-up's decks
+    and its --set values (no constants of its own)."""
+    import math
+    from types import SimpleNamespace
+
+    from intruder.decks import deck_defaults
+    from intruder.diagnosis.diagnose import GRAVITY, expected_peak
+    for setup in ("calibration", "parametric"):
+        d = deck_defaults(setup)
+        sigma = float(d["phi_fill"]) * float(d["rho"]) * GRAVITY * float(d["cover"])
+        area = math.pi * (float(d["delta"]) * float(d["d_intr_ratio"])) ** 2 / 4
+        sim = SimpleNamespace(setup=setup, settings={}, finished_drag=lambda p, v: None)
+        assert expected_peak(sim) == pytest.approx(40.0 * sigma * area)
+        deeper = SimpleNamespace(setup=setup, settings={"cover": str(2 * float(d["cover"]))},
+                                 finished_drag=lambda p, v: None)
+        assert expected_peak(deeper) == pytest.approx(2 * expected_peak(sim))
+    assert 20.0 < expected_peak(SimpleNamespace(setup="calibration", settings={},
+                                                finished_drag=lambda p, v: None)) < 60.0

@@ -95,3 +95,38 @@ def test_two_effects_from_the_pour_on_keep_both_in_the_packings_variables():
     assert d == {"mu_roll": 0.2, "roll_model": "epsd2", "d_intr_ratio": 1.5, "dense": 1,
                  "prepare": "dense,mu_roll,roll_model,d_intr_ratio"}
     assert fx.deck_of([(fx.EFFECTS["drag_ramp"], 0.1)], {}) == {"ramp": 0.1}
+
+
+def test_the_material_and_the_spring_come_from_the_decks(tmp_path, monkeypatch):
+    """The absent values of the material's effects and the density the intruder's is relative
+    to are inputs/material.in's defaults (read on first use), the spring's K the drag's own:
+    a deck with another friction angle and density moves them, and no K is assumed."""
+    import shutil
+
+    from intruder import decks, paths
+    d = decks.deck_variables()
+    assert fx.MU_GG == pytest.approx(math.tan(math.radians(float(d["phi_gg"]))))
+    assert fx.MU_GW == pytest.approx(math.tan(math.radians(float(d["phi_gw"]))))
+    assert fx.E_REST == float(d["e_rest"]) and fx.RHO == float(d["rho"])
+    comp = fx.EFFECTS["chain_compliance"]
+    assert comp.variables(1.5, {"K": 20000.0}) == {"K": pytest.approx(8000.0)}
+    with pytest.raises(KeyError):
+        comp.variables(1.5, {})
+    other = tmp_path / "inputs"
+    shutil.copytree(paths.find_inputs(), other)
+    text = (other / "material.in").read_text()
+    text = text.replace("variable phi_gg     index 19.8", "variable phi_gg     index 30")
+    text = text.replace("variable rho        index 2650", "variable rho        index 2500")
+    (other / "material.in").write_text(text)
+    monkeypatch.setenv("INTRUDER_INPUTS", str(other))
+    fx.material.cache_clear()
+    fx._table.cache_clear()
+    try:
+        assert fx.MU_GG == pytest.approx(math.tan(math.radians(30.0)))
+        assert fx.EFFECTS["grain_friction"].absent == pytest.approx(math.tan(math.radians(30.0)))
+        assert fx.EFFECTS["intruder_density"].variables(0.4, {}) == {"rho_intr": pytest.approx(1000.0)}
+    finally:
+        monkeypatch.delenv("INTRUDER_INPUTS")
+        fx.material.cache_clear()
+        fx._table.cache_clear()
+    assert fx.MU_GG == pytest.approx(math.tan(math.radians(19.8)))

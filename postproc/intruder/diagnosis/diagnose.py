@@ -50,8 +50,8 @@ from .ranking import Ranking, rank
 from .recording import Recording
 from .simulator import CacheError, Simulator
 from .. import add_version_option
-from ..decks import (deck_lines, deck_names, deck_rules, deck_variables, drag_limits, parse_number,
-                     rule_violation)
+from ..decks import (deck_defaults, deck_lines, deck_names, deck_rules, deck_variables, drag_limits,
+                     parse_number, rule_violation)
 from ..files import RunFileError, write_error
 from ..paths import REPO, find_driver, find_inputs
 
@@ -265,11 +265,17 @@ def check_out(out: Path, option: str = "--out") -> None:
         raise UsageError(f"{option} {out}: not writable ({e.strerror or e})") from None
 
 
+#: the decks' gravity [m/s2] (``fix grav all gravity 9.81`` in settle.in and drag.in)
+GRAVITY = 9.81
+
+
 def expected_peak(sim: Simulator) -> float:
     """The tension scale a recording must be near, without running anything: the cached
     first baseline drag's 99th percentile, or else 40 times the overburden force on the
     intruder's cross-section (measured: calibration p99 ~ 100 N at sigma A ~ 1 N; the
-    recording is refused only beyond a factor 100)."""
+    recording is refused only beyond a factor 100). The overburden sigma = phi_fill rho g
+    cover and the intruder's diameter delta d_intr_ratio are the set-up's, from its decks
+    and the ``--set`` values."""
     folder = sim.finished_drag(0, {})
     if folder is not None:
         try:
@@ -277,7 +283,9 @@ def expected_peak(sim: Simulator) -> float:
             return float(np.percentile(pd.read_csv(folder / "series.csv", usecols=["tension_N"])["tension_N"], 99))
         except (ValueError, OSError):
             pass
-    sigma, d = (2100.0, 0.025) if sim.setup == "calibration" else (8000.0, 0.010)
+    v = {**deck_defaults(sim.setup), **sim.settings}
+    sigma = float(v["phi_fill"]) * float(v["rho"]) * GRAVITY * float(v["cover"])
+    d = float(v["delta"]) * float(v["d_intr_ratio"])
     return 40.0 * sigma * math.pi * d * d / 4
 
 

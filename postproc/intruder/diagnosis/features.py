@@ -165,8 +165,9 @@ def buried_until(t: np.ndarray, f: np.ndarray) -> float:
     return float(t[above[-1]]) if len(above) else float(t[-1])
 
 
-def features(tr: Trace, drop_min: float, v: float = 1.0) -> dict:
-    """The signature of a trace that starts at t = 0 (the drag start); `v` the drag rate.
+def features(tr: Trace, drop_min: float, v: float) -> dict:
+    """The signature of a trace that starts at t = 0 (the drag start); `v` the drag rate [m/s]
+    (the recorded drag's: the set-up's V from its decks, or ``--set V=...``).
     Statistics over the buried part of the trace (see ``buried_time``)."""
     buried = buried_until(np.asarray(tr.t, float), np.asarray(tr.f, float))
     tr = tr.cut(max(buried, min(0.1, float(tr.t[-1]))))
