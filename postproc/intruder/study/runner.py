@@ -53,6 +53,7 @@ import argparse
 import contextlib
 import errno
 import fcntl
+import hashlib
 import itertools
 import json
 import math
