@@ -17,8 +17,10 @@ What it does:
      virtual/spring K = 1000 N/m, V = 0.5 m/s, in every variant) in four
      variants, deck in.bench_chains:
        none      no force/chains compute;
-       store     the compute defined with every 100, never invoked: the cost
-                 of the per-contact force store it switches on;
+       store     the compute defined with every 100, never invoked: its
+                 internal fix still collects the contacts every 100 steps
+                 (contacts recompute: a dry run of the pair evaluation),
+                 so this is that collection without the walk;
        chains    invoked every 100 steps (fix ave/time 100 1 100 c_ch[1] ...);
        chains10  invoked every 10 steps (10x the calls).
      Interleaved and rotated, single rank, one at a time, a warm-up round
@@ -30,8 +32,7 @@ What it does:
      contact/atom summed / 2 at the end of the run.
 
 Example:
-  .venv/bin/python benchmarks/bench_force_chains.py \
-      --exe /tmp/bench-build/liggghts-intruder
+  .venv/bin/python benchmarks/bench_force_chains.py   # --exe DRIVER for another build
 """
 
 import argparse

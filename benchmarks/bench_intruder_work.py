@@ -22,10 +22,10 @@ What it does:
                        (b)/(b') that of evaluating the vector every step;
        (c)  audit1     + compute ... audit yes, evaluated every step;
        (c') audit1000  + compute ... audit yes, evaluated every 1000 steps;
-       (s)  store      + compute force/chains defined, never invoked: it
-                       switches on the pair style's per-contact force store
-                       (fix contactproperty/atom), as intruder/work does, and
-                       nothing else: (s)/(a) is what that store costs.
+       (s)  store      + compute force/chains defined with every 1000000,
+                       never invoked (its internal fix collects the contacts
+                       only on steps that are multiples of that): what
+                       defining the compute costs.
      --variants runs a subset (the baseline 'spring' is always included).
      The baseline has a fix ave/time 1 1 1 on the spring's tension, so every
      variant has one per-step ave/time fix. Interleaved, rotated, repeated,
@@ -37,8 +37,7 @@ What it does:
 A measurement, not a test: exit status 0 whether or not a target is met.
 
 Example:
-  .venv/bin/python benchmarks/bench_intruder_work.py \
-      --exe /tmp/bench-build/liggghts-intruder
+  .venv/bin/python benchmarks/bench_intruder_work.py   # --exe DRIVER for another build
 """
 
 import argparse

@@ -39,8 +39,7 @@ What it does (all through intruder.runs.run_stage(), the decks of inputs/):
      bench_parametric.json.
 
 Example:
-  .venv/bin/python benchmarks/bench_parametric.py \
-      --exe /tmp/bench-build/liggghts-intruder
+  .venv/bin/python benchmarks/bench_parametric.py   # --exe DRIVER for another build
 """
 
 import argparse

@@ -41,8 +41,7 @@ It is a measurement, not a test: the exit status is 0 whether or not the
 target is met (non-zero only if a run fails or its log cannot be parsed).
 
 Example (the package installed, scripts/install-python.sh):
-  .venv/bin/python benchmarks/bench_virtual_spring.py \
-      --exe /tmp/bench-build/liggghts-intruder
+  .venv/bin/python benchmarks/bench_virtual_spring.py   # --exe DRIVER for another build
 """
 
 import argparse

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Does the intruder's spin tell a rolling resistance from a stronger grain friction?
 
-    spin_probe.py --cache runs/diagnose-cache/calibration-<key> [--out DIR] [--packings 0,1,2]
+    spin_probe.py --cache runs/diagnose-cache/calibration-<key> [--packings 0,1,2] [--radius R]
 
 Both make the
 bed stronger, and neither the tension nor the tether/intruder positions tell them apart. The

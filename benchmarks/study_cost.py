@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Measured cost of a study: wall time of every run, totals, and the paper programme.
 
-    .venv/bin/python benchmarks/study_cost.py STUDY_DIR [--markdown]
+    .venv/bin/python benchmarks/study_cost.py STUDY_DIR
 
 Reads every run's meta.json (wall_time_s, ranks, status) and prints, from those
 measurements only:

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Make a set of independent-rig recordings of the calibration drag (docs/rig.md).
 
-    make_recordings.py --out DIR [--profile full|ci] [--nulls N] [--per-effect M] [--count C] [--jobs J]
+    make_recordings.py --out DIR [--profile full|beyond|ci] [--nulls N] [--per-effect M] [--count C] [--jobs J]
                        [--effects E1,E2] [--strengths plain,subtle] [--plan-seed S]
 
 Layout of DIR (the truth is kept apart from the recordings):
