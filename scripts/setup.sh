@@ -20,6 +20,7 @@ packages=(
   python3-tabulate                   # DataFrame.to_markdown (the Markdown tables)
   python3-xarray python3-netcdf4     # the study file (intruder.studyfile: NetCDF-4)
   python3-vtk9                       # the tests read the VTK files with VTK's own reader
+  black python3-flake8               # the formatter and the linter the tests run (pyproject.toml, setup.cfg)
   python3-venv python3-setuptools python3-wheel   # the venv and an offline pip install of the package
   slurm-wlm munge                    # a real SLURM on localhost for the test of the batch path
 )
