@@ -28,35 +28,56 @@ from intruder.stage import run_stage
 from intruder.tables import markdown
 
 HERE = Path(__file__).resolve().parent
-CONTENTION = 0.1   # cores used by other processes above which a ratio is unreliable
+CONTENTION = 0.1  # cores used by other processes above which a ratio is unreliable
 NUM = r"([-+0-9.eE]+)"
 
 
 # -- command line -------------------------------------------------------------
 
+
 def add_common_arguments(parser, max_wait: float = 20.0, inputs: bool = False) -> None:
     """--exe, --outdir, --max-wait (and --inputs): the options every benchmark has."""
-    parser.add_argument("--exe", default=None,
-                        help="the liggghts-intruder driver (default: $INTRUDER_DRIVER, then "
-                             "liggghts-intruder on PATH, then the checkout's build/)")
-    parser.add_argument("--outdir", default=str(HERE / "out"),
-                        help="scratch directory for beds and logs (default: benchmarks/out, git-ignored)")
-    parser.add_argument("--max-wait", type=float, default=max_wait,
-                        help="before each run, wait up to this many seconds for other processes "
-                             f"to go idle (default {max_wait:g}; 0: don't wait)")
+    parser.add_argument(
+        "--exe",
+        default=None,
+        help="the liggghts-intruder driver (default: $INTRUDER_DRIVER, then "
+        "liggghts-intruder on PATH, then the checkout's build/)",
+    )
+    parser.add_argument(
+        "--outdir",
+        default=str(HERE / "out"),
+        help="scratch directory for beds and logs (default: benchmarks/out, git-ignored)",
+    )
+    parser.add_argument(
+        "--max-wait",
+        type=float,
+        default=max_wait,
+        help="before each run, wait up to this many seconds for other processes "
+        f"to go idle (default {max_wait:g}; 0: don't wait)",
+    )
     if inputs:
-        parser.add_argument("--inputs", default=None,
-                            help="the decks folder (default: as intruder.paths.find_inputs); the "
-                                 "decks must match the driver's build")
+        parser.add_argument(
+            "--inputs",
+            default=None,
+            help="the decks folder (default: as intruder.paths.find_inputs); the "
+            "decks must match the driver's build",
+        )
 
 
 def add_round_arguments(parser, steps: int, repeats: int, warmup: int = 1) -> None:
     """--steps, --repeats, --warmup: the size of the interleaved rounds."""
-    parser.add_argument("--steps", type=int, default=steps, help=f"steps per timed run (default {steps})")
-    parser.add_argument("--repeats", type=int, default=repeats,
-                        help=f"timed rounds of the variants (default {repeats})")
-    parser.add_argument("--warmup", type=int, default=warmup,
-                        help=f"untimed rounds run first (default {warmup})")
+    parser.add_argument(
+        "--steps", type=int, default=steps, help=f"steps per timed run (default {steps})"
+    )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=repeats,
+        help=f"timed rounds of the variants (default {repeats})",
+    )
+    parser.add_argument(
+        "--warmup", type=int, default=warmup, help=f"untimed rounds run first (default {warmup})"
+    )
 
 
 def resolve(args, title: str):
@@ -76,12 +97,15 @@ def resolve(args, title: str):
     print(f"# driver    {args.exe}")
     if hasattr(args, "inputs"):
         print(f"# decks     {args.inputs}")
-    print(f"# machine   nproc {nproc()}, CPU {cpu_model()}, load avg {loadavg()} (at start)",
-          flush=True)
+    print(
+        f"# machine   nproc {nproc()}, CPU {cpu_model()}, load avg {loadavg()} (at start)",
+        flush=True,
+    )
     return args
 
 
 # -- the machine --------------------------------------------------------------
+
 
 def busy_cpu_seconds() -> float:
     """CPU seconds spent busy by the whole machine since boot (/proc/stat)."""
@@ -144,7 +168,7 @@ def cpu_model() -> str:
 
 def nproc() -> int:
     try:
-        return len(os.sched_getaffinity(0))   # what `nproc` prints
+        return len(os.sched_getaffinity(0))  # what `nproc` prints
     except AttributeError:
         return os.cpu_count()
 
@@ -154,6 +178,7 @@ def loadavg() -> str:
 
 
 # -- running a deck and reading its log ---------------------------------------
+
 
 def run_liggghts(exe, deck, name, workdir, variables):
     """Run one single-rank LIGGGHTS job; return (log text, wall s, others).
@@ -169,13 +194,16 @@ def run_liggghts(exe, deck, name, workdir, variables):
     for key, value in variables.items():
         cmd += ["-var", key, str(value)]
     with Contention() as c:
-        proc = subprocess.run(cmd, cwd=workdir, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True)
+        proc = subprocess.run(
+            cmd, cwd=workdir, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        )
     text = open(log).read() if os.path.exists(log) else ""
     if proc.returncode != 0 or "ERROR" in text:
         tail = "\n".join(text.splitlines()[-15:])
-        sys.exit(f"LIGGGHTS run '{name}' failed (exit {proc.returncode}); "
-                 f"see {log}\n{tail}\n{proc.stderr}")
+        sys.exit(
+            f"LIGGGHTS run '{name}' failed (exit {proc.returncode}); "
+            f"see {log}\n{tail}\n{proc.stderr}"
+        )
     return text, c.wall, c.others
 
 
@@ -190,8 +218,10 @@ def grab(pattern, text, what, cast=float):
 def loop_breakdown(text: str, parts=("Pair", "Neigh", "Comm", "Outpt", "Other")) -> dict:
     """Loop time, neighbour-list builds and LIGGGHTS' time breakdown (lower-case keys)
     of the last run in a log."""
-    out = {"loop": grab(r"^Loop time of " + NUM, text, "'Loop time of'"),
-           "builds": grab(r"^Neighbor list builds = (\d+)", text, "the neighbor list builds", int)}
+    out = {
+        "loop": grab(r"^Loop time of " + NUM, text, "'Loop time of'"),
+        "builds": grab(r"^Neighbor list builds = (\d+)", text, "the neighbor list builds", int),
+    }
     for part in parts:
         out[part.lower()] = grab(rf"^{part}\s+time \(%\) = " + NUM, text, f"the {part} time")
     return out
@@ -203,13 +233,21 @@ def timed_stage(stage, out, variables, ranks, exe, max_wait, inputs=None) -> dic
     if max_wait > 0:
         wait_for_quiet(max_wait)
     with Contention() as c:
-        meta = run_stage(stage, Path(out), variables, ranks=ranks, driver=Path(exe),
-                              inputs=Path(inputs) if inputs else None)
+        meta = run_stage(
+            stage,
+            Path(out),
+            variables,
+            ranks=ranks,
+            driver=Path(exe),
+            inputs=Path(inputs) if inputs else None,
+        )
     meta["others"], meta["own_cpu_s"] = c.others, c.own
     log = Path(out) / "log.liggghts"
     text = log.read_text(errors="replace") if log.exists() else ""
     loops = [float(x) for x in re.findall(r"^Loop time of " + NUM, text, re.M)]
-    steps = [int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps", text, re.M)]
+    steps = [
+        int(x) for x in re.findall(r"^Loop time of \S+ on \d+ procs for (\d+) steps", text, re.M)
+    ]
     meta["loop_sum_s"] = sum(loops)
     meta["steps"] = sum(steps)
     grid = re.findall(r"^\s*(\d+ by \d+ by \d+) MPI processor grid", text, re.M)
@@ -217,8 +255,9 @@ def timed_stage(stage, out, variables, ranks, exe, max_wait, inputs=None) -> dic
     return meta
 
 
-def settled(out: Path, variables: dict, what: str, ranks, exe, max_wait, inputs=None,
-            resettle: bool = False) -> dict:
+def settled(
+    out: Path, variables: dict, what: str, ranks, exe, max_wait, inputs=None, resettle: bool = False
+) -> dict:
     """The settle of `variables` in folder `out`: reused when a finished one with the
     same variables is there (meta["reused"] True), else run now (timed_stage)."""
     out = Path(out)
@@ -239,6 +278,7 @@ def settled(out: Path, variables: dict, what: str, ranks, exe, max_wait, inputs=
 
 # -- interleaved rounds and their statistics ------------------------------------
 
+
 def interleaved(variants, warmup: int, repeats: int, max_wait: float, run, label: str = "") -> dict:
     """Run every variant once per round, warm-up rounds first (untimed), the order rotated
     each round so that none always runs first or last. run(variant, tag) returns a dict
@@ -249,7 +289,7 @@ def interleaved(variants, warmup: int, repeats: int, max_wait: float, run, label
     nv = len(variants)
     for r in range(warmup + repeats):
         timed = r >= warmup
-        order = variants[r % nv:] + variants[:r % nv]
+        order = variants[r % nv :] + variants[: r % nv]
         line = []
         for v in order:
             if max_wait > 0:
@@ -287,10 +327,14 @@ def ratio_table(results: dict, pairs, short: dict) -> str:
         if num not in results or den not in results:
             continue
         low = {v: min(x["loop"] for x in results[v]) for v in (num, den)}
-        rows.append({"ratio": f"({short[num]})/({short[den]})",
-                     "of medians": f"{median(results, num) / median(results, den):.4f}",
-                     "median of paired": f"{paired(results, num, den):.4f}",
-                     "of minima": f"{low[num] / low[den]:.4f}"})
+        rows.append(
+            {
+                "ratio": f"({short[num]})/({short[den]})",
+                "of medians": f"{median(results, num) / median(results, den):.4f}",
+                "median of paired": f"{paired(results, num, den):.4f}",
+                "of minima": f"{low[num] / low[den]:.4f}",
+            }
+        )
     return markdown(rows)
 
 
@@ -302,8 +346,12 @@ def variant_table(results: dict, labels: dict, keys: dict, caption: str = "") ->
         if v not in results:
             continue
         loops = [x["loop"] for x in results[v]]
-        row = {"variant": label, "median": f"{median(results, v):.3f}",
-               "min": f"{min(loops):.3f}", "max": f"{max(loops):.3f}"}
+        row = {
+            "variant": label,
+            "median": f"{median(results, v):.3f}",
+            "min": f"{min(loops):.3f}",
+            "max": f"{max(loops):.3f}",
+        }
         for key, (title, fmt) in keys.items():
             row[title] = format(median(results, v, key), fmt)
         rows.append(row)
@@ -314,9 +362,11 @@ def contention_warning(results: dict) -> bool:
     """Print the warning when other processes were busy; True if they were."""
     b = busiest(results)
     if b > CONTENTION:
-        print(f"WARNING: other processes kept up to {b:.2f} cores busy during the timed runs; "
-              "loop times on a shared machine vary with that (and with load this script cannot "
-              "see, e.g. on a VM's host), so the ratios are unreliable: re-run on a quiet machine")
+        print(
+            f"WARNING: other processes kept up to {b:.2f} cores busy during the timed runs; "
+            "loop times on a shared machine vary with that (and with load this script cannot "
+            "see, e.g. on a VM's host), so the ratios are unreliable: re-run on a quiet machine"
+        )
         return True
     return False
 
@@ -326,8 +376,10 @@ def target_line(what: str, ratio: float, target: float, paired_ratio: float, res
     verdict = "MET" if ratio <= target else "NOT MET"
     if busiest(results) > CONTENTION:
         verdict += " (unreliable: the machine was busy, see the warning)"
-    print(f"target {what} <= {target:.2f}: {verdict}; {ratio:.4f} from the medians, "
-          f"{paired_ratio:.4f} paired")
+    print(
+        f"target {what} <= {target:.2f}: {verdict}; {ratio:.4f} from the medians, "
+        f"{paired_ratio:.4f} paired"
+    )
 
 
 def finish(results: dict, outdir) -> int:
@@ -343,5 +395,7 @@ def print_summary_head(version: str, args, runs_line: str) -> None:
     print()
     print(f"LIGGGHTS: {version}")
     print(f"machine:  nproc {nproc()}, CPU {cpu_model()}, load avg {loadavg()} (at end)")
-    print(f"runs:     {args.steps} steps each, {args.repeats} repeats (+{args.warmup} warm-up), "
-          f"{runs_line}")
+    print(
+        f"runs:     {args.steps} steps each, {args.repeats} repeats (+{args.warmup} warm-up), "
+        f"{runs_line}"
+    )

@@ -62,13 +62,24 @@ NOISE_N = 0.3
 SPIN_NOISE = 0.6  # [rad/s]
 POSITION_NOISE = 3e-5  # [m], each encoder
 
-def case(items, strength: str, name: str | None = None, truth: str | None = None, deck: dict | None = None) -> dict:
+
+def case(
+    items,
+    strength: str,
+    name: str | None = None,
+    truth: str | None = None,
+    deck: dict | None = None,
+) -> dict:
     """One recording of the plan: the effects it hides [(effect, value)], its strength, its
     name (default effect_value), what the diagnosis should name (default the effects' physics)
     and deck variables of physics outside the library (then `truth` names it)."""
-    return {"items": list(items), "strength": strength, "deck": dict(deck or {}),
-            "name": name or "+".join(f"{e}_{v:g}" for e, v in items),
-            "truth": truth or "+".join(fx.EFFECTS[e].physics for e, _ in items)}
+    return {
+        "items": list(items),
+        "strength": strength,
+        "deck": dict(deck or {}),
+        "name": name or "+".join(f"{e}_{v:g}" for e, v in items),
+        "truth": truth or "+".join(fx.EFFECTS[e].physics for e, _ in items),
+    }
 
 
 PROFILES = {
@@ -76,30 +87,72 @@ PROFILES = {
     # so that both generators are diagnosed against the same baseline); nine effects at a plain
     # and a subtle magnitude (the intruder's own density, diameter and friction among them), two
     # at once, a bed settled denser than the model's (no effect of the library), ten nulls
-    "full": {"settings": {"wire_guide": "0"}, "seeds": 12, "max_seeds": 20, "nulls": 10, "effects": None,
-             "cases": [case([(e, v)], "plain") for e, v in (
-                 ("chain_compliance", 1.5), ("drag_ramp", 0.2), ("pulley_friction", 0.3), ("rolling_resistance", 0.25),
-                 ("wall_friction", 0.8), ("sensor_lowpass", 10.0), ("intruder_density", 0.4),
-                 ("intruder_diameter", 1.7), ("intruder_friction", 0.1))]
-             + [case([(e, v)], "subtle") for e, v in (
-                 ("chain_compliance", 0.5), ("drag_ramp", 0.08), ("pulley_friction", 0.12), ("rolling_resistance", 0.1),
-                 ("wall_friction", 0.45), ("sensor_lowpass", 40.0), ("intruder_density", 0.75),
-                 ("intruder_diameter", 1.25), ("intruder_friction", 0.6))]
-             + [case([("chain_compliance", 1.2), ("sensor_lowpass", 25.0)], ""),
-                case([], "", "dense_bed", "dense_bed", {"dense": 1, "prepare": "dense"})]},
+    "full": {
+        "settings": {"wire_guide": "0"},
+        "seeds": 12,
+        "max_seeds": 20,
+        "nulls": 10,
+        "effects": None,
+        "cases": [
+            case([(e, v)], "plain")
+            for e, v in (
+                ("chain_compliance", 1.5),
+                ("drag_ramp", 0.2),
+                ("pulley_friction", 0.3),
+                ("rolling_resistance", 0.25),
+                ("wall_friction", 0.8),
+                ("sensor_lowpass", 10.0),
+                ("intruder_density", 0.4),
+                ("intruder_diameter", 1.7),
+                ("intruder_friction", 0.1),
+            )
+        ]
+        + [
+            case([(e, v)], "subtle")
+            for e, v in (
+                ("chain_compliance", 0.5),
+                ("drag_ramp", 0.08),
+                ("pulley_friction", 0.12),
+                ("rolling_resistance", 0.1),
+                ("wall_friction", 0.45),
+                ("sensor_lowpass", 40.0),
+                ("intruder_density", 0.75),
+                ("intruder_diameter", 1.25),
+                ("intruder_friction", 0.6),
+            )
+        ]
+        + [
+            case([("chain_compliance", 1.2), ("sensor_lowpass", 25.0)], ""),
+            case([], "", "dense_bed", "dense_bed", {"dense": 1, "prepare": "dense"}),
+        ],
+    },
     # CI: a shorter box (0.6 m, stop at 0.5 m), four effects searched, three recordings with effects,
     # the diagnosis's default 12 packings (8 fit packings; with 8 packings, 4 fit packings, on which
     # this 40 Hz low-pass was fitted at 13 Hz and the rig's 6.5 Hz one at 4.1 Hz)
-    "ci": {"settings": {"box_x": "0.6", "x_stop_m": "0.5", "wire_guide": "0"}, "seeds": 12, "max_seeds": 12,
-           "nulls": 2, "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"],
-           "cases": [case([(e, v)], "plain") for e, v in
-                     (("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2))]},
+    "ci": {
+        "settings": {"box_x": "0.6", "x_stop_m": "0.5", "wire_guide": "0"},
+        "seeds": 12,
+        "max_seeds": 12,
+        "nulls": 2,
+        "effects": ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"],
+        "cases": [
+            case([(e, v)], "plain")
+            for e, v in (("sensor_lowpass", 40.0), ("pulley_friction", 0.35), ("drag_ramp", 0.2))
+        ],
+    },
 }
 
 
-def make_recording(series: pd.DataFrame, path: Path, rng: np.random.Generator,
-                   effect: fx.Effect | None = None, value: float | None = None, spin: bool = False,
-                   positions: bool = False, chain: list | None = None) -> dict:
+def make_recording(
+    series: pd.DataFrame,
+    path: Path,
+    rng: np.random.Generator,
+    effect: fx.Effect | None = None,
+    value: float | None = None,
+    spin: bool = False,
+    positions: bool = False,
+    chain: list | None = None,
+) -> dict:
     """A recording of `series`: its measuring-chain effects (`effect` at `value`, or `chain`
     [(effect, value)]; deck effects are in the drag already), a drawn rate, lead-in, zero and
     noise; with `spin` and `positions` those channels through this generator's own sensors."""
@@ -140,11 +193,13 @@ def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> di
     (and the settles of the effects that act from the pour on), and the gate's reruns (at most
     the best, the runner-up and a pair on HELDOUT packings each, costed at the mean baseline
     drag). A run the cache does not hold (a failed edge) is left out."""
+
     def wall(folder: Path | None) -> float:
         if folder is None:
             return 0.0
         m = json.loads((folder / "meta.json").read_text())
         return float(m["wall_time_s"]) * int(m.get("ranks", 1))
+
     base = sim.base_settings()
     settles = [wall(sim.finished_packing(p)) for p in range(seeds)]
     drags = [wall(sim.finished_drag(p, {})) for p in range(seeds)]
@@ -162,20 +217,32 @@ def fresh_cost(sim: Simulator, seeds: int, effect_names: list[str] | None) -> di
                     settles.append(wall(sim.finished_packing(p, {n: v[n] for n in names})))
     refit = 3 * HELDOUT * (sum(drags) / len(drags))
     total = sum(settles) + sum(drags) + sum(fps) + refit
-    return {"settles_s": sum(settles), "baseline_drags_s": sum(drags), "fingerprint_drags_s": sum(fps),
-            "n_fingerprint_drags": len(fps), "n_settles": len(settles), "refit_s": refit, "core_s": total}
+    return {
+        "settles_s": sum(settles),
+        "baseline_drags_s": sum(drags),
+        "fingerprint_drags_s": sum(fps),
+        "n_fingerprint_drags": len(fps),
+        "n_settles": len(settles),
+        "refit_s": refit,
+        "core_s": total,
+    }
 
 
 def deck_of(c: dict, base: dict) -> dict:
     """The drag's deck variables for case `c`: its deck effects' and its own."""
-    return fx.deck_of([(fx.EFFECTS[e], v) for e, v in c["items"] if fx.EFFECTS[e].kind == "deck"], base, c["deck"])
+    return fx.deck_of(
+        [(fx.EFFECTS[e], v) for e, v in c["items"] if fx.EFFECTS[e].kind == "deck"], base, c["deck"]
+    )
 
 
 def nearest_shown(res: dict, effect: str, value: float) -> bool | None:
     """Does the set-up show `effect` at the magnitude of its table nearest `value` (half of the
     paired drags called, the diagnosis's detectability)? None when unknown."""
-    pts = [x for x in (res.get("detectability") or {}).get("effects", {}).get(effect, [])
-           if x["value"] and math.isfinite(x["value"]) and x["value"] > 0]
+    pts = [
+        x
+        for x in (res.get("detectability") or {}).get("effects", {}).get(effect, [])
+        if x["value"] and math.isfinite(x["value"]) and x["value"] > 0
+    ]
     if not pts or not value:
         return None
     x = min(pts, key=lambda x: abs(math.log(x["value"] / value)))
@@ -186,54 +253,131 @@ def score_row(c: dict, res: dict) -> dict:
     """A scoring row (benchmarks/scoring.py) of case `c` and its diagnosis `res`."""
     got = res["diagnosis"]
     items = c["items"]
-    kind = "null" if not items and not c["deck"] else ("beyond" if c["deck"] and not items else
-                                                      ("pair" if len(items) > 1 else "single"))
-    row = {"truth": c["truth"] if kind != "null" else "none", "kind": kind, "strength": c["strength"], "got": got,
-           "chi2": (res["fit_before"]["chi2"], res["fit_after"]["chi2"]) if res["fit_before"] and res["fit_after"] else None}
+    kind = (
+        "null"
+        if not items and not c["deck"]
+        else ("beyond" if c["deck"] and not items else ("pair" if len(items) > 1 else "single"))
+    )
+    row = {
+        "truth": c["truth"] if kind != "null" else "none",
+        "kind": kind,
+        "strength": c["strength"],
+        "got": got,
+        "chi2": (res["fit_before"]["chi2"], res["fit_after"]["chi2"])
+        if res["fit_before"] and res["fit_after"]
+        else None,
+    }
     if kind == "single":
         e, v = fx.EFFECTS[items[0][0]], items[0][1]
         par = res["fitted"].get(e.parameter, {}) if got == e.physics else {}
-        row.update({"value": v, "shown": nearest_shown(res, e.name, v), "same": res.get("variant") == e.name,
-                    "fitted": par.get("value"), "sd": par.get("sd"), "interval": par.get("interval"),
-                    "bound": par.get("bound")})
+        row.update(
+            {
+                "value": v,
+                "shown": nearest_shown(res, e.name, v),
+                "same": res.get("variant") == e.name,
+                "fitted": par.get("value"),
+                "sd": par.get("sd"),
+                "interval": par.get("interval"),
+                "bound": par.get("bound"),
+            }
+        )
         if row["same"] and row["fitted"] is not None:
             row["error"] = scoring.relative_error(row["fitted"], v)
-            row["in_interval"] = bool(par.get("interval")) and par["interval"][0] <= v <= par["interval"][1] \
-                if par.get("interval") else None
+            row["in_interval"] = (
+                bool(par.get("interval")) and par["interval"][0] <= v <= par["interval"][1]
+                if par.get("interval")
+                else None
+            )
     return row
 
 
-def table(name_rows: list[tuple[str, dict]], title: str, command: str, cost: str) -> tuple[str, dict]:
+def table(
+    name_rows: list[tuple[str, dict]], title: str, command: str, cost: str
+) -> tuple[str, dict]:
     rows = [r for _, r in name_rows]
     targets, counts = scoring.targets(rows)
     labels = sorted({r["got"] for r in rows} | {"none"})
     truths = sorted({r["truth"] for r in rows})
-    confusion = [[t] + [str(sum(r["truth"] == t and r["got"] == g for r in rows)) for g in labels] for t in truths]
+    confusion = [
+        [t] + [str(sum(r["truth"] == t and r["got"] == g for r in rows)) for g in labels]
+        for t in truths
+    ]
 
     def fmt(v, spec):
         return "" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
     every = []
     for name, r in name_rows:
         sign = {"lower": "≥ ", "upper": "≤ "}.get(r.get("bound"), "")
-        fitted = (sign + fmt(r.get("fitted"), ".3g") + (f" ± {r['sd']:.2g}" if r.get("sd") is not None else "")
-                  if r.get("fitted") is not None else "")
+        fitted = (
+            sign
+            + fmt(r.get("fitted"), ".3g")
+            + (f" ± {r['sd']:.2g}" if r.get("sd") is not None else "")
+            if r.get("fitted") is not None
+            else ""
+        )
         iv = r.get("interval")
-        every.append([name, r["truth"], r["strength"], r["got"], r.get("outcome", ""), fitted,
-                      f"{iv[0]:.3g}-{iv[1]:.3g}" if iv else "", {True: "yes", False: "**no**"}.get(r.get("in_interval"), ""),
-                      fmt(r.get("error"), "+.0%"), f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r.get("chi2") else "",
-                      f"{r['wall_s']:.0f}"])
-    lines = [f"# {title}", "", "Regenerate with:", "", "```sh", command, "```", "",
-             "## Targets (issue 34)", "", *markdown(targets, columns=["target", "measured", ""]).splitlines(), "",
-             "`unidentified` and `none` both count as \"not named\"; a name is wrong when it names anything "
-             "the recording does not hide, partly right when it names one of a pair's two and nothing else.", "",
-             "## Confusion table (rows: concealed; columns: diagnosed)", "",
-             *markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
-             "", "## Every recording", "",
-             "`fitted`: the value ± its reported sd (≥ or ≤: a bound, the fit at the edge of its range), scored "
-             "where the variant fitted is the one concealed.", "",
-             *markdown(every, columns=["recording", "concealed", "strength", "diagnosed", "outcome", "fitted",
-                                       "90 % interval", "truth in it", "error", "chi2 before -> after", "s"]).splitlines(),
-             "", "## Cost", "", cost]
+        every.append(
+            [
+                name,
+                r["truth"],
+                r["strength"],
+                r["got"],
+                r.get("outcome", ""),
+                fitted,
+                f"{iv[0]:.3g}-{iv[1]:.3g}" if iv else "",
+                {True: "yes", False: "**no**"}.get(r.get("in_interval"), ""),
+                fmt(r.get("error"), "+.0%"),
+                f"{r['chi2'][0]:.0f} -> {r['chi2'][1]:.0f}" if r.get("chi2") else "",
+                f"{r['wall_s']:.0f}",
+            ]
+        )
+    lines = [
+        f"# {title}",
+        "",
+        "Regenerate with:",
+        "",
+        "```sh",
+        command,
+        "```",
+        "",
+        "## Targets (issue 34)",
+        "",
+        *markdown(targets, columns=["target", "measured", ""]).splitlines(),
+        "",
+        '`unidentified` and `none` both count as "not named"; a name is wrong when it names anything '
+        "the recording does not hide, partly right when it names one of a pair's two and nothing else.",
+        "",
+        "## Confusion table (rows: concealed; columns: diagnosed)",
+        "",
+        *markdown(confusion, columns=["concealed \\ diagnosed"] + labels).splitlines(),
+        "",
+        "## Every recording",
+        "",
+        "`fitted`: the value ± its reported sd (≥ or ≤: a bound, the fit at the edge of its range), scored "
+        "where the variant fitted is the one concealed.",
+        "",
+        *markdown(
+            every,
+            columns=[
+                "recording",
+                "concealed",
+                "strength",
+                "diagnosed",
+                "outcome",
+                "fitted",
+                "90 % interval",
+                "truth in it",
+                "error",
+                "chi2 before -> after",
+                "s",
+            ],
+        ).splitlines(),
+        "",
+        "## Cost",
+        "",
+        cost,
+    ]
     return "\n".join(lines) + "\n", counts
 
 
@@ -242,18 +386,33 @@ def main(argv=None) -> int:
     p.add_argument("--profile", choices=sorted(PROFILES), default="ci")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--cache", type=Path, help="simulation cache (default OUT/cache)")
-    p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
-    p.add_argument("--results", type=Path, help="also write the table here, with the command that regenerates it")
+    p.add_argument(
+        "--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)"
+    )
+    p.add_argument(
+        "--results",
+        type=Path,
+        help="also write the table here, with the command that regenerates it",
+    )
     p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--seed", type=int, default=20261213, help="random seed of the recording conditions")
+    p.add_argument(
+        "--seed", type=int, default=20261213, help="random seed of the recording conditions"
+    )
     p.add_argument("--only", help="comma-separated recording names (a part of the plan)")
-    p.add_argument("--spin", action="store_true", help="the recordings carry the intruder's spin too")
-    p.add_argument("--positions", action="store_true",
-                   help="the recordings carry the tether's and the intruder's positions too")
+    p.add_argument(
+        "--spin", action="store_true", help="the recordings carry the intruder's spin too"
+    )
+    p.add_argument(
+        "--positions",
+        action="store_true",
+        help="the recordings carry the tether's and the intruder's positions too",
+    )
     a = p.parse_args(argv)
     prof = PROFILES[a.profile]
     cache = a.cache or a.out / "cache"
-    sim = Simulator(cache, "calibration", prof["settings"], a.jobs, shared=[a.prepared] if a.prepared else [])
+    sim = Simulator(
+        cache, "calibration", prof["settings"], a.jobs, shared=[a.prepared] if a.prepared else []
+    )
     base = sim.base_settings()
     # the recordings: nulls, then the cases, each on a packing of its own (100 and up, 200 and up)
     plan = [(f"null_{i}", case([], ""), 100 + i) for i in range(prof["nulls"])]
@@ -262,7 +421,9 @@ def main(argv=None) -> int:
         plan = [x for x in plan if x[0] in a.only.split(",")]
     t0 = time.monotonic()
     jobs = [(pk, deck_of(c, base)) for _, c, pk in plan]
-    print(f"bench_diagnose: {len(plan)} recordings; simulating them ({len(jobs)} drags)", flush=True)
+    print(
+        f"bench_diagnose: {len(plan)} recordings; simulating them ({len(jobs)} drags)", flush=True
+    )
     series = sim.drags(jobs)
     t_recordings = time.monotonic() - t0
     name_rows, rows_json = [], []
@@ -272,42 +433,87 @@ def main(argv=None) -> int:
         if path.exists() and side.exists():
             cond = json.loads(side.read_text())
         else:  # the recording conditions drawn per recording name: the same with --only
-            cond = make_recording(s, path, np.random.default_rng([a.seed, zlib.crc32(name.encode())]),
-                                  spin=a.spin, positions=a.positions,
-                                  chain=[(fx.EFFECTS[e], v) for e, v in c["items"]])
+            cond = make_recording(
+                s,
+                path,
+                np.random.default_rng([a.seed, zlib.crc32(name.encode())]),
+                spin=a.spin,
+                positions=a.positions,
+                chain=[(fx.EFFECTS[e], v) for e, v in c["items"]],
+            )
             side.write_text(json.dumps(cond))
         t1 = time.monotonic()
         done = a.out / "diagnoses" / name / "diagnosis.json"
         if done.exists() and done.stat().st_mtime > path.stat().st_mtime:
             res = json.loads(done.read_text())  # resumed: diagnosed before
         else:
-            res = dg.diagnose(path, a.out / "diagnoses" / name, "calibration", prof["settings"], prof["seeds"],
-                              a.jobs, prof["effects"], cache, log=lambda *x: None, max_seeds=prof["max_seeds"], sim=sim)
+            res = dg.diagnose(
+                path,
+                a.out / "diagnoses" / name,
+                "calibration",
+                prof["settings"],
+                prof["seeds"],
+                a.jobs,
+                prof["effects"],
+                cache,
+                log=lambda *x: None,
+                max_seeds=prof["max_seeds"],
+                sim=sim,
+            )
         row = score_row(c, res)
         row["wall_s"] = time.monotonic() - t1
         name_rows.append((name, row))
-        rows_json.append({"recording": name, "packing": pk, **cond, **row, "mismatch": res["mismatch"],
-                          "diagnosis": res["diagnosis"], "fitted_all": res["fitted"]})
-        print(f"  {name:36s} -> {row['got']:24s} {row.get('fitted') or ''}, {row['wall_s']:.0f} s", flush=True)
+        rows_json.append(
+            {
+                "recording": name,
+                "packing": pk,
+                **cond,
+                **row,
+                "mismatch": res["mismatch"],
+                "diagnosis": res["diagnosis"],
+                "fitted_all": res["fitted"],
+            }
+        )
+        print(
+            f"  {name:36s} -> {row['got']:24s} {row.get('fitted') or ''}, {row['wall_s']:.0f} s",
+            flush=True,
+        )
     cost = fresh_cost(sim, prof["seeds"], prof["effects"])
-    cost_words = (f"Recordings simulated in {t_recordings:.0f} s. An empty cache costs (the runs' own measured "
-                  f"times, 1 rank each): {cost['n_settles']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline "
-                  f"drags {cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
-                  f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * HELDOUT} gate reruns ~{cost['refit_s']:.0f} s "
-                  f"= {cost['core_s'] / 60:.0f} core-min (what `intruder-diagnose prepare` makes once, but the "
-                  f"reruns); wall time per diagnosis here ({a.jobs} jobs): median "
-                  f"{np.median([r['wall_s'] for _, r in name_rows]):.0f} s.")
+    cost_words = (
+        f"Recordings simulated in {t_recordings:.0f} s. An empty cache costs (the runs' own measured "
+        f"times, 1 rank each): {cost['n_settles']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline "
+        f"drags {cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
+        f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * HELDOUT} gate reruns ~{cost['refit_s']:.0f} s "
+        f"= {cost['core_s'] / 60:.0f} core-min (what `intruder-diagnose prepare` makes once, but the "
+        f"reruns); wall time per diagnosis here ({a.jobs} jobs): median "
+        f"{np.median([r['wall_s'] for _, r in name_rows]):.0f} s."
+    )
     # the channel sets as the rig's proof names them: the load cell alone, with the positions, with the spin too
-    channels = ("spin" if a.positions else "spin-without-positions") if a.spin else ("positions" if a.positions else "tension")
-    command = " ".join(["benchmarks/bench_diagnose.py", "--profile", a.profile, "--out", str(a.out)]
-                       + (["--cache", str(a.cache)] if a.cache else []) + (["--prepared", str(a.prepared)] if a.prepared else [])
-                       + (["--positions"] if a.positions else []) + (["--spin"] if a.spin else []))
-    text, counts = table(name_rows, f"The own generator: blind proof of intruder-diagnose ({a.profile} profile, "
-                                    f"{channels})", command, cost_words)
+    channels = (
+        ("spin" if a.positions else "spin-without-positions")
+        if a.spin
+        else ("positions" if a.positions else "tension")
+    )
+    command = " ".join(
+        ["benchmarks/bench_diagnose.py", "--profile", a.profile, "--out", str(a.out)]
+        + (["--cache", str(a.cache)] if a.cache else [])
+        + (["--prepared", str(a.prepared)] if a.prepared else [])
+        + (["--positions"] if a.positions else [])
+        + (["--spin"] if a.spin else [])
+    )
+    text, counts = table(
+        name_rows,
+        f"The own generator: blind proof of intruder-diagnose ({a.profile} profile, "
+        f"{channels})",
+        command,
+        cost_words,
+    )
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "proof.md").write_text(text)
     (a.out / "proof.json").write_text(json.dumps(rows_json, indent=1, default=str))
-    (a.out / "summary.json").write_text(json.dumps({"generator": "own", "channels": channels, **counts}, indent=1))
+    (a.out / "summary.json").write_text(
+        json.dumps({"generator": "own", "channels": channels, **counts}, indent=1)
+    )
     if a.results:
         a.results.parent.mkdir(parents=True, exist_ok=True)
         a.results.write_text(text)

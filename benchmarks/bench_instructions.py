@@ -26,47 +26,102 @@ HERE = Path(__file__).resolve().parent
 
 # deck, variables, baseline variant, (variant, what it measures, target ratio or None)
 CASES = [
-    ("in.bench_drag", {"restart": "{out}/bench_bed.restart", "K": "1000", "V": "0.5", "thermo": "1000"},
-     "none", [("still", "fix virtual/spring, not moving (its own cost)", 1.02),
-              ("ours", "fix virtual/spring, dragging", None),
-              ("stock", "fix addforce + equal-style variable", None)]),
-    ("in.bench_work", {"restart": "{out}/bench_bed.restart", "K": "1000", "V": "0.5", "thermo": "1000"},
-     "spring", [("work1000", "compute intruder/work, vector every 1000 steps", None),
-                ("work1", "compute intruder/work, vector every step", 1.03),
-                ("audit1000", "compute intruder/work audit yes, every 1000 steps", None),
-                ("audit1", "compute intruder/work audit yes, every step", 1.60)]),
-    ("in.bench_chains", {"packing": "{out}/chains_bed_30x30/packing.restart", "inputs": "{inputs}",
-                         "chainsfile": "{tmp}/chains.txt"},
-     "none", [("chains", "compute force/chains every 100 steps (30 482 grains)", 1.05)]),
+    (
+        "in.bench_drag",
+        {"restart": "{out}/bench_bed.restart", "K": "1000", "V": "0.5", "thermo": "1000"},
+        "none",
+        [
+            ("still", "fix virtual/spring, not moving (its own cost)", 1.02),
+            ("ours", "fix virtual/spring, dragging", None),
+            ("stock", "fix addforce + equal-style variable", None),
+        ],
+    ),
+    (
+        "in.bench_work",
+        {"restart": "{out}/bench_bed.restart", "K": "1000", "V": "0.5", "thermo": "1000"},
+        "spring",
+        [
+            ("work1000", "compute intruder/work, vector every 1000 steps", None),
+            ("work1", "compute intruder/work, vector every step", 1.03),
+            ("audit1000", "compute intruder/work audit yes, every 1000 steps", None),
+            ("audit1", "compute intruder/work audit yes, every step", 1.60),
+        ],
+    ),
+    (
+        "in.bench_chains",
+        {
+            "packing": "{out}/chains_bed_30x30/packing.restart",
+            "inputs": "{inputs}",
+            "chainsfile": "{tmp}/chains.txt",
+        },
+        "none",
+        [("chains", "compute force/chains every 100 steps (30 482 grains)", 1.05)],
+    ),
     # the drag deck's sampling (sample_dt / dt = 25 steps per evaluation) on the 27 545-grain
     # tiling of benchmarks/bench_force_chains.py --mode scaling, both sources of the contacts
-    ("in.bench_chains", {"packing": "{out}/chains_tile_20x20.restart", "inputs": "{inputs}",
-                         "n_cells_x": "20", "n_cells_y": "20", "chainsfile": "{tmp}/chains.txt"},
-     "none", [("chains25", "compute force/chains every 25 steps, contacts recompute (27 545 grains)", 1.10),
-              ("chains25store", "compute force/chains every 25 steps, contacts store (27 545 grains)", None)]),
+    (
+        "in.bench_chains",
+        {
+            "packing": "{out}/chains_tile_20x20.restart",
+            "inputs": "{inputs}",
+            "n_cells_x": "20",
+            "n_cells_y": "20",
+            "chainsfile": "{tmp}/chains.txt",
+        },
+        "none",
+        [
+            (
+                "chains25",
+                "compute force/chains every 25 steps, contacts recompute (27 545 grains)",
+                1.10,
+            ),
+            (
+                "chains25store",
+                "compute force/chains every 25 steps, contacts store (27 545 grains)",
+                None,
+            ),
+        ],
+    ),
 ]
 
 
 def instructions(exe: Path, deck: Path, variables: dict, tmp: Path, tag: str) -> int:
     out = tmp / f"cg.{tag}"
-    cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), "-in", str(deck),
-           "-log", str(tmp / f"{tag}.log"), "-screen", str(tmp / f"{tag}.screen")]
+    cmd = [
+        "valgrind",
+        "--tool=callgrind",
+        f"--callgrind-out-file={out}",
+        str(exe),
+        "-in",
+        str(deck),
+        "-log",
+        str(tmp / f"{tag}.log"),
+        "-screen",
+        str(tmp / f"{tag}.screen"),
+    ]
     for k, v in variables.items():
         cmd += ["-var", k, v]
     r = subprocess.run(cmd, capture_output=True, text=True)
     m = re.search(r"I\s+refs:\s+([\d,]+)", r.stderr)
     if r.returncode != 0 or not m:
-        raise SystemExit(f"{tag}: valgrind/LIGGGHTS failed (see {tmp / (tag + '.log')})\n{r.stderr[-1000:]}")
+        raise SystemExit(
+            f"{tag}: valgrind/LIGGGHTS failed (see {tmp / (tag + '.log')})\n{r.stderr[-1000:]}"
+        )
     return int(m.group(1).replace(",", ""))
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--exe", type=Path, default=None, help="the driver (default: as intruder.paths.find_driver)")
+    p.add_argument(
+        "--exe", type=Path, default=None, help="the driver (default: as intruder.paths.find_driver)"
+    )
     p.add_argument("--outdir", type=Path, default=HERE / "out")
     p.add_argument("--steps", type=int, default=200)
-    p.add_argument("--only", default=None,
-                   help="only the variants whose name starts with this (e.g. chains25), with their baseline")
+    p.add_argument(
+        "--only",
+        default=None,
+        help="only the variants whose name starts with this (e.g. chains25), with their baseline",
+    )
     a = p.parse_args()
     a.exe = find_driver(a.exe)
     inputs = find_inputs(driver=a.exe)
@@ -79,17 +134,31 @@ def main() -> int:
             if not variants:
                 continue
         var = {k: v.format(out=a.outdir, tmp=tmp, inputs=inputs) for k, v in variables.items()}
-        start = instructions(a.exe, HERE / deck, {**var, "variant": base, "nsteps": "0"}, tmp, f"{deck}.0")
+        start = instructions(
+            a.exe, HERE / deck, {**var, "variant": base, "nsteps": "0"}, tmp, f"{deck}.0"
+        )
 
         def per_step(v):
-            return (instructions(a.exe, HERE / deck, {**var, "variant": v, "nsteps": str(a.steps)},
-                                 tmp, f"{deck}.{v}") - start) / a.steps
+            return (
+                instructions(
+                    a.exe,
+                    HERE / deck,
+                    {**var, "variant": v, "nsteps": str(a.steps)},
+                    tmp,
+                    f"{deck}.{v}",
+                )
+                - start
+            ) / a.steps
 
         b = per_step(base)
         print(f"{deck + ': ' + base + ' (baseline)':58s} {b / 1e6:10.3f} M {1.0:8.4f}")
         for v, what, target in variants:
             c = per_step(v)
-            verdict = "" if target is None else (f"<= {target}: " + ("met" if c / b <= target else "NOT met"))
+            verdict = (
+                ""
+                if target is None
+                else (f"<= {target}: " + ("met" if c / b <= target else "NOT met"))
+            )
             print(f"  {what:56s} {c / 1e6:10.3f} M {c / b:8.4f}  {verdict}")
     return 0
 

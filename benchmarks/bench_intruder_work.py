@@ -50,25 +50,35 @@ DECK = h.HERE / "in.bench_work"
 K = 1000.0
 V = 0.5
 VARIANTS = ("spring", "store", "work1", "work1000", "audit1", "audit1000")
-LABEL = {"spring": "(a) spring only",
-         "store": "(s) + contact store only",
-         "work1": "(b) + work, every step",
-         "work1000": "(b') + work, every 1000",
-         "audit1": "(c) + audit, every step",
-         "audit1000": "(c') + audit, every 1000"}
-SHORT = {"spring": "a", "store": "s", "work1": "b", "work1000": "b'", "audit1": "c",
-         "audit1000": "c'"}
+LABEL = {
+    "spring": "(a) spring only",
+    "store": "(s) + contact store only",
+    "work1": "(b) + work, every step",
+    "work1000": "(b') + work, every 1000",
+    "audit1": "(c) + audit, every step",
+    "audit1000": "(c') + audit, every 1000",
+}
+SHORT = {
+    "spring": "a",
+    "store": "s",
+    "work1": "b",
+    "work1000": "b'",
+    "audit1": "c",
+    "audit1000": "c'",
+}
 TARGETS = (("work1", 1.03), ("audit1", 1.60))
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     h.add_common_arguments(p)
-    p.add_argument("--restart", default=None,
-                   help="settled bed (default OUTDIR/bench_bed.restart)")
+    p.add_argument("--restart", default=None, help="settled bed (default OUTDIR/bench_bed.restart)")
     h.add_round_arguments(p, steps=2000, repeats=5)
-    p.add_argument("--variants", default=",".join(VARIANTS),
-                   help="comma-separated subset of " + ",".join(VARIANTS))
+    p.add_argument(
+        "--variants",
+        default=",".join(VARIANTS),
+        help="comma-separated subset of " + ",".join(VARIANTS),
+    )
     p.add_argument("--tag", default="work", help="prefix of the log names")
     args = p.parse_args()
     chosen = [v for v in VARIANTS if v in args.variants.split(",") or v == "spring"]
@@ -77,41 +87,73 @@ def main():
         sys.exit(f"no bed at {restart}: run bench_virtual_spring.py first")
     h.resolve(args, "compute intruder/work loop-time benchmark")
     print(f"# bed       {restart}")
-    print(f"# runs      {args.warmup} warm-up + {args.repeats} timed rounds of "
-          f"{args.steps} steps per variant, single rank, one at a time", flush=True)
+    print(
+        f"# runs      {args.warmup} warm-up + {args.repeats} timed rounds of "
+        f"{args.steps} steps per variant, single rank, one at a time",
+        flush=True,
+    )
 
     version = "unknown"
-    common = {"restart": restart, "nsteps": args.steps, "K": K, "V": V,
-              "thermo": 500}
+    common = {"restart": restart, "nsteps": args.steps, "K": K, "V": V, "thermo": 500}
 
     def run(v, tag):
         nonlocal version
-        text, _, others = h.run_liggghts(args.exe, DECK, f"{args.tag}_{v}_{tag}", args.outdir,
-                                         dict(common, variant=v))
+        text, _, others = h.run_liggghts(
+            args.exe, DECK, f"{args.tag}_{v}_{tag}", args.outdir, dict(common, variant=v)
+        )
         version = h.liggghts_version(text)
-        return {**h.loop_breakdown(text, ("Pair", "Other")),
-                "value": h.grab(r"^WORK .* value " + h.NUM, text, "the WORK line"),
-                "others": others}
+        return {
+            **h.loop_breakdown(text, ("Pair", "Other")),
+            "value": h.grab(r"^WORK .* value " + h.NUM, text, "the WORK line"),
+            "others": others,
+        }
 
     results = h.interleaved(chosen, args.warmup, args.repeats, args.max_wait, run)
     med = {v: h.median(results, v) for v in results}
 
     h.print_summary_head(version, args, f"K = {K:g} N/m, V = {V:g} m/s, 10 000-grain bed")
     print()
-    print(h.variant_table(results, LABEL, {
-        "pair": ("pair", ".3f"), "other": ("other", ".3f"), "builds": ("builds", ".0f"),
-        "others": ("others", ".2f"), "value": ("value", ".4g")},
-        caption="loop time (s); pair/other: medians of the LIGGGHTS breakdown (s; the compute and "
-                "its fix are in 'other'); builds: neighbour-list builds; others: cores kept busy by "
-                "other processes; value: f_out at the end (median)"))
-    print(h.ratio_table(results, (("store", "spring"), ("work1", "spring"),
-                                  ("work1000", "spring"), ("work1", "work1000"),
-                                  ("work1000", "store"), ("audit1", "spring"),
-                                  ("audit1000", "spring"), ("audit1", "audit1000")), SHORT))
+    print(
+        h.variant_table(
+            results,
+            LABEL,
+            {
+                "pair": ("pair", ".3f"),
+                "other": ("other", ".3f"),
+                "builds": ("builds", ".0f"),
+                "others": ("others", ".2f"),
+                "value": ("value", ".4g"),
+            },
+            caption="loop time (s); pair/other: medians of the LIGGGHTS breakdown (s; the compute and "
+            "its fix are in 'other'); builds: neighbour-list builds; others: cores kept busy by "
+            "other processes; value: f_out at the end (median)",
+        )
+    )
+    print(
+        h.ratio_table(
+            results,
+            (
+                ("store", "spring"),
+                ("work1", "spring"),
+                ("work1000", "spring"),
+                ("work1", "work1000"),
+                ("work1000", "store"),
+                ("audit1", "spring"),
+                ("audit1000", "spring"),
+                ("audit1", "audit1000"),
+            ),
+            SHORT,
+        )
+    )
     for v, target in TARGETS:
         if v in results:
-            h.target_line(f"({SHORT[v]})/(a)", med[v] / med["spring"], target,
-                          h.paired(results, v, "spring"), results)
+            h.target_line(
+                f"({SHORT[v]})/(a)",
+                med[v] / med["spring"],
+                target,
+                h.paired(results, v, "spring"),
+                results,
+            )
     return h.finish(results, args.outdir)
 
 

@@ -68,29 +68,79 @@ def main(argv=None) -> int:
     shutil.rmtree(a.work, ignore_errors=True)
     a.work.mkdir(parents=True)
     n, core = prepared_runs(a.prepared)
-    base = [sys.executable, "-m", "intruder.diagnosis", str(a.recording), "--setup", a.setup,
-            *[x for kv in sets for x in ("--set", kv)], "--jobs", str(a.jobs), "--prepared", str(a.prepared),
-            "--cache", str(a.work / "cache"), *a.diagnose_arg]
+    base = [
+        sys.executable,
+        "-m",
+        "intruder.diagnosis",
+        str(a.recording),
+        "--setup",
+        a.setup,
+        *[x for kv in sets for x in ("--set", kv)],
+        "--jobs",
+        str(a.jobs),
+        "--prepared",
+        str(a.prepared),
+        "--cache",
+        str(a.work / "cache"),
+        *a.diagnose_arg,
+    ]
     rows = []
     for name in ("cold", "warm"):
         r = timed(base + ["--out", str(a.work / name)], a.work / f"{name}.log")
         d = json.loads((a.work / name / "diagnosis.json").read_text()) if r["rc"] == 0 else {}
-        rows.append([name, f"{r['wall_s']:.0f} s ({r['wall_s'] / 60:.1f} min)", f"{r['cpu_s']:.0f} s",
-                     str(d.get("simulations_run", "")), f"{r['load']:.1f}", d.get("diagnosis", f"exit {r['rc']}")])
+        rows.append(
+            [
+                name,
+                f"{r['wall_s']:.0f} s ({r['wall_s'] / 60:.1f} min)",
+                f"{r['cpu_s']:.0f} s",
+                str(d.get("simulations_run", "")),
+                f"{r['load']:.1f}",
+                d.get("diagnosis", f"exit {r['rc']}"),
+            ]
+        )
         print(f"diagnosis_cost: {name}: {rows[-1]}", flush=True)
-    command = " ".join(["benchmarks/diagnosis_cost.py", "--prepared", str(a.prepared), "--recording", str(a.recording),
-                        "--setup", a.setup, *[x for kv in sets for x in ("--set", kv)], "--jobs", str(a.jobs),
-                        "--work", str(a.work)] + (["--out", str(a.out)] if a.out else [])
-                       + [f"--diagnose-arg={x}" for x in a.diagnose_arg])
-    text = "\n".join([
-        "# The cost of a diagnosis", "", "Regenerate with:", "", "```sh", command, "```", "",
-        f"The prepared set-up `{a.prepared}` ({a.setup} {' '.join(sets)}): {n} runs, {core / 60:.0f} core-min of "
-        f"LIGGGHTS (each run's own wall time, one rank; on 2 cores about {core / 120:.0f} min), made once by "
-        f"`intruder-diagnose prepare` and read by every diagnosis of the set-up.", "",
-        f"The recording `{a.recording}`, diagnosed with `--jobs {a.jobs}` against it, first with an empty cache of "
-        f"its own (cold), then again (warm). CPU: the diagnosis and its LIGGGHTS runs; load: the machine's "
-        f"1-minute load average, its other work included.", "",
-        *markdown(rows, columns=["diagnosis", "wall time", "CPU", "LIGGGHTS runs", "load", "diagnosed"]).splitlines()])
+    command = " ".join(
+        [
+            "benchmarks/diagnosis_cost.py",
+            "--prepared",
+            str(a.prepared),
+            "--recording",
+            str(a.recording),
+            "--setup",
+            a.setup,
+            *[x for kv in sets for x in ("--set", kv)],
+            "--jobs",
+            str(a.jobs),
+            "--work",
+            str(a.work),
+        ]
+        + (["--out", str(a.out)] if a.out else [])
+        + [f"--diagnose-arg={x}" for x in a.diagnose_arg]
+    )
+    text = "\n".join(
+        [
+            "# The cost of a diagnosis",
+            "",
+            "Regenerate with:",
+            "",
+            "```sh",
+            command,
+            "```",
+            "",
+            f"The prepared set-up `{a.prepared}` ({a.setup} {' '.join(sets)}): {n} runs, {core / 60:.0f} core-min of "
+            f"LIGGGHTS (each run's own wall time, one rank; on 2 cores about {core / 120:.0f} min), made once by "
+            f"`intruder-diagnose prepare` and read by every diagnosis of the set-up.",
+            "",
+            f"The recording `{a.recording}`, diagnosed with `--jobs {a.jobs}` against it, first with an empty cache of "
+            f"its own (cold), then again (warm). CPU: the diagnosis and its LIGGGHTS runs; load: the machine's "
+            f"1-minute load average, its other work included.",
+            "",
+            *markdown(
+                rows,
+                columns=["diagnosis", "wall time", "CPU", "LIGGGHTS runs", "load", "diagnosed"],
+            ).splitlines(),
+        ]
+    )
     print(text)
     if a.out:
         a.out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The proofs of intruder-diagnose in one table: every generator and channel set.
 
-    .venv/bin/python benchmarks/diagnosis_results.py --proof runs/rig/proof-tension ... --out results/diagnosis/README.md
+    .venv/bin/python benchmarks/diagnosis_results.py --proof runs/rig/proof-tension ...
+        --out results/diagnosis/README.md
 
 Reads each proof's ``summary.json`` (written by benchmarks/rig/prove.py and
 benchmarks/bench_diagnose.py: the counts behind the targets of benchmarks/scoring.py) and writes
@@ -16,9 +17,11 @@ from pathlib import Path
 
 from intruder.tables import markdown
 
-FILES = {"fit_coverage.md": "coverage of the 90 % intervals on recordings of known truth (the own generator)",
-         "cost.md": "the cost of a prepared set-up and of a diagnosis cold and warm",
-         "identifiability.md": "how far each effect moves the features, and which effects move them alike"}
+FILES = {
+    "fit_coverage.md": "coverage of the 90 % intervals on recordings of known truth (the own generator)",
+    "cost.md": "the cost of a prepared set-up and of a diagnosis cold and warm",
+    "identifiability.md": "how far each effect moves the features, and which effects move them alike",
+}
 
 
 def frac(a: int, b: int) -> str:
@@ -27,39 +30,84 @@ def frac(a: int, b: int) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--proof", type=Path, action="append", required=True,
-                   help="a proof's OUT folder (repeat); its table is expected as <generator>-<channels>.md beside --out")
+    p.add_argument(
+        "--proof",
+        type=Path,
+        action="append",
+        required=True,
+        help="a proof's OUT folder (repeat); its table is expected as <generator>-<channels>.md beside --out",
+    )
     p.add_argument("--out", type=Path, required=True)
     a = p.parse_args(argv)
     rows = []
     for d in a.proof:
         s = json.loads((d / "summary.json").read_text())
         name = f"{s['generator']}-{s['channels']}.md"
-        rows.append([f"[{s['generator']}]({name})", s["channels"], frac(s["plain_shown_right"], s["plain_shown"]),
-                     frac(s["plain_right"], s["plain"]), frac(s["hard_wrong"], s["hard"]), frac(s["wrong"], s["diagnosed"]),
-                     frac(s["nulls_clean"], s["nulls"]), frac(s["within_25"], s["scored"]),
-                     frac(s["in_interval"], s["intervals"]), frac(s["intruder_wrong"], s["intruder"])])
-    command = " ".join(["benchmarks/diagnosis_results.py", *[x for d in a.proof for x in ("--proof", str(d))],
-                        "--out", str(a.out)])
+        rows.append(
+            [
+                f"[{s['generator']}]({name})",
+                s["channels"],
+                frac(s["plain_shown_right"], s["plain_shown"]),
+                frac(s["plain_right"], s["plain"]),
+                frac(s["hard_wrong"], s["hard"]),
+                frac(s["wrong"], s["diagnosed"]),
+                frac(s["nulls_clean"], s["nulls"]),
+                frac(s["within_25"], s["scored"]),
+                frac(s["in_interval"], s["intervals"]),
+                frac(s["intruder_wrong"], s["intruder"]),
+            ]
+        )
+    command = " ".join(
+        [
+            "benchmarks/diagnosis_results.py",
+            *[x for d in a.proof for x in ("--proof", str(d))],
+            "--out",
+            str(a.out),
+        ]
+    )
     here = a.out.parent
     others = [f"- [{f}]({f}): {what}" for f, what in FILES.items() if (here / f).exists()]
-    text = "\n".join([
-        "# intruder-diagnose: what it achieves, measured", "", "Regenerate with:", "", "```sh", command, "```", "",
-        "Blind proofs on recordings the diagnosis has never seen: the own generator "
-        "(benchmarks/bench_diagnose.py: the model's decks on packings the diagnosis never uses, its own "
-        "recording chain and sensors) and the independent rig (benchmarks/rig/: stock LIGGGHTS, its own pour, "
-        "sizes, spring, measuring chain and noise; docs/rig.md). Targets of issue 34, one definition for "
-        "both (benchmarks/scoring.py): plain effects named right >= 3 of 4 of those the set-up shows; wrong "
-        "names <= 10 % of the subtle, paired and out-of-catalogue recordings; effect-free recordings >= 95 % "
-        "clean; fitted values within 25 %; 90 % intervals holding the truth in about 90 %; an intruder unlike "
-        "the model's named right or unidentified.", "",
-        *markdown(rows, columns=["generator", "channels", "plain right (shown)", "plain right (all)",
-                                 "wrong: subtle, pairs, beyond", "wrong: all", "nulls clean", "within 25 %",
-                                 "truth in 90 % interval", "intruder: wrong"]).splitlines(), "",
-        "Channels: `tension`, the load cell alone; `positions`, with the tether's and the intruder's positions; "
-        "`spin`, with the intruder's spin too. Each proof's table (the targets, the confusion matrix, every "
-        "recording) is linked from its row.",
-        *([""] + others if others else [])])
+    text = "\n".join(
+        [
+            "# intruder-diagnose: what it achieves, measured",
+            "",
+            "Regenerate with:",
+            "",
+            "```sh",
+            command,
+            "```",
+            "",
+            "Blind proofs on recordings the diagnosis has never seen: the own generator "
+            "(benchmarks/bench_diagnose.py: the model's decks on packings the diagnosis never uses, its own "
+            "recording chain and sensors) and the independent rig (benchmarks/rig/: stock LIGGGHTS, its own pour, "
+            "sizes, spring, measuring chain and noise; docs/rig.md). Targets of issue 34, one definition for "
+            "both (benchmarks/scoring.py): plain effects named right >= 3 of 4 of those the set-up shows; wrong "
+            "names <= 10 % of the subtle, paired and out-of-catalogue recordings; effect-free recordings >= 95 % "
+            "clean; fitted values within 25 %; 90 % intervals holding the truth in about 90 %; an intruder unlike "
+            "the model's named right or unidentified.",
+            "",
+            *markdown(
+                rows,
+                columns=[
+                    "generator",
+                    "channels",
+                    "plain right (shown)",
+                    "plain right (all)",
+                    "wrong: subtle, pairs, beyond",
+                    "wrong: all",
+                    "nulls clean",
+                    "within 25 %",
+                    "truth in 90 % interval",
+                    "intruder: wrong",
+                ],
+            ).splitlines(),
+            "",
+            "Channels: `tension`, the load cell alone; `positions`, with the tether's and the intruder's positions; "
+            "`spin`, with the intruder's spin too. Each proof's table (the targets, the confusion matrix, every "
+            "recording) is linked from its row.",
+            *([""] + others if others else []),
+        ]
+    )
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(text + "\n")
     print(text)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Are the fitted value's sd and 90 % interval honest? Coverage of the truth on recordings of known truth.
 
-    .venv/bin/python benchmarks/fit_coverage.py --cache DIR [--prepared runs/cache-full] [--setup calibration --set wire_guide=0]
+    .venv/bin/python benchmarks/fit_coverage.py --cache DIR [--prepared runs/cache-full]
+                                                [--setup calibration --set wire_guide=0]
                                                 [--out DIR] [--cases all|chain] [--run] [--results FILE]
 
 Each pseudo-recording is a drag of the model (the calibration box pulled along x,
@@ -41,16 +42,24 @@ bench = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(bench)
 
 # (effect, true value, packings outside the fit packings 0-7)
-CASES = [("pulley_friction", 0.3, range(12, 20)), ("sensor_lowpass", 20.0, range(12, 20)),
-         ("sensor_lowpass_2nd", 40.0, range(12, 20)),
-         ("rolling_resistance", 0.16425, range(8, 16)), ("rolling_resistance", 0.23175, range(8, 16)),
-         ("rolling_resistance_epsd2", 0.243, range(8, 16)), ("rolling_resistance_epsd2", 0.05025, range(8, 16)),
-         ("grain_friction", math.tan(math.radians(30.4555)), range(8, 16)),
-         ("chain_compliance", 1.0, range(8, 16)), ("drag_ramp", 0.2, range(8, 16))]
+CASES = [
+    ("pulley_friction", 0.3, range(12, 20)),
+    ("sensor_lowpass", 20.0, range(12, 20)),
+    ("sensor_lowpass_2nd", 40.0, range(12, 20)),
+    ("rolling_resistance", 0.16425, range(8, 16)),
+    ("rolling_resistance", 0.23175, range(8, 16)),
+    ("rolling_resistance_epsd2", 0.243, range(8, 16)),
+    ("rolling_resistance_epsd2", 0.05025, range(8, 16)),
+    ("grain_friction", math.tan(math.radians(30.4555)), range(8, 16)),
+    ("chain_compliance", 1.0, range(8, 16)),
+    ("drag_ramp", 0.2, range(8, 16)),
+]
 SEEDS = 12  # the ensemble, held (no growth): fit packings 0-7
 
 
-def fit_case(sim: Simulator, name: str, value: float, p: int, out: Path, run: bool = False) -> dict | None:
+def fit_case(
+    sim: Simulator, name: str, value: float, p: int, out: Path, run: bool = False
+) -> dict | None:
     e = fx.EFFECTS[name]
     base = sim.base_settings()
     variables = e.variables(value, base) if e.kind == "deck" else {}
@@ -70,11 +79,23 @@ def fit_case(sim: Simulator, name: str, value: float, p: int, out: Path, run: bo
     entry = rank(obs, tested, effects, base, sim).entry(name)
     par = entry["parameters"][e.parameter]
     lo, hi = par["interval"]
-    return {"effect": name, "truth": value, "packing": p, "value": par["value"], "sd": par["sd"],
-            "sd_chi2": par["sd_chi2"], "chi2_low": par["low"], "chi2_high": par["high"],
-            "interval_low": lo, "interval_high": hi, "sd_packing": par.get("sd_packing"),
-            "sd_fingerprint": par.get("sd_fingerprint"), "bound": par.get("bound"),
-            "widened": bool(par.get("widened_from")), "verdict": tested.result["verdict"]}
+    return {
+        "effect": name,
+        "truth": value,
+        "packing": p,
+        "value": par["value"],
+        "sd": par["sd"],
+        "sd_chi2": par["sd_chi2"],
+        "chi2_low": par["low"],
+        "chi2_high": par["high"],
+        "interval_low": lo,
+        "interval_high": hi,
+        "sd_packing": par.get("sd_packing"),
+        "sd_fingerprint": par.get("sd_fingerprint"),
+        "bound": par.get("bound"),
+        "widened": bool(par.get("widened_from")),
+        "verdict": tested.result["verdict"],
+    }
 
 
 def summary(df: pd.DataFrame) -> str:
@@ -85,42 +106,107 @@ def summary(df: pd.DataFrame) -> str:
     rows = []
     for (name, truth), g in df.groupby(["effect", "truth"], sort=False):
         i = g.index
-        rows.append([name, f"{truth:.4g}", str(len(g)), f"{g['value'].median():.4g}", f"{g['value'].std(ddof=1):.3g}",
-                     f"{g['sd'].median():.3g}", str(int(inside[i].sum())), str(int((z[i].abs() <= 1).sum())),
-                     str(int((z[i].abs() <= 2).sum())), str(int(chi2[i].sum())), str(int(g["bound"].notna().sum()))])
+        rows.append(
+            [
+                name,
+                f"{truth:.4g}",
+                str(len(g)),
+                f"{g['value'].median():.4g}",
+                f"{g['value'].std(ddof=1):.3g}",
+                f"{g['sd'].median():.3g}",
+                str(int(inside[i].sum())),
+                str(int((z[i].abs() <= 1).sum())),
+                str(int((z[i].abs() <= 2).sum())),
+                str(int(chi2[i].sum())),
+                str(int(g["bound"].notna().sum())),
+            ]
+        )
     n = len(df)
-    lines = markdown(rows, columns=["effect", "truth", "recordings", "median fit", "sd of the fits", "median reported sd",
-                                    "in the 90 % interval", "within 1 sd", "within 2 sd", "in the chi2 interval",
-                                    "bounds"])
-    lines += "\n" + markdown([["90 % interval", f"{int(inside.sum())} of {n}", f"{100 * inside.mean():.0f} %", "90 %"],
-                                ["within 1 reported sd", f"{int((z.abs() <= 1).sum())} of {n}",
-                                 f"{100 * (z.abs() <= 1).mean():.0f} %", "68 %"],
-                                ["within 2 reported sd", f"{int((z.abs() <= 2).sum())} of {n}",
-                                 f"{100 * (z.abs() <= 2).mean():.0f} %", "95 %"],
-                                ["chi2 interval alone", f"{int(chi2.sum())} of {n}", f"{100 * chi2.mean():.0f} %", ""]],
-                               columns=["uncertainty", "truth in it", "share", "if calibrated"])
+    lines = markdown(
+        rows,
+        columns=[
+            "effect",
+            "truth",
+            "recordings",
+            "median fit",
+            "sd of the fits",
+            "median reported sd",
+            "in the 90 % interval",
+            "within 1 sd",
+            "within 2 sd",
+            "in the chi2 interval",
+            "bounds",
+        ],
+    )
+    lines += "\n" + markdown(
+        [
+            [
+                "90 % interval",
+                f"{int(inside.sum())} of {n}",
+                f"{100 * inside.mean():.0f} %",
+                "90 %",
+            ],
+            [
+                "within 1 reported sd",
+                f"{int((z.abs() <= 1).sum())} of {n}",
+                f"{100 * (z.abs() <= 1).mean():.0f} %",
+                "68 %",
+            ],
+            [
+                "within 2 reported sd",
+                f"{int((z.abs() <= 2).sum())} of {n}",
+                f"{100 * (z.abs() <= 2).mean():.0f} %",
+                "95 %",
+            ],
+            ["chi2 interval alone", f"{int(chi2.sum())} of {n}", f"{100 * chi2.mean():.0f} %", ""],
+        ],
+        columns=["uncertainty", "truth in it", "share", "if calibrated"],
+    )
     return lines
 
 
 def main(argv=None) -> int:
     from intruder.diagnosis.diagnose import UsageError, parse_settings
     from intruder.decks import deck_names
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--cache", type=Path, required=True, help="the diagnosis cache (where missing drags go)")
-    p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
+    p.add_argument(
+        "--cache", type=Path, required=True, help="the diagnosis cache (where missing drags go)"
+    )
+    p.add_argument(
+        "--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)"
+    )
     p.add_argument("--setup", default="calibration")
-    p.add_argument("--set", action="append", default=None, help="NAME=VALUE of the set-up (default wire_guide=0)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        help="NAME=VALUE of the set-up (default wire_guide=0)",
+    )
     p.add_argument("--out", type=Path, default=Path("runs/fit-coverage"))
     p.add_argument("--cases", choices=["all", "chain"], default="all")
-    p.add_argument("--run", action="store_true", help="simulate the drags a case lacks (else it is skipped)")
+    p.add_argument(
+        "--run", action="store_true", help="simulate the drags a case lacks (else it is skipped)"
+    )
     p.add_argument("--jobs", type=int, default=1)
-    p.add_argument("--results", type=Path, help="also write the table here, with the command that regenerates it")
+    p.add_argument(
+        "--results",
+        type=Path,
+        help="also write the table here, with the command that regenerates it",
+    )
     a = p.parse_args(argv)
     try:
         settings = parse_settings(a.set or ["wire_guide=0"], deck_names())
     except UsageError as e:
         p.error(str(e))
-    sim = Simulator(a.cache, a.setup, settings, a.jobs, lambda *x: None, shared=[a.prepared] if a.prepared else [])
+    sim = Simulator(
+        a.cache,
+        a.setup,
+        settings,
+        a.jobs,
+        lambda *x: None,
+        shared=[a.prepared] if a.prepared else [],
+    )
     a.out.mkdir(parents=True, exist_ok=True)
     rows, skipped = [], []
     for name, value, packings in CASES:
@@ -132,19 +218,43 @@ def main(argv=None) -> int:
                 skipped.append(f"{name} {value:.4g} p{pk}")
                 continue
             rows.append(r)
-            print(f"fit_coverage: {name} {value:.4g} packing {pk}: fitted {r['value']:.4g} +- {r['sd']:.2g}, "
-                  f"90 % [{r['interval_low']:.4g}, {r['interval_high']:.4g}]", flush=True)
+            print(
+                f"fit_coverage: {name} {value:.4g} packing {pk}: fitted {r['value']:.4g} +- {r['sd']:.2g}, "
+                f"90 % [{r['interval_low']:.4g}, {r['interval_high']:.4g}]",
+                flush=True,
+            )
     df = pd.DataFrame(rows)
     df.to_csv(a.out / "coverage.csv", index=False)
-    command = " ".join(["benchmarks/fit_coverage.py", "--cache", str(a.cache)]
-                       + (["--prepared", str(a.prepared)] if a.prepared else []) + ["--setup", a.setup,
-                        *[x for kv in (a.set or ["wire_guide=0"]) for x in ("--set", kv)], "--out", str(a.out),
-                        "--cases", a.cases] + (["--run"] if a.run else []))
-    text = "\n".join(["# Coverage of the fitted values' uncertainty: the own generator, known truth", "",
-                      "Regenerate with:", "", "```sh", command, "```", "",
-                      "Recordings of known truth from the model's drags on packings the fit never uses (the "
-                      "own generator's recording chain), fitted by the diagnosis's stages up to the ranking.", "",
-                      summary(df)])
+    command = " ".join(
+        ["benchmarks/fit_coverage.py", "--cache", str(a.cache)]
+        + (["--prepared", str(a.prepared)] if a.prepared else [])
+        + [
+            "--setup",
+            a.setup,
+            *[x for kv in (a.set or ["wire_guide=0"]) for x in ("--set", kv)],
+            "--out",
+            str(a.out),
+            "--cases",
+            a.cases,
+        ]
+        + (["--run"] if a.run else [])
+    )
+    text = "\n".join(
+        [
+            "# Coverage of the fitted values' uncertainty: the own generator, known truth",
+            "",
+            "Regenerate with:",
+            "",
+            "```sh",
+            command,
+            "```",
+            "",
+            "Recordings of known truth from the model's drags on packings the fit never uses (the "
+            "own generator's recording chain), fitted by the diagnosis's stages up to the ranking.",
+            "",
+            summary(df),
+        ]
+    )
     if skipped:
         text += f"\n\nNot in the cache, skipped: {', '.join(skipped)}."
     (a.out / "coverage.md").write_text(text + "\n")

@@ -34,8 +34,13 @@ from intruder.diagnosis import effects as fx
 from intruder.diagnosis import stats
 from intruder.diagnosis.chain import virtual
 from intruder.diagnosis.diagnose import UsageError, parse_settings
-from intruder.diagnosis.features import (POSITION_FEATURES, SPIN_FEATURES, feature_names, features,
-                                         resolution)
+from intruder.diagnosis.features import (
+    POSITION_FEATURES,
+    SPIN_FEATURES,
+    feature_names,
+    features,
+    resolution,
+)
 from intruder.diagnosis.simulator import Simulator
 from intruder.decks import deck_names
 from intruder.paths import REPO
@@ -64,44 +69,77 @@ def size(entry: tuple, mask: np.ndarray) -> str:
     return f"{raw:.1f} ({math.sqrt(max(stats.unbiased_length2(entry[2][:, mask]), 0.0)):.1f})"
 
 
-def report(setup: str, settings: dict, have: list[int], shifts: dict, groups: dict, command: str = "") -> str:
+def report(
+    setup: str, settings: dict, have: list[int], shifts: dict, groups: dict, command: str = ""
+) -> str:
     """The Markdown report: `shifts` maps each effect to (magnitude, standardised shift of the
     features[, the paired drags' rows behind that mean]); `groups` maps a channel set's title to
     the mask of its features."""
     eff = list(shifts)
     titles = list(groups)
-    sizes = [[k, f"{v[0]:g}"] + [size(v, mask) for mask in groups.values()] for k, v in shifts.items()]
+    sizes = [
+        [k, f"{v[0]:g}"] + [size(v, mask) for mask in groups.values()] for k, v in shifts.items()
+    ]
     lines = [f"# Identifiability of the effects (model fingerprints, {setup} {settings})", ""]
     if command:
         lines += ["Regenerate with:", "", "```sh", command, "```", ""]
-    lines += [f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
-             f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
-             f"{NOISE} N noise. cos of the standardised shifts: near +1, the two effects move the "
-             f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
-             f"told apart by its sign).", "",
-             "## Size of each shift (units of the packing-to-packing scatter)", "",
-             "In brackets: the length beyond the paired drags' own noise (0: the effect's shift is "
-             "within it; the diagnosis's detectability (docs/diagnose.md, what the set-up can show) counts how often the "
-             "mismatch test calls such drags). An effect whose length beyond the noise is 0 has a "
-             "direction of noise: its cos below say nothing.", "",
-             *markdown(sizes, columns=["effect", "magnitude"] + titles).splitlines()]
+    lines += [
+        f"Baseline packings {have}; fingerprints on packings 0-2 at each effect's larger "
+        f"fingerprint magnitude; features as the diagnosis sees a {RATE:.0f} Hz recording with "
+        f"{NOISE} N noise. cos of the standardised shifts: near +1, the two effects move the "
+        f"signature the same way (a parameter moves one way from its absent value, so cos < 0 is "
+        f"told apart by its sign).",
+        "",
+        "## Size of each shift (units of the packing-to-packing scatter)",
+        "",
+        "In brackets: the length beyond the paired drags' own noise (0: the effect's shift is "
+        "within it; the diagnosis's detectability (docs/diagnose.md, what the set-up can show) counts how often the "
+        "mismatch test calls such drags). An effect whose length beyond the noise is 0 has a "
+        "direction of noise: its cos below say nothing.",
+        "",
+        *markdown(sizes, columns=["effect", "magnitude"] + titles).splitlines(),
+    ]
     for title, mask in groups.items():
-        between = [[k] + [f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff] for k in eff]
-        lines += ["", f"## cos between effects, {title}", "", *markdown(between, columns=[""] + eff).splitlines()]
-    worst = sorted(([cos(shifts[i][1], shifts[j][1], mask) for mask in groups.values()] + [i, j]
-                    for i, j in itertools.combinations(eff, 2)), key=lambda r: r[:-2], reverse=True)
+        between = [
+            [k] + [f"{cos(shifts[k][1], shifts[j][1], mask):+.2f}" for j in eff] for k in eff
+        ]
+        lines += [
+            "",
+            f"## cos between effects, {title}",
+            "",
+            *markdown(between, columns=[""] + eff).splitlines(),
+        ]
+    worst = sorted(
+        (
+            [cos(shifts[i][1], shifts[j][1], mask) for mask in groups.values()] + [i, j]
+            for i, j in itertools.combinations(eff, 2)
+        ),
+        key=lambda r: r[:-2],
+        reverse=True,
+    )
     alike = [[f"{r[-2]} / {r[-1]}"] + [f"{c:+.2f}" for c in r[:-2]] for r in worst[:8]]
-    lines += ["", "## The most alike pairs", "", *markdown(alike, columns=["pair"] + titles).splitlines()]
+    lines += [
+        "",
+        "## The most alike pairs",
+        "",
+        *markdown(alike, columns=["pair"] + titles).splitlines(),
+    ]
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cache", type=Path, default=REPO / "runs" / "diagnose-cache")
-    p.add_argument("--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)")
+    p.add_argument(
+        "--prepared", type=Path, help="a prepared set-up, read-only (intruder-diagnose prepare)"
+    )
     p.add_argument("--setup", default="calibration")
-    p.add_argument("--set", action="append", default=None,
-                   help="a deck variable NAME=VALUE of the baseline (repeatable; default wire_guide=0)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        help="a deck variable NAME=VALUE of the baseline (repeatable; default wire_guide=0)",
+    )
     p.add_argument("--packings", type=int, default=12, help="baseline packings for the scatter")
     p.add_argument("--out", type=Path)
     a = p.parse_args(argv)
@@ -109,12 +147,17 @@ def main(argv=None) -> int:
         settings = parse_settings(a.set or ["wire_guide=0"], deck_names())
     except UsageError as e:
         p.error(str(e))
-    sim = Simulator(a.cache, a.setup, settings, log=lambda *x: None, shared=[a.prepared] if a.prepared else [])
+    sim = Simulator(
+        a.cache, a.setup, settings, log=lambda *x: None, shared=[a.prepared] if a.prepared else []
+    )
     base = sim.base_settings()
     have = [q for q in range(a.packings) if sim.cached(q, {})]
     if len(have) < 4 or any(q not in have for q in range(3)):
-        print(f"identifiability: needs cached baseline drags of packings 0-2 and at least 4 in all; "
-              f"found {have} in {sim.root}", file=sys.stderr)
+        print(
+            f"identifiability: needs cached baseline drags of packings 0-2 and at least 4 in all; "
+            f"found {have} in {sim.root}",
+            file=sys.stderr,
+        )
         return 2
     series = {q: sim.drag(q, {}) for q in have}
     t_end = min(float(s["time_s"].iloc[-1]) for s in series.values()) - 0.02
@@ -123,7 +166,9 @@ def main(argv=None) -> int:
     names = feature_names(True, spin)
 
     def vec(s, q, chain=()):
-        tr = virtual(s, RATE, NOISE, t_end, 1000 + q, chain, POS_NOISE, SPIN_NOISE if spin else None)
+        tr = virtual(
+            s, RATE, NOISE, t_end, 1000 + q, chain, POS_NOISE, SPIN_NOISE if spin else None
+        )
         f = features(tr, drop_min, base["V"])
         return np.array([f.get(n, np.nan) for n in names])
 
@@ -147,10 +192,18 @@ def main(argv=None) -> int:
     groups = {"tension features only": ~pos & ~rot, "with positions": ~rot}
     if spin:
         groups["with positions and spin"] = np.ones_like(pos)
-    command = " ".join(["benchmarks/identifiability.py", "--cache", str(a.cache)]
-                       + (["--prepared", str(a.prepared)] if a.prepared else []) + ["--setup", a.setup,
-                        *[x for kv in (a.set or ["wire_guide=0"]) for x in ("--set", kv)],
-                        "--packings", str(a.packings)] + (["--out", str(a.out)] if a.out else []))
+    command = " ".join(
+        ["benchmarks/identifiability.py", "--cache", str(a.cache)]
+        + (["--prepared", str(a.prepared)] if a.prepared else [])
+        + [
+            "--setup",
+            a.setup,
+            *[x for kv in (a.set or ["wire_guide=0"]) for x in ("--set", kv)],
+            "--packings",
+            str(a.packings),
+        ]
+        + (["--out", str(a.out)] if a.out else [])
+    )
     text = report(a.setup, sim.settings, have, shifts, groups, command)
     if a.out:
         a.out.write_text(text)

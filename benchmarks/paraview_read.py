@@ -20,10 +20,16 @@ def show(data, part=[0]):
         for i in range(data.GetNumberOfBlocks()):
             show(data.GetBlock(i))
         return
-    point = [data.GetPointData().GetArrayName(k) for k in range(data.GetPointData().GetNumberOfArrays())]
-    cell = [data.GetCellData().GetArrayName(k) for k in range(data.GetCellData().GetNumberOfArrays())]
-    print(f"part {part[0]} at t = {times[-1]:g} s: {data.GetNumberOfPoints()} points, "
-          f"{data.GetNumberOfCells()} cells; point data {', '.join(point) or '-'}; cell data {', '.join(cell) or '-'}")
+    point = [
+        data.GetPointData().GetArrayName(k) for k in range(data.GetPointData().GetNumberOfArrays())
+    ]
+    cell = [
+        data.GetCellData().GetArrayName(k) for k in range(data.GetCellData().GetNumberOfArrays())
+    ]
+    print(
+        f"part {part[0]} at t = {times[-1]:g} s: {data.GetNumberOfPoints()} points, "
+        f"{data.GetNumberOfCells()} cells; point data {', '.join(point) or '-'}; cell data {', '.join(cell) or '-'}"
+    )
     part[0] += 1
 
 

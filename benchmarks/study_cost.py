@@ -36,12 +36,20 @@ def collect(study: Path) -> pd.DataFrame:
         m = json.loads(meta_path.read_text())
         v = m.get("variables", {})
         stage = m.get("stage")
-        rows.append({"run": str(meta_path.parent.relative_to(study)), "stage": stage,
-                     "status": m.get("status"), "K": float(v["K"]) if stage == "drag" else None,
-                     "V": float(v["V"]) if stage == "drag" else None, "ranks": m.get("ranks", 1),
-                     "wall_s": m.get("wall_time_s"),
-                     "sim_s": float(m.get("summary", {}).get("drag_time_s", "nan"))
-                     if stage == "drag" else float(m.get("summary", {}).get("settle_time_s", "nan"))})
+        rows.append(
+            {
+                "run": str(meta_path.parent.relative_to(study)),
+                "stage": stage,
+                "status": m.get("status"),
+                "K": float(v["K"]) if stage == "drag" else None,
+                "V": float(v["V"]) if stage == "drag" else None,
+                "ranks": m.get("ranks", 1),
+                "wall_s": m.get("wall_time_s"),
+                "sim_s": float(m.get("summary", {}).get("drag_time_s", "nan"))
+                if stage == "drag"
+                else float(m.get("summary", {}).get("settle_time_s", "nan")),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -76,15 +84,21 @@ def main(argv=None) -> int:
     n_pack = max(len(settles), 1)
     if len(settles) and len(drags):
         per_packing = ok["core_s"].sum() / n_pack
-        print(f"per packing (settle + {len(drags) // n_pack} drags): {per_packing / 3600:.2f} core-h")
-        print(f"paper programme (20 packings x 32 drags + 20 settles): "
-              f"{20 * per_packing / 3600:.1f} core-h  (20 x this study's per-packing cost)")
+        print(
+            f"per packing (settle + {len(drags) // n_pack} drags): {per_packing / 3600:.2f} core-h"
+        )
+        print(
+            f"paper programme (20 packings x 32 drags + 20 settles): "
+            f"{20 * per_packing / 3600:.1f} core-h  (20 x this study's per-packing cost)"
+        )
         settle_core_s = settles["core_s"].mean()
         saved = (len(drags) - len(settles)) * settle_core_s
-        print(f"saving from reusing packings: {len(drags) - len(settles)} settles of "
-              f"{settle_core_s / 3600:.3f} core-h = {saved / 3600:.2f} core-h in this study "
-              f"({saved / (saved + ok['core_s'].sum()):.0%} of what it would cost without reuse); "
-              f"paper programme: {620 * settle_core_s / 3600:.0f} core-h")
+        print(
+            f"saving from reusing packings: {len(drags) - len(settles)} settles of "
+            f"{settle_core_s / 3600:.3f} core-h = {saved / 3600:.2f} core-h in this study "
+            f"({saved / (saved + ok['core_s'].sum()):.0%} of what it would cost without reuse); "
+            f"paper programme: {620 * settle_core_s / 3600:.0f} core-h"
+        )
     return 0
 
 

@@ -34,18 +34,18 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-WRAP = 2 * math.pi / 3       # the rig's pulley turns the wire by 120 deg (piston mounted inclined)
-V_SLIP = 0.01                # [m/s] friction regularisation of the capstan
-FINE_HZ = 20000.0            # fine grid of the continuous signal (the filter runs on it)
-ADC_STEP_N = 0.05            # logger resolution [N]
-TETHER_STEP_M = 1e-5         # piston encoder resolution [m]
-TETHER_SD_M = 2e-5           # piston encoder noise [m]
-INTRUDER_STEP_M = 1e-4       # tracking camera resolution [m]
-INTRUDER_SD_M = 3e-4         # tracking camera noise [m]
-GYRO_BANDWIDTH_HZ = 100.0    # gyroscope bandwidth (first order) [Hz]
-GYRO_BIAS = 0.35             # gyroscope zero-rate offset [rad/s]
-GYRO_SD = 0.6                # gyroscope noise at the logger's rate [rad/s]
-GYRO_STEP = 700.0 / 65536    # gyroscope resolution [rad/s] (16 bits over +-350 rad/s)
+WRAP = 2 * math.pi / 3  # the rig's pulley turns the wire by 120 deg (piston mounted inclined)
+V_SLIP = 0.01  # [m/s] friction regularisation of the capstan
+FINE_HZ = 20000.0  # fine grid of the continuous signal (the filter runs on it)
+ADC_STEP_N = 0.05  # logger resolution [N]
+TETHER_STEP_M = 1e-5  # piston encoder resolution [m]
+TETHER_SD_M = 2e-5  # piston encoder noise [m]
+INTRUDER_STEP_M = 1e-4  # tracking camera resolution [m]
+INTRUDER_SD_M = 3e-4  # tracking camera noise [m]
+GYRO_BANDWIDTH_HZ = 100.0  # gyroscope bandwidth (first order) [Hz]
+GYRO_BIAS = 0.35  # gyroscope zero-rate offset [rad/s]
+GYRO_SD = 0.6  # gyroscope noise at the logger's rate [rad/s]
+GYRO_STEP = 700.0 / 65536  # gyroscope resolution [rad/s] (16 bits over +-350 rad/s)
 
 
 def capstan_factor(mu: float, v_wire: np.ndarray | float, theta: float = WRAP) -> np.ndarray:
@@ -78,12 +78,12 @@ def lowpass(x: np.ndarray, fc: float, fs: float) -> np.ndarray:
 class ChainSettings:
     rate_hz: float = 1000.0
     noise_N: float = 0.3
-    zero_N: float = 0.0           # zero offset of the load cell + amplifier
-    lead_in_s: float = 0.1        # idle, unloaded time before the piston starts
-    phase_s: float = 0.0          # logger's first sample after the start of the lead-in, in [0, 1/rate)
-    mu_pulley: float = 0.0        # capstan friction (0: a frictionless pulley)
-    cutoff_hz: float = math.inf   # load cell + amplifier bandwidth (inf: far above the logger's)
-    seed: int = 0                 # noise draws
+    zero_N: float = 0.0  # zero offset of the load cell + amplifier
+    lead_in_s: float = 0.1  # idle, unloaded time before the piston starts
+    phase_s: float = 0.0  # logger's first sample after the start of the lead-in, in [0, 1/rate)
+    mu_pulley: float = 0.0  # capstan friction (0: a frictionless pulley)
+    cutoff_hz: float = math.inf  # load cell + amplifier bandwidth (inf: far above the logger's)
+    seed: int = 0  # noise draws
 
 
 def read_wire(path: Path) -> dict:
@@ -99,7 +99,7 @@ def record(wire: dict, s: ChainSettings) -> dict:
     # the continuous signal on the fine grid, from the start of the lead-in (times from it)
     t_end = float(t[-1]) + s.lead_in_s
     tf = np.arange(0.0, t_end, 1.0 / FINE_HZ)
-    td = tf - s.lead_in_s                     # time since the piston started
+    td = tf - s.lead_in_s  # time since the piston started
     tension = np.interp(td, t, wire["T_wire_N"], left=0.0)
     v_wire = np.interp(td, t, wire["tether_v_m_s"], left=0.0)
     if s.mu_pulley > 0:
@@ -109,8 +109,11 @@ def record(wire: dict, s: ChainSettings) -> dict:
     xt = np.interp(td, t, wire["tether_x_m"])
     xi = np.interp(td, t, wire["intruder_x_m"])
     # rows written before the gyroscope column existed have none: the recording then has no spin
-    wy = (first_order(np.interp(td, t, wire["omega_y_rad_s"], left=0.0), GYRO_BANDWIDTH_HZ, FINE_HZ)
-          if "omega_y_rad_s" in wire else None)
+    wy = (
+        first_order(np.interp(td, t, wire["omega_y_rad_s"], left=0.0), GYRO_BANDWIDTH_HZ, FINE_HZ)
+        if "omega_y_rad_s" in wire
+        else None
+    )
     # the logger
     ts = np.arange(s.phase_s, tf[-1], 1.0 / s.rate_hz)
     rng = np.random.default_rng(s.seed)
@@ -118,9 +121,12 @@ def record(wire: dict, s: ChainSettings) -> dict:
     seen = np.round(seen / ADC_STEP_N) * ADC_STEP_N
     x_t = np.interp(ts, tf, xt) + rng.normal(0.0, TETHER_SD_M, len(ts))
     x_i = np.interp(ts, tf, xi) + rng.normal(0.0, INTRUDER_SD_M, len(ts))
-    out = {"time_s": ts - ts[0], "tension_N": seen,
-           "tether_x_m": np.round(x_t / TETHER_STEP_M) * TETHER_STEP_M,
-           "intruder_x_m": np.round(x_i / INTRUDER_STEP_M) * INTRUDER_STEP_M}
+    out = {
+        "time_s": ts - ts[0],
+        "tension_N": seen,
+        "tether_x_m": np.round(x_t / TETHER_STEP_M) * TETHER_STEP_M,
+        "intruder_x_m": np.round(x_i / INTRUDER_STEP_M) * INTRUDER_STEP_M,
+    }
     if wy is not None:
         g = np.interp(ts, tf, wy) + GYRO_BIAS + rng.normal(0.0, GYRO_SD, len(ts))
         out["intruder_wy_rad_s"] = np.round(g / GYRO_STEP) * GYRO_STEP
@@ -137,12 +143,26 @@ def first_order(x: np.ndarray, fc: float, fs: float) -> np.ndarray:
 
 
 def write_csv(rec: dict, path: Path, positions: bool, spin: bool = False) -> None:
-    cols = (["time_s", "tension_N"] + (["tether_x_m", "intruder_x_m"] if positions else [])
-            + (["intruder_wy_rad_s"] if spin else []))
-    fmts = {"time_s": "%.4f", "tension_N": "%.2f", "tether_x_m": "%.5f", "intruder_x_m": "%.4f",
-            "intruder_wy_rad_s": "%.4f"}
+    cols = (
+        ["time_s", "tension_N"]
+        + (["tether_x_m", "intruder_x_m"] if positions else [])
+        + (["intruder_wy_rad_s"] if spin else [])
+    )
+    fmts = {
+        "time_s": "%.4f",
+        "tension_N": "%.2f",
+        "tether_x_m": "%.5f",
+        "intruder_x_m": "%.4f",
+        "intruder_wy_rad_s": "%.4f",
+    }
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    np.savetxt(tmp, np.column_stack([rec[c] for c in cols]), delimiter=",",
-               fmt=[fmts[c] for c in cols], header=",".join(cols), comments="")
+    np.savetxt(
+        tmp,
+        np.column_stack([rec[c] for c in cols]),
+        delimiter=",",
+        fmt=[fmts[c] for c in cols],
+        header=",".join(cols),
+        comments="",
+    )
     tmp.replace(path)

@@ -27,10 +27,11 @@ LIGGGHTS = "/usr/bin/liggghts"
 
 # ------------------------------------------------------------------ load cell low-pass
 
+
 def steady_gain(f_hz: float, fc: float, fs: float = chain.FINE_HZ) -> float:
     t = np.arange(0, 40 / f_hz + 1.0, 1 / fs)
     y = chain.lowpass(np.sin(2 * math.pi * f_hz * t), fc, fs)
-    tail = t > t[-1] - 10 / f_hz             # steady state: the last 10 periods
+    tail = t > t[-1] - 10 / f_hz  # steady state: the last 10 periods
     return float(np.sqrt(2 * np.mean(y[tail] ** 2)))
 
 
@@ -43,9 +44,9 @@ def test_butterworth_minus_3db_at_cutoff(fc):
 
 def test_butterworth_second_order_rolloff_and_dc():
     fc = 10.0
-    assert steady_gain(0.5, fc) == pytest.approx(1.0, abs=1e-3)          # flat: 1 - (f/fc)^4 / 2
+    assert steady_gain(0.5, fc) == pytest.approx(1.0, abs=1e-3)  # flat: 1 - (f/fc)^4 / 2
     # 2nd-order Butterworth: |H| = 1 / sqrt(1 + (f/fc)^4) -> 1/100.005 at 10 fc
-    assert steady_gain(10 * fc, fc) == pytest.approx(1 / math.sqrt(1 + 10 ** 4), rel=0.02)
+    assert steady_gain(10 * fc, fc) == pytest.approx(1 / math.sqrt(1 + 10**4), rel=0.02)
 
 
 def test_butterworth_rejects_cutoff_above_nyquist():
@@ -55,32 +56,39 @@ def test_butterworth_rejects_cutoff_above_nyquist():
 
 # ------------------------------------------------------------------ pulley
 
+
 def test_capstan_factor():
     mu = 0.2
     assert chain.capstan_factor(mu, 1.0) == pytest.approx(math.exp(mu * 2 * math.pi / 3), rel=1e-9)
-    assert chain.capstan_factor(mu, 0.0) == pytest.approx(1.0)          # a wire at rest: no friction
+    assert chain.capstan_factor(mu, 0.0) == pytest.approx(1.0)  # a wire at rest: no friction
     # Euler-Eytelwein for the rig's 120 deg wrap: T_cell / T = e^(0.2 x 2.094) = 1.5203
     assert chain.capstan_factor(mu, 1.0) == pytest.approx(1.5203, abs=1e-4)
 
 
 def synthetic_wire(t_end=1.0, tension=50.0, v=1.0):
     t = np.arange(1e-4, t_end, 1e-4)
-    return {"t_s": t, "T_wire_N": np.full_like(t, tension), "tether_x_m": 0.1 + v * t,
-            "intruder_x_m": 0.1 + v * t - tension / 20000.0, "tether_v_m_s": np.full_like(t, v)}
+    return {
+        "t_s": t,
+        "T_wire_N": np.full_like(t, tension),
+        "tether_x_m": 0.1 + v * t,
+        "intruder_x_m": 0.1 + v * t - tension / 20000.0,
+        "tether_v_m_s": np.full_like(t, v),
+    }
 
 
 def test_record_applies_capstan_offset_noise_and_lead_in():
     s = chain.ChainSettings(zero_N=3.0, lead_in_s=0.2, mu_pulley=0.25, seed=7)
     rec = chain.record(synthetic_wire(), s)
     dt = np.diff(rec["time_s"])
-    assert np.allclose(dt, 1e-3, atol=1e-9)                               # 1 kHz
+    assert np.allclose(dt, 1e-3, atol=1e-9)  # 1 kHz
     idle = rec["time_s"] < 0.19
     loaded = rec["time_s"] > 0.25
     # idle: the zero offset and 0.3 N of noise (sd of 190 samples: +-0.05 N at 3 sigma)
     assert np.mean(rec["tension_N"][idle]) == pytest.approx(3.0, abs=0.1)
     assert np.std(rec["tension_N"][idle]) == pytest.approx(0.3, abs=0.05)
-    assert np.mean(rec["tension_N"][loaded]) - 3.0 == pytest.approx(50 * math.exp(0.25 * chain.WRAP),
-                                                                    abs=0.05)
+    assert np.mean(rec["tension_N"][loaded]) - 3.0 == pytest.approx(
+        50 * math.exp(0.25 * chain.WRAP), abs=0.05
+    )
     # encoders: tether within its noise of the truth
     x_true = 0.1 + (rec["time_s"][loaded] - 0.2)
     assert np.std(rec["tether_x_m"][loaded] - x_true) < 5e-5
@@ -102,13 +110,20 @@ def test_gyroscope_first_order_step_response_bias_and_noise():
     rec = chain.record(w, s)
     idle, spinning = rec["time_s"] < 0.19, rec["time_s"] > 0.3
     n = idle.sum()
-    assert np.mean(rec["intruder_wy_rad_s"][idle]) == pytest.approx(chain.GYRO_BIAS, abs=3 * chain.GYRO_SD / n ** 0.5)
-    assert np.std(rec["intruder_wy_rad_s"][idle]) == pytest.approx(chain.GYRO_SD, rel=3 / (2 * n) ** 0.5)
-    assert np.mean(rec["intruder_wy_rad_s"][spinning]) == pytest.approx(30.0 + chain.GYRO_BIAS, abs=0.1)
+    assert np.mean(rec["intruder_wy_rad_s"][idle]) == pytest.approx(
+        chain.GYRO_BIAS, abs=3 * chain.GYRO_SD / n**0.5
+    )
+    assert np.std(rec["intruder_wy_rad_s"][idle]) == pytest.approx(
+        chain.GYRO_SD, rel=3 / (2 * n) ** 0.5
+    )
+    assert np.mean(rec["intruder_wy_rad_s"][spinning]) == pytest.approx(
+        30.0 + chain.GYRO_BIAS, abs=0.1
+    )
     assert "intruder_wy_rad_s" not in chain.record(synthetic_wire(), s)  # a deck output without it
 
 
 # ------------------------------------------------------------------ nuisance draws
+
 
 def test_nuisance_timestep_within_a_fifth_of_rayleigh_and_seeds_prime():
     plan = mk.make_plan("full", 20, 1, 20260)
@@ -120,7 +135,9 @@ def test_nuisance_timestep_within_a_fifth_of_rayleigh_and_seeds_prime():
         assert abs(n["rho"] / 2650 - 1) <= 0.05
         for k in ("fill1", "fill2", "sizes"):
             assert it["seeds"][k] > 900000 and mk.is_prime(it["seeds"][k])
-    seeds = [it["seeds"][k] for it in plan["recordings"].values() for k in ("fill1", "fill2", "sizes")]
+    seeds = [
+        it["seeds"][k] for it in plan["recordings"].values() for k in ("fill1", "fill2", "sizes")
+    ]
     assert len(set(seeds)) == len(seeds)
 
 
@@ -132,30 +149,68 @@ def test_a_restricted_plan_repeats_one_effect_on_other_packings():
     lo, hi = mk.MAGNITUDES["rolling_resistance"]["plain"]
     assert len(rep["recordings"]) == 4
     for it in rep["recordings"].values():
-        assert it["effect"] == "rolling_resistance" and it["strength"] == "plain" and lo <= it["value"] <= hi
-    seeds = lambda plan: {it["seeds"][k] for it in plan["recordings"].values() for k in ("fill1", "fill2", "sizes")}
+        assert (
+            it["effect"] == "rolling_resistance"
+            and it["strength"] == "plain"
+            and lo <= it["value"] <= hi
+        )
+    seeds = lambda plan: {
+        it["seeds"][k] for it in plan["recordings"].values() for k in ("fill1", "fill2", "sizes")
+    }
     assert len(seeds(rep)) == 12 and not seeds(rep) & seeds(full)
 
 
-@pytest.mark.parametrize("arg,value,named", [("--effects", "rolling,wall_friction", "rolling"),
-                                              ("--strengths", "strong", "strong")])
-def test_an_unknown_effect_or_strength_is_refused_by_name_before_anything_is_made(tmp_path, arg, value, named):
+@pytest.mark.parametrize(
+    "arg,value,named",
+    [("--effects", "rolling,wall_friction", "rolling"), ("--strengths", "strong", "strong")],
+)
+def test_an_unknown_effect_or_strength_is_refused_by_name_before_anything_is_made(
+    tmp_path, arg, value, named
+):
     """As a batch job runs it, output to files: exit 2, the message names the option and the
     bad value, and no output folder (no plan, no drag) is made."""
     out = tmp_path / "rec"
     with open(tmp_path / "stdout.txt", "w") as so, open(tmp_path / "stderr.txt", "w") as se:
-        rc = subprocess.run([sys.executable, str(HERE / "make_recordings.py"), "--out", str(out), arg, value],
-                            stdout=so, stderr=se).returncode
+        rc = subprocess.run(
+            [sys.executable, str(HERE / "make_recordings.py"), "--out", str(out), arg, value],
+            stdout=so,
+            stderr=se,
+        ).returncode
     err = (tmp_path / "stderr.txt").read_text()
     assert rc == 2 and f"{arg}: unknown {named} " in err and not out.exists()
 
 
 # ------------------------------------------------------------------ the deck's spring (LIGGGHTS)
 
+
 def run_no_bed(tmp: Path, **variables) -> dict:
-    args = [LIGGGHTS, "-in", str(HERE / "rig.in"), "-log", str(tmp / "log.lammps"),
-            "-screen", str(tmp / "screen.txt"), "-var", "out", str(tmp), "-var", "bed", "0",
-            "-var", "hold", "1", "-var", "V", "0.01", "-var", "t_drag_max", "0.05", "-var", "dt", "5e-5"]
+    args = [
+        LIGGGHTS,
+        "-in",
+        str(HERE / "rig.in"),
+        "-log",
+        str(tmp / "log.lammps"),
+        "-screen",
+        str(tmp / "screen.txt"),
+        "-var",
+        "out",
+        str(tmp),
+        "-var",
+        "bed",
+        "0",
+        "-var",
+        "hold",
+        "1",
+        "-var",
+        "V",
+        "0.01",
+        "-var",
+        "t_drag_max",
+        "0.05",
+        "-var",
+        "dt",
+        "5e-5",
+    ]
     for k, v in variables.items():
         args += ["-var", k, str(v)]
     with open(tmp / "stdout.txt", "w") as out:
@@ -169,7 +224,7 @@ needs_liggghts = pytest.mark.skipif(shutil.which(LIGGGHTS) is None, reason="no s
 
 def loading_slope(w: dict) -> float:
     ext = w["tether_x_m"] - w["intruder_x_m"]
-    half = len(ext) // 2                        # after the chain's start-up transient
+    half = len(ext) // 2  # after the chain's start-up transient
     return float(np.polyfit(ext[half:], w["T_wire_N"][half:], 1)[0])
 
 
@@ -206,6 +261,7 @@ def test_piston_cosine_start(tmp_path):
 
 # ------------------------------------------------------------------ the proof's scoring
 
+
 def test_prove_scores_the_targets_on_every_set_and_converts_the_wrap_angle(tmp_path):
     """Scored against a plan's truth: an effect-free recording named unidentified is clean; the
     plain pulley named with mu 10 % above the model's 90-degree equivalent of the rig's 120 is
@@ -214,8 +270,11 @@ def test_prove_scores_the_targets_on_every_set_and_converts_the_wrap_angle(tmp_p
     right (not wrong), and a bed outside the library named anything is wrong."""
     import json
     import prove
+
     plan = mk.make_plan("full", 20, 1, 20260)
-    beyond = mk.make_plan("beyond", 0, 1, 20261, effects=["chain_compliance+sensor_lowpass", "dense_pour"])
+    beyond = mk.make_plan(
+        "beyond", 0, 1, 20261, effects=["chain_compliance+sensor_lowpass", "dense_pour"]
+    )
     out = tmp_path / "out"
     sets = {}
     for folder, p in (("full", plan), ("beyond", beyond)):
@@ -232,20 +291,37 @@ def test_prove_scores_the_targets_on_every_set_and_converts_the_wrap_angle(tmp_p
             answers[("full", name)] = ("unidentified", None)
         elif effect == "pulley_friction" and strength == "plain":
             mu = plan["recordings"][name]["value"] * 4 / 3
-            answers[("full", name)] = (effect, {"value": mu * 1.1, "interval": [0.9 * mu, 1.3 * mu]})
+            answers[("full", name)] = (
+                effect,
+                {"value": mu * 1.1, "interval": [0.9 * mu, 1.3 * mu]},
+            )
         else:
             answers[("full", name)] = ("grain_friction", {"value": 0.5})
     for name, t in beyond["recordings"].items():
-        answers[("beyond", name)] = ("sensor_lowpass" if "+" in t["effect"] else "rolling_resistance", None)
+        answers[("beyond", name)] = (
+            "sensor_lowpass" if "+" in t["effect"] else "rolling_resistance",
+            None,
+        )
     for (folder, name), (got, par) in answers.items():
         d = out / "diag" / folder / name
         d.mkdir(parents=True)
-        (d / "diagnosis.json").write_text(json.dumps({"diagnosis": got, "fitted": {} if par is None else {"p": par},
-                                                      "fit_before": {"chi2": 50.0}, "fit_after": {"chi2": 10.0}}))
+        (d / "diagnosis.json").write_text(
+            json.dumps(
+                {
+                    "diagnosis": got,
+                    "fitted": {} if par is None else {"p": par},
+                    "fit_before": {"chi2": 50.0},
+                    "fit_after": {"chi2": 10.0},
+                }
+            )
+        )
         (d / "wall_s.txt").write_text("1\n0\n")
     table, counts = prove.score([sets["full"], sets["beyond"]], out, "tension", "prove.py ...")
-    rows = [[c.strip() for c in line.strip()[1:-1].split("|")] for line in table.splitlines()
-            if line.startswith("|")]
+    rows = [
+        [c.strip() for c in line.strip()[1:-1].split("|")]
+        for line in table.splitlines()
+        if line.startswith("|")
+    ]
     assert "prove.py ..." in table  # the command that regenerates it
     # one null diagnosed, unidentified: counted as not named
     assert ["effect-free: no effect named on >= 95 %", "1 of 1 (100 %)", "**met**"] in rows
@@ -255,18 +331,33 @@ def test_prove_scores_the_targets_on_every_set_and_converts_the_wrap_angle(tmp_p
     assert any("+10 %" in r for r in rows) and counts["in_interval"] == counts["intervals"] == 1
     # 6 subtle named wrong, the pair partly right, the dense bed wrong: 7 wrong of 8
     assert counts["hard"] == 8 and counts["hard_wrong"] == 7 and counts["wrong"] == 12
-    assert prove.kind("chain_compliance+sensor_lowpass") == "pair" and prove.kind("dense_pour") == "beyond"
+    assert (
+        prove.kind("chain_compliance+sensor_lowpass") == "pair"
+        and prove.kind("dense_pour") == "beyond"
+    )
 
 
 def test_prove_reads_what_the_model_shows_at_the_nearest_magnitude_of_the_variant_meant():
     import prove
-    det = {"effects": {
-        "rolling_resistance": [{"value": 0.2, "calls": 3, "packings": 3}],
-        "rolling_resistance_epsd2": [{"value": 0.05, "calls": 0, "packings": 3},
-                                     {"value": 0.2, "calls": 2, "packings": 3},
-                                     {"value": 0.3, "calls": 3, "packings": 3}],
-        "wall_friction": [{"value": 0.5, "calls": 0, "packings": 3}, {"value": 0.8, "calls": 1, "packings": 3}],
-        "sensor_lowpass_2nd": [{"value": 23.2, "calls": 8, "packings": 8}, {"value": 64.6, "calls": 5, "packings": 8}]}}
+
+    det = {
+        "effects": {
+            "rolling_resistance": [{"value": 0.2, "calls": 3, "packings": 3}],
+            "rolling_resistance_epsd2": [
+                {"value": 0.05, "calls": 0, "packings": 3},
+                {"value": 0.2, "calls": 2, "packings": 3},
+                {"value": 0.3, "calls": 3, "packings": 3},
+            ],
+            "wall_friction": [
+                {"value": 0.5, "calls": 0, "packings": 3},
+                {"value": 0.8, "calls": 1, "packings": 3},
+            ],
+            "sensor_lowpass_2nd": [
+                {"value": 23.2, "calls": 8, "packings": 8},
+                {"value": 64.6, "calls": 5, "packings": 8},
+            ],
+        }
+    }
     diag = {"detectability": det}
     # the rig's rolling resistance is epsd2's: that variant's table, not the cdt's
     assert prove.shown(diag, "rolling_resistance", 0.211) == "2/3 at 0.2"

@@ -33,6 +33,7 @@ def _version() -> str:
     if (source / "VERSION").is_file() and (source / "inputs" / "drag.in").is_file():
         return (source / "VERSION").read_text().strip()
     from importlib import metadata
+
     try:
         return metadata.version("liggghts-intruder")
     except metadata.PackageNotFoundError:
@@ -44,5 +45,9 @@ __version__ = _version()
 
 def add_version_option(parser) -> None:
     """``--version`` on an argparse parser: prints ``PROG VERSION`` and exits 0."""
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}",
-                        help="print the package's version and exit")
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"%(prog)s {__version__}",
+        help="print the package's version and exit",
+    )

@@ -33,11 +33,29 @@ from .measures import READING_KEYS, arrival_time, dump_measures, run_measures
 MAX_ROWS = 400
 #: the columns of the downsampled series kept in an archive: what the figures, Fig. 5's
 #: extension and the hypotheses read (the full series stays in the run folder)
-SERIES_COLUMNS = ("time_s", "tether_x_m", "intruder_x_m", "intruder_z_m", "intruder_vx_m_s",
-                  "tension_N", "f_intr_x_N", "contacts", "w_spring_J", "w_bulk_J",
-                  "w_bulk_fraction", "chains", "chains_short", "chains_long", "f_sf_N",
-                  "solid_fraction", "froude", "depth_m", "f_damp_x_N", "f_neigh_x_N",
-                  "intruder_wy_rad_s")
+SERIES_COLUMNS = (
+    "time_s",
+    "tether_x_m",
+    "intruder_x_m",
+    "intruder_z_m",
+    "intruder_vx_m_s",
+    "tension_N",
+    "f_intr_x_N",
+    "contacts",
+    "w_spring_J",
+    "w_bulk_J",
+    "w_bulk_fraction",
+    "chains",
+    "chains_short",
+    "chains_long",
+    "f_sf_N",
+    "solid_fraction",
+    "froude",
+    "depth_m",
+    "f_damp_x_N",
+    "f_neigh_x_N",
+    "intruder_wy_rad_s",
+)
 SUFFIX = ".json.gz"
 #: 1: measures from series.csv alone; 2: events (sticks, peaks) from fast.csv, kept as tables
 FORMAT = 2
@@ -69,11 +87,15 @@ def _read(path: Path) -> dict:
     except FileNotFoundError:
         raise RunFileError(f"{path}: no such archive file") from None
     except (OSError, EOFError, UnicodeDecodeError, ValueError) as e:
-        raise RunFileError(f"{path} is not a whole archive ({e.__class__.__name__}: {e}): remove "
-                                "it, and run the study with --archive again to redo that run") from None
+        raise RunFileError(
+            f"{path} is not a whole archive ({e.__class__.__name__}: {e}): remove "
+            "it, and run the study with --archive again to redo that run"
+        ) from None
     if not isinstance(record, dict) or "meta" not in record:
-        raise RunFileError(f"{path} is not an archive record (no 'meta'): remove it, and run "
-                                "the study with --archive again to redo that run")
+        raise RunFileError(
+            f"{path} is not an archive record (no 'meta'): remove it, and run "
+            "the study with --archive again to redo that run"
+        )
     return record
 
 
@@ -158,7 +180,9 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
     folder = Path(folder)
     meta = json.loads((folder / "meta.json").read_text())
     if meta.get("status") != "ok":
-        raise ValueError(f"{folder}: only finished runs are archived (status {meta.get('status')!r})")
+        raise ValueError(
+            f"{folder}: only finished runs are archived (status {meta.get('status')!r})"
+        )
     out = {"format": FORMAT, "key": key, "meta": meta, "extra": extra or {}}
     if meta.get("stage") == "drag":
         series = pd.read_csv(folder / "series.csv")
@@ -170,8 +194,15 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
         measures.update(drag_extras(series))
         measures.update(dump_measures(folder, summary))  # where the drag dumped frames
         cols = [c for c in SERIES_COLUMNS if c in series]
-        out.update(summary=summary, measures=measures, series_rows=len(series), fast_rows=len(fast),
-                   series=downsample(series[cols]), sticks=events["sticks"], peaks=events["peaks"])
+        out.update(
+            summary=summary,
+            measures=measures,
+            series_rows=len(series),
+            fast_rows=len(fast),
+            series=downsample(series[cols]),
+            sticks=events["sticks"],
+            peaks=events["peaks"],
+        )
     else:
         out["summary"] = read_summary(folder / "settle.txt")
     return out
@@ -202,8 +233,10 @@ def load(archive_dir: Path, key: str) -> dict:
     path = path_for(archive_dir, key)
     record = _read(path)
     if record.get("format") not in FORMATS:
-        raise RunFileError(f"{path}: archive format {record.get('format')} (this package reads "
-                                f"{', '.join(map(str, FORMATS))})")
+        raise RunFileError(
+            f"{path}: archive format {record.get('format')} (this package reads "
+            f"{', '.join(map(str, FORMATS))})"
+        )
     for table in ("series", "sticks", "peaks"):
         if table in record:
             record[table] = pd.read_csv(io.StringIO(record[table]))
@@ -230,8 +263,9 @@ def measures_row(record: dict) -> dict:
         s = record["series"]
         if isinstance(s, str):
             s = pd.read_csv(io.StringIO(s), usecols=["time_s", "intruder_x_m"])
-        row["traverse_time_s"] = arrival_time(s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(),
-                                              record["summary"])
+        row["traverse_time_s"] = arrival_time(
+            s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(), record["summary"]
+        )
     if record.get("summary", {}).get("readings", 1) == 0:  # archived before analysis knew it
         for k in READING_KEYS:
             row[k] = np.nan

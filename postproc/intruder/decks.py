@@ -33,8 +33,9 @@ def deck_variables(inputs: Path | None = None, setup: str | None = None) -> dict
     folder = Path(inputs or find_inputs())
     files = sorted(folder.glob("*.in"))
     if setup is not None:
-        files = [f for f in files if f.name == f"setup_{setup}.in"] + \
-                [f for f in files if not f.name.startswith("setup_")]
+        files = [f for f in files if f.name == f"setup_{setup}.in"] + [
+            f for f in files if not f.name.startswith("setup_")
+        ]
     out: dict[str, str] = {}
     for f in files:
         for line in deck_lines(f):
@@ -59,22 +60,27 @@ def deck_defaults(setup: str, inputs: Path | None = None) -> dict[str, str]:
 
     def read(name):
         f = inputs / name
-        for line in (deck_lines(f) if f.exists() else []):
+        for line in deck_lines(f) if f.exists() else []:
             w = line.split()
             if len(w) >= 4 and w[0] == "variable" and w[2] == "index":
                 out.setdefault(w[1], w[3])
             elif len(w) >= 2 and w[0] == "include" and "setup_${setup}" in w[1]:
                 read(f"setup_{setup}.in")
+
     for name in ("drag.in", "derived.in", "material.in"):
         read(name)
     return out
 
 
-_RULE = re.compile(r"^(?:(?P<lo>[-+.\d][^<]*)(?P<lop><=?))?(?P<name>[A-Za-z_]\w*)(?P<int>:int)?"
-                   r"(?:(?P<op><=|>=|<|>)(?P<bound>.+)|=(?P<choices>.+))?$")
+_RULE = re.compile(
+    r"^(?:(?P<lo>[-+.\d][^<]*)(?P<lop><=?))?(?P<name>[A-Za-z_]\w*)(?P<int>:int)?"
+    r"(?:(?P<op><=|>=|<|>)(?P<bound>.+)|=(?P<choices>.+))?$"
+)
 
 
-def deck_rules(inputs: Path | None = None, setup: str | None = None) -> dict[str, list[tuple[str, str]]]:
+def deck_rules(
+    inputs: Path | None = None, setup: str | None = None
+) -> dict[str, list[tuple[str, str]]]:
     """The decks' ``error unless_numbers WHERE RULE ...`` checks: name -> [(WHERE, RULE)]; with
     `setup`, those of the other set-ups' files left out."""
     out: dict[str, list[tuple[str, str]]] = {}
@@ -123,7 +129,9 @@ def rule_violation(rule: str, text: str) -> str | None:
     if m.group("op"):
         op, bound = m.group("op"), float(m.group("bound"))
         need.append(f"{op} {m.group('bound')}")
-        ok &= {"<": value < bound, "<=": value <= bound, ">": value > bound, ">=": value >= bound}[op]
+        ok &= {"<": value < bound, "<=": value <= bound, ">": value > bound, ">=": value >= bound}[
+            op
+        ]
     if m.group("choices"):
         words = m.group("choices").split("|")
         need.append(", ".join(words[:-1]) + " or " + words[-1] if len(words) > 1 else words[0])
@@ -153,5 +161,8 @@ def summary_keys(stage: str, inputs: Path | None = None) -> list[str]:
     unconditionally (in the deck's own order): what a finished run's summary holds."""
     text = (Path(inputs or find_inputs()) / f"{stage}.in").read_text()
     target = f"${{out}}/{stage}.txt"
-    return [m.group(1) for m in re.finditer(r'^print "(\w+) = [^\n]*?(?:file|append) (\S+)', text, re.M)
-            if m.group(2) == target]
+    return [
+        m.group(1)
+        for m in re.finditer(r'^print "(\w+) = [^\n]*?(?:file|append) (\S+)', text, re.M)
+        if m.group(2) == target
+    ]

@@ -57,7 +57,9 @@ def read_frames(path: str | Path) -> list[Frame]:
         except (IndexError, ValueError) as e:
             if str(e).startswith(str(path)):
                 raise
-            raise ValueError(f"{path}: the frame from line {i + 1} is cut short or malformed ({e})") from None
+            raise ValueError(
+                f"{path}: the frame from line {i + 1} is cut short or malformed ({e})"
+            ) from None
         frames.append(frame)
     return frames
 
@@ -77,10 +79,12 @@ def _frame(lines: list[str], i: int, path) -> tuple[Frame, int]:
     if header[:2] not in (["ITEM:", "ATOMS"], ["ITEM:", "ENTRIES"]):
         raise ValueError(f"{path}: line {i + 9}: expected 'ITEM: ATOMS' or 'ITEM: ENTRIES'")
     columns = header[2:]
-    rows = [r.split() for r in lines[i + 9:i + 9 + n]]
+    rows = [r.split() for r in lines[i + 9 : i + 9 + n]]
     if len(rows) < n or any(len(r) != len(columns) for r in rows):
-        raise ValueError(f"{path}: the frame of step {step} (line {i + 1}) holds fewer rows or values "
-                         f"than its {n} x {len(columns)}: cut short")
+        raise ValueError(
+            f"{path}: the frame of step {step} (line {i + 1}) holds fewer rows or values "
+            f"than its {n} x {len(columns)}: cut short"
+        )
     data = pd.DataFrame(np.array(rows, dtype=float).reshape(n, len(columns)), columns=columns)
     return Frame(step, box, periodic, data, header[1]), i + 9 + n
 

@@ -89,8 +89,9 @@ def window_mask(x: np.ndarray, summary: dict) -> np.ndarray:
     return (x >= summary["x_start_m"] + 2 * summary["delta_m"]) & (x <= summary["x_stop_m"])
 
 
-def stuck_runs(fast: pd.DataFrame, v_drag: float, min_duration: float,
-               stick_speed: float = STICK_SPEED) -> pd.DataFrame:
+def stuck_runs(
+    fast: pd.DataFrame, v_drag: float, min_duration: float, stick_speed: float = STICK_SPEED
+) -> pd.DataFrame:
     """Maximal runs of samples with v < stick_speed V lasting at least `min_duration` [s].
 
     Columns: start_s, end_s (the first and last stuck sample), duration_s (end - start plus one
@@ -106,8 +107,16 @@ def stuck_runs(fast: pd.DataFrame, v_drag: float, min_duration: float,
     a, b, dur = a[keep], b[keep], dur[keep]
     tension = fast["tension_N"].to_numpy()
     x = fast["intruder_x_m"].to_numpy()
-    return pd.DataFrame({"start_s": t[a], "end_s": t[b], "duration_s": dur, "x_m": x[a],
-                         "tension_start_N": tension[a], "tension_end_N": tension[b]})
+    return pd.DataFrame(
+        {
+            "start_s": t[a],
+            "end_s": t[b],
+            "duration_s": dur,
+            "x_m": x[a],
+            "tension_start_N": tension[a],
+            "tension_end_N": tension[b],
+        }
+    )
 
 
 def tension_peaks(fast: pd.DataFrame, prominence_n: float) -> pd.DataFrame:
@@ -123,16 +132,30 @@ def tension_peaks(fast: pd.DataFrame, prominence_n: float) -> pd.DataFrame:
     idx, props = find_peaks(tension, prominence=prominence_n)
     ends = np.append(idx[1:], len(tension))
     drops = [tension[i] - tension[i:e].min() for i, e in zip(idx, ends)]
-    return pd.DataFrame({"time_s": fast["time_s"].to_numpy()[idx],
-                         "x_m": fast["intruder_x_m"].to_numpy()[idx], "tension_N": tension[idx],
-                         "prominence_N": props["prominences"], "drop_N": drops}, columns=cols)
+    return pd.DataFrame(
+        {
+            "time_s": fast["time_s"].to_numpy()[idx],
+            "x_m": fast["intruder_x_m"].to_numpy()[idx],
+            "tension_N": tension[idx],
+            "prominence_N": props["prominences"],
+            "drop_N": drops,
+        },
+        columns=cols,
+    )
 
 
 def load_up(fast: pd.DataFrame, summary: dict) -> dict:
     """The initial rise of T up to the first time the intruder outruns the tether."""
-    out = {"critical_time_s": NAN, "critical_tension_N": NAN, "rise_r2": NAN,
-           "rise_slope_ratio": NAN, "rise_curvature": NAN, "rise_samples": 0,
-           "first_drop_fraction": NAN, "outruns_tether": False}
+    out = {
+        "critical_time_s": NAN,
+        "critical_tension_N": NAN,
+        "rise_r2": NAN,
+        "rise_slope_ratio": NAN,
+        "rise_curvature": NAN,
+        "rise_samples": 0,
+        "first_drop_fraction": NAN,
+        "outruns_tether": False,
+    }
     v_drag, k = summary["V_m_per_s"], summary["K_N_per_m"]
     t = fast["time_s"].to_numpy()
     v = fast["intruder_vx_m_s"].to_numpy()
@@ -141,10 +164,14 @@ def load_up(fast: pd.DataFrame, summary: dict) -> dict:
     c = int(over[0]) if len(over) else len(t) - 1
     if c < 4:
         return out
-    out.update(critical_time_s=float(t[c]), critical_tension_N=float(tension[c]), rise_samples=int(c + 1),
-               outruns_tether=bool(len(over)))
+    out.update(
+        critical_time_s=float(t[c]),
+        critical_tension_N=float(tension[c]),
+        rise_samples=int(c + 1),
+        outruns_tether=bool(len(over)),
+    )
     if len(over):
-        regain = np.flatnonzero(tension[c + 1:] >= tension[c])
+        regain = np.flatnonzero(tension[c + 1 :] >= tension[c])
         end = c + 1 + (int(regain[0]) if len(regain) else len(tension) - c - 1)
         if end > c + 1 and tension[c] > 0:
             out["first_drop_fraction"] = float((tension[c] - tension[c:end].min()) / tension[c])
@@ -152,7 +179,7 @@ def load_up(fast: pd.DataFrame, summary: dict) -> dict:
     slope, icept = np.polyfit(tt, tn, 1)
     resid = tn - (slope * tt + icept)
     ss = float(((tn - tn.mean()) ** 2).sum())
-    out["rise_r2"] = float(1 - (resid ** 2).sum() / ss) if ss > 0 else NAN
+    out["rise_r2"] = float(1 - (resid**2).sum() / ss) if ss > 0 else NAN
     out["rise_slope_ratio"] = float(slope / (k * v_drag))
     h = (c + 1) // 2
     if h >= 2 and c + 1 - h >= 2:
@@ -174,10 +201,13 @@ def drag_events(fast: pd.DataFrame, summary: dict) -> dict:
     mean_t = float(fast["tension_N"][in_w].mean()) if in_w.any() else NAN
     runs_all = stuck_runs(fast, v_drag, ARCHIVE_STICK_PERIODS * period)
     peaks_all = tension_peaks(fast, ARCHIVE_PEAK_PROMINENCE * mean_t)
-    m = {"event_dt_s": dt, "spring_period_s": period,
-         "events_resolved": bool(np.isfinite(dt) and dt <= period / RESOLVED_PER_PERIOD),
-         "min_tension_window_N": float(fast["tension_N"][in_w].min()) if in_w.any() else NAN,
-         "max_tension_N": float(fast["tension_N"].max()) if len(fast) else NAN}
+    m = {
+        "event_dt_s": dt,
+        "spring_period_s": period,
+        "events_resolved": bool(np.isfinite(dt) and dt <= period / RESOLVED_PER_PERIOD),
+        "min_tension_window_N": float(fast["tension_N"][in_w].min()) if in_w.any() else NAN,
+        "max_tension_N": float(fast["tension_N"].max()) if len(fast) else NAN,
+    }
     m.update(load_up(fast, summary))
     t_w = (t[in_w][-1] - t[in_w][0] + dt) if in_w.sum() > 1 else NAN
     m["window_time_s"] = float(t_w)
@@ -185,38 +215,74 @@ def drag_events(fast: pd.DataFrame, summary: dict) -> dict:
     return {"sticks": runs_all, "peaks": peaks_all, "measures": m}
 
 
-def window_event_measures(sticks: pd.DataFrame, peaks: pd.DataFrame, summary: dict,
-                          window_time: float, mean_tension: float,
-                          min_stick_periods: float = MIN_STICK_PERIODS,
-                          peak_prominence: float = PEAK_PROMINENCE) -> dict:
+def window_event_measures(
+    sticks: pd.DataFrame,
+    peaks: pd.DataFrame,
+    summary: dict,
+    window_time: float,
+    mean_tension: float,
+    min_stick_periods: float = MIN_STICK_PERIODS,
+    peak_prominence: float = PEAK_PROMINENCE,
+) -> dict:
     """The stick and peak measures of the averaging window, from the event tables (the
     archived ones included): stick_count, stick_fraction, mean_stick_duration_s, stick_slip,
     peak_count, peak_rate_per_s, mean_peak_drop_N."""
     period = spring_period(summary)
     lo = summary["x_start_m"] + 2 * summary["delta_m"]
     hi = summary["x_stop_m"]
-    s = sticks[(sticks["duration_s"] >= min_stick_periods * period)
-               & (sticks["x_m"] >= lo) & (sticks["x_m"] <= hi)] if len(sticks) else sticks
-    p = peaks[(peaks["prominence_N"] >= peak_prominence * mean_tension)
-              & (peaks["x_m"] >= lo) & (peaks["x_m"] <= hi)] if len(peaks) else peaks
+    s = (
+        sticks[
+            (sticks["duration_s"] >= min_stick_periods * period)
+            & (sticks["x_m"] >= lo)
+            & (sticks["x_m"] <= hi)
+        ]
+        if len(sticks)
+        else sticks
+    )
+    p = (
+        peaks[
+            (peaks["prominence_N"] >= peak_prominence * mean_tension)
+            & (peaks["x_m"] >= lo)
+            & (peaks["x_m"] <= hi)
+        ]
+        if len(peaks)
+        else peaks
+    )
     n = len(s)
-    frac = float(s["duration_s"].sum() / window_time) if np.isfinite(window_time) and window_time > 0 else NAN
+    frac = (
+        float(s["duration_s"].sum() / window_time)
+        if np.isfinite(window_time) and window_time > 0
+        else NAN
+    )
     big = p[p["prominence_N"] >= LARGE_PEAK_PROMINENCE * mean_tension] if len(p) else p
     mid = 0.5 * (lo + hi)
     first, second = big[big["x_m"] < mid], big[big["x_m"] >= mid]
-    decay = (float(second["tension_N"].mean() / first["tension_N"].mean())
-             if len(first) and len(second) else NAN)
-    return {"large_peak_count": int(len(big)), "large_peak_decay": decay,
-            "stick_count": int(n), "stick_fraction": frac,
-            "mean_stick_duration_s": float(s["duration_s"].mean()) if n else 0.0,
-            "stick_slip": bool(n >= 2 and np.isfinite(frac) and frac >= STICK_SLIP_FRACTION),
-            "peak_count": int(len(p)),
-            "peak_rate_per_s": float(len(p) / window_time) if np.isfinite(window_time) and window_time > 0 else NAN,
-            "mean_peak_drop_N": float(p["drop_N"].mean()) if len(p) else NAN}
+    decay = (
+        float(second["tension_N"].mean() / first["tension_N"].mean())
+        if len(first) and len(second)
+        else NAN
+    )
+    return {
+        "large_peak_count": int(len(big)),
+        "large_peak_decay": decay,
+        "stick_count": int(n),
+        "stick_fraction": frac,
+        "mean_stick_duration_s": float(s["duration_s"].mean()) if n else 0.0,
+        "stick_slip": bool(n >= 2 and np.isfinite(frac) and frac >= STICK_SLIP_FRACTION),
+        "peak_count": int(len(p)),
+        "peak_rate_per_s": float(len(p) / window_time)
+        if np.isfinite(window_time) and window_time > 0
+        else NAN,
+        "mean_peak_drop_N": float(p["drop_N"].mean()) if len(p) else NAN,
+    }
 
 
-def stuck_at(times: np.ndarray, sticks: pd.DataFrame, period: float,
-             min_stick_periods: float = MIN_STICK_PERIODS) -> np.ndarray:
+def stuck_at(
+    times: np.ndarray,
+    sticks: pd.DataFrame,
+    period: float,
+    min_stick_periods: float = MIN_STICK_PERIODS,
+) -> np.ndarray:
     """Whether each time lies inside a stick (of at least min_stick_periods P): how the full
     series' samples (chains, 0.5 ms) are classed as stick or slip from the resolved events."""
     times = np.asarray(times, dtype=float)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from .schema import INTRUDER_VX, INTRUDER_X, TENSION, TENSION_TRACE, TIME
 
+
 def read_summary(path: Path) -> dict:
     """NAME = VALUE lines (settle.txt, drag.txt) as a dict of floats where possible."""
     out = {}
@@ -96,13 +97,17 @@ class WriteError(RunFileError):
 def write_error(e: OSError, what: str = "") -> WriteError:
     """A WriteError from the OSError `e` of writing a file: its name, why, what to do."""
     name = what or e.filename or "a file"
-    hint = {errno.ENOSPC: "the file system is full: free space",
-            errno.EDQUOT: "the disk quota is used up: free space",
-            errno.EROFS: "the file system is read-only",
-            errno.EACCES: "no permission to write there: make the folder writable"}.get(
-                e.errno, "fix that")
-    return WriteError(f"cannot write {name} ({e.strerror or e}): {hint}, then run again "
-                      "(what finished is kept, the rest resumes)", e.errno)
+    hint = {
+        errno.ENOSPC: "the file system is full: free space",
+        errno.EDQUOT: "the disk quota is used up: free space",
+        errno.EROFS: "the file system is read-only",
+        errno.EACCES: "no permission to write there: make the folder writable",
+    }.get(e.errno, "fix that")
+    return WriteError(
+        f"cannot write {name} ({e.strerror or e}): {hint}, then run again "
+        "(what finished is kept, the rest resumes)",
+        e.errno,
+    )
 
 
 def read_json(path: Path, what: str = "") -> dict:
@@ -123,31 +128,43 @@ def read_series(path: Path):
     """A run's series.csv as a DataFrame, or RunFileError naming the file."""
     import numpy as np
     import pandas as pd
+
     path = Path(path)
     try:
         df = pd.read_csv(path)
     except FileNotFoundError:
-        raise RunFileError(f"{path} is missing: the run did not finish; run the study again "
-                           "to redo it") from None
+        raise RunFileError(
+            f"{path} is missing: the run did not finish; run the study again " "to redo it"
+        ) from None
     except Exception as e:  # pandas raises several kinds
-        raise RunFileError(f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study "
-                           "again to redo it (a changed output no longer counts as finished)") from None
+        raise RunFileError(
+            f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study "
+            "again to redo it (a changed output no longer counts as finished)"
+        ) from None
     missing = [c for c in TENSION_TRACE if c not in df.columns]
     if missing:
-        raise RunFileError(f"{path} has no column(s) {', '.join(missing)}: it is not a drag's series; "
-                           "run the study again to redo it (a changed output no longer counts as finished)")
+        raise RunFileError(
+            f"{path} has no column(s) {', '.join(missing)}: it is not a drag's series; "
+            "run the study again to redo it (a changed output no longer counts as finished)"
+        )
     if df.empty or df.isna().any().any():
-        raise RunFileError(f"{path} is truncated or has empty values; run the study again to redo it "
-                           "(a changed output no longer counts as finished)")
+        raise RunFileError(
+            f"{path} is truncated or has empty values; run the study again to redo it "
+            "(a changed output no longer counts as finished)"
+        )
     numeric = df.select_dtypes("number")
     if len(numeric.columns) < len(df.columns):
         bad = [c for c in df.columns if c not in numeric.columns]
-        raise RunFileError(f"{path}: column {bad[0]} is not numeric; run the study again to redo it")
+        raise RunFileError(
+            f"{path}: column {bad[0]} is not numeric; run the study again to redo it"
+        )
     infinite = numeric.columns[~np.isfinite(numeric.to_numpy()).all(axis=0)]
     if len(infinite):
         row = int(np.flatnonzero(~np.isfinite(df[infinite[0]].to_numpy()))[0])
-        raise RunFileError(f"{path}: column {infinite[0]} holds {df[infinite[0]].iloc[row]} at row {row + 2}: "
-                           "a run that went unstable, or an edited file; run the study again to redo it")
+        raise RunFileError(
+            f"{path}: column {infinite[0]} holds {df[infinite[0]].iloc[row]} at row {row + 2}: "
+            "a run that went unstable, or an edited file; run the study again to redo it"
+        )
     return df
 
 
@@ -155,20 +172,25 @@ def read_fast(path: Path):
     """A run's fast.csv (the spring's channels at the events' rate) as a DataFrame, or
     RunFileError naming the file."""
     import pandas as pd
+
     path = Path(path)
     try:
         df = pd.read_csv(path)
     except FileNotFoundError:
-        raise RunFileError(f"{path} is missing: the run did not finish; run the study again "
-                           "to redo it") from None
+        raise RunFileError(
+            f"{path} is missing: the run did not finish; run the study again " "to redo it"
+        ) from None
     except Exception as e:  # pandas raises several kinds
-        raise RunFileError(f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study "
-                           "again to redo it") from None
+        raise RunFileError(
+            f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study " "again to redo it"
+        ) from None
     need = (TIME, INTRUDER_X, INTRUDER_VX, TENSION)
     missing = [c for c in need if c not in df.columns]
     if missing or df.empty or df.isna().any().any():
-        raise RunFileError(f"{path} is truncated or lacks column(s) {', '.join(missing) or '(none)'}; "
-                           "run the study again to redo it")
+        raise RunFileError(
+            f"{path} is truncated or lacks column(s) {', '.join(missing) or '(none)'}; "
+            "run the study again to redo it"
+        )
     return df
 
 

@@ -39,6 +39,7 @@ import pandas as pd
 from . import dumps
 from . import events as ev
 
+
 def arrival_time(t: np.ndarray, x: np.ndarray, summary: dict) -> float:
     """When the intruder reached x_stop: the first sample at or past it; else, when the drag
     ended there between two samples (drag.txt: x_final >= x_stop after drag_time; at 8 m/s and
@@ -56,12 +57,15 @@ def arrival_time(t: np.ndarray, x: np.ndarray, summary: dict) -> float:
     return float(t[-1] + (x_stop - x[-1]) / (x_end - x[-1]) * (t_end - t[-1]))
 
 
-def run_measures(series: pd.DataFrame, summary: dict, fast: pd.DataFrame | None = None,
-                 events: dict | None = None) -> dict:
+def run_measures(
+    series: pd.DataFrame,
+    summary: dict,
+    fast: pd.DataFrame | None = None,
+    events: dict | None = None,
+) -> dict:
     """The measures of one drag. `summary` is drag.txt (delta, x_start, x_stop, K, V); `fast`
     its fast series (None: the events come from `series`); `events` the result of
     :func:`intruder.events.drag_events` when the caller has it already."""
-    x0, x_stop = summary["x_start_m"], summary["x_stop_m"]
     v_drag = summary["V_m_per_s"]
     t = series["time_s"].to_numpy()
     x = series["intruder_x_m"].to_numpy()
@@ -73,24 +77,31 @@ def run_measures(series: pd.DataFrame, summary: dict, fast: pd.DataFrame | None 
     slip = ~stuck
     short = w["chains_short"].to_numpy()
     out = {
-        "K": summary["K_N_per_m"], "V": v_drag,
+        "K": summary["K_N_per_m"],
+        "V": v_drag,
         "traverse_time_s": arrival_time(t, x, summary),
         "window_samples": int(in_window.sum()),
         "mean_tension_N": float(w["tension_N"].mean()),
         "max_intruder_force_N": float(series["f_intr_x_N"].abs().max()),
         "mean_froude": float(w["froude"].mean()),
         "mean_solid_fraction": float(w["solid_fraction"].mean()),
-        "initial_solid_fraction": float(series["solid_fraction"].iloc[0]) if len(series) else float("nan"),
+        "initial_solid_fraction": float(series["solid_fraction"].iloc[0])
+        if len(series)
+        else float("nan"),
         # how far the intruder rose, and the least cover over it (< 0: its centre above the surface)
         "max_rise_m": float(series["intruder_z_m"].max() - series["intruder_z_m"].iloc[0])
-        if "intruder_z_m" in series and len(series) else float("nan"),
-        "min_depth_m": float(series["depth_m"].min()) if "depth_m" in series and len(series) else float("nan"),
+        if "intruder_z_m" in series and len(series)
+        else float("nan"),
+        "min_depth_m": float(series["depth_m"].min())
+        if "depth_m" in series and len(series)
+        else float("nan"),
         "mean_intruder_speed_m_s": float(w["intruder_vx_m_s"].mean()),
         "w_bulk_J": float(series["w_bulk_J"].iloc[-1]),
         "w_spring_J": float(series["w_spring_J"].iloc[-1]),
         "w_bulk_fraction": float(series["w_bulk_fraction"].iloc[-1]),
-        "w_bulk_fraction_literal": float(1 - series["w_intruder_literal_J"].iloc[-1]
-                                         / series["w_spring_J"].iloc[-1]),
+        "w_bulk_fraction_literal": float(
+            1 - series["w_intruder_literal_J"].iloc[-1] / series["w_spring_J"].iloc[-1]
+        ),
         "short_chains_slip": float(short[slip].mean()) if slip.any() else float("nan"),
         "short_chains_stick": float(short[stuck].mean()) if stuck.any() else float("nan"),
     }
@@ -117,13 +128,21 @@ def force_measures(w: pd.DataFrame) -> dict:
     if len(w) and "f_intr_x_N" in w:
         f = w["f_intr_x_N"].to_numpy()
         if np.abs(f).mean() > 0:
-            out["dynamic_share"] = float(np.abs(f + w["tension_N"].to_numpy()).mean() / np.abs(f).mean())
+            out["dynamic_share"] = float(
+                np.abs(f + w["tension_N"].to_numpy()).mean() / np.abs(f).mean()
+            )
     return out
 
 
 # the measures of reading_measures that exist only with compute intruder/work readings yes
-READING_KEYS = ("share_damping", "w_bulk_fraction_damping", "share_neighbours",
-                "w_bulk_fraction_neighbours", "dissipation_intruder_J", "w_bulk_fraction_dissipation")
+READING_KEYS = (
+    "share_damping",
+    "w_bulk_fraction_damping",
+    "share_neighbours",
+    "w_bulk_fraction_neighbours",
+    "dissipation_intruder_J",
+    "w_bulk_fraction_dissipation",
+)
 
 
 def reading_measures(series: pd.DataFrame, w: pd.DataFrame, stuck: np.ndarray) -> dict:
@@ -166,7 +185,9 @@ def reading_measures(series: pd.DataFrame, w: pd.DataFrame, stuck: np.ndarray) -
         out["short_chains_window_mean"] = float(w["chains_short"].mean()) if len(w) else nan
         out["short_chains_window_max"] = float(w["chains_short"].max()) if len(w) else nan
     else:
-        out["short_chains_initial"] = out["short_chains_early_peak"] = out["short_chains_window_mean"] = nan
+        out["short_chains_initial"] = out["short_chains_early_peak"] = out[
+            "short_chains_window_mean"
+        ] = nan
         out["short_chains_window_max"] = nan
     return out
 
@@ -193,12 +214,22 @@ def frame_table(atoms_dump: Path, chains_dump: Path, intruder_id: int = 1) -> pd
         a = atoms[frame.step]
         pos = a.data.set_index(a.data["id"].round().astype(int))
         if intruder_id not in pos.index:
-            raise ValueError(f"{atoms_dump}: no atom {intruder_id} (the intruder) at step {frame.step}")
+            raise ValueError(
+                f"{atoms_dump}: no atom {intruder_id} (the intruder) at step {frame.step}"
+            )
         x_i = float(pos.loc[intruder_id, "x"])
         local = frame.data.to_numpy(dtype=float)
         if local.size == 0:
-            rows.append({"step": frame.step, "intruder_x_m": x_i, "chains": 0, "chain_grains": 0,
-                         "front_share": np.nan, "max_chain_force_N": 0.0})
+            rows.append(
+                {
+                    "step": frame.step,
+                    "intruder_x_m": x_i,
+                    "chains": 0,
+                    "chain_grains": 0,
+                    "front_share": np.nan,
+                    "max_chain_force_N": 0.0,
+                }
+            )
             continue
         # columns: chain index, id nearer the intruder, next id, |F|, F along the drag
         ids = set(local[:, 1].round().astype(int)) | set(local[:, 2].round().astype(int))
@@ -208,9 +239,16 @@ def frame_table(atoms_dump: Path, chains_dump: Path, intruder_id: int = 1) -> pd
         if a.periodic[0]:
             length = a.box[0, 1] - a.box[0, 0]
             dx -= length * np.round(dx / length)
-        rows.append({"step": frame.step, "intruder_x_m": x_i, "chains": len(set(local[:, 0].round())),
-                     "chain_grains": len(ids), "front_share": float(np.mean(dx > 0)) if len(ids) else np.nan,
-                     "max_chain_force_N": float(local[:, 3].max())})
+        rows.append(
+            {
+                "step": frame.step,
+                "intruder_x_m": x_i,
+                "chains": len(set(local[:, 0].round())),
+                "chain_grains": len(ids),
+                "front_share": float(np.mean(dx > 0)) if len(ids) else np.nan,
+                "max_chain_force_N": float(local[:, 3].max()),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -218,7 +256,12 @@ def frame_measures(table: pd.DataFrame, delta: float, x_stop: float) -> dict:
     """The drag's Fig. 5 measures from :func:`frame_table`."""
     nan = float("nan")
     if table.empty:
-        return {"front_share_rest": nan, "front_share_moving": nan, "max_chain_force_N": nan, "frames": 0}
+        return {
+            "front_share_rest": nan,
+            "front_share_moving": nan,
+            "max_chain_force_N": nan,
+            "frames": 0,
+        }
     t = table.sort_values("step")
     x0 = float(t["intruder_x_m"].iloc[0])
     moved = t["intruder_x_m"] - x0
@@ -226,10 +269,13 @@ def frame_measures(table: pd.DataFrame, delta: float, x_stop: float) -> dict:
     # at rest is the first evaluated frame, while the intruder has moved less than REST_DELTA
     rest = t[(t["chain_grains"] > 0) & (moved < REST_DELTA * delta)]
     moving = t[(moved >= delta) & (t["intruder_x_m"] < x_stop)]
-    return {"front_share_rest": float(rest["front_share"].iloc[0]) if len(rest) else nan,
-            "front_share_moving": float(moving["front_share"].mean()) if len(moving) else nan,
-            "moving_frames": int(len(moving)), "frames": int(len(t)),
-            "max_chain_force_N": float(t["max_chain_force_N"].max())}
+    return {
+        "front_share_rest": float(rest["front_share"].iloc[0]) if len(rest) else nan,
+        "front_share_moving": float(moving["front_share"].mean()) if len(moving) else nan,
+        "moving_frames": int(len(moving)),
+        "frames": int(len(t)),
+        "max_chain_force_N": float(t["max_chain_force_N"].max()),
+    }
 
 
 def dump_measures(folder: Path, summary: dict) -> dict:
@@ -239,10 +285,15 @@ def dump_measures(folder: Path, summary: dict) -> dict:
     folder = Path(folder)
     if not ((folder / "atoms.dump").is_file() and (folder / "chains.dump").is_file()):
         return {}
-    out = frame_measures(frame_table(folder / "atoms.dump", folder / "chains.dump"),
-                   summary["delta_m"], summary["x_stop_m"])
+    out = frame_measures(
+        frame_table(folder / "atoms.dump", folder / "chains.dump"),
+        summary["delta_m"],
+        summary["x_stop_m"],
+    )
     if (folder / "atoms_rest.dump").is_file() and (folder / "chains_rest.dump").is_file():
         rest = frame_table(folder / "atoms_rest.dump", folder / "chains_rest.dump")
         out["front_share_rest"] = float(rest["front_share"].iloc[0]) if len(rest) else float("nan")
-        out["max_chain_force_N"] = max(out["max_chain_force_N"], float(rest["max_chain_force_N"].max()))
+        out["max_chain_force_N"] = max(
+            out["max_chain_force_N"], float(rest["max_chain_force_N"].max())
+        )
     return out

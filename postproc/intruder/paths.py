@@ -27,7 +27,10 @@ def find_driver(driver: str | Path | None = None) -> Path:
     checkout's ``build/liggghts-intruder``. Raises FileNotFoundError naming what was
     tried."""
     tried = []
-    for source, candidate in (("--driver", driver), ("INTRUDER_DRIVER", os.environ.get("INTRUDER_DRIVER"))):
+    for source, candidate in (
+        ("--driver", driver),
+        ("INTRUDER_DRIVER", os.environ.get("INTRUDER_DRIVER")),
+    ):
         if candidate:
             path = Path(candidate).expanduser()
             if not (path.is_file() and os.access(path, os.X_OK)):
@@ -42,8 +45,10 @@ def find_driver(driver: str | Path | None = None) -> Path:
         if built.is_file():
             return built
         tried.append(str(built))
-    raise FileNotFoundError(f"{DRIVER_NAME} not found (tried --driver, INTRUDER_DRIVER, "
-                            f"{', '.join(tried)}): build it (cmake) or install it (cmake --install)")
+    raise FileNotFoundError(
+        f"{DRIVER_NAME} not found (tried --driver, INTRUDER_DRIVER, "
+        f"{', '.join(tried)}): build it (cmake) or install it (cmake --install)"
+    )
 
 
 def find_inputs(inputs: str | Path | None = None, driver: str | Path | None = None) -> Path:
@@ -51,7 +56,10 @@ def find_inputs(inputs: str | Path | None = None, driver: str | Path | None = No
     ``$INTRUDER_INPUTS``, else ``<prefix>/share/liggghts-intruder/inputs`` of the
     driver installed as ``<prefix>/bin/liggghts-intruder`` (the decks installed with
     it; `driver` defaults to :func:`find_driver`'s), else the checkout's ``inputs/``."""
-    for source, candidate in (("inputs", inputs), ("INTRUDER_INPUTS", os.environ.get("INTRUDER_INPUTS"))):
+    for source, candidate in (
+        ("inputs", inputs),
+        ("INTRUDER_INPUTS", os.environ.get("INTRUDER_INPUTS")),
+    ):
         if candidate:
             path = Path(candidate).expanduser().resolve()
             if not (path / "drag.in").is_file():
@@ -68,8 +76,10 @@ def find_inputs(inputs: str | Path | None = None, driver: str | Path | None = No
             return shared
     if CHECKOUT is not None:
         return CHECKOUT / "inputs"
-    raise FileNotFoundError("the decks (drag.in, settle.in) were not found: set INTRUDER_INPUTS or "
-                            f"install the driver with cmake --install (they go to <prefix>/{SHARED_INPUTS})")
+    raise FileNotFoundError(
+        "the decks (drag.in, settle.in) were not found: set INTRUDER_INPUTS or "
+        f"install the driver with cmake --install (they go to <prefix>/{SHARED_INPUTS})"
+    )
 
 
 def packing_folder(packing: int) -> str:

@@ -20,8 +20,8 @@ from pathlib import Path
 
 DPI = 300
 FONT_PT = 8
-SINGLE = 3.5      # in, one journal column (89 mm)
-DOUBLE = 7.0      # in, two columns (178 mm)
+SINGLE = 3.5  # in, one journal column (89 mm)
+DOUBLE = 7.0  # in, two columns (178 mm)
 CMAP = "viridis"  # scalar fields
 # contact forces over light grey grains: viridis reversed and without its lightest
 # (yellow) sixth, so that the strongest contacts are darkest and the weakest still stand
@@ -30,22 +30,39 @@ FORCE_CMAP = "viridis"
 SERIES_CMAP = "cividis"
 
 _RC = {
-    "font.size": FONT_PT, "axes.titlesize": FONT_PT, "axes.labelsize": FONT_PT,
-    "xtick.labelsize": FONT_PT, "ytick.labelsize": FONT_PT, "legend.fontsize": FONT_PT,
-    "figure.titlesize": FONT_PT + 1, "legend.frameon": False,
-    "axes.linewidth": 0.6, "lines.linewidth": 1.0, "lines.markersize": 3.5,
-    "xtick.major.width": 0.6, "ytick.major.width": 0.6, "xtick.minor.width": 0.4,
-    "ytick.minor.width": 0.4, "xtick.direction": "in", "ytick.direction": "in",
-    "xtick.top": True, "ytick.right": True,
-    "image.cmap": CMAP, "savefig.dpi": DPI, "figure.dpi": 100,
-    "savefig.bbox": "tight", "savefig.pad_inches": 0.02,
-    "pdf.fonttype": 42, "ps.fonttype": 42,   # TrueType in the PDF: editable text
+    "font.size": FONT_PT,
+    "axes.titlesize": FONT_PT,
+    "axes.labelsize": FONT_PT,
+    "xtick.labelsize": FONT_PT,
+    "ytick.labelsize": FONT_PT,
+    "legend.fontsize": FONT_PT,
+    "figure.titlesize": FONT_PT + 1,
+    "legend.frameon": False,
+    "axes.linewidth": 0.6,
+    "lines.linewidth": 1.0,
+    "lines.markersize": 3.5,
+    "xtick.major.width": 0.6,
+    "ytick.major.width": 0.6,
+    "xtick.minor.width": 0.4,
+    "ytick.minor.width": 0.4,
+    "xtick.direction": "in",
+    "ytick.direction": "in",
+    "xtick.top": True,
+    "ytick.right": True,
+    "image.cmap": CMAP,
+    "savefig.dpi": DPI,
+    "figure.dpi": 100,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.02,
+    "pdf.fonttype": 42,
+    "ps.fonttype": 42,  # TrueType in the PDF: editable text
 }
 
 
 def use_style() -> None:
     """Set matplotlib's parameters to the package's style (call once, before plotting)."""
     import matplotlib
+
     matplotlib.rcParams.update(_RC)
 
 
@@ -60,6 +77,7 @@ def ordered_colours(n: int) -> list:
     """n colours of a perceptually uniform map in order (the lightest end left out, so
     every line stays visible on white)."""
     import matplotlib
+
     cmap = matplotlib.colormaps[SERIES_CMAP]
     return [cmap(0.85 * i / max(n - 1, 1)) for i in range(n)]
 
@@ -70,6 +88,7 @@ def force_cmap():
     import matplotlib
     import numpy as np
     from matplotlib.colors import ListedColormap
+
     base = matplotlib.colormaps[FORCE_CMAP]
     return ListedColormap(base(np.linspace(0.85, 0.0, 256)), name="intruder_force")
 
@@ -78,6 +97,7 @@ def panel_letters(axes, start: str = "a") -> None:
     """Bold (a), (b), ... as the left-hand title of each panel, in reading order (the
     centre title stays free for the panel's own title)."""
     import numpy as np
+
     for i, ax in enumerate(np.ravel(axes)):
         ax.set_title(f"({chr(ord(start) + i)})", loc="left", fontweight="bold")
 
@@ -87,6 +107,7 @@ def log_axis(ax, which: str = "x", base: float = 10) -> None:
     drag rates 0.25 ... 32 m/s), labelled like 0.25 or 1000; minor ticks (base 10) are
     labelled too when the axis spans about a decade or less, so it never shows one label."""
     from matplotlib import ticker
+
     axis = ax.xaxis if which == "x" else ax.yaxis
     (ax.set_xscale if which == "x" else ax.set_yscale)("log", base=base)
     # every power of the base (base 2: 0.25, 0.5, ..., 32, all eight rates of Table 2)
@@ -108,6 +129,7 @@ def _short_decade_formatter():
 
         def __call__(self, x, pos=None):
             import math
+
             lo, hi = sorted(self.axis.get_view_interval())
             if lo <= 0 or x <= 0:
                 return ""

@@ -32,7 +32,7 @@ from .files import RunFileError, read_json
 
 _children: dict[int, subprocess.Popen] = {}
 _children_lock = threading.Lock()
-_stopping: list[str] = []      # non-empty: the runner is ending; no new run starts
+_stopping: list[str] = []  # non-empty: the runner is ending; no new run starts
 _installed: list[bool] = []
 
 
@@ -84,13 +84,19 @@ def stall_seconds() -> float:
     except ValueError:
         value = float("nan")
     if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"INTRUDER_STALL_S = {text!r}: seconds without output after which a run "
-                         "is ended; a positive number is expected")
+        raise ValueError(
+            f"INTRUDER_STALL_S = {text!r}: seconds without output after which a run "
+            "is ended; a positive number is expected"
+        )
     return value
 
 
-def wait_rusage(proc: subprocess.Popen, timeout: float | None,
-                 watch: tuple[Path, ...] = (), stall: float | None = None) -> tuple[int, float | None]:
+def wait_rusage(
+    proc: subprocess.Popen,
+    timeout: float | None,
+    watch: tuple[Path, ...] = (),
+    stall: float | None = None,
+) -> tuple[int, float | None]:
     """Wait for `proc` (at most `timeout` s; subprocess.TimeoutExpired after it) and return its
     exit code and the CPU time [s, user + system] of it and its waited-for descendants
     (mpirun's ranks), from wait4's rusage. With `stall`: Stalled when none of the files
@@ -169,6 +175,7 @@ def _die_with_parent():
 
 try:
     import ctypes
+
     _PRCTL = ctypes.CDLL(None, use_errno=True).prctl
 except (OSError, AttributeError):
     _PRCTL = None
@@ -184,10 +191,16 @@ def spawn(cmd: list[str], cwd: Path, env: dict, stdout, what: str) -> subprocess
     with _children_lock:
         if _stopping:
             raise RunInterrupted(f"not started ({_stopping[0]}): {what}")
-        proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdin=subprocess.DEVNULL,
-                                stdout=stdout, stderr=subprocess.STDOUT,
-                                start_new_session=True,
-                                preexec_fn=PREEXEC)
+        proc = subprocess.Popen(
+            cmd,
+            cwd=cwd,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=stdout,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            preexec_fn=PREEXEC,
+        )
         _children[proc.pid] = proc
     return proc
 
@@ -237,14 +250,26 @@ def slurm_context() -> dict | None:
         restarts = int(env.get("SLURM_RESTART_COUNT") or 0)
     except ValueError:
         restarts = 0
-    return {"job_id": env["SLURM_JOB_ID"], "array_job_id": env.get("SLURM_ARRAY_JOB_ID"),
-            "array_task_id": env.get("SLURM_ARRAY_TASK_ID"), "restart_count": restarts,
-            "node": env.get("SLURMD_NODENAME")}
+    return {
+        "job_id": env["SLURM_JOB_ID"],
+        "array_job_id": env.get("SLURM_ARRAY_JOB_ID"),
+        "array_task_id": env.get("SLURM_ARRAY_TASK_ID"),
+        "restart_count": restarts,
+        "node": env.get("SLURMD_NODENAME"),
+    }
 
 
 #: SLURM job states in which a job's processes may still be running (squeue %T)
-SLURM_LIVE_STATES = {"RUNNING", "COMPLETING", "SUSPENDED", "CONFIGURING", "STOPPED", "SIGNALING",
-                     "RESIZING", "STAGE_OUT"}
+SLURM_LIVE_STATES = {
+    "RUNNING",
+    "COMPLETING",
+    "SUSPENDED",
+    "CONFIGURING",
+    "STOPPED",
+    "SIGNALING",
+    "RESIZING",
+    "STAGE_OUT",
+}
 
 
 def slurm_attempt_over(recorded: dict | None) -> str | None:
@@ -261,15 +286,21 @@ def slurm_attempt_over(recorded: dict | None) -> str | None:
     here = slurm_context()
     if here is not None and here["job_id"] == job:
         if here["restart_count"] > before:
-            return (f"SLURM job {job} was restarted (restart {here['restart_count']}, the run was "
-                    f"left by restart {before}): that attempt has ended")
+            return (
+                f"SLURM job {job} was restarted (restart {here['restart_count']}, the run was "
+                f"left by restart {before}): that attempt has ended"
+            )
         return None
     squeue = shutil.which("squeue")
     if squeue is None:
         return None
     try:
-        q = subprocess.run([squeue, "-h", f"-j{job}", "-t", "all", "-o", "%T"],
-                           capture_output=True, text=True, timeout=60)
+        q = subprocess.run(
+            [squeue, "-h", f"-j{job}", "-t", "all", "-o", "%T"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     except (OSError, subprocess.TimeoutExpired):
         return None
     state = q.stdout.strip().split("\n")[0].strip()
@@ -301,20 +332,26 @@ def check_run_folder(out: Path) -> str | None:
     if meta.get("status") != "running":
         return None
     if run_alive(meta):
-        raise RuntimeError(f"{out}: a run is still going on in this folder (pid {meta['pid']} on "
-                           f"{meta['host']}, started {meta.get('started')}); end it or wait for it")
+        raise RuntimeError(
+            f"{out}: a run is still going on in this folder (pid {meta['pid']} on "
+            f"{meta['host']}, started {meta.get('started')}); end it or wait for it"
+        )
     if meta.get("host") not in (None, platform.node()):
         over = slurm_attempt_over(meta.get("slurm"))
         if over is None:
             job = meta.get("slurm") or {}
-            via = (f" (SLURM job {job['job_id']}: check it with `squeue -j {job['job_id']}`)"
-                   if job.get("job_id") else "")
+            via = (
+                f" (SLURM job {job['job_id']}: check it with `squeue -j {job['job_id']}`)"
+                if job.get("job_id")
+                else ""
+            )
             raise RuntimeError(
                 f"{out}: meta.json says a run is going on on host {meta.get('host')} (pid "
                 f"{meta.get('pid')}, started {meta.get('started')}){via}; this host "
                 f"({platform.node()}) cannot tell whether it is alive. If it is not (on "
                 f"{meta.get('host')}: `ps -p {meta.get('pid')}` shows nothing), remove the folder "
-                f"(`rm -r {out}`) and run again; if it is, wait for it")
+                f"(`rm -r {out}`) and run again; if it is, wait for it"
+            )
         shutil.rmtree(out)
         return f"{out}: a run left on host {meta.get('host')} was cleared ({over})"
     shutil.rmtree(out)

@@ -29,4 +29,7 @@ def prime_above_10000(index: int) -> int:
 
 def packing_seeds(packing: int) -> dict:
     """The two LIGGGHTS seeds of packing number `packing` (0, 1, ...): insertion and sizes."""
-    return {"seed": prime_above_10000(2 * packing), "seed_sizes": prime_above_10000(2 * packing + 1)}
+    return {
+        "seed": prime_above_10000(2 * packing),
+        "seed_sizes": prime_above_10000(2 * packing + 1),
+    }

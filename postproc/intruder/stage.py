@@ -44,8 +44,16 @@ from pathlib import Path
 
 from . import process
 from .decks import summary_keys
-from .files import (RunFileError, ends_whole, free_bytes, read_fast, read_series, read_summary,
-                    write_error, write_json_atomic)
+from .files import (
+    RunFileError,
+    ends_whole,
+    free_bytes,
+    read_fast,
+    read_series,
+    read_summary,
+    write_error,
+    write_json_atomic,
+)
 from .paths import CHECKOUT, REPO, find_driver, find_inputs
 
 
@@ -68,8 +76,10 @@ def _summary_problem(path: Path, keys: list[str]) -> str | None:
     summary = read_summary(path)
     missing = [k for k in keys if k not in summary]
     if missing:
-        return (f"{path.name} is incomplete: {len(missing)} of its {len(keys)} values missing "
-                f"({', '.join(missing[:4])}{', ...' if len(missing) > 4 else ''})")
+        return (
+            f"{path.name} is incomplete: {len(missing)} of its {len(keys)} values missing "
+            f"({', '.join(missing[:4])}{', ...' if len(missing) > 4 else ''})"
+        )
     # every value is a number, or a switch's yes/no (drag.txt's rotate): a cut line is neither
     bad = [k for k in keys if not isinstance(summary[k], float) and summary[k] not in SWITCH_WORDS]
     if bad:
@@ -77,20 +87,36 @@ def _summary_problem(path: Path, keys: list[str]) -> str | None:
     return None
 
 
-def check_packing(packing: Path, driver: Path | None = None, inputs: Path | None = None,
-                  timeout: float = 600) -> str | None:
+def check_packing(
+    packing: Path, driver: Path | None = None, inputs: Path | None = None, timeout: float = 600
+) -> str | None:
     """Read the packing `packing` back on one rank (``inputs/check_packing.in``): None when it
     gives back every atom ``packing.restart.in`` says it was written with, else why not."""
     driver = find_driver(driver)
     inputs = find_inputs(inputs, driver)
     packing = Path(packing).resolve()  # LIGGGHTS runs in the packing's folder
-    cmd = [str(driver), "-in", str(Path(inputs) / "check_packing.in"), "-log", "none",
-           "-var", "packing", str(packing)]
+    cmd = [
+        str(driver),
+        "-in",
+        str(Path(inputs) / "check_packing.in"),
+        "-log",
+        "none",
+        "-var",
+        "packing",
+        str(packing),
+    ]
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     try:
-        p = subprocess.run(cmd, cwd=Path(packing).parent, env=env, stdin=subprocess.DEVNULL,
-                           capture_output=True, timeout=timeout, start_new_session=True,
-                           preexec_fn=process.PREEXEC)
+        p = subprocess.run(
+            cmd,
+            cwd=Path(packing).parent,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            capture_output=True,
+            timeout=timeout,
+            start_new_session=True,
+            preexec_fn=process.PREEXEC,
+        )
     except subprocess.TimeoutExpired:
         return f"reading {packing} back took over {timeout:.0f} s"
     text = (p.stdout + p.stderr).decode(errors="replace")
@@ -100,8 +126,13 @@ def check_packing(packing: Path, driver: Path | None = None, inputs: Path | None
     return f"reading {packing.name} back failed: {error or f'exit code {p.returncode}'}"
 
 
-def verify_outputs(stage: str, out: Path, variables: dict | None = None, driver: Path | None = None,
-                   inputs: Path | None = None) -> str | None:
+def verify_outputs(
+    stage: str,
+    out: Path,
+    variables: dict | None = None,
+    driver: Path | None = None,
+    inputs: Path | None = None,
+) -> str | None:
     """None when the finished run in `out` wrote everything its deck writes, whole; else what
     is missing or damaged (with the free space of a file system that is nearly full)."""
     out = Path(out)
@@ -109,8 +140,11 @@ def verify_outputs(stage: str, out: Path, variables: dict | None = None, driver:
     if problem is None and stage == "settle":
         made = out / "packing.restart.in"
         lines = made.read_text(errors="replace").split("\n") if made.is_file() else []
-        if not (len(lines) > 1 and lines[-2].split() == ["variable", "packing_complete", "equal", "1"]
-                and lines[-1] == ""):
+        if not (
+            len(lines) > 1
+            and lines[-2].split() == ["variable", "packing_complete", "equal", "1"]
+            and lines[-1] == ""
+        ):
             problem = "packing.restart.in is missing or incomplete"
         else:
             problem = check_packing(out / "packing.restart", driver, inputs)
@@ -127,9 +161,14 @@ def verify_outputs(stage: str, out: Path, variables: dict | None = None, driver:
                 problem = str(e)
                 break
             step = float((variables or {}).get("sample_dt", 5e-4)) + summary["timestep_s"]
-            if name == "series.csv" and df["time_s"].iloc[-1] < summary["drag_time_s"] - 1.01 * step:
-                problem = (f"series.csv ends at t = {df['time_s'].iloc[-1]:g} s, the drag at "
-                           f"{summary['drag_time_s']:g} s: rows are missing")
+            if (
+                name == "series.csv"
+                and df["time_s"].iloc[-1] < summary["drag_time_s"] - 1.01 * step
+            ):
+                problem = (
+                    f"series.csv ends at t = {df['time_s'].iloc[-1]:g} s, the drag at "
+                    f"{summary['drag_time_s']:g} s: rows are missing"
+                )
                 break
     if problem is None:
         return None
@@ -151,20 +190,32 @@ def package_version() -> str:
     """git describe of the checkout, or the installed distribution's version."""
     if CHECKOUT is None:
         from importlib import metadata
+
         try:
             return metadata.version("liggghts-intruder")
         except metadata.PackageNotFoundError:
             return "unknown"
     try:
-        return subprocess.run(["git", "-C", str(REPO), "describe", "--always", "--dirty"],
-                              capture_output=True, text=True, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "-C", str(REPO), "describe", "--always", "--dirty"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
 
-def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
-              driver: Path | None = None, inputs: Path | None = None, timeout: float | None = None,
-              launcher: str = "mpirun") -> dict:
+def run_stage(
+    stage: str,
+    out: Path,
+    variables: dict,
+    ranks: int = 1,
+    driver: Path | None = None,
+    inputs: Path | None = None,
+    timeout: float | None = None,
+    launcher: str = "mpirun",
+) -> dict:
     """Run one stage ('settle' or 'drag') into folder `out`; return its meta dict.
 
     `variables` are passed as ``-var NAME VALUE`` (e.g. setup, K, V, seed,
@@ -188,16 +239,33 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
     except OSError as e:
         raise write_error(e, str(out)) from None
     deck = Path(inputs) / f"{stage}.in"
-    variables = {"inputs": str(Path(inputs).resolve()), "out": str(out),
-                 **{k: (v.resolve() if isinstance(v, Path) else v) for k, v in variables.items()}}
+    variables = {
+        "inputs": str(Path(inputs).resolve()),
+        "out": str(out),
+        **{k: (v.resolve() if isinstance(v, Path) else v) for k, v in variables.items()},
+    }
     # no -screen FILE: the screen is stdout, line-buffered by liggghts-intruder, into screen.txt
-    cmd = process.launcher_prefix(ranks, launcher) + [str(driver), "-in", str(deck), "-log", str(out / "log.liggghts")]
+    cmd = process.launcher_prefix(ranks, launcher) + [
+        str(driver),
+        "-in",
+        str(deck),
+        "-log",
+        str(out / "log.liggghts"),
+    ]
     for k, v in variables.items():
         cmd += ["-var", k, str(v)]
-    meta = {"stage": stage, "status": "running", "variables": {k: str(v) for k, v in variables.items()},
-            "ranks": ranks, "command": cmd, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "host": platform.node(), "package_version": package_version(),
-            "python": sys.version.split()[0], "runner_pid": os.getpid()}
+    meta = {
+        "stage": stage,
+        "status": "running",
+        "variables": {k: str(v) for k, v in variables.items()},
+        "ranks": ranks,
+        "command": cmd,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "host": platform.node(),
+        "package_version": package_version(),
+        "python": sys.version.split()[0],
+        "runner_pid": os.getpid(),
+    }
     if process.slurm_context() is not None:  # which job attempt ran it (check_run_folder reads it)
         meta["slurm"] = process.slurm_context()
     if process.stopping():
@@ -219,7 +287,9 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
             write_json_atomic(out / "meta.json", meta)
             cpu = None
             try:
-                code, cpu = process.wait_rusage(proc, timeout, (screen, out / "log.liggghts"), stall)
+                code, cpu = process.wait_rusage(
+                    proc, timeout, (screen, out / "log.liggghts"), stall
+                )
                 tail = ""
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
@@ -228,9 +298,11 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
             except process.Stalled:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
-                code, tail = -1, (f"no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts "
-                                  f"for {stall:g} s (a rank is stuck; INTRUDER_STALL_S sets this time); "
-                                  "the run was ended")
+                code, tail = -1, (
+                    f"no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts "
+                    f"for {stall:g} s (a rank is stuck; INTRUDER_STALL_S sets this time); "
+                    "the run was ended"
+                )
         finally:
             process.release(proc)  # an exception in this thread: leave nothing running
     meta["wall_time_s"] = time.monotonic() - t0
@@ -257,6 +329,9 @@ def run_stage(stage: str, out: Path, variables: dict, ranks: int = 1,
         elif tail:
             meta["error"] = tail
         else:
-            meta["error"] = error or f"exit code {code}: {screen.read_text(errors='replace')[-2000:].strip()[-500:]}"
+            meta["error"] = (
+                error
+                or f"exit code {code}: {screen.read_text(errors='replace')[-2000:].strip()[-500:]}"
+            )
     write_json_atomic(out / "meta.json", meta)
     return meta

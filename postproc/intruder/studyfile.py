@@ -54,9 +54,19 @@ from .files import RunFileError
 from .seeds import packing_seeds
 
 #: units of a name by its suffix, the longest first
-UNITS = (("_N_per_m", "N m-1"), ("_m_per_s", "m s-1"), ("_rad_s", "rad s-1"), ("_m_s", "m s-1"),
-         ("_kg", "kg"), ("_Pa", "Pa"), ("_N", "N"), ("_J", "J"), ("_m", "m"), ("_s", "s"),
-         ("_h", "h"))
+UNITS = (
+    ("_N_per_m", "N m-1"),
+    ("_m_per_s", "m s-1"),
+    ("_rad_s", "rad s-1"),
+    ("_m_s", "m s-1"),
+    ("_kg", "kg"),
+    ("_Pa", "Pa"),
+    ("_N", "N"),
+    ("_J", "J"),
+    ("_m", "m"),
+    ("_s", "s"),
+    ("_h", "h"),
+)
 #: the measures-table columns that are coordinates or provenance, not measure variables
 _COORD_COLUMNS = {"K": "K", "V": "V", "packing": "packing_name", "key": "run_key"}
 _PROVENANCE = ("host", "started", "package_version", "liggghts_version")
@@ -74,7 +84,9 @@ def units(name: str) -> str:
 def _grid(records: list[dict]) -> tuple[float, int]:
     """The common time axis: its interval, the shortest step between two samples of any run
     (so no two samples of a run fall on one point), and its length."""
-    steps = [np.diff(r["series"]["time_s"].to_numpy(float)) for r in records if len(r["series"]) > 1]
+    steps = [
+        np.diff(r["series"]["time_s"].to_numpy(float)) for r in records if len(r["series"]) > 1
+    ]
     steps = [s[s > 0].min() for s in steps if (s > 0).any()]
     if not steps:
         return 1.0, 1
@@ -93,8 +105,9 @@ def _attrs(name: str, long_name: str | None = None) -> dict:
     return {"units": units(name), "long_name": long_name or name.replace("_", " ")}
 
 
-def to_dataset(records: list[dict], packings: list[int], ks: list[float], vs: list[float],
-               attrs: dict):
+def to_dataset(
+    records: list[dict], packings: list[int], ks: list[float], vs: list[float], attrs: dict
+):
     """The study as an xarray Dataset (see the module's docstring). `records`: one per drag,
     each ``{"packing": int, "K": float, "V": float, "row": measures-table row (dict),
     "series": DataFrame, "sticks", "peaks": DataFrame or None, "summary": dict, "meta": dict}``;
@@ -105,11 +118,16 @@ def to_dataset(records: list[dict], packings: list[int], ks: list[float], vs: li
     index = {}
     for r in records:
         try:
-            index[id(r)] = (packings.index(int(r["packing"])), ks.index(float(r["K"])),
-                            vs.index(float(r["V"])))
+            index[id(r)] = (
+                packings.index(int(r["packing"])),
+                ks.index(float(r["K"])),
+                vs.index(float(r["V"])),
+            )
         except ValueError:
-            raise ValueError(f"{r['row'].get('key')}: (packing {r['packing']}, K {r['K']:g}, "
-                             f"V {r['V']:g}) is not in the study's programme") from None
+            raise ValueError(
+                f"{r['row'].get('key')}: (packing {r['packing']}, K {r['K']:g}, "
+                f"V {r['V']:g}) is not in the study's programme"
+            ) from None
     columns = list(dict.fromkeys(c for r in records for c in r["row"]))
     frame = pd.DataFrame([r["row"] for r in records], columns=columns)
     dtypes = {c: str(frame[c].dtype) for c in columns}
@@ -126,18 +144,30 @@ def to_dataset(records: list[dict], packings: list[int], ks: list[float], vs: li
         if c in ("K", "V"):
             continue
         name = _COORD_COLUMNS.get(c, c)
-        if c in _COORD_COLUMNS or not (pd.api.types.is_numeric_dtype(frame[c])
-                                       or pd.api.types.is_bool_dtype(frame[c])):
-            put(name, lambda r, c=c: "" if pd.isna(r["row"].get(c, np.nan)) else str(r["row"][c]),
-                object, "")
+        if c in _COORD_COLUMNS or not (
+            pd.api.types.is_numeric_dtype(frame[c]) or pd.api.types.is_bool_dtype(frame[c])
+        ):
+            put(
+                name,
+                lambda r, c=c: "" if pd.isna(r["row"].get(c, np.nan)) else str(r["row"][c]),
+                object,
+                "",
+            )
             data[name].attrs = {"long_name": name.replace("_", " ")}
         else:
             put(name, lambda r, c=c: r["row"].get(c, np.nan), float, np.nan)
-    summary_keys = sorted({k for r in records for k, v in r["summary"].items()
-                           if isinstance(v, (int, float))})
+    summary_keys = sorted(
+        {k for r in records for k, v in r["summary"].items() if isinstance(v, (int, float))}
+    )
     for k in summary_keys:
-        put(f"summary_{k}", lambda r, k=k: r["summary"].get(k, np.nan), float, np.nan,
-            f"{k.replace('_', ' ')} (drag.txt)", k)
+        put(
+            f"summary_{k}",
+            lambda r, k=k: r["summary"].get(k, np.nan),
+            float,
+            np.nan,
+            f"{k.replace('_', ' ')} (drag.txt)",
+            k,
+        )
     for k in _PROVENANCE:
         put(f"run_{k}", lambda r, k=k: str(r["meta"].get(k) or ""), object, "")
         data[f"run_{k}"].attrs = {"long_name": f"the run's {k.replace('_', ' ')} (meta.json)"}
@@ -156,8 +186,11 @@ def to_dataset(records: list[dict], packings: list[int], ks: list[float], vs: li
             series[c][index[id(r)] + (slot,)] = s[c].to_numpy(float)
     for c, arr in series.items():
         name = "series_time_s" if c == "time_s" else f"series_{c}"
-        long_name = ("exact time of the sample since the drag's start" if c == "time_s"
-                     else f"{c.replace('_', ' ')} (series.csv, downsampled)")
+        long_name = (
+            "exact time of the sample since the drag's start"
+            if c == "time_s"
+            else f"{c.replace('_', ' ')} (series.csv, downsampled)"
+        )
         data[name] = xr.Variable(run_dims + ("time",), arr, _attrs(c, long_name))
 
     for table, dim in (("sticks", "stick"), ("peaks", "peak")):
@@ -171,36 +204,51 @@ def to_dataset(records: list[dict], packings: list[int], ks: list[float], vs: li
                 t = r.get(table)
                 if t is not None and c in t:
                     arr[index[id(r)] + (slice(0, len(t)),)] = t[c].to_numpy(float)
-            data[f"{dim}_{c}"] = xr.Variable(run_dims + (dim,), arr,
-                                             _attrs(c, f"{c.replace('_', ' ')} of each {dim} (events)"))
+            data[f"{dim}_{c}"] = xr.Variable(
+                run_dims + (dim,), arr, _attrs(c, f"{c.replace('_', ' ')} of each {dim} (events)")
+            )
 
     for k in ("seed", "seed_sizes"):
-        data[f"packing_{k}"] = xr.Variable(("packing",), np.array(
-            [packing_seeds(p)[k] for p in packings]), {"long_name": f"LIGGGHTS {k} of the "
-                                                             "packing's settle (settle.in)"})
+        data[f"packing_{k}"] = xr.Variable(
+            ("packing",),
+            np.array([packing_seeds(p)[k] for p in packings]),
+            {"long_name": f"LIGGGHTS {k} of the " "packing's settle (settle.in)"},
+        )
     coords = {
         "packing": ("packing", np.asarray(packings, int), {"long_name": "packing number"}),
         "K": ("K", np.asarray(ks, float), {"units": "N m-1", "long_name": "spring stiffness"}),
         "V": ("V", np.asarray(vs, float), {"units": "m s-1", "long_name": "drag rate"}),
-        "time": ("time", np.arange(n_time) * interval,
-                 {"units": "s", "long_name": "time since the drag's start (common axis)"}),
+        "time": (
+            "time",
+            np.arange(n_time) * interval,
+            {"units": "s", "long_name": "time since the drag's start (common axis)"},
+        ),
     }
     ds = xr.Dataset(data, coords=coords)
-    ds.attrs.update({
-        "title": "liggghts-intruder study: drags of a grain intruder on a virtual spring",
-        "Conventions": "CF-1.8",
-        "source": f"liggghts-intruder {__version__} (intruder.studyfile)",
-        "sampling_interval_s": interval,
-        "drags": len(records),
-        "measures_columns": json.dumps(columns),
-        "measures_dtypes": json.dumps(dtypes),
-        **attrs,
-    })
+    ds.attrs.update(
+        {
+            "title": "liggghts-intruder study: drags of a grain intruder on a virtual spring",
+            "Conventions": "CF-1.8",
+            "source": f"liggghts-intruder {__version__} (intruder.studyfile)",
+            "sampling_interval_s": interval,
+            "drags": len(records),
+            "measures_columns": json.dumps(columns),
+            "measures_dtypes": json.dumps(dtypes),
+            **attrs,
+        }
+    )
     return ds
 
 
-def write(records: list[dict], path: str | Path, packings: list[int], ks: list[float],
-          vs: list[float], attrs: dict, series_dtype: str = "float64") -> Path:
+def write(
+    records: list[dict],
+    path: str | Path,
+    packings: list[int],
+    ks: list[float],
+    vs: list[float],
+    attrs: dict,
+    series_dtype: str = "float64",
+) -> Path:
     """Write the study as NetCDF-4 to `path` atomically (a temporary file, then a rename);
     returns the path. The series, stick and peak variables are compressed (zlib, shuffle), one
     chunk per run, and stored as `series_dtype` ("float32" holds the 6 significant digits of
@@ -213,8 +261,11 @@ def write(records: list[dict], path: str | Path, packings: list[int], ks: list[f
         if var.dtype.kind != "f":
             continue
         if var.ndim == 4:
-            encoding[name] = {**_COMPRESSION, "chunksizes": (1, 1, 1, var.shape[-1]),
-                              "dtype": series_dtype}
+            encoding[name] = {
+                **_COMPRESSION,
+                "chunksizes": (1, 1, 1, var.shape[-1]),
+                "dtype": series_dtype,
+            }
         else:
             encoding[name] = {"contiguous": True}
     path = Path(path)
@@ -231,6 +282,7 @@ def write(records: list[dict], path: str | Path, packings: list[int], ks: list[f
 def open_dataset(path: str | Path):
     """The study file as an xarray Dataset (its data read on access)."""
     import xarray as xr
+
     try:
         return xr.open_dataset(path, engine="netcdf4")
     except (OSError, ValueError) as e:
@@ -243,8 +295,9 @@ def measures(path: str | Path) -> pd.DataFrame:
     it was written from (the report's and the claims' input)."""
     with open_dataset(path) as ds:
         if "measures_columns" not in ds.attrs:
-            raise RunFileError(f"{path}: no measures_columns attribute: not written by "
-                                    "intruder.studyfile")
+            raise RunFileError(
+                f"{path}: no measures_columns attribute: not written by " "intruder.studyfile"
+            )
         columns = json.loads(ds.attrs["measures_columns"])
         dtypes = json.loads(ds.attrs["measures_dtypes"])
         names = {c: _COORD_COLUMNS.get(c, c) for c in columns if c not in ("K", "V")}

@@ -16,8 +16,12 @@ import pandas as pd
 from tabulate import tabulate
 
 
-def markdown(table: pd.DataFrame | list[dict] | list[list], index: str | None = None, floatfmt: str = "g",
-             columns: list[str] | None = None) -> str:
+def markdown(
+    table: pd.DataFrame | list[dict] | list[list],
+    index: str | None = None,
+    floatfmt: str = "g",
+    columns: list[str] | None = None,
+) -> str:
     """`table` as a Markdown pipe table ending in a newline. With `index`, the
     DataFrame's index is the first column, headed `index`; without, it is left out.
     `columns` heads a table given as rows of cells (lists). A table without rows gives
@@ -32,8 +36,16 @@ def markdown(table: pd.DataFrame | list[dict] | list[list], index: str | None = 
     # in a row of floats; text cells stay as written ("4.10" is not re-read as 4.1)
     rows = [list(r) for r in df.itertuples(index=False, name=None)]
     # (tabulate's per-column disable_numparse fails on a table without rows: nothing to parse)
-    return tabulate(rows, headers=list(df.columns), tablefmt="pipe", floatfmt=floatfmt,
-                    disable_numparse=(text or False) if rows else True) + "\n"
+    return (
+        tabulate(
+            rows,
+            headers=list(df.columns),
+            tablefmt="pipe",
+            floatfmt=floatfmt,
+            disable_numparse=(text or False) if rows else True,
+        )
+        + "\n"
+    )
 
 
 def _escape(cell):

@@ -7,8 +7,10 @@ import pytest
 try:
     from intruder.paths import find_driver
 except ImportError as e:  # not installed: say how, rather than fail in every file
-    raise pytest.UsageError(f"{e}: install the package first (bash scripts/install-python.sh), "
-                            "then run .venv/bin/python -m pytest") from e
+    raise pytest.UsageError(
+        f"{e}: install the package first (bash scripts/install-python.sh), "
+        "then run .venv/bin/python -m pytest"
+    ) from e
 
 
 def pytest_collection_modifyitems(config, items):
@@ -22,8 +24,11 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: a test of tens of seconds (whole studies under stress); "
-                                       "deselect with -m 'not slow'")
+    config.addinivalue_line(
+        "markers",
+        "slow: a test of tens of seconds (whole studies under stress); "
+        "deselect with -m 'not slow'",
+    )
 
 
 @pytest.fixture(scope="session")

@@ -11,8 +11,15 @@ from intruder.diagnosis import recording as rec
 from intruder.diagnosis import report, stats
 from intruder.diagnosis.chain import as_recorded
 
-def toy_drag(packing: int, k: float = 20000.0, v: float = 1.0, ramp: float = 0.0,
-             duration: float = 0.8, dt: float = 5e-4) -> pd.DataFrame:
+
+def toy_drag(
+    packing: int,
+    k: float = 20000.0,
+    v: float = 1.0,
+    ramp: float = 0.0,
+    duration: float = 0.8,
+    dt: float = 5e-4,
+) -> pd.DataFrame:
     """A spring-block stick-slip: the intruder sticks until T exceeds a static threshold
     drawn per slip (the packing is the random stream), then slips and the tension falls
     to a fraction of it. Sampled at 2 kHz like series.csv, with the positions."""
@@ -29,12 +36,19 @@ def toy_drag(packing: int, k: float = 20000.0, v: float = 1.0, ramp: float = 0.0
             threshold = rng.uniform(60, 140)
         out.append(tension)
         xs.append(x)
-    return pd.DataFrame({"time_s": t, "tension_N": out, "tether_x_m": 0.1 + tether,
-                         "intruder_x_m": 0.1 + np.array(xs)})
+    return pd.DataFrame(
+        {
+            "time_s": t,
+            "tension_N": out,
+            "tether_x_m": 0.1 + tether,
+            "intruder_x_m": 0.1 + np.array(xs),
+        }
+    )
 
 
 class ToySimulator:
     """The simulator's interface over :func:`toy_drag` (K and a ramp are its deck variables)."""
+
     setup = "toy"
     settings: dict = {}
     model = "toy"
@@ -44,14 +58,17 @@ class ToySimulator:
         return {"K": 20000.0, "V": 1.0}
 
     def drag(self, p, variables):
-        return toy_drag(p, k=float(variables.get("K", 20000.0)), ramp=float(variables.get("ramp", 0.0)))
+        return toy_drag(
+            p, k=float(variables.get("K", 20000.0)), ramp=float(variables.get("ramp", 0.0))
+        )
 
     def drags(self, jobs):
         return [self.drag(p, v) for p, v in jobs]
 
 
-def write_recording(path, series, chain=(), seed=1, lead=0.12, zero=1.3, noise=0.3, rate=1000.0,
-                    positions=False):
+def write_recording(
+    path, series, chain=(), seed=1, lead=0.12, zero=1.3, noise=0.3, rate=1000.0, positions=False
+):
     """A load-cell recording of `series` through the chain effects `chain`: an idle lead-in, a
     zero offset and Gaussian noise; with `positions` the two position channels too."""
     rng = np.random.default_rng(seed)
@@ -72,8 +89,15 @@ EFFECTS = ["sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"]
 def run_toy(path, tmp_path, effects=EFFECTS, positions=True):
     """The diagnosis of the recording at `path` against the toy, its report written to
     tmp_path/report; returns the summary (diagnosis.json)."""
-    d = dg.run(rec.load(path), ToySimulator(), seeds=12, max_seeds=12, effect_names=effects,
-               log=lambda *a: None, use_positions=positions)
+    d = dg.run(
+        rec.load(path),
+        ToySimulator(),
+        seeds=12,
+        max_seeds=12,
+        effect_names=effects,
+        log=lambda *a: None,
+        use_positions=positions,
+    )
     report.write(d, tmp_path / "report")
     return d.summary
 
@@ -92,6 +116,21 @@ def ramped(t, t0, t_r, shape, v=1.0):
 
 def detect_points(points: dict) -> dict:
     """A detectability record ({name: [(value, expected t, packings, calls)]}) at n = 12."""
-    return {"critical_t": 4.78, "n": 12, "effects": {
-        name: [{"value": v, "coordinate": v, "expected_t": t, "power": stats.detection_power(t, 4.78, 12),
-                "packings": k, "calls": c} for v, t, k, c in pts] for name, pts in points.items()}}
+    return {
+        "critical_t": 4.78,
+        "n": 12,
+        "effects": {
+            name: [
+                {
+                    "value": v,
+                    "coordinate": v,
+                    "expected_t": t,
+                    "power": stats.detection_power(t, 4.78, 12),
+                    "packings": k,
+                    "calls": c,
+                }
+                for v, t, k, c in pts
+            ]
+            for name, pts in points.items()
+        },
+    }

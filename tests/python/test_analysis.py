@@ -7,8 +7,15 @@ from intruder.paper import analysis
 
 
 def test_aggregate_gives_mean_sd_and_count_per_case():
-    rows = pd.DataFrame({"K": [1, 1, 2], "V": [1, 1, 1], "packing": ["p00", "p01", "p00"],
-                         "max_tension_N": [1.0, 3.0, 5.0], "stick_slip": [True, False, True]})
+    rows = pd.DataFrame(
+        {
+            "K": [1, 1, 2],
+            "V": [1, 1, 1],
+            "packing": ["p00", "p01", "p00"],
+            "max_tension_N": [1.0, 3.0, 5.0],
+            "stick_slip": [True, False, True],
+        }
+    )
     a = analysis.aggregate(rows).set_index(["K", "V"])
     assert a.loc[(1, 1), "max_tension_N"] == 2.0
     assert a.loc[(1, 1), "max_tension_N_sd"] == pytest.approx(np.sqrt(2.0))

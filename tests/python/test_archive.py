@@ -1,5 +1,4 @@
 """intruder.archive: compact results round-trip, stay small, and the runners resume from them."""
-import json
 
 import numpy as np
 import pandas as pd
@@ -15,37 +14,70 @@ def fake_drag(folder, n=20000, k=1000.0, v=0.5):
     folder.mkdir(parents=True)
     t = np.arange(n) * 5e-4
     x = 0.02 + v * t * 0.9
-    cols = {"time_s": t, "tether_x_m": 0.02 + v * t, "intruder_x_m": x, "intruder_z_m": 0.1 + 0 * t,
-            "intruder_vx_m_s": np.where(np.arange(n) % 50 < 10, 0.0, v), "tension_N": 25 + np.sin(t * 40),
-            "f_intr_x_N": -(25 + np.sin(t * 40)), "contacts": 6 + 0 * t, "w_spring_J": 25 * (x - 0.02),
-            "w_intruder_literal_J": -25 * (x - 0.02), "w_bulk_J": 25 * (x - 0.02), "w_bulk_fraction": 0.99 + 0 * t,
-            "chains_short": 3 + (np.arange(n) % 7), "chains_long": 1 + 0 * t, "froude": 0.1 + 0 * t,
-            "solid_fraction": 0.6 + 0 * t, "f_damp_x_N": 0.5 + 0 * t, "f_neigh_x_N": 5 + 0 * t,
-            "d_visc_J": 1e-3 * t, "d_fric_J": 2e-3 * t}
+    cols = {
+        "time_s": t,
+        "tether_x_m": 0.02 + v * t,
+        "intruder_x_m": x,
+        "intruder_z_m": 0.1 + 0 * t,
+        "intruder_vx_m_s": np.where(np.arange(n) % 50 < 10, 0.0, v),
+        "tension_N": 25 + np.sin(t * 40),
+        "f_intr_x_N": -(25 + np.sin(t * 40)),
+        "contacts": 6 + 0 * t,
+        "w_spring_J": 25 * (x - 0.02),
+        "w_intruder_literal_J": -25 * (x - 0.02),
+        "w_bulk_J": 25 * (x - 0.02),
+        "w_bulk_fraction": 0.99 + 0 * t,
+        "chains_short": 3 + (np.arange(n) % 7),
+        "chains_long": 1 + 0 * t,
+        "froude": 0.1 + 0 * t,
+        "solid_fraction": 0.6 + 0 * t,
+        "f_damp_x_N": 0.5 + 0 * t,
+        "f_neigh_x_N": 5 + 0 * t,
+        "d_visc_J": 1e-3 * t,
+        "d_fric_J": 2e-3 * t,
+    }
     pd.DataFrame(cols).to_csv(folder / "series.csv", index=False)
-    (folder / "drag.txt").write_text(f"delta_m = 0.01\nx_start_m = 0.02\nx_stop_m = {x[-1] * 0.99}\n"
-                                     f"K_N_per_m = {k}\nV_m_per_s = {v}\ndrag_time_s = {t[-1]}\n")
-    write_json_atomic(folder / "meta.json", {"stage": "drag", "status": "ok", "wall_time_s": 12.5, "ranks": 2})
+    (folder / "drag.txt").write_text(
+        f"delta_m = 0.01\nx_start_m = 0.02\nx_stop_m = {x[-1] * 0.99}\n"
+        f"K_N_per_m = {k}\nV_m_per_s = {v}\ndrag_time_s = {t[-1]}\n"
+    )
+    write_json_atomic(
+        folder / "meta.json", {"stage": "drag", "status": "ok", "wall_time_s": 12.5, "ranks": 2}
+    )
     return pd.DataFrame(cols)
 
 
 def test_round_trip_keeps_the_measures_of_the_full_series_and_is_small(tmp_path):
     series = fake_drag(tmp_path / "run")
-    path = archive.save(tmp_path / "arch", "k1000_v0.5/p00", tmp_path / "run", extra={"cpu_time_s": 20.0})
-    assert path.stat().st_size < 60_000                    # a few tens of kB, not the 20 000-row series
+    path = archive.save(
+        tmp_path / "arch", "k1000_v0.5/p00", tmp_path / "run", extra={"cpu_time_s": 20.0}
+    )
+    assert path.stat().st_size < 60_000  # a few tens of kB, not the 20 000-row series
     rec = archive.load(tmp_path / "arch", "k1000_v0.5/p00")
     assert len(rec["series"]) <= archive.MAX_ROWS and rec["series_rows"] == len(series)
     # the measures were taken from the full series, not the downsampled one
     assert rec["measures"]["window_samples"] > archive.MAX_ROWS
-    assert abs(rec["measures"]["mean_tension_N"] - series["tension_N"][series["intruder_x_m"] >= 0.04].mean()) < 0.1
+    assert (
+        abs(
+            rec["measures"]["mean_tension_N"]
+            - series["tension_N"][series["intruder_x_m"] >= 0.04].mean()
+        )
+        < 0.1
+    )
     assert abs(rec["measures"]["share_damping"] - 0.5 / 25) < 2e-3
-    assert archive.core_hours(rec) == 20.0 / 3600          # CPU time where recorded, not wall x ranks
+    assert archive.core_hours(rec) == 20.0 / 3600  # CPU time where recorded, not wall x ranks
     df = archive.study_measures(tmp_path / "arch")
     assert list(df["key"]) == ["k1000_v0.5/p00"] and df["packing"].iloc[0] == "p00"
 
 
 def test_extension_at_a_time_after_the_drag_ended_is_nan(tmp_path):
-    s = pd.DataFrame({"time_s": [0.0, 0.01, 0.02], "tether_x_m": [0.0, 0.08, 0.16], "intruder_x_m": [0.0, 0.05, 0.1]})
+    s = pd.DataFrame(
+        {
+            "time_s": [0.0, 0.01, 0.02],
+            "tether_x_m": [0.0, 0.08, 0.16],
+            "intruder_x_m": [0.0, 0.05, 0.1],
+        }
+    )
     assert archive.extension_at(s, 0.015) == 0.045
     assert np.isnan(archive.extension_at(s, 0.22))
 
@@ -68,7 +100,7 @@ def test_study_resumes_from_the_archive_without_run_folders(tmp_path):
 def test_hypothesis_jobs_skip_archived_drags_and_unneeded_settles():
     all_jobs = hypotheses.jobs_for(["d25", "d25_tether3d"], 1, set())
     settles = [j for j in all_jobs if j.hypothesis is None]
-    assert [j.key for j in settles] == ["packings/d25/p00"]    # one packing read by both hypotheses
+    assert [j.key for j in settles] == ["packings/d25/p00"]  # one packing read by both hypotheses
     done = {j.key for j in all_jobs if j.hypothesis == "d25"}
     left = hypotheses.jobs_for(["d25", "d25_tether3d"], 1, done)
     assert all(j.hypothesis in (None, "d25_tether3d") for j in left)
@@ -86,7 +118,11 @@ def test_hypothesis_table_pairs_the_traverse_ratio_by_packing(tmp_path):
             fake_drag(tmp_path / "src" / key, n=n, k=k, v=0.25)
             archive.save(arch, key, tmp_path / "src" / key)
     text = hypotheses.table(arch)
-    row = next(line for line in text.splitlines() if line.split("|")[1:2] and line.split("|")[1].strip() == "d25")
+    row = next(
+        line
+        for line in text.splitlines()
+        if line.split("|")[1:2] and line.split("|")[1].strip() == "d25"
+    )
     # per packing 0.5 and 0.8: mean 0.65, sd 0.21, two packings
     assert "0.65 ± 0.21 (2)" in row
 
@@ -103,7 +139,10 @@ def test_an_archive_cut_short_is_not_a_finished_run(tmp_path):
     cut = archive.path_for(study.archive, drags[0].key)
     cut.write_bytes(cut.read_bytes()[:300])
     assert study.pending() == [Run(0), drags[0]]
-    assert archive.keys(study.archive) - archive.keys(study.archive, verified=True) == {drags[0].key}
+    assert archive.keys(study.archive) - archive.keys(study.archive, verified=True) == {
+        drags[0].key
+    }
     import pytest
+
     with pytest.raises(RunFileError, match=f"{cut} is not a whole archive"):
         archive.study_measures(study.archive)

@@ -1,7 +1,6 @@
 """intruder.paper.claims: every rule passes on a world where the paper's statement holds and
 fails on a counter-example (claims_world.py); the spread flag is two-sided; what the study
 lacks is 'not tested', never retargeted."""
-import numpy as np
 import pandas as pd
 import pytest
 
@@ -58,7 +57,7 @@ def test_uncheckable_statements_say_why(paper_world):
 
 def test_a_missing_case_is_not_tested_not_retargeted():
     w = W.world()
-    w["drags"] = w["drags"][w["drags"]["K"] != C.K01]    # a reduced study without 0.1 kN/m
+    w["drags"] = w["drags"][w["drags"]["K"] != C.K01]  # a reduced study without 0.1 kN/m
     t = table(w)
     for key in ("fmax-soft-largest-slow", "fmax-soft-smallest-fast", "fmax-order-stiff"):
         assert t.loc[key, "verdict"] == C.NOT_TESTED
@@ -80,17 +79,24 @@ def test_a_denominator_within_its_spread_of_zero_is_not_tested():
 def test_events_not_resolved_in_time_are_not_tested():
     w = W.world()
     d = w["drags"]
-    d.loc[d["K"] == C.K100, "events_resolved"] = 0.0   # sampled every 0.5 ms at 100 kN/m
+    d.loc[d["K"] == C.K100, "events_resolved"] = 0.0  # sampled every 0.5 ms at 100 kN/m
     t = table(w)
-    for key in ("no-stick-slip-stiff-fast", "rapid-stick-slip-stiff", "cycles-faster-stiff",
-                "critical-sooner-stiff", "longer-sticks-softer"):
+    for key in (
+        "no-stick-slip-stiff-fast",
+        "rapid-stick-slip-stiff",
+        "cycles-faster-stiff",
+        "critical-sooner-stiff",
+        "longer-sticks-softer",
+    ):
         assert t.loc[key, "verdict"] == C.NOT_TESTED, key
         assert "not resolved in time" in t.loc[key, "ours"]
 
 
 def test_the_spread_flag_is_two_sided():
     rule = C.band(0.4, 0.6)
-    claim = C.Claim("x", "s", "a ratio of about a half", lambda v: v.get(C.K1, 1.0, "m"), rule, "outside")
+    claim = C.Claim(
+        "x", "s", "a ratio of about a half", lambda v: v.get(C.K1, 1.0, "m"), rule, "outside"
+    )
     # a hit near its upper edge: the verdict at value + sd differs
     rows = pd.DataFrame({"K": C.K1, "V": 1.0, "packing": W.PACKINGS, "m": [0.55, 0.65, 0.50, 0.62]})
     r = C.evaluate_claim(claim, C.Evidence(drags=rows))
@@ -128,7 +134,7 @@ def test_the_chosen_readings_and_the_sensitivity_table():
     assert readings == {"literal", "damping", "neighbours", "dissipation"}
     w = W.world()
     d = w["drags"]
-    d["w_bulk_fraction_literal"] = 2.0      # Eq. 7 taken literally: ~200 % in a quasi-static drag
+    d["w_bulk_fraction_literal"] = 2.0  # Eq. 7 taken literally: ~200 % in a quasi-static drag
     d["w_bulk_fraction_dissipation"] = d["w_bulk_fraction"]
     s = table(w, [c for c in C.SENSITIVITY if c.reading in ("literal", "dissipation")])
     assert s.loc["efficiency-80[literal]", "verdict"] == C.NOT_REPRODUCED
@@ -141,7 +147,7 @@ def test_tally_counts_each_statement_once(paper_world):
     assert t[C.REPRODUCED] == len(CHECKABLE)
     assert sum(t[v] for v in C.VERDICTS) == len(C.CLAIMS)
     md = C.to_markdown(paper_world.reset_index())
-    assert len(md.strip().splitlines()) == len(C.CLAIMS) + 2   # a header, its rule, a row each
+    assert len(md.strip().splitlines()) == len(C.CLAIMS) + 2  # a header, its rule, a row each
 
 
 def test_rules_markdown_lists_every_claim():
@@ -152,5 +158,6 @@ def test_rules_markdown_lists_every_claim():
 
 def test_the_docs_rule_list_is_generated_from_the_table():
     from pathlib import Path
+
     doc = Path(__file__).resolve().parents[2] / "docs" / "claims_rules.md"
     assert C.rules_markdown() in doc.read_text()

@@ -9,8 +9,13 @@ from intruder.diagnosis import diagnose
 from intruder.paper import figure_chains, report
 from intruder.study import hypotheses, runner
 
-MAINS = {"intruder-study": runner.main, "intruder-report": report.main, "intruder-diagnose": diagnose.main,
-         "intruder-figure-chains": figure_chains.main, "python -m intruder.study.hypotheses": hypotheses.main}
+MAINS = {
+    "intruder-study": runner.main,
+    "intruder-report": report.main,
+    "intruder-diagnose": diagnose.main,
+    "intruder-figure-chains": figure_chains.main,
+    "python -m intruder.study.hypotheses": hypotheses.main,
+}
 
 
 class _Parsed(Exception):
@@ -73,5 +78,9 @@ def test_every_command_prints_the_packages_version(name, capsys):
         MAINS[name](["--version"])
     assert stop.value.code == 0
     assert capsys.readouterr().out == f"{name} {intruder.__version__}\n"
-    version = (intruder.paths.CHECKOUT / "VERSION").read_text().strip() if intruder.paths.CHECKOUT else None
+    version = (
+        (intruder.paths.CHECKOUT / "VERSION").read_text().strip()
+        if intruder.paths.CHECKOUT
+        else None
+    )
     assert version in (None, intruder.__version__)

@@ -10,8 +10,13 @@ from intruder.study import cost
 def record(folder, key, cpu, wall):
     path = folder / (key + ".json.gz")
     path.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"stage": "settle" if key.startswith("packings/") else "drag", "status": "ok",
-            "cpu_time_s": cpu, "wall_time_s": wall, "ranks": 1}
+    meta = {
+        "stage": "settle" if key.startswith("packings/") else "drag",
+        "status": "ok",
+        "cpu_time_s": cpu,
+        "wall_time_s": wall,
+        "ranks": 1,
+    }
     with gzip.open(path, "wt") as f:
         json.dump({"format": 2, "key": key, "meta": meta, "extra": {}}, f)
 
@@ -31,4 +36,4 @@ def test_per_packing_cost_and_the_programme_against_the_model(tmp_path):
     per = 3960 / 3600
     assert f"per packing {per:.3f} core-h" in text
     assert f"ratio {per / (cost.MODEL_PROGRAMME_CORE_H / cost.MODEL_PACKINGS):.2f}" in text
-    assert "4.00 h at 28% of a core" in text   # 1.1 core-h over 4.0 h of wall time
+    assert "4.00 h at 28% of a core" in text  # 1.1 core-h over 4.0 h of wall time

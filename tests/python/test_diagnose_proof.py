@@ -19,20 +19,40 @@ REPO = Path(__file__).resolve().parents[2]
 pytestmark = [pytest.mark.driver, pytest.mark.slow]
 
 
-@pytest.mark.parametrize("channels", [[], ["--positions", "--spin"]], ids=["tension", "every-channel"])
+@pytest.mark.parametrize(
+    "channels", [[], ["--positions", "--spin"]], ids=["tension", "every-channel"]
+)
 def test_reduced_proof_meets_the_targets(tmp_path, ci_diagnose_cache, channels):
-    p = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_diagnose.py"), "--profile", "ci",
-                        "--out", str(tmp_path), "--cache", str(ci_diagnose_cache), "--jobs", "2", *channels],
-                       capture_output=True, text=True, timeout=2400)
+    p = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "benchmarks" / "bench_diagnose.py"),
+            "--profile",
+            "ci",
+            "--out",
+            str(tmp_path),
+            "--cache",
+            str(ci_diagnose_cache),
+            "--jobs",
+            "2",
+            *channels,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=2400,
+    )
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     rows = json.loads((tmp_path / "proof.json").read_text())
     nulls = [r for r in rows if r["truth"] == "none"]
     cases = [r for r in rows if r["truth"] != "none"]
     assert len(nulls) == 2 and len(cases) == 3
-    assert all(r["diagnosis"] in ("none", "unidentified") for r in nulls), [r["diagnosis"] for r in nulls]
+    assert all(r["diagnosis"] in ("none", "unidentified") for r in nulls), [
+        r["diagnosis"] for r in nulls
+    ]
     # never a wrong name: a recording with an effect is named right, or not named
-    assert all(r["diagnosis"] in (r["truth"], "none", "unidentified") for r in cases), \
-        [(r["truth"], r["diagnosis"]) for r in cases]
+    assert all(r["diagnosis"] in (r["truth"], "none", "unidentified") for r in cases), [
+        (r["truth"], r["diagnosis"]) for r in cases
+    ]
     right = [r for r in cases if r["diagnosis"] == r["truth"]]
     assert len(right) >= 2, [(r["truth"], r["diagnosis"]) for r in cases]
     for r in right:

@@ -35,8 +35,9 @@ def test_toy_null_recording_claims_nothing(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name,value", [("sensor_lowpass", 20.0), ("sensor_lowpass_2nd", 20.0),
-                                        ("pulley_friction", 0.3)])
+@pytest.mark.parametrize(
+    "name,value", [("sensor_lowpass", 20.0), ("sensor_lowpass_2nd", 20.0), ("pulley_friction", 0.3)]
+)
 def test_toy_concealed_chain_effect_is_named_and_fitted(tmp_path, name, value):
     path = write_recording(tmp_path / "rec.csv", toy_drag(501), [(fx.EFFECTS[name], value)])
     r = run_toy(path, tmp_path)
@@ -68,28 +69,41 @@ def test_toy_physics_outside_the_library_is_unidentified_not_misnamed(tmp_path):
     r = run_toy(write_recording(tmp_path / "rec.csv", s), tmp_path)
     assert r["mismatch"] is True
     assert r["diagnosis"] == "unidentified", (r["diagnosis"], r["gate"])
-    assert r["candidates"] and "outside the library" in (tmp_path / "report" / "report.md").read_text()
+    assert (
+        r["candidates"] and "outside the library" in (tmp_path / "report" / "report.md").read_text()
+    )
 
 
 @pytest.mark.slow
 def test_toy_two_effects_at_once_are_named_as_a_pair(tmp_path):
     chain = [(fx.EFFECTS["pulley_friction"], 0.3), (fx.EFFECTS["sensor_lowpass"], 20.0)]
-    r = run_toy(write_recording(tmp_path / "rec.csv", toy_drag(504), chain), tmp_path,
-                effects=["sensor_lowpass", "pulley_friction", "chain_compliance"])
-    assert r["diagnosis"] in ("pulley_friction+sensor_lowpass", "sensor_lowpass+pulley_friction"), \
-        (r["diagnosis"], r["gate"])
+    r = run_toy(
+        write_recording(tmp_path / "rec.csv", toy_drag(504), chain),
+        tmp_path,
+        effects=["sensor_lowpass", "pulley_friction", "chain_compliance"],
+    )
+    assert r["diagnosis"] in ("pulley_friction+sensor_lowpass", "sensor_lowpass+pulley_friction"), (
+        r["diagnosis"],
+        r["gate"],
+    )
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("hidden", [{"sensor_lowpass"}, {"sensor_lowpass", "pulley_friction", "drag_ramp",
-                                                         "chain_compliance"}])
-def test_an_effect_the_setup_does_not_show_is_neither_candidate_nor_runner_up(tmp_path, monkeypatch, hidden):
+@pytest.mark.parametrize(
+    "hidden",
+    [{"sensor_lowpass"}, {"sensor_lowpass", "pulley_friction", "drag_ramp", "chain_compliance"}],
+)
+def test_an_effect_the_setup_does_not_show_is_neither_candidate_nor_runner_up(
+    tmp_path, monkeypatch, hidden
+):
     """A concealed pulley (the low-pass its usual runner-up): with the low-pass marked as not
     shown, the gate judges the pulley against another runner-up; with nothing shown, nothing
     is rerun and the outcome is unidentified, said in the report."""
     real = gate.shown
     monkeypatch.setattr(gate, "shown", lambda det: real(det) - hidden)
-    path = write_recording(tmp_path / "rec.csv", toy_drag(501), [(fx.EFFECTS["pulley_friction"], 0.3)])
+    path = write_recording(
+        tmp_path / "rec.csv", toy_drag(501), [(fx.EFFECTS["pulley_friction"], 0.3)]
+    )
     r = run_toy(path, tmp_path)
     marks = {x["physics"]: x["shown"] for x in r["ranking"]}
     assert all(marks[p] is False for p in hidden if p in marks) and r["mismatch"] is True
@@ -104,43 +118,65 @@ def test_an_effect_the_setup_does_not_show_is_neither_candidate_nor_runner_up(tm
         assert "Not candidates for the gate" in text and "sensor_lowpass" in text
 
 
-@pytest.mark.parametrize("content,message", [
-    ("time_s,force\n0,1\n", "missing column"),
-    ("time_s,tension_N\n" + "".join(f"{i * 1e-3},{'nan' if i == 50 else 1.0}\n" for i in range(200)),
-     "non-finite"),
-    ("time_s,tension_N,intruder_wy_rad_s\n" + "".join(f"{i * 1e-3},1.0,{'inf' if i == 60 else 0.0}\n"
-                                                     for i in range(200)),
-     "column intruder_wy_rad_s has 1 missing or non-finite value(s), first at row 62"),
-    ("time_s,tension_N\n" + "".join(f"{(i % 150) * 1e-3},1.0\n" for i in range(200)), "does not increase"),
-    ("time_s,tension_N\n" + "".join(f"{i * 1e-3},1.0\n" for i in range(300)), "no drag found"),
-])
+@pytest.mark.parametrize(
+    "content,message",
+    [
+        ("time_s,force\n0,1\n", "missing column"),
+        (
+            "time_s,tension_N\n"
+            + "".join(f"{i * 1e-3},{'nan' if i == 50 else 1.0}\n" for i in range(200)),
+            "non-finite",
+        ),
+        (
+            "time_s,tension_N,intruder_wy_rad_s\n"
+            + "".join(f"{i * 1e-3},1.0,{'inf' if i == 60 else 0.0}\n" for i in range(200)),
+            "column intruder_wy_rad_s has 1 missing or non-finite value(s), first at row 62",
+        ),
+        (
+            "time_s,tension_N\n" + "".join(f"{(i % 150) * 1e-3},1.0\n" for i in range(200)),
+            "does not increase",
+        ),
+        ("time_s,tension_N\n" + "".join(f"{i * 1e-3},1.0\n" for i in range(300)), "no drag found"),
+    ],
+)
 def test_cli_bad_recording_exits_2_with_a_message(tmp_path, content, message):
     path = tmp_path / "bad.csv"
     path.write_text(content)
     with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
-        p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
-                           stdout=out, stderr=err)
+        p = subprocess.run(
+            DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
+            stdout=out,
+            stderr=err,
+        )
     assert p.returncode == 2
     assert message in (tmp_path / "stderr").read_text()
     assert not list((tmp_path / "c").glob("*/packings"))  # nothing was simulated
 
 
-@pytest.mark.parametrize("args,message", [
-    (["--jobs", "0"], "--jobs 0"),
-    (["--seeds", "3"], "--seeds 3"),
-    (["--set", "phi_gg"], "expected NAME=VALUE"),
-    (["--set", "wire_gide=0"], "--set wire_gide: not a variable"),
-    (["--set", "K=soft"], "--set K=soft: K is not a number"),
-    (["--set", "K=nan"], "--set K=nan: K is not a number: a finite decimal number is expected"),
-    (["--set", "seed=10007"], "--set seed: set by the diagnosis"),
-    (["--set", "K=1", "--set", "K=2"], "--set K: given twice"),
-    (["--effects", "sensor_lowpass,magic"], "unknown effect(s) magic"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--jobs", "0"], "--jobs 0"),
+        (["--seeds", "3"], "--seeds 3"),
+        (["--set", "phi_gg"], "expected NAME=VALUE"),
+        (["--set", "wire_gide=0"], "--set wire_gide: not a variable"),
+        (["--set", "K=soft"], "--set K=soft: K is not a number"),
+        (["--set", "K=nan"], "--set K=nan: K is not a number: a finite decimal number is expected"),
+        (["--set", "seed=10007"], "--set seed: set by the diagnosis"),
+        (["--set", "K=1", "--set", "K=2"], "--set K: given twice"),
+        (["--effects", "sensor_lowpass,magic"], "unknown effect(s) magic"),
+    ],
+)
 def test_cli_bad_arguments_exit_2_before_any_run(tmp_path, args, message):
     path = write_recording(tmp_path / "r.csv", toy_drag(506))
     with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
-        p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")]
-                           + args, stdout=out, stderr=err)
+        p = subprocess.run(
+            DIAGNOSE
+            + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")]
+            + args,
+            stdout=out,
+            stderr=err,
+        )
     assert p.returncode == 2
     assert message in (tmp_path / "stderr").read_text()
     assert not list((tmp_path / "c").glob("*/packings"))
@@ -155,8 +191,11 @@ def test_cli_tether_channel_that_never_moves_exits_2_before_any_run(tmp_path):
     df["tether_x_m"] = 0.1
     df.to_csv(path, index=False)
     with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
-        p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
-                           stdout=out, stderr=err)
+        p = subprocess.run(
+            DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
+            stdout=out,
+            stderr=err,
+        )
     assert p.returncode == 2
     text = (tmp_path / "stderr").read_text()
     assert "the tether channel never moves" in text and "--no-positions" in text
@@ -166,8 +205,11 @@ def test_cli_tether_channel_that_never_moves_exits_2_before_any_run(tmp_path):
 def test_cli_out_that_is_a_file_exits_2(tmp_path):
     path = write_recording(tmp_path / "r.csv", toy_drag(507))
     (tmp_path / "o").write_text("")
-    p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 2 and "--out" in p.stderr and "not a folder" in p.stderr
 
 
@@ -177,15 +219,35 @@ def test_cli_a_set_up_prepared_for_another_exits_2_before_any_run(tmp_path):
     bad arguments exit 2 too."""
     path = write_recording(tmp_path / "r.csv", toy_drag(510))
     (tmp_path / "prep").mkdir()
-    p = subprocess.run(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c"),
-                                   "--prepared", str(tmp_path / "prep")], capture_output=True, text=True)
+    p = subprocess.run(
+        DIAGNOSE
+        + [
+            str(path),
+            "--out",
+            str(tmp_path / "o"),
+            "--cache",
+            str(tmp_path / "c"),
+            "--prepared",
+            str(tmp_path / "prep"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 2, p.stderr
     assert "--prepared" in p.stderr and "not prepared for setup calibration" in p.stderr
     assert "no prepared set-up" in p.stderr and "intruder-diagnose prepare" in p.stderr
     assert not list((tmp_path / "c").glob("*/packings"))
-    for args, message in ((["--packings", "3"], "--packings 3"), (["--effects", "magic"], "unknown effect(s) magic"),
-                          (["--task", "1", "--slurm"], "--task and --slurm"), (["--task", "100000"], "--task 100000")):
-        p = subprocess.run(DIAGNOSE + ["prepare", "--cache", str(tmp_path / "c")] + args, capture_output=True, text=True)
+    for args, message in (
+        (["--packings", "3"], "--packings 3"),
+        (["--effects", "magic"], "unknown effect(s) magic"),
+        (["--task", "1", "--slurm"], "--task and --slurm"),
+        (["--task", "100000"], "--task 100000"),
+    ):
+        p = subprocess.run(
+            DIAGNOSE + ["prepare", "--cache", str(tmp_path / "c")] + args,
+            capture_output=True,
+            text=True,
+        )
         assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
     assert not list((tmp_path / "c").glob("*/packings"))
 
@@ -197,15 +259,33 @@ def test_sigterm_ends_the_diagnosis_and_its_liggghts_child(tmp_path):
     import signal
     import time
     from intruder.diagnosis.simulator import Simulator
+
     cache = tmp_path / "cache"
     path = write_recording(tmp_path / "r.csv", toy_drag(508))
     with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
-        p = subprocess.Popen(DIAGNOSE + [str(path), "--out", str(tmp_path / "o"), "--cache", str(cache),
-                                         "--set", "box_x=0.6", "--set", "x_stop_m=0.5"], stdout=out, stderr=err)
+        p = subprocess.Popen(
+            DIAGNOSE
+            + [
+                str(path),
+                "--out",
+                str(tmp_path / "o"),
+                "--cache",
+                str(cache),
+                "--set",
+                "box_x=0.6",
+                "--set",
+                "x_stop_m=0.5",
+            ],
+            stdout=out,
+            stderr=err,
+        )
 
         def children():
-            q = subprocess.run(["pgrep", "-f", f"liggghts-intruder .*{cache}"], capture_output=True, text=True)
+            q = subprocess.run(
+                ["pgrep", "-f", f"liggghts-intruder .*{cache}"], capture_output=True, text=True
+            )
             return [int(x) for x in q.stdout.split()]
+
         deadline = time.monotonic() + 120
         while not children() and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -230,14 +310,23 @@ def test_the_expected_tension_without_a_cached_drag_is_the_set_ups_overburden_fr
 
     from intruder.decks import deck_defaults
     from intruder.diagnosis.diagnose import GRAVITY, expected_peak
+
     for setup in ("calibration", "parametric"):
         d = deck_defaults(setup)
         sigma = float(d["phi_fill"]) * float(d["rho"]) * GRAVITY * float(d["cover"])
         area = math.pi * (float(d["delta"]) * float(d["d_intr_ratio"])) ** 2 / 4
         sim = SimpleNamespace(setup=setup, settings={}, finished_drag=lambda p, v: None)
         assert expected_peak(sim) == pytest.approx(40.0 * sigma * area)
-        deeper = SimpleNamespace(setup=setup, settings={"cover": str(2 * float(d["cover"]))},
-                                 finished_drag=lambda p, v: None)
+        deeper = SimpleNamespace(
+            setup=setup,
+            settings={"cover": str(2 * float(d["cover"]))},
+            finished_drag=lambda p, v: None,
+        )
         assert expected_peak(deeper) == pytest.approx(2 * expected_peak(sim))
-    assert 20.0 < expected_peak(SimpleNamespace(setup="calibration", settings={},
-                                                finished_drag=lambda p, v: None)) < 60.0
+    assert (
+        20.0
+        < expected_peak(
+            SimpleNamespace(setup="calibration", settings={}, finished_drag=lambda p, v: None)
+        )
+        < 60.0
+    )

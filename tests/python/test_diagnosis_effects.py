@@ -28,8 +28,13 @@ def test_second_order_lowpass_is_exact_for_a_ramp_and_minus_3_dB_at_its_cutoff()
     wd = wn * math.sqrt(1 - z * z)
 
     def exact(t):
-        return t - 2 * z / wn + np.exp(-z * wn * t) * ((2 * z / wn) * np.cos(wd * t)
-                                                       + ((2 * z * z - 1) / wd) * np.sin(wd * t))
+        return (
+            t
+            - 2 * z / wn
+            + np.exp(-z * wn * t)
+            * ((2 * z / wn) * np.cos(wd * t) + ((2 * z * z - 1) / wd) * np.sin(wd * t))
+        )
+
     t = np.arange(0.0, 0.5, 1e-3)
     assert np.max(np.abs(fx.lowpass2(t, t, fc) - exact(t))) < 1e-12
     tu = np.sort(np.r_[0.0, np.random.default_rng(1).uniform(0, 0.5, 600), 0.5])
@@ -40,7 +45,10 @@ def test_second_order_lowpass_is_exact_for_a_ramp_and_minus_3_dB_at_its_cutoff()
     # the first-order filter at the same cut-off has the same -3 dB point but a different shape
     y1 = fx.lowpass(t, np.sin(2 * math.pi * fc * t), fc)
     assert np.max(np.abs(y1[t > 2.0])) == pytest.approx(1 / math.sqrt(2), rel=1e-3)
-    assert np.max(np.abs(fx.lowpass(t[:5000], t[:5000], fc) - fx.lowpass2(t[:5000], t[:5000], fc))) > 1e-3
+    assert (
+        np.max(np.abs(fx.lowpass(t[:5000], t[:5000], fc) - fx.lowpass2(t[:5000], t[:5000], fc)))
+        > 1e-3
+    )
 
 
 def test_a_family_name_selects_its_variants():
@@ -51,8 +59,14 @@ def test_a_family_name_selects_its_variants():
     assert {e.physics for e in roll} == {"rolling_resistance"}
     # the two laws: the same coefficient and cap; epsd2 also from the pour on (prepared)
     assert roll[0].variables(0.2, {}) == {"mu_roll": 0.2}
-    assert roll[1].variables(0.2, {}) == {"mu_roll": 0.2, "roll_model": "epsd2", "prepare": "mu_roll,roll_model"}
-    assert {e.physics for e in fx.select(None)} == {e.name for e in fx.EFFECTS.values() if not e.family}
+    assert roll[1].variables(0.2, {}) == {
+        "mu_roll": 0.2,
+        "roll_model": "epsd2",
+        "prepare": "mu_roll,roll_model",
+    }
+    assert {e.physics for e in fx.select(None)} == {
+        e.name for e in fx.EFFECTS.values() if not e.family
+    }
 
 
 def test_deck_fingerprints_reach_both_ends_of_the_prior():
@@ -74,7 +88,9 @@ def test_the_intruders_own_properties_are_deck_effects_of_the_settle_or_the_drag
     drag uses); its diameter and its friction with the grains act from the pour on (the bed is
     settled around it: 'prepare'). Density and diameter are fitted in log(ratio): a coordinate
     0 when absent, symmetric for a ratio and its inverse."""
-    dens, diam, fric = (fx.EFFECTS[n] for n in ("intruder_density", "intruder_diameter", "intruder_friction"))
+    dens, diam, fric = (
+        fx.EFFECTS[n] for n in ("intruder_density", "intruder_diameter", "intruder_friction")
+    )
     assert dens.variables(0.4, {"rho": 2500.0}) == {"rho_intr": pytest.approx(1000.0)}
     assert dens.variables(0.4, {}) == {"rho_intr": pytest.approx(0.4 * 2650.0)}
     assert diam.variables(1.6, {}) == {"d_intr_ratio": 1.6, "prepare": "d_intr_ratio"}
@@ -90,10 +106,19 @@ def test_the_intruders_own_properties_are_deck_effects_of_the_settle_or_the_drag
 def test_two_effects_from_the_pour_on_keep_both_in_the_packings_variables():
     """A pair of effects that both act from the pour on (the epsd2 law and a larger intruder)
     settles its packing with the variables of both; a chain effect adds none."""
-    epsd2, diam, lp = fx.EFFECTS["rolling_resistance_epsd2"], fx.EFFECTS["intruder_diameter"], fx.EFFECTS["sensor_lowpass"]
+    epsd2, diam, lp = (
+        fx.EFFECTS["rolling_resistance_epsd2"],
+        fx.EFFECTS["intruder_diameter"],
+        fx.EFFECTS["sensor_lowpass"],
+    )
     d = fx.deck_of([(epsd2, 0.2), (diam, 1.5), (lp, 20.0)], {}, {"dense": 1, "prepare": "dense"})
-    assert d == {"mu_roll": 0.2, "roll_model": "epsd2", "d_intr_ratio": 1.5, "dense": 1,
-                 "prepare": "dense,mu_roll,roll_model,d_intr_ratio"}
+    assert d == {
+        "mu_roll": 0.2,
+        "roll_model": "epsd2",
+        "d_intr_ratio": 1.5,
+        "dense": 1,
+        "prepare": "dense,mu_roll,roll_model,d_intr_ratio",
+    }
     assert fx.deck_of([(fx.EFFECTS["drag_ramp"], 0.1)], {}) == {"ramp": 0.1}
 
 
@@ -104,6 +129,7 @@ def test_the_material_and_the_spring_come_from_the_decks(tmp_path, monkeypatch):
     import shutil
 
     from intruder import decks, paths
+
     d = decks.deck_variables()
     assert fx.MU_GG == pytest.approx(math.tan(math.radians(float(d["phi_gg"]))))
     assert fx.MU_GW == pytest.approx(math.tan(math.radians(float(d["phi_gw"]))))
@@ -124,7 +150,9 @@ def test_the_material_and_the_spring_come_from_the_decks(tmp_path, monkeypatch):
     try:
         assert fx.MU_GG == pytest.approx(math.tan(math.radians(30.0)))
         assert fx.EFFECTS["grain_friction"].absent == pytest.approx(math.tan(math.radians(30.0)))
-        assert fx.EFFECTS["intruder_density"].variables(0.4, {}) == {"rho_intr": pytest.approx(1000.0)}
+        assert fx.EFFECTS["intruder_density"].variables(0.4, {}) == {
+            "rho_intr": pytest.approx(1000.0)
+        }
     finally:
         monkeypatch.delenv("INTRUDER_INPUTS")
         fx.material.cache_clear()

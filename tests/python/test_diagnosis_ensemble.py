@@ -23,7 +23,11 @@ def test_members_reuse_the_drags_they_have_and_hold_out_the_last_four():
     b = members(sim, 12, a, log=lambda *x: None)
     assert sim.asked == list(range(12))  # packings 0-7 not simulated again
     assert a.n == 8 and sorted(a.series) == list(range(8))  # the first value unchanged
-    assert b.packings == list(range(12)) and b.fit_packings == list(range(8)) and b.heldout == [8, 9, 10, 11]
+    assert (
+        b.packings == list(range(12))
+        and b.fit_packings == list(range(8))
+        and b.heldout == [8, 9, 10, 11]
+    )
     assert HELDOUT == 4 and b.fingerprint_packings == list(range(FINGERPRINT_PACKINGS)) == [0, 1, 2]
     assert b.drags([3])[0] is a.series[3]
     # packings beyond the members (the gate's later looks): drags, but no more members

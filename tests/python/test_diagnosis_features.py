@@ -15,8 +15,9 @@ def sawtooth(k=2000.0, v=1.0, level=100.0, fall=0.5, rate=1000.0, duration=0.8, 
     """T rises at k v to `level`, falls to fall * level at once, again and again."""
     t = np.arange(0, duration, 1 / rate)
     period = level * (1 - fall) / (k * v)
-    f = np.where(t < level / (k * v), k * v * t,
-                 fall * level + k * v * ((t - level / (k * v)) % period))
+    f = np.where(
+        t < level / (k * v), k * v * t, fall * level + k * v * ((t - level / (k * v)) % period)
+    )
     return t, gain * f
 
 
@@ -53,7 +54,9 @@ def test_k_direct_is_the_chain_stiffness_whatever_the_bed_does():
     assert out["k_direct"] == pytest.approx(12000.0, rel=1e-6)
 
 
-def test_k_direct_is_not_attenuated_by_the_encoders_noise_and_the_model_gets_each_channels_own(tmp_path):
+def test_k_direct_is_not_attenuated_by_the_encoders_noise_and_the_model_gets_each_channels_own(
+    tmp_path,
+):
     """A drag with T = 20 kN/m x extension exactly, the extension 1.5-3.5 mm (stick-slip
     sawtooth), recorded with a quiet tether encoder (1e-5 m) and a noisy intruder one (3e-4 m).
     The slope of T against the noisy extension is attenuated (errors in the regressor: by
@@ -63,21 +66,34 @@ def test_k_direct_is_not_attenuated_by_the_encoders_noise_and_the_model_gets_eac
     channel with the recording's own noise)."""
     from scipy import stats as sst
     from intruder.diagnosis.chain import LEAD_S, virtual
+
     rng = np.random.default_rng(20261219)
     ts = np.arange(0, 0.8, 5e-4)
     ext = 2.5e-3 + 1e-3 * (2 * ((ts * 12) % 1.0) - 1)
     tether = 0.1 + ts
-    sim = pd.DataFrame({"time_s": ts, "tension_N": 20000.0 * ext, "tether_x_m": tether,
-                        "intruder_x_m": tether - ext})
+    sim = pd.DataFrame(
+        {
+            "time_s": ts,
+            "tension_N": 20000.0 * ext,
+            "tether_x_m": tether,
+            "intruder_x_m": tether - ext,
+        }
+    )
     rate = 1000.0
     t = np.arange(0.0, LEAD_S + 0.8, 1.0 / rate)
     quiet = t < LEAD_S  # before the drag: nothing loaded, nothing moving
-    seen = lambda c: np.where(quiet, sim[c].iloc[0] if c != "tension_N" else 0.0,
-                              np.interp(t - LEAD_S, ts, sim[c]))
+    seen = lambda c: np.where(
+        quiet, sim[c].iloc[0] if c != "tension_N" else 0.0, np.interp(t - LEAD_S, ts, sim[c])
+    )
     path = tmp_path / "rec.csv"
-    pd.DataFrame({"time_s": t, "tension_N": seen("tension_N") + rng.normal(0, 0.3, len(t)),
-                  "tether_x_m": seen("tether_x_m") + rng.normal(0, 1e-5, len(t)),
-                  "intruder_x_m": seen("intruder_x_m") + rng.normal(0, 3e-4, len(t))}).to_csv(path, index=False)
+    pd.DataFrame(
+        {
+            "time_s": t,
+            "tension_N": seen("tension_N") + rng.normal(0, 0.3, len(t)),
+            "tether_x_m": seen("tether_x_m") + rng.normal(0, 1e-5, len(t)),
+            "intruder_x_m": seen("intruder_x_m") + rng.normal(0, 3e-4, len(t)),
+        }
+    ).to_csv(path, index=False)
     r = load(path)
     assert r.position_noise["intruder_x_m"] == pytest.approx(3e-4, rel=0.15)
     assert r.position_noise["tether_x_m"] == pytest.approx(1e-5, rel=0.3)
@@ -86,8 +102,12 @@ def test_k_direct_is_not_attenuated_by_the_encoders_noise_and_the_model_gets_eac
     assert forward < 0.9 * 20000.0  # the attenuated slope the estimator avoids
     assert position_features(tr, 1.0)["k_direct"] == pytest.approx(20000.0, rel=0.06)
     t_end = float(r.t[-1]) - 0.02
-    k_model = [position_features(virtual(sim, r.rate, r.noise, t_end, s, (), r.position_noise), 1.0)["k_direct"]
-               for s in range(5)]
+    k_model = [
+        position_features(virtual(sim, r.rate, r.noise, t_end, s, (), r.position_noise), 1.0)[
+            "k_direct"
+        ]
+        for s in range(5)
+    ]
     assert np.median(k_model) == pytest.approx(20000.0, rel=0.06)
 
 
@@ -103,6 +123,7 @@ def test_the_tethers_lag_from_its_own_onset_is_half_the_ramp_whatever_its_shape(
     depend on the shape, where the tension-based start does (the cosine's t^3 rise is detected
     later)."""
     from intruder.diagnosis.chain import Trace
+
     rng = np.random.default_rng(20261223)
     t = np.arange(0.0, 1.0, 1e-3)
     err, lag = [], []
@@ -112,14 +133,21 @@ def test_the_tethers_lag_from_its_own_onset_is_half_the_ramp_whatever_its_shape(
         onset = rec.motion_onset(t, x)
         err.append(onset - t0)
         keep = t >= 0.12  # a tension-based start anywhere after the onset: the lag does not move
-        tr = Trace(t[keep] - 0.12, np.linspace(0, 50, keep.sum()), x[keep] - x[0], x[keep] - x[0] - 2e-3,
-                   onset=onset - 0.12)
+        tr = Trace(
+            t[keep] - 0.12,
+            np.linspace(0, 50, keep.sum()),
+            x[keep] - x[0],
+            x[keep] - x[0] - 2e-3,
+            onset=onset - 0.12,
+        )
         lag.append(position_features(tr, 1.0)["tether_lag"])
     assert abs(np.median(err)) < 1.5e-3
     assert np.median(lag) == pytest.approx(t_r / 2, abs=1.5e-3)
 
 
-def test_spin_features_average_from_the_first_slip_and_the_recording_takes_the_gyroscope_bias(tmp_path):
+def test_spin_features_average_from_the_first_slip_and_the_recording_takes_the_gyroscope_bias(
+    tmp_path,
+):
     """The spin features are the mean of omega_y and of |omega_y| from the first slip on: a
     trace that spins at -40 rad/s before its first drop and alternates +60/-20 rad/s after it
     gives 20 and 40 rad/s exactly. A recording's spin channel is zeroed on its idle samples as
@@ -128,6 +156,7 @@ def test_spin_features_average_from_the_first_slip_and_the_recording_takes_the_g
     noise the same, and a drag without the column is refused by name."""
     from intruder.diagnosis.chain import LEAD_S, virtual
     from intruder.diagnosis.features import spin_features
+
     t = np.arange(0, 0.4, 1e-3)
     w = np.where(np.arange(len(t)) < 100, -40.0, np.where(np.arange(len(t)) % 2, 60.0, -20.0))
     tr = Trace(t, np.ones_like(t), spin=w)
@@ -142,20 +171,31 @@ def test_spin_features_average_from_the_first_slip_and_the_recording_takes_the_g
     f = np.where(moving, 2000.0 * (tt - LEAD_S), 0.0) + rng.normal(0, 0.3, len(tt))
     spin = np.where(moving, 20.0, 0.0) + 0.35 + rng.normal(0, 0.6, len(tt))
     path = tmp_path / "rec.csv"
-    pd.DataFrame({"time_s": tt, "tension_N": f, "intruder_wy_rad_s": spin}).to_csv(path, index=False)
+    pd.DataFrame({"time_s": tt, "tension_N": f, "intruder_wy_rad_s": spin}).to_csv(
+        path, index=False
+    )
     r = load(path)
     assert r.has_spin and not r.has_positions
     assert r.spin_noise == pytest.approx(0.6, rel=0.25)
     late = r.t > 0.01
     assert np.mean(r.trace.spin[late]) == pytest.approx(20.0, abs=3 * 0.6 / np.sqrt(late.sum()))
     ts = np.arange(0, 0.5, 5e-4)
-    sim = pd.DataFrame({"time_s": ts, "tension_N": 2000.0 * ts, "tether_x_m": ts, "intruder_x_m": ts,
-                        "intruder_wy_rad_s": np.full_like(ts, 20.0)})
+    sim = pd.DataFrame(
+        {
+            "time_s": ts,
+            "tension_N": 2000.0 * ts,
+            "tether_x_m": ts,
+            "intruder_x_m": ts,
+            "intruder_wy_rad_s": np.full_like(ts, 20.0),
+        }
+    )
     v = virtual(sim, r.rate, r.noise, 0.45, 3, (), None, r.spin_noise)
     late = v.t > 0.01
     assert np.mean(v.spin[late]) == pytest.approx(20.0, abs=3 * 0.6 / np.sqrt(late.sum()))
     with pytest.raises(ValueError, match="intruder_wy_rad_s"):
-        virtual(sim.drop(columns="intruder_wy_rad_s"), r.rate, r.noise, 0.45, 3, (), None, r.spin_noise)
+        virtual(
+            sim.drop(columns="intruder_wy_rad_s"), r.rate, r.noise, 0.45, 3, (), None, r.spin_noise
+        )
 
 
 def test_the_drops_fall_rate_is_gain_free_and_capped_by_a_low_pass():
@@ -163,11 +203,16 @@ def test_the_drops_fall_rate_is_gain_free_and_capped_by_a_low_pass():
     sampling rate, whatever the gain. Through a first-order low-pass it falls with the cut-off:
     the filter takes 1 - exp(-2 pi f_c dt) of a step per sample (0.12 at 20 Hz and 1 kHz)."""
     from intruder.diagnosis import effects as fx
+
     t, f = sawtooth(level=100.0, fall=0.5, rate=1000.0)
     sharp = features(Trace(t, f), drop_min=5.0, v=1.0)["drop_fall_rate"]
     assert sharp == pytest.approx(1000.0, rel=1e-9)
     t, g = sawtooth(level=100.0, fall=0.5, rate=1000.0, gain=1.6)
-    assert features(Trace(t, g), drop_min=8.0, v=1.0)["drop_fall_rate"] == pytest.approx(sharp, rel=1e-9)
-    rates = [features(Trace(t, fx.lowpass(t, f, fc)), drop_min=5.0, v=1.0)["drop_fall_rate"]
-             for fc in (20.0, 50.0, 200.0, 2000.0)]
+    assert features(Trace(t, g), drop_min=8.0, v=1.0)["drop_fall_rate"] == pytest.approx(
+        sharp, rel=1e-9
+    )
+    rates = [
+        features(Trace(t, fx.lowpass(t, f, fc)), drop_min=5.0, v=1.0)["drop_fall_rate"]
+        for fc in (20.0, 50.0, 200.0, 2000.0)
+    ]
     assert rates == sorted(rates) and rates[0] < 0.3 * sharp and rates[-1] > 0.95 * sharp

@@ -33,14 +33,16 @@ def test_deck_and_chain_tables_and_a_failed_edge(tmp_path):
     ramp, pulley = fx.EFFECTS["drag_ramp"], fx.EFFECTS["pulley_friction"]
     fp = fingerprints(sim, obs, ens, X, [ramp, pulley], sim.base_settings(), logged.append)
     # the ramp: paired drags on packings 0-2 at 0.05 and 0.15 s; its edge 0.4 s failed, said
-    assert [u for u, _ in fp.tables["drag_ramp"]] == pytest.approx([0.05 ** 0.5, 0.15 ** 0.5])
+    assert [u for u, _ in fp.tables["drag_ramp"]] == pytest.approx([0.05**0.5, 0.15**0.5])
     assert fp.failed_edges == ("drag_ramp 0.4",) and any("0.4 failed" in m for m in logged)
     rows = fp.rows["drag_ramp"][1]
     want = feature_matrix(obs, sim.drags([(p, {"ramp": 0.15}) for p in range(3)]), range(3)) - X[:3]
     assert rows.shape == (3, len(obs.names)) and np.allclose(rows, want, equal_nan=True)
     assert np.allclose(fp.tables["drag_ramp"][1][1], stats.colmean(rows, axis=0), equal_nan=True)
     # the pulley: the fit packings' drags through the capstan at every chain coordinate
-    assert [u for u, _ in fp.tables["pulley_friction"]] == pytest.approx(fit.chain_coordinates(pulley))
+    assert [u for u, _ in fp.tables["pulley_friction"]] == pytest.approx(
+        fit.chain_coordinates(pulley)
+    )
     assert all(R.shape[0] == len(ens.fit_packings) for R in fp.rows["pulley_friction"])
     # a gain raises the mean tension by (e^(mu pi/2) - 1) of it on every packing
     u, shift = fp.tables["pulley_friction"][-1]
@@ -49,4 +51,6 @@ def test_deck_and_chain_tables_and_a_failed_edge(tmp_path):
     assert shift[j] == pytest.approx(gain * X[:8, j].mean(), rel=0.02)
     labels = fp.directions()
     assert set(labels) == {f"drag_ramp {v:.3g}" for v in (0.05, 0.15)} | {
-        f"pulley_friction {fx.from_coordinate(pulley, u):.3g}" for u, _ in fp.tables["pulley_friction"]}
+        f"pulley_friction {fx.from_coordinate(pulley, u):.3g}"
+        for u, _ in fp.tables["pulley_friction"]
+    }

@@ -54,7 +54,7 @@ def test_the_fingerprints_sampling_noise_is_propagated_to_the_fitted_value():
     t84 = float(scipy_stats.t.ppf(0.84, n - 1))
     # independent: orthonormal contrasts (columns orthogonal to each other and to the mean)
     q, _ = np.linalg.qr(np.c_[np.ones(n), np.random.default_rng(3).normal(size=(n, F))])
-    independent = q[:, 1:F + 1] * sigma * math.sqrt(n - 1)
+    independent = q[:, 1 : F + 1] * sigma * math.sqrt(n - 1)
     common = np.repeat(q[:, [1]], F, axis=1) * sigma * math.sqrt(n - 1)
     table = [(1.0, np.full(F, a))]
     r = np.full(F, a * u0)
@@ -69,8 +69,14 @@ def test_the_fingerprints_sampling_noise_is_propagated_to_the_fitted_value():
     # rows without scatter: no spread; the fit reports it beside the chi2 interval
     flat = [_rows(table[0][1], np.zeros((n, F)))]
     assert fit.fingerprint_spread(e, r, zero, one, table, flat)["sd"] == pytest.approx(0, abs=0.003)
-    entry = fit.fit_single(e, r + np.array([0.5, -0.5, 0.5, -0.5]), zero, one, table,
-                           table_rows=[_rows(table[0][1], common)])
+    entry = fit.fit_single(
+        e,
+        r + np.array([0.5, -0.5, 0.5, -0.5]),
+        zero,
+        one,
+        table,
+        table_rows=[_rows(table[0][1], common)],
+    )
     par = entry["parameters"]["mu_grain"]
     assert par["sd"] == pytest.approx(math.hypot(par["sd_chi2"], par["sd_fingerprint"]))
     assert par["sd_fingerprint"] == pytest.approx(t84 * u0 * s / a, rel=0.2) and par["sd_chi2"] > 0
@@ -126,20 +132,29 @@ def test_the_recordings_own_packing_scatter_is_measured_on_the_fit_packings():
     want = n / (n - 1) * np.std(independent.mean(axis=1), ddof=1) / a
     assert got["sd"] == pytest.approx(want, rel=0.05)
     # fit_single reports it as the recording's part of sd
-    entry = fit.fit_single(e, 3.0 + r, np.full(F, 3.0), np.ones(F), table, X_fit=X)  # fitted at u_fit
+    entry = fit.fit_single(
+        e, 3.0 + r, np.full(F, 3.0), np.ones(F), table, X_fit=X
+    )  # fitted at u_fit
     par = entry["parameters"]["mu_grain"]
-    assert par["sd_packing"] == pytest.approx(n / (n - 1) / a, rel=0.03) and par["sd"] == par["sd_packing"]
+    assert (
+        par["sd_packing"] == pytest.approx(n / (n - 1) / a, rel=0.03)
+        and par["sd"] == par["sd_packing"]
+    )
 
 
 def _linear_case(rng, n=8, k=3, F=6, a=10.0, u0=0.2, common=1.0, own=0.5):
     """A recording of a linear effect (every feature shifts by a per unit of the coordinate) on a
     packing of its own, the fit packings' features, and a fingerprint from k paired drags: the
     packings deviate by a common strength c_j on every feature and by their own noise."""
+
     def packing(m):
         return common * rng.normal(size=(m, 1)) + own * rng.normal(size=(m, F))
+
     X = 3.0 + packing(n)
     r = 3.0 + packing(1)[0] + a * u0
-    rows = a * 0.5 + (packing(k) - packing(k))  # paired differences at u = 0.5: the packing cancels, noise stays
+    rows = a * 0.5 + (
+        packing(k) - packing(k)
+    )  # paired differences at u = 0.5: the packing cancels, noise stays
     return r, X, [(0.5, rows.mean(axis=0))], [rows]
 
 
@@ -149,7 +164,8 @@ def test_the_90_percent_interval_holds_the_truth_nine_times_in_ten():
     fingerprint of three noisy paired drags, the interval of fit_single (the three parts as
     central ranges in the fit coordinate: Student's t for the recording's own packing, the
     fingerprint's Student-t refits) holds the true value 0.2 in 85-95 % of them; the chi2 interval
-    alone, which takes the features as independent, holds it far less often (the counter-example)."""
+    alone, which takes the features as independent, holds it far less often (the counter-example).
+    """
     e = fx.EFFECTS["grain_friction"]
     rng = np.random.default_rng(20261224)
     truth = fx.from_coordinate(e, 0.2)
@@ -158,7 +174,9 @@ def test_the_90_percent_interval_holds_the_truth_nine_times_in_ten():
     for _ in range(trials):
         r, X, table, rows = _linear_case(rng)
         mean, sd = stats.scale(X, np.zeros(X.shape[1]))
-        par = fit.fit_single(e, r, mean, sd, table, table_rows=rows, X_fit=X)["parameters"]["mu_grain"]
+        par = fit.fit_single(e, r, mean, sd, table, table_rows=rows, X_fit=X)["parameters"][
+            "mu_grain"
+        ]
         lo, hi = par["interval"]
         inside += lo <= truth <= hi
         chi2_inside += par["low"] <= truth <= par["high"]
@@ -175,7 +193,9 @@ def test_a_value_at_the_priors_edge_is_a_bound():
     F = 5
     table = [(0.3, np.full(F, 3.0))]
     for u, bound in ((2.0, "lower"), (-1.0, "upper"), (0.2, None)):
-        par = fit.fit_single(e, np.full(F, 10.0 * u), np.zeros(F), np.ones(F), table)["parameters"]["mu_grain"]
+        par = fit.fit_single(e, np.full(F, 10.0 * u), np.zeros(F), np.ones(F), table)["parameters"][
+            "mu_grain"
+        ]
         assert par.get("bound") == bound and par["at_prior_edge"] == (bound is not None), u
     assert par["value"] == pytest.approx(fx.from_coordinate(e, 0.2), abs=0.01)
 
@@ -189,6 +209,8 @@ def test_a_fit_a_hair_inside_the_priors_edge_is_a_bound_too():
     table = [(0.1, np.full(F, 1.0)), (0.2, np.full(F, 2.0))]
     u0 = fx.fit_coordinate(e, 5.0002)
     exact = lambda v: np.full(F, 2.5 - 100 * abs(fx.fit_coordinate(e, v) - u0))  # noqa: E731
-    par = fit.fit_single(e, np.full(F, 2.5), np.zeros(F), np.ones(F), table, exact)["parameters"]["cutoff_hz"]
+    par = fit.fit_single(e, np.full(F, 2.5), np.zeros(F), np.ones(F), table, exact)["parameters"][
+        "cutoff_hz"
+    ]
     assert par["value"] != 5.0 and par["value"] == pytest.approx(5.0002, rel=1e-4)
     assert par["bound"] == "upper" and par["at_prior_edge"]

@@ -19,7 +19,7 @@ def test_paired_improvement_and_the_gate():
     r = np.zeros(F)
     sd = np.ones(F)
     before = rng.normal(3.0, 1.0, size=(4, F))  # far from the recording
-    after = rng.normal(0.0, 1.0, size=(4, F))   # the effect brings the model to it
+    after = rng.normal(0.0, 1.0, size=(4, F))  # the effect brings the model to it
     similar = after + rng.normal(0, 0.1, size=after.shape)
     X = rng.normal(size=(12, F))
     loo = stats.loo_z(X, np.zeros(F))
@@ -107,20 +107,29 @@ def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
     def margin(ratios):
         runner = np.sqrt(np.asarray(ratios, float))[:, None]  # d_runner = ratio
         return gate.judge(r, sd, before, after, runner, loo)["margin"]
+
     # the own generator's subtle rolling resistance named pulley friction: 1.84, 3.10, 0.83,
     # 1.98 on the four packings; the recording lies beyond the candidate on the axis (position
     # 8.6, by hand: (1.3588^2 - 1) / (0.35883^2 - 0.12146 / 4)), the lead is not consistent
     m = margin([1.84, 3.10, 0.83, 1.98])
     assert m["ratio"] == pytest.approx(1.75, abs=0.01) and not m["significant"] and not m["passed"]
     assert m["position"] == pytest.approx(8.60, abs=0.02)
-    assert m["d_runner"] == pytest.approx([1.84, 3.10, 0.83, 1.98])  # per packing, in diagnosis.json
-    assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(3.04, abs=0.01)
+    assert m["d_runner"] == pytest.approx(
+        [1.84, 3.10, 0.83, 1.98]
+    )  # per packing, in diagnosis.json
+    assert m["t"] == pytest.approx(2.05, abs=0.02) and m["critical"] == pytest.approx(
+        3.04, abs=0.01
+    )
     # the rig's subtle chain compliance with positions: a lead on every packing
     m = margin([2.54, 2.09, 2.60, 6.34])
     assert m["significant"] and m["passed"] and m["t"] == pytest.approx(4.5, abs=0.1)
     # a borderline record keeps going to the second look when the lead is only inconsistent
-    rec = {"passed": False, "improvement": {"mean_log_ratio": 1.0, "significant": True},
-           "margin": margin([1.84, 3.10, 0.83, 1.98]), "residual": {"within": True, "p_bonferroni": 1.0}}
+    rec = {
+        "passed": False,
+        "improvement": {"mean_log_ratio": 1.0, "significant": True},
+        "margin": margin([1.84, 3.10, 0.83, 1.98]),
+        "residual": {"within": True, "p_bonferroni": 1.0},
+    }
     assert gate.borderline(rec)
 
 
@@ -188,19 +197,21 @@ def test_two_looks_keep_the_false_claim_rate_at_alpha():
 
 
 def _record(t_mean, significant, position, within, p_res):
-    return {"passed": bool(significant and position >= gate.MARGIN and within),
-            "improvement": {"mean_log_ratio": t_mean, "significant": significant},
-            "margin": {"position": position, "ratio": 1.0, "passed": position >= gate.MARGIN},
-            "residual": {"within": within, "p_bonferroni": p_res}}
+    return {
+        "passed": bool(significant and position >= gate.MARGIN and within),
+        "improvement": {"mean_log_ratio": t_mean, "significant": significant},
+        "margin": {"position": position, "ratio": 1.0, "passed": position >= gate.MARGIN},
+        "residual": {"within": within, "p_bonferroni": p_res},
+    }
 
 
 def test_only_a_narrowly_failed_gate_is_borderline():
-    assert gate.borderline(_record(0.49, False, 0.9, True, 0.4))          # not yet significant
-    assert gate.borderline(_record(0.49, True, 0.3, False, 0.01))         # margin and residual narrow
-    assert not gate.borderline(_record(1.2, True, 0.9, True, 0.4))        # passed: decided
-    assert not gate.borderline(_record(-0.1, False, 0.9, True, 0.4))      # fits worse: decided
-    assert not gate.borderline(_record(0.49, True, 0.1, True, 0.4))       # margin far short
-    assert not gate.borderline(_record(0.49, True, 0.9, False, 0.001))    # residual far out
+    assert gate.borderline(_record(0.49, False, 0.9, True, 0.4))  # not yet significant
+    assert gate.borderline(_record(0.49, True, 0.3, False, 0.01))  # margin and residual narrow
+    assert not gate.borderline(_record(1.2, True, 0.9, True, 0.4))  # passed: decided
+    assert not gate.borderline(_record(-0.1, False, 0.9, True, 0.4))  # fits worse: decided
+    assert not gate.borderline(_record(0.49, True, 0.1, True, 0.4))  # margin far short
+    assert not gate.borderline(_record(0.49, True, 0.9, False, 0.001))  # residual far out
     assert not gate.borderline(_record(0.49, True, float("nan"), True, 0.4))  # not told apart
 
 
@@ -215,13 +226,20 @@ def _scripted_gate(monkeypatch, records):
         s = {**records.pop(0), "effect": "drag_ramp", "value": 0.2}
         s["improvement"] = {**s["improvement"], "t": 1.0, "critical": 3.0}
         return {"single": s, "pair": None, "pairs": [], "outcome": gate.outcome(s, None)}, {}
+
     monkeypatch.setattr(gate, "look", look)
-    monkeypatch.setattr(gate, "feature_matrix", lambda obs, series, packings, chain=(): np.zeros((len(series), 2)))
+    monkeypatch.setattr(
+        gate, "feature_matrix", lambda obs, series, packings, chain=(): np.zeros((len(series), 2))
+    )
     sim = ToySimulator()
     ens = members(sim, 12, log=lambda *a: None)
     tested = MismatchTest(ens, np.zeros((12, 2)), Fingerprints({}, {}), {"Zloo": np.zeros((12, 2))})
-    ranking = Ranking(({"effect": "drag_ramp", "physics": "drag_ramp", "explained": 0.5, "value": 0.2},), {},
-                      np.zeros(2), np.ones(2))
+    ranking = Ranking(
+        ({"effect": "drag_ramp", "physics": "drag_ramp", "explained": 0.5, "value": 0.2},),
+        {},
+        np.zeros(2),
+        np.ones(2),
+    )
     out = gate.claim(sim, None, tested, ranking, None, sim.base_settings(), log=lambda *a: None)
     return seen, out
 
@@ -230,9 +248,17 @@ def test_a_borderline_gate_looks_again_on_new_packings_and_stops_at_the_budget(m
     narrow, clear = _record(0.49, False, 1.43, True, 0.4), _record(1.5, True, 4.0, True, 0.5)
     seen, out = _scripted_gate(monkeypatch, [narrow, clear])
     assert seen == [[8, 9, 10, 11], [8, 9, 10, 11, 12, 13, 14, 15]]
-    assert sorted(set(out.ensemble.series) - set(range(12))) == [12, 13, 14, 15]  # their baseline drags
+    assert sorted(set(out.ensemble.series) - set(range(12))) == [
+        12,
+        13,
+        14,
+        15,
+    ]  # their baseline drags
     assert out.heldout == (8, 9, 10, 11, 12, 13, 14, 15) and len(out.before) == 8
-    assert out.outcome == "single" and [x["outcome"] for x in out.record["looks"]] == ["unidentified", "single"]
+    assert out.outcome == "single" and [x["outcome"] for x in out.record["looks"]] == [
+        "unidentified",
+        "single",
+    ]
     seen, out = _scripted_gate(monkeypatch, [narrow, narrow, narrow])
     assert len(seen) == 2 and out.outcome == "unidentified"  # the budget: two looks
     seen, out = _scripted_gate(monkeypatch, [_record(-0.2, False, 1.43, True, 0.4)])
@@ -253,10 +279,14 @@ def test_the_held_out_packings_only_veto_the_fit_packings_variant():
 
 
 def test_the_setup_shows_a_physics_when_half_the_drags_of_some_magnitude_of_some_variant_are_called():
-    det = detect_points({"wall_friction": [(0.05, 0.1, 3, 0), (0.8, 0.0, 3, 1)],
-                   "rolling_resistance": [(0.05, 0.9, 3, 0), (0.2, 4.6, 3, 1)],
-                   "rolling_resistance_epsd2": [(0.2, 7.0, 3, 2)],
-                   "sensor_lowpass_2nd": [(300.0, 0.5, 8, 4)]})
+    det = detect_points(
+        {
+            "wall_friction": [(0.05, 0.1, 3, 0), (0.8, 0.0, 3, 1)],
+            "rolling_resistance": [(0.05, 0.9, 3, 0), (0.2, 4.6, 3, 1)],
+            "rolling_resistance_epsd2": [(0.2, 7.0, 3, 2)],
+            "sensor_lowpass_2nd": [(300.0, 0.5, 8, 4)],
+        }
+    )
     assert gate.shown(det) == {"rolling_resistance", "sensor_lowpass"}
     assert gate.shown(None) is None
     assert not gate.seen({"calls": 0, "packings": 0})
@@ -264,12 +294,17 @@ def test_the_setup_shows_a_physics_when_half_the_drags_of_some_magnitude_of_some
 
 def _two_candidates(monkeypatch, r, rows_first, rows_second):
     """gate.look with the two candidates' held-out rows given (no rerun): its single record."""
-    entries = [{"effect": "pulley_friction", "physics": "pulley_friction", "explained": 0.6, "value": 0.3},
-               {"effect": "sensor_lowpass", "physics": "sensor_lowpass", "explained": 0.5, "value": 20.0}]
+    entries = [
+        {"effect": "pulley_friction", "physics": "pulley_friction", "explained": 0.6, "value": 0.3},
+        {"effect": "sensor_lowpass", "physics": "sensor_lowpass", "explained": 0.5, "value": 20.0},
+    ]
     rows = {"pulley_friction": rows_first, "sensor_lowpass": rows_second}
 
     def pick(sim, obs, ensemble, heldout, ranking, entry, loo, base, log):
-        return entry, gate.Rerun(((entry["effect"], entry["value"]),), (), (), rows[entry["effect"]])
+        return entry, gate.Rerun(
+            ((entry["effect"], entry["value"]),), (), (), rows[entry["effect"]]
+        )
+
     monkeypatch.setattr(gate, "pick_variant", pick)
     monkeypatch.setattr(gate, "needs_pair", lambda single: False)  # the arbitration alone
     F = len(r)
@@ -278,11 +313,15 @@ def _two_candidates(monkeypatch, r, rows_first, rows_second):
     ranking = Ranking(tuple(entries), {}, np.zeros(F), np.ones(F))
     obs = type("Obs", (), {"r": np.asarray(r, float)})()
     before = np.full((4, F), 5.0)
-    out, _ = gate.look(None, obs, tested, ranking, list(entries), None, [8, 9, 10, 11], before, {}, lambda *a: None)
+    out, _ = gate.look(
+        None, obs, tested, ranking, list(entries), None, [8, 9, 10, 11], before, {}, lambda *a: None
+    )
     return out["single"]
 
 
-def test_the_candidate_is_the_one_the_recording_lies_nearer_on_the_axis_between_the_two(monkeypatch):
+def test_the_candidate_is_the_one_the_recording_lies_nearer_on_the_axis_between_the_two(
+    monkeypatch,
+):
     """The first-ranked effect's held-out drags lie at B, the runner-up's at A: a recording at A is
     judged with the runner-up as the candidate (its position +1), a recording at B with the first;
     two not told apart keep the fit packings' order. Both are far off on features neither moves
@@ -294,10 +333,14 @@ def test_the_candidate_is_the_one_the_recording_lies_nearer_on_the_axis_between_
     common[3:] = 3.0  # where neither candidate goes, the recording is
     jitter = np.random.default_rng(5).normal(0, 0.3, (h, F))
     jitter[:, :3] = 0.0
-    at_a = _two_candidates(monkeypatch, A + common, np.tile(B, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter)
+    at_a = _two_candidates(
+        monkeypatch, A + common, np.tile(B, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter
+    )
     assert at_a["effect"] == "sensor_lowpass" and at_a["margin"]["runner_up"] == "pulley_friction"
     assert at_a["margin"]["position"] == pytest.approx(1.0)
-    at_b = _two_candidates(monkeypatch, B + common, np.tile(B, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter)
+    at_b = _two_candidates(
+        monkeypatch, B + common, np.tile(B, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter
+    )
     assert at_b["effect"] == "pulley_friction" and at_b["margin"]["position"] == pytest.approx(1.0)
     same = _two_candidates(monkeypatch, A, np.tile(A, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter)
     assert same["effect"] == "pulley_friction" and not same["margin"]["passed"]
@@ -317,6 +360,8 @@ def test_a_noisier_runner_up_centred_on_the_recording_is_still_the_candidate(mon
     J = 1.5 * (J - J.mean(axis=0)) / J[:, 3:].std(ddof=1)  # centred: the reruns' mean is A
     first, second = np.tile(B, (h, 1)), A + J
     u = np.ones(F)
-    assert gate.log_distance(A, second, u) > gate.log_distance(A, first, u)  # distances: the wrong one
+    assert gate.log_distance(A, second, u) > gate.log_distance(
+        A, first, u
+    )  # distances: the wrong one
     single = _two_candidates(monkeypatch, A, first, second)
     assert single["effect"] == "sensor_lowpass" and single["margin"]["position"] > 1.0

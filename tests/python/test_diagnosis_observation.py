@@ -11,7 +11,9 @@ from intruder.diagnosis.observation import feature_matrix, feature_vector, obser
 from diagnosis_toy import ToySimulator, toy_drag, write_recording
 
 
-def test_the_comparison_spans_the_shortest_drag_and_the_drop_threshold_is_five_percent_of_the_p99(tmp_path):
+def test_the_comparison_spans_the_shortest_drag_and_the_drop_threshold_is_five_percent_of_the_p99(
+    tmp_path,
+):
     ens = members(ToySimulator(), 12, log=lambda *a: None)
     recording = rec.load(write_recording(tmp_path / "r.csv", toy_drag(600), positions=True))
     obs = observe(recording, ens, 1.0, *rec.channels(recording, use_spin=False))
@@ -23,7 +25,9 @@ def test_the_comparison_spans_the_shortest_drag_and_the_drop_threshold_is_five_p
     assert obs.position_noise == recording.position_noise and obs.rate == recording.rate
     # the recording's own measurement sd: the tether's lag only, and only with the positions
     lag = obs.names.index("tether_lag")
-    assert obs.r_err[lag] == recording.feature_error["tether_lag"] and np.count_nonzero(obs.r_err) <= 1
+    assert (
+        obs.r_err[lag] == recording.feature_error["tether_lag"] and np.count_nonzero(obs.r_err) <= 1
+    )
     without = observe(recording, ens, 1.0, False, False)
     assert not without.positions and "tether_lag" not in without.names and not without.r_err.any()
     with pytest.raises(ValueError):

@@ -21,7 +21,9 @@ def test_a_fit_at_the_priors_edge_is_fitted_again_on_the_wide_range(tmp_path):
     names = ["pulley_friction", "sensor_lowpass"]
     effects = fx.select(names)
     ens = members(sim, 12, log=lambda *a: None)
-    recording = rec.load(write_recording(tmp_path / "r.csv", toy_drag(630), [(fx.EFFECTS["pulley_friction"], 1.2)]))
+    recording = rec.load(
+        write_recording(tmp_path / "r.csv", toy_drag(630), [(fx.EFFECTS["pulley_friction"], 1.2)])
+    )
     obs = observe(recording, ens, 1.0, False, False)
     tested = mismatch.test(sim, obs, ens, effects, sim.base_settings(), 12, log=lambda *a: None)
     narrow = rank(obs, tested, effects, sim.base_settings())  # without a simulator: no widening
@@ -33,4 +35,7 @@ def test_a_fit_at_the_priors_edge_is_fitted_again_on_the_wide_range(tmp_path):
     assert par["widened_from"] == [0.0, 0.8] and par["prior"] == [0.0, 1.6]
     assert ranking.entries[0]["effect"] == "pulley_friction"
     assert [x["physics"] for x in ranking.entries].count("sensor_lowpass") == 1
-    assert {x["effect"] for x in ranking.variants["sensor_lowpass"]} == {"sensor_lowpass", "sensor_lowpass_2nd"}
+    assert {x["effect"] for x in ranking.variants["sensor_lowpass"]} == {
+        "sensor_lowpass",
+        "sensor_lowpass_2nd",
+    }

@@ -17,6 +17,7 @@ def test_the_packings_key_ignores_the_drag_deck_and_nothing_else(tmp_path):
     import shutil
     from intruder.paths import find_inputs
     from intruder.diagnosis.simulator import DRAG_ONLY_DECKS, model_hash
+
     src = find_inputs()
     inputs = tmp_path / "inputs"
     shutil.copytree(src, inputs)
@@ -53,7 +54,8 @@ def test_the_packings_key_ignores_the_drag_deck_and_nothing_else(tmp_path):
 
 
 def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_baseline_packing(
-        tmp_path, monkeypatch):
+    tmp_path, monkeypatch
+):
     """A drag whose variables name some as prepared (the epsd2 rolling law: LIGGGHTS refuses
     to restart a packing written with another contact-history layout) reads a packing settled
     with those variables, in a folder of its own, and the drag-only ones (a ramp) stay out of
@@ -61,6 +63,7 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     import json
     from intruder.diagnosis import simulator as simmod
     from intruder.diagnosis.simulator import Simulator
+
     calls = []
 
     def fake_run_stage(stage, folder, variables):
@@ -72,7 +75,8 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
         else:
             t = np.linspace(0, 1, 11)
             pd.DataFrame({"time_s": t, "tension_N": t, "tether_x_m": t, "intruder_x_m": t}).to_csv(
-                folder / "series.csv", index=False)
+                folder / "series.csv", index=False
+            )
         meta = {"status": "ok", "stage": stage}
         (folder / "meta.json").write_text(json.dumps(meta))
         return meta
@@ -80,8 +84,12 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     monkeypatch.setattr(simmod, "run_stage", fake_run_stage)
     sim = Simulator(tmp_path, "calibration", {}, log=lambda *a: None, model="m")
     e = fx.EFFECTS["rolling_resistance_epsd2"]
-    sim.drags([(3, {**e.variables(0.2, {}), "ramp": 0.1}),
-               (3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))])
+    sim.drags(
+        [
+            (3, {**e.variables(0.2, {}), "ramp": 0.1}),
+            (3, fx.EFFECTS["rolling_resistance"].variables(0.2, {})),
+        ]
+    )
     settles = {str(f.relative_to(sim.settle_root)): v for s, f, v in calls if s == "settle"}
     drags = {str(f.relative_to(sim.root)): v for s, f, v in calls if s == "drag"}
     assert set(settles) == {"packings/p003", "packings/mu_roll=0.2_roll_model=epsd2/p003"}
@@ -90,8 +98,14 @@ def test_a_prepared_effect_is_settled_with_its_variables_and_others_read_the_bas
     assert "ramp" not in settles["packings/mu_roll=0.2_roll_model=epsd2/p003"]
     epsd2 = drags["drags/mu_roll=0.2_prepare=mu_roll,roll_model_ramp=0.1_roll_model=epsd2/p003"]
     assert epsd2["ramp"] == 0.1
-    assert epsd2["packing"] == sim.settle_root / "packings/mu_roll=0.2_roll_model=epsd2/p003/packing.restart"
+    assert (
+        epsd2["packing"]
+        == sim.settle_root / "packings/mu_roll=0.2_roll_model=epsd2/p003/packing.restart"
+    )
     assert "prepare" not in epsd2  # not a deck variable
-    assert drags["drags/mu_roll=0.2/p003"]["packing"] == sim.settle_root / "packings/p003/packing.restart"
+    assert (
+        drags["drags/mu_roll=0.2/p003"]["packing"]
+        == sim.settle_root / "packings/p003/packing.restart"
+    )
     assert sim.cached(3, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))  # finished: status ok
     assert not sim.cached(4, fx.EFFECTS["rolling_resistance"].variables(0.2, {}))

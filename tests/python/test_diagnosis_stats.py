@@ -14,7 +14,7 @@ def mixture(rng, n, F, minority=0.3, jump=4.0):
     surfaced) shifts the last third of the features by `jump` sd together."""
     X = rng.normal(size=(n, F))
     group = rng.random(n) < minority
-    X[group, -F // 3:] += jump
+    X[group, -F // 3 :] += jump
     return X
 
 
@@ -55,8 +55,12 @@ def test_the_sequential_call_keeps_the_stated_false_alarm_rate_and_its_band_is_s
     dirs = {"a": rng.normal(size=F), "b": np.r_[np.zeros(F - F // 3), np.ones(F // 3)]}
     for _ in range(trials):
         record = mixture(rng, 1, F, 0.3)[0]
-        first = stats.mismatch_test(record, mixture(np.random.default_rng(rng.integers(1 << 30)), 12, F, 0.3),
-                                    np.zeros(F), dirs)
+        first = stats.mismatch_test(
+            record,
+            mixture(np.random.default_rng(rng.integers(1 << 30)), 12, F, 0.3),
+            np.zeros(F),
+            dirs,
+        )
         if stats.ALPHA / stats.BORDERLINE <= first["p"] < stats.ALPHA:
             low += 1
             deferred_low += first["verdict"] == "borderline" and first["lean"] == "mismatch"
@@ -105,9 +109,9 @@ def test_a_recording_of_the_minority_group_is_not_a_mismatch_but_a_shift_is():
     rng = np.random.default_rng(5)
     F = 30
     X = mixture(rng, 12, F, minority=0.0)
-    X[:3, -F // 3:] += 4.0  # 3 of 12 members surfaced
+    X[:3, -F // 3 :] += 4.0  # 3 of 12 members surfaced
     minority = rng.normal(size=F)
-    minority[-F // 3:] += 4.0
+    minority[-F // 3 :] += 4.0
     assert stats.mismatch_test(minority, X, np.zeros(F), {})["verdict"] != "mismatch"
     shifted = rng.normal(size=F)
     shifted[:5] += 12.0  # an effect in the loading features, far beyond any member

@@ -8,11 +8,17 @@ import pytest
 from intruder import events as ev
 
 # a 10 mm grain of 2650 kg/m3 on a 100 kN/m spring, dragged at 0.25 m/s
-M = 2650.0 * math.pi / 6 * 0.01 ** 3
+M = 2650.0 * math.pi / 6 * 0.01**3
 K, V = 1.0e5, 0.25
-P = 2 * math.pi * math.sqrt(M / K)          # 0.740 ms
-SUMMARY = {"delta_m": 0.01, "x_start_m": 0.02, "x_stop_m": 0.18, "K_N_per_m": K, "V_m_per_s": V,
-           "intruder_mass_kg": M}
+P = 2 * math.pi * math.sqrt(M / K)  # 0.740 ms
+SUMMARY = {
+    "delta_m": 0.01,
+    "x_start_m": 0.02,
+    "x_stop_m": 0.18,
+    "K_N_per_m": K,
+    "V_m_per_s": V,
+    "intruder_mass_kg": M,
+}
 
 
 def trace(dt, t_load=0.8e-3, t_slip=0.2e-3, t_end=0.4):
@@ -25,14 +31,21 @@ def trace(dt, t_load=0.8e-3, t_slip=0.2e-3, t_end=0.4):
     n = np.floor(t / cycle)
     x = 0.03 + n * V * cycle + np.where(phase < t_load, 0.0, (phase - t_load) * v_slip)
     v = np.where(phase < t_load, 0.0, v_slip)
-    tether = 0.03 + 5.0 + V * t   # T = K (tether - x) - K * 5 m + 5 N of preload
+    tether = 0.03 + 5.0 + V * t  # T = K (tether - x) - K * 5 m + 5 N of preload
     tension = K * (V * t - (x - 0.03)) + 5.0
-    return pd.DataFrame({"time_s": t, "tether_x_m": tether, "intruder_x_m": x,
-                         "intruder_vx_m_s": v, "tension_N": tension})
+    return pd.DataFrame(
+        {
+            "time_s": t,
+            "tether_x_m": tether,
+            "intruder_x_m": x,
+            "intruder_vx_m_s": v,
+            "tension_N": tension,
+        }
+    )
 
 
 def test_a_0p8_ms_load_up_is_resolved_by_the_fast_series():
-    fast = trace(dt=1.9e-5)                 # drag.in's fast series at 100 kN/m: every step
+    fast = trace(dt=1.9e-5)  # drag.in's fast series at 100 kN/m: every step
     e = ev.drag_events(fast, SUMMARY)
     m = e["measures"]
     assert m["events_resolved"]
@@ -48,7 +61,7 @@ def test_a_0p8_ms_load_up_is_resolved_by_the_fast_series():
 
 
 def test_the_same_drag_sampled_every_0p5_ms_is_not_resolved():
-    fast = trace(dt=5e-4)                   # series.csv's sample_dt: 0.68 of the period
+    fast = trace(dt=5e-4)  # series.csv's sample_dt: 0.68 of the period
     m = ev.drag_events(fast, SUMMARY)["measures"]
     assert not m["events_resolved"]
     # and what it sees is not the drag's stick-slip: sticks merge across the unresolved slips
@@ -64,8 +77,14 @@ def test_a_free_oscillation_on_the_spring_is_not_stick_slip():
     t = np.arange(0.0, 0.4, 1.9e-5)
     x = 0.03 + V * t - V / w * np.sin(w * t)
     v = V * (1 - np.cos(w * t))
-    fast = pd.DataFrame({"time_s": t, "intruder_x_m": x, "intruder_vx_m_s": v,
-                         "tension_N": K * V / w * np.sin(w * t)})
+    fast = pd.DataFrame(
+        {
+            "time_s": t,
+            "intruder_x_m": x,
+            "intruder_vx_m_s": v,
+            "tension_N": K * V / w * np.sin(w * t),
+        }
+    )
     runs_ = ev.stuck_runs(fast, V, 0.0)
     assert runs_["duration_s"].median() == pytest.approx(0.144 * P, rel=0.08)
     m = ev.drag_events(fast, SUMMARY)["measures"]
@@ -79,8 +98,14 @@ def test_the_load_up_of_a_held_intruder_is_linear_with_slope_k_v():
     t_c = 40.0 / (K * V)
     x = 0.03 + np.where(t < t_c, 0.0, 2 * V * (t - t_c))
     v = np.where(t < t_c, 0.0, 2 * V)
-    fast = pd.DataFrame({"time_s": t, "intruder_x_m": x, "intruder_vx_m_s": v,
-                         "tension_N": K * (V * t - (x - 0.03))})
+    fast = pd.DataFrame(
+        {
+            "time_s": t,
+            "intruder_x_m": x,
+            "intruder_vx_m_s": v,
+            "tension_N": K * (V * t - (x - 0.03)),
+        }
+    )
     m = ev.load_up(fast, SUMMARY)
     assert m["critical_time_s"] == pytest.approx(t_c, abs=dt)
     assert m["critical_tension_N"] == pytest.approx(40.0, abs=K * V * dt)
@@ -94,19 +119,32 @@ def test_a_steepening_rise_has_a_curvature_above_one():
     dt = 1e-5
     t = np.arange(0.0, 0.004, dt)
     t_c = 0.002
-    v = np.where(t < t_c, V * (1 - t / t_c), 2 * V)   # v falls from V: dT/dt = K (V - v) grows
+    v = np.where(t < t_c, V * (1 - t / t_c), 2 * V)  # v falls from V: dT/dt = K (V - v) grows
     x = 0.03 + np.concatenate([[0.0], np.cumsum(v[:-1]) * dt])
-    fast = pd.DataFrame({"time_s": t, "intruder_x_m": x, "intruder_vx_m_s": v,
-                         "tension_N": K * (V * t - (x - 0.03))})
+    fast = pd.DataFrame(
+        {
+            "time_s": t,
+            "intruder_x_m": x,
+            "intruder_vx_m_s": v,
+            "tension_N": K * (V * t - (x - 0.03)),
+        }
+    )
     m = ev.load_up(fast, SUMMARY)
     assert m["rise_curvature"] == pytest.approx(3.0, rel=0.05)
     assert m["rise_r2"] < 0.99
 
 
 def test_series_samples_are_classed_by_the_resolved_sticks():
-    sticks = pd.DataFrame({"start_s": [0.010, 0.030], "end_s": [0.012, 0.031],
-                           "duration_s": [0.002, 0.0011], "x_m": [0.05, 0.06],
-                           "tension_start_N": [1.0, 1.0], "tension_end_N": [2.0, 2.0]})
+    sticks = pd.DataFrame(
+        {
+            "start_s": [0.010, 0.030],
+            "end_s": [0.012, 0.031],
+            "duration_s": [0.002, 0.0011],
+            "x_m": [0.05, 0.06],
+            "tension_start_N": [1.0, 1.0],
+            "tension_end_N": [2.0, 2.0],
+        }
+    )
     t = np.array([0.009, 0.0105, 0.012, 0.0305, 0.032])
     # the second stick (1.1 ms) is longer than P / 4 = 0.185 ms as well
     assert ev.stuck_at(t, sticks, P).tolist() == [False, True, True, True, False]

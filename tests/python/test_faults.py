@@ -24,18 +24,33 @@ from intruder.files import sha256
 from intruder.seeds import packing_seeds
 from intruder.stage import run_stage
 from intruder.study import runner as study
-from test_hostile import (DRIVER, POSTPROC, PY, TINY, _alive, _processes_in, _running_pid, _start, _study_cmd,
-                          _wait_for, batch)
+from test_hostile import (
+    DRIVER,
+    POSTPROC,
+    PY,
+    TINY,
+    _alive,
+    _processes_in,
+    _running_pid,
+    _start,
+    _study_cmd,
+    _wait_for,
+    batch,
+)
 
-pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(not DRIVER.exists(), reason="build/liggghts-intruder not built")]
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(not DRIVER.exists(), reason="build/liggghts-intruder not built"),
+]
 needs_root = pytest.mark.skipif(os.geteuid() != 0, reason="mounts a file system (root only)")
 
 
 def results(root: Path) -> dict:
     """Every run's outputs but meta.json (wall times, PIDs): run key -> {file: SHA-256}."""
-    return {r.key: {n: sha256(root / r.key / n) for n in study.outputs(r) if n != "meta.json"}
-            for r in study.expand(TINY)}
+    return {
+        r.key: {n: sha256(root / r.key / n) for n in study.outputs(r) if n != "meta.json"}
+        for r in study.expand(TINY)
+    }
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +111,9 @@ def test_a_file_system_that_fills_up_during_the_settle_and_the_drags(tmp_path, r
         assert code == 1, text
         assert "Traceback" not in text, text
         # the cause, named: the restart file that could not be written, and the full disk
-        assert "ERROR: write_restart" in text and "packing.restart" in text and "bytes free" in text, text
+        assert (
+            "ERROR: write_restart" in text and "packing.restart" in text and "bytes free" in text
+        ), text
         assert "intruder.study: stopped:" in text, text
         assert _accepted(root) == set() and not (root / "packings" / "p00").exists()
         _no_half_runs(root)
@@ -104,8 +121,9 @@ def test_a_file_system_that_fills_up_during_the_settle_and_the_drags(tmp_path, r
         # room for the settle; the disk then fills before the drags
         subprocess.run(["mount", "-o", "remount,size=16m", str(fs)], check=True)
         proc = _start(root, tmp_path / "drags.log")
-        assert _wait_for(lambda: "packings/p00" in s.manifest(), timeout=300), \
-            (tmp_path / "drags.log").read_text()
+        assert _wait_for(lambda: "packings/p00" in s.manifest(), timeout=300), (
+            tmp_path / "drags.log"
+        ).read_text()
         ballast = _fill(fs)
         assert proc.wait(timeout=300) == 1
         text = (tmp_path / "drags.log").read_text()
@@ -145,7 +163,9 @@ def test_a_folder_made_read_only_mid_run(tmp_path, reference):
     case.mkdir()
     proc = _start(root, tmp_path / "run.log")
     try:
-        assert _wait_for(lambda: _running_pid(root / "packings" / ".p00.part" / "meta.json") is not None)
+        assert _wait_for(
+            lambda: _running_pid(root / "packings" / ".p00.part" / "meta.json") is not None
+        )
         _read_only(case)  # while the settle runs
         assert proc.wait(timeout=300) == 1
         text = (tmp_path / "run.log").read_text()
@@ -175,8 +195,13 @@ def test_under_nohup_a_hang_up_and_ctrl_c_leave_the_study_running(tmp_path, refe
     log, pidfile = tmp_path / "run.log", tmp_path / "pid"
     script = 'nohup "$@" > "$LOG" 2>&1 & echo $! > "$PIDFILE"; wait $!'
     env = dict(os.environ, PYTHONPATH=str(POSTPROC), LOG=str(log), PIDFILE=str(pidfile))
-    shell = subprocess.Popen(["sh", "-c", script, "sh", *_study_cmd(root)], env=env, cwd=POSTPROC,
-                             stdin=subprocess.DEVNULL, start_new_session=True)
+    shell = subprocess.Popen(
+        ["sh", "-c", script, "sh", *_study_cmd(root)],
+        env=env,
+        cwd=POSTPROC,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     child = _settle_child(root, log)
     runner = int(pidfile.read_text())
     # the hang-up of the session's terminal, and a Ctrl-C, reach the whole process group: the
@@ -199,14 +224,22 @@ def test_under_setsid_a_hang_up_stops_the_study_with_a_message_and_it_resumes(tm
     log = tmp_path / "run.log"
     env = dict(os.environ, PYTHONPATH=str(POSTPROC))
     with open(log, "wb") as f:
-        proc = subprocess.Popen(["setsid", *_study_cmd(root)], env=env, cwd=POSTPROC,
-                                stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            ["setsid", *_study_cmd(root)],
+            env=env,
+            cwd=POSTPROC,
+            stdin=subprocess.DEVNULL,
+            stdout=f,
+            stderr=subprocess.STDOUT,
+        )
     child = _settle_child(root, log)
     os.kill(proc.pid, signal.SIGHUP)
     assert proc.wait(timeout=60) == 128 + signal.SIGHUP
     text = log.read_text()
-    assert ("intruder.study: stopped: the runner got SIGHUP; every LIGGGHTS run it started was ended, "
-            "the study resumes where it stopped") in text, text
+    assert (
+        "intruder.study: stopped: the runner got SIGHUP; every LIGGGHTS run it started was ended, "
+        "the study resumes where it stopped"
+    ) in text, text
     assert "Traceback" not in text, text
     assert _wait_for(lambda: not _alive(child), timeout=10), f"LIGGGHTS {child} outlived its runner"
     assert _wait_for(lambda: _processes_in(root) == [], timeout=10), _processes_in(root)
@@ -231,9 +264,13 @@ def test_a_resume_reads_every_packing_back_and_redoes_a_damaged_one(tmp_path, re
         del manifest[key]
     (root / "manifest.json").write_text(json.dumps(manifest))
     s = study.Study(root)
-    assert s.is_done(study.Run(0))                  # the checksums alone say finished
+    assert s.is_done(study.Run(0))  # the checksums alone say finished
     assert not s.is_done(study.Run(0), verify=True)  # the read-back does not
-    assert [r.key for r in s.pending(verify=True)] == ["packings/p00", "k1000_v1/p00", "k1000_v2/p00"]
+    assert [r.key for r in s.pending(verify=True)] == [
+        "packings/p00",
+        "k1000_v1/p00",
+        "k1000_v2/p00",
+    ]
     with open(tmp_path / "resume.log", "w") as out:
         assert s.run(out=out) == 0, (tmp_path / "resume.log").read_text()
     assert results(root) == reference[1]
@@ -250,8 +287,11 @@ def test_a_run_without_progress_is_ended_with_a_message(tmp_path, monkeypatch):
     stopped = []
 
     def stop_it():
-        assert _wait_for(lambda: _running_pid(out / "meta.json") is not None and
-                         (out / "screen.txt").exists() and (out / "screen.txt").stat().st_size > 0)
+        assert _wait_for(
+            lambda: _running_pid(out / "meta.json") is not None
+            and (out / "screen.txt").exists()
+            and (out / "screen.txt").stat().st_size > 0
+        )
         os.kill(_running_pid(out / "meta.json"), signal.SIGSTOP)
         stopped.append(time.monotonic())
 
@@ -261,8 +301,9 @@ def test_a_run_without_progress_is_ended_with_a_message(tmp_path, monkeypatch):
     meta = run_stage("settle", out, {**study.SMALL_BED, **packing_seeds(0)})
     stopper.join()
     assert stopped and meta["status"] == "failed"
-    assert meta["error"].startswith("no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts "
-                                    "for 6 s"), meta["error"]
+    assert meta["error"].startswith(
+        "no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts " "for 6 s"
+    ), meta["error"]
     assert 6 <= time.monotonic() - stopped[0] < 60 and time.monotonic() - t0 < 120
     assert not _alive(meta["pid"])
 
@@ -272,6 +313,7 @@ def test_the_report_and_the_diagnosis_on_a_full_disk_name_the_file(tmp_path):
     """No OSError traceback from the other writers either: the report's figures and tables,
     and the diagnosis's cache, on a file system with no byte left."""
     from test_hostile import _valid_recording
+
     fs = tmp_path / "fs"
     _mount_tmpfs(fs, "1m")
     try:
@@ -279,14 +321,38 @@ def test_the_report_and_the_diagnosis_on_a_full_disk_name_the_file(tmp_path):
         (fs / "cache").mkdir()
         _fill(fs)
         archive = Path(__file__).resolve().parents[2] / "results" / "study" / "laptop4"
-        code, text = batch([PY, "-m", "intruder.paper.report", "--archive", str(archive), "--out",
-                            str(fs / "report")], POSTPROC, tmp_path / "report.log", timeout=300)
+        code, text = batch(
+            [
+                PY,
+                "-m",
+                "intruder.paper.report",
+                "--archive",
+                str(archive),
+                "--out",
+                str(fs / "report"),
+            ],
+            POSTPROC,
+            tmp_path / "report.log",
+            timeout=300,
+        )
         assert code == 1 and "Traceback" not in text, text
         assert f"intruder.paper.report: cannot write {fs}/report/" in text, text
         assert "(No space left on device): the file system is full" in text, text
-        code, text = batch([PY, "-m", "intruder.diagnosis", str(_valid_recording(tmp_path)), "--out",
-                            str(fs / "out"), "--cache", str(fs / "cache")], POSTPROC, tmp_path / "diag.log",
-                           timeout=300)
+        code, text = batch(
+            [
+                PY,
+                "-m",
+                "intruder.diagnosis",
+                str(_valid_recording(tmp_path)),
+                "--out",
+                str(fs / "out"),
+                "--cache",
+                str(fs / "cache"),
+            ],
+            POSTPROC,
+            tmp_path / "diag.log",
+            timeout=300,
+        )
         assert code in (1, 2) and "Traceback" not in text, text
         assert f"{fs}/" in text and "No space left on device" in text, text
     finally:

@@ -16,8 +16,12 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / "postproc" / "intruder"
 PRODUCTS = ("study", "paper", "diagnosis")
-STYLE_FOLDERS = ("fix_virtual_spring", "compute_intruder_work", "compute_force_chains",
-                 "compute_intruder_window")
+STYLE_FOLDERS = (
+    "fix_virtual_spring",
+    "compute_intruder_work",
+    "compute_force_chains",
+    "compute_intruder_window",
+)
 
 
 def module_name(path: Path) -> str:
@@ -60,8 +64,10 @@ def imports_of(source: str, name: str, package: bool, known: set[str]) -> set[st
 def import_graph() -> dict[str, set[str]]:
     mods = modules()
     known = set(mods)
-    return {name: imports_of(path.read_text(), name, is_package(path), known)
-            for name, path in mods.items()}
+    return {
+        name: imports_of(path.read_text(), name, is_package(path), known)
+        for name, path in mods.items()
+    }
 
 
 def layer(module: str) -> str:
@@ -77,8 +83,11 @@ def violations(graph: dict[str, set[str]]) -> list[str]:
         for target in sorted(targets):
             a, b = layer(importer), layer(target)
             if b != "shared" and a != b:
-                what = ("a product imports another" if a != "shared"
-                        else "the shared level imports a product")
+                what = (
+                    "a product imports another"
+                    if a != "shared"
+                    else "the shared level imports a product"
+                )
                 bad.append(f"{importer} imports {target} ({what})")
     return bad
 
@@ -102,15 +111,22 @@ def test_no_product_imports_another_and_the_shared_level_imports_none():
     assert not bad, "imports across the layers:\n" + "\n".join(bad)
 
 
-@pytest.mark.parametrize("module, package, line", [
-    ("intruder.paper.report", False, "from ..study import archive\n"),
-    ("intruder.paper.report", False, "from intruder.study.runner import Study\n"),
-    ("intruder.study.runner", False, "def f():\n    from ..diagnosis.simulator import Simulator\n"),
-    ("intruder.diagnosis.gate", False, "import intruder.paper.claims\n"),
-    ("intruder.archive", False, "from .paper import analysis\n"),
-    ("intruder.measures", False, "from . import study\n"),
-    ("intruder", True, "from .diagnosis import effects\n"),
-])
+@pytest.mark.parametrize(
+    "module, package, line",
+    [
+        ("intruder.paper.report", False, "from ..study import archive\n"),
+        ("intruder.paper.report", False, "from intruder.study.runner import Study\n"),
+        (
+            "intruder.study.runner",
+            False,
+            "def f():\n    from ..diagnosis.simulator import Simulator\n",
+        ),
+        ("intruder.diagnosis.gate", False, "import intruder.paper.claims\n"),
+        ("intruder.archive", False, "from .paper import analysis\n"),
+        ("intruder.measures", False, "from . import study\n"),
+        ("intruder", True, "from .diagnosis import effects\n"),
+    ],
+)
 def test_a_bad_import_is_found(module, package, line):
     """The check on a module with one import added that breaks the layers: what it finds
     beyond what it finds without that line is that line's import."""
@@ -137,25 +153,36 @@ def cpp_violations() -> list[str]:
     driver_headers = _headers("driver")
     bad = []
     for f in sorted((REPO / "common").glob("*.[ch]*")):
-        bad += [f"common/{f.name} includes {h} (a style's or the driver's)"
-                for h in sorted(_includes(f) & (style_headers | driver_headers))]
+        bad += [
+            f"common/{f.name} includes {h} (a style's or the driver's)"
+            for h in sorted(_includes(f) & (style_headers | driver_headers))
+        ]
     for folder in STYLE_FOLDERS:
         for f in sorted((REPO / folder).glob("*.[ch]*")):
-            bad += [f"{folder}/{f.name} includes {h} (the driver's)"
-                    for h in sorted(_includes(f) & driver_headers)]
+            bad += [
+                f"{folder}/{f.name} includes {h} (the driver's)"
+                for h in sorted(_includes(f) & driver_headers)
+            ]
     return bad
 
 
 def test_nothing_in_common_includes_a_style_and_no_style_the_driver():
     styles = set().union(*(_headers(f) for f in STYLE_FOLDERS))
-    assert {"fix_virtual_spring.h", "compute_intruder_work.h", "compute_force_chains.h",
-            "compute_intruder_window.h"} <= styles
+    assert {
+        "fix_virtual_spring.h",
+        "compute_intruder_work.h",
+        "compute_force_chains.h",
+        "compute_intruder_window.h",
+    } <= styles
     assert {"style_registry.h", "restart_guard.h"} <= _headers("driver")
     assert len(list((REPO / "common").glob("*.[ch]*"))) >= 6
     # the includes are read: the registry includes every style, a style includes common's
     assert styles & _includes(REPO / "driver" / "style_registry.cpp") >= {
-        "fix_virtual_spring.h", "compute_intruder_work.h", "compute_force_chains.h",
-        "compute_intruder_window.h"}
+        "fix_virtual_spring.h",
+        "compute_intruder_work.h",
+        "compute_force_chains.h",
+        "compute_intruder_window.h",
+    }
     assert "parse.h" in _includes(REPO / "fix_virtual_spring" / "fix_virtual_spring.cpp")
     bad = cpp_violations()
     assert not bad, "includes across the layers:\n" + "\n".join(bad)

@@ -26,7 +26,8 @@ R = 0.005
 def roll(tmp_path, **variables):
     inputs = find_inputs()
     deck = tmp_path / "in.roll"
-    deck.write_text(f"""
+    deck.write_text(
+        f"""
 atom_style granular
 atom_modify map array
 boundary p p f
@@ -49,13 +50,20 @@ variable vx equal vx[1]
 variable wy equal omegay[1]
 fix out all print 200 "${{t}} ${{vx}} ${{wy}}" file roll.txt screen no title none
 run 15000
-""")
+"""
+    )
     cmd = [str(find_driver()), "-in", str(deck), "-log", "log.roll"]
     for k, v in variables.items():
         cmd += ["-var", k, str(v)]
     with open(tmp_path / "screen.txt", "wb") as f:
-        p = subprocess.run(cmd, cwd=tmp_path, stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                           timeout=300)
+        p = subprocess.run(
+            cmd,
+            cwd=tmp_path,
+            stdout=f,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            timeout=300,
+        )
     screen = (tmp_path / "screen.txt").read_text(errors="replace")
     return p.returncode, screen, (np.loadtxt(tmp_path / "roll.txt") if p.returncode == 0 else None)
 

@@ -27,8 +27,9 @@ def long_quiet_recording(tmp_path_factory):
     tether = 0.01 + np.clip(t - lead, 0, None) * 0.02 + rng.normal(0, 2e-4, len(t))
     intruder = 0.05 + rng.normal(0, 5e-4, len(t))
     path = tmp_path_factory.mktemp("noise") / "rec.csv"
-    pd.DataFrame({"time_s": t, "tension_N": f, "tether_x_m": tether,
-                  "intruder_x_m": intruder}).to_csv(path, index=False, float_format="%.10g")
+    pd.DataFrame(
+        {"time_s": t, "tension_N": f, "tether_x_m": tether, "intruder_x_m": intruder}
+    ).to_csv(path, index=False, float_format="%.10g")
     return path
 
 
@@ -51,7 +52,9 @@ def test_the_noise_is_the_old_hand_written_estimate(long_quiet_recording):
     # the same quantity: exactly with the exact constant, and to the 1.5e-6 relative by
     # which the old code's truncated constant 1.4826 differs from 1 / Phi^-1(3/4)
     assert r.noise == pytest.approx(old_formula(f, NORMAL_SCALE), rel=1e-12)
-    assert r.position_noise["intruder_x_m"] == pytest.approx(old_formula(x, NORMAL_SCALE), rel=1e-12)
+    assert r.position_noise["intruder_x_m"] == pytest.approx(
+        old_formula(x, NORMAL_SCALE), rel=1e-12
+    )
     assert r.noise == pytest.approx(old_formula(f), rel=2e-6)
     assert abs(NORMAL_SCALE / 1.4826 - 1) == pytest.approx(1.4958e-6, rel=1e-3)
 

@@ -15,7 +15,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_diagnose", REPO / "benchmarks" / "bench_diagnose.py")
+    spec = importlib.util.spec_from_file_location(
+        "bench_diagnose", REPO / "benchmarks" / "bench_diagnose.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -28,8 +30,15 @@ def drag(v=1.0, duration=0.6, dt=1e-4):
     tether = 0.15 + v * t
     intruder = 0.15 + np.clip(v * t - 0.005, 0, None)
     tension = 40.0 * np.abs(np.sin(2 * np.pi * 5 * t)) + 100 * np.minimum(t, 0.05)
-    return pd.DataFrame({"time_s": t, "tension_N": tension, "tether_x_m": tether, "intruder_x_m": intruder,
-                         "intruder_wy_rad_s": 20 * np.sin(30 * t)})
+    return pd.DataFrame(
+        {
+            "time_s": t,
+            "tension_N": tension,
+            "tether_x_m": tether,
+            "intruder_x_m": intruder,
+            "intruder_wy_rad_s": 20 * np.sin(30 * t),
+        }
+    )
 
 
 def test_positions_are_the_drags_behind_a_zero_and_noise_and_leave_the_other_columns(tmp_path):
@@ -37,7 +46,9 @@ def test_positions_are_the_drags_behind_a_zero_and_noise_and_leave_the_other_col
     s = drag()
     seed = [20261213, 7]
     cond0 = b.make_recording(s, tmp_path / "a.csv", np.random.default_rng(seed), spin=True)
-    cond = b.make_recording(s, tmp_path / "b.csv", np.random.default_rng(seed), spin=True, positions=True)
+    cond = b.make_recording(
+        s, tmp_path / "b.csv", np.random.default_rng(seed), spin=True, positions=True
+    )
     a, r = pd.read_csv(tmp_path / "a.csv"), pd.read_csv(tmp_path / "b.csv")
     # the columns of the recording without positions, unchanged
     assert list(r.columns[:3]) == list(a.columns) and (r[a.columns] == a).all().all()
@@ -54,4 +65,6 @@ def test_positions_are_the_drags_behind_a_zero_and_noise_and_leave_the_other_col
     got = load(tmp_path / "b.csv")
     assert got.start + got.onset == pytest.approx(lead, abs=1.0 / cond["rate_hz"])
     assert got.feature_error["tether_lag"] < 1.0 / cond["rate_hz"]
-    assert rec.motion_onset(t, r["tether_x_m"].to_numpy()) == pytest.approx(lead, abs=1.0 / cond["rate_hz"])
+    assert rec.motion_onset(t, r["tether_x_m"].to_numpy()) == pytest.approx(
+        lead, abs=1.0 / cond["rate_hz"]
+    )

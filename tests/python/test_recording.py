@@ -29,14 +29,23 @@ def test_a_good_recording_is_read(tmp_path):
     assert list(df.columns) == ["time_s", "tension_N"] and len(df) == 1000
 
 
-@pytest.mark.parametrize("mutate, message", [
-    (lambda d: d.drop(columns=["tension_N"]), "missing column(s) tension_N"),
-    (lambda d: d.assign(tension_N=d["tension_N"].where(d.index != 50)), "missing or non-finite value(s), first at row 52"),
-    (lambda d: d.assign(time_s=d["time_s"].where(d.index != 10, 0.0)), "time_s does not increase"),
-    (lambda d: d.iloc[:50], "50 samples; at least 100"),
-    (lambda d: d.iloc[::10], "sampled at 100 Hz"),
-    (lambda d: d.assign(tension_N=d["tension_N"] / 1000), "is it in kN"),
-])
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda d: d.drop(columns=["tension_N"]), "missing column(s) tension_N"),
+        (
+            lambda d: d.assign(tension_N=d["tension_N"].where(d.index != 50)),
+            "missing or non-finite value(s), first at row 52",
+        ),
+        (
+            lambda d: d.assign(time_s=d["time_s"].where(d.index != 10, 0.0)),
+            "time_s does not increase",
+        ),
+        (lambda d: d.iloc[:50], "50 samples; at least 100"),
+        (lambda d: d.iloc[::10], "sampled at 100 Hz"),
+        (lambda d: d.assign(tension_N=d["tension_N"] / 1000), "is it in kN"),
+    ],
+)
 def test_bad_recordings_are_refused_with_their_reason(tmp_path, mutate, message):
     with pytest.raises(RecordingError, match=message.replace("(", r"\(").replace(")", r"\)")):
         read_recording(write(tmp_path, mutate(synthetic())), expected_tension_N=20.0)
@@ -85,12 +94,15 @@ def test_the_onsets_bootstrap_sd_is_its_scatter_over_repeated_recordings(shape, 
     def one():
         t0 = 0.1 + rng.uniform(0, 1e-3)
         return t0, np.round((ramped(t, t0, t_r, shape) + rng.normal(0, 2e-5, len(t))) / 1e-5) * 1e-5
+
     scatter = np.std([rec.motion_onset(t, x) - t0 for t0, x in (one() for _ in range(100))], ddof=1)
     boot = np.median([rec.onset_sd(t, one()[1]) for _ in range(10)])
     assert 0.7 < boot / scatter < 1.3
     assert boot > 0.5e-3  # the few ms the model's uniform step-like starts do not have
-    assert rec.onset_sd(t, one()[1] * 0 + ramped(t, 0.1, 0.0, "uniform")
-                        + rng.normal(0, 2e-5, len(t))) < 0.3e-3
+    assert (
+        rec.onset_sd(t, one()[1] * 0 + ramped(t, 0.1, 0.0, "uniform") + rng.normal(0, 2e-5, len(t)))
+        < 0.3e-3
+    )
 
 
 def test_a_tether_channel_that_never_moves_is_refused_only_when_the_positions_are_used(tmp_path):

@@ -19,8 +19,16 @@ from intruder.stage import run_stage
 pytestmark = [pytest.mark.driver, pytest.mark.slow]
 
 # a small parametric bed: 8 x 8 diameters, intruder 4 cm above the base under 6 cm of grains
-SMALL_PARAMETRIC = {"setup": "parametric", "n_cells_x": 8, "n_cells_y": 8, "cover": 0.06,
-                    "z_start": 0.04, "x_start": 2, "y_start": 4, "x_stop_d": 5}
+SMALL_PARAMETRIC = {
+    "setup": "parametric",
+    "n_cells_x": 8,
+    "n_cells_y": 8,
+    "cover": 0.06,
+    "z_start": 0.04,
+    "x_start": 2,
+    "y_start": 4,
+    "x_stop_d": 5,
+}
 # a short calibration box: 0.4 m long, the paper's 25 mm grains and 0.13 m of cover
 SMALL_CALIBRATION = {"setup": "calibration", "box_x": 0.4, "x_stop_m": 0.2}
 
@@ -35,8 +43,11 @@ def test_prime_seeds_match_the_cpp_core():
 def parametric(tmp_path_factory):
     root = tmp_path_factory.mktemp("parametric")
     settle = run_stage("settle", root / "packing", {**SMALL_PARAMETRIC, **packing_seeds(0)})
-    drag = run_stage("drag", root / "drag", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
-                                                   "packing": root / "packing" / "packing.restart"})
+    drag = run_stage(
+        "drag",
+        root / "drag",
+        {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0, "packing": root / "packing" / "packing.restart"},
+    )
     return settle, drag, root
 
 
@@ -64,8 +75,17 @@ def test_drag_series_has_every_column_and_the_work_balance_closes(parametric):
     _, drag, root = parametric
     assert drag["status"] == "ok", drag.get("error")
     series = pd.read_csv(root / "drag" / "series.csv")
-    for column in ("time_s", "tension_N", "intruder_x_m", "w_spring_J", "w_bulk_fraction",
-                   "chains", "solid_fraction", "froude", "depth_m"):
+    for column in (
+        "time_s",
+        "tension_N",
+        "intruder_x_m",
+        "w_spring_J",
+        "w_bulk_fraction",
+        "chains",
+        "solid_fraction",
+        "froude",
+        "depth_m",
+    ):
         assert column in series.columns
     # fixed sampling interval
     steps = np.diff(series["time_s"].to_numpy())
@@ -73,8 +93,9 @@ def test_drag_series_has_every_column_and_the_work_balance_closes(parametric):
     assert series["intruder_x_m"].iloc[-1] >= 0.05
     # W_puller = W_spring + 1/2 K e^2 (trapezoid identity of fix virtual/spring)
     e = series["tether_x_m"] - series["intruder_x_m"]
-    np.testing.assert_allclose(series["w_puller_J"], series["w_spring_J"] + 0.5 * 1000 * e ** 2,
-                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        series["w_puller_J"], series["w_spring_J"] + 0.5 * 1000 * e**2, rtol=1e-9, atol=1e-12
+    )
 
 
 def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametric):
@@ -83,9 +104,19 @@ def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametri
     series.csv at that time; the frames make a ParaView series with one entry per frame."""
     from intruder import dumps
     from intruder.paper import chains
+
     root = parametric[2]
-    meta = run_stage("drag", tmp_path / "d", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0, "dump_every": 4,
-                                                   "packing": root / "packing" / "packing.restart"})
+    meta = run_stage(
+        "drag",
+        tmp_path / "d",
+        {
+            **SMALL_PARAMETRIC,
+            "K": 1000,
+            "V": 1.0,
+            "dump_every": 4,
+            "packing": root / "packing" / "packing.restart",
+        },
+    )
     assert meta["status"] == "ok", meta.get("error")
     series = pd.read_csv(tmp_path / "d" / "series.csv")
     dt = read_summary(tmp_path / "d" / "drag.txt")["timestep_s"]
@@ -110,7 +141,12 @@ def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametri
     assert pvd.read_text().count("<DataSet ") == 2 * len(atoms)
     # the ParaView series' times are series.csv's: counted from the drag's start
     import xml.etree.ElementTree as ET
-    times = [float(d.get("timestep")) for d in ET.parse(pvd).getroot().iter("DataSet") if d.get("part") == "0"]
+
+    times = [
+        float(d.get("timestep"))
+        for d in ET.parse(pvd).getroot().iter("DataSet")
+        if d.get("part") == "0"
+    ]
     assert times[0] == 0.0
     for t in times[1:]:
         assert np.min(np.abs(series["time_s"] - t)) < 1e-9
@@ -118,9 +154,17 @@ def test_dump_every_writes_frames_that_agree_with_the_series(tmp_path, parametri
 
 def test_failed_run_is_marked_failed_with_its_error(tmp_path, parametric):
     root = parametric[2]
-    meta = run_stage("drag", tmp_path / "bad", {**SMALL_PARAMETRIC, "K": 1000, "V": 1.0,
-                                                     "tmax": 0.01,
-                                                     "packing": root / "packing" / "packing.restart"})
+    meta = run_stage(
+        "drag",
+        tmp_path / "bad",
+        {
+            **SMALL_PARAMETRIC,
+            "K": 1000,
+            "V": 1.0,
+            "tmax": 0.01,
+            "packing": root / "packing" / "packing.restart",
+        },
+    )
     assert meta["status"] == "failed"
     assert "exceeds tmax" in meta["error"]
     assert json.loads((tmp_path / "bad" / "meta.json").read_text())["status"] == "failed"
@@ -139,8 +183,11 @@ def test_calibration_box_stress_is_near_the_paper_value(tmp_path):
     # sample), with the deck's guide point at (box_x, y0, z0) = (0.4, 0.1, 0.1). That the
     # force then points at the guide, with the wire's tension, is checked against the closed
     # form in test_fix_virtual_spring (Guide.*); docs/decks.md
-    drag = run_stage("drag", tmp_path / "drag", {**SMALL_CALIBRATION,
-                                                      "packing": tmp_path / "packing" / "packing.restart"})
+    drag = run_stage(
+        "drag",
+        tmp_path / "drag",
+        {**SMALL_CALIBRATION, "packing": tmp_path / "packing" / "packing.restart"},
+    )
     assert drag["status"] == "ok", drag.get("error")
     assert drag["summary"]["x_final_m"] >= SMALL_CALIBRATION["x_stop_m"]
     series = pd.read_csv(tmp_path / "drag" / "series.csv")

@@ -101,8 +101,16 @@ def test_a_constant_trace_has_no_drop_even_at_drop_min_zero():
 BANDS = [f"power_{lo}_{hi}" for lo, hi in signature.BANDS_HZ]
 
 
-@pytest.mark.parametrize("freq, band", [(3.3, "power_0_10"), (25.3, "power_10_50"), (71.9, "power_50_100"),
-                                        (121.7, "power_100_200"), (333.1, "power_200_500")])
+@pytest.mark.parametrize(
+    "freq, band",
+    [
+        (3.3, "power_0_10"),
+        (25.3, "power_10_50"),
+        (71.9, "power_50_100"),
+        (121.7, "power_100_200"),
+        (333.1, "power_200_500"),
+    ],
+)
 def test_a_sine_has_its_power_in_its_band(freq, band):
     """A sine on a linear ramp (removed by the detrending), 4 s at 1 kHz, not a whole number of
     cycles: the leakage of the rectangular window outside the band is below 1 %."""

@@ -15,8 +15,13 @@ from intruder.study import runner as study
 REPO = Path(__file__).resolve().parents[2]
 
 # the smallest useful programme: one packing of the CI bed, one stiffness, two rates
-TINY = {"setup": "parametric", "rates": [1.0, 2.0], "stiffnesses": [1000], "packings": 1,
-        "variables": {**study.SMALL_BED, "x_stop_d": 3}}
+TINY = {
+    "setup": "parametric",
+    "rates": [1.0, 2.0],
+    "stiffnesses": [1000],
+    "packings": 1,
+    "variables": {**study.SMALL_BED, "x_stop_d": 3},
+}
 
 
 def test_expand_gives_the_paper_programme():
@@ -39,9 +44,13 @@ def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
     root = tmp_path / "s"
     s = study.Study(root, TINY)
     # the installed package, from a folder outside the checkout
-    proc = subprocess.Popen([sys.executable, "-m", "intruder.study", "run", "--study", str(root)],
-                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "intruder.study", "run", "--study", str(root)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     # wait until the settle is finished and the first drag is under way (in its folder's
     # temporary name, .p00.part), then kill everything
     first_drag = root / "k1000_v1" / ".p00.part" / "meta.json"
@@ -77,6 +86,7 @@ def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
 def test_ci_profile_runs_and_reports(tmp_path):
     """The `ci` profile end to end: 1 settle + 4 drags, then every figure and the claims table."""
     from intruder.paper import report
+
     s = study.Study(tmp_path / "ci", study.PROFILES["ci"])
     assert s.run(out=open(tmp_path / "progress.log", "w")) == 0
     assert report.main(["--study", str(s.root), "--out", str(tmp_path / "report")]) == 0
@@ -91,16 +101,26 @@ def test_ci_profile_runs_and_reports(tmp_path):
     assert measures["w_bulk_fraction"].between(0, 1).all()
     # archived again from the run folders, every drag's measures are the report's
     from intruder import archive
+
     again = study.Study(s.root, archive=tmp_path / "archive")
-    assert again.rearchive(out=open(os.devnull, "w")) == 5      # 1 settle + 4 drags
+    assert again.rearchive(out=open(os.devnull, "w")) == 5  # 1 settle + 4 drags
     archived = archive.study_measures(tmp_path / "archive").set_index(["K", "V"]).sort_index()
     direct = measures.set_index(["K", "V"]).sort_index()
-    for col in ("mean_tension_N", "max_tension_N", "stick_count", "traverse_time_s", "w_bulk_fraction"):
-        assert archived[col].to_numpy() == pytest.approx(direct[col].to_numpy(), rel=1e-12, nan_ok=True), col
+    for col in (
+        "mean_tension_N",
+        "max_tension_N",
+        "stick_count",
+        "traverse_time_s",
+        "w_bulk_fraction",
+    ):
+        assert archived[col].to_numpy() == pytest.approx(
+            direct[col].to_numpy(), rel=1e-12, nan_ok=True
+        ), col
     # the report from the study file (intruder-study export) says what the archive's says,
     # but for the packings' statements (the file holds drags only)
     from intruder.paper import claims, evidence
     from intruder.study import export
+
     export.export(tmp_path / "ci.nc", archive_dir=tmp_path / "archive")
     from_file = claims.evaluate(evidence.evidence(tmp_path / "ci.nc")[0]).set_index("key")
     from_archive = claims.evaluate(evidence.evidence(tmp_path / "archive")[0]).set_index("key")
@@ -113,7 +133,9 @@ def test_ci_profile_runs_and_reports(tmp_path):
 @pytest.mark.slow
 def test_the_drags_of_a_failed_packing_are_not_started(tmp_path):
     # settle_max 0.02 s: the bed cannot settle, settle.in stops with an error
-    s = study.Study(tmp_path / "s", {**TINY, "variables": {**TINY["variables"], "settle_max": 0.02}})
+    s = study.Study(
+        tmp_path / "s", {**TINY, "variables": {**TINY["variables"], "settle_max": 0.02}}
+    )
     log = tmp_path / "progress.log"
     assert s.run(out=open(log, "w")) == 3  # the settle and its two drags
     text = log.read_text()
@@ -125,7 +147,11 @@ def test_the_drags_of_a_failed_packing_are_not_started(tmp_path):
 
 def test_eta_weighs_drags_by_their_simulated_time():
     # drags cost 10 s per nominal second (1/V), settles 100 s: the ETA is then exact
-    fin = [(study.Run(0), 100.0), (study.Run(0, 1000.0, 1.0), 10.0), (study.Run(0, 1000.0, 0.5), 20.0)]
+    fin = [
+        (study.Run(0), 100.0),
+        (study.Run(0, 1000.0, 1.0), 10.0),
+        (study.Run(0, 1000.0, 0.5), 20.0),
+    ]
     rest = [study.Run(1), study.Run(0, 1000.0, 0.25), study.Run(0, 1000.0, 32.0)]
     assert study.eta_seconds(fin, rest) == pytest.approx(100.0 + 40.0 + 10.0 / 32)
 
@@ -147,12 +173,15 @@ def test_progress_bar_counts_run_seconds_with_the_weighted_estimate_as_total(tmp
     a settle of 100 s the drags at V = 1 and 2 m/s are estimated at 100 s per nominal second
     (100 + 50), after the V = 1 drag took 10 s the other is 10 s x 1/2."""
     import io
-    s = _timed_study(tmp_path, monkeypatch, {"packings/p00": 100.0, "k1000_v1/p00": 10.0, "k1000_v2/p00": 5.0})
+
+    s = _timed_study(
+        tmp_path, monkeypatch, {"packings/p00": 100.0, "k1000_v1/p00": 10.0, "k1000_v2/p00": 5.0}
+    )
     out = io.StringIO()
     assert s.run(out=out) == 0
     text = out.getvalue().replace("\r", "\n")
-    assert "100/250 run-s" in text       # settle done: 100 s + 100 x (1/1 + 1/2)
-    assert "110/115 run-s" in text       # V = 1 done in 10 s: the V = 2 drag costs 10 x 1/2
+    assert "100/250 run-s" in text  # settle done: 100 s + 100 x (1/1 + 1/2)
+    assert "110/115 run-s" in text  # V = 1 done in 10 s: the V = 2 drag costs 10 x 1/2
     assert "115/115 run-s" in text and "3/3 runs" in text
     assert "1/3 packings/p00: ok" in text
 
@@ -166,12 +195,17 @@ def test_a_run_longer_than_its_estimate_does_not_push_the_bar_past_its_total(tmp
     import io
     import warnings
     from tqdm import TqdmWarning
-    s = _timed_study(tmp_path, monkeypatch, {"packings/p00": 10.0, "k1000_v1/p00": 15.2, "k1000_v2/p00": 7.6})
+
+    s = _timed_study(
+        tmp_path, monkeypatch, {"packings/p00": 10.0, "k1000_v1/p00": 15.2, "k1000_v2/p00": 7.6}
+    )
     out = io.StringIO()
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         assert s.run(out=out, jobs=1) == 0
-    assert not [w for w in seen if issubclass(w.category, TqdmWarning)], [str(w.message) for w in seen]
+    assert not [w for w in seen if issubclass(w.category, TqdmWarning)], [
+        str(w.message) for w in seen
+    ]
     assert "33/33 run-s" in out.getvalue().replace("\r", "\n")
 
 
@@ -187,16 +221,27 @@ def test_packings_are_run_one_after_another(tmp_path, monkeypatch):
         return {"status": "ok", "wall_time_s": 1.0}
 
     monkeypatch.setattr(s, "execute", fake_execute)
-    monkeypatch.setattr(s, "is_done", lambda run, manifest=None, verify=False: run.key in (manifest or s.manifest()))
+    monkeypatch.setattr(
+        s, "is_done", lambda run, manifest=None, verify=False: run.key in (manifest or s.manifest())
+    )
     assert s.run(out=open(tmp_path / "log", "w"), jobs=1) == 0
-    assert order == ["packings/p00", "k1000_v1/p00", "k1000_v2/p00",
-                     "packings/p01", "k1000_v1/p01", "k1000_v2/p01",
-                     "packings/p02", "k1000_v1/p02", "k1000_v2/p02"]
+    assert order == [
+        "packings/p00",
+        "k1000_v1/p00",
+        "k1000_v2/p00",
+        "packings/p01",
+        "k1000_v1/p01",
+        "k1000_v2/p01",
+        "packings/p02",
+        "k1000_v1/p02",
+        "k1000_v2/p02",
+    ]
 
 
 def test_drag_variables_reach_the_drags_only():
     s_vars = {**TINY, "drag_variables": {"dump_every": 4}}
     import tempfile
+
     with tempfile.TemporaryDirectory() as d:
         s = study.Study(Path(d) / "s", s_vars)
         assert "dump_every" not in s.variables(study.Run(0))
@@ -208,13 +253,21 @@ def _finished_settle(s: study.Study, packing: int) -> Path:
     run = study.Run(packing)
     folder = s.root / run.key
     folder.mkdir(parents=True)
-    for name, text in (("packing.restart", f"restart {packing}\n"), ("packing.restart.in", "x\n"),
-                       ("settle.txt", "grains = 10\n")):
+    for name, text in (
+        ("packing.restart", f"restart {packing}\n"),
+        ("packing.restart.in", "x\n"),
+        ("settle.txt", "grains = 10\n"),
+    ):
         (folder / name).write_text(text)
     variables = {k: str(v) for k, v in s.variables(run).items()}
     variables.update(inputs="/somewhere/inputs", out=str(folder))
-    (folder / "meta.json").write_text(json.dumps({"status": "ok", "stage": "settle", "variables": variables}))
-    s._update_manifest(run.key, {"status": "ok", "sha256": {n: study.sha256(folder / n) for n in study.outputs(run)}})
+    (folder / "meta.json").write_text(
+        json.dumps({"status": "ok", "stage": "settle", "variables": variables})
+    )
+    s._update_manifest(
+        run.key,
+        {"status": "ok", "sha256": {n: study.sha256(folder / n) for n in study.outputs(run)}},
+    )
     return folder
 
 
@@ -223,15 +276,23 @@ def test_a_study_adopts_the_packings_of_the_same_settle_only(tmp_path):
     for p in (0, 1):
         _finished_settle(donor, p)
     # the same settle (its drags dump frames): both packings taken over, byte for byte
-    same = study.Study(tmp_path / "same", {**TINY, "packings": 2, "drag_variables": {"dump_every": 4}})
+    same = study.Study(
+        tmp_path / "same", {**TINY, "packings": 2, "drag_variables": {"dump_every": 4}}
+    )
     assert same.adopt_packings(donor.root, out=open(os.devnull, "w")) == [0, 1]
     for p in (0, 1):
         key = study.Run(p).key
-        assert study.sha256(same.root / key / "packing.restart") == study.sha256(donor.root / key / "packing.restart")
+        assert study.sha256(same.root / key / "packing.restart") == study.sha256(
+            donor.root / key / "packing.restart"
+        )
         assert same.is_done(study.Run(p))
-    assert [r.key for r in same.pending()] == [r.key for r in study.expand(same.programme) if not r.is_settle]
+    assert [r.key for r in same.pending()] == [
+        r.key for r in study.expand(same.programme) if not r.is_settle
+    ]
     # another settle (a longer settle_max) is another bed: nothing taken
-    other = study.Study(tmp_path / "other", {**TINY, "packings": 2,
-                                             "variables": {**TINY["variables"], "settle_max": 8}})
+    other = study.Study(
+        tmp_path / "other",
+        {**TINY, "packings": 2, "variables": {**TINY["variables"], "settle_max": 8}},
+    )
     assert other.adopt_packings(donor.root, out=open(os.devnull, "w")) == []
     assert not (other.root / "packings").exists()

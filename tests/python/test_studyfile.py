@@ -3,9 +3,6 @@ archive (a part of results/study/laptop4, copied): the reader gives back exactly
 table of archive.study_measures, xarray reads each drag's series with its units at the
 archive's values, and the export refuses what it cannot place. From a study folder (the ci
 study, written and read from an installed copy): test_install.py."""
-import gzip
-import io
-import json
 import shutil
 from pathlib import Path
 
@@ -19,7 +16,9 @@ from intruder.study import export, runner
 REPO = Path(__file__).resolve().parents[2]
 LAPTOP4 = REPO / "results" / "study" / "laptop4"
 # two cases on every packing, and a slow drag of packing 0 whose series was downsampled
-KEYS = [f"{case}/p0{p}" for case in ("k1000_v0.25", "k100000_v32") for p in range(4)] + ["k100_v1/p00"]
+KEYS = [f"{case}/p0{p}" for case in ("k1000_v0.25", "k100000_v32") for p in range(4)] + [
+    "k100_v1/p00"
+]
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +43,7 @@ def test_the_reader_gives_back_the_archives_measures_table(part):
 
 def test_xarray_reads_every_drag_at_the_archives_values_with_units(part):
     import xarray as xr
+
     root, nc = part
     ds = xr.open_dataset(nc)
     assert dict(ds.sizes)["packing"] == 4 and list(ds.K.values) == [100.0, 1000.0, 100000.0]
@@ -80,9 +80,12 @@ def test_the_export_refuses_a_run_it_cannot_place(tmp_path, part):
     with pytest.raises(export.ExportError, match="give the folder that holds the case folders"):
         export.export(tmp_path / "x.nc", archive_dir=nested)
     records = export.archive_records(root)
-    with pytest.raises(ValueError, match=r"k1000_v0.25/p00: \(packing 0, K 1000, V 0.25\) is not in"):
-        studyfile.to_dataset([r for r in records if r["row"]["key"] == "k1000_v0.25/p00"], [0],
-                             [1000.0], [32.0], {})
+    with pytest.raises(
+        ValueError, match=r"k1000_v0.25/p00: \(packing 0, K 1000, V 0.25\) is not in"
+    ):
+        studyfile.to_dataset(
+            [r for r in records if r["row"]["key"] == "k1000_v0.25/p00"], [0], [1000.0], [32.0], {}
+        )
 
 
 def test_a_downsampled_drag_alone_keeps_every_sample_on_its_own_axis_point(part):
@@ -93,13 +96,21 @@ def test_a_downsampled_drag_alone_keeps_every_sample_on_its_own_axis_point(part)
     ds = studyfile.to_dataset(rec, [0], [1000.0], [0.25], {})
     t = ds.series_time_s.sel(packing=0, K=1000.0, V=0.25)
     assert int(t.notnull().sum()) == len(rec[0]["series"]) == 400
-    assert np.all(np.abs(ds.time[t.notnull()].values - t[t.notnull()].values) <= ds.attrs["sampling_interval_s"] / 2)
+    assert np.all(
+        np.abs(ds.time[t.notnull()].values - t[t.notnull()].values)
+        <= ds.attrs["sampling_interval_s"] / 2
+    )
 
 
 def test_the_export_command_names_what_is_missing(tmp_path, capsys):
     assert runner.main(["export", "--archive", str(tmp_path)]) == 2
     assert "give --out FILE.nc" in capsys.readouterr().err
-    assert runner.main(["export", "--archive", str(tmp_path / "none"), "--out", str(tmp_path / "a.nc")]) == 2
+    assert (
+        runner.main(
+            ["export", "--archive", str(tmp_path / "none"), "--out", str(tmp_path / "a.nc")]
+        )
+        == 2
+    )
     assert "no such folder" in capsys.readouterr().err
     assert runner.main(["export", "--study", str(tmp_path)]) == 2
     assert "no study there" in capsys.readouterr().err

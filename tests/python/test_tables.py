@@ -5,7 +5,9 @@ from intruder.tables import markdown
 
 
 def test_one_row_per_record_text_kept_and_pipes_escaped():
-    md = markdown([{"claim": "max |F|", "ours": "4.10", "n": 3}, {"claim": "b", "ours": "1.0000", "n": 12}])
+    md = markdown(
+        [{"claim": "max |F|", "ours": "4.10", "n": 3}, {"claim": "b", "ours": "1.0000", "n": 12}]
+    )
     lines = md.splitlines()
     assert len(lines) == 4 and md.endswith("\n")
     assert [c.strip() for c in lines[0].strip("|").split("|")] == ["claim", "ours", "n"]
@@ -16,7 +18,9 @@ def test_one_row_per_record_text_kept_and_pipes_escaped():
 
 
 def test_pivot_index_becomes_the_first_column():
-    p = pd.DataFrame({"K": [100, 1000], "V": [1, 1], "w": [3.0, 1.5]}).pivot_table(index="K", columns="V", values="w")
+    p = pd.DataFrame({"K": [100, 1000], "V": [1, 1], "w": [3.0, 1.5]}).pivot_table(
+        index="K", columns="V", values="w"
+    )
     lines = markdown(p, index="K \\ V", floatfmt=".1f").splitlines()
     assert [c.strip() for c in lines[0].strip("|").split("|")] == ["K \\ V", "1"]
     assert [c.strip() for c in lines[2].strip("|").split("|")] == ["100", "3.0"]

@@ -17,8 +17,9 @@ from ..schema import SPIN
 LEAD_S = 0.05  # the lead-in of a virtual recording [s]
 
 
-def as_recorded(sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int,
-                chain: list | tuple = ()) -> np.ndarray:
+def as_recorded(
+    sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int, chain: list | tuple = ()
+) -> np.ndarray:
     """A simulated tension trace as the load cell would have recorded it at `times` (s after
     the drag start), through the measuring-chain effects `chain` [(effect, value), ...]."""
     t = np.concatenate([[0.0], sim["time_s"].to_numpy(float)])
@@ -31,9 +32,16 @@ def as_recorded(sim: pd.DataFrame, times: np.ndarray, noise_sd: float, seed: int
     return seen
 
 
-def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: int,
-            chain: list | tuple = (), position_noise: dict | float | None = None,
-            spin_noise: float | None = None) -> Trace:
+def virtual(
+    sim: pd.DataFrame,
+    rate: float,
+    noise: float,
+    t_end: float,
+    seed: int,
+    chain: list | tuple = (),
+    position_noise: dict | float | None = None,
+    spin_noise: float | None = None,
+) -> Trace:
     """A simulated drag seen exactly as the recording was: a quiet lead-in, the recording's rate
     and noise, the chain's effects, the same start detection and zeroing; cut at `t_end`.
     With `position_noise` (not None) the tether and intruder positions are kept too, each with
@@ -56,8 +64,11 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
         rng = np.random.default_rng(seed + 7919)
         out = []
         for c in ("tether_x_m", "intruder_x_m"):
-            x = np.interp(ts, np.concatenate([[0.0], st]),
-                          np.concatenate([[sim[c].iloc[0]], sim[c].to_numpy(float)]))
+            x = np.interp(
+                ts,
+                np.concatenate([[0.0], st]),
+                np.concatenate([[sim[c].iloc[0]], sim[c].to_numpy(float)]),
+            )
             sd = position_noise.get(c, 0.0) if isinstance(position_noise, dict) else position_noise
             x = x + rng.normal(0.0, sd, len(x)) if sd > 0 else x
             x0 = float(np.median(x[before])) if before.sum() else float(x[0])
@@ -71,8 +82,10 @@ def virtual(sim: pd.DataFrame, rate: float, noise: float, t_end: float, seed: in
     spin = None
     if spin_noise is not None:
         if SPIN not in sim.columns:
-            raise ValueError(f"the recording has the spin channel {SPIN}, the simulated drag "
-                             "does not (a drag of decks older than the channel)")
+            raise ValueError(
+                f"the recording has the spin channel {SPIN}, the simulated drag "
+                "does not (a drag of decks older than the channel)"
+            )
         # before the drag the intruder rests in the settled bed: no spin in the lead-in
         w = np.where(t < LEAD_S, 0.0, np.interp(ts, st, sim[SPIN].to_numpy(float), left=0.0))
         if spin_noise > 0:

@@ -50,8 +50,16 @@ from .ranking import Ranking, rank
 from .recording import Recording
 from .simulator import CacheError, Simulator
 from .. import add_version_option
-from ..decks import (deck_defaults, deck_lines, deck_names, deck_rules, deck_variables, drag_limits,
-                     parse_number, rule_violation)
+from ..decks import (
+    deck_defaults,
+    deck_lines,
+    deck_names,
+    deck_rules,
+    deck_variables,
+    drag_limits,
+    parse_number,
+    rule_violation,
+)
 from ..files import RunFileError, write_error
 from ..paths import REPO, find_driver, find_inputs
 
@@ -68,6 +76,7 @@ class Figures:
     duration, each baseline member's drag as recorded (`baseline`), the windows that differ
     (`shade`, (from, to) in s), and, when a candidate was rerun on the held-out packings, the
     model with it there (`fitted`, labelled `fitted_label`)."""
+
     t: np.ndarray
     recording: np.ndarray
     baseline: tuple = ()
@@ -80,22 +89,34 @@ class Figures:
 class Diagnosis:
     """A finished diagnosis: `summary`, the content of ``diagnosis.json`` (docs/diagnose.md,
     "What it writes"), and the data of its figures."""
+
     summary: dict
     figures: Figures = field(default_factory=lambda: Figures(np.zeros(0), np.zeros(0)))
 
 
-def quality(obs: Observation, tested: MismatchTest, ranking: Ranking, rows: np.ndarray, heldout) -> dict:
+def quality(
+    obs: Observation, tested: MismatchTest, ranking: Ranking, rows: np.ndarray, heldout
+) -> dict:
     """The recording against held-out drags `rows`: chi2 and max |z| with the fit packings' sd,
     and the features beyond every baseline member's LOO |z| of that feature."""
     mean = stats.colmean(rows, axis=0)
     z = np.nan_to_num((obs.r - mean) / ranking.sd_fit)
     loo_max = np.nanmax(np.abs(tested.loo), axis=0)
-    return {"chi2": float(z @ z), "max_abs_t": float(np.max(np.abs(z))),
-            "features_off": int(np.sum(np.abs(z) > loo_max)), "packings": list(heldout)}
+    return {
+        "chi2": float(z @ z),
+        "max_abs_t": float(np.max(np.abs(z))),
+        "features_off": int(np.sum(np.abs(z) > loo_max)),
+        "packings": list(heldout),
+    }
 
 
-def figures(recording: Recording, obs: Observation, tested: MismatchTest, located: dict,
-            gated: gt.GateResult | None) -> Figures:
+def figures(
+    recording: Recording,
+    obs: Observation,
+    tested: MismatchTest,
+    located: dict,
+    gated: gt.GateResult | None,
+) -> Figures:
     """The figures' data (:class:`Figures`): the drags as the load cell would record them, without
     its noise, at the recording's samples."""
     t = recording.t[recording.t <= obs.t_end]
@@ -107,31 +128,55 @@ def figures(recording: Recording, obs: Observation, tested: MismatchTest, locate
     if judged is not None:
         fitted = tuple(as_recorded(s, t, 0.0, 0, judged.chain) for s in judged.series)
         label = f"model with {' + '.join(n for n, _ in judged.items)} (held-out packings)"
-    return Figures(t, recording.f[:len(t)], base, shade, fitted, label)
+    return Figures(t, recording.f[: len(t)], base, shade, fitted, label)
 
 
-def summarise(recording: Recording, sim, obs: Observation, tested: MismatchTest, detect: dict,
-              ranking: Ranking | None, gated: gt.GateResult | None, timing: dict) -> Diagnosis:
+def summarise(
+    recording: Recording,
+    sim,
+    obs: Observation,
+    tested: MismatchTest,
+    detect: dict,
+    ranking: Ranking | None,
+    gated: gt.GateResult | None,
+    timing: dict,
+) -> Diagnosis:
     """The finished diagnosis from the stages' values: what each found, in the layout of
     ``diagnosis.json``, and the figures' data."""
     ens = tested.ensemble
     test = tested.result
     located = mismatch.locate(obs, tested)
     summary = {
-        "recording": str(recording.path), "setup": sim.setup, "settings": sim.settings,
-        "model_hash": sim.model, "start_s": recording.start, "zero_N": recording.zero,
-        "noise_N": recording.noise, "rate_hz": recording.rate, "compared_duration_s": obs.t_end,
-        "positions_used": obs.positions, "spin_used": obs.spin, "features": list(obs.names),
+        "recording": str(recording.path),
+        "setup": sim.setup,
+        "settings": sim.settings,
+        "model_hash": sim.model,
+        "start_s": recording.start,
+        "zero_N": recording.zero,
+        "noise_N": recording.noise,
+        "rate_hz": recording.rate,
+        "compared_duration_s": obs.t_end,
+        "positions_used": obs.positions,
+        "spin_used": obs.spin,
+        "features": list(obs.names),
         "tether_onset_s": recording.onset if obs.positions else None,
         "measurement_sd": {n: float(e) for n, e in zip(obs.names, obs.r_err) if e > 0},
-        "ensemble": {"packings": ens.packings, "n": ens.n,
-                     "heldout": list(gated.heldout) if gated is not None else ens.heldout},
+        "ensemble": {
+            "packings": ens.packings,
+            "n": ens.n,
+            "heldout": list(gated.heldout) if gated is not None else ens.heldout,
+        },
         "test": {k: v for k, v in test.items() if k not in ("z", "mean", "sd", "Zloo")},
         "mismatch": tested.mismatch,
         "detectability": detect,
         "located": located,
-        "ranking": [], "diagnosis": "none", "fitted": {}, "gate": None,
-        "fit_before": None, "fit_after": None, "candidates": [],
+        "ranking": [],
+        "diagnosis": "none",
+        "fitted": {},
+        "gate": None,
+        "fit_before": None,
+        "fit_after": None,
+        "candidates": [],
     }
     if ranking is not None and gated is not None:
         seen = gt.shown(detect)
@@ -145,35 +190,67 @@ def summarise(recording: Recording, sim, obs: Observation, tested: MismatchTest,
             summary["diagnosis"] = best["physics"]
             summary["variant"] = best["effect"]
             summary["fitted"] = best["parameters"]
-            summary["fit_after"] = quality(obs, tested, ranking, gated.reruns[best["effect"]].rows, gated.heldout)
+            summary["fit_after"] = quality(
+                obs, tested, ranking, gated.reruns[best["effect"]].rows, gated.heldout
+            )
         elif g["outcome"] == "pair":
             pj = g["pair"]
             summary["diagnosis"] = "+".join(fx.EFFECTS[n].physics for n in pj["effects"])
             summary["variant"] = "+".join(pj["effects"])
-            summary["fitted"] = {f"{fx.EFFECTS[n].physics}.{fx.EFFECTS[n].parameter or 'on'}": {
-                "value": v, "unit": fx.EFFECTS[n].unit} for n, v in zip(pj["effects"], pj["values"])}
+            summary["fitted"] = {
+                f"{fx.EFFECTS[n].physics}.{fx.EFFECTS[n].parameter or 'on'}": {
+                    "value": v,
+                    "unit": fx.EFFECTS[n].unit,
+                }
+                for n, v in zip(pj["effects"], pj["values"])
+            }
             for n in pj["effects"]:
-                summary["fitted"].update({f"{fx.EFFECTS[n].physics}.{k}": {"value": v, "unit": ""}
-                                          for k, v in fx.EFFECTS[n].shape.items()})
-            summary["fit_after"] = quality(obs, tested, ranking, gated.reruns["+".join(pj["effects"])].rows,
-                                           gated.heldout)
+                summary["fitted"].update(
+                    {
+                        f"{fx.EFFECTS[n].physics}.{k}": {"value": v, "unit": ""}
+                        for k, v in fx.EFFECTS[n].shape.items()
+                    }
+                )
+            summary["fit_after"] = quality(
+                obs, tested, ranking, gated.reruns["+".join(pj["effects"])].rows, gated.heldout
+            )
         else:
             summary["diagnosis"] = "unidentified"
-            summary["fit_after"] = None if best is None else quality(
-                obs, tested, ranking, gated.reruns[best["effect"]].rows, gated.heldout)
-            summary["candidates"] = [{"effect": x["physics"], "variant": x["effect"], "value": x["value"],
-                                      "explained": x["explained"]} for x in entries[:4]]
+            summary["fit_after"] = (
+                None
+                if best is None
+                else quality(obs, tested, ranking, gated.reruns[best["effect"]].rows, gated.heldout)
+            )
+            summary["candidates"] = [
+                {
+                    "effect": x["physics"],
+                    "variant": x["effect"],
+                    "value": x["value"],
+                    "explained": x["explained"],
+                }
+                for x in entries[:4]
+            ]
     summary["timing"] = timing
     summary["simulations_run"] = sim.ran
     return Diagnosis(summary, figures(recording, obs, tested, located, gated))
 
 
-def run(recording: Recording, sim, seeds: int = 12, max_seeds: int = 20, effect_names: list[str] | None = None,
-        log=print, use_positions: bool = True, use_spin: bool = True) -> Diagnosis:
+def run(
+    recording: Recording,
+    sim,
+    seeds: int = 12,
+    max_seeds: int = 20,
+    effect_names: list[str] | None = None,
+    log=print,
+    use_positions: bool = True,
+    use_spin: bool = True,
+) -> Diagnosis:
     """The diagnosis of `recording` against the model `sim` simulates: the stages of the module
     docstring in turn."""
     if seeds < FINGERPRINT_PACKINGS + HELDOUT + 1:
-        raise ValueError(f"--seeds must be at least {FINGERPRINT_PACKINGS + HELDOUT + 1}, got {seeds}")
+        raise ValueError(
+            f"--seeds must be at least {FINGERPRINT_PACKINGS + HELDOUT + 1}, got {seeds}"
+        )
     positions, spin = rec.channels(recording, use_positions, use_spin)  # before any simulation
     effects = fx.select(effect_names)
     base = sim.base_settings()
@@ -196,12 +273,14 @@ def run(recording: Recording, sim, seeds: int = 12, max_seeds: int = 20, effect_
 
 # ------------------------------------------------------------------------ CLI
 
+
 class UsageError(ValueError):
     """A bad argument: the message names it (exit status 2, before any simulation)."""
 
 
-def parse_settings(items: list[str], known: set[str], setup: str = "calibration",
-                   inputs: Path | None = None) -> dict:
+def parse_settings(
+    items: list[str], known: set[str], setup: str = "calibration", inputs: Path | None = None
+) -> dict:
     """--set NAME=VALUE pairs: NAME a deck variable, VALUE a number within the deck's own bounds
     (``error unless_numbers``), or a word for a variable that takes words (cable yes|no, a
     rolling law); canonical strings so that the cache key does not depend on how a number
@@ -216,7 +295,9 @@ def parse_settings(items: list[str], known: set[str], setup: str = "calibration"
         if k in RESERVED:
             raise UsageError(f"--set {k}: set by the diagnosis itself, not settable")
         if k not in known:
-            raise UsageError(f"--set {k}: not a variable of the decks; known: {', '.join(sorted(known - RESERVED))}")
+            raise UsageError(
+                f"--set {k}: not a variable of the decks; known: {', '.join(sorted(known - RESERVED))}"
+            )
         if k in out:
             raise UsageError(f"--set {k}: given twice")
         if parse_number(defaults.get(k, "0")) is None:  # a variable that takes a word
@@ -230,15 +311,24 @@ def parse_settings(items: list[str], known: set[str], setup: str = "calibration"
         for deck, rule in rules.get(k, []) or [("", k)]:
             why = rule_violation(rule, v)
             if why:
-                raise UsageError(f"--set {k}={v}: {k} {why}" + (f" ({deck.rstrip(':')})" if deck else ""))
+                raise UsageError(
+                    f"--set {k}={v}: {k} {why}" + (f" ({deck.rstrip(':')})" if deck else "")
+                )
         out[k] = format(float(v), ".12g")
     limits = drag_limits(setup, out, inputs)
-    for k, bound, what in (("V", "V_max", "moves the tether more than 0.1 of the smallest grain "
-                            "diameter per timestep"),
-                           ("K", "K_max", "gives the intruder a period on the spring under 10 timesteps")):
+    for k, bound, what in (
+        (
+            "V",
+            "V_max",
+            "moves the tether more than 0.1 of the smallest grain " "diameter per timestep",
+        ),
+        ("K", "K_max", "gives the intruder a period on the spring under 10 timesteps"),
+    ):
         if k in out and limits and float(out[k]) > limits[bound]:
-            raise UsageError(f"--set {k}={out[k]}: {what} (dt = {limits['dt']:.3g} s): {k} must be "
-                             f"<= {limits[bound]:.4g}")
+            raise UsageError(
+                f"--set {k}={out[k]}: {what} (dt = {limits['dt']:.3g} s): {k} must be "
+                f"<= {limits[bound]:.4g}"
+            )
     return out
 
 
@@ -280,7 +370,12 @@ def expected_peak(sim: Simulator) -> float:
     if folder is not None:
         try:
             import pandas as pd
-            return float(np.percentile(pd.read_csv(folder / "series.csv", usecols=["tension_N"])["tension_N"], 99))
+
+            return float(
+                np.percentile(
+                    pd.read_csv(folder / "series.csv", usecols=["tension_N"])["tension_N"], 99
+                )
+            )
         except (ValueError, OSError):
             pass
     v = {**deck_defaults(sim.setup), **sim.settings}
@@ -289,16 +384,30 @@ def expected_peak(sim: Simulator) -> float:
     return 40.0 * sigma * math.pi * d * d / 4
 
 
-def diagnose(recording: Recording | Path, out: Path, setup: str = "calibration", settings: dict | None = None,
-             seeds: int = 12, jobs: int = 1, effect_names: list[str] | None = None,
-             cache: Path | None = None, log=print, max_seeds: int = 20, use_positions: bool = True,
-             sim: Simulator | None = None, use_spin: bool = True, prepared: tuple | list = ()) -> dict:
+def diagnose(
+    recording: Recording | Path,
+    out: Path,
+    setup: str = "calibration",
+    settings: dict | None = None,
+    seeds: int = 12,
+    jobs: int = 1,
+    effect_names: list[str] | None = None,
+    cache: Path | None = None,
+    log=print,
+    max_seeds: int = 20,
+    use_positions: bool = True,
+    sim: Simulator | None = None,
+    use_spin: bool = True,
+    prepared: tuple | list = (),
+) -> dict:
     """:func:`run` and :func:`intruder.diagnosis.report.write` into `out`; `recording` a
     :class:`~intruder.diagnosis.recording.Recording` or the path of one (then read here).
     Returns the summary (``diagnosis.json``)."""
     from . import report
-    sim = sim or Simulator(cache or REPO / "runs" / "diagnose-cache", setup, settings, jobs, log,
-                           shared=prepared)
+
+    sim = sim or Simulator(
+        cache or REPO / "runs" / "diagnose-cache", setup, settings, jobs, log, shared=prepared
+    )
     if not isinstance(recording, Recording):
         recording = rec.load(recording, expected_peak(sim))
     d = run(recording, sim, seeds, max_seeds, effect_names, log, use_positions, use_spin)
@@ -310,10 +419,14 @@ def _terminate(signum, frame):
     """SIGTERM/SIGINT: end the LIGGGHTS children (their runs are left unfinished, so the cache
     reruns them), then unwind with KeyboardInterrupt. The runs go in worker threads, which a
     signal does not interrupt: their children are ended here, so the threads return."""
-    kids = subprocess.run(["pgrep", "-P", str(os.getpid())], capture_output=True, text=True).stdout.split()
+    kids = subprocess.run(
+        ["pgrep", "-P", str(os.getpid())], capture_output=True, text=True
+    ).stdout.split()
     for pid in kids:
         try:
-            os.killpg(int(pid), signal.SIGTERM) if os.getpgid(int(pid)) == int(pid) else os.kill(int(pid), signal.SIGTERM)
+            os.killpg(int(pid), signal.SIGTERM) if os.getpgid(int(pid)) == int(pid) else os.kill(
+                int(pid), signal.SIGTERM
+            )
         except (ProcessLookupError, PermissionError):
             pass
     raise KeyboardInterrupt(f"signal {signum}")
@@ -332,32 +445,78 @@ def main(argv=None) -> int:
             signal.signal(sig, _terminate)
     if argv[:1] == ["prepare"]:  # a set-up's fingerprints, once (intruder.diagnosis.prepare)
         return prepare.main(argv[1:])
-    p = argparse.ArgumentParser(prog="intruder-diagnose", description=__doc__.splitlines()[0],
-                                epilog="The recording's format and the method: docs/diagnose.md. "
-                                "intruder-diagnose prepare --help: a set-up's fingerprints, computed once.")
+    p = argparse.ArgumentParser(
+        prog="intruder-diagnose",
+        description=__doc__.splitlines()[0],
+        epilog="The recording's format and the method: docs/diagnose.md. "
+        "intruder-diagnose prepare --help: a set-up's fingerprints, computed once.",
+    )
     add_version_option(p)
-    p.add_argument("recording", type=Path, help="the load-cell recording, CSV: time_s, tension_N "
-                   "[, tether_x_m, intruder_x_m] [, intruder_wy_rad_s]")
-    p.add_argument("--out", type=Path, required=True,
-                   help="folder for diagnosis.json, report.md and the figures")
-    p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration",
-                   help="the model's set-up of the recorded drag (default calibration: the box)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a deck variable of the recorded drag (repeatable; e.g. --set K=20000)")
-    p.add_argument("--seeds", type=int, default=12, help="baseline packings to start with (default 12)")
-    p.add_argument("--max-seeds", type=int, default=20,
-                   help="packings the ensemble may grow to while the call is borderline (default 20)")
+    p.add_argument(
+        "recording",
+        type=Path,
+        help="the load-cell recording, CSV: time_s, tension_N "
+        "[, tether_x_m, intruder_x_m] [, intruder_wy_rad_s]",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="folder for diagnosis.json, report.md and the figures",
+    )
+    p.add_argument(
+        "--setup",
+        choices=["calibration", "parametric"],
+        default="calibration",
+        help="the model's set-up of the recorded drag (default calibration: the box)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a deck variable of the recorded drag (repeatable; e.g. --set K=20000)",
+    )
+    p.add_argument(
+        "--seeds", type=int, default=12, help="baseline packings to start with (default 12)"
+    )
+    p.add_argument(
+        "--max-seeds",
+        type=int,
+        default=20,
+        help="packings the ensemble may grow to while the call is borderline (default 20)",
+    )
     p.add_argument("--jobs", type=int, default=1, help="LIGGGHTS runs at once (default 1)")
-    p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS)
-                   + " (a family name selects its variants: sensor_lowpass both orders)")
-    p.add_argument("--cache", type=Path, help="the model runs' cache, shared between diagnoses "
-                   "(default: runs/diagnose-cache of the checkout, or of the working folder)")
-    p.add_argument("--prepared", type=Path, action="append", default=[], metavar="DIR",
-                   help="a set-up prepared by intruder-diagnose prepare, read-only (repeat for several)")
-    p.add_argument("--no-positions", action="store_true",
-                   help="ignore tether_x_m/intruder_x_m even when the recording has them")
-    p.add_argument("--no-spin", action="store_true",
-                   help="ignore intruder_wy_rad_s even when the recording has it")
+    p.add_argument(
+        "--effects",
+        help="comma-separated subset of: "
+        + ",".join(fx.EFFECTS)
+        + " (a family name selects its variants: sensor_lowpass both orders)",
+    )
+    p.add_argument(
+        "--cache",
+        type=Path,
+        help="the model runs' cache, shared between diagnoses "
+        "(default: runs/diagnose-cache of the checkout, or of the working folder)",
+    )
+    p.add_argument(
+        "--prepared",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a set-up prepared by intruder-diagnose prepare, read-only (repeat for several)",
+    )
+    p.add_argument(
+        "--no-positions",
+        action="store_true",
+        help="ignore tether_x_m/intruder_x_m even when the recording has them",
+    )
+    p.add_argument(
+        "--no-spin",
+        action="store_true",
+        help="ignore intruder_wy_rad_s even when the recording has it",
+    )
     a = p.parse_args(argv)
     try:
         # every argument is checked before the first LIGGGHTS run
@@ -367,17 +526,23 @@ def main(argv=None) -> int:
         if a.seeds < least:
             raise UsageError(f"--seeds {a.seeds}: must be at least {least}")
         if a.seeds > MAX_SEEDS or a.max_seeds > MAX_SEEDS:
-            raise UsageError(f"--seeds {a.seeds}, --max-seeds {a.max_seeds}: at most {MAX_SEEDS} packings "
-                             "(each is a settle and a drag of the model, the effects' runs on top)")
+            raise UsageError(
+                f"--seeds {a.seeds}, --max-seeds {a.max_seeds}: at most {MAX_SEEDS} packings "
+                "(each is a settle and a drag of the model, the effects' runs on top)"
+            )
         if a.max_seeds < a.seeds:
             raise UsageError(f"--max-seeds {a.max_seeds}: must be at least --seeds ({a.seeds})")
         names = [n.strip() for n in a.effects.split(",")] if a.effects is not None else None
         if names is not None and not any(names):
-            raise UsageError(f"--effects {a.effects!r}: names no effect; leave --effects out for all of "
-                             f"them, or name some of: {', '.join(fx.EFFECTS)}")
+            raise UsageError(
+                f"--effects {a.effects!r}: names no effect; leave --effects out for all of "
+                f"them, or name some of: {', '.join(fx.EFFECTS)}"
+            )
         unknown = [n for n in names or [] if n not in fx.EFFECTS]
         if unknown:
-            raise UsageError(f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}")
+            raise UsageError(
+                f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}"
+            )
         settings = parse_settings(a.set, deck_names(), a.setup)
         check_out(a.out)
         if a.cache is not None:
@@ -386,8 +551,14 @@ def main(argv=None) -> int:
             find_driver()
         except FileNotFoundError as e:
             raise UsageError(str(e)) from None
-        sim = Simulator(a.cache or REPO / "runs" / "diagnose-cache", a.setup, settings, a.jobs,
-                        log=_progress, shared=a.prepared)
+        sim = Simulator(
+            a.cache or REPO / "runs" / "diagnose-cache",
+            a.setup,
+            settings,
+            a.jobs,
+            log=_progress,
+            shared=a.prepared,
+        )
         for d in a.prepared:
             try:
                 prepare.check_prepared(sim, d)
@@ -395,9 +566,20 @@ def main(argv=None) -> int:
                 raise UsageError(f"--prepared {e}") from None
         # the recording, its scale and its drag start, before any simulation; read once
         recording = rec.load(a.recording, expected_peak(sim))
-        result = diagnose(recording, a.out, a.setup, settings, a.seeds, a.jobs, names,
-                          log=_progress, max_seeds=a.max_seeds, use_positions=not a.no_positions,
-                          sim=sim, use_spin=not a.no_spin)
+        result = diagnose(
+            recording,
+            a.out,
+            a.setup,
+            settings,
+            a.seeds,
+            a.jobs,
+            names,
+            log=_progress,
+            max_seeds=a.max_seeds,
+            use_positions=not a.no_positions,
+            sim=sim,
+            use_spin=not a.no_spin,
+        )
     except (UsageError, rec.RecordingError) as e:
         print(f"intruder-diagnose: {e}", file=sys.stderr)
         return 2
@@ -411,11 +593,15 @@ def main(argv=None) -> int:
         print(f"intruder-diagnose: {write_error(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as e:
-        print(f"intruder-diagnose: interrupted ({e or 'SIGINT'}); the cache keeps every finished run",
-              file=sys.stderr)
+        print(
+            f"intruder-diagnose: interrupted ({e or 'SIGINT'}); the cache keeps every finished run",
+            file=sys.stderr,
+        )
         return 130
-    print(f"intruder-diagnose: mismatch {result['mismatch']}, diagnosis {result['diagnosis']}; "
-          f"{a.out / 'report.md'}")
+    print(
+        f"intruder-diagnose: mismatch {result['mismatch']}, diagnosis {result['diagnosis']}; "
+        f"{a.out / 'report.md'}"
+    )
     return 0
 
 

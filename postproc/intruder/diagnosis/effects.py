@@ -37,18 +37,19 @@ PULLEY_WRAP = math.pi / 2  # the wire turns a quarter round the pulley (Fig. 1a)
 @dataclass(frozen=True)
 class Effect:
     name: str
-    kind: str                      # "deck" or "chain"
-    parameter: str                 # name of the physical parameter ("" for none)
+    kind: str  # "deck" or "chain"
+    parameter: str  # name of the physical parameter ("" for none)
     unit: str
-    absent: float                  # the parameter's value without the effect
-    prior: tuple[float, float]     # the range searched by the fit
+    absent: float  # the parameter's value without the effect
+    prior: tuple[float, float]  # the range searched by the fit
     magnitudes: tuple[float, ...]  # fingerprint values (deck effects: one drag each per packing)
-    words: str                     # what it is, in plain words
-    deck: object = field(default=None, compare=False, repr=False)   # value -> {deck variable: value}
+    words: str  # what it is, in plain words
+    deck: object = field(default=None, compare=False, repr=False)  # value -> {deck variable: value}
     chain: object = field(default=None, compare=False, repr=False)  # (t, T, value) -> T seen
     # the physics named when this effect is diagnosed: variants of one piece of physics (the
-    # load cell's low-pass of order 1 or 2, the rolling resistance's law) share it, and the ranking keeps the best variant of
-    # each family only, so a variant never competes with its sibling for the claim
+    # load cell's low-pass of order 1 or 2, the rolling resistance's law) share it, and the
+    # ranking keeps the best variant of each family only, so a variant never competes with its
+    # sibling for the claim
     family: str = ""
     shape: dict = field(default_factory=dict, compare=False)  # what tells the variant apart
     # the wider range the fit is given when it sits at an edge of `prior` (the value there is a
@@ -115,6 +116,7 @@ def lowpass2(t: np.ndarray, f: np.ndarray, cutoff_hz: float) -> np.ndarray:
     and run by scipy.signal.lfilter from rest at the first value. An unevenly sampled trace is
     filtered on an even grid of its median step and read back by linear interpolation."""
     from scipy import signal
+
     f = np.asarray(f, float)
     if not np.isfinite(cutoff_hz) or cutoff_hz <= 0 or len(f) < 3:
         return f.copy()
@@ -145,9 +147,14 @@ def material() -> MappingProxyType:
     grain-grain and grain-wall friction coefficients ``MU_GG``, ``MU_GW`` (tan of the friction
     angles phi_gg, phi_gw), the restitution ``E_REST`` and the density ``RHO`` [kg/m3]."""
     d = deck_variables()
-    return MappingProxyType({"MU_GG": math.tan(math.radians(float(d["phi_gg"]))),
-                             "MU_GW": math.tan(math.radians(float(d["phi_gw"]))),
-                             "E_REST": float(d["e_rest"]), "RHO": float(d["rho"])})
+    return MappingProxyType(
+        {
+            "MU_GG": math.tan(math.radians(float(d["phi_gg"]))),
+            "MU_GW": math.tan(math.radians(float(d["phi_gw"]))),
+            "E_REST": float(d["e_rest"]),
+            "RHO": float(d["rho"]),
+        }
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -168,69 +175,210 @@ def __getattr__(name: str):
 
 
 def _effects(MU_GG: float, MU_GW: float, E_REST: float, RHO: float) -> dict[str, Effect]:
-    return {e.name: e for e in [
-        Effect("rolling_resistance", "deck", "mu_roll", "-", 0.0, (0.0, 0.3), (0.05, 0.2),
-               "the grains resist rolling (rough or non-spherical grains): a constant torque "
-               "mu_r R F_n against any rotation (LIGGGHTS' cdt), grain-grain and grain-wall",
-               deck=lambda v, b: {"mu_roll": v}, shape={"law": "cdt"}, wide=(0.0, 0.6)),
-        Effect("rolling_resistance_epsd2", "deck", "mu_roll", "-", 0.0, (0.0, 0.3), (0.05, 0.2),
-               "the grains resist rolling (rough or non-spherical grains): an elastic rolling "
-               "spring whose torque is capped at mu_r R F_n (LIGGGHTS' epsd2), grain-grain and "
-               "grain-wall, from the pour on (the bed is settled with it)",
-               deck=lambda v, b: {"mu_roll": v, "roll_model": "epsd2",
-                                  "prepare": "mu_roll,roll_model"},
-               family="rolling_resistance", shape={"law": "epsd2"}, wide=(0.0, 0.6)),
-        Effect("wall_friction", "deck", "mu_wall", "-", MU_GW, (0.05, 0.8), (0.15, 0.5),
-               "sliding friction between the grains and the box's walls and base",
-               deck=lambda v, b: {"phi_gw": _friction_angle(v)}, wide=(0.02, 1.2)),
-        Effect("grain_friction", "deck", "mu_grain", "-", MU_GG, (0.1, 0.9), (0.25, 0.5),
-               "sliding friction between grains",
-               deck=lambda v, b: {"phi_gg": _friction_angle(v)}, wide=(0.05, 1.5)),
-        Effect("restitution", "deck", "e", "-", E_REST, (0.1, 0.95), (0.3, 0.8),
-               "how much of the energy of a collision between grains is kept",
-               deck=lambda v, b: {"e_rest": v}),
-        Effect("cohesion", "deck", "cohesion_energy_density", "J/m3", 0.0, (0.0, 2e5), (2e4, 8e4),
-               "the grains stick together (moisture, fines): SJKR cohesion energy density",
-               deck=lambda v, b: {"cohesion": v}, wide=(0.0, 6e5)),
-        Effect("cable_slack", "deck", "", "", 0.0, (1.0, 1.0), (1.0,),
-               "the wire goes slack instead of pushing when the intruder overtakes the puller",
-               deck=lambda v, b: {"cable": "yes"} if v > 0.5 else {}),
-        Effect("chain_compliance", "deck", "K_over_K_chain", "-", 0.0, (0.0, 4.0), (0.5, 1.5),
-               "the wire and load cell stretch too: a spring K_chain in series with the modelled "
-               "one (parameter K / K_chain)",
-               deck=_stiffness_in_series, wide=(0.0, 12.0)),
-        Effect("drag_ramp", "deck", "ramp_time", "s", 0.0, (0.0, 0.4), (0.05, 0.15),
-               "the piston accelerates to the drag rate over a finite time instead of at once",
-               deck=lambda v, b: {"ramp": v}, wide=(0.0, 1.0)),
-        Effect("intruder_density", "deck", "rho_over_rho_grains", "-", 1.0, (0.2, 3.0), (0.5, 2.0),
-               "the intruder is lighter or heavier than the grains (an instrumented intruder: a "
-               "shell with a sensor inside, or a steel one): its density over the grains'",
-               deck=lambda v, b: {"rho_intr": v * float(b.get("rho", RHO))}, wide=(0.1, 8.0)),
-        Effect("intruder_diameter", "deck", "d_over_delta", "-", 1.0, (0.6, 2.0), (0.8, 1.4),
-               "the intruder is smaller or larger than the grains: its diameter over the grains' "
-               "mean diameter, from the pour on (the bed is settled around it)",
-               deck=lambda v, b: {"d_intr_ratio": v, "prepare": "d_intr_ratio"}, wide=(0.4, 3.0)),
-        Effect("intruder_friction", "deck", "mu_intruder", "-", MU_GG, (0.05, 0.9), (0.15, 0.6),
-               "the intruder's surface is smoother or rougher than the grains': its sliding "
-               "friction with the grains, from the pour on (the bed is settled around it)",
-               deck=lambda v, b: {"mu_intr": v, "prepare": "mu_intr"}, wide=(0.01, 1.5)),
-        Effect("pulley_friction", "chain", "mu_pulley", "-", 0.0, (0.0, 0.8), (0.1, 0.3),
-               "friction where the wire turns round the pulley: the load cell, on the piston side, "
-               "reads the wire tension times exp(mu pi/2) (capstan)",
-               chain=lambda t, f, v: np.asarray(f, float) * math.exp(v * PULLEY_WRAP),
-               wide=(0.0, 1.6)),
-        Effect("sensor_lowpass", "chain", "cutoff_hz", "Hz", math.inf, (5.0, 500.0), (30.0, 100.0),
-               "the load cell and its amplifier cannot follow fast changes: a first-order low-pass "
-               "of cut-off f_c",
-               chain=lambda t, f, v: lowpass(t, f, v), shape={"order": 1}, wide=(1.5, 2000.0)),
-        Effect("sensor_lowpass_2nd", "chain", "cutoff_hz", "Hz", math.inf, (5.0, 500.0),
-               (30.0, 100.0),
-               "the load cell and its amplifier cannot follow fast changes: a second-order "
-               "(Butterworth) low-pass of cut-off f_c, the usual anti-aliasing filter of a "
-               "strain-gauge amplifier",
-               chain=lambda t, f, v: lowpass2(t, f, v), family="sensor_lowpass", shape={"order": 2},
-               wide=(1.5, 2000.0)),
-    ]}
+    return {
+        e.name: e
+        for e in [
+            Effect(
+                "rolling_resistance",
+                "deck",
+                "mu_roll",
+                "-",
+                0.0,
+                (0.0, 0.3),
+                (0.05, 0.2),
+                "the grains resist rolling (rough or non-spherical grains): a constant torque "
+                "mu_r R F_n against any rotation (LIGGGHTS' cdt), grain-grain and grain-wall",
+                deck=lambda v, b: {"mu_roll": v},
+                shape={"law": "cdt"},
+                wide=(0.0, 0.6),
+            ),
+            Effect(
+                "rolling_resistance_epsd2",
+                "deck",
+                "mu_roll",
+                "-",
+                0.0,
+                (0.0, 0.3),
+                (0.05, 0.2),
+                "the grains resist rolling (rough or non-spherical grains): an elastic rolling "
+                "spring whose torque is capped at mu_r R F_n (LIGGGHTS' epsd2), grain-grain and "
+                "grain-wall, from the pour on (the bed is settled with it)",
+                deck=lambda v, b: {
+                    "mu_roll": v,
+                    "roll_model": "epsd2",
+                    "prepare": "mu_roll,roll_model",
+                },
+                family="rolling_resistance",
+                shape={"law": "epsd2"},
+                wide=(0.0, 0.6),
+            ),
+            Effect(
+                "wall_friction",
+                "deck",
+                "mu_wall",
+                "-",
+                MU_GW,
+                (0.05, 0.8),
+                (0.15, 0.5),
+                "sliding friction between the grains and the box's walls and base",
+                deck=lambda v, b: {"phi_gw": _friction_angle(v)},
+                wide=(0.02, 1.2),
+            ),
+            Effect(
+                "grain_friction",
+                "deck",
+                "mu_grain",
+                "-",
+                MU_GG,
+                (0.1, 0.9),
+                (0.25, 0.5),
+                "sliding friction between grains",
+                deck=lambda v, b: {"phi_gg": _friction_angle(v)},
+                wide=(0.05, 1.5),
+            ),
+            Effect(
+                "restitution",
+                "deck",
+                "e",
+                "-",
+                E_REST,
+                (0.1, 0.95),
+                (0.3, 0.8),
+                "how much of the energy of a collision between grains is kept",
+                deck=lambda v, b: {"e_rest": v},
+            ),
+            Effect(
+                "cohesion",
+                "deck",
+                "cohesion_energy_density",
+                "J/m3",
+                0.0,
+                (0.0, 2e5),
+                (2e4, 8e4),
+                "the grains stick together (moisture, fines): SJKR cohesion energy density",
+                deck=lambda v, b: {"cohesion": v},
+                wide=(0.0, 6e5),
+            ),
+            Effect(
+                "cable_slack",
+                "deck",
+                "",
+                "",
+                0.0,
+                (1.0, 1.0),
+                (1.0,),
+                "the wire goes slack instead of pushing when the intruder overtakes the puller",
+                deck=lambda v, b: {"cable": "yes"} if v > 0.5 else {},
+            ),
+            Effect(
+                "chain_compliance",
+                "deck",
+                "K_over_K_chain",
+                "-",
+                0.0,
+                (0.0, 4.0),
+                (0.5, 1.5),
+                "the wire and load cell stretch too: a spring K_chain in series with the modelled "
+                "one (parameter K / K_chain)",
+                deck=_stiffness_in_series,
+                wide=(0.0, 12.0),
+            ),
+            Effect(
+                "drag_ramp",
+                "deck",
+                "ramp_time",
+                "s",
+                0.0,
+                (0.0, 0.4),
+                (0.05, 0.15),
+                "the piston accelerates to the drag rate over a finite time instead of at once",
+                deck=lambda v, b: {"ramp": v},
+                wide=(0.0, 1.0),
+            ),
+            Effect(
+                "intruder_density",
+                "deck",
+                "rho_over_rho_grains",
+                "-",
+                1.0,
+                (0.2, 3.0),
+                (0.5, 2.0),
+                "the intruder is lighter or heavier than the grains (an instrumented intruder: a "
+                "shell with a sensor inside, or a steel one): its density over the grains'",
+                deck=lambda v, b: {"rho_intr": v * float(b.get("rho", RHO))},
+                wide=(0.1, 8.0),
+            ),
+            Effect(
+                "intruder_diameter",
+                "deck",
+                "d_over_delta",
+                "-",
+                1.0,
+                (0.6, 2.0),
+                (0.8, 1.4),
+                "the intruder is smaller or larger than the grains: its diameter over the grains' "
+                "mean diameter, from the pour on (the bed is settled around it)",
+                deck=lambda v, b: {"d_intr_ratio": v, "prepare": "d_intr_ratio"},
+                wide=(0.4, 3.0),
+            ),
+            Effect(
+                "intruder_friction",
+                "deck",
+                "mu_intruder",
+                "-",
+                MU_GG,
+                (0.05, 0.9),
+                (0.15, 0.6),
+                "the intruder's surface is smoother or rougher than the grains': its sliding "
+                "friction with the grains, from the pour on (the bed is settled around it)",
+                deck=lambda v, b: {"mu_intr": v, "prepare": "mu_intr"},
+                wide=(0.01, 1.5),
+            ),
+            Effect(
+                "pulley_friction",
+                "chain",
+                "mu_pulley",
+                "-",
+                0.0,
+                (0.0, 0.8),
+                (0.1, 0.3),
+                "friction where the wire turns round the pulley: the load cell, on the piston side, "
+                "reads the wire tension times exp(mu pi/2) (capstan)",
+                chain=lambda t, f, v: np.asarray(f, float) * math.exp(v * PULLEY_WRAP),
+                wide=(0.0, 1.6),
+            ),
+            Effect(
+                "sensor_lowpass",
+                "chain",
+                "cutoff_hz",
+                "Hz",
+                math.inf,
+                (5.0, 500.0),
+                (30.0, 100.0),
+                "the load cell and its amplifier cannot follow fast changes: a first-order low-pass "
+                "of cut-off f_c",
+                chain=lambda t, f, v: lowpass(t, f, v),
+                shape={"order": 1},
+                wide=(1.5, 2000.0),
+            ),
+            Effect(
+                "sensor_lowpass_2nd",
+                "chain",
+                "cutoff_hz",
+                "Hz",
+                math.inf,
+                (5.0, 500.0),
+                (30.0, 100.0),
+                "the load cell and its amplifier cannot follow fast changes: a second-order "
+                "(Butterworth) low-pass of cut-off f_c, the usual anti-aliasing filter of a "
+                "strain-gauge amplifier",
+                chain=lambda t, f, v: lowpass2(t, f, v),
+                family="sensor_lowpass",
+                shape={"order": 2},
+                wide=(1.5, 2000.0),
+            ),
+        ]
+    }
 
 
 def deck_of(items, base: dict, extra: dict | None = None) -> dict:

@@ -21,6 +21,7 @@ FINGERPRINT_PACKINGS = 3  # deck effects' fingerprints: paired drags on the firs
 class Ensemble:
     """`n` members (packings 0 .. n-1) and `series`: the baseline drag of every packing
     simulated so far (the members, and packings numbered after them that the gate added)."""
+
     n: int
     series: Mapping[int, pd.DataFrame]
 
@@ -47,8 +48,13 @@ class Ensemble:
         return [self.series[p] for p in packings]
 
 
-def baseline(sim, packings: Iterable[int], have: Ensemble | None = None, n: int | None = None,
-             log: Callable = print) -> Ensemble:
+def baseline(
+    sim,
+    packings: Iterable[int],
+    have: Ensemble | None = None,
+    n: int | None = None,
+    log: Callable = print,
+) -> Ensemble:
     """The ensemble with the baseline drags of `packings` (simulated by `sim`, or its cache,
     where `have` lacks them), `n` members (default: as many as `have` has, or the packings)."""
     packings = list(packings)

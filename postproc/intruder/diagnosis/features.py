@@ -67,21 +67,49 @@ from .recording import Trace
 from .signature import BANDS_HZ, find_drops, signature
 
 N_WINDOWS = 4
-BASE_FEATURES = ["mean", "p10", "p50", "p90", "p99", "drop_rate_hz", "drop_mean", "drop_median",
-                 "drop_p90", "wait_median", "loading_slope", "first_peak", "first_peak_time",
-                 "peak_trend"] + [f"power_{lo}_{hi}" for lo, hi in BANDS_HZ]
+BASE_FEATURES = [
+    "mean",
+    "p10",
+    "p50",
+    "p90",
+    "p99",
+    "drop_rate_hz",
+    "drop_mean",
+    "drop_median",
+    "drop_p90",
+    "wait_median",
+    "loading_slope",
+    "first_peak",
+    "first_peak_time",
+    "peak_trend",
+] + [f"power_{lo}_{hi}" for lo, hi in BANDS_HZ]
 WINDOW_FEATURES = [f"{q}_w{i + 1}" for i in range(N_WINDOWS) for q in ("mean", "p90", "drops")]
-CHAIN_FEATURES = ["stick_stiffness", "stiffness_over_level", "first_rise_stiffness",
-                  "first_rise_exponent", "drop_fall_rate"]
+CHAIN_FEATURES = [
+    "stick_stiffness",
+    "stiffness_over_level",
+    "first_rise_stiffness",
+    "first_rise_exponent",
+    "drop_fall_rate",
+]
 POSITION_FEATURES = ["k_direct", "tether_lag"]
 SPIN_FEATURES = ["spin_mean", "spin_abs_mean"]
-FEATURES = (BASE_FEATURES + ["rise_time", "drop_duration", "min", "buried_time"] + WINDOW_FEATURES
-            + CHAIN_FEATURES)
+FEATURES = (
+    BASE_FEATURES
+    + ["rise_time", "drop_duration", "min", "buried_time"]
+    + WINDOW_FEATURES
+    + CHAIN_FEATURES
+)
 BURIED_WINDOW_S = 0.05
 BURIED_LEVEL = 0.15
 
-TIME_FEATURES = {"drop_duration", "first_peak_time", "rise_time", "wait_median", "tether_lag",
-                 "buried_time"}
+TIME_FEATURES = {
+    "drop_duration",
+    "first_peak_time",
+    "rise_time",
+    "wait_median",
+    "tether_lag",
+    "buried_time",
+}
 COUNT_FEATURES = {f"drops_w{i + 1}" for i in range(N_WINDOWS)}
 
 
@@ -108,8 +136,11 @@ def _theil_sen(x: np.ndarray, y: np.ndarray, max_points: int = 200) -> float:
 def chain_features(t: np.ndarray, f: np.ndarray, drops: list[tuple[int, int]], v: float) -> dict:
     """The statistics of the loading phases (module docstring); NaN where undefined."""
     out = {n: np.nan for n in CHAIN_FEATURES}
-    slopes = [_theil_sen(t[q:p + 1], f[q:p + 1])
-              for (_, q), (p, _) in zip(drops[:-1], drops[1:]) if p - q >= 5]
+    slopes = [
+        _theil_sen(t[q : p + 1], f[q : p + 1])
+        for (_, q), (p, _) in zip(drops[:-1], drops[1:])
+        if p - q >= 5
+    ]
     if slopes:
         out["stick_stiffness"] = float(np.median(slopes)) / v
         peaks = np.median([f[p] for p, _ in drops])
@@ -120,7 +151,11 @@ def chain_features(t: np.ndarray, f: np.ndarray, drops: list[tuple[int, int]], v
     # follows a step at about its own rate 2 pi f_c); a softer chain lowers it a little (the
     # intruder slips on a spring of longer period)
     rate = 1.0 / float(np.median(np.diff(t))) if len(t) > 1 else np.nan
-    falls = [-float(np.min(np.diff(f[p:q + 1]))) * rate / (f[p] - f[q]) for p, q in drops if q > p and f[p] > f[q]]
+    falls = [
+        -float(np.min(np.diff(f[p : q + 1]))) * rate / (f[p] - f[q])
+        for p, q in drops
+        if q > p and f[p] > f[q]
+    ]
     if falls:
         out["drop_fall_rate"] = float(np.median(falls))
     end = drops[0][0] if drops else int(np.argmax(f))
@@ -141,15 +176,19 @@ def position_features(tr: Trace, v: float) -> dict:
     ext = tr.tether - tr.intruder
     late = tr.t >= 0.5 * tr.t[-1]
     compliance = _theil_sen(tr.f, ext, 300)  # d(extension)/dT [m/N]
-    return {"k_direct": 1.0 / compliance if compliance > 0 else np.nan,
-            "tether_lag": float(np.median(tr.t[late] - tr.onset - tr.tether[late] / v)) if late.any() else np.nan}
+    return {
+        "k_direct": 1.0 / compliance if compliance > 0 else np.nan,
+        "tether_lag": float(np.median(tr.t[late] - tr.onset - tr.tether[late] / v))
+        if late.any()
+        else np.nan,
+    }
 
 
 def spin_features(tr: Trace, drops: list[tuple[int, int]]) -> dict:
     """Mean spin and mean |spin| from the first slip on (NaN without the channel)."""
     if not tr.has_spin:
         return {n: np.nan for n in SPIN_FEATURES}
-    w = np.asarray(tr.spin, float)[drops[0][0] if drops else 0:]
+    w = np.asarray(tr.spin, float)[drops[0][0] if drops else 0 :]
     if len(w) == 0:
         return {n: np.nan for n in SPIN_FEATURES}
     return {"spin_mean": float(w.mean()), "spin_abs_mean": float(np.abs(w).mean())}
@@ -177,7 +216,7 @@ def features(tr: Trace, drop_min: float, v: float) -> dict:
     drops = find_drops(t, f, drop_min)
     out["drop_duration"] = float(np.median([t[q] - t[p] for p, q in drops])) if drops else 0.0
     # the lowest tension after the first slip (a slack wire reads 0; the initial rise is excluded)
-    after = f[drops[0][1]:] if drops else f
+    after = f[drops[0][1] :] if drops else f
     out["min"] = float(np.percentile(after, 1))
     # rise: first time the trace reaches half of its first drop's peak (or of p90 without drops)
     target = 0.5 * (f[drops[0][0]] if drops else np.percentile(f, 90))

@@ -31,6 +31,7 @@ class Fingerprints:
     """`tables` {effect: ((u, shift), ...)} in fit coordinates u; `rows` {effect: (paired
     differences behind each point, ...)}; `failed_edges` the priors' edges whose drags failed
     ("effect value"); `seconds` the time it took."""
+
     tables: Mapping[str, tuple]
     rows: Mapping[str, tuple]
     failed_edges: tuple[str, ...] = ()
@@ -39,28 +40,48 @@ class Fingerprints:
     def directions(self) -> dict:
         """{"effect value": shift} for every point of every table: the mismatch test's
         directions (:func:`intruder.diagnosis.stats.mismatch_test`)."""
-        return {f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}": shift
-                for name, table in self.tables.items() for u, shift in table}
+        return {
+            f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}": shift
+            for name, table in self.tables.items()
+            for u, shift in table
+        }
 
 
-def deck_jobs(effects: Sequence[fx.Effect], base: dict, packings: Sequence[int]) -> tuple[list, list]:
+def deck_jobs(
+    effects: Sequence[fx.Effect], base: dict, packings: Sequence[int]
+) -> tuple[list, list]:
     """The drags of the deck effects' fingerprints on `packings`: (jobs at the fingerprint
     magnitudes, [(effect, value)] of the priors' edges)."""
-    jobs = [(p, e.variables(m, base)) for e in effects if e.kind == "deck" for m in e.magnitudes for p in packings]
+    jobs = [
+        (p, e.variables(m, base))
+        for e in effects
+        if e.kind == "deck"
+        for m in e.magnitudes
+        for p in packings
+    ]
     edges = [(e, m) for e in effects for m in e.prior_edges]
     return jobs, edges
 
 
-def fingerprints(sim, obs: Observation, ensemble: Ensemble, X: np.ndarray, effects: Sequence[fx.Effect],
-                 base: dict, log: Callable = print) -> Fingerprints:
+def fingerprints(
+    sim,
+    obs: Observation,
+    ensemble: Ensemble,
+    X: np.ndarray,
+    effects: Sequence[fx.Effect],
+    base: dict,
+    log: Callable = print,
+) -> Fingerprints:
     """The tables of `effects` (module docstring); `X` the members' baseline features
     (:func:`intruder.diagnosis.observation.feature_matrix`), `base` the set-up's K and V."""
     t0 = time.monotonic()
     fp = ensemble.fingerprint_packings
     jobs, edges = deck_jobs(effects, base, fp)
     if jobs:
-        log(f"diagnose: fingerprints, {len(jobs)} drags, and {len(edges) * len(fp)} at the "
-            f"priors' edges (cached after the first time)")
+        log(
+            f"diagnose: fingerprints, {len(jobs)} drags, and {len(edges) * len(fp)} at the "
+            f"priors' edges (cached after the first time)"
+        )
         sim.drags(jobs)
     # the priors' edges: a drag there may fail (a bed that jams under the strongest
     # friction or cohesion); that magnitude is then left out of the table, and said
@@ -70,11 +91,13 @@ def fingerprints(sim, obs: Observation, ensemble: Ensemble, X: np.ndarray, effec
             sim.drags([(p, e.variables(m, base)) for p in fp])
             reached.setdefault(e.name, []).append(m)
         except CacheError as err:
-            log(f"diagnose: fingerprint of {e.name} at its prior's edge {m:g} failed ({err}); "
-                f"its shift there is extrapolated from the inner magnitudes")
+            log(
+                f"diagnose: fingerprint of {e.name} at its prior's edge {m:g} failed ({err}); "
+                f"its shift there is extrapolated from the inner magnitudes"
+            )
             failed.append(f"{e.name} {m:g}")
     fit_packings = ensemble.fit_packings
-    base_fp, base_fit = X[:len(fp)], X[:len(fit_packings)]
+    base_fp, base_fit = X[: len(fp)], X[: len(fit_packings)]
     tables, rows = {}, {}
     for e in effects:
         if e.kind == "deck":
@@ -83,9 +106,21 @@ def fingerprints(sim, obs: Observation, ensemble: Ensemble, X: np.ndarray, effec
                 drags = sim.drags([(p, e.variables(m, base)) for p in fp])
                 points.append((fx.fit_coordinate(e, m), feature_matrix(obs, drags, fp) - base_fp))
         else:
-            points = [(u, feature_matrix(obs, ensemble.drags(fit_packings), fit_packings,
-                                         [(e, fx.from_coordinate(e, u))]) - base_fit)
-                      for u in fit.chain_coordinates(e)]
+            points = [
+                (
+                    u,
+                    feature_matrix(
+                        obs,
+                        ensemble.drags(fit_packings),
+                        fit_packings,
+                        [(e, fx.from_coordinate(e, u))],
+                    )
+                    - base_fit,
+                )
+                for u in fit.chain_coordinates(e)
+            ]
         tables[e.name] = tuple((u, stats.colmean(D, axis=0)) for u, D in points)
         rows[e.name] = tuple(D for _, D in points)
-    return Fingerprints(MappingProxyType(tables), MappingProxyType(rows), tuple(failed), time.monotonic() - t0)
+    return Fingerprints(
+        MappingProxyType(tables), MappingProxyType(rows), tuple(failed), time.monotonic() - t0
+    )

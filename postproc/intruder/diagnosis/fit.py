@@ -99,9 +99,16 @@ def interp_matrix(us_table: list[float], grid: np.ndarray) -> tuple[np.ndarray, 
     return A, np.array([k for _, k in order])
 
 
-def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
-                       table: list[tuple[float, np.ndarray]], rows: list[np.ndarray],
-                       draws: int = SPREAD_DRAWS, seed: int = SPREAD_SEED) -> dict:
+def fingerprint_spread(
+    e: fx.Effect,
+    r: np.ndarray,
+    mean: np.ndarray,
+    sd: np.ndarray,
+    table: list[tuple[float, np.ndarray]],
+    rows: list[np.ndarray],
+    draws: int = SPREAD_DRAWS,
+    seed: int = SPREAD_SEED,
+) -> dict:
     """How far the table's sampling noise moves the fit (module docstring). `rows[k]`: the
     paired differences behind `table[k]`'s shift, one row per packing, the packings in the
     same order for every point. A drawn table is the table plus
@@ -117,7 +124,12 @@ def fingerprint_spread(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.nda
     lo, hi = prior_coordinates(e)
     n = min((len(R) for R in rows), default=0)
     if lo == hi or not table or n < 2:
-        return {"sd": math.nan if n < 2 else 0.0, "median": math.nan, "draws": 0, "coordinates": np.zeros(0)}
+        return {
+            "sd": math.nan if n < 2 else 0.0,
+            "median": math.nan,
+            "draws": 0,
+            "coordinates": np.zeros(0),
+        }
     grid = np.linspace(lo, hi, GRID_1D)
     A, order = interp_matrix([u for u, _ in table], grid)
     ok = np.isfinite(r) & np.isfinite(mean) & np.isfinite(sd)
@@ -153,24 +165,46 @@ def _spread(e: fx.Effect, us: np.ndarray, draws: int) -> dict:
     if not ok.any():
         return {"sd": math.nan, "median": math.nan, "draws": draws, "coordinates": us[ok]}
     p16, p50, p84 = np.percentile(v[ok], [16, 50, 84])
-    return {"sd": float(0.5 * (p84 - p16)), "median": float(p50), "draws": draws, "coordinates": us[ok]}
+    return {
+        "sd": float(0.5 * (p84 - p16)),
+        "median": float(p50),
+        "draws": draws,
+        "coordinates": us[ok],
+    }
 
 
-def grid_shifts(e: fx.Effect, table: list[tuple[float, np.ndarray]], sd: np.ndarray,
-                ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def grid_shifts(
+    e: fx.Effect, table: list[tuple[float, np.ndarray]], sd: np.ndarray, ok: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The grid of :func:`fit_single` over `e`'s prior and the table's shift at each of its
     points, on the features `ok`, in units of `sd` (grid points x features)."""
     lo, hi = prior_coordinates(e)
     grid = np.linspace(lo, hi, GRID_1D)
     A, order = interp_matrix([u for u, _ in table], grid)
-    Y = np.array([np.zeros(int(ok.sum())) if k < 0 else np.nan_to_num(np.asarray(table[k][1], float)[ok])
-                  for k in order]) / sd[ok]
+    Y = (
+        np.array(
+            [
+                np.zeros(int(ok.sum()))
+                if k < 0
+                else np.nan_to_num(np.asarray(table[k][1], float)[ok])
+                for k in order
+            ]
+        )
+        / sd[ok]
+    )
     return grid, A @ Y
 
 
-def measurement_spread(e: fx.Effect, r: np.ndarray, r_err: np.ndarray, mean: np.ndarray,
-                       sd: np.ndarray, table: list[tuple[float, np.ndarray]],
-                       draws: int = SPREAD_DRAWS, seed: int = SPREAD_SEED + 1) -> dict:
+def measurement_spread(
+    e: fx.Effect,
+    r: np.ndarray,
+    r_err: np.ndarray,
+    mean: np.ndarray,
+    sd: np.ndarray,
+    table: list[tuple[float, np.ndarray]],
+    draws: int = SPREAD_DRAWS,
+    seed: int = SPREAD_SEED + 1,
+) -> dict:
     """How far the recording's own measurement error moves the fit: the features with a
     measurement sd `r_err` > 0 (the tether's lag, whose onset a gentle start makes uncertain:
     :func:`intruder.diagnosis.recording.onset_sd`) drawn about their recorded values, each
@@ -188,9 +222,15 @@ def measurement_spread(e: fx.Effect, r: np.ndarray, r_err: np.ndarray, mean: np.
     return _spread(e, grid[np.argmin(chi, axis=1)], draws=draws)
 
 
-def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
-                   table: list[tuple[float, np.ndarray]], u_fit: float,
-                   X_effect: np.ndarray | None = None) -> dict:
+def packing_spread(
+    e: fx.Effect,
+    r: np.ndarray,
+    X: np.ndarray,
+    sd: np.ndarray,
+    table: list[tuple[float, np.ndarray]],
+    u_fit: float,
+    X_effect: np.ndarray | None = None,
+) -> dict:
     """How far the fit would move were the recording another packing (module docstring):
     each fit packing j in turn is a pseudo-recording, fitted on the grid of :func:`fit_single`
     against the mean of the other packings (leave-one-out), on the features the recording's
@@ -209,8 +249,11 @@ def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
     us = []
     for j in range(n):
         rest = colmean(np.delete(X[:, ok], j, axis=0))
-        R = ((np.asarray(X_effect, float)[j, ok] - rest) / sd[ok] if X_effect is not None
-             else (X[j, ok] - rest) / sd[ok] + s_fit)
+        R = (
+            (np.asarray(X_effect, float)[j, ok] - rest) / sd[ok]
+            if X_effect is not None
+            else (X[j, ok] - rest) / sd[ok] + s_fit
+        )
         use = np.isfinite(R)  # a feature this packing or the others lack stays out
         chi = ((np.nan_to_num(R)[None, :] - shifts) ** 2 * use[None, :]).sum(axis=1)
         us.append(float(grid[int(np.argmin(chi))]))
@@ -219,7 +262,12 @@ def packing_spread(e: fx.Effect, r: np.ndarray, X: np.ndarray, sd: np.ndarray,
     ok = np.isfinite(v)
     if ok.sum() < 3:
         return {"sd": math.nan, "median": math.nan, "n": n, "coordinates": us}
-    return {"sd": float(np.std(v[ok], ddof=1)), "median": float(np.median(v[ok])), "n": n, "coordinates": us[ok]}
+    return {
+        "sd": float(np.std(v[ok], ddof=1)),
+        "median": float(np.median(v[ok])),
+        "n": n,
+        "coordinates": us[ok],
+    }
 
 
 def chi2(r: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> float:
@@ -242,10 +290,18 @@ def chain_coordinates(e: fx.Effect) -> list[float]:
     return [float(u) for u in us]
 
 
-def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
-               table: list[tuple[float, np.ndarray]], exact=None,
-               table_rows: list[np.ndarray] | None = None, X_fit: np.ndarray | None = None,
-               effect_rows=None, r_err: np.ndarray | None = None) -> dict:
+def fit_single(
+    e: fx.Effect,
+    r: np.ndarray,
+    mean: np.ndarray,
+    sd: np.ndarray,
+    table: list[tuple[float, np.ndarray]],
+    exact=None,
+    table_rows: list[np.ndarray] | None = None,
+    X_fit: np.ndarray | None = None,
+    effect_rows=None,
+    r_err: np.ndarray | None = None,
+) -> dict:
     """The best coordinate of one effect. `exact(value) -> mean vector`, when given (chain
     effects), refines the tabulated minimum with the effect applied exactly. `table_rows`, the
     paired differences behind each point of the table, give the fit's ``sd_fingerprint``
@@ -266,9 +322,12 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
         knots = np.array(sorted({0.0, lo, hi, *[u for u, _ in table]}))
         j = int(np.searchsorted(knots, grid[i]))
         a, b = knots[max(j - 1, 0)], knots[min(j + 1, len(knots) - 1)]
-        res = optimize.minimize_scalar(lambda u: chi2(r, exact(fx.from_coordinate(e, u)), sd),
-                                       bounds=(max(a, lo), min(b, hi)), method="bounded",
-                                       options={"xatol": 1e-4 * (hi - lo)})
+        res = optimize.minimize_scalar(
+            lambda u: chi2(r, exact(fx.from_coordinate(e, u)), sd),
+            bounds=(max(a, lo), min(b, hi)),
+            method="bounded",
+            options={"xatol": 1e-4 * (hi - lo)},
+        )
         grid = np.append(grid, res.x)
         chi = np.append(chi, res.fun)
         order = np.argsort(grid, kind="stable")
@@ -280,10 +339,20 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
     within = grid[chi <= chi_best + delta]
     u_lo, u_hi = float(within.min()), float(within.max())
     value = fx.from_coordinate(e, u_best)
-    entry = {"effect": e.name, "kind": e.kind, "value": value, "coordinate": u_best,
-             "evidence": {"chi2_absent": chi0, "chi2_fitted": chi_best, "delta_chi2": chi0 - chi_best,
-                          "n_parameters": 0 if lo == hi else 1},
-             "explained": float(1 - chi_best / chi0) if chi0 > 0 else 0.0, "parameters": {}}
+    entry = {
+        "effect": e.name,
+        "kind": e.kind,
+        "value": value,
+        "coordinate": u_best,
+        "evidence": {
+            "chi2_absent": chi0,
+            "chi2_fitted": chi_best,
+            "delta_chi2": chi0 - chi_best,
+            "n_parameters": 0 if lo == hi else 1,
+        },
+        "explained": float(1 - chi_best / chi0) if chi0 > 0 else 0.0,
+        "parameters": {},
+    }
     if e.parameter:
         v_lo, v_hi = sorted([fx.from_coordinate(e, u_lo), fx.from_coordinate(e, u_hi)])
         sd_chi2 = 0.5 * (v_hi - v_lo)
@@ -291,8 +360,15 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
         # chain effect stops a hair inside), the value is a bound
         tol = 1e-3 * (hi - lo)
         edge = bool(len(grid) > 1 and (u_best <= lo + tol or u_best >= hi - tol))
-        par = {"value": value, "low": v_lo, "high": v_hi, "sd_chi2": sd_chi2, "unit": e.unit, "at_prior_edge": edge,
-               "prior": list(e.prior)}
+        par = {
+            "value": value,
+            "low": v_lo,
+            "high": v_hi,
+            "sd_chi2": sd_chi2,
+            "unit": e.unit,
+            "at_prior_edge": edge,
+            "prior": list(e.prior),
+        }
         recording_sd = sd_chi2
         parts = {}
         if X_fit is not None:
@@ -317,13 +393,16 @@ def fit_single(e: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
             end = hi if abs(u_best - hi) < abs(u_best - lo) else lo
             other = lo if end == hi else hi
             # at the end of the largest values the truth may lie above: a lower bound
-            par["bound"] = "lower" if fx.from_coordinate(e, end) > fx.from_coordinate(e, other) else "upper"
+            par["bound"] = (
+                "lower" if fx.from_coordinate(e, end) > fx.from_coordinate(e, other) else "upper"
+            )
         entry["parameters"] = {e.parameter: par}
     return entry
 
 
-def interval(e: fx.Effect, u_best: float, parts: dict, chi2_range: tuple[float, float],
-             level: float = LEVEL) -> dict:
+def interval(
+    e: fx.Effect, u_best: float, parts: dict, chi2_range: tuple[float, float], level: float = LEVEL
+) -> dict:
     """The fitted value's `level` interval (``interval``: [low, high] in the parameter's units),
     made in the fit coordinate from the three sources of :func:`fit_single`'s sd: the recording's
     packing scatter (the refitted coordinates of :func:`packing_spread`, n fits: their sd times
@@ -349,7 +428,9 @@ def interval(e: fx.Effect, u_best: float, parts: dict, chi2_range: tuple[float, 
             half2 += (0.5 * (hi_c - lo_c)) ** 2
     lo, hi = prior_coordinates(e.widened())  # the credible range, not the prior the fit searched
     half = math.sqrt(half2)
-    ends = sorted(fx.from_coordinate(e, float(np.clip(u, lo, hi))) for u in (u_best - half, u_best + half))
+    ends = sorted(
+        fx.from_coordinate(e, float(np.clip(u, lo, hi))) for u in (u_best - half, u_best + half)
+    )
     return {"interval": ends, "interval_level": level}
 
 
@@ -364,13 +445,22 @@ def _pair_grid(r, mean, sd, t1, t2, g1, g2):
     return ((resid[None, None, :] - a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2)
 
 
-def fit_pair(e1: fx.Effect, e2: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: np.ndarray,
-             t1: list, t2: list) -> dict:
+def fit_pair(
+    e1: fx.Effect,
+    e2: fx.Effect,
+    r: np.ndarray,
+    mean: np.ndarray,
+    sd: np.ndarray,
+    t1: list,
+    t2: list,
+) -> dict:
     """Two effects at once, shifts added: a GRID_2D x GRID_2D grid of their coordinates, then
     the same grid again over the neighbouring cells of its minimum."""
+
     def axis(e):
         lo, hi = prior_coordinates(e)
         return np.linspace(lo, hi, GRID_2D) if e.parameter else np.array([lo])
+
     g1, g2 = axis(e1), axis(e2)
     for _ in range(2):
         chi = _pair_grid(r, mean, sd, t1, t2, g1, g2)
@@ -382,9 +472,12 @@ def fit_pair(e1: fx.Effect, e2: fx.Effect, r: np.ndarray, mean: np.ndarray, sd: 
             g2 = np.linspace(g2[max(j - 1, 0)], g2[min(j + 1, len(g2) - 1)], GRID_2D)
     chi0 = chi2(r, mean, sd)
     v1, v2 = fx.from_coordinate(e1, u1), fx.from_coordinate(e2, u2)
-    return {"effects": [e1.name, e2.name], "values": [v1, v2],
-            "evidence": {"chi2_absent": chi0, "chi2_fitted": c},
-            "explained": float(1 - c / chi0) if chi0 > 0 else 0.0}
+    return {
+        "effects": [e1.name, e2.name],
+        "values": [v1, v2],
+        "evidence": {"chi2_absent": chi0, "chi2_fitted": c},
+        "explained": float(1 - c / chi0) if chi0 > 0 else 0.0,
+    }
 
 
 def refine_pair(pair: dict, r: np.ndarray, sd: np.ndarray, mean_at) -> dict:
@@ -400,21 +493,37 @@ def refine_pair(pair: dict, r: np.ndarray, sd: np.ndarray, mean_at) -> dict:
         return chi2(r, mean_at(fx.from_coordinate(e1, u[0]), fx.from_coordinate(e2, u[1])), sd)
 
     c0 = objective(x0)
-    res = optimize.minimize(objective, x0, method="Nelder-Mead", bounds=[b1, b2],
-                            options={"xatol": 1e-3 * max(b1[1] - b1[0], b2[1] - b2[0], 1e-9),
-                                     "fatol": 1e-3 * max(c0, 1.0), "maxfev": 80})
+    res = optimize.minimize(
+        objective,
+        x0,
+        method="Nelder-Mead",
+        bounds=[b1, b2],
+        options={
+            "xatol": 1e-3 * max(b1[1] - b1[0], b2[1] - b2[0], 1e-9),
+            "fatol": 1e-3 * max(c0, 1.0),
+            "maxfev": 80,
+        },
+    )
     if res.fun < c0:
         chi0 = pair["evidence"]["chi2_absent"]
-        pair = {**pair, "values": [fx.from_coordinate(e1, float(res.x[0])), fx.from_coordinate(e2, float(res.x[1]))],
-                "evidence": {**pair["evidence"], "chi2_fitted": float(res.fun)},
-                "explained": float(1 - res.fun / chi0) if chi0 > 0 else 0.0}
+        pair = {
+            **pair,
+            "values": [
+                fx.from_coordinate(e1, float(res.x[0])),
+                fx.from_coordinate(e2, float(res.x[1])),
+            ],
+            "evidence": {**pair["evidence"], "chi2_fitted": float(res.fun)},
+            "explained": float(1 - res.fun / chi0) if chi0 > 0 else 0.0,
+        }
     return pair
 
 
 def fit_pairs(candidates: list[fx.Effect], r, mean, sd, tables: dict) -> list[dict]:
     """Every pair of `candidates` (the top single effects), best first."""
-    out = [fit_pair(a, b, r, mean, sd, tables[a.name], tables[b.name])
-           for a, b in itertools.combinations(candidates, 2)]
+    out = [
+        fit_pair(a, b, r, mean, sd, tables[a.name], tables[b.name])
+        for a, b in itertools.combinations(candidates, 2)
+    ]
     return sorted(out, key=lambda p: p["explained"], reverse=True)
 
 

@@ -87,7 +87,10 @@ from .observation import Observation, feature_matrix
 from .ranking import Ranking
 
 MARGIN = 0.5  # the recording's position between the runner-up (-1) and the candidate (+1), at least
-LOOKS = (HELDOUT, 2 * HELDOUT)  # held-out packings at the first look and at the last (the budget): 4, 8
+LOOKS = (
+    HELDOUT,
+    2 * HELDOUT,
+)  # held-out packings at the first look and at the last (the budget): 4, 8
 # nominal one-sided level of each look's paired t-test; sequential_level(LOOK_ALPHA) <= 0.05
 # (Pocock's constant level, found for the t-test at 4 and 8 packings: 0.0485 at 0.028, 0.0502
 # at 0.029, 1e6 draws; the normal-theory value 0.0304 would give 0.0527 with the t-test)
@@ -113,7 +116,11 @@ def shown(detect: dict | None) -> set[str] | None:
     detectability (then every effect is a candidate)."""
     if not detect:
         return None
-    return {fx.EFFECTS[name].physics for name, pts in detect["effects"].items() if any(seen(x) for x in pts)}
+    return {
+        fx.EFFECTS[name].physics
+        for name, pts in detect["effects"].items()
+        if any(seen(x) for x in pts)
+    }
 
 
 def units(sd: np.ndarray, loo: np.ndarray) -> np.ndarray:
@@ -135,7 +142,9 @@ def separation(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
     sum over features of mean(D)^2 - var(D) / h, D = (a - b) / u packing by packing (h
     packings; a feature missing on some packing is left out). Can be <= 0: the two are not
     told apart on these packings."""
-    return stats.unbiased_length2((np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :])
+    return stats.unbiased_length2(
+        (np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :]
+    )
 
 
 def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
@@ -145,7 +154,13 @@ def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> floa
     means over the packings' rows and |a - b|^2 their :func:`separation`. NaN when the two are
     not told apart (separation <= 0)."""
     a, b, u = np.asarray(a, float), np.asarray(b, float), np.asarray(u, float)
-    ok = np.isfinite(a).all(axis=0) & np.isfinite(b).all(axis=0) & np.isfinite(r) & np.isfinite(u) & (u > 0)
+    ok = (
+        np.isfinite(a).all(axis=0)
+        & np.isfinite(b).all(axis=0)
+        & np.isfinite(r)
+        & np.isfinite(u)
+        & (u > 0)
+    )
     sep = separation(a[:, ok], b[:, ok], u[ok])
     if not sep > 0:
         return float("nan")
@@ -159,16 +174,23 @@ def log_distance(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> float:
     return float(np.mean(np.log(np.fmax(distances(r, X, sd), 1e-9))))
 
 
-def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
-          runner: np.ndarray | None, loo: np.ndarray, alpha: float = LOOK_ALPHA) -> dict:
+def judge(
+    r: np.ndarray,
+    sd: np.ndarray,
+    before: np.ndarray,
+    after: np.ndarray,
+    runner: np.ndarray | None,
+    loo: np.ndarray,
+    alpha: float = LOOK_ALPHA,
+) -> dict:
     """The three conditions for one candidate (module docstring). `before`, `after`, `runner`:
     feature rows on the same held-out packings (baseline, candidate, runner-up or None); `loo`
     the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of
     the improvement and margin tests (each look's, :data:`LOOK_ALPHA`). The residual is judged
     at :data:`intruder.diagnosis.stats.ALPHA` whatever `alpha`: it spends no level, and a
     lower level would let a claim pass more easily at every look (and disagree with the
-    variant veto, which judges the same residual at ALPHA). Distances are in :func:`units`; the residual test standardises by
-    `sd` itself and applies the inflation in its tests."""
+    variant veto, which judges the same residual at ALPHA). Distances are in :func:`units`; the
+    residual test standardises by `sd` itself and applies the inflation in its tests."""
     u = units(sd, loo)
     d_before, d_after = distances(r, before, u), distances(r, after, u)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
@@ -178,17 +200,29 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
         d_run = distances(r, runner, u)
         lead = stats.paired_improvement(d_run, d_after, alpha)
         pos = position(np.asarray(r, float), after, runner, u)
-        margin = {"ratio": lead["ratio"], "position": pos, "t": lead["t"], "critical": lead["critical"],
-                  "significant": lead["significant"], "d_runner": d_run.tolist(),
-                  "passed": bool(pos >= MARGIN and lead["significant"])}
+        margin = {
+            "ratio": lead["ratio"],
+            "position": pos,
+            "t": lead["t"],
+            "critical": lead["critical"],
+            "significant": lead["significant"],
+            "d_runner": d_run.tolist(),
+            "passed": bool(pos >= MARGIN and lead["significant"]),
+        }
     residual = stats.residual_within_null(r, after, sd, loo)
-    return {"improvement": improvement, "margin": margin, "residual": residual,
-            "d_before": d_before.tolist(), "d_after": d_after.tolist(),
-            "passed": bool(improvement["significant"] and margin["passed"] and residual["within"])}
+    return {
+        "improvement": improvement,
+        "margin": margin,
+        "residual": residual,
+        "d_before": d_before.tolist(),
+        "d_after": d_after.tolist(),
+        "passed": bool(improvement["significant"] and margin["passed"] and residual["within"]),
+    }
 
 
-def sequential_level(alpha: float = LOOK_ALPHA, looks: tuple = LOOKS, draws: int = 400_000,
-                     seed: int = 20261219) -> float:
+def sequential_level(
+    alpha: float = LOOK_ALPHA, looks: tuple = LOOKS, draws: int = 400_000, seed: int = 20261219
+) -> float:
     """The chance that an effect which does not improve the fit is claimed at any look: the
     paired t-test of each look at nominal `alpha`, on log ratios that are normal with mean 0,
     the later looks reusing the earlier packings (Monte Carlo, `draws` sequences)."""
@@ -208,9 +242,11 @@ def borderline(record: dict) -> bool:
     if record["passed"]:
         return False
     imp, mar, res = record["improvement"], record["margin"], record["residual"]
-    return bool(imp["mean_log_ratio"] > 0  # significant or not, it improves on average
-                and (mar["passed"] or mar["position"] >= NARROW_MARGIN)
-                and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL))
+    return bool(
+        imp["mean_log_ratio"] > 0  # significant or not, it improves on average
+        and (mar["passed"] or mar["position"] >= NARROW_MARGIN)
+        and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL)
+    )
 
 
 def choose_variant(within: list[bool], distance: list[float]) -> int:
@@ -238,11 +274,15 @@ def outcome(single: dict, pair: dict | None) -> str:
 def needs_pair(single: dict) -> bool:
     """Pairs are tried when the best single effect is real (it improves the fit and beats the
     runner-up) but leaves a significant residual."""
-    return bool(single["improvement"]["significant"] and single["margin"]["passed"]
-                and not single["residual"]["within"])
+    return bool(
+        single["improvement"]["significant"]
+        and single["margin"]["passed"]
+        and not single["residual"]["within"]
+    )
 
 
 # ------------------------------------------------------------------------ the gate as a stage
+
 
 @dataclass(frozen=True)
 class Rerun:
@@ -250,6 +290,7 @@ class Rerun:
     behind them (`series`: the deck effects' drags, or the baseline's when only chain effects
     are in `items`), the chain effects applied to them (`chain`, [(Effect, value)]) and the
     features that gives (`rows`, one per packing)."""
+
     items: tuple
     series: tuple
     chain: tuple
@@ -263,6 +304,7 @@ class GateResult:
     `ensemble` with the baseline drags of the packings the later looks added; `heldout` the
     held-out packings of the last look and `before` the baseline's features there; `reruns`
     {effect, or "a+b" for a pair: its :class:`Rerun` at the last look}; `seconds`."""
+
     record: dict
     ensemble: Ensemble
     heldout: tuple[int, ...]
@@ -290,19 +332,34 @@ def candidates(ranking: Ranking, detect: dict | None) -> list[dict]:
     return [x for x in ranking.entries if seen_physics is None or x["physics"] in seen_physics]
 
 
-def rerun(sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[int], items, base: dict) -> Rerun:
+def rerun(
+    sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[int], items, base: dict
+) -> Rerun:
     """`items` [(Effect, value), ...] on the `heldout` packings: the deck effects' drags (one
     more drag each, or the cache's), the chain effects applied to them exactly."""
     deck = fx.deck_of([(e, v) for e, v in items if e.kind == "deck"], base)
     chain = [(e, v) for e, v in items if e.kind == "chain"]
     heldout = list(heldout)
     series = sim.drags([(p, deck) for p in heldout]) if deck else ensemble.drags(heldout)
-    return Rerun(tuple((e.name, v) for e, v in items), tuple(series), tuple(chain),
-                 feature_matrix(obs, series, heldout, chain))
+    return Rerun(
+        tuple((e.name, v) for e, v in items),
+        tuple(series),
+        tuple(chain),
+        feature_matrix(obs, series, heldout, chain),
+    )
 
 
-def pick_variant(sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[int], ranking: Ranking,
-                 entry: dict, loo: np.ndarray, base: dict, log: Callable) -> tuple[dict, Rerun]:
+def pick_variant(
+    sim,
+    obs: Observation,
+    ensemble: Ensemble,
+    heldout: Sequence[int],
+    ranking: Ranking,
+    entry: dict,
+    loo: np.ndarray,
+    base: dict,
+    log: Callable,
+) -> tuple[dict, Rerun]:
     """The variant of `entry`'s physics that the held-out packings support: each variant,
     fitted on the fit packings, is rerun on the held-out ones (chain variants: no drag);
     the fit packings' best variant stands unless its residual there lies outside the null
@@ -312,14 +369,22 @@ def pick_variant(sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[in
     residual test is made to see."""
     family = ranking.variants.get(entry.get("physics"))
     if not family:
-        return entry, rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[entry["effect"]], entry["value"])], base)
+        return entry, rerun(
+            sim, obs, ensemble, heldout, [(fx.EFFECTS[entry["effect"]], entry["value"])], base
+        )
     within, distance, runs = [], [], []
     for y in family:  # the fit packings' order: family[0] is `entry`
-        runs.append(rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[y["effect"]], y["value"])], base))
-        within.append(bool(stats.residual_within_null(obs.r, runs[-1].rows, ranking.sd_fit, loo)["within"]))
+        runs.append(
+            rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[y["effect"]], y["value"])], base)
+        )
+        within.append(
+            bool(stats.residual_within_null(obs.r, runs[-1].rows, ranking.sd_fit, loo)["within"])
+        )
         distance.append(log_distance(obs.r, runs[-1].rows, units(ranking.sd_fit, loo)))
-        log(f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
-            f"null spread {'yes' if within[-1] else 'no'}, held-out log distance {distance[-1]:.2f}")
+        log(
+            f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
+            f"null spread {'yes' if within[-1] else 'no'}, held-out log distance {distance[-1]:.2f}"
+        )
     i = choose_variant(within, distance)
     return {**family[i], "variants": entry.get("variants")}, runs[i]
 
@@ -332,17 +397,31 @@ def pair_mean(obs: Observation, ensemble: Ensemble, ranking: Ranking, tables: Ma
 
     def mean_at(v1, v2):
         chain = [(e, v) for e, v in zip(effs, (v1, v2)) if e.kind == "chain"]
-        mu = (stats.colmean(feature_matrix(obs, ensemble.drags(fit_packings), fit_packings, chain))
-              if chain else ranking.mean_fit.copy())
+        mu = (
+            stats.colmean(feature_matrix(obs, ensemble.drags(fit_packings), fit_packings, chain))
+            if chain
+            else ranking.mean_fit.copy()
+        )
         for e, v in zip(effs, (v1, v2)):
             if e.kind == "deck":
                 mu = mu + fit.interp_shift(tables[e.name], fx.fit_coordinate(e, v))
         return mu
+
     return mean_at
 
 
-def look(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, cands: list[dict], ensemble: Ensemble,
-         heldout: Sequence[int], before: np.ndarray, base: dict, log: Callable) -> tuple[dict, dict]:
+def look(
+    sim,
+    obs: Observation,
+    tested: MismatchTest,
+    ranking: Ranking,
+    cands: list[dict],
+    ensemble: Ensemble,
+    heldout: Sequence[int],
+    before: np.ndarray,
+    base: dict,
+    log: Callable,
+) -> tuple[dict, dict]:
     """One look of the gate on the `heldout` packings (`before`: the baseline's features
     there): the record {single, pairs, pair, outcome} and the reruns {label: Rerun}."""
     loo, r, sd_fit = tested.loo, obs.r, ranking.sd_fit
@@ -353,7 +432,9 @@ def look(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, cands: l
     run_after = None
     if runner is not None and runner["explained"] > 0:
         log(f"diagnose: gate, runner-up {runner['effect']} rerun on the held-out packings")
-        runner, run_after = pick_variant(sim, obs, ensemble, heldout, ranking, runner, loo, base, log)
+        runner, run_after = pick_variant(
+            sim, obs, ensemble, heldout, ranking, runner, loo, base, log
+        )
         reruns[runner["effect"]] = run_after
         # the held-out packings arbitrate between the two: the fit packings ranked them,
         # the packings the fit never saw decide which one is the candidate: the one the
@@ -361,7 +442,9 @@ def look(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, cands: l
         # features neither moves cancel from it, where they add noise to the distances)
         if position(np.asarray(r, float), after.rows, run_after.rows, units(sd_fit, loo)) < 0:
             best, runner, after, run_after = runner, best, run_after, after
-    single = judge(r, sd_fit, before, after.rows, None if run_after is None else run_after.rows, loo)
+    single = judge(
+        r, sd_fit, before, after.rows, None if run_after is None else run_after.rows, loo
+    )
     single["effect"], single["value"] = best["effect"], best["value"]
     single["margin"]["runner_up"] = runner["effect"] if run_after is not None else None
     out = {"single": single, "pairs": [], "pair": None}
@@ -370,13 +453,21 @@ def look(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, cands: l
         tables = tested.fingerprints.tables
         pairs = fit.fit_pairs(effs, r, ranking.mean_fit, sd_fit, tables)
         if pairs:
-            pairs[0] = fit.refine_pair(pairs[0], r, sd_fit, pair_mean(obs, tested.ensemble, ranking, tables, pairs[0]))
+            pairs[0] = fit.refine_pair(
+                pairs[0], r, sd_fit, pair_mean(obs, tested.ensemble, ranking, tables, pairs[0])
+            )
         out["pairs"] = pairs[:5]
         if pairs:
             pb = pairs[0]
             log(f"diagnose: gate, pair {' + '.join(pb['effects'])} rerun on the held-out packings")
-            both = rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[n], v) for n, v in zip(pb["effects"], pb["values"])],
-                         base)
+            both = rerun(
+                sim,
+                obs,
+                ensemble,
+                heldout,
+                [(fx.EFFECTS[n], v) for n, v in zip(pb["effects"], pb["values"])],
+                base,
+            )
             reruns["+".join(pb["effects"])] = both
             pj = judge(r, sd_fit, before, both.rows, after.rows, loo)
             pj["effects"], pj["values"] = pb["effects"], pb["values"]
@@ -385,8 +476,15 @@ def look(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, cands: l
     return out, reruns
 
 
-def claim(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, detect: dict | None, base: dict,
-          log: Callable = print) -> GateResult:
+def claim(
+    sim,
+    obs: Observation,
+    tested: MismatchTest,
+    ranking: Ranking,
+    detect: dict | None,
+    base: dict,
+    log: Callable = print,
+) -> GateResult:
     """The claim gate on the tested ensemble's held-out packings (module docstring), with the
     candidates the set-up shows (:func:`candidates`), judged at the looks of :data:`LOOKS`: a
     narrowly failed call on the first look's held-out packings is judged again with more
@@ -398,33 +496,56 @@ def claim(sim, obs: Observation, tested: MismatchTest, ranking: Ranking, detect:
     cands = candidates(ranking, detect)
     if not (cands and cands[0]["explained"] > 0):
         log("diagnose: no effect this setup shows explains the mismatch")
-        record = {"outcome": "unidentified", "single": None, "pair": None, "pairs": [], "looks": [],
-                  "reason": "no effect the setup shows explains the mismatch"}
-        return GateResult(record, ensemble, heldout, before, MappingProxyType({}), time.monotonic() - t0)
+        record = {
+            "outcome": "unidentified",
+            "single": None,
+            "pair": None,
+            "pairs": [],
+            "looks": [],
+            "reason": "no effect the setup shows explains the mismatch",
+        }
+        return GateResult(
+            record, ensemble, heldout, before, MappingProxyType({}), time.monotonic() - t0
+        )
     looks = []
     while True:
         out, reruns = look(sim, obs, tested, ranking, cands, ensemble, heldout, before, base, log)
         s = out["single"]
-        looks.append({"heldout": list(heldout), "outcome": out["outcome"], "effect": s["effect"],
-                      "t": s["improvement"]["t"], "critical": s["improvement"]["critical"],
-                      "margin": s["margin"]["ratio"], "margin_t": s["margin"].get("t"),
-                      "margin_position": s["margin"]["position"],
-                      "residual_p": s["residual"]["p_bonferroni"]})
+        looks.append(
+            {
+                "heldout": list(heldout),
+                "outcome": out["outcome"],
+                "effect": s["effect"],
+                "t": s["improvement"]["t"],
+                "critical": s["improvement"]["critical"],
+                "margin": s["margin"]["ratio"],
+                "margin_t": s["margin"].get("t"),
+                "margin_position": s["margin"]["position"],
+                "residual_p": s["residual"]["p_bonferroni"],
+            }
+        )
         last = len(heldout) >= LOOKS[-1]
         narrow = out["outcome"] == "unidentified" and (
-            borderline(s) or (out["pair"] is not None and borderline(out["pair"])))
+            borderline(s) or (out["pair"] is not None and borderline(out["pair"]))
+        )
         if last or not narrow:
             if narrow:
-                log(f"diagnose: gate still borderline at the budget of {LOOKS[-1]} held-out packings")
+                log(
+                    f"diagnose: gate still borderline at the budget of {LOOKS[-1]} held-out packings"
+                )
             break
         # the next look: held-out packings up to the next of LOOKS, numbered after every
         # packing used so far, with their baseline drags
         h = len(heldout)
         first = ensemble.n + h - HELDOUT
         new = list(range(first, first + next(n for n in LOOKS if n > h) - h))
-        log(f"diagnose: gate borderline on {h} held-out packings; adding packings {new[0]}-{new[-1]}")
+        log(
+            f"diagnose: gate borderline on {h} held-out packings; adding packings {new[0]}-{new[-1]}"
+        )
         ensemble = baseline(sim, new, ensemble, log=lambda *a: None)
         heldout = heldout + tuple(new)
         before = np.vstack([before, feature_matrix(obs, ensemble.drags(new), new)])
     out["looks"] = looks
-    return GateResult(out, ensemble, heldout, before, MappingProxyType(reruns), time.monotonic() - t0)
+    return GateResult(
+        out, ensemble, heldout, before, MappingProxyType(reruns), time.monotonic() - t0
+    )

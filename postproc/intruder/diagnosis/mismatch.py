@@ -38,6 +38,7 @@ class MismatchTest:
     its members' features `X`, the `fingerprints` made for it, the test's `result`
     (:func:`intruder.diagnosis.stats.mismatch_test`, its verdict the lean where the budget was
     spent: ``borderline_at_budget``) and the `seconds` it took, fingerprints included."""
+
     ensemble: Ensemble
     X: np.ndarray
     fingerprints: Fingerprints
@@ -54,8 +55,15 @@ class MismatchTest:
         return self.result["Zloo"]
 
 
-def test(sim, obs: Observation, ensemble: Ensemble, effects: Sequence[fx.Effect], base: dict,
-         max_seeds: int, log: Callable = print) -> MismatchTest:
+def test(
+    sim,
+    obs: Observation,
+    ensemble: Ensemble,
+    effects: Sequence[fx.Effect],
+    base: dict,
+    max_seeds: int,
+    log: Callable = print,
+) -> MismatchTest:
     """The mismatch test on `ensemble`, growing it while the call is borderline (module
     docstring), up to `max_seeds` members."""
     t0 = time.monotonic()
@@ -63,14 +71,19 @@ def test(sim, obs: Observation, ensemble: Ensemble, effects: Sequence[fx.Effect]
         X = feature_matrix(obs, ensemble.drags(ensemble.packings), ensemble.packings)
         X.flags.writeable = False
         fp = fingerprints(sim, obs, ensemble, X, effects, base, log)
-        result = stats.mismatch_test(obs.r, X, obs.floor, fp.directions(), names=list(obs.names),
-                                     x_error=obs.r_err)
-        log(f"diagnose: n = {ensemble.n}, p = {result['p']:.3g} ({result['deciding']}): {result['verdict']}")
+        result = stats.mismatch_test(
+            obs.r, X, obs.floor, fp.directions(), names=list(obs.names), x_error=obs.r_err
+        )
+        log(
+            f"diagnose: n = {ensemble.n}, p = {result['p']:.3g} ({result['deciding']}): {result['verdict']}"
+        )
         if result["verdict"] != "borderline":
             break
         if ensemble.n >= max_seeds:  # the budget is spent: the call goes by its lean
-            log(f"diagnose: still borderline at the budget of {max_seeds} packings; "
-                f"decided by p against alpha: {result['lean']}")
+            log(
+                f"diagnose: still borderline at the budget of {max_seeds} packings; "
+                f"decided by p against alpha: {result['lean']}"
+            )
             result = {**result, "verdict": result["lean"], "borderline_at_budget": True}
             break
         ensemble = members(sim, min(ensemble.n + GROW_STEP, max_seeds), ensemble, log)
@@ -96,13 +109,22 @@ def detectability(tested: MismatchTest, obs: Observation) -> dict:
         effects[name] = []
         for (u, _), R in zip(fp.tables[name], rows):
             et = stats.expected_direction_t(R, tested.result["sd"], tested.loo, n)
-            effects[name].append({"value": fx.from_coordinate(e, u), "coordinate": u, "expected_t": et,
-                                  "power": stats.detection_power(et, crit, n), "packings": len(R),
-                                  "calls": calls(name, R, rest, X, obs, fp)})
+            effects[name].append(
+                {
+                    "value": fx.from_coordinate(e, u),
+                    "coordinate": u,
+                    "expected_t": et,
+                    "power": stats.detection_power(et, crit, n),
+                    "packings": len(R),
+                    "calls": calls(name, R, rest, X, obs, fp),
+                }
+            )
     return {"critical_t": crit, "n": n, "effects": effects}
 
 
-def calls(name: str, R: np.ndarray, rest: dict, X: np.ndarray, obs: Observation, fp: Fingerprints) -> int:
+def calls(
+    name: str, R: np.ndarray, rest: dict, X: np.ndarray, obs: Observation, fp: Fingerprints
+) -> int:
     """How many of the paired drags `R` (rows on the first packings of the ensemble) the
     mismatch test calls a mismatch, each against the ensemble without its packing (`rest`:
     per packing i, those members and their LOO sample), with the effect's directions from the
@@ -114,8 +136,9 @@ def calls(name: str, R: np.ndarray, rest: dict, X: np.ndarray, obs: Observation,
             label = f"{name} {fx.from_coordinate(fx.EFFECTS[name], u):.3g}"
             dirs[label] = stats.colmean(np.delete(np.asarray(Rj, float), i, axis=0), axis=0)
         Xi, Zloo = rest[i]
-        t = stats.mismatch_test(X[i] + np.asarray(R[i], float), Xi, obs.floor, dirs, names=list(obs.names),
-                                Zloo=Zloo)
+        t = stats.mismatch_test(
+            X[i] + np.asarray(R[i], float), Xi, obs.floor, dirs, names=list(obs.names), Zloo=Zloo
+        )
         n_calls += int(t["lean"] == "mismatch")
     return n_calls
 
@@ -130,13 +153,25 @@ def locate(obs: Observation, tested: MismatchTest) -> dict:
     windows = []
     for i in range(4):
         w = [x for x in where if x["feature"].endswith(f"_w{i + 1}")]
-        windows.append({"window": i + 1, "t_from_s": float(edges[i]), "t_to_s": float(edges[i + 1]),
-                        "tether_from_m": float(edges[i] * obs.v), "tether_to_m": float(edges[i + 1] * obs.v),
-                        "features": {x["feature"]: x["z"] for x in w},
-                        "off": any(x["off"] for x in w)})
+        windows.append(
+            {
+                "window": i + 1,
+                "t_from_s": float(edges[i]),
+                "t_to_s": float(edges[i + 1]),
+                "tether_from_m": float(edges[i] * obs.v),
+                "tether_to_m": float(edges[i + 1] * obs.v),
+                "features": {x["feature"]: x["z"] for x in w},
+                "off": any(x["off"] for x in w),
+            }
+        )
     feats = sorted(where, key=lambda x: abs(x["z"]), reverse=True)
     for x in feats:
         j = obs.names.index(x["feature"])
-        x.update({"recording": float(obs.r[j]), "ensemble_mean": float(res["mean"][j]),
-                  "ensemble_sd": float(res["sd"][j])})
+        x.update(
+            {
+                "recording": float(obs.r[j]),
+                "ensemble_mean": float(res["mean"][j]),
+                "ensemble_sd": float(res["sd"][j]),
+            }
+        )
     return {"features": feats, "windows": windows}

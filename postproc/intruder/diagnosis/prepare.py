@@ -45,8 +45,11 @@ def plan(effects, base: dict, packings: int = PACKINGS) -> list[tuple[int, dict]
     magnitudes and at its prior's edges on the first FINGERPRINT_PACKINGS packings."""
     fp = list(range(FINGERPRINT_PACKINGS))
     jobs, edges = deck_jobs(effects, base, fp)
-    return ([(p, {}) for p in range(packings)] + jobs
-            + [(p, e.variables(m, base)) for e, m in edges for p in fp])
+    return (
+        [(p, {}) for p in range(packings)]
+        + jobs
+        + [(p, e.variables(m, base)) for e, m in edges for p in fp]
+    )
 
 
 def manifest_path(sim: Simulator, cache: Path) -> Path:
@@ -64,15 +67,21 @@ def check_prepared(sim: Simulator, cache: Path) -> dict:
     for m in sorted(Path(cache).glob(f"*/{MANIFEST}")):
         try:
             d = json.loads(m.read_text())
-            found.append(f"{d.get('setup')} {d.get('settings') or '(deck defaults)'} model {d.get('model_hash')}")
+            found.append(
+                f"{d.get('setup')} {d.get('settings') or '(deck defaults)'} model {d.get('model_hash')}"
+            )
         except (ValueError, OSError):
             continue
-    raise ValueError(f"{cache}: not prepared for setup {sim.setup} {sim.settings or '(deck defaults)'} with this "
-                     f"model ({sim.model}); it holds {'; '.join(found) or 'no prepared set-up'} (run "
-                     f"intruder-diagnose prepare --setup {sim.setup} ... --cache {cache})")
+    raise ValueError(
+        f"{cache}: not prepared for setup {sim.setup} {sim.settings or '(deck defaults)'} with this "
+        f"model ({sim.model}); it holds {'; '.join(found) or 'no prepared set-up'} (run "
+        f"intruder-diagnose prepare --setup {sim.setup} ... --cache {cache})"
+    )
 
 
-def prepare(sim: Simulator, jobs: list[tuple[int, dict]], effects, packings: int, log=print) -> dict:
+def prepare(
+    sim: Simulator, jobs: list[tuple[int, dict]], effects, packings: int, log=print
+) -> dict:
     """Every run of `jobs` (those a cache holds are read, not run), then the manifest. A drag
     at a prior's edge may fail (a bed that jams): it is listed, the diagnosis leaves that
     magnitude out; any other failure raises CacheError."""
@@ -81,9 +90,13 @@ def prepare(sim: Simulator, jobs: list[tuple[int, dict]], effects, packings: int
     edge_of = {}
     for e, m in fp_edges:
         for p in range(FINGERPRINT_PACKINGS):
-            edge_of[(p, json.dumps(fx.EFFECTS[e].variables(m, sim.base_settings()), sort_keys=True))] = f"{e} {m:g}"
+            edge_of[
+                (p, json.dumps(fx.EFFECTS[e].variables(m, sim.base_settings()), sort_keys=True))
+            ] = f"{e} {m:g}"
     failed = []
-    log(f"prepare: {len(jobs)} runs for {sim.setup} {sim.settings or '(deck defaults)'} into {sim.root.parent}")
+    log(
+        f"prepare: {len(jobs)} runs for {sim.setup} {sim.settings or '(deck defaults)'} into {sim.root.parent}"
+    )
     for i, job in enumerate(jobs):
         try:
             sim.drags([job])
@@ -91,37 +104,70 @@ def prepare(sim: Simulator, jobs: list[tuple[int, dict]], effects, packings: int
             edge = edge_of.get((job[0], json.dumps(job[1], sort_keys=True)))
             if edge is None:
                 raise
-            log(f"prepare: the fingerprint at the prior's edge {edge} failed on packing {job[0]} ({err})")
+            log(
+                f"prepare: the fingerprint at the prior's edge {edge} failed on packing {job[0]} ({err})"
+            )
             failed.append(f"{edge} p{job[0]}")
         if (i + 1) % 10 == 0 or i + 1 == len(jobs):
-            log(f"prepare: {i + 1} of {len(jobs)} runs ready ({sim.ran} run here, {time.monotonic() - t0:.0f} s)")
-    manifest = {"setup": sim.setup, "settings": sim.settings, "model_hash": sim.model,
-                "settle_model_hash": sim.settle_model, "packings": packings,
-                "effects": [e.name for e in effects], "runs": len(jobs), "failed": failed,
-                "package_version": package_version()}
+            log(
+                f"prepare: {i + 1} of {len(jobs)} runs ready ({sim.ran} run here, {time.monotonic() - t0:.0f} s)"
+            )
+    manifest = {
+        "setup": sim.setup,
+        "settings": sim.settings,
+        "model_hash": sim.model,
+        "settle_model_hash": sim.settle_model,
+        "packings": packings,
+        "effects": [e.name for e in effects],
+        "runs": len(jobs),
+        "failed": failed,
+        "package_version": package_version(),
+    }
     write_json_atomic(sim.root / MANIFEST, manifest)
     return manifest
 
 
-def write_slurm(cache: Path, argv: list[str], tasks: int, time_limit: str = "4:00:00",
-                partition: str | None = None, python: str = sys.executable) -> Path:
+def write_slurm(
+    cache: Path,
+    argv: list[str],
+    tasks: int,
+    time_limit: str = "4:00:00",
+    partition: str | None = None,
+    python: str = sys.executable,
+) -> Path:
     """`cache`/slurm/prepare.sh: a SLURM job array of `tasks` tasks, task I running this command
     (`argv`: its arguments, without --slurm and its options) with ``--task I``, one core each."""
     folder = Path(cache) / "slurm"
     folder.mkdir(parents=True, exist_ok=True)
-    lines = ["#!/bin/bash",
-             "#SBATCH --job-name=intruder-prepare",
-             f"#SBATCH --array=0-{tasks - 1}",
-             "#SBATCH --ntasks=1",
-             "#SBATCH --cpus-per-task=1",
-             f"#SBATCH --time={time_limit}",
-             "#SBATCH --requeue",
-             f"#SBATCH --output={folder.resolve()}/task_%a.out"]
+    lines = [
+        "#!/bin/bash",
+        "#SBATCH --job-name=intruder-prepare",
+        f"#SBATCH --array=0-{tasks - 1}",
+        "#SBATCH --ntasks=1",
+        "#SBATCH --cpus-per-task=1",
+        f"#SBATCH --time={time_limit}",
+        "#SBATCH --requeue",
+        f"#SBATCH --output={folder.resolve()}/task_%a.out",
+    ]
     if partition:
         lines.append(f"#SBATCH --partition={partition}")
-    lines += ["set -euo pipefail",
-              "exec " + " ".join([python, "-m", "intruder.diagnosis", "prepare", *argv,
-                                  "--jobs", "1", "--task", "$SLURM_ARRAY_TASK_ID"])]
+    lines += [
+        "set -euo pipefail",
+        "exec "
+        + " ".join(
+            [
+                python,
+                "-m",
+                "intruder.diagnosis",
+                "prepare",
+                *argv,
+                "--jobs",
+                "1",
+                "--task",
+                "$SLURM_ARRAY_TASK_ID",
+            ]
+        ),
+    ]
     script = folder / "prepare.sh"
     script.write_text("\n".join(lines) + "\n")
     script.chmod(0o755)
@@ -131,16 +177,32 @@ def write_slurm(cache: Path, argv: list[str], tasks: int, time_limit: str = "4:0
 def main(argv: list[str]) -> int:
     from .diagnose import UsageError, check_out, parse_settings
     from ..decks import deck_names
-    p = argparse.ArgumentParser(prog="intruder-diagnose prepare", description=__doc__.splitlines()[0])
+
+    p = argparse.ArgumentParser(
+        prog="intruder-diagnose prepare", description=__doc__.splitlines()[0]
+    )
     p.add_argument("--setup", choices=["calibration", "parametric"], default="calibration")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
-    p.add_argument("--cache", type=Path, help="where the runs go (default: the diagnosis's cache, runs/diagnose-cache)")
-    p.add_argument("--packings", type=int, default=PACKINGS,
-                   help=f"baseline packings to prepare (default {PACKINGS}: a diagnosis's 12, 4 more while a call is borderline, a second look's 4)")
+    p.add_argument(
+        "--cache",
+        type=Path,
+        help="where the runs go (default: the diagnosis's cache, runs/diagnose-cache)",
+    )
+    p.add_argument(
+        "--packings",
+        type=int,
+        default=PACKINGS,
+        help=f"baseline packings to prepare (default {PACKINGS}: a diagnosis's 12, 4 more "
+        f"while a call is borderline, a second look's 4)",
+    )
     p.add_argument("--effects", help="comma-separated subset of: " + ",".join(fx.EFFECTS))
     p.add_argument("--jobs", type=int, default=1)
-    p.add_argument("--task", type=int, help="run only the plan's run number TASK (a SLURM array task)")
-    p.add_argument("--slurm", action="store_true", help="write CACHE/slurm/prepare.sh, a job array of the plan")
+    p.add_argument(
+        "--task", type=int, help="run only the plan's run number TASK (a SLURM array task)"
+    )
+    p.add_argument(
+        "--slurm", action="store_true", help="write CACHE/slurm/prepare.sh, a job array of the plan"
+    )
     p.add_argument("--time", default="4:00:00", help="SLURM time limit per task (with --slurm)")
     p.add_argument("--partition", help="SLURM partition (with --slurm)")
     a = p.parse_args(argv)
@@ -148,13 +210,19 @@ def main(argv: list[str]) -> int:
         if a.jobs < 1:
             raise UsageError(f"--jobs {a.jobs}: must be at least 1")
         if a.packings < FINGERPRINT_PACKINGS + 5:
-            raise UsageError(f"--packings {a.packings}: must be at least {FINGERPRINT_PACKINGS + 5}")
+            raise UsageError(
+                f"--packings {a.packings}: must be at least {FINGERPRINT_PACKINGS + 5}"
+            )
         names = [n.strip() for n in a.effects.split(",")] if a.effects else None
         unknown = [n for n in names or [] if n not in fx.EFFECTS]
         if unknown:
-            raise UsageError(f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}")
+            raise UsageError(
+                f"--effects: unknown effect(s) {', '.join(unknown)}; known: {', '.join(fx.EFFECTS)}"
+            )
         if a.task is not None and a.slurm:
-            raise UsageError("--task and --slurm: give one (--slurm writes the array whose tasks use --task)")
+            raise UsageError(
+                "--task and --slurm: give one (--slurm writes the array whose tasks use --task)"
+            )
         settings = parse_settings(a.set, deck_names())
         cache = a.cache or REPO / "runs" / "diagnose-cache"
         check_out(cache)
@@ -171,22 +239,36 @@ def main(argv: list[str]) -> int:
         print(f"intruder-diagnose prepare: {e}", file=sys.stderr)
         return 2
     if a.slurm:  # the same plan, task by task
-        args = ["--setup", a.setup, *[x for kv in a.set for x in ("--set", kv)], "--cache", str(Path(cache).resolve()),
-                "--packings", str(a.packings)] + (["--effects", a.effects] if a.effects else [])
+        args = [
+            "--setup",
+            a.setup,
+            *[x for kv in a.set for x in ("--set", kv)],
+            "--cache",
+            str(Path(cache).resolve()),
+            "--packings",
+            str(a.packings),
+        ] + (["--effects", a.effects] if a.effects else [])
         print(write_slurm(cache, args, len(jobs), a.time, a.partition))
         return 0
     try:
         if a.task is not None:
             sim.drags([jobs[a.task]])
-            print(f"intruder-diagnose prepare: run {a.task} of {len(jobs)} ready ({sim.ran} LIGGGHTS run)")
+            print(
+                f"intruder-diagnose prepare: run {a.task} of {len(jobs)} ready ({sim.ran} LIGGGHTS run)"
+            )
             return 0
         m = prepare(sim, jobs, effects, a.packings)
     except CacheError as e:
         print(f"intruder-diagnose prepare: a model run failed: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("intruder-diagnose prepare: interrupted; the cache keeps every finished run", file=sys.stderr)
+        print(
+            "intruder-diagnose prepare: interrupted; the cache keeps every finished run",
+            file=sys.stderr,
+        )
         return 130
-    print(f"intruder-diagnose prepare: {m['runs']} runs ready ({sim.ran} run now, {len(m['failed'])} failed at a "
-          f"prior's edge); {manifest_path(sim, cache)}")
+    print(
+        f"intruder-diagnose prepare: {m['runs']} runs ready ({sim.ran} run now, {len(m['failed'])} failed at a "
+        f"prior's edge); {manifest_path(sim, cache)}"
+    )
     return 0

@@ -37,6 +37,7 @@ class Ranking:
     {physics: every variant's entry, best first} for the physics of several; `mean_fit` and
     `sd_fit` the fit packings' mean and sd of each feature (the sd with the recording's own
     measurement sd in quadrature)."""
+
     entries: tuple[dict, ...]
     variants: Mapping[str, tuple[dict, ...]]
     mean_fit: np.ndarray
@@ -44,30 +45,49 @@ class Ranking:
 
     def entry(self, effect: str) -> dict:
         """The entry of one effect (a variant or a ranked one)."""
-        return next(x for x in list(self.entries) + [y for f in self.variants.values() for y in f]
-                    if x["effect"] == effect)
+        return next(
+            x
+            for x in list(self.entries) + [y for f in self.variants.values() for y in f]
+            if x["effect"] == effect
+        )
 
 
-def _fit(e: fx.Effect, obs: Observation, ens, X: np.ndarray, table, table_rows, mean_fit, sd_fit, base: dict) -> dict:
+def _fit(
+    e: fx.Effect,
+    obs: Observation,
+    ens,
+    X: np.ndarray,
+    table,
+    table_rows,
+    mean_fit,
+    sd_fit,
+    base: dict,
+) -> dict:
     """One effect's fit (:func:`intruder.diagnosis.fit.fit_single`) on the fit packings, a chain
     effect refined with the effect applied exactly to their drags."""
     fit_packings = ens.fit_packings
     k = len(fit_packings)
     exact = rows = None
     if e.kind == "chain":
+
         def rows(v, e=e):
             return feature_matrix(obs, ens.drags(fit_packings), fit_packings, [(e, v)])
 
         def exact(v, rows=rows):
             return stats.colmean(rows(v), axis=0)
-    entry = fit.fit_single(e, obs.r, mean_fit, sd_fit, table, exact, table_rows, X[:k], rows, obs.r_err)
+
+    entry = fit.fit_single(
+        e, obs.r, mean_fit, sd_fit, table, exact, table_rows, X[:k], rows, obs.r_err
+    )
     entry["parameters"].update(fit.k_chain(e, entry["value"], base["K"]))
     entry["physics"] = e.physics
     entry["parameters"].update({n: {"value": v, "unit": ""} for n, v in e.shape.items()})
     return entry
 
 
-def widened_table(sim, obs: Observation, tested: MismatchTest, e: fx.Effect, base: dict, log) -> tuple | None:
+def widened_table(
+    sim, obs: Observation, tested: MismatchTest, e: fx.Effect, base: dict, log
+) -> tuple | None:
     """The fingerprint table of `e` over its wide range (:attr:`Effect.wide`): a deck effect's
     table with paired drags at the wide range's ends added (None when one fails), a chain
     effect's tabulated again over it. Returns (table, rows) or None."""
@@ -76,22 +96,33 @@ def widened_table(sim, obs: Observation, tested: MismatchTest, e: fx.Effect, bas
     if e.kind == "deck":
         packings = ens.fingerprint_packings
         points = list(zip(fp.tables[e.name], fp.rows[e.name]))
-        log(f"diagnose: {e.name} fitted at its prior's edge; its fingerprint at {', '.join(f'{m:g}' for m in e.wide_edges)}")
+        log(
+            f"diagnose: {e.name} fitted at its prior's edge; its fingerprint at "
+            f"{', '.join(f'{m:g}' for m in e.wide_edges)}"
+        )
         for m in e.wide_edges:
             try:
                 drags = sim.drags([(p, e.variables(m, base)) for p in packings])
             except CacheError as err:
                 log(f"diagnose: {e.name} at {m:g} failed ({err}); its fit stays on the prior")
                 return None
-            D = feature_matrix(obs, drags, packings) - X[:len(packings)]
+            D = feature_matrix(obs, drags, packings) - X[: len(packings)]
             points.append(((fx.fit_coordinate(e, m), stats.colmean(D, axis=0)), D))
         points.sort(key=lambda x: x[0][0])
         return tuple(t for t, _ in points), tuple(D for _, D in points)
     fit_packings = ens.fit_packings
-    base_fit = X[:len(fit_packings)]
-    rows = [feature_matrix(obs, ens.drags(fit_packings), fit_packings, [(e, fx.from_coordinate(wide, u))]) - base_fit
-            for u in fit.chain_coordinates(wide)]
-    return (tuple((u, stats.colmean(D, axis=0)) for u, D in zip(fit.chain_coordinates(wide), rows)), tuple(rows))
+    base_fit = X[: len(fit_packings)]
+    rows = [
+        feature_matrix(
+            obs, ens.drags(fit_packings), fit_packings, [(e, fx.from_coordinate(wide, u))]
+        )
+        - base_fit
+        for u in fit.chain_coordinates(wide)
+    ]
+    return (
+        tuple((u, stats.colmean(D, axis=0)) for u, D in zip(fit.chain_coordinates(wide), rows)),
+        tuple(rows),
+    )
 
 
 def _at_outer_edge(e: fx.Effect, entry: dict) -> bool:
@@ -109,8 +140,14 @@ def _at_outer_edge(e: fx.Effect, entry: dict) -> bool:
     return min(e.wide) < min(e.prior)
 
 
-def rank(obs: Observation, tested: MismatchTest, effects: Sequence[fx.Effect], base: dict, sim=None,
-         log=lambda *a: None) -> Ranking:
+def rank(
+    obs: Observation,
+    tested: MismatchTest,
+    effects: Sequence[fx.Effect],
+    base: dict,
+    sim=None,
+    log=lambda *a: None,
+) -> Ranking:
     """Fit every effect of `effects` on the fit packings of the tested ensemble and rank them
     (module docstring); `base` the set-up's K and V. With `sim`, the variants of the best-ranked
     physics whose fit sits at an outer edge of the prior are fitted again on their wide range (a
@@ -122,7 +159,10 @@ def rank(obs: Observation, tested: MismatchTest, effects: Sequence[fx.Effect], b
     mean_fit, sd = stats.scale(X[:k], obs.floor)
     sd_fit = stats.with_error(sd, obs.r_err)
     by_name = {e.name: e for e in effects}
-    fitted = [_fit(e, obs, ens, X, fp.tables[e.name], fp.rows[e.name], mean_fit, sd_fit, base) for e in effects]
+    fitted = [
+        _fit(e, obs, ens, X, fp.tables[e.name], fp.rows[e.name], mean_fit, sd_fit, base)
+        for e in effects
+    ]
     fitted.sort(key=lambda x: x["explained"], reverse=True)
     if sim is not None and fitted:
         top = fitted[0]["physics"]  # the best-ranked physics: the value the gate would name
@@ -148,7 +188,9 @@ def rank(obs: Observation, tested: MismatchTest, effects: Sequence[fx.Effect], b
         family = [y for y in fitted if y["physics"] == x["physics"]]
         if len(family) > 1:
             variants[x["physics"]] = tuple(family)
-            x["variants"] = [{"effect": y["effect"], "value": y["value"], "explained": y["explained"]}
-                             for y in family]
+            x["variants"] = [
+                {"effect": y["effect"], "value": y["value"], "explained": y["explained"]}
+                for y in family
+            ]
     mean_fit.flags.writeable = False
     return Ranking(tuple(kept), MappingProxyType(variants), mean_fit, sd_fit)

@@ -62,42 +62,56 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
     if path.is_dir():
         raise RecordingError(f"{path}: is a folder, not a CSV file")
     if not path.is_file():
-        raise RecordingError(f"{path}: is not a regular file (a device or a pipe, which may never end); "
-                             "give a CSV file")
+        raise RecordingError(
+            f"{path}: is not a regular file (a device or a pipe, which may never end); "
+            "give a CSV file"
+        )
     try:  # pandas renames a repeated column (tension_N.1): read the header itself first
         with open(path, newline="", errors="replace") as f:
             header = next(csv.reader(f), [])
     except OSError as e:
         raise RecordingError(f"{path}: cannot be read ({e.strerror})") from None
     names = [h.strip() for h in header]
-    repeated = sorted({n for n in names if names.count(n) > 1 and n in REQUIRED + OPTIONAL + (SPIN,)})
+    repeated = sorted(
+        {n for n in names if names.count(n) > 1 and n in REQUIRED + OPTIONAL + (SPIN,)}
+    )
     if repeated:
-        raise RecordingError(f"{path}: column(s) {', '.join(repeated)} appear more than once in the "
-                             "header; which one is meant? Keep one column of each name")
+        raise RecordingError(
+            f"{path}: column(s) {', '.join(repeated)} appear more than once in the "
+            "header; which one is meant? Keep one column of each name"
+        )
     try:
         df = pd.read_csv(path)
     except Exception as e:  # pandas raises several kinds
         raise RecordingError(f"{path}: not a readable CSV file ({e})") from None
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
-        raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}; "
-                             f"required: {', '.join(REQUIRED)}; found: {', '.join(df.columns)}")
+        raise RecordingError(
+            f"{path}: missing column(s) {', '.join(missing)}; "
+            f"required: {', '.join(REQUIRED)}; found: {', '.join(df.columns)}"
+        )
     half = [c for c in OPTIONAL if c in df.columns]
     if len(half) == 1:
         other = next(c for c in OPTIONAL if c not in half)
-        raise RecordingError(f"{path}: it has {half[0]} but no {other}; the positions are read as a "
-                             f"pair: add {other}, or remove {half[0]} to use the load cell alone")
+        raise RecordingError(
+            f"{path}: it has {half[0]} but no {other}; the positions are read as a "
+            f"pair: add {other}, or remove {half[0]} to use the load cell alone"
+        )
     cols = [c for c in REQUIRED + OPTIONAL + (SPIN,) if c in df.columns]
     df = df[cols]
     if len(df) == 0:
-        raise RecordingError(f"{path}: no samples (a header only); at least {MIN_SAMPLES} are needed")
+        raise RecordingError(
+            f"{path}: no samples (a header only); at least {MIN_SAMPLES} are needed"
+        )
     for c in cols:
         if not pd.api.types.is_numeric_dtype(df[c]):
             raise RecordingError(f"{path}: column {c} is not numeric")
         bad = df[c].isna() | ~np.isfinite(df[c].to_numpy(dtype=float))
         if bad.any():
-            raise RecordingError(f"{path}: column {c} has {int(bad.sum())} missing or non-finite "
-                                 f"value(s), first at row {int(np.flatnonzero(bad)[0]) + 2}")
+            raise RecordingError(
+                f"{path}: column {c} has {int(bad.sum())} missing or non-finite "
+                f"value(s), first at row {int(np.flatnonzero(bad)[0]) + 2}"
+            )
     if len(df) < MIN_SAMPLES:
         raise RecordingError(f"{path}: {len(df)} samples; at least {MIN_SAMPLES} are needed")
     t = df["time_s"].to_numpy()
@@ -107,14 +121,18 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
         raise RecordingError(f"{path}: time_s does not increase (row {row})")
     rate = 1.0 / float(np.median(steps))
     if rate < MIN_RATE_HZ:
-        raise RecordingError(f"{path}: sampled at {rate:.0f} Hz; at least {MIN_RATE_HZ:.0f} Hz are needed")
+        raise RecordingError(
+            f"{path}: sampled at {rate:.0f} Hz; at least {MIN_RATE_HZ:.0f} Hz are needed"
+        )
     gaps = np.flatnonzero(steps > MAX_GAP_STEPS * float(np.median(steps)))
     if len(gaps):
         i = int(gaps[0])
-        raise RecordingError(f"{path}: a gap of {steps[i]:.4g} s in time_s at row {i + 3} "
-                             f"({t[i]:.6g} s -> {t[i + 1]:.6g} s, {len(gaps)} gap(s) in all) where samples "
-                             f"come every {1 / rate:.3g} s; the recording must be continuous (cut it "
-                             "at the gap)")
+        raise RecordingError(
+            f"{path}: a gap of {steps[i]:.4g} s in time_s at row {i + 3} "
+            f"({t[i]:.6g} s -> {t[i + 1]:.6g} s, {len(gaps)} gap(s) in all) where samples "
+            f"come every {1 / rate:.3g} s; the recording must be continuous (cut it "
+            "at the gap)"
+        )
     # a drag before its scale: a recording of noise alone is not one in other units
     try:
         detect_start(t, df["tension_N"].to_numpy(float))
@@ -127,18 +145,26 @@ def read_recording(path: str | Path, expected_tension_N: float | None = None) ->
             hint = "kN or another unit" if ratio < 0.01 else "mN or another unit"
             raise RecordingError(
                 f"{path}: tension_N peaks at {peak:.3g}, {ratio:.3g} times the {expected_tension_N:.3g} N "
-                f"the setup gives; is it in {hint}? tension_N must be in newtons")
+                f"the setup gives; is it in {hint}? tension_N must be in newtons"
+            )
     return df.reset_index(drop=True)
 
 
-def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, threshold: float = 6.0,
-                 hold: float = 0.005) -> float:
+def detect_start(
+    t: np.ndarray,
+    tension: np.ndarray,
+    quiet: float = 0.02,
+    threshold: float = 6.0,
+    hold: float = 0.005,
+) -> float:
     """The time the drag starts (see the module docstring)."""
     t = np.asarray(t, float)
     f = np.asarray(tension, float)
     q = t <= t[0] + quiet
     if q.sum() < 10:
-        raise RecordingError("the recording has too few samples before the drag to measure the noise")
+        raise RecordingError(
+            "the recording has too few samples before the drag to measure the noise"
+        )
     offset = float(np.median(f[q]))
     sigma = float(median_abs_deviation(f[q], scale="normal")) or 1e-12  # about the median, `offset`
     above = f > offset + threshold * sigma
@@ -146,27 +172,31 @@ def detect_start(t: np.ndarray, tension: np.ndarray, quiet: float = 0.02, thresh
     run = np.convolve(above.astype(int), np.ones(n_hold, int), mode="valid")
     first = np.flatnonzero(run == n_hold)
     if len(first) == 0:
-        raise RecordingError("no drag found: the tension never rises above the noise of the first samples")
+        raise RecordingError(
+            "no drag found: the tension never rises above the noise of the first samples"
+        )
     i0 = int(first[0])
     # the rise from i0 to where it first reaches half of its first peak
     j = i0
     while j + 1 < len(f) and f[j + 1] >= f[j] - 2 * sigma:
         j += 1
     half = offset + 0.5 * (f[j] - offset)
-    k = i0 + int(np.argmax(f[i0:j + 1] >= half)) if f[j] > offset else i0
+    k = i0 + int(np.argmax(f[i0 : j + 1] >= half)) if f[j] > offset else i0
     if k - i0 >= 2:
-        slope, intercept = np.polyfit(t[i0:k + 1], f[i0:k + 1], 1)
+        slope, intercept = np.polyfit(t[i0 : k + 1], f[i0 : k + 1], 1)
         if slope > 0:
             return float((offset - intercept) / slope)
     return float(t[i0])
 
 
 ONSET_POWERS = (1.0, 4.0)  # the range of p in x = a (t - t0)^p
-ONSET_SPAN = 20.0          # the fitted travel: up to this many times the detection threshold
-ONSET_DRAWS = 40           # the parametric bootstrap of the onset's sd (onset_sd)
+ONSET_SPAN = 20.0  # the fitted travel: up to this many times the detection threshold
+ONSET_DRAWS = 40  # the parametric bootstrap of the onset's sd (onset_sd)
 
 
-def _power_fit(t: np.ndarray, y: np.ndarray, t0s: np.ndarray, ps: np.ndarray) -> tuple[float, float, float]:
+def _power_fit(
+    t: np.ndarray, y: np.ndarray, t0s: np.ndarray, ps: np.ndarray
+) -> tuple[float, float, float]:
     """The (t0, p) of the grid that fits y = a max(t - t0, 0)^p best in least squares (a
     profiled out, >= 0); returns (t0, p, sse)."""
     dt = np.maximum(t[None, None, :] - t0s[None, :, None], 0.0)
@@ -178,8 +208,9 @@ def _power_fit(t: np.ndarray, y: np.ndarray, t0s: np.ndarray, ps: np.ndarray) ->
     return float(t0s[k]), float(ps[i]), float(sse[i, k])
 
 
-def motion_onset(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: float = 6.0,
-                 hold: float = 0.005) -> float:
+def motion_onset(
+    t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: float = 6.0, hold: float = 0.005
+) -> float:
     """When a position channel (the tether's) began to move, in the recording's time.
 
     The zero and noise sd come from the median and the MAD of the first `quiet` seconds (the
@@ -203,16 +234,19 @@ def _amplitude(t: np.ndarray, y: np.ndarray, t0: float, p: float) -> float:
     return max(float(b @ y), 0.0) / bb if bb > 0 else 0.0
 
 
-def onset_fit(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: float = 6.0,
-              hold: float = 0.005) -> dict:
+def onset_fit(
+    t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: float = 6.0, hold: float = 0.005
+) -> dict:
     """The fit behind :func:`motion_onset`: t0, p, a (of x - zero = a (t - t0)^p), the
     channel's noise sd and the fitted window (t from, t to)."""
     t = np.asarray(t, float)
     x = np.asarray(x, float)
     q = t <= t[0] + quiet
     if q.sum() < 10:
-        raise RecordingError("the recording has too few samples before the drag to measure the "
-                             "position channel's noise")
+        raise RecordingError(
+            "the recording has too few samples before the drag to measure the "
+            "position channel's noise"
+        )
     y = x - float(np.median(x[q]))
     # a coarsely quantised encoder can read one value on more than half of the quiet samples
     # (MAD 0): its sd then stands for the noise
@@ -229,7 +263,7 @@ def onset_fit(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: floa
     ie = ic + max(6, int(reach[0]) if len(reach) else 6)
     ie = min(ie, len(y) - 1)
     i0 = max(0, ic - (ie - ic))
-    tw, yw = t[i0:ie + 1], y[i0:ie + 1]
+    tw, yw = t[i0 : ie + 1], y[i0 : ie + 1]
     # a coarse grid of (t0, p), then a fine one round its best point
     # t0 may lie anywhere in the window: a crossing made early by the noise does not force it
     t0s = np.linspace(tw[0], tw[-1], ie - i0 + 1)
@@ -243,9 +277,16 @@ def onset_fit(t: np.ndarray, x: np.ndarray, quiet: float = 0.02, threshold: floa
     return {"t0": t0, "p": p, "a": a, "sigma": sigma, "window": (float(tw[0]), float(tw[-1]))}
 
 
-def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int = 20261224,
-             quiet: float = 0.02, threshold: float = 6.0, hold: float = 0.005,
-             fit: dict | None = None) -> float:
+def onset_sd(
+    t: np.ndarray,
+    x: np.ndarray,
+    draws: int = ONSET_DRAWS,
+    seed: int = 20261224,
+    quiet: float = 0.02,
+    threshold: float = 6.0,
+    hold: float = 0.005,
+    fit: dict | None = None,
+) -> float:
     """The sd of :func:`motion_onset` on this channel, by a parametric bootstrap: the fitted
     start a (t - t0)^p, with the channel's own noise sd added afresh, is fitted again `draws`
     times over the recording's own samples, quiet part and window included (the detection,
@@ -266,7 +307,9 @@ def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int =
     out = []
     for _ in range(draws):
         try:
-            out.append(motion_onset(tk, clean + rng.normal(0.0, sigma, len(tk)), quiet, threshold, hold))
+            out.append(
+                motion_onset(tk, clean + rng.normal(0.0, sigma, len(tk)), quiet, threshold, hold)
+            )
         except RecordingError:  # a draw whose noise hides the start: it does not count
             continue
     return float(np.std(out, ddof=1)) if len(out) > 2 else float("nan")
@@ -274,12 +317,14 @@ def onset_sd(t: np.ndarray, x: np.ndarray, draws: int = ONSET_DRAWS, seed: int =
 
 # ------------------------------------------------------------------- the recording read
 
+
 @dataclass(frozen=True)
 class Trace:
     """A trace from its drag start: t [s], tension [N] zeroed, positions [m] and spin [rad/s]
     (or None) relative to their values before the start; `onset` [s] when the tether began to
     move, from the tether channel (:func:`motion_onset`), on the same clock (negative: before
     the tension-based start; 0 when not measured)."""
+
     t: np.ndarray
     f: np.ndarray
     tether: np.ndarray | None = None
@@ -289,9 +334,12 @@ class Trace:
 
     def cut(self, t_end: float) -> "Trace":
         k = self.t <= t_end
-        return Trace(self.t[k], self.f[k], *(None if x is None else x[k]
-                                             for x in (self.tether, self.intruder, self.spin)),
-                     onset=self.onset)
+        return Trace(
+            self.t[k],
+            self.f[k],
+            *(None if x is None else x[k] for x in (self.tether, self.intruder, self.spin)),
+            onset=self.onset,
+        )
 
     @property
     def has_positions(self) -> bool:
@@ -316,6 +364,7 @@ class Recording:
     message when the tether channel cannot give it (the positions are then refused when
     used); `feature_error` {feature: sd} the recording's own measurement sd of a feature
     where the model's ensemble does not carry it (the tether's lag, :func:`onset_sd`)."""
+
     path: Path
     trace: Trace
     start: float
@@ -357,8 +406,10 @@ def load(path: str | Path, expected_peak: float | None = None) -> Recording:
     start = detect_start(t, f)
     before = t < start
     if before.sum() < 10:
-        raise RecordingError(f"{path}: fewer than 10 samples before the drag start at "
-                             f"{start:.4f} s; the noise and zero cannot be measured")
+        raise RecordingError(
+            f"{path}: fewer than 10 samples before the drag start at "
+            f"{start:.4f} s; the noise and zero cannot be measured"
+        )
     zero = float(np.median(f[before]))
     # the normal-consistent MAD, about the median (the zero)
     noise = float(median_abs_deviation(f[before], scale="normal"))
@@ -391,12 +442,27 @@ def load(path: str | Path, expected_peak: float | None = None) -> Recording:
         w = df[SPIN].to_numpy(float)
         spin = w[keep] - float(np.median(w[before]))
         spin_noise = float(median_abs_deviation(w[before], scale="normal"))
-    trace = Trace(t[keep] - start, f[keep] - zero, pos.get("tether_x_m"), pos.get("intruder_x_m"), spin, onset)
-    return Recording(path, trace, start, zero, noise, rate, position_noise, spin_noise, onset,
-                     onset_error, feature_error)
+    trace = Trace(
+        t[keep] - start, f[keep] - zero, pos.get("tether_x_m"), pos.get("intruder_x_m"), spin, onset
+    )
+    return Recording(
+        path,
+        trace,
+        start,
+        zero,
+        noise,
+        rate,
+        position_noise,
+        spin_noise,
+        onset,
+        onset_error,
+        feature_error,
+    )
 
 
-def channels(recording: Recording, use_positions: bool = True, use_spin: bool = True) -> tuple[bool, bool]:
+def channels(
+    recording: Recording, use_positions: bool = True, use_spin: bool = True
+) -> tuple[bool, bool]:
     """The optional channels a diagnosis compares: (positions, spin), each when asked for and
     recorded. Raises :class:`RecordingError` when the positions would be used but the tether
     channel gives no motion onset (the message names the way out, ``--no-positions``)."""

@@ -77,10 +77,13 @@ def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> di
     slopes = []
     for (_, q), (p_next, _) in zip(drops[:-1], drops[1:]):
         if p_next - q >= 3:
-            slopes.append(np.polyfit(t[q:p_next + 1], f[q:p_next + 1], 1)[0])
+            slopes.append(np.polyfit(t[q : p_next + 1], f[q : p_next + 1], 1)[0])
     out = {
-        "mean": float(f.mean()), "p10": float(np.percentile(f, 10)), "p50": float(np.percentile(f, 50)),
-        "p90": float(np.percentile(f, 90)), "p99": p99,
+        "mean": float(f.mean()),
+        "p10": float(np.percentile(f, 10)),
+        "p50": float(np.percentile(f, 50)),
+        "p90": float(np.percentile(f, 90)),
+        "p99": p99,
         "drop_rate_hz": len(drops) / duration if duration > 0 else np.nan,
         "drop_mean": float(sizes.mean()) if len(sizes) else 0.0,
         "drop_median": float(np.median(sizes)) if len(sizes) else 0.0,
@@ -90,8 +93,11 @@ def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> di
         "loading_slope": float(np.median(slopes)) if slopes else np.nan,
         "first_peak": float(peaks_f[0]) if len(drops) else np.nan,
         "first_peak_time": float(peaks_t[0] - t[0]) if len(drops) else np.nan,
-        "peak_trend": (float(np.polyfit(peaks_t, peaks_f, 1)[0] / peaks_f.mean())
-                       if len(drops) >= 3 and peaks_f.mean() != 0 else np.nan),
+        "peak_trend": (
+            float(np.polyfit(peaks_t, peaks_f, 1)[0] / peaks_f.mean())
+            if len(drops) >= 3 and peaks_f.mean() != 0
+            else np.nan
+        ),
     }
     fs = 1.0 / float(np.median(np.diff(t)))
     freq, power = sps.periodogram(f, fs=fs, window="boxcar", detrend="linear", scaling="spectrum")
@@ -101,4 +107,3 @@ def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> di
         # a band above the Nyquist frequency holds nothing of the trace: no feature
         out[f"power_{lo}_{hi}"] = float(power[band].sum() / total) if band.any() else np.nan
     return out
-

@@ -41,7 +41,12 @@ from ..stage import package_version, run_stage
 # the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
 # surface (the segregation the paper reports) and a recording would show that, not stop
 DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
-SERIES_COLUMNS = [TIME, TENSION, TETHER_X, INTRUDER_X]  # and the spin (SPIN), when the deck writes it
+SERIES_COLUMNS = [
+    TIME,
+    TENSION,
+    TETHER_X,
+    INTRUDER_X,
+]  # and the spin (SPIN), when the deck writes it
 # decks only the drag stage reads: they do not enter the packings' key
 DRAG_ONLY_DECKS = ("drag.in",)
 # PREPARE: "a,b" in a drag's variables names those of them that act from the pour on: its
@@ -71,8 +76,9 @@ def _name(variables: dict) -> str:
     return "_".join(f"{k}={_value_name(v)}" for k, v in sorted(variables.items()))
 
 
-def model_files(inputs: Path | None = None, driver: Path | None = None,
-                stage: str = "drag") -> list[Path]:
+def model_files(
+    inputs: Path | None = None, driver: Path | None = None, stage: str = "drag"
+) -> list[Path]:
     """The files whose content defines the model: the decks, the driver and its styles library.
     `stage` "settle": without :data:`DRAG_ONLY_DECKS` (what a packing can depend on)."""
     if stage not in ("drag", "settle"):
@@ -114,9 +120,17 @@ class Simulator:
     """Settles and drags of one setup, cached in `cache`/<setup>-<key>/; runs another cache
     already holds (`shared`: prepared set-ups, read-only) are read from there."""
 
-    def __init__(self, cache: Path, setup: str = "calibration", settings: dict | None = None,
-                 jobs: int = 1, log=print, model: str | None = None, settle_model: str | None = None,
-                 shared: tuple | list = ()):
+    def __init__(
+        self,
+        cache: Path,
+        setup: str = "calibration",
+        settings: dict | None = None,
+        jobs: int = 1,
+        log=print,
+        model: str | None = None,
+        settle_model: str | None = None,
+        shared: tuple | list = (),
+    ):
         """`model`, `settle_model`: the hashes of the drag's and the settle's model files
         (default: :func:`model_hash` of the present decks and driver; given, e.g. in tests,
         `settle_model` defaults to `model`). `shared`: caches of the same layout (made by
@@ -127,13 +141,22 @@ class Simulator:
         self.settle_model = settle_model or (model if model else model_hash(stage="settle"))
         self.root, self.settle_root = self.roots(cache)
         self.shared = [self.roots(c) for c in shared]
-        for root, stage, h in ((self.root, "drag", self.model),
-                               (self.settle_root, "settle", self.settle_model)):
+        for root, stage, h in (
+            (self.root, "drag", self.model),
+            (self.settle_root, "settle", self.settle_model),
+        ):
             root.mkdir(parents=True, exist_ok=True)
-            write_json_atomic(root / "setup.json", {
-                "setup": setup, "settings": self.settings, "stage": stage, "model_hash": h,
-                "model_files": [str(f) for f in model_files(stage=stage)],
-                "package_version": package_version()})
+            write_json_atomic(
+                root / "setup.json",
+                {
+                    "setup": setup,
+                    "settings": self.settings,
+                    "stage": stage,
+                    "model_hash": h,
+                    "model_files": [str(f) for f in model_files(stage=stage)],
+                    "package_version": package_version(),
+                },
+            )
         self.jobs = jobs
         self.log = log
         self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
@@ -141,9 +164,15 @@ class Simulator:
 
     def roots(self, cache: Path) -> tuple[Path, Path]:
         """The drags' and the packings' folders of this setup, settings and model in `cache`."""
-        return (Path(cache) / f"{self.setup}-{_key({'setup': self.setup, **self.settings, 'model': self.model})}",
-                Path(cache) / (f"{self.setup}-settle-"
-                               f"{_key({'setup': self.setup, **self.settings, 'model': self.settle_model})}"))
+        return (
+            Path(cache)
+            / f"{self.setup}-{_key({'setup': self.setup, **self.settings, 'model': self.model})}",
+            Path(cache)
+            / (
+                f"{self.setup}-settle-"
+                f"{_key({'setup': self.setup, **self.settings, 'model': self.settle_model})}"
+            ),
+        )
 
     def _shared(self, folder: Path, root: Path, index: int) -> Path | None:
         """The finished counterpart of `folder` (under `root`, the own cache's drag or settle
@@ -204,10 +233,15 @@ class Simulator:
         with self._locked(folder):
             if not self._done(folder) or not (folder / "packing.restart").exists():
                 self.ran += 1
-                meta = run_stage("settle", folder, {"setup": self.setup, **self.settings,
-                                                         **(variables or {}), **packing_seeds(p)})
+                meta = run_stage(
+                    "settle",
+                    folder,
+                    {"setup": self.setup, **self.settings, **(variables or {}), **packing_seeds(p)},
+                )
                 if meta["status"] != "ok":
-                    raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
+                    raise CacheError(
+                        f"settle of packing {p} ({folder}) failed: {meta.get('error')}"
+                    )
         return folder / "packing.restart"
 
     def finished_packing(self, p: int, variables: dict | None = None) -> Path | None:
@@ -220,7 +254,12 @@ class Simulator:
         return folder if self._done(folder) else None
 
     def packing_folder(self, p: int, variables: dict | None = None) -> Path:
-        return self.settle_root / "packings" / (f"{_name(variables)}/" if variables else "") / f"p{p:03d}"
+        return (
+            self.settle_root
+            / "packings"
+            / (f"{_name(variables)}/" if variables else "")
+            / f"p{p:03d}"
+        )
 
     def cached(self, p: int, variables: dict) -> bool:
         """Whether the drag of packing `p` with `variables` is in the cache (or a shared one), finished."""
@@ -257,8 +296,12 @@ class Simulator:
                 return read_series(folder)
             except (ValueError, OSError, pd.errors.ParserError) as e:
                 if attempt:
-                    raise CacheError(f"drag {folder}: series.csv unreadable after a rerun ({e})") from None
-                self.log(f"diagnose: corrupt cache entry {folder / 'series.csv'} ({e}); running it again")
+                    raise CacheError(
+                        f"drag {folder}: series.csv unreadable after a rerun ({e})"
+                    ) from None
+                self.log(
+                    f"diagnose: corrupt cache entry {folder / 'series.csv'} ({e}); running it again"
+                )
                 shutil.rmtree(folder, ignore_errors=True)
         raise AssertionError("unreachable")
 
@@ -272,8 +315,17 @@ class Simulator:
             raise CacheError(f"drag {folder} failed: {self._failed(folder)}")
         self._retried.add(key)
         self.ran += 1
-        meta = run_stage("drag", folder, {"setup": self.setup, **self.settings,
-                                               **DRAG_DEFAULTS, **variables, "packing": packing})
+        meta = run_stage(
+            "drag",
+            folder,
+            {
+                "setup": self.setup,
+                **self.settings,
+                **DRAG_DEFAULTS,
+                **variables,
+                "packing": packing,
+            },
+        )
         if meta["status"] != "ok":
             raise CacheError(f"drag {folder} failed: {meta.get('error')}")
 
@@ -282,12 +334,21 @@ class Simulator:
         settled first, so no packing is settled twice). While any of them is not finished, a
         tqdm bar on stderr counts the settles and drags."""
         from tqdm import tqdm
+
         packings = sorted({p for p, v in jobs if self.finished_drag(p, v) is None})
-        missing = (sum(self.finished_packing(p) is None for p in packings)
-                   + sum(self.finished_drag(p, v) is None for p, v in jobs))
-        bar = tqdm(total=len(packings) + len(jobs), desc=f"diagnose: {missing} model runs to do",
-                   unit="run", file=sys.stderr, disable=missing == 0, ncols=100,
-                   ascii=not sys.stderr.isatty(), dynamic_ncols=False)
+        missing = sum(self.finished_packing(p) is None for p in packings) + sum(
+            self.finished_drag(p, v) is None for p, v in jobs
+        )
+        bar = tqdm(
+            total=len(packings) + len(jobs),
+            desc=f"diagnose: {missing} model runs to do",
+            unit="run",
+            file=sys.stderr,
+            disable=missing == 0,
+            ncols=100,
+            ascii=not sys.stderr.isatty(),
+            dynamic_ncols=False,
+        )
 
         def counted(f):
             def run(*args):
@@ -295,6 +356,7 @@ class Simulator:
                     return f(*args)
                 finally:
                     bar.update(1)
+
             return run
 
         with bar, ThreadPoolExecutor(self.jobs) as pool:

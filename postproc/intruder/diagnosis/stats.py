@@ -74,7 +74,7 @@ def with_error(sd: np.ndarray, err: np.ndarray | None, n: int | None = None) -> 
     e2 = np.zeros(1) if err is None else np.nan_to_num(np.asarray(err, float)) ** 2
     if not (e2 > 0).any():
         return sd  # exactly: a recording without such an error is compared as before
-    return np.where(e2 > 0, np.sqrt(sd ** 2 + (e2 / (1 + 1 / n) if n else e2)), sd)
+    return np.where(e2 > 0, np.sqrt(sd**2 + (e2 / (1 + 1 / n) if n else e2)), sd)
 
 
 def zscore(x: np.ndarray, mean: np.ndarray, sd: np.ndarray, n: int) -> np.ndarray:
@@ -122,8 +122,17 @@ def feature_tests(z: np.ndarray, Zloo: np.ndarray, n: int) -> list[dict]:
     s = inflation(Zloo)
     zmax = np.nanmax(np.abs(Zloo), axis=0)
     p = np.minimum(1.0, 2 * stats.t.sf(np.abs(z) / s, n - 1))
-    return [{"index": j, "z": float(z[j]), "inflation": float(s[j]), "p": float(p[j]),
-             "loo_max": float(zmax[j]), "beyond_all": bool(abs(z[j]) > zmax[j])} for j in range(len(z))]
+    return [
+        {
+            "index": j,
+            "z": float(z[j]),
+            "inflation": float(s[j]),
+            "p": float(p[j]),
+            "loo_max": float(zmax[j]),
+            "beyond_all": bool(abs(z[j]) > zmax[j]),
+        }
+        for j in range(len(z))
+    ]
 
 
 def direction_tests(z: np.ndarray, Zloo: np.ndarray, dirs: dict, n: int) -> list[dict]:
@@ -132,15 +141,23 @@ def direction_tests(z: np.ndarray, Zloo: np.ndarray, dirs: dict, n: int) -> list
     if not dirs:
         return []
     keys = list(dirs)
-    D = np.array([dirs[k] for k in keys], float).T            # features x directions
-    proj = Zloo @ D                                            # members x directions
+    D = np.array([dirs[k] for k in keys], float).T  # features x directions
+    proj = Zloo @ D  # members x directions
     spread = np.std(proj, axis=0, ddof=1)
     keep = spread > 0
     t = (z @ D)[keep] / spread[keep]
     top = proj.max(axis=0)[keep] / spread[keep]
     p = stats.t.sf(t, n - 1)
-    return [{"direction": k, "t": float(ti), "p": float(pi), "loo_max": float(mi), "beyond_all": bool(ti > mi)}
-            for k, ti, pi, mi in zip([k for k, ok in zip(keys, keep) if ok], t, p, top)]
+    return [
+        {
+            "direction": k,
+            "t": float(ti),
+            "p": float(pi),
+            "loo_max": float(mi),
+            "beyond_all": bool(ti > mi),
+        }
+        for k, ti, pi, mi in zip([k for k, ok in zip(keys, keep) if ok], t, p, top)
+    ]
 
 
 def unbiased_length2(D: np.ndarray) -> float:
@@ -203,10 +220,20 @@ def sumsq_test(z: np.ndarray, Zloo: np.ndarray) -> dict:
     n = len(S)
     sd = float(np.std(logs, ddof=1)) if n > 2 else 0.0
     if sd > 0:
-        p = float(stats.t.sf((math.log(max(s, 1e-12)) - float(np.mean(logs))) / (sd * math.sqrt(1 + 1 / n)), n - 1))
+        p = float(
+            stats.t.sf(
+                (math.log(max(s, 1e-12)) - float(np.mean(logs))) / (sd * math.sqrt(1 + 1 / n)),
+                n - 1,
+            )
+        )
     else:
         p = 0.0 if s > float(np.max(S)) else 1.0
-    return {"statistic": s, "p": p, "loo_max": float(np.max(S)), "beyond_all": bool(s > float(np.max(S)))}
+    return {
+        "statistic": s,
+        "p": p,
+        "loo_max": float(np.max(S)),
+        "beyond_all": bool(s > float(np.max(S))),
+    }
 
 
 def _family(tests: list[dict]) -> tuple[float, dict | None, float]:
@@ -221,9 +248,16 @@ def _family(tests: list[dict]) -> tuple[float, dict | None, float]:
     return p_counted, best, p_all
 
 
-def mismatch_test(x: np.ndarray, X: np.ndarray, floor: np.ndarray, dirs_shift: dict,
-                  alpha: float = ALPHA, names: list[str] | None = None,
-                  x_error: np.ndarray | None = None, Zloo: np.ndarray | None = None) -> dict:
+def mismatch_test(
+    x: np.ndarray,
+    X: np.ndarray,
+    floor: np.ndarray,
+    dirs_shift: dict,
+    alpha: float = ALPHA,
+    names: list[str] | None = None,
+    x_error: np.ndarray | None = None,
+    Zloo: np.ndarray | None = None,
+) -> dict:
     """The recording's feature vector `x` against the members' rows `X` (module docstring);
     `x_error`: the recording's own measurement sd per feature, beyond the members' (or None);
     `Zloo`: the members' LOO sample, :func:`loo_z` of `X`, when already made (it depends on
@@ -254,15 +288,29 @@ def mismatch_test(x: np.ndarray, X: np.ndarray, floor: np.ndarray, dirs_shift: d
     tests = {}
     if bf or feats:
         b = bf or min(feats, key=lambda q: q["p"])
-        tests["feature"] = {**b, "feature": names[b["index"]] if names else b["index"],
-                            "p_bonferroni": min(1.0, len(feats) * b["p"])}
+        tests["feature"] = {
+            **b,
+            "feature": names[b["index"]] if names else b["index"],
+            "p_bonferroni": min(1.0, len(feats) * b["p"]),
+        }
     if dirs:
         b = bd or min(dirs, key=lambda q: q["p"])
         tests["direction"] = {**b, "p_bonferroni": min(1.0, len(dirs) * b["p"])}
     tests["sumsq"] = {**ss, "p_bonferroni": ss["p"]}
     deciding = min((pf, "feature"), (pd_, "direction"), (ps, "sumsq"))[1]
-    return {"verdict": verdict, "lean": lean, "p": p, "p_all": p_all, "deciding": deciding, "tests": tests, "n": n,
-            "z": z, "mean": mean, "sd": sd, "Zloo": Zloo}
+    return {
+        "verdict": verdict,
+        "lean": lean,
+        "p": p,
+        "p_all": p_all,
+        "deciding": deciding,
+        "tests": tests,
+        "n": n,
+        "z": z,
+        "mean": mean,
+        "sd": sd,
+        "Zloo": Zloo,
+    }
 
 
 def located(names: list[str], z: np.ndarray, Zloo: np.ndarray) -> list[dict]:
@@ -272,8 +320,15 @@ def located(names: list[str], z: np.ndarray, Zloo: np.ndarray) -> list[dict]:
     out = []
     for t in feature_tests(z, Zloo, n):
         pb = min(1.0, len(names) * t["p"])
-        out.append({"feature": names[t["index"]], "z": t["z"], "loo_max": t["loo_max"],
-                    "p_bonferroni": pb, "off": bool(t["beyond_all"] and pb < ALPHA)})
+        out.append(
+            {
+                "feature": names[t["index"]],
+                "z": t["z"],
+                "loo_max": t["loo_max"],
+                "p_bonferroni": pb,
+                "off": bool(t["beyond_all"] and pb < ALPHA),
+            }
+        )
     return out
 
 
@@ -291,12 +346,19 @@ def paired_improvement(d_before: np.ndarray, d_after: np.ndarray, alpha: float =
     sd = float(np.std(y, ddof=1)) if h > 1 else 0.0
     t = mean / (sd / math.sqrt(h)) if sd > 0 else (math.inf if mean > 0 else 0.0)
     crit = t_critical(alpha, max(h - 1, 1))
-    return {"alpha": alpha, "mean_log_ratio": mean, "t": t, "critical": crit, "significant": bool(t > crit),
-            "ratio": float(math.exp(mean))}
+    return {
+        "alpha": alpha,
+        "mean_log_ratio": mean,
+        "t": t,
+        "critical": crit,
+        "significant": bool(t > crit),
+        "ratio": float(math.exp(mean)),
+    }
 
 
-def residual_within_null(r: np.ndarray, after: np.ndarray, sd: np.ndarray, Zloo: np.ndarray,
-                         alpha: float = ALPHA) -> dict:
+def residual_within_null(
+    r: np.ndarray, after: np.ndarray, sd: np.ndarray, Zloo: np.ndarray, alpha: float = ALPHA
+) -> dict:
     """Does the recording lie within the null spread of the model with the fitted effect?
     `after`: the features of the model with the effect on the held-out packings (rows); the
     recording is standardised by their mean and by the larger of the baseline's sd and their
@@ -311,6 +373,9 @@ def residual_within_null(r: np.ndarray, after: np.ndarray, sd: np.ndarray, Zloo:
     ss = sumsq_test(z, Zloo)
     ps, _, _ = _family([ss])
     p = min(1.0, 2 * min(pf, ps))
-    return {"within": bool(p >= alpha), "p_bonferroni": p,
-            "worst": None if worst is None else {"index": worst["index"], "z": worst["z"]},
-            "sumsq": ss}
+    return {
+        "within": bool(p >= alpha),
+        "p_bonferroni": p,
+        "worst": None if worst is None else {"index": worst["index"], "z": worst["z"]},
+        "sumsq": ss,
+    }

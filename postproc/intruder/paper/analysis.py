@@ -21,7 +21,11 @@ def verified_drags(root: Path, log=None) -> list[Path]:
     if manifest_path.exists():
         manifest = read_json(manifest_path, "; run the study again to rebuild it")
         for key, entry in sorted(manifest.items()):
-            if key.startswith("packings/") or not isinstance(entry, dict) or entry.get("status") != "ok":
+            if (
+                key.startswith("packings/")
+                or not isinstance(entry, dict)
+                or entry.get("status") != "ok"
+            ):
                 continue
             digests = entry.get("sha256") if isinstance(entry.get("sha256"), dict) else {}
             why = changed_output(root / key, digests) if digests else "no checksums in the manifest"
@@ -46,8 +50,10 @@ def study_measures(root: Path, log=None) -> pd.DataFrame:
         summary = read_summary(folder / "drag.txt")
         missing = [k for k in SUMMARY_KEYS if not isinstance(summary.get(k), float)]
         if missing:
-            raise RunFileError(f"{folder / 'drag.txt'} is missing or lacks {', '.join(missing)}; run "
-                                    "the study again to redo that run")
+            raise RunFileError(
+                f"{folder / 'drag.txt'} is missing or lacks {', '.join(missing)}; run "
+                "the study again to redo that run"
+            )
         fast = read_fast(folder / "fast.csv") if (folder / "fast.csv").exists() else None
         row = run_measures(series, summary, fast)
         row["packing"] = folder.name
@@ -62,5 +68,10 @@ def aggregate(measures: pd.DataFrame) -> pd.DataFrame:
     arrived has no traverse time)."""
     numeric = measures.drop(columns=["packing"]).astype({"stick_slip": float})
     g = numeric.groupby(["K", "V"])
-    return (g.mean().join(g.std(ddof=1).add_suffix("_sd")).join(g.count().add_suffix("_n"))
-            .join(g.size().rename("n")).reset_index())
+    return (
+        g.mean()
+        .join(g.std(ddof=1).add_suffix("_sd"))
+        .join(g.count().add_suffix("_n"))
+        .join(g.size().rename("n"))
+        .reset_index()
+    )

@@ -66,8 +66,15 @@ def segments(local: Frame, atoms: Frame) -> pd.DataFrame:
     return out
 
 
-def plot_side_view(ax, atoms: Frame, segs: pd.DataFrame, intruder_id: int = 1,
-                   force_max: float = 1000.0, cmap=None, slab: float | None = None):
+def plot_side_view(
+    ax,
+    atoms: Frame,
+    segs: pd.DataFrame,
+    intruder_id: int = 1,
+    force_max: float = 1000.0,
+    cmap=None,
+    slab: float | None = None,
+):
     """Side view (x horizontal, z vertical) of the bed with the strong chains.
 
     Grains are grey circles (only those within `slab` of the intruder in y,
@@ -84,10 +91,22 @@ def plot_side_view(ax, atoms: Frame, segs: pd.DataFrame, intruder_id: int = 1,
     shown = data if slab is None else data[np.abs(data["y"] - intr["y"]) <= slab]
     grains = [Circle((r.x, r.z), r.radius) for r in shown.itertuples()]
     ax.add_collection(PatchCollection(grains, facecolor="0.92", edgecolor="0.7", linewidth=0.3))
-    ax.add_patch(Circle((intr["x"], intr["z"]), intr["radius"], facecolor="orange",
-                        edgecolor="k", linewidth=0.5, zorder=3))
-    lines = LineCollection(segs[["x0", "z0", "x1", "z1"]].to_numpy().reshape(-1, 2, 2),
-                           cmap=cmap or plotstyle.force_cmap(), linewidths=1.8, zorder=4)
+    ax.add_patch(
+        Circle(
+            (intr["x"], intr["z"]),
+            intr["radius"],
+            facecolor="orange",
+            edgecolor="k",
+            linewidth=0.5,
+            zorder=3,
+        )
+    )
+    lines = LineCollection(
+        segs[["x0", "z0", "x1", "z1"]].to_numpy().reshape(-1, 2, 2),
+        cmap=cmap or plotstyle.force_cmap(),
+        linewidths=1.8,
+        zorder=4,
+    )
     lines.set_array(segs["force"].to_numpy())
     lines.set_clim(0.0, force_max)
     ax.add_collection(lines)
@@ -100,8 +119,13 @@ def plot_side_view(ax, atoms: Frame, segs: pd.DataFrame, intruder_id: int = 1,
 
 
 #: VTK XML type names of the numpy types written
-_VTK_TYPES = {np.dtype(np.float32): "Float32", np.dtype(np.float64): "Float64",
-              np.dtype(np.int32): "Int32", np.dtype(np.int64): "Int64", np.dtype(np.uint8): "UInt8"}
+_VTK_TYPES = {
+    np.dtype(np.float32): "Float32",
+    np.dtype(np.float64): "Float64",
+    np.dtype(np.int32): "Int32",
+    np.dtype(np.int64): "Int64",
+    np.dtype(np.uint8): "UInt8",
+}
 #: uncompressed bytes per zlib block (VTK's reader takes any size; larger blocks compress better)
 _BLOCK = 1 << 16
 
@@ -118,21 +142,27 @@ class _Appended:
     def array(self, name: str, values, components: int = 1, dtype=np.float32) -> str:
         data = np.ascontiguousarray(np.asarray(values), dtype=np.dtype(dtype).newbyteorder("<"))
         raw = data.tobytes()
-        blocks = [raw[i:i + _BLOCK] for i in range(0, len(raw), _BLOCK)] or [b""]
+        blocks = [raw[i : i + _BLOCK] for i in range(0, len(raw), _BLOCK)] or [b""]
         packed = [zlib.compress(b, 6) for b in blocks]
         last = len(blocks[-1]) if len(blocks[-1]) != _BLOCK else 0
         header = np.array([len(blocks), _BLOCK, last] + [len(c) for c in packed], dtype="<u8")
         offset = len(self.blob)
         self.blob += header.tobytes() + b"".join(packed)
-        return (f'<DataArray type="{_VTK_TYPES[np.dtype(dtype)]}" Name="{name}" '
-                f'NumberOfComponents="{components}" format="appended" offset="{offset}"/>\n')
+        return (
+            f'<DataArray type="{_VTK_TYPES[np.dtype(dtype)]}" Name="{name}" '
+            f'NumberOfComponents="{components}" format="appended" offset="{offset}"/>\n'
+        )
 
     def write(self, path: str | Path, piece: str) -> None:
         with open(path, "wb") as f:
-            f.write(b'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" '
-                    b'byte_order="LittleEndian" header_type="UInt64" compressor="vtkZLibDataCompressor">\n'
-                    + piece.encode() + b'<AppendedData encoding="raw">\n_' + bytes(self.blob)
-                    + b"\n</AppendedData>\n</VTKFile>\n")
+            f.write(
+                b'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" '
+                b'byte_order="LittleEndian" header_type="UInt64" compressor="vtkZLibDataCompressor">\n'
+                + piece.encode()
+                + b'<AppendedData encoding="raw">\n_'
+                + bytes(self.blob)
+                + b"\n</AppendedData>\n</VTKFile>\n"
+            )
 
 
 #: the point data of a grain frame: dump columns -> (VTK array name, numpy type); every
@@ -146,8 +176,13 @@ GRAIN_FIELDS = (
     (("omegax", "omegay", "omegaz"), "angular_velocity_rad_s", np.float32),
 )
 #: the cell data of a chain frame: CHAIN_COLUMNS -> VTK array name (one line per contact)
-CHAIN_FIELDS = {"chain": "chain", "id_from": "id_from", "id_to": "id_to", "force": "force_N",
-                "force_axis": "force_axis_N"}
+CHAIN_FIELDS = {
+    "chain": "chain",
+    "id_from": "id_from",
+    "id_to": "id_to",
+    "force": "force_N",
+    "force_axis": "force_axis_N",
+}
 
 
 def grain_field_names(atoms: Frame) -> list[str]:
@@ -173,7 +208,9 @@ def write_vtp_grains(path: str | Path, atoms: Frame, fields: list[str] | None = 
     fields = available if fields is None else list(fields)
     unknown = [f for f in fields if f not in available]
     if unknown:
-        raise ValueError(f"no grain field(s) {', '.join(unknown)} in this dump; it has {', '.join(available)}")
+        raise ValueError(
+            f"no grain field(s) {', '.join(unknown)} in this dump; it has {', '.join(available)}"
+        )
     out = _Appended()
     points = out.array("Points", d[["x", "y", "z"]].to_numpy(), 3)
     arrays = ""
@@ -184,13 +221,17 @@ def write_vtp_grains(path: str | Path, atoms: Frame, fields: list[str] | None = 
         arrays += out.array(name, values.round() if dtype is np.int32 else values, len(cols), dtype)
     # one poly-vertex cell holding every point: ParaView draws the points, at the cost of one
     # index per grain (a vertex cell each would add as many offsets again)
-    verts = (out.array("connectivity", np.arange(n), 1, np.int32)
-             + out.array("offsets", [n], 1, np.int32))
+    verts = out.array("connectivity", np.arange(n), 1, np.int32) + out.array(
+        "offsets", [n], 1, np.int32
+    )
     scalars = ' Scalars="radius_m"' if "radius_m" in fields else ""
-    out.write(path, f'<PolyData><Piece NumberOfPoints="{n}" NumberOfVerts="1" NumberOfLines="0" '
-                    'NumberOfStrips="0" NumberOfPolys="0">\n'
-                    f'<Points>{points}</Points>\n<PointData{scalars}>{arrays}</PointData>\n'
-                    f'<Verts>{verts}</Verts>\n</Piece></PolyData>\n')
+    out.write(
+        path,
+        f'<PolyData><Piece NumberOfPoints="{n}" NumberOfVerts="1" NumberOfLines="0" '
+        'NumberOfStrips="0" NumberOfPolys="0">\n'
+        f"<Points>{points}</Points>\n<PointData{scalars}>{arrays}</PointData>\n"
+        f"<Verts>{verts}</Verts>\n</Piece></PolyData>\n",
+    )
 
 
 def write_vtp_chains(path: str | Path, segs: pd.DataFrame) -> None:
@@ -200,17 +241,32 @@ def write_vtp_chains(path: str | Path, segs: pd.DataFrame) -> None:
     and force_axis_N (F along the drag axis)."""
     n = len(segs)
     out = _Appended()
-    points = out.array("Points", np.vstack([segs[["x0", "y0", "z0"]].to_numpy(),
-                                            segs[["x1", "y1", "z1"]].to_numpy()]).reshape(-1, 3), 3)
-    cells = "".join(out.array(name, segs[col].to_numpy(), 1,
-                              np.int32 if col in ("chain", "id_from", "id_to") else np.float32)
-                    for col, name in CHAIN_FIELDS.items())
-    lines = (out.array("connectivity", np.column_stack([np.arange(n), np.arange(n) + n]), 1, np.int32)
-             + out.array("offsets", 2 * np.arange(1, n + 1), 1, np.int32))
-    out.write(path, f'<PolyData><Piece NumberOfPoints="{2 * n}" NumberOfVerts="0" NumberOfLines="{n}" '
-                    'NumberOfStrips="0" NumberOfPolys="0">\n'
-                    f'<Points>{points}</Points>\n<CellData Scalars="force_N">{cells}</CellData>\n'
-                    f'<Lines>{lines}</Lines>\n</Piece></PolyData>\n')
+    points = out.array(
+        "Points",
+        np.vstack(
+            [segs[["x0", "y0", "z0"]].to_numpy(), segs[["x1", "y1", "z1"]].to_numpy()]
+        ).reshape(-1, 3),
+        3,
+    )
+    cells = "".join(
+        out.array(
+            name,
+            segs[col].to_numpy(),
+            1,
+            np.int32 if col in ("chain", "id_from", "id_to") else np.float32,
+        )
+        for col, name in CHAIN_FIELDS.items()
+    )
+    lines = out.array(
+        "connectivity", np.column_stack([np.arange(n), np.arange(n) + n]), 1, np.int32
+    ) + out.array("offsets", 2 * np.arange(1, n + 1), 1, np.int32)
+    out.write(
+        path,
+        f'<PolyData><Piece NumberOfPoints="{2 * n}" NumberOfVerts="0" NumberOfLines="{n}" '
+        'NumberOfStrips="0" NumberOfPolys="0">\n'
+        f'<Points>{points}</Points>\n<CellData Scalars="force_N">{cells}</CellData>\n'
+        f"<Lines>{lines}</Lines>\n</Piece></PolyData>\n",
+    )
 
 
 def drag_timestep(folder: str | Path) -> float:
@@ -218,6 +274,7 @@ def drag_timestep(folder: str | Path) -> float:
     drag.txt, else the ``dt = ... s`` line drag.in prints into its log.liggghts (a drag still
     running or stopped). ValueError naming both files when neither has it."""
     import re
+
     folder = Path(folder)
     summary = folder / "drag.txt"
     if summary.exists():
@@ -227,15 +284,24 @@ def drag_timestep(folder: str | Path) -> float:
                 return float(value)
     log = folder / "log.liggghts"
     if log.exists():
-        found = re.search(r"^drag\.in: .*, dt = ([0-9.eE+-]+) s$", log.read_text(errors="replace"), re.M)
+        found = re.search(
+            r"^drag\.in: .*, dt = ([0-9.eE+-]+) s$", log.read_text(errors="replace"), re.M
+        )
         if found:
             return float(found.group(1))
-    raise ValueError(f"no timestep in {summary} (timestep_s) or {log} (drag.in's 'dt = ... s' line): "
-                     "give --dt")
+    raise ValueError(
+        f"no timestep in {summary} (timestep_s) or {log} (drag.in's 'dt = ... s' line): "
+        "give --dt"
+    )
 
 
-def write_series(folder: str | Path, atom_frames: list[Frame], chain_frames: list[Frame],
-                 dt: float, grain_fields: list[str] | None = None) -> Path:
+def write_series(
+    folder: str | Path,
+    atom_frames: list[Frame],
+    chain_frames: list[Frame],
+    dt: float,
+    grain_fields: list[str] | None = None,
+) -> Path:
     """Every frame present in both dumps as grains_<step>.vtp and chains_<step>.vtp in
     `folder`, indexed by drag.pvd (part 0 the grains, part 1 the chains). The times are
     counted from the drag's start, as series.csv's time_s: (step - first step) x `dt`, the
@@ -243,6 +309,7 @@ def write_series(folder: str | Path, atom_frames: list[Frame], chain_frames: lis
     `grain_fields`: the grains' point data (:func:`write_vtp_grains`; default all).
     Returns the .pvd path: ParaView opens it as one time series."""
     from ..dumps import frame_at
+
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     steps = [f.step for f in chain_frames if f.step in {a.step for a in atom_frames}]
@@ -253,13 +320,19 @@ def write_series(folder: str | Path, atom_frames: list[Frame], chain_frames: lis
     for step in steps:
         atoms = frame_at(atom_frames, step)
         write_vtp_grains(folder / f"grains_{step}.vtp", atoms, grain_fields)
-        write_vtp_chains(folder / f"chains_{step}.vtp", segments(frame_at(chain_frames, step), atoms))
+        write_vtp_chains(
+            folder / f"chains_{step}.vtp", segments(frame_at(chain_frames, step), atoms)
+        )
         t = (step - start) * dt
-        entries += [f'<DataSet timestep="{t:.9g}" part="0" name="grains" file="grains_{step}.vtp"/>',
-                    f'<DataSet timestep="{t:.9g}" part="1" name="chains" file="chains_{step}.vtp"/>']
+        entries += [
+            f'<DataSet timestep="{t:.9g}" part="0" name="grains" file="grains_{step}.vtp"/>',
+            f'<DataSet timestep="{t:.9g}" part="1" name="chains" file="chains_{step}.vtp"/>',
+        ]
     pvd = folder / "drag.pvd"
-    pvd.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
-                   '<!-- liggghts-intruder: a drag; timestep = time since the drag started [s] (as '
-                   'series.csv time_s); part 0 the grains, part 1 the strong force chains -->\n'
-                   '<Collection>\n' + "\n".join(entries) + "\n</Collection>\n</VTKFile>\n")
+    pvd.write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+        "<!-- liggghts-intruder: a drag; timestep = time since the drag started [s] (as "
+        "series.csv time_s); part 0 the grains, part 1 the strong force chains -->\n"
+        "<Collection>\n" + "\n".join(entries) + "\n</Collection>\n</VTKFile>\n"
+    )
     return pvd

@@ -29,7 +29,9 @@ def _packings_of_study(folder: Path) -> pd.DataFrame:
     for meta_path in sorted(Path(folder).glob("packings/p*/meta.json")):
         meta = read_json(meta_path, "; run the study again to redo that settle")
         if meta.get("status") == "ok":
-            rows.append({**read_summary(meta_path.parent / "settle.txt"), "packing": meta_path.parent.name})
+            rows.append(
+                {**read_summary(meta_path.parent / "settle.txt"), "packing": meta_path.parent.name}
+            )
     return pd.DataFrame(rows)
 
 
@@ -42,8 +44,9 @@ def _packings_of_archive(folder: Path, prefix: str = "") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def load(source: Path, prefix: str = "", kind: str | None = None,
-         log=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+def load(
+    source: Path, prefix: str = "", kind: str | None = None, log=None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(one row per finished drag, one row per settled packing) of a study folder (`kind`
     "study"), an archive ("archive") or a study file ("studyfile", intruder-study export:
     no packings); None: a .nc file is a study file, a folder with study.json a study;
@@ -52,12 +55,17 @@ def load(source: Path, prefix: str = "", kind: str | None = None,
     source = Path(source)
     if kind == "studyfile" or (kind is None and source.suffix == ".nc" and source.is_file()):
         from .. import studyfile
+
         try:
             drags = studyfile.measures(source)
         except (OSError, ValueError, KeyError) as e:
-            raise RunFileError(f"{source}: not a study file ({e.__class__.__name__}: {e})") from None
-        drags = drags.drop(columns=[c for c in drags.columns
-                                    if c.startswith("x_") or c in _NOT_MEASURES], errors="ignore")
+            raise RunFileError(
+                f"{source}: not a study file ({e.__class__.__name__}: {e})"
+            ) from None
+        drags = drags.drop(
+            columns=[c for c in drags.columns if c.startswith("x_") or c in _NOT_MEASURES],
+            errors="ignore",
+        )
         return drags, pd.DataFrame()
     if not source.is_dir():
         raise RunFileError(f"{source}: no such study folder or archive")
@@ -66,16 +74,27 @@ def load(source: Path, prefix: str = "", kind: str | None = None,
     else:
         drags = compact.study_measures(source, prefix)
         packings = _packings_of_archive(source, prefix)
-        drags = drags.drop(columns=[c for c in drags.columns
-                                    if c.startswith("x_") or c in _NOT_MEASURES], errors="ignore")
+        drags = drags.drop(
+            columns=[c for c in drags.columns if c.startswith("x_") or c in _NOT_MEASURES],
+            errors="ignore",
+        )
     if drags.empty:
-        raise RunFileError(f"{source}: no finished drag (a study folder holds study.json; "
-                                "an archive holds <case>/pNN.json.gz)")
+        raise RunFileError(
+            f"{source}: no finished drag (a study folder holds study.json; "
+            "an archive holds <case>/pNN.json.gz)"
+        )
     return drags, packings
 
 
-def evidence(source: Path, calibration: Path | None = None, figure5: Path | None = None,
-             prefix: str = "", kind: str | None = None, also=(), log=None) -> tuple[Evidence, pd.DataFrame]:
+def evidence(
+    source: Path,
+    calibration: Path | None = None,
+    figure5: Path | None = None,
+    prefix: str = "",
+    kind: str | None = None,
+    also=(),
+    log=None,
+) -> tuple[Evidence, pd.DataFrame]:
     """The Evidence of a study (and its calibration drags and Fig. 5 drags when given), and
     its drags' measures; `kind` as for :func:`load`. `also`: more studies or archives whose
     drags (on the same packings, other cases) join the study's."""
@@ -85,12 +104,22 @@ def evidence(source: Path, calibration: Path | None = None, figure5: Path | None
         known = set(zip(drags["K"], drags["V"]))
         clash = sorted({kv for kv in zip(more["K"], more["V"]) if kv in known})
         if clash:
-            raise RunFileError(f"{extra}: its cases {clash[:3]} are the study's own: --also adds other cases")
+            raise RunFileError(
+                f"{extra}: its cases {clash[:3]} are the study's own: --also adds other cases"
+            )
         drags = pd.concat([drags, more], ignore_index=True)
     cal = cal_packings = fig5 = None
     if calibration is not None:
         cal, cal_packings = load(calibration)
     if figure5 is not None:
         fig5, _ = load(figure5)
-    return Evidence(drags=drags, calibration=cal, figure5=fig5, packings=packings,
-                    calibration_packings=cal_packings), drags
+    return (
+        Evidence(
+            drags=drags,
+            calibration=cal,
+            figure5=fig5,
+            packings=packings,
+            calibration_packings=cal_packings,
+        ),
+        drags,
+    )

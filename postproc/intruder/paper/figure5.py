@@ -14,14 +14,22 @@ PAPER_TIMES = (0.0, 0.22, 0.26)
 TENTH_TIMES = (0.0, 0.022, 0.026)
 
 
-def draw(axes, folder: Path, times=TENTH_TIMES, force_max: float = 1000.0, slab: float = 0.03,
-         z_top: float | None = 0.3) -> list:
+def draw(
+    axes,
+    folder: Path,
+    times=TENTH_TIMES,
+    force_max: float = 1000.0,
+    slab: float = 0.03,
+    z_top: float | None = 0.3,
+) -> list:
     """Fig. 5 of a drag folder with frames: one side view per time of `times` (0: the bed
     before the drag, atoms_rest.dump; else the frame nearest that time since the drag's
     start, or a note that the drag was over). Returns the line collections drawn."""
     from . import chains
+
     folder = Path(folder)
     from ..files import read_summary
+
     summary = read_summary(folder / "drag.txt")
     dt = float(summary["timestep_s"])
     atoms = dumps.read_frames(folder / "atoms.dump")
@@ -38,8 +46,14 @@ def draw(axes, folder: Path, times=TENTH_TIMES, force_max: float = 1000.0, slab:
             best = min(framed, key=lambda f: abs((f.step - start) * dt - t))
             t_best = (best.step - start) * dt
             if t - t_best > 2 * dt * (framed[1].step - framed[0].step if len(framed) > 1 else 1):
-                ax.text(0.5, 0.5, f"t = {t:g} s: the drag was over\nat {summary['drag_time_s']:.3g} s",
-                        transform=ax.transAxes, ha="center", va="center")
+                ax.text(
+                    0.5,
+                    0.5,
+                    f"t = {t:g} s: the drag was over\nat {summary['drag_time_s']:.3g} s",
+                    transform=ax.transAxes,
+                    ha="center",
+                    va="center",
+                )
                 ax.set_axis_off()
                 continue
             a, c = best, links[best.step]
@@ -60,16 +74,23 @@ def main(argv=None) -> int:
 
     from .. import plotstyle
     from ..files import read_summary
-    p = argparse.ArgumentParser(description="Fig. 5: the strong chains of a drag at rest and moving")
+
+    p = argparse.ArgumentParser(
+        description="Fig. 5: the strong chains of a drag at rest and moving"
+    )
     p.add_argument("folder", type=Path, help="a drag folder with atoms.dump and chains.dump")
-    p.add_argument("--out", type=Path, required=True, help="figure file without extension (PNG and PDF)")
+    p.add_argument(
+        "--out", type=Path, required=True, help="figure file without extension (PNG and PDF)"
+    )
     p.add_argument("--force-max", type=float, default=1000.0, help="top of the colour scale [N]")
     a = p.parse_args(argv)
     if not (a.folder / "atoms.dump").is_file() or not (a.folder / "chains.dump").is_file():
         p.error(f"{a.folder}: no atoms.dump and chains.dump (run drag.in with -var dump_every N)")
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     plotstyle.use_style()
     summary = read_summary(a.folder / "drag.txt")
     fig, axes = plt.subplots(1, 3, figsize=(plotstyle.DOUBLE, 2.9), layout="constrained")
@@ -78,10 +99,12 @@ def main(argv=None) -> int:
         fig.colorbar(lines[-1], ax=axes.tolist(), label="contact force |F| (N)", shrink=0.8)
     plotstyle.panel_letters(axes)
     end = summary["drag_time_s"]
-    fig.suptitle(f"k = {summary['K_N_per_m'] / 1000:g} kN/m, v = {summary['V_m_per_s']:g} m/s: "
-                 f"the drag reached x = {summary['x_stop_m']:g} m after {end:.3g} s"
-                 + (" (before the paper's 0.22 and 0.26 s)" if end < 0.22 else ""),
-                 fontsize=plotstyle.FONT_PT)
+    fig.suptitle(
+        f"k = {summary['K_N_per_m'] / 1000:g} kN/m, v = {summary['V_m_per_s']:g} m/s: "
+        f"the drag reached x = {summary['x_stop_m']:g} m after {end:.3g} s"
+        + (" (before the paper's 0.22 and 0.26 s)" if end < 0.22 else ""),
+        fontsize=plotstyle.FONT_PT,
+    )
     for path in plotstyle.save(fig, a.out):
         print(f"wrote {path}")
     return 0

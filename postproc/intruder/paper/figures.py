@@ -25,9 +25,16 @@ def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
     for colour, marker, k in zip(plotstyle.ordered_colours(len(ks)), MARKERS, ks):
         g = agg[agg["K"] == k].sort_values("V")
         sd = g.get(column + "_sd") if several else None
-        ax.errorbar(g["V"], g[column], yerr=None if sd is None else sd.fillna(0), marker=marker,
-                    ls="-" if len(g) >= 3 else "none", capsize=2 if several else 0, color=colour,
-                    label=f"k = {k / 1000:g} kN/m")
+        ax.errorbar(
+            g["V"],
+            g[column],
+            yerr=None if sd is None else sd.fillna(0),
+            marker=marker,
+            ls="-" if len(g) >= 3 else "none",
+            capsize=2 if several else 0,
+            color=colour,
+            label=f"k = {k / 1000:g} kN/m",
+        )
     plotstyle.log_axis(ax, "x", base=2)
     if logy:
         plotstyle.log_axis(ax, "y")
@@ -35,10 +42,14 @@ def _per_k(ax, agg: pd.DataFrame, column: str, ylabel: str, logy: bool = False):
     ax.set_ylabel(ylabel)
     lo, hi = int(n.min()), int(n.max())
     packings = f"{lo} packing{'s' if lo > 1 else ''}" if lo == hi else f"{lo}-{hi} packings"
-    ax.set_title(f"mean ± sd, n = {packings}" if several else f"one packing (n = {lo})", loc="right")
+    ax.set_title(
+        f"mean ± sd, n = {packings}" if several else f"one packing (n = {lo})", loc="right"
+    )
     # markers only in the legend: an error bar is no entry of its own
     handles, labels = ax.get_legend_handles_labels()
-    ax.legend([h[0] if isinstance(h, tuple) else getattr(h, "lines", [h])[0] for h in handles], labels)
+    ax.legend(
+        [h[0] if isinstance(h, tuple) else getattr(h, "lines", [h])[0] for h in handles], labels
+    )
 
 
 def fig3_trace(axes, series: pd.DataFrame, title: str = "DEM calibration"):
@@ -46,6 +57,7 @@ def fig3_trace(axes, series: pd.DataFrame, title: str = "DEM calibration"):
     height of the intruder's centre and of the free surface above it (intruder z + depth_m),
     which shows whether the intruder rises through the bed. One Axes: (a) only."""
     import numpy as np
+
     axes = np.ravel(axes)
     a = axes[0]
     a.plot(series["time_s"], series["tension_N"], lw=0.8, color=plotstyle.ordered_colours(2)[0])
@@ -55,8 +67,13 @@ def fig3_trace(axes, series: pd.DataFrame, title: str = "DEM calibration"):
         a.set_xlabel("time since the drag start (s)")
         return
     b = axes[1]
-    b.plot(series["time_s"], series["intruder_z_m"] + series["depth_m"], lw=0.8,
-           color=plotstyle.ordered_colours(3)[1], label="free surface above it")
+    b.plot(
+        series["time_s"],
+        series["intruder_z_m"] + series["depth_m"],
+        lw=0.8,
+        color=plotstyle.ordered_colours(3)[1],
+        label="free surface above it",
+    )
     b.plot(series["time_s"], series["intruder_z_m"], lw=0.8, color="k", label="intruder centre")
     b.set_xlabel("time since the drag start (s)")
     b.set_ylabel("height z (m)")
@@ -72,7 +89,8 @@ def fig6_case(axes, series: pd.DataFrame):
     a.set_xlabel("time (s)")
     a.set_ylabel("T (N)")
     from matplotlib.ticker import MaxNLocator
-    a.xaxis.set_major_locator(MaxNLocator(4))   # a 32 m/s drag lasts 0.01 s: few, short labels
+
+    a.xaxis.set_major_locator(MaxNLocator(4))  # a 32 m/s drag lasts 0.01 s: few, short labels
     a2 = a.twinx()
     a2.plot(series["time_s"], series["intruder_x_m"], color="k", lw=0.8, ls="--")
     a2.set_ylabel("intruder x (m), dashed")

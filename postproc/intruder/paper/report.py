@@ -51,9 +51,14 @@ def per_case(n) -> str:
 def _studyfile_series(path: Path, k: float, v: float, packing: int = 0) -> pd.DataFrame:
     """A drag's series from a study file (its series_* variables, the rows it has)."""
     from .. import studyfile
+
     ds = studyfile.open_dataset(path)
     run = ds.sel(packing=packing, K=k, V=v)
-    cols = {name[len("series_"):]: run[name].to_numpy() for name in ds.data_vars if name.startswith("series_")}
+    cols = {
+        name[len("series_") :]: run[name].to_numpy()
+        for name in ds.data_vars
+        if name.startswith("series_")
+    }
     df = pd.DataFrame(cols)
     return df.dropna(subset=["time_s"]).reset_index(drop=True)
 
@@ -72,24 +77,43 @@ def _first_series(source: Path) -> pd.DataFrame:
 
 
 def _main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="intruder-report", description=__doc__.splitlines()[0],
-                                epilog="docs/study.md")
+    p = argparse.ArgumentParser(
+        prog="intruder-report", description=__doc__.splitlines()[0], epilog="docs/study.md"
+    )
     add_version_option(p)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--study", type=Path, help="a study folder (run folders with series.csv)")
     src.add_argument("--archive", type=Path, help="a study's compact results (intruder.archive)")
-    src.add_argument("--studyfile", type=Path,
-                     help="a study file (intruder-study export, NetCDF): its drags' measures")
+    src.add_argument(
+        "--studyfile",
+        type=Path,
+        help="a study file (intruder-study export, NetCDF): its drags' measures",
+    )
     p.add_argument("--prefix", default="", help="with --archive: only runs whose key starts so")
-    p.add_argument("--out", type=Path, required=True,
-                   help="folder for the figures (PNG at 300 dpi and PDF), claims.md and measures.csv")
-    p.add_argument("--calibration", type=Path,
-                   help="the calibration drags: a study folder or archive (e.g. of the calibration profile)")
-    p.add_argument("--also", type=Path, action="append", default=[],
-                   help="more drags of the same packings (a study folder or archive, e.g. the stiff "
-                        "profile's k = 1000 kN/m), added to the statements' cases (repeatable)")
-    p.add_argument("--figure5", type=Path,
-                   help="the Fig. 5 drags (8 m/s, 1 kN/m with chain dumps): a study folder or archive")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="folder for the figures (PNG at 300 dpi and PDF), claims.md and measures.csv",
+    )
+    p.add_argument(
+        "--calibration",
+        type=Path,
+        help="the calibration drags: a study folder or archive (e.g. of the calibration profile)",
+    )
+    p.add_argument(
+        "--also",
+        type=Path,
+        action="append",
+        default=[],
+        help="more drags of the same packings (a study folder or archive, e.g. the stiff "
+        "profile's k = 1000 kN/m), added to the statements' cases (repeatable)",
+    )
+    p.add_argument(
+        "--figure5",
+        type=Path,
+        help="the Fig. 5 drags (8 m/s, 1 kN/m with chain dumps): a study folder or archive",
+    )
     a = p.parse_args(argv)
     try:
         return _report(a)
@@ -99,8 +123,10 @@ def _main(argv=None) -> int:
 
 def _report(a) -> int:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     plotstyle.use_style()
 
     try:
@@ -124,15 +150,24 @@ def _report(a) -> int:
         if not path.exists():
             raise RunFileError(f"--also {path}: no such study folder or archive")
     note = lambda text: print(f"intruder.paper.report: {text}", file=sys.stderr)  # noqa: E731
-    ev, measures = evidence.evidence(source, a.calibration, a.figure5, a.prefix,
-                                     kind="study" if a.study else "archive" if a.archive else "studyfile",
-                                     also=a.also, log=note)
+    ev, measures = evidence.evidence(
+        source,
+        a.calibration,
+        a.figure5,
+        a.prefix,
+        kind="study" if a.study else "archive" if a.archive else "studyfile",
+        also=a.also,
+        log=note,
+    )
     agg = analysis.aggregate(measures)
     measures.to_csv(a.out / "measures.csv", index=False)
     agg.to_csv(a.out / "aggregate.csv", index=False)
 
-    for name, draw in (("fig7_froude_solid_fraction", figures.fig7), ("fig8_maxima", figures.fig8),
-                       ("fig9_work", figures.fig9)):
+    for name, draw in (
+        ("fig7_froude_solid_fraction", figures.fig7),
+        ("fig8_maxima", figures.fig8),
+        ("fig9_work", figures.fig9),
+    ):
         fig, axes = plt.subplots(1, 2, figsize=plotstyle.size("double", 0.4), layout="constrained")
         draw(axes, agg)
         plotstyle.panel_letters(axes)
@@ -144,8 +179,11 @@ def _report(a) -> int:
     present = [(k, v) for k, v in REPRESENTATIVE if ((first["K"] == k) & (first["V"] == v)).any()]
     if not present and not first.empty:  # a reduced study: its extreme cases instead
         ks, vs = sorted(first["K"].unique()), sorted(first["V"].unique())
-        present = [(k, v) for k, v in dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])])
-                   if ((first["K"] == k) & (first["V"] == v)).any()]
+        present = [
+            (k, v)
+            for k, v in dict.fromkeys([(ks[0], vs[0]), (ks[-1], vs[0]), (ks[0], vs[-1])])
+            if ((first["K"] == k) & (first["V"] == v)).any()
+        ]
     if present:
         fig = plt.figure(figsize=(plotstyle.DOUBLE, 6.8), layout="constrained")
         panels, strip = fig.subfigures(2, 1, height_ratios=[1, 0.07])
@@ -153,11 +191,17 @@ def _report(a) -> int:
         axes = np.array([col.subplots(3, 1) for col in columns]).T  # axes[row, case]
         for col, (k, v) in enumerate(present):
             key = f"{a.prefix}{case_folder(k, v)}/{packing_folder(0)}"
-            series = (read_series(a.study / key / "series.csv") if a.study
-                      else compact.load(a.archive, key)["series"] if a.archive
-                      else _studyfile_series(a.studyfile, k, v))
+            series = (
+                read_series(a.study / key / "series.csv")
+                if a.study
+                else compact.load(a.archive, key)["series"]
+                if a.archive
+                else _studyfile_series(a.studyfile, k, v)
+            )
             figures.fig6_case(axes[:, col], series)
-            columns[col].suptitle(f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT)
+            columns[col].suptitle(
+                f"{v:g} m/s, {k / 1000:g} kN/m (packing 0)", fontsize=plotstyle.FONT_PT
+            )
         figures.fig6_legend(strip, axes)
         plotstyle.panel_letters(axes.T)  # down each case's column: (a)-(c) the first case
         plotstyle.save(fig, a.out / "fig6_cases")
@@ -167,8 +211,9 @@ def _report(a) -> int:
 
     if a.calibration is not None:
         cal_series = _first_series(a.calibration)
-        fig, axes = plt.subplots(2, 1, figsize=plotstyle.size("single", 1.05), sharex=True,
-                                 layout="constrained")
+        fig, axes = plt.subplots(
+            2, 1, figsize=plotstyle.size("single", 1.05), sharex=True, layout="constrained"
+        )
         figures.fig3_trace(axes, cal_series)
         plotstyle.panel_letters(axes)
         plotstyle.save(fig, a.out / "fig3_calibration")
@@ -185,12 +230,19 @@ def _report(a) -> int:
         + ". Values: the measure on the means over packings ± its sd over packings (n packings).\n"
         "Each statement once; one reading per quantity (F_intr: Eq. 4; Eq. 7: the energy reading); "
         "rules and what would make each fail: docs/claims.md.\n\n"
-        + claims.summary(table) + "\n\n" + claims.to_markdown(table))
+        + claims.summary(table)
+        + "\n\n"
+        + claims.to_markdown(table)
+    )
     (a.out / "sensitivity.md").write_text(
         f"# The statements on F_intr and the work under the other readings, study {what}\n\n"
         "Not part of the tally (claims.md): the readings of F_intr and of Eq. 7 that were not "
-        "chosen (docs/claims.md), with the same rules.\n\n" + claims.to_markdown(sens, sensitivity=True))
-    print(f"wrote {a.out}: {len(measures)} drags, {len(table)} statements ({claims.summary(table)})")
+        "chosen (docs/claims.md), with the same rules.\n\n"
+        + claims.to_markdown(sens, sensitivity=True)
+    )
+    print(
+        f"wrote {a.out}: {len(measures)} drags, {len(table)} statements ({claims.summary(table)})"
+    )
     return 0
 
 

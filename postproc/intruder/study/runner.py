@@ -71,63 +71,132 @@ from pathlib import Path
 
 from .. import __version__, add_version_option
 from ..decks import deck_rules, deck_variables, drag_limits, rule_violation
-from ..files import (RunFileError, WriteError, changed_output, free_bytes, read_json, sha256,
-                     write_error, write_json_atomic)
+from ..files import (
+    RunFileError,
+    WriteError,
+    changed_output,
+    free_bytes,
+    read_json,
+    sha256,
+    write_error,
+    write_json_atomic,
+)
 from ..paths import case_folder, find_driver, find_inputs, packing_folder
-from ..process import (RunInterrupted, check_run_folder, end_children_on_signals, slurm_context,
-                       stall_seconds, stopping)
+from ..process import (
+    RunInterrupted,
+    check_run_folder,
+    end_children_on_signals,
+    slurm_context,
+    stall_seconds,
+    stopping,
+)
 from ..seeds import packing_seeds
 from ..stage import check_packing, run_stage
 from .. import archive as compact
 
 # Table 2 of the paper
-PAPER_RATES = [0.25, 0.5, 1, 2, 4, 8, 16, 32]   # m/s
+PAPER_RATES = [0.25, 0.5, 1, 2, 4, 8, 16, 32]  # m/s
 PAPER_STIFFNESSES = [100, 1000, 10000, 100000]  # N/m (0.1, 1, 10, 100 kN/m)
 
 # A small parametric bed for CI: 8 x 8 diameters, 6 cm of cover
-SMALL_BED = {"n_cells_x": 8, "n_cells_y": 8, "cover": 0.06, "z_start": 0.04,
-             "x_start": 2, "y_start": 4, "x_stop_d": 5}
+SMALL_BED = {
+    "n_cells_x": 8,
+    "n_cells_y": 8,
+    "cover": 0.06,
+    "z_start": 0.04,
+    "x_start": 2,
+    "y_start": 4,
+    "x_stop_d": 5,
+}
 
 # The paper's bed: delta = 25 mm; dense 1 pours and settles it frictionless (mu_dense 0) and
 # restores Table 1's friction before the intruder is released; phi_fill 0.65 sizes the grain
 # count for 0.51 m of cover at that density. A frictionless bed creeps for seconds, so the
 # damping starts once the kinetic energy is below 1e3 x the settled limit (after the pour has
 # collapsed) at 40 /s, and the settle may take 8 s of simulated time.
-PAPER_BED = {"delta": 0.025, "dense": 1, "phi_fill": 0.65, "damp_from": 1e3, "settle_max": 8,
-             "damp_rate": 40}
+PAPER_BED = {
+    "delta": 0.025,
+    "dense": 1,
+    "phi_fill": 0.65,
+    "damp_from": 1e3,
+    "settle_max": 8,
+    "damp_rate": 40,
+}
 
 PROFILES = {
     # a handful of small runs, minutes in all
-    "ci": {"setup": "parametric", "rates": [0.5, 4], "stiffnesses": [1000, 100000],
-           "packings": 1, "variables": SMALL_BED},
+    "ci": {
+        "setup": "parametric",
+        "rates": [0.5, 4],
+        "stiffnesses": [1000, 100000],
+        "packings": 1,
+        "variables": SMALL_BED,
+    },
     # all 32 cases on one packing of the paper's domain (measured cost: docs/study.md)
-    "laptop": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
-               "packings": 1, "variables": {}},
+    "laptop": {
+        "setup": "parametric",
+        "rates": PAPER_RATES,
+        "stiffnesses": PAPER_STIFFNESSES,
+        "packings": 1,
+        "variables": {},
+    },
     # the laptop profile on four packings: every figure with error bars (docs/reconciliation.md)
-    "laptop4": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
-                "packings": 4, "variables": {}},
+    "laptop4": {
+        "setup": "parametric",
+        "rates": PAPER_RATES,
+        "stiffnesses": PAPER_STIFFNESSES,
+        "packings": 4,
+        "variables": {},
+    },
     # exactly Table 2 on the paper's domain: 640 drags, for a cluster
-    "paper": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
-              "packings": 20, "variables": {}},
+    "paper": {
+        "setup": "parametric",
+        "rates": PAPER_RATES,
+        "stiffnesses": PAPER_STIFFNESSES,
+        "packings": 20,
+        "variables": {},
+    },
     # the paper's bed (docs/reconciliation.md): Table 2 on 25 mm grains (the calibration's size)
     # in the 20 delta x 20 delta domain, poured and settled frictionless (bulk solid fraction
     # 0.65, the paper's initial value), then Table 1's friction; eight packings
-    "paperbed": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": PAPER_STIFFNESSES,
-                 "packings": 8, "variables": PAPER_BED},
+    "paperbed": {
+        "setup": "parametric",
+        "rates": PAPER_RATES,
+        "stiffnesses": PAPER_STIFFNESSES,
+        "packings": 8,
+        "variables": PAPER_BED,
+    },
     # Section 2.3: "increasing the stiffness beyond 100 kN/m had a negligible effect": Table 2's
     # rates at 1000 kN/m on the programme's first four packings (--packings-from the programme)
-    "stiff": {"setup": "parametric", "rates": PAPER_RATES, "stiffnesses": [1000000], "packings": 4,
-              "variables": {}},
+    "stiff": {
+        "setup": "parametric",
+        "rates": PAPER_RATES,
+        "stiffnesses": [1000000],
+        "packings": 4,
+        "variables": {},
+    },
     # Fig. 5: the (8 m/s, 1 kN/m) drag with grain and chain frames every 2 ms (4 samples), on
     # the programme's first four packings (the same seeds: `--packings-from` the programme)
-    "figure5": {"setup": "parametric", "rates": [8.0], "stiffnesses": [1000], "packings": 4,
-                "variables": {}, "drag_variables": {"dump_every": 4}},
+    "figure5": {
+        "setup": "parametric",
+        "rates": [8.0],
+        "stiffnesses": [1000],
+        "packings": 4,
+        "variables": {},
+        "drag_variables": {"dump_every": 4},
+    },
     # the calibration drag of Section 2.2.3 (Fig. 3: 1 m/s, 20 kN/m, 25 mm grains, 2.1 kPa)
     # on eight packings of the calibration box. Under its 0.13 m of cover the intruder can rise
     # to the free surface (the segregation the paper names); the paper drags it on to
     # x = 0.9 m whatever its height, so the drag does not stop there (out_of_bed far above)
-    "calibration": {"setup": "calibration", "rates": [1.0], "stiffnesses": [20000],
-                    "packings": 8, "variables": {}, "drag_variables": {"out_of_bed": -1000}},
+    "calibration": {
+        "setup": "calibration",
+        "rates": [1.0],
+        "stiffnesses": [20000],
+        "packings": 8,
+        "variables": {},
+        "drag_variables": {"out_of_bed": -1000},
+    },
 }
 
 
@@ -143,12 +212,20 @@ RUN_VARIABLES = {"setup", "inputs", "out", "packing", "seed", "seed_sizes", "K",
 
 def check_programme(programme: dict, where: str, inputs: Path | None = None) -> None:
     """StudyError naming the entry of `programme` (a study.json) that no run could use."""
+
     def number_list(key):
         values = programme[key]
         if not isinstance(values, list) or not values:
-            raise StudyError(f"{where}: {key!r} must be a non-empty list of numbers, got {values!r}")
+            raise StudyError(
+                f"{where}: {key!r} must be a non-empty list of numbers, got {values!r}"
+            )
         for x in values:
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0:
+            if (
+                isinstance(x, bool)
+                or not isinstance(x, (int, float))
+                or not math.isfinite(x)
+                or x <= 0
+            ):
                 raise StudyError(f"{where}: {key!r} holds {x!r}: every value must be a number > 0")
         return values
 
@@ -157,41 +234,68 @@ def check_programme(programme: dict, where: str, inputs: Path | None = None) -> 
     except FileNotFoundError:
         inputs = None
     setup = programme["setup"]
-    setups = sorted(p.name[6:-3] for p in inputs.glob("setup_*.in")) if inputs else ["parametric", "calibration"]
+    setups = (
+        sorted(p.name[6:-3] for p in inputs.glob("setup_*.in"))
+        if inputs
+        else ["parametric", "calibration"]
+    )
     if setup not in setups:
-        raise StudyError(f"{where}: setup {setup!r} is not a set-up of the decks; one of {', '.join(setups)}")
+        raise StudyError(
+            f"{where}: setup {setup!r} is not a set-up of the decks; one of {', '.join(setups)}"
+        )
     rates, stiffnesses = number_list("rates"), number_list("stiffnesses")
     packings = programme["packings"]
-    if isinstance(packings, bool) or not isinstance(packings, int) or not 1 <= packings <= MAX_PACKINGS:
-        raise StudyError(f"{where}: 'packings' must be a whole number from 1 to {MAX_PACKINGS}, got {packings!r}")
+    if (
+        isinstance(packings, bool)
+        or not isinstance(packings, int)
+        or not 1 <= packings <= MAX_PACKINGS
+    ):
+        raise StudyError(
+            f"{where}: 'packings' must be a whole number from 1 to {MAX_PACKINGS}, got {packings!r}"
+        )
     variables = programme["variables"]
     if not isinstance(variables, dict):
-        raise StudyError(f"{where}: 'variables' must be an object of NAME: VALUE, got {variables!r}")
+        raise StudyError(
+            f"{where}: 'variables' must be an object of NAME: VALUE, got {variables!r}"
+        )
     if inputs is None:
         return
     known = deck_variables(inputs)
     rules = deck_rules(inputs, setup)
     for name, value in variables.items():
         if name in RUN_VARIABLES:
-            raise StudyError(f"{where}: 'variables' sets {name}, which the runner sets for every run")
+            raise StudyError(
+                f"{where}: 'variables' sets {name}, which the runner sets for every run"
+            )
         if name not in known:
             raise StudyError(f"{where}: 'variables' sets {name}, not a variable of the decks")
         if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-            raise StudyError(f"{where}: 'variables' {name} = {value!r}: a number or a word is expected")
+            raise StudyError(
+                f"{where}: 'variables' {name} = {value!r}: a number or a word is expected"
+            )
         for deck, rule in rules.get(name, []):
             why = rule_violation(rule, str(value))
             if why:
-                raise StudyError(f"{where}: 'variables' {name} = {value!r} {why} ({deck.rstrip(':')})")
+                raise StudyError(
+                    f"{where}: 'variables' {name} = {value!r} {why} ({deck.rstrip(':')})"
+                )
     limits = drag_limits(setup, variables, inputs)
     if limits:
-        for key, values, bound, unit in (("rates", rates, limits["V_max"], "m/s"),
-                                         ("stiffnesses", stiffnesses, limits["K_max"], "N/m")):
+        for key, values, bound, unit in (
+            ("rates", rates, limits["V_max"], "m/s"),
+            ("stiffnesses", stiffnesses, limits["K_max"], "N/m"),
+        ):
             over = [x for x in values if x > bound]
             if over:
-                what = ("moves the tether more than 0.1 of the smallest grain diameter per timestep"
-                        if key == "rates" else "gives the intruder a period on the spring under 10 timesteps")
-                raise StudyError(f"{where}: {key!r} holds {over[0]!r} {unit}, which {what} "
-                                 f"(dt = {limits['dt']:.3g} s): at most {bound:.4g} {unit}")
+                what = (
+                    "moves the tether more than 0.1 of the smallest grain diameter per timestep"
+                    if key == "rates"
+                    else "gives the intruder a period on the spring under 10 timesteps"
+                )
+                raise StudyError(
+                    f"{where}: {key!r} holds {over[0]!r} {unit}, which {what} "
+                    f"(dt = {limits['dt']:.3g} s): at most {bound:.4g} {unit}"
+                )
 
 
 @dataclass(frozen=True)
@@ -224,7 +328,9 @@ def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> floa
     settles = [w for r, w in finished if r.is_settle]
     drags = [(r, w) for r, w in finished if not r.is_settle]
     per_settle = sum(settles) / len(settles) if settles else 0.0
-    per_weight = (sum(w for _, w in drags) / sum(run_weight(r) for r, _ in drags)) if drags else None
+    per_weight = (
+        (sum(w for _, w in drags) / sum(run_weight(r) for r, _ in drags)) if drags else None
+    )
     eta = 0.0
     for r in remaining:
         if r.is_settle:
@@ -241,10 +347,14 @@ def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> floa
 #: profiles) when a study has none of its own: packing p01 of the laptop4 study on a quiet
 #: machine, 1 rank (results/study/laptop4: settle 603 s, its 32 drags 3717 s over a total
 #: run_weight of 31.875)
-DEFAULT_BED_COST = {"settle_s": 603.0, "drag_s_per_weight": 3717.0 / 31.875, "ranks": 1,
-                    "source": "the paper's domain with the decks' defaults, measured on a quiet "
-                              "machine (results/study/laptop4, packing p01: settle 603 s, 32 drags "
-                              "3717 s, 1 rank)"}
+DEFAULT_BED_COST = {
+    "settle_s": 603.0,
+    "drag_s_per_weight": 3717.0 / 31.875,
+    "ranks": 1,
+    "source": "the paper's domain with the decks' defaults, measured on a quiet "
+    "machine (results/study/laptop4, packing p01: settle 603 s, 32 drags "
+    "3717 s, 1 rank)",
+}
 #: a SLURM task's time limit is this many times its estimate (cluster cores differ from the
 #: measuring machine, and the machine that measured varied by 2.5x under load), at least
 #: SLURM_MIN_MINUTES, rounded up to whole minutes
@@ -259,16 +369,21 @@ def case_name(k: float, v: float) -> str:
 def expand(programme: dict) -> list[Run]:
     """Settles first (one per packing), then every (packing, K, V) drag."""
     settles = [Run(p) for p in range(programme["packings"])]
-    drags = [Run(p, float(k), float(v)) for p, k, v in itertools.product(
-        range(programme["packings"]), programme["stiffnesses"], programme["rates"])]
+    drags = [
+        Run(p, float(k), float(v))
+        for p, k, v in itertools.product(
+            range(programme["packings"]), programme["stiffnesses"], programme["rates"]
+        )
+    ]
     return settles + drags
 
 
-
-
 def outputs(run: Run) -> list[str]:
-    return ["packing.restart", "packing.restart.in", "settle.txt", "meta.json"] if run.is_settle else \
-           ["series.csv", "fast.csv", "drag.txt", "meta.json"]
+    return (
+        ["packing.restart", "packing.restart.in", "settle.txt", "meta.json"]
+        if run.is_settle
+        else ["series.csv", "fast.csv", "drag.txt", "meta.json"]
+    )
 
 
 class Study:
@@ -282,20 +397,28 @@ class Study:
         # finished even when its folder is gone, and is not run again
         self.archive = Path(archive).resolve() if archive else None
         stored = self.root / "study.json"
-        hint = (f"; it is the study's programme, written once: restore it, or start the study "
-                f"again in a new --study folder")
+        hint = (
+            "; it is the study's programme, written once: restore it, or start the study "
+            "again in a new --study folder"
+        )
         if programme is None:
             if not stored.exists():
-                raise StudyError(f"{stored} does not exist: {self.root} is not a study; "
-                                 "give --profile to create it")
+                raise StudyError(
+                    f"{stored} does not exist: {self.root} is not a study; "
+                    "give --profile to create it"
+                )
             programme = read_json(stored, hint)
         elif stored.exists():
             old = read_json(stored, hint)
             if old != json.loads(json.dumps(programme)):
-                name = next((n for n, p in PROFILES.items() if json.loads(json.dumps(p)) == old), None)
-                raise StudyError(f"{self.root} holds a different programme ({stored}"
-                                 f"{', profile ' + name if name else ''}); leave out --profile to "
-                                 "go on with it, or use another --study folder")
+                name = next(
+                    (n for n, p in PROFILES.items() if json.loads(json.dumps(p)) == old), None
+                )
+                raise StudyError(
+                    f"{self.root} holds a different programme ({stored}"
+                    f"{', profile ' + name if name else ''}); leave out --profile to "
+                    "go on with it, or use another --study folder"
+                )
         for key in ("setup", "rates", "stiffnesses", "packings", "variables"):
             if key not in programme:
                 raise StudyError(f"{stored}: no {key!r} in the programme{hint}")
@@ -332,20 +455,26 @@ class Study:
                     f.seek(0)
                     holder = f.read().strip() or "unknown"
                     f.close()
-                    raise StudyError(f"{self.root}: packing p{p:02d} is being run by another runner "
-                                     f"({holder}); wait for it to finish or end it (a second runner "
-                                     "would run the same runs)") from None
+                    raise StudyError(
+                        f"{self.root}: packing p{p:02d} is being run by another runner "
+                        f"({holder}); wait for it to finish or end it (a second runner "
+                        "would run the same runs)"
+                    ) from None
                 except OSError as e:  # ENOSYS, ENOLCK, EOPNOTSUPP: no flock on this file system
                     f.close()
-                    raise StudyError(f"{folder}: cannot lock {f.name} ({e.strerror}): this file system "
-                                     "does not support flock (Lustre mounted without -o flock, or NFS "
-                                     "without locking); mount it with locking or put the study on "
-                                     "another file system (docs/study.md, 'Locks on a shared file "
-                                     "system')") from None
+                    raise StudyError(
+                        f"{folder}: cannot lock {f.name} ({e.strerror}): this file system "
+                        "does not support flock (Lustre mounted without -o flock, or NFS "
+                        "without locking); mount it with locking or put the study on "
+                        "another file system (docs/study.md, 'Locks on a shared file "
+                        "system')"
+                    ) from None
                 f.seek(0)
                 f.truncate()
-                f.write(f"pid {os.getpid()} on {platform.node()}, started "
-                        f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n")
+                f.write(
+                    f"pid {os.getpid()} on {platform.node()}, started "
+                    f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n"
+                )
                 f.flush()
                 held.append(f)
             yield
@@ -377,9 +506,12 @@ class Study:
         path = self._manifest_path()
         if not path.exists():
             return {}
-        return read_json(path, "; it lists the finished runs with their checksums (written "
-                                    "atomically, so something else changed it): remove it, and every "
-                                    "run is checked and run again")
+        return read_json(
+            path,
+            "; it lists the finished runs with their checksums (written "
+            "atomically, so something else changed it): remove it, and every "
+            "run is checked and run again",
+        )
 
     def is_done(self, run: Run, manifest: dict | None = None, verify: bool = False) -> bool:
         """Whether `run` is finished: the manifest lists it as ok with the SHA-256 of every
@@ -409,8 +541,13 @@ class Study:
             v.update(packing_seeds(run.packing))
         else:
             v.update(self.programme.get("drag_variables", {}))
-            v.update({"K": run.k, "V": run.v,
-                      "packing": self.root / Run(run.packing).key / "packing.restart"})
+            v.update(
+                {
+                    "K": run.k,
+                    "V": run.v,
+                    "packing": self.root / Run(run.packing).key / "packing.restart",
+                }
+            )
         return v
 
     def adopt_packings(self, other: Path, out=sys.stdout) -> list[int]:
@@ -425,7 +562,9 @@ class Study:
             if self.is_done(run) or not donor.is_done(run, donor_manifest):
                 continue
             meta = read_json(donor.root / run.key / "meta.json")
-            theirs = {k: v for k, v in meta.get("variables", {}).items() if k not in ("inputs", "out")}
+            theirs = {
+                k: v for k, v in meta.get("variables", {}).items() if k not in ("inputs", "out")
+            }
             ours = {k: str(v) for k, v in self.variables(run).items()}
             if theirs != ours:
                 continue
@@ -436,8 +575,11 @@ class Study:
             self._update_manifest(run.key, donor_manifest[run.key])
             adopted.append(p)
         if adopted:
-            print(f"{self.root}: packings {', '.join(packing_folder(p) for p in adopted)} adopted from "
-                  f"{donor.root} (the same settle)", file=out)
+            print(
+                f"{self.root}: packings {', '.join(packing_folder(p) for p in adopted)} adopted from "
+                f"{donor.root} (the same settle)",
+                file=out,
+            )
         return adopted
 
     def part_folder(self, run: Run) -> Path:
@@ -446,8 +588,9 @@ class Study:
         folder = self.root / run.key
         return folder.with_name(f".{folder.name}.part")
 
-    def execute(self, run: Run, ranks: int = 1, launcher: str = "mpirun",
-                driver: Path | None = None) -> dict:
+    def execute(
+        self, run: Run, ranks: int = 1, launcher: str = "mpirun", driver: Path | None = None
+    ) -> dict:
         """Run one run from an empty folder of a temporary name, rename it to its own once
         its outputs are verified whole, and record it in the manifest. A file that cannot be
         written raises WriteError; nothing half-written is recorded."""
@@ -464,14 +607,23 @@ class Study:
                     shutil.rmtree(old)
         except OSError as e:
             raise write_error(e) from None
-        meta = run_stage("settle" if run.is_settle else "drag", part, self.variables(run),
-                              ranks=ranks, driver=driver, launcher=launcher)
+        meta = run_stage(
+            "settle" if run.is_settle else "drag",
+            part,
+            self.variables(run),
+            ranks=ranks,
+            driver=driver,
+            launcher=launcher,
+        )
         if meta["status"] != "ok":
             free = free_bytes(part)
             if free is not None and free < (1 << 20):  # what failed it fails every further run
-                raise WriteError(f"{run.key} failed ({meta.get('error')}) on a file system with "
-                                      f"{free} bytes free: free space, then run again (what finished "
-                                      "is kept, the rest resumes)", errno.ENOSPC)
+                raise WriteError(
+                    f"{run.key} failed ({meta.get('error')}) on a file system with "
+                    f"{free} bytes free: free space, then run again (what finished "
+                    "is kept, the rest resumes)",
+                    errno.ENOSPC,
+                )
             return meta
         # the folder under its own name, with its own paths in meta.json
         meta = json.loads(json.dumps(meta).replace(str(part), str(folder)))
@@ -486,8 +638,10 @@ class Study:
             except OSError as e:
                 raise write_error(e) from None
         digests = {name: sha256(folder / name) for name in outputs(run)}
-        self._update_manifest(run.key, {"status": "ok", "sha256": digests,
-                                        "wall_time_s": meta["wall_time_s"], "ranks": ranks})
+        self._update_manifest(
+            run.key,
+            {"status": "ok", "sha256": digests, "wall_time_s": meta["wall_time_s"], "ranks": ranks},
+        )
         self._verified.add(run.key)
         return meta
 
@@ -503,8 +657,14 @@ class Study:
             todo = [r for r in todo if r.packing in packings]
         return todo
 
-    def run(self, jobs: int = 1, ranks: int = 1, packings: list[int] | None = None,
-            launcher: str = "mpirun", out=None) -> int:
+    def run(
+        self,
+        jobs: int = 1,
+        ranks: int = 1,
+        packings: list[int] | None = None,
+        launcher: str = "mpirun",
+        out=None,
+    ) -> int:
         """Run everything not yet finished; settles before the drags that read them.
 
         Returns the number of failed runs. Progress with an ETA goes to `out` (default stderr).
@@ -512,9 +672,13 @@ class Study:
         out = sys.stderr if out is None else out
         job = slurm_context()
         if job is not None:  # the log of a requeued task holds every attempt (--open-mode=append)
-            print(f"intruder-study run: {self.root}, packings {packings or 'all'}, on "
-                  f"{platform.node()}, SLURM job {job['job_id']} (array {job['array_job_id']} task "
-                  f"{job['array_task_id']}), restart {job['restart_count']}", file=out, flush=True)
+            print(
+                f"intruder-study run: {self.root}, packings {packings or 'all'}, on "
+                f"{platform.node()}, SLURM job {job['job_id']} (array {job['array_job_id']} task "
+                f"{job['array_task_id']}), restart {job['restart_count']}",
+                file=out,
+                flush=True,
+            )
         if jobs < 1:
             raise StudyError(f"--jobs must be >= 1, got {jobs}")
         if ranks < 1:
@@ -541,9 +705,17 @@ class Study:
         # progress in run-seconds: the wall time of the finished runs plus the estimate of
         # the rest (eta_seconds: drags weighed by 1/V), so tqdm's rate is the runs' parallelism
         # and its remaining time is eta_seconds over that
-        bar = tqdm(total=None, file=out, unit="run-s", smoothing=0, mininterval=0,
-                   ascii=not getattr(out, "isatty", lambda: False)(), dynamic_ncols=False, ncols=100,
-                   bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} run-s [{elapsed}<{remaining}]{postfix}")
+        bar = tqdm(
+            total=None,
+            file=out,
+            unit="run-s",
+            smoothing=0,
+            mininterval=0,
+            ascii=not getattr(out, "isatty", lambda: False)(),
+            dynamic_ncols=False,
+            ncols=100,
+            bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} run-s [{elapsed}<{remaining}]{postfix}",
+        )
 
         def progress(run: Run, meta: dict) -> None:
             nonlocal done, failed
@@ -587,7 +759,9 @@ class Study:
         # accumulate, and an interrupted study leaves few settled packings whose drags are
         # still to do (a settle's restart file is not archived)
         manifest = self.manifest()
-        settled = {r.packing for r in expand(self.programme) if r.is_settle and self.is_done(r, manifest)}
+        settled = {
+            r.packing for r in expand(self.programme) if r.is_settle and self.is_done(r, manifest)
+        }
         order = {r: i for i, r in enumerate(todo)}
         waiting: dict[int, list[Run]] = {}
         ready: list[Run] = []
@@ -620,8 +794,14 @@ class Study:
                             ready.extend(drags)
                         else:  # a drag needs its packing: those of a failed settle are not started
                             for d in drags:
-                                progress(d, {"status": "failed", "error": "not started: packing "
-                                             f"{packing_folder(d.packing)} failed"})
+                                progress(
+                                    d,
+                                    {
+                                        "status": "failed",
+                                        "error": "not started: packing "
+                                        f"{packing_folder(d.packing)} failed",
+                                    },
+                                )
         finally:
             bar.close()
         if halted:
@@ -637,14 +817,19 @@ class Study:
         done = [r for r in expand(self.programme) if self.is_done(r, manifest)]
         for r in done:
             compact.save(self.archive, r.key, self.root / r.key, extra={"packing": r.packing})
-        print(f"{self.root}: {len(done)} finished runs archived again into {self.archive}", file=out)
+        print(
+            f"{self.root}: {len(done)} finished runs archived again into {self.archive}", file=out
+        )
         return len(done)
 
     # -- SLURM ----------------------------------------------------------------
-    def measured_runs(self, cost_from: Path | None = None) -> tuple[list[tuple[Run, float, int]], str]:
+    def measured_runs(
+        self, cost_from: Path | None = None
+    ) -> tuple[list[tuple[Run, float, int]], str]:
         """The finished runs with a measured wall time [(run, wall s, ranks)] the cost model
         can use, and where they come from: this study's manifest, else its archive, else
         `cost_from` (a study folder or an archive of the same bed)."""
+
         def from_manifest(study: "Study") -> list:
             out = []
             manifest = study.manifest()
@@ -678,8 +863,11 @@ class Study:
                 return found, f"the runs archived in {self.archive} ({len(found)})"
         if cost_from is not None:
             cost_from = Path(cost_from)
-            found = (from_manifest(Study(cost_from)) if (cost_from / "study.json").exists()
-                     else from_archive(cost_from))
+            found = (
+                from_manifest(Study(cost_from))
+                if (cost_from / "study.json").exists()
+                else from_archive(cost_from)
+            )
             if not found:
                 raise StudyError(f"--cost-from {cost_from}: no finished run with a wall time there")
             return found, f"the runs of {cost_from} ({len(found)})"
@@ -692,6 +880,7 @@ class Study:
         time when the task has fewer ranks, and its own wall time otherwise: no speed-up is
         assumed), else :data:`DEFAULT_BED_COST` for the decks' default bed. StudyError when nothing
         measured applies: give --time, or --cost-from."""
+
         def scaled(wall: float, r0: int) -> float:
             return wall * max(1.0, r0 / ranks)
 
@@ -699,25 +888,43 @@ class Study:
         measured, source = self.measured_runs(cost_from)
         if measured:
             if not any(not r.is_settle for r, _, _ in measured):
-                raise StudyError(f"{self.root}: no drag measured yet ({source}: settles only): "
-                                 "give --time, or --cost-from a study or archive of the same bed")
+                raise StudyError(
+                    f"{self.root}: no drag measured yet ({source}: settles only): "
+                    "give --time, or --cost-from a study or archive of the same bed"
+                )
             finished = [(r, scaled(w, r0)) for r, w, r0 in measured]
             return eta_seconds(finished, task), source
-        if (self.programme["setup"] == "parametric" and not self.programme["variables"]
-                and not self.programme.get("drag_variables")):
+        if (
+            self.programme["setup"] == "parametric"
+            and not self.programme["variables"]
+            and not self.programme.get("drag_variables")
+        ):
             c = DEFAULT_BED_COST
-            finished = [(Run(0), scaled(c["settle_s"], c["ranks"])),
-                        (Run(0, 1.0, 1.0), scaled(c["drag_s_per_weight"], c["ranks"]))]
+            finished = [
+                (Run(0), scaled(c["settle_s"], c["ranks"])),
+                (Run(0, 1.0, 1.0), scaled(c["drag_s_per_weight"], c["ranks"])),
+            ]
             return eta_seconds(finished, task), c["source"]
-        raise StudyError(f"{self.root}: no measured cost for this bed (no finished run, no archive): "
-                         "give --time HH:MM:SS, or --cost-from a study or archive of the same "
-                         "programme, or run one packing first (intruder-study run --packing 0)")
+        raise StudyError(
+            f"{self.root}: no measured cost for this bed (no finished run, no archive): "
+            "give --time HH:MM:SS, or --cost-from a study or archive of the same "
+            "programme, or run one packing first (intruder-study run --packing 0)"
+        )
 
-    def write_slurm(self, ranks: int = 1, time_limit: str | None = None,
-                    partition: str | None = None, python: str = sys.executable,
-                    driver: Path | None = None, account: str | None = None, mem: str | None = None,
-                    cpus_per_task: int = 1, preamble: Path | None = None,
-                    cost_from: Path | None = None, force: bool = False) -> tuple[Path, list[str]]:
+    def write_slurm(
+        self,
+        ranks: int = 1,
+        time_limit: str | None = None,
+        partition: str | None = None,
+        python: str = sys.executable,
+        driver: Path | None = None,
+        account: str | None = None,
+        mem: str | None = None,
+        cpus_per_task: int = 1,
+        preamble: Path | None = None,
+        cost_from: Path | None = None,
+        force: bool = False,
+    ) -> tuple[Path, list[str]]:
         """A job array with one task per packing: settle it, then its drags.
 
         Each task runs this resumable runner for its packing only, so a requeued or restarted
@@ -747,12 +954,16 @@ class Study:
             estimate, source = self.task_estimate(ranks, cost_from)
             minutes = max(SLURM_MIN_MINUTES, math.ceil(SLURM_MARGIN * estimate / 60))
             time_limit = f"{minutes // 60:02d}:{minutes % 60:02d}:00"
-            why = (f"time limit {time_limit}: {SLURM_MARGIN:g} x the estimate of {_duration(estimate)} "
-                   f"a task (a settle and {len([r for r in expand(self.programme) if r.packing == 0]) - 1} "
-                   f"drags, drags weighed by 1/V) from {source}")
+            why = (
+                f"time limit {time_limit}: {SLURM_MARGIN:g} x the estimate of {_duration(estimate)} "
+                f"a task (a settle and {len([r for r in expand(self.programme) if r.packing == 0]) - 1} "
+                f"drags, drags weighed by 1/V) from {source}"
+            )
         else:
             if not re.fullmatch(r"([0-9]+-)?[0-9]+(:[0-9]{2}){0,2}", time_limit):
-                raise StudyError(f"--time {time_limit}: expected HH:MM:SS (or D-HH:MM:SS, as sbatch)")
+                raise StudyError(
+                    f"--time {time_limit}: expected HH:MM:SS (or D-HH:MM:SS, as sbatch)"
+                )
             why = f"time limit {time_limit}: given with --time"
         notes.append(why)
         folder = self.root / "slurm"
@@ -776,11 +987,18 @@ class Study:
             "#SBATCH --open-mode=append",
             f"#SBATCH --output={folder}/task_%A_%a.out",
         ]
-        header += [f"#SBATCH --{k}={v}" for k, v in (("partition", partition), ("account", account),
-                                                     ("mem", mem)) if v]
+        header += [
+            f"#SBATCH --{k}={v}"
+            for k, v in (("partition", partition), ("account", account), ("mem", mem))
+            if v
+        ]
         body = ["set -euo pipefail"]
         if lines_pre:
-            body += [f"# --- preamble ({Path(preamble).resolve()})"] + lines_pre + ["# --- end of preamble"]
+            body += (
+                [f"# --- preamble ({Path(preamble).resolve()})"]
+                + lines_pre
+                + ["# --- end of preamble"]
+            )
         body += [
             f"export INTRUDER_DRIVER={shlex.quote(str(exe))}",
             f"export INTRUDER_INPUTS={shlex.quote(str(inputs))}",
@@ -796,9 +1014,11 @@ class Study:
                 beside = folder / "array.sh.new"
                 beside.write_text(text)
                 beside.chmod(0o755)
-                notes.append(f"{script} was edited by hand (it no longer matches the checksum on its "
-                             f"last line): left as it is; the new script is {beside}: compare them "
-                             f"(diff {script} {beside}) and move it over, or give --force")
+                notes.append(
+                    f"{script} was edited by hand (it no longer matches the checksum on its "
+                    f"last line): left as it is; the new script is {beside}: compare them "
+                    f"(diff {script} {beside}) and move it over, or give --force"
+                )
                 return beside, notes
         script.write_text(text)
         script.chmod(0o755)
@@ -816,8 +1036,10 @@ _STAMP = "# intruder-study slurm: sha256 of the lines above, to tell hand edits:
 def _own_script(text: str) -> bool:
     """Whether `text` is a script as write_slurm wrote it (its checksum line still matches)."""
     body, _, last = text.rstrip("\n").rpartition("\n")
-    return last.startswith(_STAMP) and \
-        last[len(_STAMP):] == hashlib.sha256((body + "\n").encode()).hexdigest()
+    return (
+        last.startswith(_STAMP)
+        and last[len(_STAMP) :] == hashlib.sha256((body + "\n").encode()).hexdigest()
+    )
 
 
 def status_report(study: Study) -> list[str]:
@@ -848,12 +1070,20 @@ def status_report(study: Study) -> list[str]:
             failed.append((r, meta.get("error") or "failed"))
         elif status == "running":
             job = meta.get("slurm") or {}
-            running.append(f"  {r.key}: running or interrupted, on {meta.get('host')} (pid "
-                           f"{meta.get('pid')}, started {meta.get('started')}"
-                           + (f", SLURM job {job.get('job_id')} restart {job.get('restart_count')}"
-                              if job else "") + ")")
+            running.append(
+                f"  {r.key}: running or interrupted, on {meta.get('host')} (pid "
+                f"{meta.get('pid')}, started {meta.get('started')}"
+                + (
+                    f", SLURM job {job.get('job_id')} restart {job.get('restart_count')}"
+                    if job
+                    else ""
+                )
+                + ")"
+            )
         else:
-            changed.append(f"  {r.key}: {status}, but its outputs no longer match the manifest (rerun)")
+            changed.append(
+                f"  {r.key}: {status}, but its outputs no longer match the manifest (rerun)"
+            )
     if failed:
         lines.append(f"failed ({len(failed)}):")
         lines += [f"  {r.key}: {error}" for r, error in failed]
@@ -866,73 +1096,139 @@ def status_report(study: Study) -> list[str]:
     redo = sorted({r.packing for r, _ in failed})
     if redo:
         script = study.root / "slurm" / "array.sh"
-        lines.append("rerun the packings of the failed runs: " + (
-            f"sbatch --array={','.join(map(str, redo))} {script}" if script.exists() else
-            "intruder-study run --study " + f"{study.root} " + " ".join(f"--packing {p}" for p in redo)))
+        lines.append(
+            "rerun the packings of the failed runs: "
+            + (
+                f"sbatch --array={','.join(map(str, redo))} {script}"
+                if script.exists()
+                else "intruder-study run --study "
+                + f"{study.root} "
+                + " ".join(f"--packing {p}" for p in redo)
+            )
+        )
     return lines
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="intruder-study", description="the grain-intruder test "
-                                "programme (Table 2 of the paper) as a resumable study, run here "
-                                "or as a SLURM job array", epilog="docs/study.md")
+    p = argparse.ArgumentParser(
+        prog="intruder-study",
+        description="the grain-intruder test "
+        "programme (Table 2 of the paper) as a resumable study, run here "
+        "or as a SLURM job array",
+        epilog="docs/study.md",
+    )
     add_version_option(p)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    helps = {"run": "run (or resume) every run not finished yet, here",
-             "slurm": "write STUDY/slurm/array.sh: a SLURM job array, one task per packing",
-             "status": "how many runs are finished; the failed and unfinished ones by name",
-             "rearchive": "write every finished run's compact result again, from its full outputs",
-             "export": "write the study as one NetCDF file (intruder.studyfile)"}
+    helps = {
+        "run": "run (or resume) every run not finished yet, here",
+        "slurm": "write STUDY/slurm/array.sh: a SLURM job array, one task per packing",
+        "status": "how many runs are finished; the failed and unfinished ones by name",
+        "rearchive": "write every finished run's compact result again, from its full outputs",
+        "export": "write the study as one NetCDF file (intruder.studyfile)",
+    }
     for name, text in helps.items():
         s = sub.add_parser(name, help=text, description=text)
         if name == "export":
             src = s.add_mutually_exclusive_group(required=True)
             src.add_argument("--study", type=Path, help="a study folder: its finished drags")
-            src.add_argument("--archive", type=Path, help="a compact archive (intruder.archive, "
-                             "e.g. results/study/laptop4): its archived drags")
-            s.add_argument("--out", type=Path, help="the NetCDF file to write (default: STUDY/study.nc "
-                           "with --study; required with --archive)")
+            src.add_argument(
+                "--archive",
+                type=Path,
+                help="a compact archive (intruder.archive, "
+                "e.g. results/study/laptop4): its archived drags",
+            )
+            s.add_argument(
+                "--out",
+                type=Path,
+                help="the NetCDF file to write (default: STUDY/study.nc "
+                "with --study; required with --archive)",
+            )
             continue
         s.add_argument("--study", required=True, type=Path, help="the study folder")
-        s.add_argument("--profile", choices=sorted(PROFILES),
-                       help="the programme of a new study (a folder keeps the one it was made with)")
+        s.add_argument(
+            "--profile",
+            choices=sorted(PROFILES),
+            help="the programme of a new study (a folder keeps the one it was made with)",
+        )
         if name in ("run", "slurm"):
             s.add_argument("--ranks", type=int, default=1, help="MPI ranks per run (default 1)")
-            s.add_argument("--driver", type=Path, help="the liggghts-intruder executable (default: "
-                           "$INTRUDER_DRIVER, then liggghts-intruder on PATH, then the checkout's build/)")
+            s.add_argument(
+                "--driver",
+                type=Path,
+                help="the liggghts-intruder executable (default: "
+                "$INTRUDER_DRIVER, then liggghts-intruder on PATH, then the checkout's build/)",
+            )
         if name == "run":
             s.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
-            s.add_argument("--packing", type=int, action="append",
-                           help="only this packing (0, 1, ...; repeatable)")
-            s.add_argument("--launcher", choices=["mpirun", "srun"], default="mpirun",
-                           help="how MPI ranks are started (default mpirun; the SLURM array uses srun)")
-            s.add_argument("--archive", type=Path,
-                           help="compact results (results/study/<study>): archive every finished run "
-                                "there and skip the runs archived already")
-            s.add_argument("--packings-from", type=Path, metavar="STUDY",
-                           help="reuse that study's finished packings where its settle had exactly "
-                                "this study's settle variables and seeds (the same beds)")
+            s.add_argument(
+                "--packing",
+                type=int,
+                action="append",
+                help="only this packing (0, 1, ...; repeatable)",
+            )
+            s.add_argument(
+                "--launcher",
+                choices=["mpirun", "srun"],
+                default="mpirun",
+                help="how MPI ranks are started (default mpirun; the SLURM array uses srun)",
+            )
+            s.add_argument(
+                "--archive",
+                type=Path,
+                help="compact results (results/study/<study>): archive every finished run "
+                "there and skip the runs archived already",
+            )
+            s.add_argument(
+                "--packings-from",
+                type=Path,
+                metavar="STUDY",
+                help="reuse that study's finished packings where its settle had exactly "
+                "this study's settle variables and seeds (the same beds)",
+            )
         if name == "rearchive":
-            s.add_argument("--archive", type=Path, required=True,
-                           help="write every finished run's compact result there again, from its full outputs")
+            s.add_argument(
+                "--archive",
+                type=Path,
+                required=True,
+                help="write every finished run's compact result there again, from its full outputs",
+            )
         if name == "slurm":
-            s.add_argument("--archive", type=Path,
-                           help="the tasks archive their runs there (intruder.archive)")
-            s.add_argument("--time", help="each task's time limit, HH:MM:SS (default: "
-                           f"{SLURM_MARGIN:g} x the cost model's estimate of a task from the measured "
-                           "runs; the script's header says which)")
-            s.add_argument("--cost-from", type=Path, help="a study folder or archive of the same bed "
-                           "whose measured runs give the time limit (default: this study's own "
-                           "finished runs, then its --archive)")
+            s.add_argument(
+                "--archive", type=Path, help="the tasks archive their runs there (intruder.archive)"
+            )
+            s.add_argument(
+                "--time",
+                help="each task's time limit, HH:MM:SS (default: "
+                f"{SLURM_MARGIN:g} x the cost model's estimate of a task from the measured "
+                "runs; the script's header says which)",
+            )
+            s.add_argument(
+                "--cost-from",
+                type=Path,
+                help="a study folder or archive of the same bed "
+                "whose measured runs give the time limit (default: this study's own "
+                "finished runs, then its --archive)",
+            )
             s.add_argument("--partition", help="#SBATCH --partition")
             s.add_argument("--account", help="#SBATCH --account (the allocation to charge)")
             s.add_argument("--mem", help="#SBATCH --mem, memory per node (e.g. 4G)")
-            s.add_argument("--cpus-per-task", type=int, default=1,
-                           help="#SBATCH --cpus-per-task (default 1: one core per MPI rank)")
-            s.add_argument("--preamble", type=Path, help="a file of shell lines put into the script "
-                           "before the run (module load ..., environment variables)")
-            s.add_argument("--force", action="store_true",
-                           help="overwrite slurm/array.sh even when it was edited by hand")
+            s.add_argument(
+                "--cpus-per-task",
+                type=int,
+                default=1,
+                help="#SBATCH --cpus-per-task (default 1: one core per MPI rank)",
+            )
+            s.add_argument(
+                "--preamble",
+                type=Path,
+                help="a file of shell lines put into the script "
+                "before the run (module load ..., environment variables)",
+            )
+            s.add_argument(
+                "--force",
+                action="store_true",
+                help="overwrite slurm/array.sh even when it was edited by hand",
+            )
     a = p.parse_args(argv)
     try:
         return _command(a)
@@ -943,13 +1239,19 @@ def main(argv=None) -> int:
         print(f"intruder.study: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("intruder.study: interrupted (SIGINT); every LIGGGHTS run it started was ended, "
-              "the study resumes where it stopped", file=sys.stderr)
+        print(
+            "intruder.study: interrupted (SIGINT); every LIGGGHTS run it started was ended, "
+            "the study resumes where it stopped",
+            file=sys.stderr,
+        )
         return 128 + 2
     except SystemExit:
         if stopping():  # SIGTERM, SIGHUP: the handler of end_children_on_signals
-            print(f"intruder.study: stopped: {stopping()}; every LIGGGHTS run it started was "
-                  "ended, the study resumes where it stopped", file=sys.stderr)
+            print(
+                f"intruder.study: stopped: {stopping()}; every LIGGGHTS run it started was "
+                "ended, the study resumes where it stopped",
+                file=sys.stderr,
+            )
         raise
     except OSError as e:  # a file of the study that cannot be read or written
         print(f"intruder.study: {write_error(e)}", file=sys.stderr)
@@ -963,13 +1265,15 @@ def _command(a) -> int:
         raise StudyError(str(e)) from None
     if a.command == "export":
         from . import export
+
         if a.archive is not None and a.out is None:
             raise StudyError("export --archive: give --out FILE.nc")
         if a.study is not None and not (a.study / "study.json").exists():
             raise StudyError(f"--study {a.study}: no study there (no study.json)")
         try:
-            out = export.export(a.out or a.study / "study.nc", Study(a.study) if a.study else None,
-                                a.archive)
+            out = export.export(
+                a.out or a.study / "study.nc", Study(a.study) if a.study else None, a.archive
+            )
         except export.ExportError as e:
             raise StudyError(str(e)) from None
         print(f"wrote {out.resolve()} ({out.stat().st_size / 1e6:.2f} MB)")
@@ -985,17 +1289,28 @@ def _command(a) -> int:
     if a.command == "run" and a.jobs < 1:
         raise StudyError(f"--jobs must be >= 1, got {a.jobs}")
     if a.command == "status" and not a.profile and not (a.study / "study.json").exists():
-        raise StudyError(f"{a.study}: no study there (no study.json); start one with "
-                         f"`run --study {a.study} --profile NAME`")
+        raise StudyError(
+            f"{a.study}: no study there (no study.json); start one with "
+            f"`run --study {a.study} --profile NAME`"
+        )
     study = Study(a.study, PROFILES[a.profile] if a.profile else None, getattr(a, "archive", None))
     if a.command == "run":
         if a.packings_from is not None:
             study.adopt_packings(a.packings_from)
         return 1 if study.run(a.jobs, a.ranks, a.packing, a.launcher) else 0
     if a.command == "slurm":
-        script, notes = study.write_slurm(a.ranks, a.time, a.partition, driver=a.driver,
-                                          account=a.account, mem=a.mem, cpus_per_task=a.cpus_per_task,
-                                          preamble=a.preamble, cost_from=a.cost_from, force=a.force)
+        script, notes = study.write_slurm(
+            a.ranks,
+            a.time,
+            a.partition,
+            driver=a.driver,
+            account=a.account,
+            mem=a.mem,
+            cpus_per_task=a.cpus_per_task,
+            preamble=a.preamble,
+            cost_from=a.cost_from,
+            force=a.force,
+        )
         for note in notes:
             print(f"intruder.study slurm: {note}", file=sys.stderr)
         print(script)
