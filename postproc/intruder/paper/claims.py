@@ -1394,6 +1394,10 @@ def evaluate(evidence: Evidence, claims: list[Claim] | None = None) -> pd.DataFr
     )
 
 
+#: the columns of a report's claims.csv (one row per statement, in the table's order)
+CSV_COLUMNS = ["key", "section", "statement", "rule", "value", "sd", "n", "verdict", "spread"]
+
+
 def tally(table: pd.DataFrame) -> dict:
     """How many statements have each verdict, and how many verdicts the spread could flip."""
     c = table["verdict"].value_counts()

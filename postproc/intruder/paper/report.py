@@ -9,8 +9,9 @@ its study file (intruder-study export);
 --calibration and --figure5 take either too. Writes fig6_cases, fig7_froude_solid_fraction,
 fig8_maxima, fig9_work (PNG and PDF), fig3_calibration (with --calibration), measures.csv
 (one row per drag), aggregate.csv (mean, sd and n over packings per case), claims.md (every
-statement of the paper, its rule and verdict, with the tally) and sensitivity.md (the same
-statements under the readings of F_intr and Eq. 7 that are not the chosen ones).
+statement of the paper, its rule and verdict, with the tally), claims.csv (the same table
+for programs: key, section, statement, rule, value, sd, n, verdict, spread) and sensitivity.md
+(the same statements under the readings of F_intr and Eq. 7 that are not the chosen ones).
 """
 from __future__ import annotations
 
@@ -234,6 +235,8 @@ def _report(a) -> int:
         + "\n\n"
         + claims.to_markdown(table)
     )
+    # the same table for other programs (intruder.paper.beds compares studies by it)
+    table[claims.CSV_COLUMNS].to_csv(a.out / "claims.csv", index=False)
     (a.out / "sensitivity.md").write_text(
         f"# The statements on F_intr and the work under the other readings, study {what}\n\n"
         "Not part of the tally (claims.md): the readings of F_intr and of Eq. 7 that were not "
