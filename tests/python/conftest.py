@@ -1,19 +1,21 @@
 """The tests run against the installed package (scripts/install-python.sh puts an
 editable install into .venv/; run them with .venv/bin/python -m pytest or
 scripts/test.sh). Tests that need the liggghts-intruder driver carry the marker
-`driver` and are skipped, with the reason, when runs.find_driver() finds none."""
+`driver` and are skipped, with the reason, when find_driver() finds none."""
 import pytest
 
 try:
-    from intruder import runs
+    from intruder.paths import find_driver
 except ImportError as e:  # not installed: say how, rather than fail in every file
-    raise pytest.UsageError(f"{e}: install the package first (bash scripts/install-python.sh), "
-                            "then run .venv/bin/python -m pytest") from e
+    raise pytest.UsageError(
+        f"{e}: install the package first (bash scripts/install-python.sh), "
+        "then run .venv/bin/python -m pytest"
+    ) from e
 
 
 def pytest_collection_modifyitems(config, items):
     try:
-        runs.find_driver()
+        find_driver()
     except FileNotFoundError as e:
         skip = pytest.mark.skip(reason=str(e))
         for item in items:
@@ -22,8 +24,11 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: a test of tens of seconds (whole studies under stress); "
-                                       "deselect with -m 'not slow'")
+    config.addinivalue_line(
+        "markers",
+        "slow: a test of tens of seconds (whole studies under stress); "
+        "deselect with -m 'not slow'",
+    )
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""Stage 6 of the diagnosis: the claim gate.
+"""The claim gate (the stage :func:`claim`, and its tests).
 
 An effect is *named* only when three things hold, all judged on packings the fit never saw
 (the held-out packings), with the effect rerun there at its fitted value:
@@ -15,8 +15,11 @@ An effect is *named* only when three things hold, all judged on packings the fit
    one held-out packing gave d = 1270 of which 1132 was that feature (the rig's plain ramp on
    the tension channel).
 2. **It beats the runner-up, by a margin and significantly**: the two best effects of the
-   ranking (made on the fit packings) are both rerun on the held-out packings, the one with
-   the smaller held-out distance is the candidate. The margin is where the recording lies on
+   ranking (made on the fit packings) are both rerun on the held-out packings, and the one the
+   recording lies nearer on the axis between their held-out means is the candidate (the
+   position below is negative for the other; two not told apart keep the fit packings' order;
+   the full distances, where the features neither moves add their noise, chose the low-pass
+   for the independent rig's chain compliance on the load cell alone). The margin is where the recording lies on
    the axis between the two (:func:`position`): +1 at the candidate's held-out mean, -1 at the
    runner-up's, 0 midway; it must be at least :data:`MARGIN`, and a one-sided paired t-test of
    log(d_other / d_candidate) against 0 must pass at the look's level, as the improvement's
@@ -34,15 +37,20 @@ An effect is *named* only when three things hold, all judged on packings the fit
 3. **What remains lies within the null spread**: the recording against the held-out drags
    with the effect is no longer a mismatch (:func:`intruder.diagnosis.stats.residual_within_null`).
 
-**Sequential looks.** A call that fails only narrowly (:func:`borderline`) is not decided on
-four packings: four more packings the fit never saw are added and the gate is judged again on
-all eight (:data:`LOOKS`); that is the budget. Because the claim may then be made at either of
-two looks, the improvement test of each look runs at the nominal level :data:`LOOK_ALPHA`
-(Pocock's design, with the level set for the paired t-test at 4 and 8 packings), so that the
-chance of a claim for an effect that does not improve the fit stays at most alpha = 0.05 over
-both looks (:func:`sequential_level`); the margin's test runs at the same level (a wrong
-name, the runner-up really as good, is then claimed at most as often). The residual
-carries no level to spend: more packings only measure it better.
+**Sequential looks.** A call that fails only narrowly (:func:`borderline`: every failed
+condition near its bar, as when two candidates are close and the margin's lead is not yet
+significant) is not decided on four packings: four more packings the fit never saw are added
+and the gate is judged again on all eight (:data:`LOOKS`); that is the budget. Because the
+claim may then be made at either of two looks, the improvement test of each look runs at the
+nominal level :data:`LOOK_ALPHA` (Pocock's design, with the level set for the paired t-test at
+4 and 8 packings), so that the chance of a claim for an effect that does not improve the fit
+stays at most alpha = 0.05 over both looks (:func:`sequential_level`); the margin's test runs
+at the same level (a wrong name, the runner-up really as good, is then claimed at most as
+often). The residual carries no level to spend: more packings only measure it better. A third
+look (12 packings, at Pocock's 0.0215) makes the gate more decisive, not more right: a wrong
+fit of the true effect is then outvoted as consistently as a right one (the own generator's
+40 Hz low-pass on the 0.6 m box, fitted at 13 Hz on four fit packings, was named chain
+compliance on the third look, `unidentified` on two).
 
 **Only what the setup can show.** The gate's candidate and runner-up are taken from the
 effects whose drags the mismatch test calls on at least :data:`SEEN` of the paired drags at
@@ -64,14 +72,25 @@ mismatch" (decided before the gate).
 from __future__ import annotations
 
 import math
+import time
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from . import effects as fx
-from . import stats
+from . import fit, stats
+from .ensemble import HELDOUT, Ensemble, baseline
+from .mismatch import MismatchTest
+from .observation import Observation, feature_matrix
+from .ranking import Ranking
 
 MARGIN = 0.5  # the recording's position between the runner-up (-1) and the candidate (+1), at least
-LOOKS = (4, 8)  # held-out packings at the first look and at the last (the budget)
+LOOKS = (
+    HELDOUT,
+    2 * HELDOUT,
+)  # held-out packings at the first look and at the last (the budget): 4, 8
 # nominal one-sided level of each look's paired t-test; sequential_level(LOOK_ALPHA) <= 0.05
 # (Pocock's constant level, found for the t-test at 4 and 8 packings: 0.0485 at 0.028, 0.0502
 # at 0.029, 1e6 draws; the normal-theory value 0.0304 would give 0.0527 with the t-test)
@@ -81,6 +100,7 @@ LOOK_ALPHA = 0.028
 # tenth of alpha
 NARROW_MARGIN = MARGIN / 2
 NARROW_RESIDUAL = stats.ALPHA / 10
+PAIR_CANDIDATES = 4  # pairs are formed from the best this many single effects
 
 
 SEEN = 0.5  # a magnitude the setup shows: the whole mismatch test calls at least this share of its drags
@@ -96,7 +116,11 @@ def shown(detect: dict | None) -> set[str] | None:
     detectability (then every effect is a candidate)."""
     if not detect:
         return None
-    return {fx.EFFECTS[name].physics for name, pts in detect["effects"].items() if any(seen(x) for x in pts)}
+    return {
+        fx.EFFECTS[name].physics
+        for name, pts in detect["effects"].items()
+        if any(seen(x) for x in pts)
+    }
 
 
 def units(sd: np.ndarray, loo: np.ndarray) -> np.ndarray:
@@ -118,7 +142,9 @@ def separation(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
     sum over features of mean(D)^2 - var(D) / h, D = (a - b) / u packing by packing (h
     packings; a feature missing on some packing is left out). Can be <= 0: the two are not
     told apart on these packings."""
-    return stats.unbiased_length2((np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :])
+    return stats.unbiased_length2(
+        (np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :]
+    )
 
 
 def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
@@ -128,7 +154,13 @@ def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> floa
     means over the packings' rows and |a - b|^2 their :func:`separation`. NaN when the two are
     not told apart (separation <= 0)."""
     a, b, u = np.asarray(a, float), np.asarray(b, float), np.asarray(u, float)
-    ok = np.isfinite(a).all(axis=0) & np.isfinite(b).all(axis=0) & np.isfinite(r) & np.isfinite(u) & (u > 0)
+    ok = (
+        np.isfinite(a).all(axis=0)
+        & np.isfinite(b).all(axis=0)
+        & np.isfinite(r)
+        & np.isfinite(u)
+        & (u > 0)
+    )
     sep = separation(a[:, ok], b[:, ok], u[ok])
     if not sep > 0:
         return float("nan")
@@ -142,17 +174,23 @@ def log_distance(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> float:
     return float(np.mean(np.log(np.fmax(distances(r, X, sd), 1e-9))))
 
 
-def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
-          runner: np.ndarray | None, loo: np.ndarray, alpha: float = LOOK_ALPHA) -> dict:
+def judge(
+    r: np.ndarray,
+    sd: np.ndarray,
+    before: np.ndarray,
+    after: np.ndarray,
+    runner: np.ndarray | None,
+    loo: np.ndarray,
+    alpha: float = LOOK_ALPHA,
+) -> dict:
     """The three conditions for one candidate (module docstring). `before`, `after`, `runner`:
     feature rows on the same held-out packings (baseline, candidate, runner-up or None); `loo`
     the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of
     the improvement and margin tests (each look's, :data:`LOOK_ALPHA`). The residual is judged
     at :data:`intruder.diagnosis.stats.ALPHA` whatever `alpha`: it spends no level, and a
-    lower level would let a claim pass more easily at every look (judged at the look's level
-    from c3d9986 on, a residual at p = 0.032-0.035 passed the gate while the variant veto, at
-    ALPHA, had it outside). Distances are in :func:`units`; the residual test standardises by
-    `sd` itself and applies the inflation in its tests."""
+    lower level would let a claim pass more easily at every look (and disagree with the
+    variant veto, which judges the same residual at ALPHA). Distances are in :func:`units`; the
+    residual test standardises by `sd` itself and applies the inflation in its tests."""
     u = units(sd, loo)
     d_before, d_after = distances(r, before, u), distances(r, after, u)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
@@ -162,17 +200,29 @@ def judge(r: np.ndarray, sd: np.ndarray, before: np.ndarray, after: np.ndarray,
         d_run = distances(r, runner, u)
         lead = stats.paired_improvement(d_run, d_after, alpha)
         pos = position(np.asarray(r, float), after, runner, u)
-        margin = {"ratio": lead["ratio"], "position": pos, "t": lead["t"], "critical": lead["critical"],
-                  "significant": lead["significant"], "d_runner": d_run.tolist(),
-                  "passed": bool(pos >= MARGIN and lead["significant"])}
+        margin = {
+            "ratio": lead["ratio"],
+            "position": pos,
+            "t": lead["t"],
+            "critical": lead["critical"],
+            "significant": lead["significant"],
+            "d_runner": d_run.tolist(),
+            "passed": bool(pos >= MARGIN and lead["significant"]),
+        }
     residual = stats.residual_within_null(r, after, sd, loo)
-    return {"improvement": improvement, "margin": margin, "residual": residual,
-            "d_before": d_before.tolist(), "d_after": d_after.tolist(),
-            "passed": bool(improvement["significant"] and margin["passed"] and residual["within"])}
+    return {
+        "improvement": improvement,
+        "margin": margin,
+        "residual": residual,
+        "d_before": d_before.tolist(),
+        "d_after": d_after.tolist(),
+        "passed": bool(improvement["significant"] and margin["passed"] and residual["within"]),
+    }
 
 
-def sequential_level(alpha: float = LOOK_ALPHA, looks: tuple = LOOKS, draws: int = 400_000,
-                     seed: int = 20261219) -> float:
+def sequential_level(
+    alpha: float = LOOK_ALPHA, looks: tuple = LOOKS, draws: int = 400_000, seed: int = 20261219
+) -> float:
     """The chance that an effect which does not improve the fit is claimed at any look: the
     paired t-test of each look at nominal `alpha`, on log ratios that are normal with mean 0,
     the later looks reusing the earlier packings (Monte Carlo, `draws` sequences)."""
@@ -192,9 +242,11 @@ def borderline(record: dict) -> bool:
     if record["passed"]:
         return False
     imp, mar, res = record["improvement"], record["margin"], record["residual"]
-    return bool(imp["mean_log_ratio"] > 0  # significant or not, it improves on average
-                and (mar["passed"] or mar["position"] >= NARROW_MARGIN)
-                and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL))
+    return bool(
+        imp["mean_log_ratio"] > 0  # significant or not, it improves on average
+        and (mar["passed"] or mar["position"] >= NARROW_MARGIN)
+        and (res["within"] or res["p_bonferroni"] >= NARROW_RESIDUAL)
+    )
 
 
 def choose_variant(within: list[bool], distance: list[float]) -> int:
@@ -222,5 +274,278 @@ def outcome(single: dict, pair: dict | None) -> str:
 def needs_pair(single: dict) -> bool:
     """Pairs are tried when the best single effect is real (it improves the fit and beats the
     runner-up) but leaves a significant residual."""
-    return bool(single["improvement"]["significant"] and single["margin"]["passed"]
-                and not single["residual"]["within"])
+    return bool(
+        single["improvement"]["significant"]
+        and single["margin"]["passed"]
+        and not single["residual"]["within"]
+    )
+
+
+# ------------------------------------------------------------------------ the gate as a stage
+
+
+@dataclass(frozen=True)
+class Rerun:
+    """Effects rerun on held-out packings: `items` ((effect name, value), ...), the drags
+    behind them (`series`: the deck effects' drags, or the baseline's when only chain effects
+    are in `items`), the chain effects applied to them (`chain`, [(Effect, value)]) and the
+    features that gives (`rows`, one per packing)."""
+
+    items: tuple
+    series: tuple
+    chain: tuple
+    rows: np.ndarray
+
+
+@dataclass(frozen=True)
+class GateResult:
+    """The claim gate's outcome: `record` (what ``diagnosis.json`` holds under ``gate``: the
+    single effect's and the pair's conditions, the pairs fitted, the looks, the outcome);
+    `ensemble` with the baseline drags of the packings the later looks added; `heldout` the
+    held-out packings of the last look and `before` the baseline's features there; `reruns`
+    {effect, or "a+b" for a pair: its :class:`Rerun` at the last look}; `seconds`."""
+
+    record: dict
+    ensemble: Ensemble
+    heldout: tuple[int, ...]
+    before: np.ndarray
+    reruns: Mapping[str, Rerun]
+    seconds: float = 0.0
+
+    @property
+    def outcome(self) -> str:
+        return self.record["outcome"]
+
+    @property
+    def judged(self) -> Rerun | None:
+        """The rerun the outcome rests on: the pair's when a pair is named, else the single
+        candidate's (named or not); None when no candidate was rerun."""
+        if self.outcome == "pair":
+            return self.reruns["+".join(self.record["pair"]["effects"])]
+        single = self.record.get("single")
+        return None if single is None else self.reruns[single["effect"]]
+
+
+def candidates(ranking: Ranking, detect: dict | None) -> list[dict]:
+    """The ranked entries the gate may name: those of the physics the set-up shows (:func:`shown`)."""
+    seen_physics = shown(detect)
+    return [x for x in ranking.entries if seen_physics is None or x["physics"] in seen_physics]
+
+
+def rerun(
+    sim, obs: Observation, ensemble: Ensemble, heldout: Sequence[int], items, base: dict
+) -> Rerun:
+    """`items` [(Effect, value), ...] on the `heldout` packings: the deck effects' drags (one
+    more drag each, or the cache's), the chain effects applied to them exactly."""
+    deck = fx.deck_of([(e, v) for e, v in items if e.kind == "deck"], base)
+    chain = [(e, v) for e, v in items if e.kind == "chain"]
+    heldout = list(heldout)
+    series = sim.drags([(p, deck) for p in heldout]) if deck else ensemble.drags(heldout)
+    return Rerun(
+        tuple((e.name, v) for e, v in items),
+        tuple(series),
+        tuple(chain),
+        feature_matrix(obs, series, heldout, chain),
+    )
+
+
+def pick_variant(
+    sim,
+    obs: Observation,
+    ensemble: Ensemble,
+    heldout: Sequence[int],
+    ranking: Ranking,
+    entry: dict,
+    loo: np.ndarray,
+    base: dict,
+    log: Callable,
+) -> tuple[dict, Rerun]:
+    """The variant of `entry`'s physics that the held-out packings support: each variant,
+    fitted on the fit packings, is rerun on the held-out ones (chain variants: no drag);
+    the fit packings' best variant stands unless its residual there lies outside the null
+    spread while another's lies within (:func:`choose_variant`). The fit packings' chi2 ranks
+    the variants but cannot veto one: variants of one physics fit the level and the spread
+    alike and differ in a feature or two (a 2nd-order filter's drop shape), which the
+    residual test is made to see."""
+    family = ranking.variants.get(entry.get("physics"))
+    if not family:
+        return entry, rerun(
+            sim, obs, ensemble, heldout, [(fx.EFFECTS[entry["effect"]], entry["value"])], base
+        )
+    within, distance, runs = [], [], []
+    for y in family:  # the fit packings' order: family[0] is `entry`
+        runs.append(
+            rerun(sim, obs, ensemble, heldout, [(fx.EFFECTS[y["effect"]], y["value"])], base)
+        )
+        within.append(
+            bool(stats.residual_within_null(obs.r, runs[-1].rows, ranking.sd_fit, loo)["within"])
+        )
+        distance.append(log_distance(obs.r, runs[-1].rows, units(ranking.sd_fit, loo)))
+        log(
+            f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
+            f"null spread {'yes' if within[-1] else 'no'}, held-out log distance {distance[-1]:.2f}"
+        )
+    i = choose_variant(within, distance)
+    return {**family[i], "variants": entry.get("variants")}, runs[i]
+
+
+def pair_mean(obs: Observation, ensemble: Ensemble, ranking: Ranking, tables: Mapping, pair: dict):
+    """mean_at(v1, v2) for a pair: chain effects applied exactly to the fit packings' drags,
+    deck effects as their interpolated fingerprint shifts."""
+    effs = [fx.EFFECTS[n] for n in pair["effects"]]
+    fit_packings = ensemble.fit_packings
+
+    def mean_at(v1, v2):
+        chain = [(e, v) for e, v in zip(effs, (v1, v2)) if e.kind == "chain"]
+        mu = (
+            stats.colmean(feature_matrix(obs, ensemble.drags(fit_packings), fit_packings, chain))
+            if chain
+            else ranking.mean_fit.copy()
+        )
+        for e, v in zip(effs, (v1, v2)):
+            if e.kind == "deck":
+                mu = mu + fit.interp_shift(tables[e.name], fx.fit_coordinate(e, v))
+        return mu
+
+    return mean_at
+
+
+def look(
+    sim,
+    obs: Observation,
+    tested: MismatchTest,
+    ranking: Ranking,
+    cands: list[dict],
+    ensemble: Ensemble,
+    heldout: Sequence[int],
+    before: np.ndarray,
+    base: dict,
+    log: Callable,
+) -> tuple[dict, dict]:
+    """One look of the gate on the `heldout` packings (`before`: the baseline's features
+    there): the record {single, pairs, pair, outcome} and the reruns {label: Rerun}."""
+    loo, r, sd_fit = tested.loo, obs.r, ranking.sd_fit
+    best, runner = cands[0], (cands[1] if len(cands) > 1 else None)
+    log(f"diagnose: gate, {best['effect']} rerun on held-out packings {list(heldout)}")
+    best, after = pick_variant(sim, obs, ensemble, heldout, ranking, best, loo, base, log)
+    reruns = {best["effect"]: after}
+    run_after = None
+    if runner is not None and runner["explained"] > 0:
+        log(f"diagnose: gate, runner-up {runner['effect']} rerun on the held-out packings")
+        runner, run_after = pick_variant(
+            sim, obs, ensemble, heldout, ranking, runner, loo, base, log
+        )
+        reruns[runner["effect"]] = run_after
+        # the held-out packings arbitrate between the two: the fit packings ranked them,
+        # the packings the fit never saw decide which one is the candidate: the one the
+        # recording lies nearer on the axis between their held-out means (:func:`position`;
+        # features neither moves cancel from it, where they add noise to the distances)
+        if position(np.asarray(r, float), after.rows, run_after.rows, units(sd_fit, loo)) < 0:
+            best, runner, after, run_after = runner, best, run_after, after
+    single = judge(
+        r, sd_fit, before, after.rows, None if run_after is None else run_after.rows, loo
+    )
+    single["effect"], single["value"] = best["effect"], best["value"]
+    single["margin"]["runner_up"] = runner["effect"] if run_after is not None else None
+    out = {"single": single, "pairs": [], "pair": None}
+    if needs_pair(single):
+        effs = [fx.EFFECTS[x["effect"]] for x in cands[:PAIR_CANDIDATES] if x["explained"] > 0]
+        tables = tested.fingerprints.tables
+        pairs = fit.fit_pairs(effs, r, ranking.mean_fit, sd_fit, tables)
+        if pairs:
+            pairs[0] = fit.refine_pair(
+                pairs[0], r, sd_fit, pair_mean(obs, tested.ensemble, ranking, tables, pairs[0])
+            )
+        out["pairs"] = pairs[:5]
+        if pairs:
+            pb = pairs[0]
+            log(f"diagnose: gate, pair {' + '.join(pb['effects'])} rerun on the held-out packings")
+            both = rerun(
+                sim,
+                obs,
+                ensemble,
+                heldout,
+                [(fx.EFFECTS[n], v) for n, v in zip(pb["effects"], pb["values"])],
+                base,
+            )
+            reruns["+".join(pb["effects"])] = both
+            pj = judge(r, sd_fit, before, both.rows, after.rows, loo)
+            pj["effects"], pj["values"] = pb["effects"], pb["values"]
+            out["pair"] = pj
+    out["outcome"] = outcome(single, out["pair"])
+    return out, reruns
+
+
+def claim(
+    sim,
+    obs: Observation,
+    tested: MismatchTest,
+    ranking: Ranking,
+    detect: dict | None,
+    base: dict,
+    log: Callable = print,
+) -> GateResult:
+    """The claim gate on the tested ensemble's held-out packings (module docstring), with the
+    candidates the set-up shows (:func:`candidates`), judged at the looks of :data:`LOOKS`: a
+    narrowly failed call on the first look's held-out packings is judged again with more
+    (:func:`borderline`), their baseline drags simulated (numbered after every packing used)."""
+    t0 = time.monotonic()
+    ensemble = tested.ensemble
+    heldout = tuple(ensemble.heldout)
+    before = tested.X[-HELDOUT:]
+    cands = candidates(ranking, detect)
+    if not (cands and cands[0]["explained"] > 0):
+        log("diagnose: no effect this setup shows explains the mismatch")
+        record = {
+            "outcome": "unidentified",
+            "single": None,
+            "pair": None,
+            "pairs": [],
+            "looks": [],
+            "reason": "no effect the setup shows explains the mismatch",
+        }
+        return GateResult(
+            record, ensemble, heldout, before, MappingProxyType({}), time.monotonic() - t0
+        )
+    looks = []
+    while True:
+        out, reruns = look(sim, obs, tested, ranking, cands, ensemble, heldout, before, base, log)
+        s = out["single"]
+        looks.append(
+            {
+                "heldout": list(heldout),
+                "outcome": out["outcome"],
+                "effect": s["effect"],
+                "t": s["improvement"]["t"],
+                "critical": s["improvement"]["critical"],
+                "margin": s["margin"]["ratio"],
+                "margin_t": s["margin"].get("t"),
+                "margin_position": s["margin"]["position"],
+                "residual_p": s["residual"]["p_bonferroni"],
+            }
+        )
+        last = len(heldout) >= LOOKS[-1]
+        narrow = out["outcome"] == "unidentified" and (
+            borderline(s) or (out["pair"] is not None and borderline(out["pair"]))
+        )
+        if last or not narrow:
+            if narrow:
+                log(
+                    f"diagnose: gate still borderline at the budget of {LOOKS[-1]} held-out packings"
+                )
+            break
+        # the next look: held-out packings up to the next of LOOKS, numbered after every
+        # packing used so far, with their baseline drags
+        h = len(heldout)
+        first = ensemble.n + h - HELDOUT
+        new = list(range(first, first + next(n for n in LOOKS if n > h) - h))
+        log(
+            f"diagnose: gate borderline on {h} held-out packings; adding packings {new[0]}-{new[-1]}"
+        )
+        ensemble = baseline(sim, new, ensemble, log=lambda *a: None)
+        heldout = heldout + tuple(new)
+        before = np.vstack([before, feature_matrix(obs, ensemble.drags(new), new)])
+    out["looks"] = looks
+    return GateResult(
+        out, ensemble, heldout, before, MappingProxyType(reruns), time.monotonic() - t0
+    )

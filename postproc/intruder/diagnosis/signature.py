@@ -18,14 +18,16 @@ Features of T(t), t measured from the drag start (see recording.detect_start):
 - trend: slope of the drop peaks' heights against time, relative to their mean
   (the paper sees the peaks decay along the box);
 - spectrum: shares of the linearly detrended trace's power (``scipy.signal.periodogram``,
-  the DC bin excluded from the total) in the bands 0-10, 10-50, 50-200 Hz.
+  the DC bin excluded from the total) in the bands 0-10, 10-50, 50-100, 100-200 and 200-500 Hz
+  (a band wholly above the Nyquist frequency: NaN). A load cell's low-pass takes the power of
+  the upper bands, in proportion to its response there; a gain leaves the shares alone.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy import signal as sps
 
-BANDS_HZ = ((0, 10), (10, 50), (50, 200))
+BANDS_HZ = ((0, 10), (10, 50), (50, 100), (100, 200), (200, 500))
 
 
 def find_drops(t: np.ndarray, f: np.ndarray, drop_min: float) -> list[tuple[int, int]]:
@@ -75,10 +77,13 @@ def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> di
     slopes = []
     for (_, q), (p_next, _) in zip(drops[:-1], drops[1:]):
         if p_next - q >= 3:
-            slopes.append(np.polyfit(t[q:p_next + 1], f[q:p_next + 1], 1)[0])
+            slopes.append(np.polyfit(t[q : p_next + 1], f[q : p_next + 1], 1)[0])
     out = {
-        "mean": float(f.mean()), "p10": float(np.percentile(f, 10)), "p50": float(np.percentile(f, 50)),
-        "p90": float(np.percentile(f, 90)), "p99": p99,
+        "mean": float(f.mean()),
+        "p10": float(np.percentile(f, 10)),
+        "p50": float(np.percentile(f, 50)),
+        "p90": float(np.percentile(f, 90)),
+        "p99": p99,
         "drop_rate_hz": len(drops) / duration if duration > 0 else np.nan,
         "drop_mean": float(sizes.mean()) if len(sizes) else 0.0,
         "drop_median": float(np.median(sizes)) if len(sizes) else 0.0,
@@ -88,14 +93,17 @@ def signature(t: np.ndarray, f: np.ndarray, drop_min: float | None = None) -> di
         "loading_slope": float(np.median(slopes)) if slopes else np.nan,
         "first_peak": float(peaks_f[0]) if len(drops) else np.nan,
         "first_peak_time": float(peaks_t[0] - t[0]) if len(drops) else np.nan,
-        "peak_trend": (float(np.polyfit(peaks_t, peaks_f, 1)[0] / peaks_f.mean())
-                       if len(drops) >= 3 and peaks_f.mean() != 0 else np.nan),
+        "peak_trend": (
+            float(np.polyfit(peaks_t, peaks_f, 1)[0] / peaks_f.mean())
+            if len(drops) >= 3 and peaks_f.mean() != 0
+            else np.nan
+        ),
     }
     fs = 1.0 / float(np.median(np.diff(t)))
     freq, power = sps.periodogram(f, fs=fs, window="boxcar", detrend="linear", scaling="spectrum")
     total = power[1:].sum() or 1.0
     for lo, hi in BANDS_HZ:
         band = (freq > lo) & (freq <= hi)
-        out[f"power_{lo}_{hi}"] = float(power[band].sum() / total)
+        # a band above the Nyquist frequency holds nothing of the trace: no feature
+        out[f"power_{lo}_{hi}"] = float(power[band].sum() / total) if band.any() else np.nan
     return out
-

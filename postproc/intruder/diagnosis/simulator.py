@@ -1,18 +1,17 @@
-"""Stage 1 of the diagnosis: the model's drags, settled and dragged by LIGGGHTS, cached on disk.
+"""The diagnosis's simulator: the model's drags, settled and dragged by LIGGGHTS, cached on disk.
 
 The drags of a setup live in ``<cache>/<setup>-<key>/drags/``, where the key hashes the setup,
 the ``--set`` values **and the model itself**: the content of every deck in ``inputs/`` and of
 the driver binary and styles library. A changed deck or a rebuilt driver therefore never
 serves stale drags; it gets a new folder. ``setup.json`` there records what the key was made of.
 
-The packings (the settles: 119 of them made 1.4 of the 6.4 h of run time that the proofs'
-cache held on 2026-12-20) live in
+The packings (the settles, a good part of a cache's run time) live in
 ``<cache>/<setup>-settle-<key>/packings/``, keyed the same way over the files a settle can
 read: every deck but :data:`DRAG_ONLY_DECKS` (``drag.in``, which ``settle.in`` never reads),
 the driver and the styles library. A change of what the drag writes or does then reruns the
 drags on the packings already settled; any other deck change, a new deck included, resettles.
 
-Each run is one folder (:func:`intruder.runs.run_stage`) holding ``meta.json``. A folder whose
+Each run is one folder (:func:`intruder.stage.run_stage`) holding ``meta.json``. A folder whose
 ``meta.json`` or ``series.csv`` cannot be read is a corrupt cache entry: it is named in the
 log, removed and run again (never a traceback). One process at a time works in a run folder
 (file locks), so several diagnoses and proofs may share a cache.
@@ -31,15 +30,23 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import runs
-from .recording import SPIN
+from ..decks import deck_defaults
+from ..files import write_json_atomic
+from ..paths import find_driver, find_inputs
+from ..schema import INTRUDER_X, SPIN, TENSION, TETHER_X, TIME
+from ..seeds import packing_seeds
+from ..stage import package_version, run_stage
 
 # drag-stage variables of every diagnosis drag: no force chains (not used, and they cost);
 # the out-of-bed stop relaxed, because under the calibration's 0.13 m of grains an intruder can
 # surface (the segregation the paper reports) and a recording would show that, not stop
 DRAG_DEFAULTS = {"chains_every": 1000000, "out_of_bed": -20}
-SERIES_COLUMNS = ["time_s", "tension_N", "tether_x_m", "intruder_x_m"]
-SPIN_COLUMN = SPIN  # the intruder's spin about y (the drag's rolling axis), when the deck writes it
+SERIES_COLUMNS = [
+    TIME,
+    TENSION,
+    TETHER_X,
+    INTRUDER_X,
+]  # and the spin (SPIN), when the deck writes it
 # decks only the drag stage reads: they do not enter the packings' key
 DRAG_ONLY_DECKS = ("drag.in",)
 # PREPARE: "a,b" in a drag's variables names those of them that act from the pour on: its
@@ -69,14 +76,15 @@ def _name(variables: dict) -> str:
     return "_".join(f"{k}={_value_name(v)}" for k, v in sorted(variables.items()))
 
 
-def model_files(inputs: Path | None = None, driver: Path | None = None,
-                stage: str = "drag") -> list[Path]:
+def model_files(
+    inputs: Path | None = None, driver: Path | None = None, stage: str = "drag"
+) -> list[Path]:
     """The files whose content defines the model: the decks, the driver and its styles library.
     `stage` "settle": without :data:`DRAG_ONLY_DECKS` (what a packing can depend on)."""
     if stage not in ("drag", "settle"):
         raise ValueError(f"model_files: stage must be drag or settle (got {stage!r})")
-    driver = Path(driver or runs.find_driver())
-    inputs = Path(inputs or runs.find_inputs(driver=driver))  # the decks installed with it
+    driver = Path(driver or find_driver())
+    inputs = Path(inputs or find_inputs(driver=driver))  # the decks installed with it
     decks = sorted(inputs.glob("*.in"))
     if stage == "settle":
         decks = [f for f in decks if f.name not in DRAG_ONLY_DECKS]
@@ -96,43 +104,89 @@ def model_hash(inputs: Path | None = None, driver: Path | None = None, stage: st
     return h.hexdigest()[:16]
 
 
-def deck_variables(inputs: Path | None = None) -> set[str]:
-    """Every ``variable NAME index`` the decks declare: the names ``--set`` may give."""
-    names = set()
-    for f in Path(inputs or runs.find_inputs()).glob("*.in"):
-        for line in f.read_text().splitlines():
-            w = line.split()
-            if len(w) >= 3 and w[0] == "variable" and w[2] == "index":
-                names.add(w[1])
-    return names
+def read_series(folder: Path) -> pd.DataFrame:
+    """A drag's series.csv: the columns the diagnosis reads (:data:`SERIES_COLUMNS`, and the
+    spin when written). Raises ValueError, OSError or a pandas ParserError if unusable."""
+    s = pd.read_csv(folder / "series.csv", usecols=lambda c: c in SERIES_COLUMNS or c == SPIN)
+    missing = [c for c in SERIES_COLUMNS if c not in s.columns]
+    if missing:
+        raise ValueError(f"no column(s) {', '.join(missing)}")
+    if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
+        raise ValueError(f"{len(s)} rows, or non-finite values")
+    return s
 
 
 class Simulator:
-    """Settles and drags of one setup, cached in `cache`/<setup>-<key>/."""
+    """Settles and drags of one setup, cached in `cache`/<setup>-<key>/; runs another cache
+    already holds (`shared`: prepared set-ups, read-only) are read from there."""
 
-    def __init__(self, cache: Path, setup: str = "calibration", settings: dict | None = None,
-                 jobs: int = 1, log=print, model: str | None = None, settle_model: str | None = None):
+    def __init__(
+        self,
+        cache: Path,
+        setup: str = "calibration",
+        settings: dict | None = None,
+        jobs: int = 1,
+        log=print,
+        model: str | None = None,
+        settle_model: str | None = None,
+        shared: tuple | list = (),
+    ):
         """`model`, `settle_model`: the hashes of the drag's and the settle's model files
         (default: :func:`model_hash` of the present decks and driver; given, e.g. in tests,
-        `settle_model` defaults to `model`)."""
+        `settle_model` defaults to `model`). `shared`: caches of the same layout (made by
+        ``intruder-diagnose prepare``) whose finished runs are used as they are, never written."""
         self.setup = setup
         self.settings = dict(settings or {})
         self.model = model or model_hash()
         self.settle_model = settle_model or (model if model else model_hash(stage="settle"))
-        self.root = Path(cache) / f"{setup}-{_key({'setup': setup, **self.settings, 'model': self.model})}"
-        self.settle_root = Path(cache) / (
-            f"{setup}-settle-{_key({'setup': setup, **self.settings, 'model': self.settle_model})}")
-        for root, stage, h in ((self.root, "drag", self.model),
-                               (self.settle_root, "settle", self.settle_model)):
+        self.root, self.settle_root = self.roots(cache)
+        self.shared = [self.roots(c) for c in shared]
+        for root, stage, h in (
+            (self.root, "drag", self.model),
+            (self.settle_root, "settle", self.settle_model),
+        ):
             root.mkdir(parents=True, exist_ok=True)
-            runs.write_json_atomic(root / "setup.json", {
-                "setup": setup, "settings": self.settings, "stage": stage, "model_hash": h,
-                "model_files": [str(f) for f in model_files(stage=stage)],
-                "package_version": runs.package_version()})
+            write_json_atomic(
+                root / "setup.json",
+                {
+                    "setup": setup,
+                    "settings": self.settings,
+                    "stage": stage,
+                    "model_hash": h,
+                    "model_files": [str(f) for f in model_files(stage=stage)],
+                    "package_version": package_version(),
+                },
+            )
         self.jobs = jobs
         self.log = log
         self.ran = 0  # LIGGGHTS runs started by this object (0: everything came from the cache)
         self._retried: set[str] = set()
+
+    def roots(self, cache: Path) -> tuple[Path, Path]:
+        """The drags' and the packings' folders of this setup, settings and model in `cache`."""
+        return (
+            Path(cache)
+            / f"{self.setup}-{_key({'setup': self.setup, **self.settings, 'model': self.model})}",
+            Path(cache)
+            / (
+                f"{self.setup}-settle-"
+                f"{_key({'setup': self.setup, **self.settings, 'model': self.settle_model})}"
+            ),
+        )
+
+    def _shared(self, folder: Path, root: Path, index: int) -> Path | None:
+        """The finished counterpart of `folder` (under `root`, the own cache's drag or settle
+        root) in a shared cache, or None. Read-only: nothing there is changed."""
+        rel = folder.relative_to(root)
+        for roots in self.shared:
+            other = roots[index] / rel
+            try:
+                meta = json.loads((other / "meta.json").read_text())
+            except (ValueError, OSError):
+                continue
+            if isinstance(meta, dict) and meta.get("status") == "ok":
+                return other
+        return None
 
     # ------------------------------------------------------------ folder state
     def _meta(self, folder: Path) -> dict | None:
@@ -173,21 +227,52 @@ class Simulator:
     def packing(self, p: int, variables: dict | None = None) -> Path:
         """Packing p settled by the baseline deck, or with `variables` (a prepared effect)."""
         folder = self.packing_folder(p, variables)
+        shared = self._shared(folder, self.settle_root, 1)
+        if shared is not None and (shared / "packing.restart").exists():
+            return shared / "packing.restart"
         with self._locked(folder):
             if not self._done(folder) or not (folder / "packing.restart").exists():
                 self.ran += 1
-                meta = runs.run_stage("settle", folder, {"setup": self.setup, **self.settings,
-                                                         **(variables or {}), **runs.packing_seeds(p)})
+                meta = run_stage(
+                    "settle",
+                    folder,
+                    {"setup": self.setup, **self.settings, **(variables or {}), **packing_seeds(p)},
+                )
                 if meta["status"] != "ok":
-                    raise CacheError(f"settle of packing {p} ({folder}) failed: {meta.get('error')}")
+                    raise CacheError(
+                        f"settle of packing {p} ({folder}) failed: {meta.get('error')}"
+                    )
         return folder / "packing.restart"
 
+    def finished_packing(self, p: int, variables: dict | None = None) -> Path | None:
+        """The folder of packing `p` (settled with `variables`) where it is finished: a shared
+        cache's, else this cache's; None when it is in neither."""
+        folder = self.packing_folder(p, variables)
+        shared = self._shared(folder, self.settle_root, 1)
+        if shared is not None:
+            return shared
+        return folder if self._done(folder) else None
+
     def packing_folder(self, p: int, variables: dict | None = None) -> Path:
-        return self.settle_root / "packings" / (f"{_name(variables)}/" if variables else "") / f"p{p:03d}"
+        return (
+            self.settle_root
+            / "packings"
+            / (f"{_name(variables)}/" if variables else "")
+            / f"p{p:03d}"
+        )
 
     def cached(self, p: int, variables: dict) -> bool:
-        """Whether the drag of packing `p` with `variables` is in the cache, finished."""
-        return self._done(self.drag_folder(p, variables))
+        """Whether the drag of packing `p` with `variables` is in the cache (or a shared one), finished."""
+        return self.finished_drag(p, variables) is not None
+
+    def finished_drag(self, p: int, variables: dict) -> Path | None:
+        """The folder of the drag of packing `p` with `variables` where it is finished: a
+        shared cache's, else this cache's; None when it is in neither."""
+        folder = self.drag_folder(p, variables)
+        shared = self._shared(folder, self.root, 0)
+        if shared is not None:
+            return shared
+        return folder if self._done(folder) else None
 
     def drag_folder(self, p: int, variables: dict) -> Path:
         return self.root / "drags" / (_name(variables) if variables else "baseline") / f"p{p:03d}"
@@ -196,6 +281,9 @@ class Simulator:
         """The drag's series (time, tension, tether and intruder positions, and the intruder's
         spin when the deck writes it) of packing p."""
         folder = self.drag_folder(p, variables)
+        shared = self._shared(folder, self.root, 0)
+        if shared is not None:
+            return read_series(shared)
         for attempt in (0, 1):
             if not self._done(folder):
                 deck = {k: v for k, v in variables.items() if k != PREPARE}
@@ -205,18 +293,15 @@ class Simulator:
                 with self._locked(folder):
                     self._drag(p, deck, folder, packing)
             try:
-                s = pd.read_csv(folder / "series.csv",
-                                usecols=lambda c: c in SERIES_COLUMNS or c == SPIN_COLUMN)
-                missing = [c for c in SERIES_COLUMNS if c not in s.columns]
-                if missing:
-                    raise ValueError(f"no column(s) {', '.join(missing)}")
-                if len(s) < 2 or not np.isfinite(s.to_numpy(float)).all():
-                    raise ValueError(f"{len(s)} rows, or non-finite values")
-                return s
+                return read_series(folder)
             except (ValueError, OSError, pd.errors.ParserError) as e:
                 if attempt:
-                    raise CacheError(f"drag {folder}: series.csv unreadable after a rerun ({e})") from None
-                self.log(f"diagnose: corrupt cache entry {folder / 'series.csv'} ({e}); running it again")
+                    raise CacheError(
+                        f"drag {folder}: series.csv unreadable after a rerun ({e})"
+                    ) from None
+                self.log(
+                    f"diagnose: corrupt cache entry {folder / 'series.csv'} ({e}); running it again"
+                )
                 shutil.rmtree(folder, ignore_errors=True)
         raise AssertionError("unreachable")
 
@@ -230,21 +315,40 @@ class Simulator:
             raise CacheError(f"drag {folder} failed: {self._failed(folder)}")
         self._retried.add(key)
         self.ran += 1
-        meta = runs.run_stage("drag", folder, {"setup": self.setup, **self.settings,
-                                               **DRAG_DEFAULTS, **variables, "packing": packing})
+        meta = run_stage(
+            "drag",
+            folder,
+            {
+                "setup": self.setup,
+                **self.settings,
+                **DRAG_DEFAULTS,
+                **variables,
+                "packing": packing,
+            },
+        )
         if meta["status"] != "ok":
             raise CacheError(f"drag {folder} failed: {meta.get('error')}")
 
     def drags(self, jobs: list[tuple[int, dict]]) -> list[pd.DataFrame]:
-        """Several drags, `self.jobs` at a time (settles first, so no packing is settled twice).
-        While any of them is not cached, a tqdm bar on stderr counts the settles and drags."""
+        """Several drags, `self.jobs` at a time (the packings of the drags not yet finished
+        settled first, so no packing is settled twice). While any of them is not finished, a
+        tqdm bar on stderr counts the settles and drags."""
         from tqdm import tqdm
-        packings = sorted({p for p, _ in jobs})
-        missing = (sum(not self._done(self.packing_folder(p)) for p in packings)
-                   + sum(not self.cached(p, v) for p, v in jobs))
-        bar = tqdm(total=len(packings) + len(jobs), desc=f"diagnose: {missing} model runs to do",
-                   unit="run", file=sys.stderr, disable=missing == 0, ncols=100,
-                   ascii=not sys.stderr.isatty(), dynamic_ncols=False)
+
+        packings = sorted({p for p, v in jobs if self.finished_drag(p, v) is None})
+        missing = sum(self.finished_packing(p) is None for p in packings) + sum(
+            self.finished_drag(p, v) is None for p, v in jobs
+        )
+        bar = tqdm(
+            total=len(packings) + len(jobs),
+            desc=f"diagnose: {missing} model runs to do",
+            unit="run",
+            file=sys.stderr,
+            disable=missing == 0,
+            ncols=100,
+            ascii=not sys.stderr.isatty(),
+            dynamic_ncols=False,
+        )
 
         def counted(f):
             def run(*args):
@@ -252,6 +356,7 @@ class Simulator:
                     return f(*args)
                 finally:
                     bar.update(1)
+
             return run
 
         with bar, ThreadPoolExecutor(self.jobs) as pool:
@@ -259,6 +364,8 @@ class Simulator:
             return list(pool.map(lambda j: counted(self.drag)(*j), jobs))
 
     def base_settings(self) -> dict:
-        """The spring stiffness and drag rate the deck uses (the effects are relative to them)."""
-        base = {"K": 20000.0, "V": 1.0} if self.setup == "calibration" else {"K": 1000.0, "V": 1.0}
-        return {**base, **{k: float(v) for k, v in self.settings.items() if k in ("K", "V")}}
+        """The spring stiffness K, drag rate V and grain density rho the drag uses (the effects
+        are relative to them): the decks' defaults for this setup (:func:`deck_defaults`), or
+        the ``--set`` values."""
+        base = deck_defaults(self.setup)
+        return {k: float(self.settings.get(k, base[k])) for k in ("K", "V", "rho")}

@@ -3,7 +3,7 @@
 A study's run folders (restart files, full series, logs) are large and stay out of git.
 When a run finishes, :func:`save` writes ``<archive>/<run key>.json.gz``: its ``meta.json``
 (parameters, seeds, wall time, ranks, grain count), its summary (``drag.txt`` or
-``settle.txt``), for a drag the measures of :func:`intruder.paper.analysis.run_measures`
+``settle.txt``), for a drag the measures of :func:`intruder.measures.run_measures`
 computed from the *full* series plus a few point readings (the spring extension at given
 times, Fig. 5), and the series downsampled to at most ``MAX_ROWS`` rows at 6 significant
 digits. A drag's archive is 10-40 kB.
@@ -26,17 +26,36 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import events as ev
-from .. import runs
+from . import events as ev
+from .files import RunFileError, read_fast, read_summary
+from .measures import READING_KEYS, arrival_time, dump_measures, run_measures
 
 MAX_ROWS = 400
 #: the columns of the downsampled series kept in an archive: what the figures, Fig. 5's
 #: extension and the hypotheses read (the full series stays in the run folder)
-SERIES_COLUMNS = ("time_s", "tether_x_m", "intruder_x_m", "intruder_z_m", "intruder_vx_m_s",
-                  "tension_N", "f_intr_x_N", "contacts", "w_spring_J", "w_bulk_J",
-                  "w_bulk_fraction", "chains", "chains_short", "chains_long", "f_sf_N",
-                  "solid_fraction", "froude", "depth_m", "f_damp_x_N", "f_neigh_x_N",
-                  "intruder_wy_rad_s")
+SERIES_COLUMNS = (
+    "time_s",
+    "tether_x_m",
+    "intruder_x_m",
+    "intruder_z_m",
+    "intruder_vx_m_s",
+    "tension_N",
+    "f_intr_x_N",
+    "contacts",
+    "w_spring_J",
+    "w_bulk_J",
+    "w_bulk_fraction",
+    "chains",
+    "chains_short",
+    "chains_long",
+    "f_sf_N",
+    "solid_fraction",
+    "froude",
+    "depth_m",
+    "f_damp_x_N",
+    "f_neigh_x_N",
+    "intruder_wy_rad_s",
+)
 SUFFIX = ".json.gz"
 #: 1: measures from series.csv alone; 2: events (sticks, peaks) from fast.csv, kept as tables
 FORMAT = 2
@@ -49,12 +68,43 @@ def path_for(archive_dir: Path, key: str) -> Path:
     return Path(archive_dir) / (key + SUFFIX)
 
 
-def keys(archive_dir: Path) -> set[str]:
-    """Run keys (e.g. ``k1000_v0.25/p00``) with an archive under `archive_dir`."""
+def keys(archive_dir: Path, verified: bool = False) -> set[str]:
+    """Run keys (e.g. ``k1000_v0.25/p00``) with an archive under `archive_dir`; with
+    `verified`, only those whose archive reads whole (a file cut short, by a full disk or a
+    copy, is not a finished run)."""
     root = Path(archive_dir)
-    if not root.exists():
+    if not root.is_dir():
         return set()
-    return {str(p.relative_to(root))[: -len(SUFFIX)] for p in root.rglob("*" + SUFFIX)}
+    found = {str(p.relative_to(root))[: -len(SUFFIX)] for p in root.rglob("*" + SUFFIX)}
+    return {k for k in found if not verified or _readable(path_for(root, k))}
+
+
+def _read(path: Path) -> dict:
+    """The JSON record of an archive file, or RunFileError naming it."""
+    try:
+        with gzip.open(path, "rt") as f:
+            record = json.load(f)
+    except FileNotFoundError:
+        raise RunFileError(f"{path}: no such archive file") from None
+    except (OSError, EOFError, UnicodeDecodeError, ValueError) as e:
+        raise RunFileError(
+            f"{path} is not a whole archive ({e.__class__.__name__}: {e}): remove "
+            "it, and run the study with --archive again to redo that run"
+        ) from None
+    if not isinstance(record, dict) or "meta" not in record:
+        raise RunFileError(
+            f"{path} is not an archive record (no 'meta'): remove it, and run "
+            "the study with --archive again to redo that run"
+        )
+    return record
+
+
+def _readable(path: Path) -> bool:
+    try:
+        _read(path)
+    except RunFileError:
+        return False
+    return True
 
 
 def has(archive_dir: Path, key: str) -> bool:
@@ -130,24 +180,31 @@ def record(folder: Path, key: str, extra: dict | None = None) -> dict:
     folder = Path(folder)
     meta = json.loads((folder / "meta.json").read_text())
     if meta.get("status") != "ok":
-        raise ValueError(f"{folder}: only finished runs are archived (status {meta.get('status')!r})")
+        raise ValueError(
+            f"{folder}: only finished runs are archived (status {meta.get('status')!r})"
+        )
     out = {"format": FORMAT, "key": key, "meta": meta, "extra": extra or {}}
     if meta.get("stage") == "drag":
-        from ..paper.analysis import run_measures  # the paper package reads series, not runs
         series = pd.read_csv(folder / "series.csv")
-        summary = runs.read_summary(folder / "drag.txt")
+        summary = read_summary(folder / "drag.txt")
         fast_path = folder / "fast.csv"
-        fast = runs.read_fast(fast_path) if fast_path.exists() else ev.fast_from_series(series)
+        fast = read_fast(fast_path) if fast_path.exists() else ev.fast_from_series(series)
         events = ev.drag_events(fast, summary)
         measures = run_measures(series, summary, events=events)
         measures.update(drag_extras(series))
-        from ..paper.figure5 import drag_measures as figure5_measures  # where the drag dumped frames
-        measures.update(figure5_measures(folder, summary))
+        measures.update(dump_measures(folder, summary))  # where the drag dumped frames
         cols = [c for c in SERIES_COLUMNS if c in series]
-        out.update(summary=summary, measures=measures, series_rows=len(series), fast_rows=len(fast),
-                   series=downsample(series[cols]), sticks=events["sticks"], peaks=events["peaks"])
+        out.update(
+            summary=summary,
+            measures=measures,
+            series_rows=len(series),
+            fast_rows=len(fast),
+            series=downsample(series[cols]),
+            sticks=events["sticks"],
+            peaks=events["peaks"],
+        )
     else:
-        out["summary"] = runs.read_summary(folder / "settle.txt")
+        out["summary"] = read_summary(folder / "settle.txt")
     return out
 
 
@@ -160,18 +217,26 @@ def save(archive_dir: Path, key: str, folder: Path, extra: dict | None = None) -
     out = path_for(archive_dir, key)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
-    with gzip.open(tmp, "wt", compresslevel=9) as f:
-        json.dump(_clean(rec), f, sort_keys=True)
-    tmp.replace(out)
+    try:
+        with gzip.open(tmp, "wt", compresslevel=9) as f:
+            json.dump(_clean(rec), f, sort_keys=True)
+        tmp.replace(out)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
     return out
 
 
 def load(archive_dir: Path, key: str) -> dict:
-    """The archived record; ``record["series"]`` as a DataFrame for drags."""
-    with gzip.open(path_for(archive_dir, key), "rt") as f:
-        record = json.load(f)
+    """The archived record; ``record["series"]`` as a DataFrame for drags. RunFileError
+    naming the file when it is not a whole archive."""
+    path = path_for(archive_dir, key)
+    record = _read(path)
     if record.get("format") not in FORMATS:
-        raise ValueError(f"{key}: archive format {record.get('format')} (expected one of {FORMATS})")
+        raise RunFileError(
+            f"{path}: archive format {record.get('format')} (this package reads "
+            f"{', '.join(map(str, FORMATS))})"
+        )
     for table in ("series", "sticks", "peaks"):
         if table in record:
             record[table] = pd.read_csv(io.StringIO(record[table]))
@@ -195,14 +260,13 @@ def measures_row(record: dict) -> dict:
     if not np.isfinite(row.get("traverse_time_s", 0.0)) and "series" in record:
         # archived before the arrival between two samples was interpolated: the archived
         # series keeps the last row, which is all arrival_time reads besides drag.txt
-        from ..paper.analysis import arrival_time
         s = record["series"]
         if isinstance(s, str):
             s = pd.read_csv(io.StringIO(s), usecols=["time_s", "intruder_x_m"])
-        row["traverse_time_s"] = arrival_time(s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(),
-                                              record["summary"])
+        row["traverse_time_s"] = arrival_time(
+            s["time_s"].to_numpy(), s["intruder_x_m"].to_numpy(), record["summary"]
+        )
     if record.get("summary", {}).get("readings", 1) == 0:  # archived before analysis knew it
-        from ..paper.analysis import READING_KEYS
         for k in READING_KEYS:
             row[k] = np.nan
     key = record["key"]
@@ -217,13 +281,13 @@ def measures_row(record: dict) -> dict:
 
 def study_measures(archive_dir: Path, prefix: str = "") -> pd.DataFrame:
     """One row per archived drag whose key starts with `prefix` (the same columns as
-    intruder.paper.analysis.study_measures, plus the extras, wall time and core-h)."""
+    intruder.paper.analysis.study_measures from run folders, plus the extras, wall time and
+    core-h)."""
     rows = []
     for key in sorted(keys(archive_dir)):
         if not key.startswith(prefix):
             continue
-        with gzip.open(path_for(archive_dir, key), "rt") as f:
-            rec = json.load(f)
+        rec = _read(path_for(archive_dir, key))
         if rec["meta"].get("stage") != "drag":
             continue
         rows.append(measures_row({**rec, "key": key}))
