@@ -36,7 +36,9 @@ target_compile_definitions(test_process PRIVATE
   INTRUDER_MPIEXEC="${MPIEXEC_EXECUTABLE}"
   INTRUDER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_process liggghts-intruder)
-gtest_discover_tests(test_process PROPERTIES TIMEOUT 300 LABELS slow)
+# two mpiruns started at the same instant can fail in OpenMPI 4.1's ORTE ("Data unpack would
+# read past end of buffer", show_help.c): the tests that launch mpirun share one lock
+gtest_discover_tests(test_process PROPERTIES TIMEOUT 300 LABELS slow RESOURCE_LOCK mpirun)
 
 add_executable(test_compute_intruder_work test_compute_intruder_work.cpp mpi_main.cpp)
 target_link_libraries(test_compute_intruder_work PRIVATE liggghts_session GTest::gtest)
@@ -48,7 +50,8 @@ target_compile_definitions(test_compute_force_chains PRIVATE
   INTRUDER_DRIVER="$<TARGET_FILE:liggghts-intruder>"
   INTRUDER_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 add_dependencies(test_compute_force_chains liggghts-intruder)
-gtest_discover_tests(test_compute_force_chains DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS liggghts)
+gtest_discover_tests(test_compute_force_chains DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 300 LABELS liggghts RESOURCE_LOCK mpirun)
 
 add_executable(test_compute_intruder_window test_compute_intruder_window.cpp mpi_main.cpp)
 target_link_libraries(test_compute_intruder_window PRIVATE liggghts_session GTest::gtest)
