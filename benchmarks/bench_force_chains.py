@@ -787,7 +787,7 @@ def main():
         table.append(row)
 
     print()
-    print(f"machine:  nproc {h.nproc()}, CPU {h.cpu_model()}, " f"load avg {h.loadavg()} (at end)")
+    print(f"machine:  nproc {h.nproc()}, CPU {h.cpu_model()}, load avg {h.loadavg()} (at end)")
     print(
         f"runs:     {args.steps} steps each, {args.repeats} repeats (+{args.warmup} "
         f"warm-up), drag K = 1000 N/m, V = 0.5 m/s, single rank; medians"

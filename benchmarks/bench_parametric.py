@@ -454,9 +454,7 @@ def main():
         f"  settle, per packing            {settle_ch:8.4f} core-h "
         f"({smeta['wall_time_s']:.0f} s on {smeta['ranks']} ranks)"
     )
-    print(
-        f"  one drag at each of the {len(rows)} rates {drag_ch:8.4f} core-h " f"(K = {K}, 2 ranks)"
-    )
+    print(f"  one drag at each of the {len(rows)} rates {drag_ch:8.4f} core-h (K = {K}, 2 ranks)")
     total = n_set * settle_ch + n_drag_sets * drag_ch
     print(f"  {n_set} settles                      {n_set * settle_ch:8.3f} core-h")
     print(

@@ -124,23 +124,30 @@ def read_json(path: Path, what: str = "") -> dict:
     return data
 
 
-def read_series(path: Path):
-    """A run's series.csv as a DataFrame, or RunFileError naming the file."""
-    import numpy as np
+def _read_csv(path: Path, why: str = ""):
+    """`path` read by pandas, or RunFileError naming it (missing: the run did not finish;
+    unreadable: `why` follows the advice to run the study again)."""
     import pandas as pd
 
-    path = Path(path)
     try:
-        df = pd.read_csv(path)
+        return pd.read_csv(path)
     except FileNotFoundError:
         raise RunFileError(
-            f"{path} is missing: the run did not finish; run the study again " "to redo it"
+            f"{path} is missing: the run did not finish; run the study again to redo it"
         ) from None
     except Exception as e:  # pandas raises several kinds
         raise RunFileError(
-            f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study "
-            "again to redo it (a changed output no longer counts as finished)"
+            f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study again to redo it"
+            + why
         ) from None
+
+
+def read_series(path: Path):
+    """A run's series.csv as a DataFrame, or RunFileError naming the file."""
+    import numpy as np
+
+    path = Path(path)
+    df = _read_csv(path, " (a changed output no longer counts as finished)")
     missing = [c for c in TENSION_TRACE if c not in df.columns]
     if missing:
         raise RunFileError(
@@ -171,19 +178,9 @@ def read_series(path: Path):
 def read_fast(path: Path):
     """A run's fast.csv (the spring's channels at the events' rate) as a DataFrame, or
     RunFileError naming the file."""
-    import pandas as pd
 
     path = Path(path)
-    try:
-        df = pd.read_csv(path)
-    except FileNotFoundError:
-        raise RunFileError(
-            f"{path} is missing: the run did not finish; run the study again " "to redo it"
-        ) from None
-    except Exception as e:  # pandas raises several kinds
-        raise RunFileError(
-            f"{path} is unreadable ({e.__class__.__name__}: {e}); run the study " "again to redo it"
-        ) from None
+    df = _read_csv(path)
     need = (TIME, INTRUDER_X, INTRUDER_VX, TENSION)
     missing = [c for c in need if c not in df.columns]
     if missing or df.empty or df.isna().any().any():

@@ -212,7 +212,7 @@ def to_dataset(
         data[f"packing_{k}"] = xr.Variable(
             ("packing",),
             np.array([packing_seeds(p)[k] for p in packings]),
-            {"long_name": f"LIGGGHTS {k} of the " "packing's settle (settle.in)"},
+            {"long_name": f"LIGGGHTS {k} of the packing's settle (settle.in)"},
         )
     coords = {
         "packing": ("packing", np.asarray(packings, int), {"long_name": "packing number"}),
@@ -296,7 +296,7 @@ def measures(path: str | Path) -> pd.DataFrame:
     with open_dataset(path) as ds:
         if "measures_columns" not in ds.attrs:
             raise RunFileError(
-                f"{path}: no measures_columns attribute: not written by " "intruder.studyfile"
+                f"{path}: no measures_columns attribute: not written by intruder.studyfile"
             )
         columns = json.loads(ds.attrs["measures_columns"])
         dtypes = json.loads(ds.attrs["measures_dtypes"])

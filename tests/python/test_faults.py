@@ -302,7 +302,7 @@ def test_a_run_without_progress_is_ended_with_a_message(tmp_path, monkeypatch):
     stopper.join()
     assert stopped and meta["status"] == "failed"
     assert meta["error"].startswith(
-        "no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts " "for 6 s"
+        "no progress: LIGGGHTS wrote nothing to screen.txt or log.liggghts for 6 s"
     ), meta["error"]
     assert 6 <= time.monotonic() - stopped[0] < 60 and time.monotonic() - t0 < 120
     assert not _alive(meta["pid"])

@@ -136,12 +136,12 @@ def test_a_variants_law_is_printed_as_a_word_in_the_ranking():
         {"sd": 0.0326, "sd_chi2": 0.0255, "sd_packing": 0.0251, "sd_fingerprint": 0.0208}
     )
     assert report.ranking_rows(ranking)[0][1] == (
-        "mu_roll = 0.213 ± 0.033 (packing 0.025, fingerprint 0.021); " "law = epsd2"
+        "mu_roll = 0.213 ± 0.033 (packing 0.025, fingerprint 0.021); law = epsd2"
     )
     # a measurement part of 0 (a step start) is not printed; one that is not 0 is
     ranking[0]["parameters"]["mu_roll"]["sd_measurement"] = 0.0
     assert report.ranking_rows(ranking)[0][1] == (
-        "mu_roll = 0.213 ± 0.033 (packing 0.025, fingerprint 0.021); " "law = epsd2"
+        "mu_roll = 0.213 ± 0.033 (packing 0.025, fingerprint 0.021); law = epsd2"
     )
     ranking[0]["parameters"]["mu_roll"]["sd_measurement"] = 0.0058
     assert report.ranking_rows(ranking)[0][1] == (

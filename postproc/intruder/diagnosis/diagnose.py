@@ -320,7 +320,7 @@ def parse_settings(
         (
             "V",
             "V_max",
-            "moves the tether more than 0.1 of the smallest grain " "diameter per timestep",
+            "moves the tether more than 0.1 of the smallest grain diameter per timestep",
         ),
         ("K", "K_max", "gives the intruder a period on the spring under 10 timesteps"),
     ):

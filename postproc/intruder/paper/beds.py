@@ -127,7 +127,7 @@ def main(argv=None) -> int:
         action="append",
         required=True,
         metavar="NAME=FOLDER",
-        help="a report folder (intruder-report --out) and its column's name; " "give two or more",
+        help="a report folder (intruder-report --out) and its column's name; give two or more",
     )
     p.add_argument("--out", type=Path, required=True, help="the Markdown file to write")
     a = p.parse_args(argv)
