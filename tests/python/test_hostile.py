@@ -1127,6 +1127,24 @@ DECK_ROWS += [
         ("damp_rate_negative", {"damp_rate": "-1"}, SP + "damp_rate = '-1' must be >= 0"),
         ("dense_two", {"dense": "2"}, SP + "dense = '2' must be 0 or 1"),
         ("mu_dense_negative", {"mu_dense": "-0.1"}, SP + "mu_dense = '-0.1' must be >= 0"),
+        (
+            "taps_fraction",
+            {"taps": "2.5"},
+            SP + "taps = '2.5' must be a whole number and >= 0 and <= 10000",
+        ),
+        ("taps_negative", {"taps": "-1"}, SP + "taps = '-1' must be a whole number and >= 0"),
+        ("tap_gamma_zero", {"taps": "1", "tap_gamma": "0"}, SP + "tap_gamma = '0' must be > 0"),
+        (
+            "tap_gamma_huge",
+            {"taps": "1", "tap_gamma": "1e3"},
+            SP + "tap_gamma = '1e3' must be > 0 and <= 20",
+        ),
+        ("tap_rest_negative", {"tap_rest": "-0.1"}, SP + "tap_rest = '-0.1' must be >= 0"),
+        (
+            "tap_period_under_20_steps",
+            {"taps": "1", "tap_period": "1e-4"},
+            SP + "tap_period = 1e-4 s is under 20 timesteps (dt = 1.90183465152136e-05 s)",
+        ),
         ("out_with_a_blank", {"out": "{tmp}/a b"}, SP + "out = {tmp}/a b holds a blank"),
         (
             "inputs_with_a_blank",

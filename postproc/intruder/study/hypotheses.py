@@ -35,7 +35,7 @@ from ..paths import REPO
 from ..process import end_children_on_signals
 from ..seeds import packing_seeds
 from ..stage import run_stage
-from .runner import PAPER_BED, Study
+from .runner import DENSE_BED, Study
 
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
 # Fig. 5 drag at 8 m/s, 1 kN/m); the fourth, (8 m/s, 100 kN/m), costs little and completes
@@ -59,7 +59,7 @@ PACKING_SETS = {
     # settle_max 8 s, damp_rate 40 /s: with the defaults (4 s, 20 /s) the frictionless settle of
     # packing 0 failed once (its message was not kept) and in the retry its KE was still 4x the
     # limit after ~1.5 s of simulated time
-    "d25_dense": dict(PAPER_BED),  # the paperbed profile's packings
+    "d25_dense": dict(DENSE_BED),  # the dense fill of the paperbed profile, untapped
     "d10_dense": {"dense": 1, "phi_fill": 0.65, "damp_from": 1e3},
     "d25_E1e9": {"delta": 0.025, "E": 1e9},  # a 10x stiffer grain (dt follows)
 }

@@ -113,7 +113,11 @@ SMALL_BED = {
 # restores Table 1's friction before the intruder is released; phi_fill 0.65 sizes the grain
 # count for 0.51 m of cover at that density. A frictionless bed creeps for seconds, so the
 # damping starts once the kinetic energy is below 1e3 x the settled limit (after the pour has
-# collapsed) at 40 /s, and the settle may take 8 s of simulated time.
+# collapsed) at 40 /s, and the settle may take 8 s of simulated time. The frictionless bed is
+# then tapped 50 times (one 0.05 s sine cycle of the base's acceleration at 3 g, 0.05 s of
+# rest): the window of Fig. 2b reaches from the base to 3 delta above the intruder, which at
+# delta = 25 mm holds the base's loose first layer in 7 delta of height, and untapped it reads
+# 0.636-0.639; tapped, 0.642-0.643 (docs/decks.md, results/decks.md).
 PAPER_BED = {
     "delta": 0.025,
     "dense": 1,
@@ -121,7 +125,10 @@ PAPER_BED = {
     "damp_from": 1e3,
     "settle_max": 8,
     "damp_rate": 40,
+    "taps": 50,
 }
+# the reconciliation's dense 25 mm bed (hypotheses' d25_dense): the paper bed without the taps
+DENSE_BED = {k: v for k, v in PAPER_BED.items() if k != "taps"}
 
 PROFILES = {
     # a handful of small runs, minutes in all
