@@ -150,6 +150,7 @@ def save(fig, path: str | Path) -> list[Path]:
     written = []
     for ext in ("png", "pdf"):
         target = stem.with_name(stem.name + "." + ext)
-        fig.savefig(target, dpi=DPI)
+        # no creation date in the PDF: a figure redrawn from the same data is the same file
+        fig.savefig(target, dpi=DPI, metadata={"CreationDate": None} if ext == "pdf" else None)
         written.append(target)
     return written

@@ -134,3 +134,21 @@ def test_fig3_draws_tension_in_newtons_and_the_free_surface_above_the_intruder()
     assert [ax.get_title(loc="left") for ax in axes] == ["(a)", "(b)"]
     assert min(t.get_fontsize() for t in texts(fig)) >= plotstyle.FONT_PT
     plt.close(fig)
+
+
+def test_a_figure_redrawn_from_the_same_data_is_the_same_file(tmp_path, agg):
+    """No creation date in the PDF (nor in the PNG): redrawing a report from an unchanged
+    archive leaves its committed figures byte for byte as they were."""
+    def draw(where):
+        plotstyle.use_style()
+        fig, axes = plt.subplots(1, 2, figsize=plotstyle.size("double", 0.4))
+        figures.fig8(axes, agg)
+        where.mkdir()
+        written = plotstyle.save(fig, where / "fig8")
+        plt.close(fig)
+        return written
+
+    first, second = draw(tmp_path / "a"), draw(tmp_path / "b")
+    for a, b in zip(first, second):
+        assert a.read_bytes() == b.read_bytes(), a.name
+    assert b"CreationDate" not in first[1].read_bytes()

@@ -69,8 +69,8 @@ def aggregate(measures: pd.DataFrame) -> pd.DataFrame:
     numeric = measures.drop(columns=["packing"]).astype({"stick_slip": float})
     g = numeric.groupby(["K", "V"])
     return (
-        g.mean()
-        .join(g.std(ddof=1).add_suffix("_sd"))
+        g.mean(numeric_only=True)
+        .join(g.std(ddof=1, numeric_only=True).add_suffix("_sd"))
         .join(g.count().add_suffix("_n"))
         .join(g.size().rename("n"))
         .reset_index()

@@ -232,7 +232,9 @@ def cases_mean(view: View, col, ks=STIFFNESSES, vs=RATES, scale=None) -> float:
     t = view.table(col, ks, vs)
     if scale == "V":
         t = t / np.array(vs)[None, :]
-    return float(np.nanmean(t.to_numpy(dtype=float)))
+    a = t.to_numpy(dtype=float)
+    a = a[np.isfinite(a)]
+    return float(a.mean()) if a.size else float("nan")  # none measured: NaN, NotTestable next
 
 
 def _finite(x: float, what: str) -> float:
