@@ -512,7 +512,16 @@ def main(argv=None) -> int:
     (a.out / "proof.md").write_text(text)
     (a.out / "proof.json").write_text(json.dumps(rows_json, indent=1, default=str))
     (a.out / "summary.json").write_text(
-        json.dumps({"generator": "own", "channels": channels, **counts}, indent=1)
+        json.dumps(
+            {
+                "generator": "own",
+                "channels": channels,
+                "profile": a.profile,
+                "recordings": len(name_rows),
+                **counts,
+            },
+            indent=1,
+        )
     )
     if a.results:
         a.results.parent.mkdir(parents=True, exist_ok=True)

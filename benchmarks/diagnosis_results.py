@@ -46,6 +46,7 @@ def main(argv=None) -> int:
         rows.append(
             [
                 f"[{s['generator']}]({name})",
+                f"{s.get('profile', '?')}, {s.get('recordings', '?')}",
                 s["channels"],
                 frac(s["plain_shown_right"], s["plain_shown"]),
                 frac(s["plain_right"], s["plain"]),
@@ -90,6 +91,7 @@ def main(argv=None) -> int:
                 rows,
                 columns=[
                     "generator",
+                    "profile, recordings",
                     "channels",
                     "plain right (shown)",
                     "plain right (all)",
@@ -101,6 +103,10 @@ def main(argv=None) -> int:
                     "intruder: wrong",
                 ],
             ).splitlines(),
+            "",
+            "Profiles: `ci` is the reduced proof the test suite runs (the model's 0.6 m box, a few recordings: "
+            "the targets' counts are not reachable at that size); `full` and `beyond` are the proofs the targets "
+            "are set for.",
             "",
             "Channels: `tension`, the load cell alone; `positions`, with the tether's and the intruder's positions; "
             "`spin`, with the intruder's spin too. Each proof's table (the targets, the confusion matrix, every "

@@ -510,7 +510,22 @@ def main(argv=None) -> int:
     table, counts = score(a.recordings, a.out, a.channels, command)
     (a.out / "proof.md").write_text(table)
     (a.out / "summary.json").write_text(
-        json.dumps({"generator": "rig", "channels": a.channels, **counts}, indent=1)
+        json.dumps(
+            {
+                "generator": "rig",
+                "channels": a.channels,
+                "profile": "+".join(
+                    json.loads((d / "truth" / "manifest.json").read_text())["profile"]
+                    for d in a.recordings
+                ),
+                "recordings": sum(
+                    len(json.loads((d / "truth" / "manifest.json").read_text())["recordings"])
+                    for d in a.recordings
+                ),
+                **counts,
+            },
+            indent=1,
+        )
     )
     if a.results:
         a.results.parent.mkdir(parents=True, exist_ok=True)

@@ -139,6 +139,7 @@ def test_fig3_draws_tension_in_newtons_and_the_free_surface_above_the_intruder()
 def test_a_figure_redrawn_from_the_same_data_is_the_same_file(tmp_path, agg):
     """No creation date in the PDF (nor in the PNG): redrawing a report from an unchanged
     archive leaves its committed figures byte for byte as they were."""
+
     def draw(where):
         plotstyle.use_style()
         fig, axes = plt.subplots(1, 2, figsize=plotstyle.size("double", 0.4))
