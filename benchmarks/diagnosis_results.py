@@ -105,8 +105,8 @@ def main(argv=None) -> int:
             ).splitlines(),
             "",
             "Profiles: `ci` is the reduced proof the test suite runs (the model's 0.6 m box, a few recordings: "
-            "the targets' counts are not reachable at that size); `full` and `beyond` are the proofs the targets "
-            "are set for.",
+            "too few for the targets' proportions to be measured); `full` and `beyond` are the proofs the "
+            "targets are set for.",
             "",
             "Channels: `tension`, the load cell alone; `positions`, with the tether's and the intruder's positions; "
             "`spin`, with the intruder's spin too. Each proof's table (the targets, the confusion matrix, every "

@@ -374,6 +374,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
         "mean T at 8 m/s, 1 / 100 kN/m [N]",
         "share of T (0.25 m/s, 1 kN/m): Eq. 4 / dashpot / neighbours",
         "W_bulk/W_spring by the dissipation reading, 0.25 / 8 m/s (1 kN/m)",
+        "the same at 32 m/s, 1 / 100 kN/m (Fig. 9b's fast end; where run)",
         "drags",
         "core-h (CPU): its drags + the packings of its set (shared with the set's other hypotheses)",
     ]
@@ -386,6 +387,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
             "—",
             "small / — / —",
             "60-100 %",
+            "slightly above 60 %",
             "—",
             "—",
         ]
@@ -398,11 +400,13 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
         def case(k, v):
             return g[(g["K"] == k) & (g["V"] == v)]
 
-        c1, c100, f1, f100 = (
+        c1, c100, f1, f100, x1, x100 = (
             case(1000, 0.25),
             case(100000, 0.25),
             case(1000, 8.0),
             case(100000, 8.0),
+            case(1000, 32.0),
+            case(100000, 32.0),
         )
         # the traverse ratio per packing (same packing for both stiffnesses), then mean +- sd
         both = (
@@ -423,6 +427,12 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
             _f(_ms(c[col].tolist()), 100, 2) if col in c else "—"
             for c, col in ((c1, "w_bulk_fraction_dissipation"), (f1, "w_bulk_fraction_dissipation"))
         )
+        wfast = " / ".join(
+            _f(_ms(c["w_bulk_fraction_dissipation"].tolist()), 100, 2)
+            if "w_bulk_fraction_dissipation" in c
+            else "—"
+            for c in (x1, x100)
+        )
         pset = HYPOTHESES[h][0]
         settle_keys = [k for k in keys if k.startswith(f"packings/{pset}/")]
         settle_ch = 0.0
@@ -438,6 +448,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
                 f"{_f(_ms(f1['mean_tension_N'].tolist()))} / {_f(_ms(f100['mean_tension_N'].tolist()))}",
                 share,
                 wdis,
+                wfast,
                 f"{len(g)}",
                 f"{g['core_h'].sum():.3f} drags + {settle_ch:.3f} for {len(settle_keys)} packing(s)",
             ]
