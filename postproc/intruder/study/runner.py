@@ -114,10 +114,11 @@ SMALL_BED = {
 # count for 0.51 m of cover at that density. A frictionless bed creeps for seconds, so the
 # damping starts once the kinetic energy is below 1e3 x the settled limit (after the pour has
 # collapsed) at 40 /s, and the settle may take 8 s of simulated time. The frictionless bed is
-# then tapped 50 times (one 0.05 s sine cycle of the base's acceleration at 3 g, 0.05 s of
+# then tapped 150 times (one 0.05 s sine cycle of the base's acceleration at 3 g, 0.05 s of
 # rest): the window of Fig. 2b reaches from the base to 3 delta above the intruder, which at
-# delta = 25 mm holds the base's loose first layer in 7 delta of height, and untapped it reads
-# 0.636-0.639; tapped, 0.642-0.643 (docs/decks.md, results/decks.md).
+# delta = 25 mm holds the base's loose first layer in 7 delta of height; untapped it reads
+# 0.636-0.639 (4 packings), on packing 0 0.6385 after 50 taps and 0.6432 after 150
+# (docs/reconciliation.md).
 PAPER_BED = {
     "delta": 0.025,
     "dense": 1,
@@ -125,7 +126,7 @@ PAPER_BED = {
     "damp_from": 1e3,
     "settle_max": 8,
     "damp_rate": 40,
-    "taps": 50,
+    "taps": 150,
 }
 # the reconciliation's dense 25 mm bed (hypotheses' d25_dense): the paper bed without the taps
 DENSE_BED = {k: v for k, v in PAPER_BED.items() if k != "taps"}
