@@ -509,19 +509,14 @@ def main(argv=None) -> int:
     )
     table, counts = score(a.recordings, a.out, a.channels, command)
     (a.out / "proof.md").write_text(table)
+    manifests = [json.loads((d / "truth" / "manifest.json").read_text()) for d in a.recordings]
     (a.out / "summary.json").write_text(
         json.dumps(
             {
                 "generator": "rig",
                 "channels": a.channels,
-                "profile": "+".join(
-                    json.loads((d / "truth" / "manifest.json").read_text())["profile"]
-                    for d in a.recordings
-                ),
-                "recordings": sum(
-                    len(json.loads((d / "truth" / "manifest.json").read_text())["recordings"])
-                    for d in a.recordings
-                ),
+                "profile": "+".join(m["profile"] for m in manifests),
+                "recordings": sum(len(m["recordings"]) for m in manifests),
                 **counts,
             },
             indent=1,
