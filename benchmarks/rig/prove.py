@@ -509,8 +509,18 @@ def main(argv=None) -> int:
     )
     table, counts = score(a.recordings, a.out, a.channels, command)
     (a.out / "proof.md").write_text(table)
+    manifests = [json.loads((d / "truth" / "manifest.json").read_text()) for d in a.recordings]
     (a.out / "summary.json").write_text(
-        json.dumps({"generator": "rig", "channels": a.channels, **counts}, indent=1)
+        json.dumps(
+            {
+                "generator": "rig",
+                "channels": a.channels,
+                "profile": "+".join(m["profile"] for m in manifests),
+                "recordings": sum(len(m["recordings"]) for m in manifests),
+                **counts,
+            },
+            indent=1,
+        )
     )
     if a.results:
         a.results.parent.mkdir(parents=True, exist_ok=True)

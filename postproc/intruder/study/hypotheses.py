@@ -35,7 +35,7 @@ from ..paths import REPO
 from ..process import end_children_on_signals
 from ..seeds import packing_seeds
 from ..stage import run_stage
-from .runner import PAPER_BED, Study
+from .runner import DENSE_BED, Study
 
 # The paper's three cases of Fig. 6 / Section 4.1 (0.25 m/s with 1 and 100 kN/m, and the
 # Fig. 5 drag at 8 m/s, 1 kN/m); the fourth, (8 m/s, 100 kN/m), costs little and completes
@@ -59,7 +59,7 @@ PACKING_SETS = {
     # settle_max 8 s, damp_rate 40 /s: with the defaults (4 s, 20 /s) the frictionless settle of
     # packing 0 failed once (its message was not kept) and in the retry its KE was still 4x the
     # limit after ~1.5 s of simulated time
-    "d25_dense": dict(PAPER_BED),  # the paperbed profile's packings
+    "d25_dense": dict(DENSE_BED),  # the dense fill of the paperbed profile, untapped
     "d10_dense": {"dense": 1, "phi_fill": 0.65, "damp_from": 1e3},
     "d25_E1e9": {"delta": 0.025, "E": 1e9},  # a 10x stiffer grain (dt follows)
 }
@@ -374,6 +374,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
         "mean T at 8 m/s, 1 / 100 kN/m [N]",
         "share of T (0.25 m/s, 1 kN/m): Eq. 4 / dashpot / neighbours",
         "W_bulk/W_spring by the dissipation reading, 0.25 / 8 m/s (1 kN/m)",
+        "the same at 32 m/s, 1 / 100 kN/m (Fig. 9b's fast end; where run)",
         "drags",
         "core-h (CPU): its drags + the packings of its set (shared with the set's other hypotheses)",
     ]
@@ -386,6 +387,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
             "—",
             "small / — / —",
             "60-100 %",
+            "slightly above 60 %",
             "—",
             "—",
         ]
@@ -398,11 +400,13 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
         def case(k, v):
             return g[(g["K"] == k) & (g["V"] == v)]
 
-        c1, c100, f1, f100 = (
+        c1, c100, f1, f100, x1, x100 = (
             case(1000, 0.25),
             case(100000, 0.25),
             case(1000, 8.0),
             case(100000, 8.0),
+            case(1000, 32.0),
+            case(100000, 32.0),
         )
         # the traverse ratio per packing (same packing for both stiffnesses), then mean +- sd
         both = (
@@ -423,6 +427,12 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
             _f(_ms(c[col].tolist()), 100, 2) if col in c else "—"
             for c, col in ((c1, "w_bulk_fraction_dissipation"), (f1, "w_bulk_fraction_dissipation"))
         )
+        wfast = " / ".join(
+            _f(_ms(c["w_bulk_fraction_dissipation"].tolist()), 100, 2)
+            if "w_bulk_fraction_dissipation" in c
+            else "—"
+            for c in (x1, x100)
+        )
         pset = HYPOTHESES[h][0]
         settle_keys = [k for k in keys if k.startswith(f"packings/{pset}/")]
         settle_ch = 0.0
@@ -438,6 +448,7 @@ def table(archive_dir: Path, hypotheses: list[str] | None = None) -> str:
                 f"{_f(_ms(f1['mean_tension_N'].tolist()))} / {_f(_ms(f100['mean_tension_N'].tolist()))}",
                 share,
                 wdis,
+                wfast,
                 f"{len(g)}",
                 f"{g['core_h'].sum():.3f} drags + {settle_ch:.3f} for {len(settle_keys)} packing(s)",
             ]
