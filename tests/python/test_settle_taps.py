@@ -2,9 +2,9 @@
 
 A bed poured and settled without friction sits near random close packing; one sine cycle of the
 base's acceleration at 3 g per tap lifts it off the base for part of the cycle and lets it fall
-back into a denser arrangement (Knight et al. 1995; on the paper bed's 10 x 10 delta test box:
-0.6367 -> 0.6431 in Fig. 2b's window with 50 taps). Checked on a small box of 25 mm grains: the
-same pour (same seeds) with and without 20 taps.
+back into a denser arrangement (Knight et al. 1995; the paper bed's packing 0: 0.6366 untapped,
+0.6432 after 150 taps in Fig. 2b's window, docs/reconciliation.md). Checked on a small box of
+25 mm grains: the same pour (same seeds) with and without 20 taps.
 """
 from __future__ import annotations
 
