@@ -8,22 +8,18 @@ back into a denser arrangement (Knight et al. 1995; the paper bed's packing 0: 0
 """
 from __future__ import annotations
 
-import subprocess
-
 import pytest
 
-from intruder.paths import find_driver, find_inputs
+from intruder.stage import run_stage
+from intruder.study.runner import DENSE_BED
 
 pytestmark = [pytest.mark.driver, pytest.mark.slow]
 
+# the paper bed's pour and settle (the runner's DENSE_BED: 25 mm grains, frictionless fill) in
+# a small box: 8 x 8 diameters, 0.15 m of cover
 BED = {
+    **DENSE_BED,
     "setup": "parametric",
-    "delta": 0.025,
-    "dense": 1,
-    "phi_fill": 0.65,
-    "damp_from": 1000,
-    "settle_max": 8,
-    "damp_rate": 40,
     "n_cells_x": 8,
     "n_cells_y": 8,
     "y_start": 4,
@@ -32,17 +28,9 @@ BED = {
 
 
 def settle(out, **variables) -> dict:
-    out.mkdir()
-    cmd = [str(find_driver()), "-in", str(find_inputs() / "settle.in"), "-log", str(out / "log")]
-    for k, v in {**BED, "inputs": find_inputs(), "out": out, **variables}.items():
-        cmd += ["-var", k, str(v)]
-    with open(out / "screen.txt", "wb") as f:
-        p = subprocess.run(
-            cmd, stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=900
-        )
-    assert p.returncode == 0, (out / "screen.txt").read_text(errors="replace")[-2000:]
-    rows = (out / "settle.txt").read_text().splitlines()
-    return {k.strip(): float(v) for k, v in (r.split("=") for r in rows)}
+    meta = run_stage("settle", out, {**BED, **variables}, timeout=900)
+    assert meta["status"] == "ok", meta.get("error")
+    return meta["summary"]
 
 
 def test_twenty_taps_pack_the_bed_denser(tmp_path):
