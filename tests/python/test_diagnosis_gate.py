@@ -311,7 +311,7 @@ def _two_candidates(monkeypatch, r, rows_first, rows_second):
     loo = stats.loo_z(np.random.default_rng(3).normal(size=(12, F)), np.zeros(F))
     tested = MismatchTest(None, np.zeros((12, F)), Fingerprints({}, {}), {"Zloo": loo})
     ranking = Ranking(tuple(entries), {}, np.zeros(F), np.ones(F))
-    obs = type("Obs", (), {"r": np.asarray(r, float)})()
+    obs = type("Obs", (), {"r": np.asarray(r, float), "names": tuple(f"f{i}" for i in range(F))})()
     before = np.full((4, F), 5.0)
     out, _ = gate.look(
         None, obs, tested, ranking, list(entries), None, [8, 9, 10, 11], before, {}, lambda *a: None
@@ -338,6 +338,14 @@ def test_the_candidate_is_the_one_the_recording_lies_nearer_on_the_axis_between_
     )
     assert at_a["effect"] == "sensor_lowpass" and at_a["margin"]["runner_up"] == "pulley_friction"
     assert at_a["margin"]["position"] == pytest.approx(1.0)
+    # the three features the two differ on place it (about a third each: each feature's unit
+    # carries its own inflation); the features neither moves add nothing
+    lead = at_a["margin"]["pointers"]
+    assert {x["feature"] for x in lead[:3]} == {"f0", "f1", "f2"}
+    assert sum(x["term"] for x in lead[:3]) == pytest.approx(1.0)
+    assert all(0.25 < x["term"] < 0.42 for x in lead[:3])
+    assert [x["term"] for x in lead[3:]] == pytest.approx([0.0] * (len(lead) - 3), abs=1e-12)
+    assert all(x["candidate"] == 0.0 and x["runner_up"] == 2.0 for x in lead[:3])
     at_b = _two_candidates(
         monkeypatch, B + common, np.tile(B, (h, 1)) + jitter, np.tile(A, (h, 1)) + jitter
     )
@@ -365,3 +373,36 @@ def test_a_noisier_runner_up_centred_on_the_recording_is_still_the_candidate(mon
     )  # distances: the wrong one
     single = _two_candidates(monkeypatch, A, first, second)
     assert single["effect"] == "sensor_lowpass" and single["margin"]["position"] > 1.0
+
+
+def test_the_positions_terms_say_which_features_point_to_which_candidate():
+    """The position is the sum of one term per feature (:func:`gate.position_terms`). Two
+    candidates that differ on features 0 (by 2) and 1 (by 1): a recording at the candidate on
+    feature 0 and at the runner-up on feature 1 lies at (4 - 1) / 5 = +0.6; feature 0 carries
+    +0.8, feature 1 -0.2, the features neither candidate moves 0, a feature missing from the
+    recording NaN (outside the sum). The gate record's pointers list them largest first with
+    the candidates' means."""
+    F, h = 6, 4
+    A, B = np.zeros(F), np.zeros(F)
+    B[0], B[1] = 2.0, 1.0
+    u = np.ones(F)
+    a, b = np.tile(A, (h, 1)), np.tile(B, (h, 1))
+    r = np.array([0.0, 1.0, 0.0, 0.0, 3.0, np.nan])
+    terms = gate.position_terms(r, a, b, u)
+    assert terms[0] == pytest.approx(0.8) and terms[1] == pytest.approx(-0.2)
+    assert terms[2:5] == pytest.approx([0.0, 0.0, 0.0]) and np.isnan(terms[5])
+    assert gate.position(r, a, b, u) == pytest.approx(0.6) == np.nansum(terms)
+    p = gate.pointers([f"f{i}" for i in range(F)], r, a, b, u)
+    assert [x["feature"] for x in p[:2]] == ["f0", "f1"] and len(p) == F - 1
+    assert p[1] == {
+        "feature": "f1",
+        "term": pytest.approx(-0.2),
+        "recording": 1.0,
+        "candidate": 0.0,
+        "runner_up": 1.0,
+    }
+    # not told apart: every term NaN, no pointer
+    assert (
+        np.isnan(gate.position_terms(r, a, a, u)).all()
+        and gate.pointers("abcdef", r, a, a, u) == []
+    )

@@ -80,3 +80,35 @@ def test_the_report_renders_a_finished_diagnosis_alone(tmp_path):
         len(d.figures.fitted) == len(summary["ensemble"]["heldout"])
         and "pulley_friction" in d.figures.fitted_label
     )
+
+
+def test_the_report_says_which_features_place_the_recording_between_the_two():
+    """The gate's pointers (gate.pointers) as the report's line: each feature with its term of
+    the position, the recording's value and the two candidates' held-out means."""
+    single = {
+        "effect": "chain_compliance",
+        "margin": {
+            "runner_up": "sensor_lowpass",
+            "pointers": [
+                {
+                    "feature": "stick_stiffness",
+                    "term": 0.318,
+                    "recording": 2364.0,
+                    "candidate": 2603.0,
+                    "runner_up": 3338.0,
+                },
+                {
+                    "feature": "wait_median",
+                    "term": -0.243,
+                    "recording": 0.017,
+                    "candidate": 0.02194,
+                    "runner_up": 0.01694,
+                },
+            ],
+        },
+    }
+    assert report.pointer_words(single) == (
+        "- what places the recording between chain_compliance (+) and sensor_lowpass (-), each "
+        "feature's term of the position (recording; candidate's, runner-up's held-out mean): "
+        "stick_stiffness +0.32 (2364; 2603, 3338); wait_median -0.24 (0.017; 0.02194, 0.01694)."
+    )

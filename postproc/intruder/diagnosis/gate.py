@@ -147,13 +147,14 @@ def separation(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
     )
 
 
-def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
-    """Where the recording `r` lies on the axis from candidate b's held-out mean (-1) to
-    candidate a's (+1): (|r - b|^2 - |r - a|^2) / |a - b|^2 over the features finite in all (a
-    feature without a unit, one the baseline lacks, stays out, as in :func:`distances`), the
-    means over the packings' rows and |a - b|^2 their :func:`separation`. NaN when the two are
+def position_terms(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Each feature's term of :func:`position`: (z_b^2 - z_a^2) / |a - b|^2, z the recording's
+    distance from a candidate's held-out mean in units `u`; positive where the feature places
+    the recording towards candidate a. The terms sum to the position; a feature outside it (not
+    finite in all, or without a unit) has the term NaN, and every term is NaN when the two are
     not told apart (separation <= 0)."""
     a, b, u = np.asarray(a, float), np.asarray(b, float), np.asarray(u, float)
+    r = np.asarray(r, float)
     ok = (
         np.isfinite(a).all(axis=0)
         & np.isfinite(b).all(axis=0)
@@ -161,12 +162,49 @@ def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> floa
         & np.isfinite(u)
         & (u > 0)
     )
+    terms = np.full(r.shape, np.nan)
     sep = separation(a[:, ok], b[:, ok], u[ok])
     if not sep > 0:
-        return float("nan")
+        return terms
     ma, mb = a[:, ok].mean(axis=0), b[:, ok].mean(axis=0)
     za, zb = (r[ok] - ma) / u[ok], (r[ok] - mb) / u[ok]
-    return float((zb @ zb - za @ za) / sep)
+    terms[ok] = (zb * zb - za * za) / sep
+    return terms
+
+
+def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
+    """Where the recording `r` lies on the axis from candidate b's held-out mean (-1) to
+    candidate a's (+1): (|r - b|^2 - |r - a|^2) / |a - b|^2 over the features finite in all (a
+    feature without a unit, one the baseline lacks, stays out, as in :func:`distances`), the
+    means over the packings' rows and |a - b|^2 their :func:`separation`; the sum of
+    :func:`position_terms`. NaN when the two are not told apart (separation <= 0)."""
+    terms = position_terms(r, a, b, u)
+    return float(np.nansum(terms)) if np.isfinite(terms).any() else float("nan")
+
+
+POINTERS = 6  # the features whose terms of the position the gate record keeps, largest first
+
+
+def pointers(
+    names: Sequence[str], r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray
+) -> list[dict]:
+    """The :data:`POINTERS` features that place the recording most strongly between candidate
+    `a` and runner-up `b` (:func:`position_terms`, largest in size first): their name, term,
+    the recording's value and each candidate's held-out mean. What a user reads to see which
+    part of the trace points to which effect when the margin is narrow."""
+    terms = position_terms(r, a, b, u)
+    ma, mb = np.asarray(a, float).mean(axis=0), np.asarray(b, float).mean(axis=0)
+    idx = [i for i in np.argsort(-np.abs(np.nan_to_num(terms))) if np.isfinite(terms[i])]
+    return [
+        {
+            "feature": str(names[i]),
+            "term": float(terms[i]),
+            "recording": float(r[i]),
+            "candidate": float(ma[i]),
+            "runner_up": float(mb[i]),
+        }
+        for i in idx[:POINTERS]
+    ]
 
 
 def log_distance(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> float:
@@ -447,6 +485,10 @@ def look(
     )
     single["effect"], single["value"] = best["effect"], best["value"]
     single["margin"]["runner_up"] = runner["effect"] if run_after is not None else None
+    if run_after is not None:
+        single["margin"]["pointers"] = pointers(
+            obs.names, np.asarray(r, float), after.rows, run_after.rows, units(sd_fit, loo)
+        )
     out = {"single": single, "pairs": [], "pair": None}
     if needs_pair(single):
         effs = [fx.EFFECTS[x["effect"]] for x in cands[:PAIR_CANDIDATES] if x["explained"] > 0]

@@ -297,6 +297,8 @@ def markdown(r: dict) -> str:
             f"{_margin(s['margin'])}; residual within the null spread: "
             f"{'yes' if s['residual']['within'] else 'no'}.",
         ]
+        if s["margin"].get("pointers"):
+            lines.append(pointer_words(s))
         if g["pair"]:
             pj = g["pair"]
             lines.append(
@@ -366,6 +368,23 @@ def _margin(margin: dict) -> str:
     return (
         f"position {margin['position']:.2f} (needs >= {MARGIN:g}), distance ratio "
         f"{margin['ratio']:.2f}, paired t {margin['t']:.2f} (needs > {margin['critical']:.2f})"
+    )
+
+
+def pointer_words(single: dict) -> str:
+    """The features that place the recording between the gate's candidate and its runner-up
+    (:func:`intruder.diagnosis.gate.pointers`), as one line of the report."""
+    m = single["margin"]
+    return (
+        f"- what places the recording between {single['effect']} (+) and {m['runner_up']} (-), "
+        "each feature's term of the position (recording; candidate's, runner-up's held-out "
+        "mean): "
+        + "; ".join(
+            f"{x['feature']} {x['term']:+.2f} ({x['recording']:.4g}; {x['candidate']:.4g}, "
+            f"{x['runner_up']:.4g})"
+            for x in m["pointers"]
+        )
+        + "."
     )
 
 
