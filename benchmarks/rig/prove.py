@@ -15,6 +15,7 @@ and error.
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import math
 import os
@@ -97,6 +98,21 @@ def model_equivalent(effect: str, value: float, manifest: dict) -> float:
     return value
 
 
+def claim_recording(folder: Path) -> int | None:
+    """Claim the diagnosis of one recording: an exclusive lock on folder/claim, held (the file
+    descriptor returned) while it is diagnosed, so that two proofs on one set never diagnose one
+    recording at once; None when another live process holds it. The lock dies with its process:
+    a proof killed mid-diagnosis leaves the file but no lock, and the next proof takes the
+    recording over (it has no diagnosis.json and no wall_s.txt)."""
+    fd = os.open(folder / "claim", os.O_CREAT | os.O_WRONLY, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return None
+    return fd
+
+
 def diagnose_all(
     rec_dir: Path,
     out: Path,
@@ -134,17 +150,21 @@ def diagnose_all(
             args += ["--cache", str(cache)]
         args += extra or []
         d.mkdir(parents=True, exist_ok=True)
-        try:  # claimed: two proofs on one set (disjoint or not) never diagnose one recording twice
-            os.close(os.open(d / "claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
-        except FileExistsError:
-            if not retry:
-                continue
-        t0 = time.monotonic()
-        print(f"prove: [{i + 1}/{len(recs)}] {rec.name} ...", flush=True)
-        with open(d / "diagnose.log", "w") as log:
-            rc = subprocess.run(args, stdout=log, stderr=subprocess.STDOUT, cwd=REPO).returncode
-        wall = time.monotonic() - t0
-        (d / "wall_s.txt").write_text(f"{wall:.1f}\n{rc}\n")
+        claim = claim_recording(d)
+        if claim is None:  # another proof diagnoses it now
+            continue
+        if (d / "diagnosis.json").exists() or ((d / "wall_s.txt").exists() and not retry):
+            os.close(claim)  # another proof finished it between the look above and the lock
+            continue
+        try:
+            t0 = time.monotonic()
+            print(f"prove: [{i + 1}/{len(recs)}] {rec.name} ...", flush=True)
+            with open(d / "diagnose.log", "w") as log:
+                rc = subprocess.run(args, stdout=log, stderr=subprocess.STDOUT, cwd=REPO).returncode
+            wall = time.monotonic() - t0
+            (d / "wall_s.txt").write_text(f"{wall:.1f}\n{rc}\n")
+        finally:
+            os.close(claim)
         tail = (d / "diagnose.log").read_text().strip().splitlines()[-1:] or [""]
         print(f"prove: {rec.name}: exit {rc}, {wall:.0f} s: {tail[0]}", flush=True)
 

@@ -365,3 +365,63 @@ def test_prove_reads_what_the_model_shows_at_the_nearest_magnitude_of_the_varian
     # nearest on a log scale: 41.5 Hz is nearer 64.6 (x1.56) than 23.2 (x1.79)
     assert prove.shown(diag, "sensor_lowpass", 41.5) == "5/8 at 64.6"
     assert prove.shown(diag, "none", None) == "" and prove.shown({}, "wall_friction", 0.7) == ""
+
+
+def test_a_proof_killed_mid_diagnosis_leaves_its_recording_to_the_next(tmp_path, monkeypatch):
+    """A proof's claim on a recording is a lock that dies with its process: a proof killed
+    mid-diagnosis (kill -9) leaves the claim file, and the next proof diagnoses that recording;
+    a recording a live proof holds is skipped, and taken once it is released; a recording
+    already diagnosed is not diagnosed again."""
+    import os
+    import signal
+    import prove
+
+    rec = tmp_path / "full"
+    (rec / "tension").mkdir(parents=True)
+    (rec / "setup.json").write_text('{"setup": "calibration", "diagnose_set": []}')
+    for n in ("rig_00", "rig_01"):
+        (rec / "tension" / f"{n}.csv").write_text("time_s,tension_N\n0,0\n")
+    out = tmp_path / "proof"
+    calls = tmp_path / "calls.txt"
+    fake = tmp_path / "fake.py"  # the diagnosis: writes its diagnosis.json, counts its calls
+    fake.write_text(
+        "import sys, pathlib\n"
+        "o = pathlib.Path(sys.argv[sys.argv.index('--out') + 1])\n"
+        "(o / 'diagnosis.json').write_text('{}')\n"
+        f"open({str(calls)!r}, 'a').write(o.name + '\\n')\n"
+    )
+    monkeypatch.setattr(prove, "DIAGNOSE", [sys.executable, str(fake)])
+    # a proof that claimed rig_00 and was killed before it finished
+    d0 = out / "diag" / "full" / "rig_00"
+    d0.mkdir(parents=True)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; sys.path.insert(0, sys.argv[1]); import prove; "
+            "from pathlib import Path; fd = prove.claim_recording(Path(sys.argv[2])); "
+            "print(fd is not None, flush=True); time.sleep(60)",
+            str(HERE),
+            str(d0),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "True"
+        assert prove.claim_recording(d0) is None  # held by a live process
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    # a live proof holds rig_01
+    d1 = out / "diag" / "full" / "rig_01"
+    d1.mkdir(parents=True)
+    held = prove.claim_recording(d1)
+    assert held is not None and (d0 / "claim").exists()
+    prove.diagnose_all(rec, out, "tension", 1, None, None)
+    assert calls.read_text().split() == ["rig_00"]
+    assert (d0 / "wall_s.txt").read_text().split()[1] == "0"  # its exit status
+    assert not (d1 / "diagnosis.json").exists()
+    os.close(held)
+    prove.diagnose_all(rec, out, "tension", 1, None, None)
+    assert calls.read_text().split() == ["rig_00", "rig_01"]
