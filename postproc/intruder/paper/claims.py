@@ -468,9 +468,12 @@ def _phi_beyond_fr5(v: View) -> float:
     return float(lower) + float(falls)
 
 
-def _eta_v_over_k(v: View) -> float:
-    """How much more of the spread of phi over the cases the drag rate explains than the
-    stiffness: eta^2 (between-group sum of squares over the total) by rate over that by k."""
+def _eta_share_of_rate(v: View) -> float:
+    """The drag rate's share of the spread of phi over the cases that the rate and the stiffness
+    explain: eta2_v / (eta2_v + eta2_k), eta2 the between-group sum of squares over the total.
+    A share, not the ratio eta2_v / eta2_k: the same thresholds (a ratio of 2 is a share of
+    2/3, a ratio of 1 a share of 1/2), but bounded, so that one packing where k explains almost
+    nothing cannot carry the mean and the spread over packings."""
     phi = v.table("mean_solid_fraction").to_numpy(dtype=float)
     m = np.nanmean(phi)
     ss = np.nansum((phi - m) ** 2)
@@ -478,7 +481,9 @@ def _eta_v_over_k(v: View) -> float:
         raise NotTestable("the solid fraction is the same in every case")
     eta_v = np.nansum(phi.shape[0] * (np.nanmean(phi, axis=0) - m) ** 2) / ss
     eta_k = np.nansum(phi.shape[1] * (np.nanmean(phi, axis=1) - m) ** 2) / ss
-    return float(eta_v / eta_k) if eta_k > 0 else float("inf")
+    if eta_v + eta_k == 0:
+        raise NotTestable("neither the drag rate nor the stiffness moves the solid fraction")
+    return float(eta_v / (eta_v + eta_k))
 
 
 def _range_over_rates_rises_with_k(v: View) -> float:
@@ -1000,9 +1005,10 @@ CLAIMS: list[Claim] = [
         "4.2",
         "the solid fraction's evolution is governed by Fr, which depends primarily on "
         "the drag rate rather than the stiffness",
-        _eta_v_over_k,
-        above(2.0, 1.0),
-        "the drag rate explaining no more than twice the share of φ's variance over the cases that k explains (η²)",
+        _eta_share_of_rate,
+        above(2 / 3, 0.5, "{:.3g}"),
+        "the drag rate's share η²_v / (η²_v + η²_k) of φ's variance over the cases at most 2/3 "
+        "(the rate explaining no more than twice what k explains)",
     ),
     Claim(
         "phi-three-regimes",
