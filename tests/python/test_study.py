@@ -156,6 +156,62 @@ def test_eta_weighs_drags_by_their_simulated_time():
     assert study.eta_seconds(fin, rest) == pytest.approx(100.0 + 40.0 + 10.0 / 32)
 
 
+def test_eta_takes_a_drag_at_the_median_of_its_own_case():
+    """Measured drags of a case set its estimate whatever 1/V says: the V = 1 case took 10, 30
+    and 20 s (median 20), the V = 2 case is unmeasured and goes by the drags' mean cost per
+    unit of 1/V ((10 + 30 + 20) / 3 = 20 s per unit: 10 s at V = 2)."""
+    fin = [(study.Run(p, 1000.0, 1.0), w) for p, w in ((0, 10.0), (1, 30.0), (2, 20.0))]
+    rest = [study.Run(3, 1000.0, 1.0), study.Run(3, 1000.0, 2.0)]
+    assert study.eta_seconds(fin, rest) == pytest.approx(20.0 + 10.0)
+    # the soft spring's slow drag measured at 3x its share of 1/V does not inflate the stiff one's
+    fin = [(study.Run(0, 100.0, 1.0), 300.0), (study.Run(0, 1e5, 1.0), 100.0)]
+    assert study.eta_seconds(fin, [study.Run(1, 1e5, 1.0)]) == pytest.approx(100.0)
+
+
+def _archive_record(archive: Path, key: str, meta: dict) -> None:
+    import gzip
+
+    path = archive / f"{key}.json.gz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with gzip.open(path, "wt") as f:
+        json.dump({"format": 2, "meta": meta}, f)
+
+
+def test_progress_starts_from_the_archived_runs_of_the_study(tmp_path, monkeypatch):
+    """A study resumed from its archive (a new machine: no run folder, no manifest) has its
+    ETA from the start: packing 0 archived (settle 100 s, drags 40 s at V = 1 and 10 s at
+    V = 2; 10 s is a quarter of 40 s at half the 1/V), packing 1 to do. Before any run the
+    total is 100 + 40 + 10 = 150 run-s (without the archive no estimate exists until a run
+    finishes, and then one settle per nominal second: 100 x 1.5). A cut-short archive file is
+    skipped, not read as a cost."""
+    import io
+
+    archive = tmp_path / "archive"
+    _archive_record(archive, "packings/p00", {"stage": "settle", "wall_time_s": 100.0})
+    for v, wall in ((1, 40.0), (2, 10.0)):
+        summary = {"K_N_per_m": "1000", "V_m_per_s": str(v)}
+        _archive_record(
+            archive, f"k1000_v{v}/p00", {"stage": "drag", "wall_time_s": wall, "summary": summary}
+        )
+    (archive / "k1000_v1" / "p01.json.gz").write_bytes(b"\x1f\x8b cut short")
+    s = study.Study(tmp_path / "s", {**TINY, "packings": 2}, archive)
+    walls = {"packings/p01": 120.0, "k1000_v1/p01": 44.0, "k1000_v2/p01": 12.0}
+
+    def fake_execute(run, ranks=1, launcher="mpirun", driver=None):
+        s._update_manifest(run.key, {"status": "ok", "sha256": {}})
+        return {"status": "ok", "wall_time_s": walls[run.key]}
+
+    monkeypatch.setattr(s, "execute", fake_execute)
+    assert [r.key for r in s.pending()] == list(walls)
+    out = io.StringIO()
+    assert s.run(out=out, jobs=1) == 0
+    text = out.getvalue().replace("\r", "\n")
+    assert "0/150 run-s" in text  # before any run: the archive's settle and both cases
+    assert "120/170 run-s" in text  # the settle took 120 s; the drags still 40 + 10
+    assert "164/174 run-s" in text  # V = 1 took 44 s; V = 2 at its archived 10 s
+    assert "176/176 run-s" in text
+
+
 def _timed_study(tmp_path, monkeypatch, walls: dict) -> study.Study:
     """TINY with every run 'finished' at once, reporting the wall time `walls[run.key]`."""
     s = study.Study(tmp_path / "s", TINY)

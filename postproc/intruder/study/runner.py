@@ -33,7 +33,8 @@ checked before it is redone: a live run there is refused, a dead one cleared
 process group the runner started (``intruder.process.end_children_on_signals``).
 
 Progress: a tqdm bar in run-seconds (the measured wall time of the finished
-runs plus :func:`eta_seconds` for the rest, so its ETA weighs each drag by its
+runs plus :func:`eta_seconds` for the rest, from every run measured before, the study's
+archive included: each drag at the median of its own case's measured drags, else by its
 simulated time 1/V), with one line per finished run.
 
     intruder-study run    --study runs/ci     --profile ci  [--jobs 2] [--ranks 1] [--driver EXE]
@@ -62,6 +63,7 @@ import platform
 import re
 import shlex
 import shutil
+import statistics
 import sys
 import threading
 import time
@@ -331,18 +333,31 @@ def run_weight(run: Run) -> float:
 
 
 def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> float:
-    """Remaining wall time from the runs finished so far [(run, wall s)]: settles at the
-    mean settle time, drags at the measured wall time per unit of run_weight."""
+    """Remaining wall time from the runs measured so far [(run, wall s)]: settles at the
+    mean settle time; a drag at the median wall time of the measured drags of its own case
+    (K, V) where there are any, else at the measured wall time per unit of run_weight.
+
+    A drag's cost is not 1/V alone: the tether travels the domain plus the spring's final
+    extension T/K, and a run has a fixed start-up. On the programme's stated bed (median CPU
+    time over 8 packings) the 0.1 kN/m drags cost 2.4-4.1 times the 100 kN/m ones at the same
+    rate; after a packing's first eight drags (the softest spring comes first) 1/V alone put
+    the other 24 at 2.5 times their cost.
+    """
     settles = [w for r, w in finished if r.is_settle]
     drags = [(r, w) for r, w in finished if not r.is_settle]
     per_settle = sum(settles) / len(settles) if settles else 0.0
     per_weight = (
         (sum(w for _, w in drags) / sum(run_weight(r) for r, _ in drags)) if drags else None
     )
+    per_case: dict[tuple, list[float]] = {}
+    for r, w in drags:
+        per_case.setdefault((r.k, r.v), []).append(w)
     eta = 0.0
     for r in remaining:
         if r.is_settle:
             eta += per_settle
+        elif (r.k, r.v) in per_case:
+            eta += statistics.median(per_case[(r.k, r.v)])
         elif per_weight is not None:
             eta += per_weight * run_weight(r)
         else:  # no drag finished yet: a drag costs about one settle per nominal second
@@ -708,7 +723,15 @@ class Study:
             print(f"{self.root}: nothing to do, every run is finished", file=out)
             return 0
         done = failed = 0
-        finished: list[tuple[Run, float]] = []
+        # the estimate starts from every run measured before (this study's earlier runs and
+        # its archive, at this many ranks as task_estimate counts them), and the runs of this
+        # call join them as they finish
+        pending_keys = {r.key for r in todo}
+        finished: list[tuple[Run, float]] = [
+            (r, w * max(1.0, r0 / ranks))
+            for r, w, r0 in self.measured_runs()[0]
+            if r.key not in pending_keys
+        ]
         remaining = list(todo)
         # progress in run-seconds: the wall time of the finished runs plus the estimate of
         # the rest (eta_seconds: drags weighed by 1/V), so tqdm's rate is the runs' parallelism
@@ -724,6 +747,9 @@ class Study:
             ncols=100,
             bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} run-s [{elapsed}<{remaining}]{postfix}",
         )
+        if finished:
+            bar.total = math.ceil(eta_seconds(finished, remaining))
+            bar.refresh()
 
         def progress(run: Run, meta: dict) -> None:
             nonlocal done, failed
@@ -835,46 +861,54 @@ class Study:
         self, cost_from: Path | None = None
     ) -> tuple[list[tuple[Run, float, int]], str]:
         """The finished runs with a measured wall time [(run, wall s, ranks)] the cost model
-        can use, and where they come from: this study's manifest, else its archive, else
-        `cost_from` (a study folder or an archive of the same bed)."""
+        can use, and where they come from: this study's manifest and its archive (a run in
+        both counted once, as the manifest has it), else `cost_from` (a study folder or an
+        archive of the same bed)."""
 
-        def from_manifest(study: "Study") -> list:
-            out = []
+        def from_manifest(study: "Study") -> dict:
+            out = {}
             manifest = study.manifest()
             for r in expand(study.programme):
                 e = manifest.get(r.key)
                 if e and e.get("status") == "ok" and e.get("wall_time_s"):
-                    out.append((r, float(e["wall_time_s"]), int(e.get("ranks", 1))))
+                    out[r.key] = (r, float(e["wall_time_s"]), int(e.get("ranks", 1)))
             return out
 
-        def from_archive(folder: Path) -> list:
-            out = []
+        def from_archive(folder: Path) -> dict:
+            out = {}
             for key in sorted(compact.keys(folder)):
-                rec = compact.load(folder, key)
-                meta = rec["meta"]
+                try:
+                    meta = compact.load(folder, key)["meta"]
+                except RunFileError:  # cut short: not a finished run (pending() redoes it)
+                    continue
                 if not meta.get("wall_time_s"):
                     continue
+                packing = int(key.rsplit("/p", 1)[1])
                 if meta.get("stage") == "settle":
-                    r = Run(int(key.rsplit("/p", 1)[1]))
+                    r = Run(packing)
                 else:
                     s = meta.get("summary", {})
-                    r = Run(0, float(s.get("K_N_per_m", 0)), float(s.get("V_m_per_s", 1)))
-                out.append((r, float(meta["wall_time_s"]), int(meta.get("ranks", 1))))
+                    r = Run(packing, float(s.get("K_N_per_m", 0)), float(s.get("V_m_per_s", 1)))
+                out[key] = (r, float(meta["wall_time_s"]), int(meta.get("ranks", 1)))
             return out
 
-        found = from_manifest(self)
+        own = from_manifest(self)
+        archived = (
+            from_archive(self.archive) if self.archive is not None and self.archive.exists() else {}
+        )
+        found = list({**archived, **own}.values())
         if found:
-            return found, f"the finished runs of this study ({len(found)})"
-        if self.archive is not None and self.archive.exists():
-            found = from_archive(self.archive)
-            if found:
-                return found, f"the runs archived in {self.archive} ({len(found)})"
+            where = [f"the finished runs of this study ({len(own)})"] if own else []
+            where += [f"the runs archived in {self.archive} ({len(archived)})"] if archived else []
+            return found, " and ".join(where)
         if cost_from is not None:
             cost_from = Path(cost_from)
-            found = (
-                from_manifest(Study(cost_from))
-                if (cost_from / "study.json").exists()
-                else from_archive(cost_from)
+            found = list(
+                (
+                    from_manifest(Study(cost_from))
+                    if (cost_from / "study.json").exists()
+                    else from_archive(cost_from)
+                ).values()
             )
             if not found:
                 raise StudyError(f"--cost-from {cost_from}: no finished run with a wall time there")
