@@ -164,13 +164,17 @@ def end_children_on_signals() -> None:
 atexit.register(lambda: _end_groups(grace=2.0) if _children else None)
 
 
-def _die_with_parent():
+def _die_with_parent(parent: int) -> None:
     """In the child, before exec: SIGKILL when the runner's thread dies (even by kill -9),
-    so no LIGGGHTS is left writing into a folder nobody watches (Linux prctl PR_SET_PDEATHSIG)."""
+    so no LIGGGHTS is left writing into a folder nobody watches (Linux prctl PR_SET_PDEATHSIG).
+    A parent that died before the prctl sends no signal (prctl(2)): the child then finds
+    itself reparented (its parent is no longer `parent`) and exits before it execs."""
     try:
         _PRCTL(1, 9)  # PR_SET_PDEATHSIG, SIGKILL
     except Exception:
         pass
+    if os.getppid() != parent:
+        os._exit(127)
 
 
 try:
@@ -180,8 +184,14 @@ try:
 except (OSError, AttributeError):
     _PRCTL = None
 
-#: the ``preexec_fn`` of every child (None where there is no prctl)
-PREEXEC = _die_with_parent if _PRCTL else None
+
+def preexec():
+    """The ``preexec_fn`` of every child, made in the parent (it carries the parent's PID):
+    the child dies with its parent (:func:`_die_with_parent`); None where there is no prctl."""
+    if _PRCTL is None:
+        return None
+    parent = os.getpid()
+    return lambda: _die_with_parent(parent)
 
 
 def spawn(cmd: list[str], cwd: Path, env: dict, stdout, what: str) -> subprocess.Popen:
@@ -199,7 +209,7 @@ def spawn(cmd: list[str], cwd: Path, env: dict, stdout, what: str) -> subprocess
             stdout=stdout,
             stderr=subprocess.STDOUT,
             start_new_session=True,
-            preexec_fn=PREEXEC,
+            preexec_fn=preexec(),
         )
         _children[proc.pid] = proc
     return proc

@@ -115,7 +115,7 @@ def check_packing(
             capture_output=True,
             timeout=timeout,
             start_new_session=True,
-            preexec_fn=process.PREEXEC,
+            preexec_fn=process.preexec(),
         )
     except subprocess.TimeoutExpired:
         return f"reading {packing} back took over {timeout:.0f} s"

@@ -81,6 +81,59 @@ def test_kill_minus_nine_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
     assert [r.key for r in s.pending()] == ["k1000_v2/p00"]
 
 
+def test_a_child_whose_parent_is_gone_before_its_prctl_exits_before_it_execs(tmp_path):
+    """PR_SET_PDEATHSIG only covers a parent that dies after the prctl; a child that finds
+    itself reparented (here: told its parent is PID 1) exits with 127 before exec, so the
+    program never starts; told its real parent, it runs."""
+    from intruder import process
+
+    if process._PRCTL is None:
+        pytest.skip("no prctl on this system")
+    marker = tmp_path / "ran"
+    cmd = [sys.executable, "-c", f"open({str(marker)!r}, 'w').write('x')"]
+    orphan = subprocess.Popen(cmd, preexec_fn=lambda: process._die_with_parent(1))
+    assert orphan.wait() == 127 and not marker.exists()
+    child = subprocess.Popen(cmd, preexec_fn=process.preexec())
+    assert child.wait() == 0 and marker.exists()
+
+
+def test_a_lock_released_within_the_grace_is_waited_for_a_held_one_is_named(tmp_path):
+    """A runner killed outright leaves its packing's lock held for a moment by a child between
+    its fork and its exec (the kill -9 test above failed so in 1 of 7 runs: "being run by
+    another runner"): a lock released within LOCK_GRACE_S is waited for; one held beyond it
+    names its holder, after the grace and not before."""
+    s = study.Study(tmp_path / "s", TINY)
+    lock = s.root / "locks" / "p00.lock"
+    lock.parent.mkdir(parents=True)
+    hold = (
+        "import fcntl, sys, time; f = open(sys.argv[1], 'a+'); fcntl.flock(f, fcntl.LOCK_EX); "
+        "f.truncate(0); f.write('pid 4242 on elsewhere'); f.flush(); print('held', flush=True); "
+        "time.sleep(float(sys.argv[2]))"
+    )
+
+    def holder(seconds: float) -> subprocess.Popen:
+        p = subprocess.Popen(
+            [sys.executable, "-c", hold, str(lock), str(seconds)], stdout=subprocess.PIPE, text=True
+        )
+        assert p.stdout.readline().strip() == "held"
+        return p
+
+    p = holder(0.5)
+    t0 = time.monotonic()
+    with s.packing_locks([0]):
+        waited = time.monotonic() - t0
+    p.wait()
+    assert 0.3 < waited < study.LOCK_GRACE_S
+    p = holder(study.LOCK_GRACE_S + 3.0)
+    t0 = time.monotonic()
+    with pytest.raises(study.StudyError, match=r"being run by another runner \(pid 4242 on"):
+        with s.packing_locks([0]):
+            pass
+    assert time.monotonic() - t0 >= study.LOCK_GRACE_S
+    p.kill()
+    p.wait()
+
+
 @pytest.mark.driver
 @pytest.mark.slow
 def test_ci_profile_runs_and_reports(tmp_path):

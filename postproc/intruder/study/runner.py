@@ -409,6 +409,27 @@ def outputs(run: Run) -> list[str]:
     )
 
 
+#: how long a packing's lock is waited for before the runner holding it is named: a runner
+#: killed outright leaves it held for a moment by a child between its fork and its exec
+#: (seen in 1-2 of 12-16 runners killed the moment their first drag started), which the
+#: kernel then ends with its parent
+LOCK_GRACE_S = 2.0
+
+
+def _flock_within(f, seconds: float) -> None:
+    """An exclusive flock on the open file `f`, tried until `seconds` have passed;
+    BlockingIOError if it is still held then."""
+    deadline = time.monotonic() + seconds
+    while True:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return
+        except BlockingIOError:
+            if time.monotonic() >= deadline:
+                raise
+            time.sleep(0.05)
+
+
 class Study:
     """A study folder: its programme, its manifest, and how to run its runs."""
 
@@ -473,7 +494,7 @@ class Study:
             for p in sorted(packings):
                 f = open(folder / f"p{p:02d}.lock", "a+")
                 try:
-                    fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    _flock_within(f, LOCK_GRACE_S)
                 except BlockingIOError:
                     f.seek(0)
                     holder = f.read().strip() or "unknown"
