@@ -392,7 +392,8 @@ def main(argv=None) -> int:
     p.add_argument(
         "--results",
         type=Path,
-        help="also write the table here, with the command that regenerates it",
+        help="also write the table here, with the command that regenerates it, and its "
+        "counts beside it (FILE with .json: what benchmarks/diagnosis_results.py reads)",
     )
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument(
@@ -511,21 +512,21 @@ def main(argv=None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "proof.md").write_text(text)
     (a.out / "proof.json").write_text(json.dumps(rows_json, indent=1, default=str))
-    (a.out / "summary.json").write_text(
-        json.dumps(
-            {
-                "generator": "own",
-                "channels": channels,
-                "profile": a.profile,
-                "recordings": len(name_rows),
-                **counts,
-            },
-            indent=1,
-        )
+    summary = json.dumps(
+        {
+            "generator": "own",
+            "channels": channels,
+            "profile": a.profile,
+            "recordings": len(name_rows),
+            **counts,
+        },
+        indent=1,
     )
-    if a.results:
+    (a.out / "summary.json").write_text(summary)
+    if a.results:  # the table and its counts (benchmarks/diagnosis_results.py reads them)
         a.results.parent.mkdir(parents=True, exist_ok=True)
         a.results.write_text(text)
+        a.results.with_suffix(".json").write_text(summary)
     print(text)
     return 0
 

@@ -4,10 +4,15 @@
     .venv/bin/python benchmarks/diagnosis_results.py --proof runs/rig/proof-tension ...
         --out results/diagnosis/README.md
 
-Reads each proof's ``summary.json`` (written by benchmarks/rig/prove.py and
-benchmarks/bench_diagnose.py: the counts behind the targets of benchmarks/scoring.py) and writes
+Reads each proof's counts (the ``summary.json`` that benchmarks/rig/prove.py and
+benchmarks/bench_diagnose.py write into their OUT folder, and with ``--results FILE`` beside the
+table as FILE with ``.json``: the counts behind the targets of benchmarks/scoring.py) and writes
 one row per proof, with links to the proofs' own tables in the same folder
-(``<generator>-<channels>.md``) and to the other result files there.
+(``<generator>-<channels>.md``) and to the other result files there. ``--proof`` takes either:
+a proof's OUT folder, or its committed counts, so that the table is regenerated from
+``results/diagnosis/`` alone:
+
+    .venv/bin/python benchmarks/diagnosis_results.py --proof results/diagnosis/rig-tension.json ...
 """
 from __future__ import annotations
 
@@ -35,13 +40,14 @@ def main(argv=None) -> int:
         type=Path,
         action="append",
         required=True,
-        help="a proof's OUT folder (repeat); its table is expected as <generator>-<channels>.md beside --out",
+        help="a proof's OUT folder, or its counts (<generator>-<channels>.json), repeatable; "
+        "its table is expected as <generator>-<channels>.md beside --out",
     )
     p.add_argument("--out", type=Path, required=True)
     a = p.parse_args(argv)
     rows = []
     for d in a.proof:
-        s = json.loads((d / "summary.json").read_text())
+        s = json.loads((d if d.suffix == ".json" else d / "summary.json").read_text())
         name = f"{s['generator']}-{s['channels']}.md"
         rows.append(
             [

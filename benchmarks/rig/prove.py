@@ -471,7 +471,8 @@ def main(argv=None) -> int:
     p.add_argument(
         "--results",
         type=Path,
-        help="also write the table here, with the command that regenerates it",
+        help="also write the table here, with the command that regenerates it, and its "
+        "counts beside it (FILE with .json: what benchmarks/diagnosis_results.py reads)",
     )
     p.add_argument("--only", help="comma-separated recording names")
     p.add_argument(
@@ -530,21 +531,21 @@ def main(argv=None) -> int:
     table, counts = score(a.recordings, a.out, a.channels, command)
     (a.out / "proof.md").write_text(table)
     manifests = [json.loads((d / "truth" / "manifest.json").read_text()) for d in a.recordings]
-    (a.out / "summary.json").write_text(
-        json.dumps(
-            {
-                "generator": "rig",
-                "channels": a.channels,
-                "profile": "+".join(m["profile"] for m in manifests),
-                "recordings": sum(len(m["recordings"]) for m in manifests),
-                **counts,
-            },
-            indent=1,
-        )
+    summary = json.dumps(
+        {
+            "generator": "rig",
+            "channels": a.channels,
+            "profile": "+".join(m["profile"] for m in manifests),
+            "recordings": sum(len(m["recordings"]) for m in manifests),
+            **counts,
+        },
+        indent=1,
     )
-    if a.results:
+    (a.out / "summary.json").write_text(summary)
+    if a.results:  # the table and its counts (benchmarks/diagnosis_results.py reads them)
         a.results.parent.mkdir(parents=True, exist_ok=True)
         a.results.write_text(table)
+        a.results.with_suffix(".json").write_text(summary)
     print(f"prove: {a.out / 'proof.md'}")
     return 0
 

@@ -398,3 +398,46 @@ def test_bench_diagnose_tables_count_the_confusions():
     assert t["recording"][3][4:] == ["right", "7", "", "", "", "500 -> 50", "13"]
     assert t["recording"][4][4] == "right" and counts["hard"] == 1 and counts["hard_wrong"] == 0
     assert counts["scored"] == 1 and counts["in_interval"] == 0 and counts["plain_shown_right"] == 2
+
+
+def test_the_proofs_table_reads_a_proof_folder_and_committed_counts_alike(tmp_path):
+    """benchmarks/diagnosis_results.py: one row per proof, from its OUT folder's summary.json or
+    from the counts committed beside its table (<generator>-<channels>.json); each cell is the
+    pair of counts the summary holds, and the command that regenerates the table names both."""
+    dr = script("benchmarks/diagnosis_results.py")
+    counts = {
+        "plain_shown_right": 4,
+        "plain_shown": 6,
+        "plain_right": 4,
+        "plain": 9,
+        "hard_wrong": 1,
+        "hard": 11,
+        "wrong": 1,
+        "diagnosed": 42,
+        "nulls_clean": 21,
+        "nulls": 22,
+        "within_25": 5,
+        "scored": 6,
+        "in_interval": 6,
+        "intervals": 6,
+        "intruder_wrong": 0,
+        "intruder": 6,
+    }
+    folder = tmp_path / "proof-tension"
+    folder.mkdir()
+    one = {"generator": "rig", "channels": "tension", "profile": "full", "recordings": 42}
+    (folder / "summary.json").write_text(json.dumps({**one, **counts}))
+    committed = tmp_path / "results" / "own-spin.json"
+    committed.parent.mkdir()
+    two = {"generator": "own", "channels": "spin", "profile": "full", "recordings": 30}
+    committed.write_text(
+        json.dumps({**two, **counts, "plain_shown_right": 5, "nulls_clean": 9, "nulls": 10})
+    )
+    out = tmp_path / "results" / "README.md"
+    assert dr.main(["--proof", str(folder), "--proof", str(committed), "--out", str(out)]) == 0
+    text = out.read_text()
+    t = tables(text)["generator"]
+    assert t[1][:4] == ["[rig](rig-tension.md)", "full, 42", "tension", "4/6"]
+    assert t[1][4:] == ["4/9", "1/11", "1/42", "21/22", "5/6", "6/6", "0/6"]
+    assert t[2][:4] == ["[own](own-spin.md)", "full, 30", "spin", "5/6"] and t[2][7] == "9/10"
+    assert f"--proof {folder} --proof {committed} --out {out}" in text
