@@ -755,7 +755,7 @@ class Study:
         ]
         remaining = list(todo)
         # progress in run-seconds: the wall time of the finished runs plus the estimate of
-        # the rest (eta_seconds: drags weighed by 1/V), so tqdm's rate is the runs' parallelism
+        # the rest (eta_seconds), so tqdm's rate is the runs' parallelism
         # and its remaining time is eta_seconds over that
         bar = tqdm(
             total=None,
