@@ -19,7 +19,6 @@ packings and prints, measured side by side on the same runs:
 from __future__ import annotations
 
 import argparse
-import re
 import statistics
 import sys
 from pathlib import Path
@@ -32,22 +31,18 @@ from intruder.tables import markdown
 
 
 def drags(archive: Path) -> pd.DataFrame:
-    rows = []
-    for key in sorted(compact.keys(archive, verified=True)):
-        m = re.fullmatch(r"k([\d.e+]+)_v([\d.]+)/p(\d+)", key)
-        if not m:
-            continue
-        rec = compact.load(archive, key)
-        rows.append(
-            {
-                "k": float(m.group(1)),
-                "v": float(m.group(2)),
-                "packing": int(m.group(3)),
-                "cpu_s": compact.core_hours(rec) * 3600.0,
-                "wall_s": float(rec["meta"]["wall_time_s"]),
-            }
-        )
-    return pd.DataFrame(rows)
+    """One row per archived drag: k, v, packing number, CPU and wall time (from
+    intruder.archive.study_measures)."""
+    m = compact.study_measures(archive)
+    return pd.DataFrame(
+        {
+            "k": m["K"].astype(float),
+            "v": m["V"].astype(float),
+            "packing": m["packing"].str[1:].astype(int),
+            "cpu_s": m["core_h"].astype(float) * 3600.0,
+            "wall_s": m["wall_time_s"].astype(float),
+        }
+    )
 
 
 def main(argv=None) -> int:
@@ -56,10 +51,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, help="also write the tables here")
     a = p.parse_args(argv)
     df = drags(a.archive)
-    cases = df.groupby(["k", "v"]).size()
-    full = [
-        q for q, g in df.groupby("packing") if len(g) == len(cases) and len(cases) == cases.size
-    ]
+    cases = df.groupby(["k", "v"]).ngroups
+    full = [q for q, g in df.groupby("packing") if len(g) == cases]
     df = df[df["packing"].isin(full)]
     if len(full) < 2:
         print(f"{a.archive}: fewer than 2 complete packings", file=sys.stderr)

@@ -98,8 +98,8 @@ def test_a_child_whose_parent_is_gone_before_its_prctl_exits_before_it_execs(tmp
 
 
 def test_a_lock_released_within_the_grace_is_waited_for_a_held_one_is_named(tmp_path):
-    """A runner killed outright leaves its packing's lock held for a moment by a child between
-    its fork and its exec (the kill -9 test above failed so in 1 of 7 runs: "being run by
+    """A runner killed outright can leave its packing's lock held for a moment by a child
+    between its fork and its exec (the resume in the kill -9 test above then met "being run by
     another runner"): a lock released within LOCK_GRACE_S is waited for; one held beyond it
     names its holder, after the grace and not before."""
     s = study.Study(tmp_path / "s", TINY)

@@ -339,7 +339,7 @@ def eta_seconds(finished: list[tuple[Run, float]], remaining: list[Run]) -> floa
 
     A drag's cost is not 1/V alone: the tether travels the domain plus the spring's final
     extension T/K, and a run has a fixed start-up. On the programme's stated bed (median CPU
-    time over 9 packings) the 0.1 kN/m drags cost 2.5-4.4 times the 100 kN/m ones at the same
+    time over 11 packings) the 0.1 kN/m drags cost 2.4-4.5 times the 100 kN/m ones at the same
     rate; after a packing's first eight drags (the softest spring comes first) 1/V alone put
     the other 24 at 2.5 times their cost (benchmarks/study_eta.py).
     """
