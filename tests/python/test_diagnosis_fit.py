@@ -33,6 +33,30 @@ def test_interp_matrix_is_the_linear_map_of_interp_shift():
         assert A[g] @ Y == pytest.approx(fit.interp_shift(table, u))
 
 
+def test_a_shift_quadratic_in_the_coordinate_is_interpolated_exactly():
+    """Between the table's points and up to the outermost one, a shift a u + b u^2 (a linear
+    or a quadratic response) comes back exactly; past it the last two points' line goes on."""
+    a, b = np.array([1.0, -2.0, 0.0]), np.array([0.5, 3.0, -1.0])
+    table = [(u, a * u + b * u * u) for u in (-0.2, 0.15, 0.4, 0.7)]
+    for u in np.linspace(-0.2, 0.7, 19):
+        assert fit.interp_shift(table, u) == pytest.approx(a * u + b * u * u, abs=1e-12)
+    s04, s07 = table[2][1], table[3][1]
+    assert fit.interp_shift(table, 1.0) == pytest.approx(s07 + (s07 - s04) * (0.3 / 0.3))
+
+
+def test_the_ramps_tether_lag_is_fitted_without_the_chords_bias():
+    """The tether's lag is t_r / 2 (a point-symmetric velocity profile), quadratic in the
+    ramp's coordinate sqrt(t_r). Tabulated at the ramp's magnitudes and its prior's edge
+    (0.05, 0.15, 0.4 s), a recording's lag of 0.1 s is fitted at t_r = 0.2 s, and 0.04 s at
+    0.08 s, to the fit grid's step (401 points of sqrt(t_r): 0.6 % of t_r at 0.3 s); chords in
+    sqrt(t_r) read them 4.8 % and 7 % short."""
+    e = fx.EFFECTS["drag_ramp"]
+    table = [(fx.fit_coordinate(e, t), np.array([t / 2])) for t in (0.05, 0.15, 0.4)]
+    for truth in (0.08, 0.2, 0.3):
+        got = fit.fit_single(e, np.array([truth / 2]), np.zeros(1), np.full(1, 1e-3), table)
+        assert got["value"] == pytest.approx(truth, rel=6e-3)
+
+
 def _rows(mean: np.ndarray, deviations: np.ndarray) -> np.ndarray:
     return mean[None, :] + deviations
 

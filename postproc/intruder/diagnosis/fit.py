@@ -5,8 +5,8 @@ A fingerprint is a table [(u, shift)] of feature shifts at fit coordinates u
 (:func:`intruder.diagnosis.effects.fit_coordinate`; u = 0 is the effect absent, shift 0):
 deck effects from paired drags on the fingerprint packings (common random numbers, so the
 packing-to-packing scatter largely cancels in the difference), chain effects from the baseline
-traces passed through the effect. Between the points the shift is interpolated linearly in u,
-beyond them extrapolated linearly.
+traces passed through the effect. Between the points the shift is interpolated by quadratics
+in u (:func:`interp_shift`), beyond them extrapolated linearly.
 
 The fit minimises chi2(u) = sum over features ((r - mean - shift(u)) / sd)^2 on the effect's
 prior range; ``explained`` = 1 - chi2(fit) / chi2(absent). A pair is fitted the same way on a
@@ -74,29 +74,75 @@ def _segment(us: np.ndarray, u: float) -> tuple[int, int, float]:
     return i, j, (u - us[i]) / (us[j] - us[i]) if us[j] != us[i] else 0.0
 
 
-def interp_shift(table: list[tuple[float, np.ndarray]], u: float) -> np.ndarray:
-    """The shift vector at coordinate u: linear between the table's points (with u = 0,
-    shift 0 added), extrapolated linearly past the outermost ones; NaN entries -> 0."""
-    pts = sorted([(0.0, None)] + list(table), key=lambda p: p[0])
-    us = np.array([p[0] for p in pts])
-    F = len(table[0][1])
-    Y = np.array([np.zeros(F) if p[1] is None else np.nan_to_num(p[1]) for p in pts])
+def _lagrange(us: np.ndarray, idx: tuple[int, int, int], u: float) -> dict[int, float]:
+    """The weights at u of the quadratic through the points `idx` of `us`."""
+    w = {}
+    for a in idx:
+        c = 1.0
+        for b in idx:
+            if b != a:
+                c *= (u - us[b]) / (us[a] - us[b])
+        w[a] = c
+    return w
+
+
+def _weights(us: np.ndarray, u: float) -> dict[int, float]:
+    """The interpolation weights of :func:`interp_shift` at u on the sorted coordinates `us`
+    (the absent point u = 0 among them): between two points, the mean of the quadratics
+    through that segment and its neighbour on either side (the one quadratic where the
+    segment is at an end; the straight line with two points); past the outermost points, the
+    straight line through the last two (a fingerprint's shift is not extrapolated with a
+    curvature measured elsewhere, and the priors' edges are simulated, so a fit within its
+    prior stays between points)."""
     i, j, w = _segment(us, u)
-    return Y[i] + w * (Y[j] - Y[i])
+    if len(us) < 3 or u <= us[0] or u >= us[-1]:
+        return {i: 1.0 - w, j: w}
+    stencils = [(i - 1, i, j)] if i >= 1 else []
+    if j + 1 < len(us):
+        stencils.append((i, j, j + 1))
+    out: dict[int, float] = {}
+    for st in stencils:
+        for k, c in _lagrange(us, st, u).items():
+            out[k] = out.get(k, 0.0) + c / len(stencils)
+    return out
+
+
+def _points(table: list[tuple[float, np.ndarray]]) -> tuple[np.ndarray, list[int]]:
+    """The table's coordinates with u = 0 (shift 0) added, sorted, and the index into the
+    table of each (-1 for the added zero)."""
+    order = sorted([(0.0, -1)] + [(u, k) for k, u in enumerate(u for u, _ in table)])
+    return np.array([u for u, _ in order]), [k for _, k in order]
+
+
+def interp_shift(table: list[tuple[float, np.ndarray]], u: float) -> np.ndarray:
+    """The shift vector at coordinate u, interpolated between the table's points (with u = 0,
+    shift 0 added) by :func:`_weights`, extrapolated linearly past the outermost ones; NaN
+    entries -> 0.
+
+    Piecewise-quadratic, not linear, because a coordinate cannot make every feature's shift
+    linear at once: the ramp's coordinate sqrt(t_r) suits the tension (the time to reach a load
+    goes as sqrt(2 t_r x / V)), while the tether's lag, the sharpest feature where the positions
+    are recorded, is t_r / 2, quadratic in it. Between the ramp's points 0.15 and 0.4 s a chord
+    in sqrt(t_r) reads a lag of 0.1 s (t_r = 0.2 s) at t_r = 0.190 s, 4.8 % short, and
+    0.04 s (0.08 s) at 0.074 s, 7 % short; the own generator's ramps of 0.2 and 0.08 s were
+    fitted 3 % and 5 % short with the positions, outside intervals 2-3 % wide. The quadratics
+    reproduce a shift linear or quadratic in the coordinate exactly."""
+    us, order = _points(table)
+    F = len(table[0][1])
+    Y = [np.zeros(F) if k < 0 else np.nan_to_num(table[k][1]) for k in order]
+    return sum(c * Y[p] for p, c in _weights(us, u).items())
 
 
 def interp_matrix(us_table: list[float], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The linear map of :func:`interp_shift`: A (len(grid) x (P + 1)) with shift(grid) = A Y,
     Y the table's shifts in coordinate order with u = 0 (shift 0) added; and that order (the
     index into the table of each row of Y, -1 for the added zero)."""
-    order = sorted([(0.0, -1)] + [(u, k) for k, u in enumerate(us_table)])
-    us = np.array([u for u, _ in order])
+    us, order = _points([(u, None) for u in us_table])
     A = np.zeros((len(grid), len(us)))
     for g, u in enumerate(grid):
-        i, j, w = _segment(us, u)
-        A[g, i] += 1.0 - w
-        A[g, j] += w
-    return A, np.array([k for _, k in order])
+        for p, c in _weights(us, float(u)).items():
+            A[g, p] += c
+    return A, np.array(order)
 
 
 def fingerprint_spread(
