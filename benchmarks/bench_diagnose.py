@@ -463,6 +463,7 @@ def main(argv=None) -> int:
             )
         row = score_row(c, res)
         row["wall_s"] = time.monotonic() - t1
+        row["method"] = res.get("method_hash")
         name_rows.append((name, row))
         rows_json.append(
             {
@@ -519,6 +520,7 @@ def main(argv=None) -> int:
             "profile": a.profile,
             "recordings": len(name_rows),
             **counts,
+            "methods": scoring.methods([r for _, r in name_rows]),
         },
         indent=1,
     )

@@ -20,6 +20,7 @@ import argparse
 import json
 from pathlib import Path
 
+from intruder.diagnosis import method_hash
 from intruder.tables import markdown
 
 FILES = {
@@ -31,6 +32,14 @@ FILES = {
 
 def frac(a: int, b: int) -> str:
     return f"{a}/{b}" if b else "-"
+
+
+def method_words(methods: list[str] | None, present: str) -> str:
+    """A proof's method cell: its diagnoses' method hashes, **earlier** when any is not the
+    present code's (benchmarks/scoring.py methods)."""
+    got = methods or ["not recorded"]
+    words = ", ".join(f"`{m}`" if m != "not recorded" else m for m in got)
+    return words if got == [present] else f"{words} (**earlier**)"
 
 
 def main(argv=None) -> int:
@@ -45,6 +54,7 @@ def main(argv=None) -> int:
     )
     p.add_argument("--out", type=Path, required=True)
     a = p.parse_args(argv)
+    present = method_hash()
     rows = []
     for d in a.proof:
         s = json.loads((d if d.suffix == ".json" else d / "summary.json").read_text())
@@ -62,6 +72,7 @@ def main(argv=None) -> int:
                 frac(s["within_25"], s["scored"]),
                 frac(s["in_interval"], s["intervals"]),
                 frac(s["intruder_wrong"], s["intruder"]),
+                method_words(s.get("methods"), present),
             ]
         )
     command = " ".join(
@@ -107,12 +118,18 @@ def main(argv=None) -> int:
                     "within 25 %",
                     "truth in 90 % interval",
                     "intruder: wrong",
+                    "method",
                 ],
             ).splitlines(),
             "",
             "Profiles: `ci` is the reduced proof the test suite runs (the model's 0.6 m box, a few recordings: "
             "too few for the targets' proportions to be measured); `full` and `beyond` are the proofs the "
             "targets are set for.",
+            "",
+            f"Method: the hash of the diagnosis's code that made the proof's diagnoses "
+            f"(intruder.diagnosis.method_hash; the present code's is `{present}`); **earlier** marks "
+            "a proof made by another method, which the present one has not been proved against; "
+            "`not recorded`, diagnoses made before the method was recorded.",
             "",
             "Channels: `tension`, the load cell alone; `positions`, with the tether's and the intruder's positions; "
             "`spin`, with the intruder's spin too. Each proof's table (the targets, the confusion matrix, every "

@@ -133,6 +133,13 @@ def targets(rows: list[dict]) -> tuple[list[list[str]], dict]:
     return t, c
 
 
+def methods(rows: list[dict]) -> list[str]:
+    """The diagnosis methods a proof's rows were made by (their diagnoses' ``method_hash``,
+    intruder.diagnosis.method_hash), sorted; "not recorded" for a diagnosis made before the
+    method was recorded. More than one: a resumed proof that mixes methods."""
+    return sorted({r.get("method") or "not recorded" for r in rows if r.get("got") != "not run"})
+
+
 def relative_error(fitted: float | None, truth: float | None) -> float | None:
     if fitted is None or truth is None or not truth or not math.isfinite(fitted):
         return None

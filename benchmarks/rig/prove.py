@@ -285,6 +285,7 @@ def collect(rec_dirs: list[Path], out: Path) -> list[dict]:
                     else None,
                     "chi2": (fb["chi2"], fa["chi2"]) if fb and fa else None,
                     "wall": float(wall[0]) if wall else None,
+                    "method": (diag or {}).get("method_hash"),
                     "shown": shown_by_model(diag, effect, true_eq),
                     "shown_words": shown(diag, effect, true_eq),
                 }
@@ -538,6 +539,7 @@ def main(argv=None) -> int:
             "profile": "+".join(m["profile"] for m in manifests),
             "recordings": sum(len(m["recordings"]) for m in manifests),
             **counts,
+            "methods": scoring.methods(collect(a.recordings, a.out)),
         },
         indent=1,
     )

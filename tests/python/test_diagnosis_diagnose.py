@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from intruder.diagnosis import effects as fx
-from intruder.diagnosis import gate
+from intruder.diagnosis import gate, method_hash
 
 from diagnosis_toy import run_toy, toy_drag, write_recording
 
@@ -330,3 +330,26 @@ def test_the_expected_tension_without_a_cached_drag_is_the_set_ups_overburden_fr
         )
         < 60.0
     )
+
+
+def test_the_method_hash_follows_the_code_not_its_wording(tmp_path):
+    """intruder.diagnosis.method_hash: a docstring or a comment reworded keeps it, a changed
+    constant gives another; the package's own hash is what a diagnosis records."""
+    src = Path(gate.__file__).parent
+    for f in src.glob("*.py"):
+        (tmp_path / f.name).write_text(f.read_text())
+    assert method_hash(tmp_path) == method_hash() == method_hash(src)
+    gate_py = tmp_path / "gate.py"
+    text = gate_py.read_text()
+    reworded = text.replace('"""The claim gate', '"""The gate that names an effect', 1).replace(
+        "# nominal one-sided level", "# the one-sided level, nominal,", 1
+    )
+    assert reworded != text
+    (tmp_path / "gate.py").write_text(reworded)
+    method_hash.cache_clear()
+    assert method_hash(tmp_path) == method_hash(src)
+    changed = reworded.replace("MARGIN = 0.5", "MARGIN = 0.6", 1)
+    assert changed != reworded
+    gate_py.write_text(changed)
+    method_hash.cache_clear()
+    assert method_hash(tmp_path) != method_hash(src)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from intruder.diagnosis import report
+from intruder.diagnosis import method_hash, report
 from intruder.study import hypotheses
 
 REPO = Path(__file__).resolve().parents[2]
@@ -431,13 +431,26 @@ def test_the_proofs_table_reads_a_proof_folder_and_committed_counts_alike(tmp_pa
     committed.parent.mkdir()
     two = {"generator": "own", "channels": "spin", "profile": "full", "recordings": 30}
     committed.write_text(
-        json.dumps({**two, **counts, "plain_shown_right": 5, "nulls_clean": 9, "nulls": 10})
+        json.dumps(
+            {
+                **two,
+                **counts,
+                "plain_shown_right": 5,
+                "nulls_clean": 9,
+                "nulls": 10,
+                "methods": [method_hash()],
+            }
+        )
     )
     out = tmp_path / "results" / "README.md"
     assert dr.main(["--proof", str(folder), "--proof", str(committed), "--out", str(out)]) == 0
     text = out.read_text()
     t = tables(text)["generator"]
     assert t[1][:4] == ["[rig](rig-tension.md)", "full, 42", "tension", "4/6"]
-    assert t[1][4:] == ["4/9", "1/11", "1/42", "21/22", "5/6", "6/6", "0/6"]
+    assert t[1][4:11] == ["4/9", "1/11", "1/42", "21/22", "5/6", "6/6", "0/6"]
     assert t[2][:4] == ["[own](own-spin.md)", "full, 30", "spin", "5/6"] and t[2][7] == "9/10"
+    # the method: a proof without it is marked earlier, one by the present code is not
+    assert t[1][11] == "not recorded (**earlier**)"
+    assert t[2][11] == f"`{method_hash()}`"
+    assert f"the present code's is `{method_hash()}`" in text
     assert f"--proof {folder} --proof {committed} --out {out}" in text

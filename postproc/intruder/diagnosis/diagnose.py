@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import method_hash
 from . import effects as fx
 from . import gate as gt
 from . import mismatch, prepare, stats
@@ -151,6 +152,7 @@ def summarise(
         "setup": sim.setup,
         "settings": sim.settings,
         "model_hash": sim.model,
+        "method_hash": method_hash(),
         "start_s": recording.start,
         "zero_N": recording.zero,
         "noise_N": recording.noise,
