@@ -462,7 +462,8 @@ def main(argv=None) -> int:
                 sim=sim,
             )
         row = score_row(c, res)
-        row["wall_s"] = time.monotonic() - t1
+        # a resumed diagnosis's wall time is the one it recorded when it ran
+        row["wall_s"] = (res.get("timing") or {}).get("total_s", time.monotonic() - t1)
         row["method"] = res.get("method_hash")
         name_rows.append((name, row))
         rows_json.append(
@@ -482,8 +483,9 @@ def main(argv=None) -> int:
         )
     cost = fresh_cost(sim, prof["seeds"], prof["effects"])
     cost_words = (
-        f"Recordings simulated in {t_recordings:.0f} s. An empty cache costs (the runs' own measured "
-        f"times, 1 rank each): {cost['n_settles']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline "
+        f"Recordings simulated in {t_recordings:.0f} s (by this call: 0 when they were made "
+        f"before). An empty cache costs (the runs' own measured times, 1 rank each): "
+        f"{cost['n_settles']} settles {cost['settles_s']:.0f} s + {prof['seeds']} baseline "
         f"drags {cost['baseline_drags_s']:.0f} s + {cost['n_fingerprint_drags']} fingerprint drags "
         f"{cost['fingerprint_drags_s']:.0f} s + at most {3 * HELDOUT} gate reruns ~{cost['refit_s']:.0f} s "
         f"= {cost['core_s'] / 60:.0f} core-min (what `intruder-diagnose prepare` makes once, but the "
