@@ -454,3 +454,21 @@ def test_the_proofs_table_reads_a_proof_folder_and_committed_counts_alike(tmp_pa
     assert t[2][11] == f"`{method_hash()}`"
     assert f"the present code's is `{method_hash()}`" in text
     assert f"--proof {folder} --proof {committed} --out {out}" in text
+
+
+def test_a_proof_counts_the_methods_its_diagnoses_were_made_by():
+    """benchmarks/scoring.py methods: the distinct method hashes of a proof's diagnosed rows,
+    "not recorded" for a diagnosis without one, a recording not run left out; two methods in
+    one proof (a resumed proof across a change of method) are both named."""
+    scoring = script("benchmarks/scoring.py")
+    rows = [
+        {"got": "none", "method": "aaa"},
+        {"got": "drag_ramp", "method": "aaa"},
+        {"got": "not run", "method": None},
+    ]
+    assert scoring.methods(rows) == ["aaa"]
+    assert scoring.methods(rows + [{"got": "unidentified", "method": None}]) == [
+        "aaa",
+        "not recorded",
+    ]
+    assert scoring.methods(rows + [{"got": "none", "method": "bbb"}]) == ["aaa", "bbb"]
