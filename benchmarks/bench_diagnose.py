@@ -522,7 +522,6 @@ def main(argv=None) -> int:
             "profile": a.profile,
             "recordings": len(name_rows),
             **counts,
-            "methods": scoring.methods([r for _, r in name_rows]),
         },
         indent=1,
     )

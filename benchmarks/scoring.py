@@ -62,6 +62,7 @@ def targets(rows: list[dict]) -> tuple[list[list[str]], dict]:
     c = {
         "recordings": len(rows),
         "diagnosed": len(done),
+        "methods": methods(done),
         "plain": len(plain),
         "plain_right": sum(r["outcome"] == "right" for r in plain),
         "plain_shown": len(plain_shown),
@@ -136,8 +137,9 @@ def targets(rows: list[dict]) -> tuple[list[list[str]], dict]:
 def methods(rows: list[dict]) -> list[str]:
     """The diagnosis methods a proof's rows were made by (their diagnoses' ``method_hash``,
     intruder.diagnosis.method_hash), sorted; "not recorded" for a diagnosis made before the
-    method was recorded. More than one: a resumed proof that mixes methods."""
-    return sorted({r.get("method") or "not recorded" for r in rows if r.get("got") != "not run"})
+    method was recorded; a recording not diagnosed (failed, not run) counts none. More than
+    one: a resumed proof that mixes methods."""
+    return sorted({r.get("method") or "not recorded" for r in rows if r["got"] not in UNFINISHED})
 
 
 def relative_error(fitted: float | None, truth: float | None) -> float | None:

@@ -539,7 +539,6 @@ def main(argv=None) -> int:
             "profile": "+".join(m["profile"] for m in manifests),
             "recordings": sum(len(m["recordings"]) for m in manifests),
             **counts,
-            "methods": scoring.methods(collect(a.recordings, a.out)),
         },
         indent=1,
     )

@@ -398,6 +398,8 @@ def test_bench_diagnose_tables_count_the_confusions():
     assert t["recording"][3][4:] == ["right", "7", "", "", "", "500 -> 50", "13"]
     assert t["recording"][4][4] == "right" and counts["hard"] == 1 and counts["hard_wrong"] == 0
     assert counts["scored"] == 1 and counts["in_interval"] == 0 and counts["plain_shown_right"] == 2
+    # the method of diagnoses that recorded none (the proof's summary counts it with the targets)
+    assert counts["methods"] == ["not recorded"]
 
 
 def test_the_proofs_table_reads_a_proof_folder_and_committed_counts_alike(tmp_path):
@@ -458,13 +460,14 @@ def test_the_proofs_table_reads_a_proof_folder_and_committed_counts_alike(tmp_pa
 
 def test_a_proof_counts_the_methods_its_diagnoses_were_made_by():
     """benchmarks/scoring.py methods: the distinct method hashes of a proof's diagnosed rows,
-    "not recorded" for a diagnosis without one, a recording not run left out; two methods in
-    one proof (a resumed proof across a change of method) are both named."""
+    "not recorded" for a diagnosis without one, a recording not run or failed left out; two
+    methods in one proof (a resumed proof across a change of method) are both named."""
     scoring = script("benchmarks/scoring.py")
     rows = [
         {"got": "none", "method": "aaa"},
         {"got": "drag_ramp", "method": "aaa"},
         {"got": "not run", "method": None},
+        {"got": "failed", "method": None},
     ]
     assert scoring.methods(rows) == ["aaa"]
     assert scoring.methods(rows + [{"got": "unidentified", "method": None}]) == [

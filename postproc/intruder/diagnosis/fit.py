@@ -124,9 +124,9 @@ def interp_shift(table: list[tuple[float, np.ndarray]], u: float) -> np.ndarray:
     goes as sqrt(2 t_r x / V)), while the tether's lag, the sharpest feature where the positions
     are recorded, is t_r / 2, quadratic in it. Between the ramp's points 0.15 and 0.4 s a chord
     in sqrt(t_r) reads a lag of 0.1 s (t_r = 0.2 s) at t_r = 0.190 s, 4.8 % short, and
-    0.04 s (0.08 s) at 0.074 s, 7 % short; the own generator's ramps of 0.2 and 0.08 s were
-    fitted 3 % and 5 % short with the positions, outside intervals 2-3 % wide. The quadratics
-    reproduce a shift linear or quadratic in the coordinate exactly."""
+    0.04 s (0.08 s) at 0.074 s, 7 % short, more than the 2-3 % width of a ramp's interval with
+    the positions. The quadratics reproduce a shift linear or quadratic in the coordinate
+    exactly."""
     us, order = _points(table)
     F = len(table[0][1])
     Y = [np.zeros(F) if k < 0 else np.nan_to_num(table[k][1]) for k in order]
