@@ -23,15 +23,15 @@ def test_paired_improvement_and_the_gate():
     similar = after + rng.normal(0, 0.1, size=after.shape)
     X = rng.normal(size=(12, F))
     loo = stats.loo_z(X, np.zeros(F))
-    g = gate.judge(r, sd, before, after, None, loo)
+    g = gate.judge(r, sd, before, after, {}, loo)
     assert g["improvement"]["significant"] and g["residual"]["within"] and g["passed"]
     # a runner-up that fits as well: no margin, not named
-    g2 = gate.judge(r, sd, before, after, similar, loo)
+    g2 = gate.judge(r, sd, before, after, {"b": similar}, loo)
     assert not g2["margin"]["passed"] and not g2["passed"]
     assert gate.outcome(g2, None) == "unidentified"
     # an improvement that leaves a residual far outside the null: pairs are needed
     half = rng.normal(2.2, 1.0, size=(4, F))  # d falls by ~half: significant at the look level
-    g3 = gate.judge(r, sd, before, half, None, loo)
+    g3 = gate.judge(r, sd, before, half, {}, loo)
     assert g3["improvement"]["significant"] and not g3["residual"]["within"] and gate.needs_pair(g3)
 
 
@@ -57,7 +57,7 @@ def test_the_gates_residual_is_judged_at_alpha_whatever_the_looks_level():
             found = r
             break
     assert found is not None
-    g = gate.judge(found, sd, before, after, None, loo)
+    g = gate.judge(found, sd, before, after, {}, loo)
     assert g["improvement"]["significant"]
     assert not g["residual"]["within"] and not g["passed"] and gate.needs_pair(g)
     assert g["residual"]["p_bonferroni"] == pytest.approx(p)
@@ -83,7 +83,7 @@ def test_the_gate_weighs_a_heavy_tailed_feature_by_its_null_spread():
     after = np.zeros((4, F))
     after[:, 1:4] = 4.0  # the effect moves the model onto the recording there
     after[1, 0] = 4.0 * s[0]  # but one packing of it lies far out on feature 0
-    g = gate.judge(r, np.ones(F), before, after, None, loo)
+    g = gate.judge(r, np.ones(F), before, after, {}, loo)
     # d in units: before 3 * 16 / s^2 over features 1-3; after 16 on the one packing, 0 elsewhere
     want_before = np.sum((4.0 / s[1:4]) ** 2)
     assert g["d_before"] == pytest.approx([want_before] * 4)
@@ -106,7 +106,7 @@ def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
 
     def margin(ratios):
         runner = np.sqrt(np.asarray(ratios, float))[:, None]  # d_runner = ratio
-        return gate.judge(r, sd, before, after, runner, loo)["margin"]
+        return gate.judge(r, sd, before, after, {"b": runner}, loo)["margin"]
 
     # the own generator's subtle rolling resistance named pulley friction: 1.84, 3.10, 0.83,
     # 1.98 on the four packings; the recording lies beyond the candidate on the axis (position
@@ -171,14 +171,16 @@ def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_exp
     before = np.tile(B, (h, 1)) + 3.0
     jitter = rng.normal(0, 0.2, (h, F))  # the packings differ where neither candidate acts
     jitter[:, :3] = 0.0
-    g = gate.judge(far, np.ones(F), before, a + jitter, b + jitter, loo)
+    g = gate.judge(far, np.ones(F), before, a + jitter, {"b": b + jitter}, loo)
     assert g["margin"]["position"] == pytest.approx(1.0)
     assert 1.0 < g["margin"]["ratio"] < 1.2 and g["margin"]["significant"] and g["margin"]["passed"]
-    g_at = gate.judge(A, np.ones(F), before, a + jitter, b + jitter, loo)
+    g_at = gate.judge(A, np.ones(F), before, a + jitter, {"b": b + jitter}, loo)
     assert g_at["margin"]["ratio"] > 10
     # the same two candidates: nothing tells them apart
     assert np.isnan(gate.position(A, a + jitter, a + jitter, u))
-    assert not gate.judge(A, np.ones(F), before, a + jitter, a + jitter, loo)["margin"]["passed"]
+    assert not gate.judge(A, np.ones(F), before, a + jitter, {"b": a + jitter}, loo)["margin"][
+        "passed"
+    ]
 
 
 def test_two_looks_keep_the_false_claim_rate_at_alpha():
@@ -292,15 +294,17 @@ def test_the_setup_shows_a_physics_when_half_the_drags_of_some_magnitude_of_some
     assert not gate.seen({"calls": 0, "packings": 0})
 
 
-def _two_candidates(monkeypatch, r, rows_first, rows_second):
-    """gate.look with the two candidates' held-out rows given (no rerun): its single record."""
+def _candidates(monkeypatch, r, rows, explained):
+    """gate.look with the candidates' held-out rows given (no rerun), `rows` {effect: rows} and
+    `explained` {effect: share} in the fit packings' order: its single record and the effects
+    it reran."""
     entries = [
-        {"effect": "pulley_friction", "physics": "pulley_friction", "explained": 0.6, "value": 0.3},
-        {"effect": "sensor_lowpass", "physics": "sensor_lowpass", "explained": 0.5, "value": 20.0},
+        {"effect": e, "physics": e, "explained": explained[e], "value": 1.0} for e in explained
     ]
-    rows = {"pulley_friction": rows_first, "sensor_lowpass": rows_second}
+    reran = []
 
     def pick(sim, obs, ensemble, heldout, ranking, entry, loo, base, log):
+        reran.append(entry["effect"])
         return entry, gate.Rerun(
             ((entry["effect"], entry["value"]),), (), (), rows[entry["effect"]]
         )
@@ -316,7 +320,90 @@ def _two_candidates(monkeypatch, r, rows_first, rows_second):
     out, _ = gate.look(
         None, obs, tested, ranking, list(entries), None, [8, 9, 10, 11], before, {}, lambda *a: None
     )
-    return out["single"]
+    return out["single"], reran
+
+
+def _two_candidates(monkeypatch, r, rows_first, rows_second):
+    """gate.look with the two candidates' held-out rows given (no rerun): its single record."""
+    return _candidates(
+        monkeypatch,
+        r,
+        {"pulley_friction": rows_first, "sensor_lowpass": rows_second},
+        {"pulley_friction": 0.6, "sensor_lowpass": 0.5},
+    )[0]
+
+
+def test_the_close_competitors_are_the_runner_up_and_those_explaining_half_the_best():
+    """The light intruder of the own generator (density 0.4) with the positions: three shown
+    effects at 0.32, 0.31 and 0.27 are all rerun; the plain rolling resistance 0.25 (0.85,
+    0.53, 0.38, 0.17) has its runner-up alone (0.38 < 0.425); a runner-up that explains
+    nothing is not rerun; only the first PAIR_CANDIDATES are looked at."""
+
+    def names(shares):
+        cands = [{"effect": f"e{i}", "explained": x} for i, x in enumerate(shares)]
+        return [x["effect"] for x in gate.competitors(cands)]
+
+    assert gate.CLOSE == 0.5 and gate.PAIR_CANDIDATES == 4
+    assert names([0.32, 0.31, 0.27, 0.01]) == ["e1", "e2"]
+    assert names([0.85, 0.53, 0.38, 0.17]) == ["e1"]
+    assert names([0.9, 0.05, 0.5]) == ["e1", "e2"]  # the runner-up, however little
+    assert names([0.9, 0.0, 0.0]) == [] and names([0.9]) == []
+    assert names([0.4, 0.4, 0.4, 0.4, 0.4]) == ["e1", "e2", "e3"]
+
+
+def test_the_candidate_is_the_one_nearer_than_each_other_and_it_must_beat_them_all(monkeypatch):
+    """Three shown effects whose held-out drags lie at A, B and C, apart on features 0-2, 3-5
+    and both. A recording at C (ranked third) makes the third the candidate, with position +1
+    against each of the two (it beats them all: named); both reran, the record keeps both
+    rivals. When the first ranked effect's drags lie at C too, the candidate (the first, ties to
+    the fit packings' order) does not beat it: no margin, the binding rival named as the
+    runner-up, though it beats the second."""
+    F, h = 12, 4
+    A, B, C = np.zeros(F), np.zeros(F), np.zeros(F)
+    B[:3] = 2.0
+    C[3:6] = 2.0
+    jitter = np.random.default_rng(9).normal(0, 0.3, (h, F))
+    jitter[:, :6] = 0.0
+    rows = {k: np.tile(v, (h, 1)) + jitter for k, v in (("a", A), ("b", B), ("c", C))}
+    share = {"a": 0.32, "b": 0.31, "c": 0.27}
+    single, reran = _candidates(monkeypatch, C, rows, share)
+    assert reran == ["a", "b", "c"] and single["effect"] == "c"
+    m = single["margin"]
+    assert m["passed"] and {x["runner_up"] for x in m["rivals"]} == {"a", "b"}
+    assert [x["position"] for x in m["rivals"]] == pytest.approx([1.0, 1.0])
+    # a recording 1/4 of the way from C to A: nearer C than A (position +0.5) and than B
+    r = C + 0.25 * (A - C)
+    single, _ = _candidates(monkeypatch, r, rows, share)
+    assert single["effect"] == "c" and single["margin"]["runner_up"] == "a"
+    assert single["margin"]["position"] == pytest.approx(0.5)
+    # the first ranked effect at C as well: not told apart from the third, which it cannot beat
+    same = {**rows, "a": rows["c"]}
+    single, _ = _candidates(monkeypatch, C, same, share)
+    m = single["margin"]
+    assert single["effect"] == "a" and not m["passed"] and m["runner_up"] == "c"
+    assert np.isnan(m["position"]) and {x["runner_up"]: x["passed"] for x in m["rivals"]} == {
+        "b": True,
+        "c": False,
+    }
+    # the third not close (0.12 < half of 0.32): not rerun, the second is beaten, named
+    single, reran = _candidates(monkeypatch, C, same, {"a": 0.32, "b": 0.31, "c": 0.12})
+    assert reran == ["a", "b"] and single["effect"] == "a" and single["margin"]["passed"]
+
+
+def test_the_arbitration_reduces_to_the_axis_between_two():
+    """With two rerun effects the candidate is the one the recording lies nearer on the axis
+    between them (ties, not told apart, to the fit packings' order); with three, the one with
+    the largest least position."""
+    F, h = 6, 4
+    A, B, C = np.zeros(F), np.zeros(F), np.zeros(F)
+    B[0], C[1] = 2.0, 2.0
+    u = np.ones(F)
+    a, b, c = (np.tile(x, (h, 1)) for x in (A, B, C))
+    assert gate.arbitrate(A, [b, a], u) == 1 and gate.arbitrate(B, [b, a], u) == 0
+    assert gate.arbitrate(A, [a, a], u) == 0 and gate.arbitrate(A, [a], u) == 0
+    assert gate.arbitrate(C, [a, b, c], u) == 2
+    # midway between A and B, nearer both than C: a tie between A and B kept in order
+    assert gate.arbitrate((A + B) / 2, [c, b, a], u) == 1
 
 
 def test_the_candidate_is_the_one_the_recording_lies_nearer_on_the_axis_between_the_two(

@@ -112,3 +112,24 @@ def test_the_report_says_which_features_place_the_recording_between_the_two():
         "feature's term of the position (recording; candidate's, runner-up's held-out mean): "
         "stick_stiffness +0.32 (2364; 2603, 3338); wait_median -0.24 (0.017; 0.02194, 0.01694)."
     )
+
+
+def test_the_report_gives_the_margin_over_each_close_competitor():
+    """A candidate judged against two close competitors: the report gives each margin, as the
+    gate record holds them (position, distance ratio, paired t against its bar)."""
+    rival = {"position": 1.31, "ratio": 2.4, "t": 4.02, "critical": 3.04}
+    single = {
+        "effect": "intruder_density",
+        "margin": {
+            "rivals": [
+                {**rival, "runner_up": "intruder_diameter"},
+                {**rival, "runner_up": "sensor_lowpass", "position": 0.42, "t": 1.5},
+            ]
+        },
+    }
+    assert report.rival_words(single) == (
+        "- the margin over each close competitor (the runner-up above is the binding one): "
+        "intruder_diameter: position 1.31 (needs >= 0.5), distance ratio 2.40, paired t 4.02 "
+        "(needs > 3.04); sensor_lowpass: position 0.42 (needs >= 0.5), distance ratio 2.40, "
+        "paired t 1.50 (needs > 3.04)."
+    )

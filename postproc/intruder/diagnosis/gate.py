@@ -14,16 +14,26 @@ An effect is *named* only when three things hold, all judged on packings the fit
    as it does in those tests, instead of deciding it: with the plain sd, one such feature of
    one held-out packing gave d = 1270 of which 1132 was that feature (the rig's plain ramp on
    the tension channel).
-2. **It beats the runner-up, by a margin and significantly**: the two best effects of the
-   ranking (made on the fit packings) are both rerun on the held-out packings, and the one the
-   recording lies nearer on the axis between their held-out means is the candidate (the
-   position below is negative for the other; two not told apart keep the fit packings' order;
-   the full distances, where the features neither moves add their noise, chose the low-pass
-   for the independent rig's chain compliance on the load cell alone). The margin is where the recording lies on
-   the axis between the two (:func:`position`): +1 at the candidate's held-out mean, -1 at the
-   runner-up's, 0 midway; it must be at least :data:`MARGIN`, and a one-sided paired t-test of
-   log(d_other / d_candidate) against 0 must pass at the look's level, as the improvement's
-   does. The position, not the ratio of the two distances, measures the margin because the
+2. **It beats every close competitor, by a margin and significantly**: the best effect of the
+   ranking (made on the fit packings), the runner-up and every other of the first
+   :data:`PAIR_CANDIDATES` that explains at least :data:`CLOSE` of what the best explains
+   (:func:`competitors`) are all rerun on the held-out packings. The one the recording lies
+   nearest, on the axis between its held-out mean and each other's, is the candidate
+   (:func:`arbitrate`: the largest least position; the position below is negative for the
+   other; two not told apart keep the fit packings' order; the full distances, where the
+   features neither moves add their noise, chose the low-pass for the independent rig's chain
+   compliance on the load cell alone). Only the runner-up rerun, a third effect as close as the
+   two was never judged: the own generator's light intruder (density 0.4), whose three shown
+   effects explained 0.32, 0.31 and 0.27 of the mismatch, was named after the first (the
+   diameter) over the second, its true effect ranked third. The margin over each competitor is
+   where the recording lies on the axis between the two (:func:`position`): +1 at the
+   candidate's held-out mean, -1 at the competitor's, 0 midway; it must be at least
+   :data:`MARGIN`, and a one-sided paired t-test of log(d_other / d_candidate) against 0 must
+   pass at the look's level, as the improvement's does, against every competitor (an
+   intersection-union test: "some competitor is as good" is rejected only when each is, so
+   each test keeps the look's level without a correction). The gate record keeps the binding
+   competitor (a failing one, else the one at the least position) as the runner-up. The
+   position, not the ratio of the two distances, measures the margin because the
    features that neither effect changes, or that both leave equally far from the recording
    (a rig that differs from the model in ways no effect names), add the same amount to both
    distances: they drive the ratio towards 1 whatever the lead, and cancel from the
@@ -52,7 +62,7 @@ fit of the true effect is then outvoted as consistently as a right one (the own 
 40 Hz low-pass on the 0.6 m box, fitted at 13 Hz on four fit packings, was named chain
 compliance on the third look, `unidentified` on two).
 
-**Only what the setup can show.** The gate's candidate and runner-up are taken from the
+**Only what the setup can show.** The gate's candidate and its competitors are taken from the
 effects whose drags the mismatch test calls on at least :data:`SEEN` of the paired drags at
 some magnitude of their table (:func:`shown`; the diagnosis's `detectability`). An effect
 whose drags the test calls no more often than the null's, at every magnitude of its prior,
@@ -101,6 +111,9 @@ LOOK_ALPHA = 0.028
 NARROW_MARGIN = MARGIN / 2
 NARROW_RESIDUAL = stats.ALPHA / 10
 PAIR_CANDIDATES = 4  # pairs are formed from the best this many single effects
+# a shown effect among the first PAIR_CANDIDATES that explains at least this share of what the
+# best explains is rerun and must be beaten too (the runner-up is, whenever it explains anything)
+CLOSE = 0.5
 
 
 SEEN = 0.5  # a magnitude the setup shows: the whole mismatch test calls at least this share of its drags
@@ -217,35 +230,52 @@ def judge(
     sd: np.ndarray,
     before: np.ndarray,
     after: np.ndarray,
-    runner: np.ndarray | None,
+    rivals: Mapping[str, np.ndarray],
     loo: np.ndarray,
     alpha: float = LOOK_ALPHA,
 ) -> dict:
-    """The three conditions for one candidate (module docstring). `before`, `after`, `runner`:
-    feature rows on the same held-out packings (baseline, candidate, runner-up or None); `loo`
-    the baseline's LOO sample (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of
-    the improvement and margin tests (each look's, :data:`LOOK_ALPHA`). The residual is judged
-    at :data:`intruder.diagnosis.stats.ALPHA` whatever `alpha`: it spends no level, and a
-    lower level would let a claim pass more easily at every look (and disagree with the
-    variant veto, which judges the same residual at ALPHA). Distances are in :func:`units`; the
-    residual test standardises by `sd` itself and applies the inflation in its tests."""
+    """The three conditions for one candidate (module docstring). `before`, `after`: feature
+    rows on the same held-out packings (baseline, candidate); `rivals` {competitor: its rows
+    there}, empty for none; `loo` the baseline's LOO sample
+    (:func:`intruder.diagnosis.stats.loo_z`); `alpha` the level of the improvement and margin
+    tests (each look's, :data:`LOOK_ALPHA`). The margin must hold against every rival; its
+    record is the binding rival's (a failing one, else the least position: ``runner_up``) with
+    every rival's under ``rivals``. The residual is judged at
+    :data:`intruder.diagnosis.stats.ALPHA` whatever `alpha`: it spends no level, and a lower
+    level would let a claim pass more easily at every look (and disagree with the variant veto,
+    which judges the same residual at ALPHA). Distances are in :func:`units`; the residual test
+    standardises by `sd` itself and applies the inflation in its tests."""
     u = units(sd, loo)
     d_before, d_after = distances(r, before, u), distances(r, after, u)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
-    if runner is None:
+    each = []
+    for name, rows in rivals.items():
+        d_run = distances(r, rows, u)
+        lead = stats.paired_improvement(d_run, d_after, alpha)
+        pos = position(np.asarray(r, float), after, rows, u)
+        each.append(
+            {
+                "runner_up": name,
+                "ratio": lead["ratio"],
+                "position": pos,
+                "t": lead["t"],
+                "critical": lead["critical"],
+                "significant": lead["significant"],
+                "d_runner": d_run.tolist(),
+                "passed": bool(pos >= MARGIN and lead["significant"]),
+            }
+        )
+    if not each:
         margin = {"ratio": math.inf, "position": math.inf, "passed": True, "runner_up": None}
     else:
-        d_run = distances(r, runner, u)
-        lead = stats.paired_improvement(d_run, d_after, alpha)
-        pos = position(np.asarray(r, float), after, runner, u)
+        binding = min(
+            each,
+            key=lambda x: (x["passed"], x["position"] if np.isfinite(x["position"]) else -1e300),
+        )
         margin = {
-            "ratio": lead["ratio"],
-            "position": pos,
-            "t": lead["t"],
-            "critical": lead["critical"],
-            "significant": lead["significant"],
-            "d_runner": d_run.tolist(),
-            "passed": bool(pos >= MARGIN and lead["significant"]),
+            **binding,
+            "passed": all(x["passed"] for x in each),
+            "rivals": [{k: v for k, v in x.items() if k != "d_runner"} for x in each],
         }
     residual = stats.residual_within_null(r, after, sd, loo)
     return {
@@ -256,6 +286,39 @@ def judge(
         "d_after": d_after.tolist(),
         "passed": bool(improvement["significant"] and margin["passed"] and residual["within"]),
     }
+
+
+def competitors(cands: Sequence[dict]) -> list[dict]:
+    """The ranked entries rerun beside the best, `cands[0]`, and judged against it: the
+    runner-up if it explains anything, and every other of the first :data:`PAIR_CANDIDATES`
+    that explains at least :data:`CLOSE` of what the best explains."""
+    top = cands[0]["explained"]
+    return [
+        x
+        for i, x in enumerate(cands[1:PAIR_CANDIDATES])
+        if x["explained"] > 0 and (i == 0 or x["explained"] >= CLOSE * top)
+    ]
+
+
+def arbitrate(r: np.ndarray, rows: Sequence[np.ndarray], u: np.ndarray) -> int:
+    """Which of the effects rerun on the held-out packings (`rows`, in the fit packings'
+    order) is the candidate: the one whose least :func:`position` against the others is
+    largest, a pair not told apart (NaN) counting as level (0), ties to the fit packings'
+    order. With two it is the one the recording lies nearer on the axis between them; with more,
+    the one nearer than each other where there is one (the position is antisymmetric)."""
+    r = np.asarray(r, float)
+    worst = [
+        min(
+            (
+                float(np.nan_to_num(position(r, a, b, u), nan=0.0))
+                for j, b in enumerate(rows)
+                if j != i
+            ),
+            default=0.0,
+        )
+        for i, a in enumerate(rows)
+    ]
+    return int(np.argmax(worst))
 
 
 def sequential_level(
@@ -463,31 +526,26 @@ def look(
     """One look of the gate on the `heldout` packings (`before`: the baseline's features
     there): the record {single, pairs, pair, outcome} and the reruns {label: Rerun}."""
     loo, r, sd_fit = tested.loo, obs.r, ranking.sd_fit
-    best, runner = cands[0], (cands[1] if len(cands) > 1 else None)
-    log(f"diagnose: gate, {best['effect']} rerun on held-out packings {list(heldout)}")
-    best, after = pick_variant(sim, obs, ensemble, heldout, ranking, best, loo, base, log)
-    reruns = {best["effect"]: after}
-    run_after = None
-    if runner is not None and runner["explained"] > 0:
-        log(f"diagnose: gate, runner-up {runner['effect']} rerun on the held-out packings")
-        runner, run_after = pick_variant(
-            sim, obs, ensemble, heldout, ranking, runner, loo, base, log
-        )
-        reruns[runner["effect"]] = run_after
-        # the held-out packings arbitrate between the two: the fit packings ranked them,
-        # the packings the fit never saw decide which one is the candidate: the one the
-        # recording lies nearer on the axis between their held-out means (:func:`position`;
-        # features neither moves cancel from it, where they add noise to the distances)
-        if position(np.asarray(r, float), after.rows, run_after.rows, units(sd_fit, loo)) < 0:
-            best, runner, after, run_after = runner, best, run_after, after
-    single = judge(
-        r, sd_fit, before, after.rows, None if run_after is None else run_after.rows, loo
-    )
+    u = units(sd_fit, loo)
+    entries, runs = [], []
+    for k, x in enumerate([cands[0]] + competitors(cands)):
+        who = ("", "runner-up ", "close competitor ")[min(k, 2)]
+        log(f"diagnose: gate, {who}{x['effect']} rerun on held-out packings {list(heldout)}")
+        e, run = pick_variant(sim, obs, ensemble, heldout, ranking, x, loo, base, log)
+        entries.append(e)
+        runs.append(run)
+    reruns = {e["effect"]: run for e, run in zip(entries, runs)}
+    # the held-out packings arbitrate: the fit packings ranked the effects, the packings the
+    # fit never saw decide which one is the candidate (:func:`arbitrate`; features neither
+    # moves cancel from the positions, where they add noise to the distances)
+    w = arbitrate(r, [x.rows for x in runs], u)
+    best, after = entries[w], runs[w]
+    rivals = {e["effect"]: run.rows for i, (e, run) in enumerate(zip(entries, runs)) if i != w}
+    single = judge(r, sd_fit, before, after.rows, rivals, loo)
     single["effect"], single["value"] = best["effect"], best["value"]
-    single["margin"]["runner_up"] = runner["effect"] if run_after is not None else None
-    if run_after is not None:
+    if rivals:
         single["margin"]["pointers"] = pointers(
-            obs.names, np.asarray(r, float), after.rows, run_after.rows, units(sd_fit, loo)
+            obs.names, np.asarray(r, float), after.rows, rivals[single["margin"]["runner_up"]], u
         )
     out = {"single": single, "pairs": [], "pair": None}
     if needs_pair(single):
@@ -511,7 +569,7 @@ def look(
                 base,
             )
             reruns["+".join(pb["effects"])] = both
-            pj = judge(r, sd_fit, before, both.rows, after.rows, loo)
+            pj = judge(r, sd_fit, before, both.rows, {best["effect"]: after.rows}, loo)
             pj["effects"], pj["values"] = pb["effects"], pb["values"]
             out["pair"] = pj
     out["outcome"] = outcome(single, out["pair"])

@@ -297,6 +297,8 @@ def markdown(r: dict) -> str:
             f"{_margin(s['margin'])}; residual within the null spread: "
             f"{'yes' if s['residual']['within'] else 'no'}.",
         ]
+        if len(s["margin"].get("rivals", ())) > 1:
+            lines.append(rival_words(s))
         if s["margin"].get("pointers"):
             lines.append(pointer_words(s))
         if g["pair"]:
@@ -368,6 +370,16 @@ def _margin(margin: dict) -> str:
     return (
         f"position {margin['position']:.2f} (needs >= {MARGIN:g}), distance ratio "
         f"{margin['ratio']:.2f}, paired t {margin['t']:.2f} (needs > {margin['critical']:.2f})"
+    )
+
+
+def rival_words(single: dict) -> str:
+    """The margin over each close competitor the gate judged the candidate against
+    (:func:`intruder.diagnosis.gate.competitors`), as one line of the report."""
+    return (
+        "- the margin over each close competitor (the runner-up above is the binding one): "
+        + "; ".join(f"{x['runner_up']}: {_margin(x)}" for x in single["margin"]["rivals"])
+        + "."
     )
 
 
