@@ -44,6 +44,16 @@ def test_a_shift_quadratic_in_the_coordinate_is_interpolated_exactly():
     assert fit.interp_shift(table, 1.0) == pytest.approx(s07 + (s07 - s04) * (0.3 / 0.3))
 
 
+def test_a_table_with_two_points_at_one_coordinate_is_refused():
+    """Two entries at one coordinate, or one at the baseline's 0, would put a zero under a
+    quadratic's weights: the table is refused, naming the coordinate, instead of a NaN fit."""
+    v = np.ones(3)
+    with pytest.raises(ValueError, match="two points at coordinate 0.4"):
+        fit.interp_shift([(0.1, v), (0.4, v), (0.4, 2 * v)], 0.2)
+    with pytest.raises(ValueError, match="coordinate 0 "):
+        fit.interp_matrix([0.0, 0.3], np.array([0.1]))
+
+
 def test_the_ramps_tether_lag_is_fitted_without_the_chords_bias():
     """The tether's lag is t_r / 2 (a point-symmetric velocity profile), quadratic in the
     ramp's coordinate sqrt(t_r). Tabulated at the ramp's magnitudes and its prior's edge

@@ -111,7 +111,14 @@ def _points(table: list[tuple[float, np.ndarray]]) -> tuple[np.ndarray, list[int
     """The table's coordinates with u = 0 (shift 0) added, sorted, and the index into the
     table of each (-1 for the added zero)."""
     order = sorted([(0.0, -1)] + [(u, k) for k, u in enumerate(u for u, _ in table)])
-    return np.array([u for u, _ in order]), [k for _, k in order]
+    us = np.array([u for u, _ in order])
+    same = np.flatnonzero(np.diff(us) <= 0)
+    if len(same):  # a quadratic through two points at one coordinate divides by zero
+        raise ValueError(
+            f"a fingerprint table has two points at coordinate {us[same[0]]:g} (the baseline's "
+            "is 0): each magnitude must be tabled once, and none at the effect's absence"
+        )
+    return us, [k for _, k in order]
 
 
 def interp_shift(table: list[tuple[float, np.ndarray]], u: float) -> np.ndarray:
