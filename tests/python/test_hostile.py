@@ -2184,7 +2184,10 @@ def test_no_random_bytes_after_an_error_line(tmp_path):
     """Debian's libliggghts prints a "tip of the day" after 1 in 5 ERROR lines, from a string
     already freed: random bytes. It picks it with rand() after srand(time(NULL)); with time()
     fixed at a second that picks it (LD_PRELOAD), stock liggghts prints the bytes and
-    liggghts-intruder, whose version string has no "PUBLIC", does not."""
+    liggghts-intruder, whose version string has no "PUBLIC", does not. What freed memory holds
+    is not fixed (under load the stock's line was once blank on stdout and a space in the log),
+    so stock liggghts must print bytes at one of the chosen seconds at least, and
+    liggghts-intruder at none."""
     import ctypes
     import shutil
 
@@ -2208,7 +2211,8 @@ def test_no_random_bytes_after_an_error_line(tmp_path):
     for exe, garbled in (("/usr/bin/liggghts", True), (str(DRIVER), False)):
         if not Path(exe).exists():
             continue
-        for t in chosen[:3]:
+        printed = []
+        for t in chosen[:4]:
             code, text = batch(
                 [exe, "-in", "in.bad", "-log", "log.bad"],
                 tmp_path,
@@ -2221,7 +2225,8 @@ def test_no_random_bytes_after_an_error_line(tmp_path):
                 log.split("ERROR: Unknown command: bogus_command", 1)[1].split("\n", 2)[1],
             ]
             assert code == 1
-            assert all(a.strip() != "" for a in after) == garbled, (exe, t, after)
+            printed.append((t, after, any(a.strip() != "" for a in after)))
+        assert any(x[2] for x in printed) == garbled, (exe, printed)
 
 
 @needs_driver
