@@ -27,6 +27,7 @@ FILES = {
     "fit_coverage.md": "coverage of the 90 % intervals on recordings of known truth (the own generator)",
     "cost.md": "the cost of a prepared set-up and of a diagnosis cold and warm",
     "identifiability.md": "how far each effect moves the features, and which effects move them alike",
+    "gate_spread.md": "the spread of the gate's margin on its narrow calls: would more held-out packings decide",
 }
 
 
