@@ -22,10 +22,10 @@ An effect is *named* only when three things hold, all judged on packings the fit
    (:func:`arbitrate`: the largest least position; the position below is negative for the
    other; two not told apart keep the fit packings' order; the full distances, where the
    features neither moves add their noise, chose the low-pass for the independent rig's chain
-   compliance on the load cell alone). Only the runner-up rerun, a third effect as close as the
-   two was never judged: the own generator's light intruder (density 0.4), whose three shown
-   effects explained 0.32, 0.31 and 0.27 of the mismatch, was named after the first (the
-   diameter) over the second, its true effect ranked third. The margin over each competitor is
+   compliance on the load cell alone). A third effect as close as the two must be beaten too:
+   the own generator's light intruder (density 0.4, with the positions), whose three shown
+   effects explain 0.32, 0.31 and 0.27 of the mismatch, is otherwise named after the first (the
+   diameter) over the second, while its true effect ranks third. The margin over each competitor is
    where the recording lies on the axis between the two (:func:`position`): +1 at the
    candidate's held-out mean, -1 at the competitor's, 0 midway; it must be at least
    :data:`MARGIN`, and a one-sided paired t-test of log(d_other / d_candidate) against 0 must
