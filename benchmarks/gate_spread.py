@@ -39,6 +39,23 @@ from intruder.tables import markdown
 
 MAX_PACKINGS = 200  # the search for the packings a lead needs stops here (reported as > this)
 
+COLUMNS = [
+    "recording",
+    "concealed",
+    "diagnosed",
+    "candidate",
+    "held-out packings",
+    "competitor",
+    "position",
+    "its jackknife se",
+    "t of the position",
+    "lead t (the gate's)",
+    "bar",
+    "packings for the position's t",
+    "packings for the lead's t",
+    "margin passed",
+]
+
 
 def needed(t: float, h: int, alpha: float) -> str:
     """The held-out packings at which a lead of t on h packings would pass at `alpha`."""
@@ -88,7 +105,7 @@ def rows_of(name: str, concealed: str, calls: list[dict], diagnosis: dict) -> li
     single_rec = (diagnosis.get("gate") or {}).get("single") or {}
     head = [name, concealed, diagnosis["diagnosis"], single_rec.get("effect", "-")]
     if not calls:
-        return [head + ["-"] * 9]
+        return [head + ["-"] * (len(COLUMNS) - len(head))]
     h = max(len(c["after"]) for c in calls)
     last = [c for c in calls if len(c["after"]) == h]
     single = last[0]  # the single effect is judged first at each look
@@ -159,22 +176,6 @@ def main(argv=None) -> int:
         methods.add(diagnosis.get("method_hash") or "not recorded")
         table += rows_of(name, concealed or "-", calls, diagnosis)
         print(f"gate_spread: {name}: {diagnosis['diagnosis']}", flush=True)
-    head = [
-        "recording",
-        "concealed",
-        "diagnosed",
-        "candidate",
-        "held-out packings",
-        "competitor",
-        "position",
-        "its jackknife se",
-        "t of the position",
-        "lead t (the gate's)",
-        "bar",
-        "packings for the position's t",
-        "packings for the lead's t",
-        "margin passed",
-    ]
     text = "\n".join(
         [
             "# The spread of the gate's margin: would more held-out packings decide?",
@@ -191,7 +192,7 @@ def main(argv=None) -> int:
             + ", ".join(f"`{m}`" for m in sorted(methods))
             + " (intruder.diagnosis.method_hash).",
             "",
-            markdown(table, columns=head),
+            markdown(table, columns=COLUMNS),
             "",
         ]
     )

@@ -28,19 +28,31 @@ def test_the_packings_a_lead_needs_are_where_its_grown_t_first_passes_the_bar():
     assert gs.needed(0.01, 8, 0.028) == f"> {gs.MAX_PACKINGS}"
 
 
-def test_the_jackknife_of_the_position_is_its_leave_one_out_spread():
-    """One feature, the candidate's reruns at 0 and the competitor's at 2 + e_p: the position
-    of a recording at 0.5 is (|r - b|^2 - |r - a|^2) / sep, and its jackknife sd is
-    sqrt((h - 1) / h sum (s_(i) - mean)^2) over the leave-one-out positions."""
-    e = np.array([0.3, -0.2, 0.1, -0.4, 0.2])
-    a = np.zeros((5, 1))
-    b = (2.0 + e)[:, None]
-    r, u = np.array([0.5]), np.ones(1)
-    s, se = gs.jackknife(r, a, b, u)
-    assert s == pytest.approx(gate.position(r, a, b, u))
-    loo = [gate.position(r, np.delete(a, i, 0), np.delete(b, i, 0), u) for i in range(5)]
-    assert se == pytest.approx(math.sqrt(4 / 5 * np.sum((np.array(loo) - np.mean(loo)) ** 2)))
-    assert 0 < se < 0.5
-    # the same reruns on every packing: the position is exact, its spread 0
-    s0, se0 = gs.jackknife(np.array([0.5]), a, np.full((5, 1), 2.0), u)
-    assert s0 == pytest.approx(0.5) and se0 == pytest.approx(0.0, abs=1e-12)
+def test_the_jackknife_of_the_position_measures_its_spread_over_draws_of_the_packings():
+    """Candidates that differ on two features (by 2 and 1), each rerun on 8 packings with
+    scatter 0.3, and a recording a quarter of the way from the candidate to the competitor:
+    the position is 0.5, and over 1000 draws of the packings its sd is what the jackknife of
+    one draw reports, on average (within 15 %; measured 4 % apart). Reruns without scatter
+    give the position exactly, with spread 0."""
+    rng = np.random.default_rng(20261225)
+    r, u = np.array([0.5, 0.25, 0.0]), np.ones(3)
+    other = np.array([2.0, 1.0, 0.0])
+    draws = [
+        gs.jackknife(r, rng.normal(0, 0.3, (8, 3)), other + rng.normal(0, 0.3, (8, 3)), u)
+        for _ in range(1000)
+    ]
+    pos, se = np.array(draws).T
+    assert np.mean(pos) == pytest.approx(0.5, abs=0.02)
+    assert np.mean(se) == pytest.approx(np.std(pos), rel=0.15)
+    a = np.zeros((8, 3))
+    s0, se0 = gs.jackknife(r, a, np.tile(other, (8, 1)), u)
+    assert s0 == pytest.approx(0.5) == gate.position(r, a, np.tile(other, (8, 1)), u)
+    assert se0 == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_recording_the_gate_never_judged_fills_every_column():
+    """A diagnosis that ends before the gate (no mismatch) has no call to measure: its row
+    says so in each of the table's columns."""
+    row = gs.rows_of("null_0", "none", [], {"diagnosis": "none", "gate": None})
+    assert len(row) == 1 and len(row[0]) == len(gs.COLUMNS) == 14
+    assert row[0][:4] == ["null_0", "none", "none", "-"] and set(row[0][4:]) == {"-"}
