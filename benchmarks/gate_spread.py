@@ -10,7 +10,7 @@ warm cache) with the claim gate's judge watched. At the gate's last look, for it
 against each competitor rerun beside it (intruder.diagnosis.gate.competitors):
 
 - the margin: the recording's position s on the axis between the two held-out means
-  (gate.position; +1 at the candidate, -1 at the competitor), its jackknife standard error
+  (gate.Metric.position; +1 at the candidate, -1 at the competitor), its jackknife standard error
   over the h held-out packings (leave one packing out) and its t = s / se;
 - the gate's own lead test: the paired t of log(d_competitor / d_candidate);
 - for each, the held-out packings n at which the measured lead would pass the look's
@@ -67,12 +67,14 @@ def needed(t: float, h: int, alpha: float) -> str:
     return f"> {MAX_PACKINGS}"
 
 
-def jackknife(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> tuple[float, float]:
-    """The position of `r` between the rows `a` (+1) and `b` (-1) and its jackknife standard
-    error over the packings (NaN when a leave-one-out set does not tell the two apart)."""
-    s = gate.position(r, a, b, u)
+def jackknife(m: gate.Metric, a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """The position of the recording (`m`'s, :class:`intruder.diagnosis.gate.Metric`) between
+    the rows `a` (+1) and `b` (-1) and its jackknife standard error over the packings (NaN when
+    a leave-one-out set does not tell the two apart)."""
+    m = m.restrict(a, b)
+    s = m.position(a, b)
     h = len(a)
-    loo = np.array([gate.position(r, np.delete(a, i, 0), np.delete(b, i, 0), u) for i in range(h)])
+    loo = np.array([m.position(np.delete(a, i, 0), np.delete(b, i, 0)) for i in range(h)])
     if h < 3 or not np.all(np.isfinite(loo)):
         return s, math.nan
     return s, float(math.sqrt((h - 1) / h * np.sum((loo - loo.mean()) ** 2)))
@@ -109,14 +111,14 @@ def rows_of(name: str, concealed: str, calls: list[dict], diagnosis: dict) -> li
     h = max(len(c["after"]) for c in calls)
     last = [c for c in calls if len(c["after"]) == h]
     single = last[0]  # the single effect is judged first at each look
-    u = gate.units(single["sd"], single["loo"])
-    r = np.asarray(single["r"], float)
+    m = gate.metric(single["r"], single["sd"], single["loo"])
     out = []
     for rival, rows in single["rivals"].items():
-        s, se = jackknife(r, single["after"], rows, u)
+        s, se = jackknife(m, single["after"], rows)
         t_pos = s / se if np.isfinite(se) and se > 0 else math.nan
+        mm = m.restrict(single["after"], rows)
         lead = stats.paired_improvement(
-            gate.distances(r, rows, u), gate.distances(r, single["after"], u), single["alpha"]
+            mm.distances(rows), mm.distances(single["after"]), single["alpha"]
         )
         out.append(
             head

@@ -13,6 +13,15 @@ from intruder.diagnosis.ranking import Ranking
 from diagnosis_toy import ToySimulator, detect_points
 
 
+def uncorrelated_loo(n: int, F: int, seed: int) -> np.ndarray:
+    """A LOO sample of `n` members whose `F` columns are exactly uncorrelated (orthogonal,
+    centred, sd 1; n > F): the gate's metric is then the plain sum of squares, so a test of the
+    position's logic is not blurred by the chance correlations of a few random members."""
+    X = np.random.default_rng(seed).normal(size=(n, F))
+    Q, _ = np.linalg.qr(X - X.mean(axis=0))
+    return Q * np.sqrt(n - 1)
+
+
 def test_paired_improvement_and_the_gate():
     rng = np.random.default_rng(4)
     F = 20
@@ -84,16 +93,22 @@ def test_the_gate_weighs_a_heavy_tailed_feature_by_its_null_spread():
     after[:, 1:4] = 4.0  # the effect moves the model onto the recording there
     after[1, 0] = 4.0 * s[0]  # but one packing of it lies far out on feature 0
     g = gate.judge(r, np.ones(F), before, after, {}, loo)
-    # d in units: before 3 * 16 / s^2 over features 1-3; after 16 on the one packing, 0 elsewhere
+    # d in units, without correlations: before 3 * 16 / s^2 over features 1-3; after 16 on the
+    # one packing, 0 elsewhere
     want_before = np.sum((4.0 / s[1:4]) ** 2)
-    assert g["d_before"] == pytest.approx([want_before] * 4)
-    assert g["d_after"][1] == pytest.approx(16.0)
+    plain_metric = gate.uncorrelated(r, u)
+    assert plain_metric.distances(before) == pytest.approx([want_before] * 4)
+    assert plain_metric.distances(after)[1] == pytest.approx(16.0)
+    # the gate's own distances carry the members' shrunk correlation: independent features,
+    # so within 10 % of those
+    assert g["d_before"] == pytest.approx([want_before] * 4, rel=0.1)
+    assert g["d_after"][1] == pytest.approx(16.0, rel=0.1)
     # on that packing the effect still fits better than the baseline (16 < ~43) ...
     assert g["d_after"][1] < g["d_before"][1]
     # ... where with the plain sd the one feature would make it fit worse (16 s^2 ~ 530)
-    plain = gate.distances(r, after, np.ones(F))[1]
+    plain = gate.uncorrelated(r, np.ones(F)).distances(after)[1]
     assert plain == pytest.approx(16.0 * s[0] ** 2)
-    assert plain > gate.distances(r, before, np.ones(F))[1]
+    assert plain > gate.uncorrelated(r, np.ones(F)).distances(before)[1]
 
 
 def test_the_margin_must_be_a_consistent_lead_over_the_runner_up():
@@ -150,7 +165,7 @@ def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_exp
     a, b = np.tile(A, (h, 1)), np.tile(B, (h, 1))
     assert gate.separation(a, b, u) == pytest.approx(12.0)
     for r, want in ((A, 1.0), (B, -1.0), ((A + B) / 2, 0.0), (A + 0.25 * (B - A), 0.5)):
-        assert gate.position(r, a, b, u) == pytest.approx(want)
+        assert gate.uncorrelated(r, u).position(a, b) == pytest.approx(want)
     # with paired scatter (the same packing in both rows) the estimate stays unbiased
     rng = np.random.default_rng(20261220)
     seps, pos = [], []
@@ -158,7 +173,7 @@ def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_exp
         pk = rng.normal(0, 1.0, (h, F))
         aa, bb = A + pk + rng.normal(0, 0.5, (h, F)), B + pk + rng.normal(0, 0.5, (h, F))
         seps.append(gate.separation(aa, bb, u))
-        pos.append(gate.position(A + rng.normal(0, 1.0, F), aa, bb, u))
+        pos.append(gate.uncorrelated(A + rng.normal(0, 1.0, F), u).position(aa, bb))
     assert np.mean(seps) == pytest.approx(12.0, abs=3 * np.std(seps) / 20)
     # a recording of the candidate with unit noise: s = 1 + 2 (noise . D) / |D|^2, sd 2/sqrt(12)
     # = 0.58, so the median of 400 lies within 0.15 (~4 of its standard errors) of 1
@@ -166,8 +181,7 @@ def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_exp
     # far off where neither candidate moves anything: the position stays, the ratio collapses
     far = A.copy()
     far[3:] = 4.0
-    X = rng.normal(size=(12, F))
-    loo = stats.loo_z(X, np.zeros(F))
+    loo = uncorrelated_loo(24, F, 11)
     before = np.tile(B, (h, 1)) + 3.0
     jitter = rng.normal(0, 0.2, (h, F))  # the packings differ where neither candidate acts
     jitter[:, :3] = 0.0
@@ -177,7 +191,7 @@ def test_the_margin_is_the_recordings_place_between_the_two_whatever_neither_exp
     g_at = gate.judge(A, np.ones(F), before, a + jitter, {"b": b + jitter}, loo)
     assert g_at["margin"]["ratio"] > 10
     # the same two candidates: nothing tells them apart
-    assert np.isnan(gate.position(A, a + jitter, a + jitter, u))
+    assert np.isnan(gate.uncorrelated(A, u).position(a + jitter, a + jitter))
     assert not gate.judge(A, np.ones(F), before, a + jitter, {"b": a + jitter}, loo)["margin"][
         "passed"
     ]
@@ -312,8 +326,8 @@ def _candidates(monkeypatch, r, rows, explained):
     monkeypatch.setattr(gate, "pick_variant", pick)
     monkeypatch.setattr(gate, "needs_pair", lambda single: False)  # the arbitration alone
     F = len(r)
-    loo = stats.loo_z(np.random.default_rng(3).normal(size=(12, F)), np.zeros(F))
-    tested = MismatchTest(None, np.zeros((12, F)), Fingerprints({}, {}), {"Zloo": loo})
+    loo = uncorrelated_loo(max(12, F + 2), F, 3)
+    tested = MismatchTest(None, np.zeros((len(loo), F)), Fingerprints({}, {}), {"Zloo": loo})
     ranking = Ranking(tuple(entries), {}, np.zeros(F), np.ones(F))
     obs = type("Obs", (), {"r": np.asarray(r, float), "names": tuple(f"f{i}" for i in range(F))})()
     before = np.full((4, F), 5.0)
@@ -399,11 +413,17 @@ def test_the_arbitration_reduces_to_the_axis_between_two():
     B[0], C[1] = 2.0, 2.0
     u = np.ones(F)
     a, b, c = (np.tile(x, (h, 1)) for x in (A, B, C))
-    assert gate.arbitrate(A, [b, a], u) == 1 and gate.arbitrate(B, [b, a], u) == 0
-    assert gate.arbitrate(A, [a, a], u) == 0 and gate.arbitrate(A, [a], u) == 0
-    assert gate.arbitrate(C, [a, b, c], u) == 2
+    assert (
+        gate.arbitrate(gate.uncorrelated(A, u), [b, a]) == 1
+        and gate.arbitrate(gate.uncorrelated(B, u), [b, a]) == 0
+    )
+    assert (
+        gate.arbitrate(gate.uncorrelated(A, u), [a, a]) == 0
+        and gate.arbitrate(gate.uncorrelated(A, u), [a]) == 0
+    )
+    assert gate.arbitrate(gate.uncorrelated(C, u), [a, b, c]) == 2
     # midway between A and B, nearer both than C: a tie between A and B kept in order
-    assert gate.arbitrate((A + B) / 2, [c, b, a], u) == 1
+    assert gate.arbitrate(gate.uncorrelated((A + B) / 2, u), [c, b, a]) == 1
 
 
 def test_the_candidate_is_the_one_the_recording_lies_nearer_on_the_axis_between_the_two(
@@ -455,15 +475,15 @@ def test_a_noisier_runner_up_centred_on_the_recording_is_still_the_candidate(mon
     J = 1.5 * (J - J.mean(axis=0)) / J[:, 3:].std(ddof=1)  # centred: the reruns' mean is A
     first, second = np.tile(B, (h, 1)), A + J
     u = np.ones(F)
-    assert gate.log_distance(A, second, u) > gate.log_distance(
-        A, first, u
+    assert gate.log_distance(gate.uncorrelated(A, u), second) > gate.log_distance(
+        gate.uncorrelated(A, u), first
     )  # distances: the wrong one
     single = _two_candidates(monkeypatch, A, first, second)
     assert single["effect"] == "sensor_lowpass" and single["margin"]["position"] > 1.0
 
 
 def test_the_positions_terms_say_which_features_point_to_which_candidate():
-    """The position is the sum of one term per feature (:func:`gate.position_terms`). Two
+    """The position is the sum of one term per feature (:meth:`gate.Metric.terms`). Two
     candidates that differ on features 0 (by 2) and 1 (by 1): a recording at the candidate on
     feature 0 and at the runner-up on feature 1 lies at (4 - 1) / 5 = +0.6; feature 0 carries
     +0.8, feature 1 -0.2, the features neither candidate moves 0, a feature missing from the
@@ -475,11 +495,11 @@ def test_the_positions_terms_say_which_features_point_to_which_candidate():
     u = np.ones(F)
     a, b = np.tile(A, (h, 1)), np.tile(B, (h, 1))
     r = np.array([0.0, 1.0, 0.0, 0.0, 3.0, np.nan])
-    terms = gate.position_terms(r, a, b, u)
+    terms = gate.uncorrelated(r, u).terms(a, b)
     assert terms[0] == pytest.approx(0.8) and terms[1] == pytest.approx(-0.2)
     assert terms[2:5] == pytest.approx([0.0, 0.0, 0.0]) and np.isnan(terms[5])
-    assert gate.position(r, a, b, u) == pytest.approx(0.6) == np.nansum(terms)
-    p = gate.pointers([f"f{i}" for i in range(F)], r, a, b, u)
+    assert gate.uncorrelated(r, u).position(a, b) == pytest.approx(0.6) == np.nansum(terms)
+    p = gate.pointers([f"f{i}" for i in range(F)], gate.uncorrelated(r, u), a, b)
     assert [x["feature"] for x in p[:2]] == ["f0", "f1"] and len(p) == F - 1
     assert p[1] == {
         "feature": "f1",
@@ -490,6 +510,61 @@ def test_the_positions_terms_say_which_features_point_to_which_candidate():
     }
     # not told apart: every term NaN, no pointer
     assert (
-        np.isnan(gate.position_terms(r, a, a, u)).all()
-        and gate.pointers("abcdef", r, a, a, u) == []
+        np.isnan(gate.uncorrelated(r, u).terms(a, a)).all()
+        and gate.pointers("abcdef", gate.uncorrelated(r, u), a, a) == []
     )
+
+
+def test_features_that_move_together_count_as_one_direction():
+    """The gate's metric carries the features' correlation in the baseline's LOO sample
+    (:class:`gate.Metric`). Five features are one level (correlation 0.95 over 200 members:
+    a mean, percentiles, windows), a sixth is independent. Candidate b lies 1 unit above a on
+    each of the five and 2 units above it on the sixth; the recording is at b on the level and
+    at a on the sixth. Summed as if independent, the five outvote the one: position
+    (4 - 5) / 9 = -1/9, towards b. As the one direction they are, the level weighs
+    5 / (1 + 4 rho) = 1.04: position (4 - 1.04) / (4 + 1.04) = 0.59, towards a, beyond the
+    margin; the sixth feature carries it."""
+    rng = np.random.default_rng(20261225)
+    n, F = 200, 7
+    level = rng.normal(size=(n, 1))
+    X = np.c_[
+        np.sqrt(0.95) * level + np.sqrt(0.05) * rng.normal(size=(n, 5)), rng.normal(size=(n, 2))
+    ]
+    loo = stats.loo_z(X, np.zeros(F))
+    A, B = np.zeros(F), np.zeros(F)
+    B[:5], B[5] = 1.0, 2.0
+    r = A.copy()
+    r[:5] = 1.0
+    a, b = np.tile(A, (4, 1)), np.tile(B, (4, 1))
+    assert gate.uncorrelated(r, np.ones(F)).position(a, b) == pytest.approx(-1 / 9)
+    m = gate.metric(r, np.ones(F), loo)
+    w = 5 / (1 + 4 * 0.95)
+    assert m.position(a, b) == pytest.approx((4 - w) / (4 + w), abs=0.07)
+    assert m.position(a, b) > gate.MARGIN
+    terms = m.terms(a, b)
+    assert terms[5] > 0.6 and abs(terms[:5].sum()) < 0.3 and terms[6] == pytest.approx(0.0)
+    assert np.nansum(terms) == pytest.approx(m.position(a, b))
+    # the judge and the arbitration measure with it: a is the candidate and beats b
+    assert gate.arbitrate(m, [b, a]) == 1
+    jitter = rng.normal(0, 0.05, (4, F))
+    g = gate.judge(r, np.ones(F), np.tile(B, (4, 1)) + 2.0, a + jitter, {"b": b + jitter}, loo)
+    assert g["margin"]["position"] == pytest.approx(m.position(a, b), abs=0.05)
+    assert g["margin"]["position"] > gate.MARGIN and g["margin"]["significant"]
+
+
+def test_the_metric_leaves_out_a_feature_missing_in_any_row_it_compares():
+    """A feature missing from the recording, or from one rerun packing, stays out of every
+    distance of that comparison (:meth:`gate.Metric.restrict`): the same features for all."""
+    F = 4
+    loo = uncorrelated_loo(12, F, 5)
+    r = np.array([1.0, 0.0, 0.0, np.nan])
+    X = np.zeros((4, F))
+    Y = np.ones((4, F))
+    Y[2, 1] = np.nan
+    m = gate.metric(r, np.ones(F), loo)
+    assert list(m.use) == [True, True, True, False]
+    both = m.restrict(X, Y)
+    assert list(both.use) == [True, False, True, False]
+    u = gate.units(np.ones(F), loo)
+    assert both.distances(X) == pytest.approx([(1.0 / u[0]) ** 2] * 4)
+    assert both.distances(Y) == pytest.approx([(1.0 / u[2]) ** 2] * 4)

@@ -176,3 +176,29 @@ def test_the_direction_critical_t_is_the_mismatch_tests_bonferroni_level_and_pow
     powers = [stats.detection_power(t, crit, n) for t in (0, 2, 4, 6, 8)]
     assert powers == sorted(powers) and powers[-1] > 0.99
     assert math.isnan(stats.detection_power(float("nan"), crit, n))
+
+
+def test_the_shrunk_correlation_keeps_a_real_correlation_and_drops_chance_ones():
+    """Schafer and Strimmer's shrinkage (stats.shrunk_correlation): a correlation of 0.9 over
+    400 samples stays within 0.05 of it; among 30 independent features of 12 members, whose
+    sample correlations have a mean square of 1/11 = 0.09, the shrunk ones' is below 0.01 (the
+    gate's metric is then near the plain sum of squares); a column missing in a sample, or
+    constant, is uncorrelated with every other."""
+    rng = np.random.default_rng(20261225)
+    x = rng.normal(size=400)
+    Z = np.c_[x, 0.9 * x + np.sqrt(1 - 0.81) * rng.normal(size=400), rng.normal(size=(400, 3))]
+    C = stats.shrunk_correlation(Z)
+    assert C[0, 1] == pytest.approx(0.9, abs=0.05) and C[1, 0] == C[0, 1]
+    assert np.diag(C) == pytest.approx(np.ones(5)) and np.all(np.abs(C[2:, :2]) < 0.15)
+    off = ~np.eye(30, dtype=bool)
+    raw, shrunk = [], []
+    for _ in range(50):
+        Z = rng.normal(size=(12, 30))
+        raw.append(np.mean(np.corrcoef(Z.T)[off] ** 2))
+        shrunk.append(np.mean(stats.shrunk_correlation(Z)[off] ** 2))
+    assert np.mean(raw) == pytest.approx(1 / 11, rel=0.1) and np.mean(shrunk) < 0.01
+    Z = np.c_[x, x + 0.1 * rng.normal(size=400), np.ones(400), x]
+    Z[3, 3] = np.nan
+    C = stats.shrunk_correlation(Z)
+    assert C[0, 1] > 0.9
+    assert C[2] == pytest.approx([0, 0, 1, 0]) and C[3] == pytest.approx([0, 0, 0, 1])

@@ -36,17 +36,18 @@ def test_the_jackknife_of_the_position_measures_its_spread_over_draws_of_the_pac
     give the position exactly, with spread 0."""
     rng = np.random.default_rng(20261225)
     r, u = np.array([0.5, 0.25, 0.0]), np.ones(3)
+    m = gate.uncorrelated(r, u)
     other = np.array([2.0, 1.0, 0.0])
     draws = [
-        gs.jackknife(r, rng.normal(0, 0.3, (8, 3)), other + rng.normal(0, 0.3, (8, 3)), u)
+        gs.jackknife(m, rng.normal(0, 0.3, (8, 3)), other + rng.normal(0, 0.3, (8, 3)))
         for _ in range(1000)
     ]
     pos, se = np.array(draws).T
     assert np.mean(pos) == pytest.approx(0.5, abs=0.02)
     assert np.mean(se) == pytest.approx(np.std(pos), rel=0.15)
     a = np.zeros((8, 3))
-    s0, se0 = gs.jackknife(r, a, np.tile(other, (8, 1)), u)
-    assert s0 == pytest.approx(0.5) == gate.position(r, a, np.tile(other, (8, 1)), u)
+    s0, se0 = gs.jackknife(m, a, np.tile(other, (8, 1)))
+    assert s0 == pytest.approx(0.5) == m.position(a, np.tile(other, (8, 1)))
     assert se0 == pytest.approx(0.0, abs=1e-12)
 
 

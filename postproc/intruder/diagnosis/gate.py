@@ -4,8 +4,10 @@ An effect is *named* only when three things hold, all judged on packings the fit
 (the held-out packings), with the effect rerun there at its fitted value:
 
 1. **It fits significantly better than the baseline.** Per held-out packing p,
-   d(p) = sum over features of ((r - x(p)) / (sd s_f))^2 for the baseline drag and for the
-   drag with the effect; a one-sided paired t-test on log(d_before / d_after) at alpha. The
+   d(p) = z' C^-1 z, z = (x(p) - r) / (sd s_f) per feature, for the baseline drag and for the
+   drag with the effect; a one-sided paired t-test on log(d_before / d_after) at alpha. C is
+   the features' correlation in the baseline's leave-one-out sample, shrunk towards the
+   identity (:class:`Metric`): features that move together count as one direction. The
    unit of a feature (:func:`units`) is the fit packings' sd times its inflation s_f, the
    factor by which the baseline's leave-one-out sample of it is wider than Student's t
    (:func:`intruder.diagnosis.stats.inflation`): the scale on which the mismatch test and
@@ -142,11 +144,88 @@ def units(sd: np.ndarray, loo: np.ndarray) -> np.ndarray:
     return np.asarray(sd, float) * stats.inflation(loo)
 
 
-def distances(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> np.ndarray:
-    """d(p) = sum_f ((r_f - X[p, f]) / sd_f)^2 over features finite in both; `sd` the unit
-    of each feature (:func:`units`)."""
-    D = (np.asarray(r)[None, :] - X) / sd[None, :]
-    return np.nansum(D * D, axis=1)
+@dataclass(frozen=True)
+class Metric:
+    """The gate's distance from the recording `r`: z = (x - r) / u per feature (`u`:
+    :func:`units`), over the features `use` (finite in the recording and in every row the gate
+    compares, with a unit), and d = z' C^-1 z with C the features' correlation in the
+    baseline's LOO sample, shrunk towards the identity
+    (:func:`intruder.diagnosis.stats.shrunk_correlation`). Features that move together (the
+    level's mean, percentiles and windows) then count as the one direction they are, instead
+    of once each: with the plain sum, six level features outvoted the lowest tension's one
+    (the own generator's chain compliance on the load cell alone). Built by :func:`metric`."""
+
+    r: np.ndarray
+    u: np.ndarray
+    C: np.ndarray
+    use: np.ndarray
+
+    def restrict(self, *arrays: np.ndarray) -> "Metric":
+        """The metric over the features finite in every row of `arrays` too: the same
+        features for every distance of one comparison."""
+        use = self.use.copy()
+        for X in arrays:
+            use &= np.isfinite(np.atleast_2d(np.asarray(X, float))).all(axis=0)
+        return Metric(self.r, self.u, self.C, use)
+
+    def z(self, X: np.ndarray) -> np.ndarray:
+        """Rows of features -> (x - r) / u over `use`."""
+        X = np.atleast_2d(np.asarray(X, float))
+        return (X[:, self.use] - self.r[self.use]) / self.u[self.use]
+
+    def white(self, X: np.ndarray) -> np.ndarray:
+        """Rows of features -> L^-1 z, L the Cholesky factor of C over `use`: the coordinates in
+        which the distance is the plain sum of squares."""
+        L = np.linalg.cholesky(self.C[np.ix_(self.use, self.use)])
+        return np.linalg.solve(L, self.z(X).T).T
+
+    def distances(self, X: np.ndarray) -> np.ndarray:
+        """d(p) = z(p)' C^-1 z(p) for each row p of `X`."""
+        W = self.white(X)
+        return np.sum(W * W, axis=1)
+
+    def terms(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Each feature's term of :meth:`position` (NaN outside `use`; all NaN when the two are
+        not told apart): (zb_f (C^-1 zb)_f - za_f (C^-1 za)_f) / |a - b|^2, za and zb the
+        recording's z from each candidate's held-out mean; positive where the feature places
+        the recording towards a. They sum to the position."""
+        terms = np.full(self.r.shape, np.nan)
+        sep = stats.unbiased_length2(self.white(a) - self.white(b))
+        if not (sep > 0 and self.use.any()):
+            return terms
+        P = np.linalg.inv(self.C[np.ix_(self.use, self.use)])
+        za = -self.z(np.asarray(a, float).mean(axis=0))[0]
+        zb = -self.z(np.asarray(b, float).mean(axis=0))[0]
+        terms[self.use] = (zb * (P @ zb) - za * (P @ za)) / sep
+        return terms
+
+    def position(self, a: np.ndarray, b: np.ndarray) -> float:
+        """Where the recording lies on the axis from candidate b's held-out mean (-1) to
+        candidate a's (+1): (|r - b|^2 - |r - a|^2) / |a - b|^2 in this metric, the means over
+        the packings' rows (of `a` and `b`, the same packings) and |a - b|^2 their squared
+        distance without the bias of their paired scatter (:func:`separation`). NaN when the
+        two are not told apart (separation <= 0)."""
+        terms = self.terms(a, b)
+        return float(np.nansum(terms)) if np.isfinite(terms).any() else float("nan")
+
+
+def uncorrelated(r: np.ndarray, u: np.ndarray) -> Metric:
+    """The :class:`Metric` without correlations (C the identity): d the plain sum over the
+    features of ((x - r) / u)^2."""
+    r, u = np.asarray(r, float), np.asarray(u, float)
+    return Metric(r, u, np.eye(len(r)), np.isfinite(r) & np.isfinite(u) & (u > 0))
+
+
+def metric(r: np.ndarray, sd: np.ndarray, loo: np.ndarray) -> Metric:
+    """The gate's :class:`Metric` for the recording `r`, the fit packings' `sd` and the
+    baseline's LOO sample `loo` (its inflation sets the units, its columns' shrunk correlation
+    C)."""
+    r = np.asarray(r, float)
+    u = units(sd, loo)
+    use = np.isfinite(r) & np.isfinite(u) & (u > 0)
+    C = np.eye(len(r))
+    C[np.ix_(use, use)] = stats.shrunk_correlation(np.asarray(loo, float)[:, use])
+    return Metric(r, u, C, use)
 
 
 def separation(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
@@ -154,65 +233,28 @@ def separation(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
     packings (rows of `a` and `b`), in units `u`, without the bias of their paired scatter:
     sum over features of mean(D)^2 - var(D) / h, D = (a - b) / u packing by packing (h
     packings; a feature missing on some packing is left out). Can be <= 0: the two are not
-    told apart on these packings."""
+    told apart on these packings. (:class:`Metric` takes it in its whitened coordinates.)"""
     return stats.unbiased_length2(
         (np.asarray(a, float) - np.asarray(b, float)) / np.asarray(u, float)[None, :]
     )
 
 
-def position_terms(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Each feature's term of :func:`position`: (z_b^2 - z_a^2) / |a - b|^2, z the recording's
-    distance from a candidate's held-out mean in units `u`; positive where the feature places
-    the recording towards candidate a. The terms sum to the position; a feature outside it (not
-    finite in all, or without a unit) has the term NaN, and every term is NaN when the two are
-    not told apart (separation <= 0)."""
-    a, b, u = np.asarray(a, float), np.asarray(b, float), np.asarray(u, float)
-    r = np.asarray(r, float)
-    ok = (
-        np.isfinite(a).all(axis=0)
-        & np.isfinite(b).all(axis=0)
-        & np.isfinite(r)
-        & np.isfinite(u)
-        & (u > 0)
-    )
-    terms = np.full(r.shape, np.nan)
-    sep = separation(a[:, ok], b[:, ok], u[ok])
-    if not sep > 0:
-        return terms
-    ma, mb = a[:, ok].mean(axis=0), b[:, ok].mean(axis=0)
-    za, zb = (r[ok] - ma) / u[ok], (r[ok] - mb) / u[ok]
-    terms[ok] = (zb * zb - za * za) / sep
-    return terms
-
-
-def position(r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray) -> float:
-    """Where the recording `r` lies on the axis from candidate b's held-out mean (-1) to
-    candidate a's (+1): (|r - b|^2 - |r - a|^2) / |a - b|^2 over the features finite in all (a
-    feature without a unit, one the baseline lacks, stays out, as in :func:`distances`), the
-    means over the packings' rows and |a - b|^2 their :func:`separation`; the sum of
-    :func:`position_terms`. NaN when the two are not told apart (separation <= 0)."""
-    terms = position_terms(r, a, b, u)
-    return float(np.nansum(terms)) if np.isfinite(terms).any() else float("nan")
-
-
 POINTERS = 6  # the features whose terms of the position the gate record keeps, largest first
 
 
-def pointers(
-    names: Sequence[str], r: np.ndarray, a: np.ndarray, b: np.ndarray, u: np.ndarray
-) -> list[dict]:
+def pointers(names: Sequence[str], m: Metric, a: np.ndarray, b: np.ndarray) -> list[dict]:
     """The :data:`POINTERS` features that place the recording most strongly between candidate
-    `a` and runner-up `b` (:func:`position_terms`, largest in size first): their name, term,
+    `a` and runner-up `b` (:meth:`Metric.terms`, largest in size first): their name, term,
     the recording's value and each candidate's held-out mean. What a user reads to see which
     part of the trace points to which effect when the margin is narrow."""
-    terms = position_terms(r, a, b, u)
+    terms = m.terms(a, b)
     ma, mb = np.asarray(a, float).mean(axis=0), np.asarray(b, float).mean(axis=0)
     idx = [i for i in np.argsort(-np.abs(np.nan_to_num(terms))) if np.isfinite(terms[i])]
     return [
         {
             "feature": str(names[i]),
             "term": float(terms[i]),
-            "recording": float(r[i]),
+            "recording": float(m.r[i]),
             "candidate": float(ma[i]),
             "runner_up": float(mb[i]),
         }
@@ -220,9 +262,10 @@ def pointers(
     ]
 
 
-def log_distance(r: np.ndarray, X: np.ndarray, sd: np.ndarray) -> float:
-    """Mean over the held-out packings of log d(p): the held-out evidence of one candidate."""
-    return float(np.mean(np.log(np.fmax(distances(r, X, sd), 1e-9))))
+def log_distance(m: Metric, X: np.ndarray) -> float:
+    """Mean over the held-out packings of log d(p) (:class:`Metric`): the held-out evidence of
+    one candidate."""
+    return float(np.mean(np.log(np.fmax(m.restrict(X).distances(X), 1e-9))))
 
 
 def judge(
@@ -245,14 +288,14 @@ def judge(
     level would let a claim pass more easily at every look (and disagree with the variant veto,
     which judges the same residual at ALPHA). Distances are in :func:`units`; the residual test
     standardises by `sd` itself and applies the inflation in its tests."""
-    u = units(sd, loo)
-    d_before, d_after = distances(r, before, u), distances(r, after, u)
+    m = metric(r, sd, loo).restrict(before, after, *rivals.values())
+    d_before, d_after = m.distances(before), m.distances(after)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
     each = []
     for name, rows in rivals.items():
-        d_run = distances(r, rows, u)
+        d_run = m.distances(rows)
         lead = stats.paired_improvement(d_run, d_after, alpha)
-        pos = position(np.asarray(r, float), after, rows, u)
+        pos = m.position(after, rows)
         each.append(
             {
                 "runner_up": name,
@@ -300,20 +343,17 @@ def competitors(cands: Sequence[dict]) -> list[dict]:
     ]
 
 
-def arbitrate(r: np.ndarray, rows: Sequence[np.ndarray], u: np.ndarray) -> int:
+def arbitrate(m: Metric, rows: Sequence[np.ndarray]) -> int:
     """Which of the effects rerun on the held-out packings (`rows`, in the fit packings'
     order) is the candidate: the one whose least :func:`position` against the others is
     largest, a pair not told apart (NaN) counting as level (0), ties to the fit packings'
     order. With two it is the one the recording lies nearer on the axis between them; with more,
-    the one nearer than each other where there is one (the position is antisymmetric)."""
-    r = np.asarray(r, float)
+    the one nearer than each other where there is one (the position is antisymmetric). `m`
+    measures (:class:`Metric`), over the features finite in every row."""
+    m = m.restrict(*rows)
     worst = [
         min(
-            (
-                float(np.nan_to_num(position(r, a, b, u), nan=0.0))
-                for j, b in enumerate(rows)
-                if j != i
-            ),
+            (float(np.nan_to_num(m.position(a, b), nan=0.0)) for j, b in enumerate(rows) if j != i),
             default=0.0,
         )
         for i, a in enumerate(rows)
@@ -481,7 +521,7 @@ def pick_variant(
         within.append(
             bool(stats.residual_within_null(obs.r, runs[-1].rows, ranking.sd_fit, loo)["within"])
         )
-        distance.append(log_distance(obs.r, runs[-1].rows, units(ranking.sd_fit, loo)))
+        distance.append(log_distance(metric(obs.r, ranking.sd_fit, loo), runs[-1].rows))
         log(
             f"diagnose: gate, variant {y['effect']} {y['value']:.3g}: residual within the "
             f"null spread {'yes' if within[-1] else 'no'}, held-out log distance {distance[-1]:.2f}"
@@ -526,7 +566,7 @@ def look(
     """One look of the gate on the `heldout` packings (`before`: the baseline's features
     there): the record {single, pairs, pair, outcome} and the reruns {label: Rerun}."""
     loo, r, sd_fit = tested.loo, obs.r, ranking.sd_fit
-    u = units(sd_fit, loo)
+    m = metric(r, sd_fit, loo)
     entries, runs = [], []
     for k, x in enumerate([cands[0]] + competitors(cands)):
         who = ("", "runner-up ", "close competitor ")[min(k, 2)]
@@ -538,14 +578,17 @@ def look(
     # the held-out packings arbitrate: the fit packings ranked the effects, the packings the
     # fit never saw decide which one is the candidate (:func:`arbitrate`; features neither
     # moves cancel from the positions, where they add noise to the distances)
-    w = arbitrate(r, [x.rows for x in runs], u)
+    w = arbitrate(m, [x.rows for x in runs])
     best, after = entries[w], runs[w]
     rivals = {e["effect"]: run.rows for i, (e, run) in enumerate(zip(entries, runs)) if i != w}
     single = judge(r, sd_fit, before, after.rows, rivals, loo)
     single["effect"], single["value"] = best["effect"], best["value"]
     if rivals:
         single["margin"]["pointers"] = pointers(
-            obs.names, np.asarray(r, float), after.rows, rivals[single["margin"]["runner_up"]], u
+            obs.names,
+            m.restrict(before, after.rows, *rivals.values()),
+            after.rows,
+            rivals[single["margin"]["runner_up"]],
         )
     out = {"single": single, "pairs": [], "pair": None}
     if needs_pair(single):

@@ -379,3 +379,31 @@ def residual_within_null(
         "worst": None if worst is None else {"index": worst["index"], "z": worst["z"]},
         "sumsq": ss,
     }
+
+
+def shrunk_correlation(Z: np.ndarray) -> np.ndarray:
+    """The correlation of the columns of `Z` (rows: samples), shrunk towards the identity by
+    Schafer and Strimmer's (2005) estimate of the optimal intensity; a column not finite in
+    every row, or constant, is uncorrelated with every other."""
+    Z = np.asarray(Z, float)
+    n, F = Z.shape
+    C = np.eye(F)
+    ok = np.isfinite(Z).all(axis=0)
+    if n < 3:
+        return C
+    X = Z[:, ok]
+    sd = X.std(axis=0, ddof=1)
+    good = sd > 0
+    idx = np.flatnonzero(ok)[good]
+    X = (X[:, good] - X[:, good].mean(axis=0)) / sd[good]
+    if X.shape[1] < 2:
+        return C
+    W = X[:, :, None] * X[:, None, :]  # n x k x k
+    R = W.sum(axis=0) / (n - 1)
+    varR = n / (n - 1) ** 3 * ((W - W.mean(axis=0)) ** 2).sum(axis=0)
+    off = ~np.eye(len(idx), dtype=bool)
+    lam = float(np.clip(varR[off].sum() / max((R[off] ** 2).sum(), 1e-300), 0.0, 1.0))
+    Rs = (1 - lam) * R
+    np.fill_diagonal(Rs, 1.0)
+    C[np.ix_(idx, idx)] = Rs
+    return C
