@@ -286,8 +286,9 @@ def judge(
     every rival's under ``rivals``. The residual is judged at
     :data:`intruder.diagnosis.stats.ALPHA` whatever `alpha`: it spends no level, and a lower
     level would let a claim pass more easily at every look (and disagree with the variant veto,
-    which judges the same residual at ALPHA). Distances are in :func:`units`; the residual test
-    standardises by `sd` itself and applies the inflation in its tests."""
+    which judges the same residual at ALPHA). Distances are the gate's :class:`Metric` (units and
+    the LOO sample's shrunk correlation) over the features finite in every row compared; the
+    residual test standardises by `sd` itself and applies the inflation in its tests."""
     m = metric(r, sd, loo).restrict(before, after, *rivals.values())
     d_before, d_after = m.distances(before), m.distances(after)
     improvement = stats.paired_improvement(d_before, d_after, alpha)
