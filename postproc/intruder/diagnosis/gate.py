@@ -39,9 +39,12 @@ An effect is *named* only when three things hold, all judged on packings the fit
    features that neither effect changes, or that both leave equally far from the recording
    (a rig that differs from the model in ways no effect names), add the same amount to both
    distances: they drive the ratio towards 1 whatever the lead, and cancel from the
-   position. On the independent rig's rolling resistance with the spin channel the
+   position (where the baseline's packings do not scatter them together with the features the
+   two move: through the correlation an offset on one feature tells what to expect of those
+   it moves with). On the independent rig's rolling resistance with the spin channel the
    candidate's distances were 311-517 and the runner-up's 377-764 (ratio 1.22, t 3.06 on 8
-   packings) while the recording lay at 0.94 on the axis between them. The held-out packings both choose the
+   packings, the features' correlation not yet in the distance) while the recording lay at
+   0.94 on the axis between them. The held-out packings both choose the
    candidate and measure its lead, so a lead carried by one or two of four packings (the own
    generator's subtle rolling resistance, to which the gain was nearer than the rolling
    resistance by 1.84, 3.10, 0.83 and 1.98 on its four) is not evidence for the name. A
@@ -578,7 +581,8 @@ def look(
     reruns = {e["effect"]: run for e, run in zip(entries, runs)}
     # the held-out packings arbitrate: the fit packings ranked the effects, the packings the
     # fit never saw decide which one is the candidate (:func:`arbitrate`; features neither
-    # moves cancel from the positions, where they add noise to the distances)
+    # moves, and no moved one scatters with, cancel from the positions, where they add noise to
+    # the distances)
     w = arbitrate(m, [x.rows for x in runs])
     best, after = entries[w], runs[w]
     rivals = {e["effect"]: run.rows for i, (e, run) in enumerate(zip(entries, runs)) if i != w}
