@@ -114,11 +114,11 @@ def rows_of(name: str, concealed: str, calls: list[dict], diagnosis: dict) -> li
     m = gate.metric(single["r"], single["sd"], single["loo"])
     out = []
     for rival, rows in single["rivals"].items():
-        s, se = jackknife(m, single["after"], rows)
+        pair = m.restrict(single["after"], rows)
+        s, se = jackknife(pair, single["after"], rows)
         t_pos = s / se if np.isfinite(se) and se > 0 else math.nan
-        mm = m.restrict(single["after"], rows)
         lead = stats.paired_improvement(
-            mm.distances(rows), mm.distances(single["after"]), single["alpha"]
+            pair.distances(rows), pair.distances(single["after"]), single["alpha"]
         )
         out.append(
             head

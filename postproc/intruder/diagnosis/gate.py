@@ -43,7 +43,7 @@ An effect is *named* only when three things hold, all judged on packings the fit
    two move: through the correlation an offset on one feature tells what to expect of those
    it moves with). On the independent rig's rolling resistance with the spin channel the
    candidate's distances were 311-517 and the runner-up's 377-764 (ratio 1.22, t 3.06 on 8
-   packings, the features' correlation not yet in the distance) while the recording lay at
+   packings, measured with the plain sum of squares as the distance) while the recording lay at
    0.94 on the axis between them. The held-out packings both choose the
    candidate and measure its lead, so a lead carried by one or two of four packings (the own
    generator's subtle rolling resistance, to which the gain was nearer than the rolling
